@@ -1,0 +1,25 @@
+# Case 3: Case 2 plus repulsive permanent magnets at the block and under the ball.
+# The paper gives no magnet constants: point dipoles (SPEC section 6), a starting point.
+name: case3
+description: "Case 3: impacts plus repulsive magnets"
+stiffness: linear
+omega0: 2.8247
+viscous: 0.0056
+friction: 0.0056
+length: 1.168
+barrier:
+  enabled: true
+  clearance: 0.03
+  restitution: 0.6
+  side: -1
+  chatter_velocity: 1.0e-6
+magnets:
+  model: dipole          # dipole | inverse_cube | gaussian | none
+  strength: 3.702e-7     # C = mu0 |mb||ms| / (4 pi I) per stack, m^3/s^2
+  offset: 0.024          # s_m, m, from the ball magnet's rest position toward the block
+  lateral: 0.0381        # h, m (two stacks 3 in apart)
+  vertical: 0.0          # dy, m
+  arm: 1.1986            # Lm, m, pivot to the ball magnet
+  stacks: 2
+  ball_moment: vertical  # vertical | radial (turns with the rod)
+angles_deg: [1.9, 2.3, 2.5, 2.9, 3.3, 4.6, 6.2, 6.9, 8.6, 9.6]

@@ -1,0 +1,34 @@
+"""tbexp: time-bandwidth experiments on nonlinear time-invariant oscillators.
+
+Public face (see docs and ARCHITECTURE.md):
+
+- :func:`simulate` — one simulated free response (:class:`Record`);
+- :func:`analyze` — the T-B metrics of a record;
+- :func:`track_video` — a record from a 240 fps video;
+- :func:`identify` — model parameters from a measured record.
+"""
+
+from __future__ import annotations
+
+from .record import Energies, Event, Record
+from .model.simulate import simulate
+
+__version__ = "0.1.0"
+
+__all__ = ["Energies", "Event", "Record", "simulate", "analyze", "track_video", "identify", "__version__"]
+
+
+def __getattr__(name):  # lazy: keep `import tbexp` light
+    if name == "analyze":
+        from .analyzers.pipeline import analyze
+
+        return analyze
+    if name == "track_video":
+        from .sources.video import track_video
+
+        return track_video
+    if name == "identify":
+        from .identify import identify
+
+        return identify
+    raise AttributeError(f"module 'tbexp' has no attribute {name!r}")

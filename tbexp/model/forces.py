@@ -1,0 +1,269 @@
+"""Force terms of the reduced-order pendulum model, each its own small object.
+
+All coefficients are normalised by the moment of inertia I (paper eq. 5), so a
+"torque" here is an angular acceleration (rad/s²) and a "potential" an energy per
+unit inertia (J kg⁻¹ m⁻² = rad²/s²).
+
+Sign convention (SPEC section 6): θ is measured from the vertical, positive toward
+the release side; the barrier and the magnets sit on the negative side.
+
+Conservative terms provide ``potential(theta)`` and ``torque(theta) = -dV/dθ``
+(vectorised over numpy arrays). Dissipative terms are data: the solvers treat them
+exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "LinearStiffness",
+    "PendulumStiffness",
+    "ViscousDamping",
+    "CoulombFriction",
+    "DipoleMagnets",
+    "InverseCubeMagnets",
+    "GaussianHill",
+]
+
+
+def _finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def _positive(name: str, value: float) -> float:
+    value = _finite(name, value)
+    if value <= 0:
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return value
+
+
+def _non_negative(name: str, value: float) -> float:
+    value = _finite(name, value)
+    if value < 0:
+        raise ValueError(f"{name} must be non-negative, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class LinearStiffness:
+    """Linear restoring term ω0² θ (the paper's model, eq. 5)."""
+
+    omega0: float
+
+    def __post_init__(self) -> None:
+        _positive("omega0", self.omega0)
+
+    def potential(self, theta):
+        return 0.5 * self.omega0**2 * np.square(theta)
+
+    def torque(self, theta):
+        return -(self.omega0**2) * theta
+
+    def stiffness(self, theta):
+        """d(−torque)/dθ."""
+        return self.omega0**2 + 0.0 * np.asarray(theta)
+
+
+@dataclass(frozen=True)
+class PendulumStiffness:
+    """Full pendulum restoring term ω0² sin θ."""
+
+    omega0: float
+
+    def __post_init__(self) -> None:
+        _positive("omega0", self.omega0)
+
+    def potential(self, theta):
+        # 1 - cos θ = 2 sin²(θ/2), accurate for small angles
+        return 2.0 * self.omega0**2 * np.square(np.sin(0.5 * np.asarray(theta)))
+
+    def torque(self, theta):
+        return -(self.omega0**2) * np.sin(theta)
+
+    def stiffness(self, theta):
+        return self.omega0**2 * np.cos(theta)
+
+
+@dataclass(frozen=True)
+class ViscousDamping:
+    """Viscous term λ θ' (1/s)."""
+
+    coefficient: float
+
+    def __post_init__(self) -> None:
+        _non_negative("viscous", self.coefficient)
+
+
+@dataclass(frozen=True)
+class CoulombFriction:
+    """Coulomb friction μ sgn(θ') (rad/s²); sticks when the static torque is within ±μ."""
+
+    coefficient: float
+
+    def __post_init__(self) -> None:
+        _non_negative("friction", self.coefficient)
+
+
+@dataclass(frozen=True)
+class DipoleMagnets:
+    """Repulsive point-dipole magnets (SPEC section 6), one ball magnet and ``stacks`` fixed ones.
+
+    The ball magnet sits at P = arm·(sin θ, −cos θ, 0); the fixed stacks at
+    S = (−offset, −arm − vertical, z) with z = ±lateral (two stacks) or 0 (one stack).
+    The energy per stack (per unit inertia) is
+
+        U = C [ (m̂b·m̂s) r² − 3 (m̂b·r)(m̂s·r) ] / r⁵,   r = P − S.
+
+    Parameters
+    ----------
+    strength:
+        C = μ0 |mb| |ms| / (4π I) per stack (m³/s²). Positive for the repulsive
+        side-by-side arrangement with parallel moments.
+    offset:
+        s_m, horizontal distance (m) from the ball magnet's rest position toward the barrier.
+    lateral:
+        h, lateral half-distance (m) between the two stacks (3 in apart → 0.0381 m).
+    vertical:
+        dy, vertical offset (m) of the stacks below the ball magnet's rest height.
+    arm:
+        Lm, pivot-to-ball-magnet distance (m).
+    stacks:
+        1 (in the plane of motion, z = 0) or 2 (at z = ±lateral).
+    ball_moment:
+        ``"vertical"``: the ball magnet's moment stays vertical; ``"radial"``: it turns
+        with the rod (along −P/|P|).
+    """
+
+    strength: float = 3.702e-7
+    offset: float = 0.024
+    lateral: float = 0.0381
+    vertical: float = 0.0
+    arm: float = 1.1986
+    stacks: int = 2
+    ball_moment: str = "vertical"
+
+    def __post_init__(self) -> None:
+        _finite("magnets.strength", self.strength)
+        _finite("magnets.offset", self.offset)
+        _non_negative("magnets.lateral", self.lateral)
+        _finite("magnets.vertical", self.vertical)
+        _positive("magnets.arm", self.arm)
+        if self.stacks not in (1, 2):
+            raise ValueError(f"magnets.stacks must be 1 or 2, got {self.stacks!r}")
+        if self.ball_moment not in ("vertical", "radial"):
+            raise ValueError(
+                f"magnets.ball_moment must be 'vertical' or 'radial', got {self.ball_moment!r}"
+            )
+        if self.stacks == 1 and self.lateral == 0 and self.vertical == 0:
+            raise ValueError("magnets: one stack with lateral = vertical = 0 is singular at its position")
+
+    def _energy_and_derivative(self, s, c):
+        """U(θ) and dU/dθ from sin θ and cos θ (works on floats and arrays)."""
+        L = self.arm
+        px, py = L * s, -L * c
+        dpx, dpy = L * c, L * s
+        if self.ball_moment == "vertical":
+            mbx, mby, dmbx, dmby = 0.0, -1.0, 0.0, 0.0
+        else:
+            mbx, mby, dmbx, dmby = s, -c, c, s
+        # fixed moment: vertical, parallel to the ball's at rest
+        msy = -1.0
+        sx = -self.offset
+        sy = -L - self.vertical
+        rx, ry = px - sx, py - sy
+        z = self.lateral if self.stacks == 2 else 0.0
+        q = rx * rx + ry * ry + z * z
+        a = mby * msy  # m̂b·m̂s (m̂s has no x or z part)
+        da = dmby * msy
+        b = mbx * rx + mby * ry  # m̂b·r  (m̂b has no z part)
+        db = dmbx * rx + dmby * ry + mbx * dpx + mby * dpy
+        cc = msy * ry  # m̂s·r
+        dcc = msy * dpy
+        dq = 2.0 * (rx * dpx + ry * dpy)
+        num = a * q - 3.0 * b * cc
+        dnum = da * q + a * dq - 3.0 * (db * cc + b * dcc)
+        q52 = q**2.5
+        U = self.stacks * self.strength * num / q52
+        dU = self.stacks * self.strength * (dnum / q52 - 2.5 * num * dq / (q52 * q))
+        return U, dU
+
+    def potential(self, theta):
+        U, _ = self._energy_and_derivative(np.sin(theta), np.cos(theta))
+        return U
+
+    def torque(self, theta):
+        _, dU = self._energy_and_derivative(np.sin(theta), np.cos(theta))
+        return -dU
+
+    def torque_scalar(self, theta: float) -> float:
+        """Fast path for the ODE right-hand side."""
+        _, dU = self._energy_and_derivative(math.sin(theta), math.cos(theta))
+        return -dU
+
+
+@dataclass(frozen=True)
+class InverseCubeMagnets:
+    """Dipole-like repulsive potential in the ball's horizontal position (SPEC section 2).
+
+    V_m(x) = strength / ((x − position)² + height²)^(3/2),  x = length · sin θ.
+    """
+
+    strength: float
+    position: float
+    height: float
+    length: float
+
+    def __post_init__(self) -> None:
+        _finite("magnets.strength", self.strength)
+        _finite("magnets.position", self.position)
+        _positive("magnets.height", self.height)
+        _positive("magnets.length", self.length)
+
+    def potential(self, theta):
+        x = self.length * np.sin(theta)
+        return self.strength / ((x - self.position) ** 2 + self.height**2) ** 1.5
+
+    def torque(self, theta):
+        x = self.length * np.sin(theta)
+        d = x - self.position
+        dVdx = -3.0 * self.strength * d / (d * d + self.height**2) ** 2.5
+        return -dVdx * self.length * np.cos(theta)
+
+    def torque_scalar(self, theta: float) -> float:
+        x = self.length * math.sin(theta)
+        d = x - self.position
+        dVdx = -3.0 * self.strength * d / (d * d + self.height**2) ** 2.5
+        return -dVdx * self.length * math.cos(theta)
+
+
+@dataclass(frozen=True)
+class GaussianHill:
+    """A Gaussian potential hill in θ: V(θ) = height · exp(−(θ − centre)² / (2 width²))."""
+
+    height: float
+    centre: float
+    width: float
+
+    def __post_init__(self) -> None:
+        _finite("magnets.height", self.height)
+        _finite("magnets.centre", self.centre)
+        _positive("magnets.width", self.width)
+
+    def potential(self, theta):
+        u = (np.asarray(theta) - self.centre) / self.width
+        return self.height * np.exp(-0.5 * u * u)
+
+    def torque(self, theta):
+        u = (np.asarray(theta) - self.centre) / self.width
+        return self.height * u / self.width * np.exp(-0.5 * u * u)
+
+    def torque_scalar(self, theta: float) -> float:
+        u = (theta - self.centre) / self.width
+        return self.height * u / self.width * math.exp(-0.5 * u * u)

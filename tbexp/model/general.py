@@ -1,0 +1,205 @@
+"""General event-driven solver for nonlinear force terms (Case 3 magnets, sin gravity).
+
+The motion is integrated segment by segment (between events, sgn(θ') is constant and
+the right-hand side is smooth) with scipy's DOP853 at tight tolerances and dense output.
+Events are located by its root finder on the dense output, then refined by a few
+secant steps on the same interpolant:
+
+- velocity zero (a turning point): the pendulum sticks when the total static torque
+  (gravity plus magnets) lies within the friction band ±μ, else moves on;
+- barrier hit: θ'⁺ = −r θ'⁻ at exactly the barrier angle;
+- impact accumulation (chatter): a rebound slower than ``chatter_velocity`` leaves the
+  pendulum on the barrier with zero velocity; if the forces hold it there (capture
+  between the magnets' hill and the barrier) it rests there, else it is released.
+
+The state carries the viscous dissipation λ∫θ'² dt as a third component, so the energy
+balance is an independent check of the integration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..record import Energies, Event
+from .pendulum import PendulumModel
+
+__all__ = ["solve_general"]
+
+
+def solve_general(
+    model: PendulumModel,
+    theta0: float,
+    *,
+    duration: float = 120.0,
+    rate: float = 240.0,
+    omega_init: float = 0.0,
+    rtol: float = 1e-11,
+    atol: float = 1e-13,
+    max_events: int = 100_000,
+):
+    """Solve the non-smooth model with arbitrary conservative force terms.
+
+    Parameters and returns as :func:`tbexp.model.exact.solve_exact`; ``rtol`` and ``atol``
+    are DOP853's tolerances.
+    """
+    lam = model.damping
+    mu = model.mu
+    bar = model.barrier
+    thc = None if bar is None else bar.angle
+    side = 0 if bar is None else bar.side
+    torque = model.static_torque_scalar
+
+    n = int(round(duration * rate)) + 1
+    ts = np.arange(n) / rate
+    theta = np.empty(n)
+    omega = np.empty(n)
+    visc_s = np.empty(n)
+    fric_s = np.empty(n)
+    imp_s = np.empty(n)
+    sgn_s = np.zeros(n)  # direction during the sample's segment (0: at rest)
+    filled = 0  # samples [0, filled) are done
+
+    events: list[Event] = []
+    t = 0.0
+    th = float(theta0)
+    v = float(omega_init)
+    fric = imp = visc = 0.0
+    n_events = 0
+
+    def fill_rest(t_from: float, th_rest: float):
+        nonlocal filled
+        k = filled
+        theta[k:] = th_rest
+        omega[k:] = 0.0
+        visc_s[k:] = visc
+        fric_s[k:] = fric
+        imp_s[k:] = imp
+        sgn_s[k:] = 0.0
+        filled = n
+
+    while t < duration:
+        if v == 0.0:
+            tq = torque(th)
+            at_barrier = thc is not None and th == thc
+            if abs(tq) <= mu or (at_barrier and tq * side > 0):
+                events.append(Event("stick", t, th))
+                fill_rest(t, th)
+                break
+            s = 1.0 if tq > 0 else -1.0
+        else:
+            s = 1.0 if v > 0 else -1.0
+
+        def rhs(_t, y, s=s):
+            return (y[1], -lam * y[1] + torque(y[0]) - mu * s, lam * y[1] * y[1])
+
+        def ev_vzero(_t, y):
+            return y[1]
+
+        ev_vzero.terminal = True
+        ev_vzero.direction = -s  # moving negative: v rises through 0
+        evs = [ev_vzero]
+        toward = thc is not None and s == side
+        if toward:
+
+            def ev_bar(_t, y):
+                return y[0] - thc
+
+            ev_bar.terminal = True
+            ev_bar.direction = side
+            evs.append(ev_bar)
+
+        sol = solve_ivp(
+            rhs,
+            (t, duration),
+            (th, v, 0.0),
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            dense_output=True,
+            events=evs,
+        )
+        if sol.status < 0:
+            raise RuntimeError(f"general solver: integration failed at t = {t:.6g} s: {sol.message}")
+        t_end = float(sol.t[-1])
+        kind = None
+        if sol.status == 1:
+            if sol.t_events[0].size:
+                kind, t_end = "velocity_zero", float(sol.t_events[0][0])
+            if toward and sol.t_events[1].size and (kind is None or sol.t_events[1][0] <= t_end):
+                kind, t_end = "impact", float(sol.t_events[1][0])
+        y_end = sol.sol(t_end)
+        # polish the event time with secant steps on the dense interpolant
+        if kind is not None:
+            comp, target = (1, 0.0) if kind == "velocity_zero" else (0, thc)
+            t_a, g_a = t_end, y_end[comp] - target
+            t_b = t_end - 1e-7 if t_end - 1e-7 > t else t_end + 1e-9
+            g_b = sol.sol(t_b)[comp] - target
+            for _ in range(4):
+                if g_a == g_b or g_a == 0.0:
+                    break
+                t_c = t_a - g_a * (t_a - t_b) / (g_a - g_b)
+                if not (t < t_c <= sol.t[-1] + 1e-12):
+                    break
+                t_b, g_b = t_a, g_a
+                t_a, g_a = t_c, sol.sol(t_c)[comp] - target
+            t_end = min(t_a, float(sol.t[-1]))
+            y_end = sol.sol(t_end)
+
+        # samples inside this segment
+        k1 = int(np.searchsorted(ts, t_end, side="right")) if kind is not None else n
+        if k1 > filled:
+            yk = sol.sol(ts[filled:k1])
+            theta[filled:k1] = yk[0]
+            omega[filled:k1] = yk[1]
+            visc_s[filled:k1] = visc + yk[2]
+            fric_s[filled:k1] = fric + mu * np.abs(yk[0] - th)
+            imp_s[filled:k1] = imp
+            sgn_s[filled:k1] = s
+            filled = k1
+        if kind is None:
+            break
+
+        th_new = float(y_end[0])
+        v_new = float(y_end[1])
+        visc += float(y_end[2])
+        t = t_end
+        if kind == "velocity_zero":
+            fric += mu * abs(th_new - th)
+            th, v = th_new, 0.0
+            events.append(Event("velocity_zero", t, th))
+        else:
+            fric += mu * abs(thc - th)
+            th = thc
+            v_minus = v_new
+            v_plus = -bar.restitution * v_minus
+            imp += 0.5 * (v_minus * v_minus - v_plus * v_plus)
+            events.append(Event("impact", t, th, v_minus, v_plus))
+            if abs(v_plus) < bar.chatter_velocity:
+                imp += 0.5 * v_plus * v_plus
+                events.append(Event("contact", t, th, v_plus, 0.0))
+                v = 0.0
+            else:
+                v = v_plus
+        n_events += 1
+        if n_events > max_events:
+            raise RuntimeError(
+                f"general solver: more than max_events={max_events} events before t = {t:.6g} s "
+                f"(θ0 = {math.degrees(theta0):.4g}°): impact accumulation or a runaway; "
+                "raise max_events or barrier.chatter_velocity"
+            )
+    if filled < n:  # ended exactly at an event at the end of the record
+        fill_rest(t, th)
+
+    tq = model.static_torque(theta)
+    alpha = np.where(sgn_s != 0, -lam * omega + tq - mu * sgn_s, 0.0)
+    energies = Energies(
+        kinetic=0.5 * omega * omega,
+        potential=np.asarray(model.potential(theta), dtype=float),
+        viscous=visc_s,
+        friction=fric_s,
+        impact=imp_s,
+    )
+    return ts, theta, omega, alpha, tuple(events), energies

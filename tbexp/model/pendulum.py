@@ -1,0 +1,352 @@
+"""The non-smooth pendulum model: force terms composed, plus a one-sided rigid barrier.
+
+    θ'' + λ θ' + V'(θ) + μ sgn(θ') = 0,   θ(0) = θ0, θ'(0) = 0     (paper eq. 5)
+
+with V the stiffness potential (½ ω0² θ² or ω0² (1 − cos θ)) plus the magnets', and
+impacts θ'⁺ = −r θ'⁻ at the barrier angle (paper eq. 6).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Mapping
+
+import numpy as np
+from scipy import optimize
+
+from .forces import (
+    CoulombFriction,
+    DipoleMagnets,
+    GaussianHill,
+    InverseCubeMagnets,
+    LinearStiffness,
+    PendulumStiffness,
+    ViscousDamping,
+    _finite,
+    _positive,
+)
+
+__all__ = ["Barrier", "PendulumModel", "MAGNET_MODELS"]
+
+MAGNET_MODELS = {
+    "dipole": DipoleMagnets,
+    "inverse_cube": InverseCubeMagnets,
+    "gaussian": GaussianHill,
+}
+
+
+@dataclass(frozen=True)
+class Barrier:
+    """A one-sided rigid barrier with Newton restitution (paper eq. 6).
+
+    Parameters
+    ----------
+    clearance:
+        δ, horizontal gap (m) between the ball and the block with the pendulum at rest.
+    length:
+        L, pivot to ball centre (m); the barrier angle is θc = side · asin(δ / L).
+    restitution:
+        r in [0, 1]: θ'⁺ = −r θ'⁻.
+    side:
+        −1 (the block on the negative side, the default) or +1.
+    chatter_velocity:
+        Rebound speed (rad/s) below which impact accumulation is resolved: the pendulum
+        stays in contact with the barrier (and rests there if the forces hold it).
+    """
+
+    clearance: float
+    length: float
+    restitution: float = 0.6
+    side: int = -1
+    chatter_velocity: float = 1e-6
+
+    def __post_init__(self) -> None:
+        _positive("clearance", self.clearance)
+        _positive("length", self.length)
+        r = _finite("restitution", self.restitution)
+        if not 0.0 <= r <= 1.0:
+            raise ValueError(f"restitution must lie in [0, 1], got {r!r}")
+        if self.side not in (-1, 1):
+            raise ValueError(f"barrier side must be -1 or +1, got {self.side!r}")
+        if self.clearance >= self.length:
+            raise ValueError(
+                f"clearance ({self.clearance} m) must be smaller than the length ({self.length} m)"
+            )
+        c = _finite("chatter_velocity", self.chatter_velocity)
+        if c < 0:
+            raise ValueError(f"chatter_velocity must be non-negative, got {c!r}")
+
+    @property
+    def angle(self) -> float:
+        """Barrier angle θc (rad), signed."""
+        return self.side * math.asin(self.clearance / self.length)
+
+
+@dataclass(frozen=True)
+class PendulumModel:
+    """The reduced-order model of the pendulum, with its parameters in SI units per unit inertia.
+
+    Build it from names with :meth:`from_params` (``omega0``, ``viscous`` λ, ``friction`` μ,
+    ``length`` L, ``stiffness`` ``"linear"``/``"sin"``, ``clearance`` δ, ``restitution`` r,
+    ``magnets``), or from a case config with :meth:`from_config`.
+    """
+
+    stiffness: LinearStiffness | PendulumStiffness
+    viscous: ViscousDamping
+    friction: CoulombFriction
+    length: float = 1.168
+    barrier: Barrier | None = None
+    magnets: tuple = field(default_factory=tuple)
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        _positive("length", self.length)
+        om = self.stiffness.omega0
+        if self.viscous.coefficient >= 2 * om:
+            raise ValueError(
+                f"viscous damping λ = {self.viscous.coefficient} 1/s is not below 2·omega0 = {2 * om}:"
+                " the model is for an underdamped pendulum"
+            )
+
+    # --- parameters -------------------------------------------------------------
+    @property
+    def omega0(self) -> float:
+        return self.stiffness.omega0
+
+    @property
+    def damping(self) -> float:
+        """λ (1/s)."""
+        return self.viscous.coefficient
+
+    @property
+    def mu(self) -> float:
+        """μ (rad/s²)."""
+        return self.friction.coefficient
+
+    @property
+    def is_linear(self) -> bool:
+        """True when the smooth part is linear (exact solver applies)."""
+        return isinstance(self.stiffness, LinearStiffness) and not self.magnets
+
+    @property
+    def barrier_angle(self) -> float | None:
+        return None if self.barrier is None else self.barrier.angle
+
+    @classmethod
+    def from_params(
+        cls,
+        *,
+        omega0: float = 2.8247,
+        viscous: float = 0.0056,
+        friction: float = 0.0056,
+        length: float = 1.168,
+        stiffness: str = "linear",
+        clearance: float | None = None,
+        restitution: float = 0.6,
+        barrier_side: int = -1,
+        chatter_velocity: float = 1e-6,
+        magnets: Any = (),
+        name: str = "custom",
+    ) -> "PendulumModel":
+        """Build a model from parameter names (``clearance=None``: no barrier)."""
+        if stiffness == "linear":
+            stiff = LinearStiffness(omega0)
+        elif stiffness in ("sin", "pendulum", "nonlinear"):
+            stiff = PendulumStiffness(omega0)
+        else:
+            raise ValueError(f"stiffness must be 'linear' or 'sin', got {stiffness!r}")
+        barrier = None
+        if clearance is not None:
+            barrier = Barrier(
+                clearance=clearance,
+                length=length,
+                restitution=restitution,
+                side=barrier_side,
+                chatter_velocity=chatter_velocity,
+            )
+        if magnets is None:
+            magnets = ()
+        elif not isinstance(magnets, (tuple, list)):
+            magnets = (magnets,)
+        return cls(
+            stiffness=stiff,
+            viscous=ViscousDamping(viscous),
+            friction=CoulombFriction(friction),
+            length=_positive("length", length),
+            barrier=barrier,
+            magnets=tuple(magnets),
+            name=name,
+        )
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> "PendulumModel":
+        """Build a model from a case config mapping (``conf/case/*.yaml``)."""
+        cfg = dict(cfg)
+        barrier = dict(cfg.get("barrier") or {})
+        mag_cfg = cfg.get("magnets")
+        magnets: tuple = ()
+        if mag_cfg:
+            magnets = (magnets_from_config(dict(mag_cfg), length=float(cfg.get("length", 1.168))),)
+            if magnets == (None,):
+                magnets = ()
+        enabled = barrier.get("enabled", bool(barrier))
+        return cls.from_params(
+            omega0=cfg.get("omega0", 2.8247),
+            viscous=cfg.get("viscous", 0.0056),
+            friction=cfg.get("friction", 0.0056),
+            length=cfg.get("length", 1.168),
+            stiffness=cfg.get("stiffness", "linear"),
+            clearance=barrier.get("clearance") if enabled else None,
+            restitution=barrier.get("restitution", 0.6),
+            barrier_side=barrier.get("side", -1),
+            chatter_velocity=barrier.get("chatter_velocity", 1e-6),
+            magnets=magnets,
+            name=str(cfg.get("name", "custom")),
+        )
+
+    def with_params(self, **changes: Any) -> "PendulumModel":
+        """A copy with parameters changed by name (``viscous=0.01``, ``restitution=0.5``…)."""
+        params = self.params()
+        mags = list(self.magnets)
+        unknown = []
+        for key, value in changes.items():
+            if key in params:
+                params[key] = value
+            elif key.startswith("magnets.") or key.startswith("magnet_"):
+                attr = key.split(".", 1)[1] if "." in key else key[len("magnet_"):]
+                if not mags or not any(attr in {f.name for f in fields(m)} for m in mags):
+                    unknown.append(key)
+                    continue
+                mags = [replace(m, **{attr: value}) if attr in {f.name for f in fields(m)} else m for m in mags]
+            else:
+                unknown.append(key)
+        if unknown:
+            allowed = sorted(params) + [f"magnets.{f.name}" for m in mags for f in fields(m)]
+            raise ValueError(f"unknown model parameter(s) {unknown}; known: {allowed}")
+        params["magnets"] = tuple(mags)
+        return PendulumModel.from_params(**params)
+
+    def params(self) -> dict[str, Any]:
+        """The parameters by name (what :meth:`from_params` takes)."""
+        b = self.barrier
+        return {
+            "omega0": self.omega0,
+            "viscous": self.damping,
+            "friction": self.mu,
+            "length": self.length,
+            "stiffness": "linear" if isinstance(self.stiffness, LinearStiffness) else "sin",
+            "clearance": None if b is None else b.clearance,
+            "restitution": 0.6 if b is None else b.restitution,
+            "barrier_side": -1 if b is None else b.side,
+            "chatter_velocity": 1e-6 if b is None else b.chatter_velocity,
+            "name": self.name,
+        }
+
+    def describe(self) -> dict[str, Any]:
+        """Flat, loggable description of every parameter (floats, ints, strings)."""
+        d = {k: v for k, v in self.params().items() if v is not None}
+        if self.barrier is not None:
+            d["barrier_angle_deg"] = math.degrees(self.barrier.angle)
+        for i, m in enumerate(self.magnets):
+            d[f"magnets.{i}.model"] = type(m).__name__
+            for f in fields(m):
+                d[f"magnets.{i}.{f.name}"] = getattr(m, f.name)
+        return d
+
+    # --- conservative part --------------------------------------------------------
+    def potential(self, theta):
+        """Total conservative potential V(θ) per unit inertia (stiffness + magnets)."""
+        v = self.stiffness.potential(theta)
+        for m in self.magnets:
+            v = v + m.potential(theta)
+        return v
+
+    def static_torque(self, theta):
+        """Total conservative torque −V'(θ) per unit inertia (rad/s²)."""
+        tq = self.stiffness.torque(theta)
+        for m in self.magnets:
+            tq = tq + m.torque(theta)
+        return tq
+
+    def static_torque_scalar(self, theta: float) -> float:
+        """Fast scalar version of :meth:`static_torque` for the ODE right-hand side."""
+        if isinstance(self.stiffness, LinearStiffness):
+            tq = -(self.omega0**2) * theta
+        else:
+            tq = -(self.omega0**2) * math.sin(theta)
+        for m in self.magnets:
+            tq += m.torque_scalar(theta)
+        return tq
+
+    def equilibria(self, span: float = math.radians(30.0), n: int = 60001) -> tuple[np.ndarray, np.ndarray]:
+        """Stable and unstable equilibria (rad) of the conservative part within ±span.
+
+        Returns
+        -------
+        stable, unstable:
+            Sorted arrays of the angles where the static torque crosses zero downward
+            (stable: a potential well) and upward (unstable: a potential hill top).
+        """
+        th = np.linspace(-span, span, n)
+        tq = self.static_torque(th)
+        f = lambda x: float(self.static_torque(x))  # noqa: E731
+        stable, unstable = [], []
+        for i in np.nonzero(np.sign(tq[:-1]) != np.sign(tq[1:]))[0]:
+            if tq[i] == 0.0:
+                root = th[i]
+            else:
+                root = optimize.brentq(f, th[i], th[i + 1], xtol=1e-15, rtol=1e-15)
+            (stable if tq[i] > tq[i + 1] else unstable).append(root)
+        return np.array(stable), np.array(unstable)
+
+    def equilibrium(self, near: float = 0.0) -> float:
+        """The stable equilibrium angle (rad) nearest ``near`` (exactly 0 without magnets)."""
+        if not self.magnets:
+            return 0.0
+        stable, _ = self.equilibria()
+        if stable.size == 0:
+            raise RuntimeError("no stable equilibrium within ±30°")
+        return float(stable[np.argmin(np.abs(stable - near))])
+
+    def input_energy(self, theta0: float) -> float:
+        """Input energy per unit inertia: V(θ0) − V(θ_eq), released from rest (J kg⁻¹ m⁻²).
+
+        For the linear model without magnets this is ½ ω0² θ0²; for the sin model
+        ω0² (1 − cos θ0); with magnets the magnetic potential is included and the energy is
+        measured above the shifted equilibrium (SPEC sections 2 and 6).
+        """
+        return float(self.potential(theta0) - self.potential(self.equilibrium()))
+
+    def check_release(self, theta0: float) -> None:
+        """Raise ValueError unless θ0 is a valid release angle for this model."""
+        _finite("theta0", theta0)
+        if self.barrier is not None:
+            if theta0 == 0 or np.sign(theta0) == self.barrier.side:
+                raise ValueError(
+                    f"theta0 = {math.degrees(theta0):.4g}° puts the barrier on the release side: "
+                    f"the barrier is on the {'negative' if self.barrier.side < 0 else 'positive'} side, "
+                    "release on the other side"
+                )
+        if abs(theta0) >= math.pi / 2:
+            raise ValueError(f"theta0 = {math.degrees(theta0):.4g}° must be within ±90°")
+
+
+def magnets_from_config(cfg: dict, *, length: float):
+    """Build a magnet term from its config (``model: dipole | inverse_cube | gaussian | none``)."""
+    cfg = dict(cfg)
+    model = cfg.pop("model", "dipole")
+    cfg.pop("enabled", None)
+    if model in (None, "none", False):
+        return None
+    try:
+        cls = MAGNET_MODELS[model]
+    except KeyError:
+        raise ValueError(f"magnets.model must be one of {sorted(MAGNET_MODELS)} or 'none', got {model!r}") from None
+    allowed = {f.name for f in fields(cls)}
+    if cls is InverseCubeMagnets:
+        cfg.setdefault("length", length)
+    unknown = sorted(set(cfg) - allowed)
+    if unknown:
+        raise ValueError(f"magnets ({model}): unknown parameter(s) {unknown}; known: {sorted(allowed)}")
+    return cls(**cfg)

@@ -1,0 +1,84 @@
+"""``tbexp.simulate``: one simulated free response as a :class:`~tbexp.record.Record`."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ..record import Record
+from .cases import case_model
+from .exact import solve_exact
+from .general import solve_general
+
+__all__ = ["simulate"]
+
+
+def simulate(
+    case: Any,
+    theta0_deg: float,
+    *,
+    duration: float = 120.0,
+    rate: float = 240.0,
+    solver: str = "auto",
+    **overrides: Any,
+) -> Record:
+    """Simulate a release from rest at ``theta0_deg`` degrees.
+
+    Parameters
+    ----------
+    case:
+        ``"case1"``, ``"case2"``, ``"case3"`` (the shipped configs), a case mapping, or a
+        :class:`~tbexp.model.pendulum.PendulumModel`.
+    theta0_deg:
+        Release angle in degrees, on the side away from the barrier (positive by default).
+    duration, rate:
+        Record length (s) and sampling rate (Hz, default 240: the camera's).
+    solver:
+        ``"exact"`` (closed form between events; linear smooth part only), ``"general"``
+        (DOP853 with event location) or ``"auto"`` (exact whenever it applies).
+    **overrides:
+        Model parameters by name: ``omega0``, ``viscous`` (λ), ``friction`` (μ), ``length``,
+        ``stiffness`` (``"linear"``/``"sin"``), ``clearance`` (δ; ``None`` removes the barrier),
+        ``restitution`` (r), ``magnets.<field>`` (e.g. ``magnets.strength``), and the solver
+        options ``max_events``, ``rtol``, ``atol``.
+
+    Returns
+    -------
+    Record
+        ``t``, ``theta``, ``omega``, ``alpha`` sampled at ``rate``, the exact events, the energy
+        bookkeeping and ``meta`` with every parameter.
+    """
+    solver_opts = {k: overrides.pop(k) for k in ("max_events", "rtol", "atol") if k in overrides}
+    model = case_model(case)
+    if overrides:
+        model = model.with_params(**overrides)
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be positive and finite, got {duration!r}")
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"rate must be positive and finite, got {rate!r}")
+    theta0 = math.radians(float(theta0_deg))
+    model.check_release(theta0)
+    if solver == "auto":
+        solver = "exact" if model.is_linear else "general"
+    if solver == "exact":
+        solver_opts.pop("rtol", None)
+        solver_opts.pop("atol", None)
+        out = solve_exact(model, theta0, duration=duration, rate=rate, **solver_opts)
+    elif solver == "general":
+        out = solve_general(model, theta0, duration=duration, rate=rate, **solver_opts)
+    else:
+        raise ValueError(f"solver must be 'auto', 'exact' or 'general', got {solver!r}")
+    t, theta, omega, alpha, events, energies = out
+    meta = {
+        "source": "simulated",
+        "solver": solver,
+        "case": model.name,
+        "theta0_deg": float(theta0_deg),
+        "theta0": theta0,
+        "rate": float(rate),
+        "duration": float(duration),
+        "input_energy": model.input_energy(theta0),
+        "model": model,
+        "params": model.describe(),
+    }
+    return Record(t=t, theta=theta, omega=omega, alpha=alpha, events=events, energies=energies, meta=meta)

@@ -1,0 +1,117 @@
+"""The record: one measured or simulated free response of the pendulum.
+
+A :class:`Record` is what every source returns (simulator, video tracking, csv
+file) and what every analyzer takes. Arrays are in SI units: s, rad, rad/s,
+rad/s²; energies are per unit inertia (J kg⁻¹ m⁻², the paper's axes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+__all__ = ["Event", "Energies", "Record"]
+
+
+@dataclass(frozen=True)
+class Event:
+    """An exact event of the non-smooth motion.
+
+    Attributes
+    ----------
+    kind:
+        ``"impact"`` (barrier hit: ``omega_before`` → ``omega_after = -r omega_before``),
+        ``"velocity_zero"`` (turning point, the pendulum moves on),
+        ``"stick"`` (a velocity zero inside the friction band: the pendulum rests for good),
+        ``"contact"`` (impact accumulation ended: the pendulum stays on the barrier and
+        is released or rests there).
+    time, theta:
+        When and where (s, rad).
+    omega_before, omega_after:
+        Angular velocity just before and just after the event (rad/s).
+    """
+
+    kind: str
+    time: float
+    theta: float
+    omega_before: float = 0.0
+    omega_after: float = 0.0
+
+
+@dataclass(frozen=True)
+class Energies:
+    """Energy bookkeeping per unit inertia at every sample (J kg⁻¹ m⁻²).
+
+    ``initial = kinetic + potential + viscous + friction + impact`` holds at every
+    sample for the simulator's records (the energy balance).
+    """
+
+    kinetic: np.ndarray
+    potential: np.ndarray
+    viscous: np.ndarray
+    friction: np.ndarray
+    impact: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        """Mechanical energy plus everything dissipated so far (constant in time)."""
+        return self.kinetic + self.potential + self.viscous + self.friction + self.impact
+
+
+@dataclass(frozen=True, eq=False)
+class Record:
+    """One free-response test: time series, exact events, energies and metadata.
+
+    Attributes
+    ----------
+    t, theta, omega, alpha:
+        Time (s), angle (rad), angular velocity (rad/s), angular acceleration (rad/s²)
+        on a uniform grid.
+    events:
+        Exact events (simulation) or detected ones (measurement), in time order.
+    energies:
+        Energy bookkeeping (simulation only), else ``None``.
+    meta:
+        Parameters that made the record (model parameters, source, rate, case, θ0…).
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    omega: np.ndarray
+    alpha: np.ndarray
+    events: tuple[Event, ...] = ()
+    energies: Energies | None = None
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        for name in ("theta", "omega", "alpha"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(
+                    f"Record.{name} has {len(getattr(self, name))} samples, t has {n}"
+                )
+
+    @property
+    def rate(self) -> float:
+        """Sampling rate (Hz)."""
+        return float(self.meta.get("rate", 1.0 / (self.t[1] - self.t[0])))
+
+    @property
+    def dt(self) -> float:
+        """Sampling interval (s)."""
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def impacts(self) -> tuple[Event, ...]:
+        """The barrier impacts, in time order."""
+        return tuple(e for e in self.events if e.kind == "impact")
+
+    def replace(self, **changes: Any) -> "Record":
+        """A copy with some fields changed (``meta`` is merged, not replaced)."""
+        import dataclasses
+
+        if "meta" in changes:
+            changes["meta"] = {**self.meta, **changes["meta"]}
+        return dataclasses.replace(self, **changes)
