@@ -22,7 +22,34 @@ from scipy import optimize
 from ..record import Energies, Event
 from .pendulum import PendulumModel
 
-__all__ = ["solve_exact"]
+__all__ = ["solve_exact", "sample_times"]
+
+_EPS = np.finfo(float).eps
+
+
+def sample_times(duration: float, rate: float) -> np.ndarray:
+    """The uniform sample grid t_k = k / rate, k = 0 … ⌊duration · rate⌋ (never past ``duration``).
+
+    A tolerance of 1e-9 samples absorbs rounding in ``duration · rate`` (120 s at 240 Hz
+    gives 28 801 samples).
+    """
+    n = int(math.floor(duration * rate + 1e-9)) + 1
+    return np.arange(n) / rate
+
+
+def _viscous_work_scalar(lam, C, D, a, wd, tau):
+    """Scalar (math-only) version of :func:`_viscous_work`, for the event loop."""
+    if lam == 0.0:
+        return 0.0
+    b = 2.0 * a
+    k = 2.0 * wd
+    i0 = -math.expm1(-b * tau) / b
+    e = math.exp(-b * tau)
+    den = b * b + k * k
+    sk, ck = math.sin(k * tau), math.cos(k * tau)
+    ic = (e * (k * sk - b * ck) + b) / den
+    is_ = (e * (-b * sk - k * ck) + k) / den
+    return lam * (0.5 * (C * C + D * D) * i0 + 0.5 * (C * C - D * D) * ic + C * D * is_)
 
 
 def _viscous_work(lam, C, D, a, wd, tau):
@@ -67,7 +94,8 @@ def solve_exact(
     Returns
     -------
     t, theta, omega, alpha, events, energies
-        Samples, the exact event list and the energy bookkeeping.
+        Samples (see :func:`sample_times`), the exact event list (events up to the record's
+        end only) and the energy bookkeeping.
     """
     if not model.is_linear:
         raise ValueError("solve_exact needs a linear smooth part (linear stiffness, no magnets)")
@@ -81,6 +109,9 @@ def solve_exact(
     bar = model.barrier
     thc = None if bar is None else bar.angle
     side = 0 if bar is None else bar.side
+    ts = sample_times(duration, rate)
+    t_stop = max(float(duration), float(ts[-1]))  # the record's end
+    mu_stick = mu * (1.0 + 4.0 * _EPS)  # |ω0² θ| ≤ μ, robust to the rounding of θ = ±μ/ω0²
 
     # segments: start time, centre θ_s, A, B, C, D, moving(0/1), start angle, dissipation at start
     seg_t, seg_c, seg_A, seg_B, seg_C, seg_D, seg_mv = [], [], [], [], [], [], []
@@ -109,7 +140,7 @@ def solve_exact(
     while True:
         if v == 0.0:
             # at rest: stick if the restoring torque is within the friction band
-            if abs(w02 * th) <= mu:
+            if abs(w02 * th) <= mu_stick:
                 events.append(Event("stick", t, th))
                 push_rest(t, th)
                 break
@@ -160,7 +191,7 @@ def solve_exact(
                     if 0.0 < nxt < tau_end:
                         tau_hit = nxt
             v_minus = math.exp(-a * tau_hit) * (C * math.cos(wd * tau_hit) + D * math.sin(wd * tau_hit))
-            visc += float(_viscous_work(lam, C, D, a, wd, tau_hit))
+            visc += _viscous_work_scalar(lam, C, D, a, wd, tau_hit)
             fric += mu * abs(thc - th)
             t = t + tau_hit
             th = thc
@@ -178,7 +209,7 @@ def solve_exact(
             else:
                 v = v_plus
         else:
-            visc += float(_viscous_work(lam, C, D, a, wd, tau_end))
+            visc += _viscous_work_scalar(lam, C, D, a, wd, tau_end)
             fric += mu * abs(th_end - th)
             t = t + tau_end
             th = th_end
@@ -190,12 +221,13 @@ def solve_exact(
                 f"exact solver: more than max_events={max_events} events before t = {t:.6g} s "
                 f"(θ0 = {math.degrees(theta0):.4g}°); raise max_events or check the parameters"
             )
-        if t >= duration:
+        if t >= t_stop:
             break
 
+    # events after the record's end are not part of it
+    events = [e for e in events if e.time <= t_stop]
+
     # --- sample on the uniform grid -----------------------------------------------------
-    n = int(round(duration * rate)) + 1
-    ts = np.arange(n) / rate
     st = np.asarray(seg_t)
     idx = np.searchsorted(st, ts, side="right") - 1
     idx = np.clip(idx, 0, len(st) - 1)

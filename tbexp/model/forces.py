@@ -207,6 +207,38 @@ class DipoleMagnets:
         _, dU = self._energy_and_derivative(math.sin(theta), math.cos(theta))
         return -dU
 
+    def torque_function(self):
+        """A scalar θ ↦ torque closure with the constants folded in (the ODE's hot path).
+
+        For the default vertical moments the dipole formula reduces to
+        num = q − 3 r_y², dnum/dθ = q' − 6 r_y r_y', with r_y' = L sin θ; otherwise this
+        falls back to :meth:`torque_scalar`.
+        """
+        if self.ball_moment != "vertical":
+            return self.torque_scalar
+        L = self.arm
+        k = self.stacks * self.strength
+        off = self.offset
+        ly = L + self.vertical
+        z2 = (self.lateral if self.stacks == 2 else 0.0) ** 2
+        sin, cos, sqrt = math.sin, math.cos, math.sqrt
+
+        def torque(theta: float) -> float:
+            s = sin(theta)
+            c = cos(theta)
+            rx = L * s + off
+            ry = ly - L * c
+            dpx = L * c
+            dpy = L * s
+            q = rx * rx + ry * ry + z2
+            dq = 2.0 * (rx * dpx + ry * dpy)
+            num = q - 3.0 * ry * ry
+            dnum = dq - 6.0 * ry * dpy
+            q52 = q * q * sqrt(q)
+            return -k * (dnum - 2.5 * num * dq / q) / q52
+
+        return torque
+
 
 @dataclass(frozen=True)
 class InverseCubeMagnets:

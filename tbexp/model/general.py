@@ -24,6 +24,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..record import Energies, Event
+from .exact import sample_times
 from .pendulum import PendulumModel
 
 __all__ = ["solve_general"]
@@ -50,10 +51,12 @@ def solve_general(
     bar = model.barrier
     thc = None if bar is None else bar.angle
     side = 0 if bar is None else bar.side
-    torque = model.static_torque_scalar
+    torque = model.torque_function()
+    mu_stick = mu * (1.0 + 4.0 * np.finfo(float).eps)
 
-    n = int(round(duration * rate)) + 1
-    ts = np.arange(n) / rate
+    ts = sample_times(duration, rate)
+    n = ts.size
+    t_stop = max(float(duration), float(ts[-1]))  # the record's end
     theta = np.empty(n)
     omega = np.empty(n)
     visc_s = np.empty(n)
@@ -69,22 +72,22 @@ def solve_general(
     fric = imp = visc = 0.0
     n_events = 0
 
-    def fill_rest(t_from: float, th_rest: float):
+    def fill_rest(t_from: float, th_rest: float, v_rest: float = 0.0):
         nonlocal filled
         k = filled
         theta[k:] = th_rest
-        omega[k:] = 0.0
+        omega[k:] = v_rest
         visc_s[k:] = visc
         fric_s[k:] = fric
         imp_s[k:] = imp
         sgn_s[k:] = 0.0
         filled = n
 
-    while t < duration:
+    while t < t_stop:
         if v == 0.0:
             tq = torque(th)
             at_barrier = thc is not None and th == thc
-            if abs(tq) <= mu or (at_barrier and tq * side > 0):
+            if abs(tq) <= mu_stick or (at_barrier and tq * side > 0):
                 events.append(Event("stick", t, th))
                 fill_rest(t, th)
                 break
@@ -92,8 +95,11 @@ def solve_general(
         else:
             s = 1.0 if v > 0 else -1.0
 
-        def rhs(_t, y, s=s):
-            return (y[1], -lam * y[1] + torque(y[0]) - mu * s, lam * y[1] * y[1])
+        f_s = mu * s
+
+        def rhs(_t, y):
+            th_, v_ = y.tolist()[:2]
+            return [v_, torque(th_) - lam * v_ - f_s, lam * v_ * v_]
 
         def ev_vzero(_t, y):
             return y[1]
@@ -113,7 +119,7 @@ def solve_general(
 
         sol = solve_ivp(
             rhs,
-            (t, duration),
+            (t, t_stop),
             (th, v, 0.0),
             method="DOP853",
             rtol=rtol,
@@ -145,11 +151,12 @@ def solve_general(
                     break
                 t_b, g_b = t_a, g_a
                 t_a, g_a = t_c, sol.sol(t_c)[comp] - target
-            t_end = min(t_a, float(sol.t[-1]))
+            t_end = float(min(t_a, sol.t[-1]))
             y_end = sol.sol(t_end)
 
         # samples inside this segment
-        k1 = int(np.searchsorted(ts, t_end, side="right")) if kind is not None else n
+        # (a sample exactly at an event belongs to the next segment: post-event state)
+        k1 = int(np.searchsorted(ts, t_end, side="left")) if kind is not None else n
         if k1 > filled:
             yk = sol.sol(ts[filled:k1])
             theta[filled:k1] = yk[0]
@@ -191,7 +198,7 @@ def solve_general(
                 "raise max_events or barrier.chatter_velocity"
             )
     if filled < n:  # ended exactly at an event at the end of the record
-        fill_rest(t, th)
+        fill_rest(t, th, v)
 
     tq = model.static_torque(theta)
     alpha = np.where(sgn_s != 0, -lam * omega + tq - mu * sgn_s, 0.0)

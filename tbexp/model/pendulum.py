@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
 from typing import Any, Mapping
 
 import numpy as np
@@ -156,6 +157,15 @@ class PendulumModel:
             stiff = PendulumStiffness(omega0)
         else:
             raise ValueError(f"stiffness must be 'linear' or 'sin', got {stiffness!r}")
+        # the barrier's parameters are validated even when there is no barrier (clearance=None),
+        # so a bad override never passes silently
+        r = _finite("restitution", restitution)
+        if not 0.0 <= r <= 1.0:
+            raise ValueError(f"restitution must lie in [0, 1], got {r!r}")
+        if barrier_side not in (-1, 1):
+            raise ValueError(f"barrier_side must be -1 or +1, got {barrier_side!r}")
+        if _finite("chatter_velocity", chatter_velocity) < 0:
+            raise ValueError(f"chatter_velocity must be non-negative, got {chatter_velocity!r}")
         barrier = None
         if clearance is not None:
             barrier = Barrier(
@@ -279,8 +289,37 @@ class PendulumModel:
             tq += m.torque_scalar(theta)
         return tq
 
+    def torque_function(self):
+        """A fast scalar closure θ ↦ static torque (same values as :meth:`static_torque_scalar`)."""
+        w02 = self.omega0**2
+        mags = tuple(getattr(m, "torque_function", lambda m=m: m.torque_scalar)() for m in self.magnets)
+        linear = isinstance(self.stiffness, LinearStiffness)
+        sin = math.sin
+        if not mags:
+            if linear:
+                return lambda theta: -w02 * theta
+            return lambda theta: -w02 * sin(theta)
+        if len(mags) == 1:
+            m0 = mags[0]
+            if linear:
+                return lambda theta: m0(theta) - w02 * theta
+            return lambda theta: m0(theta) - w02 * sin(theta)
+
+        def torque(theta: float) -> float:
+            tq = -w02 * theta if linear else -w02 * sin(theta)
+            for m in mags:
+                tq += m(theta)
+            return tq
+
+        return torque
+
     def equilibria(self, span: float = math.radians(30.0), n: int = 60001) -> tuple[np.ndarray, np.ndarray]:
         """Stable and unstable equilibria (rad) of the conservative part within ±span.
+
+        Only the reachable side of the barrier is searched (from the barrier angle toward the
+        release side): an equilibrium behind a rigid barrier can never be reached. The
+        search is a sign scan of the static torque on ``n`` grid points, each crossing
+        refined by Brent's method; results are cached per model.
 
         Returns
         -------
@@ -288,17 +327,8 @@ class PendulumModel:
             Sorted arrays of the angles where the static torque crosses zero downward
             (stable: a potential well) and upward (unstable: a potential hill top).
         """
-        th = np.linspace(-span, span, n)
-        tq = self.static_torque(th)
-        f = lambda x: float(self.static_torque(x))  # noqa: E731
-        stable, unstable = [], []
-        for i in np.nonzero(np.sign(tq[:-1]) != np.sign(tq[1:]))[0]:
-            if tq[i] == 0.0:
-                root = th[i]
-            else:
-                root = optimize.brentq(f, th[i], th[i + 1], xtol=1e-15, rtol=1e-15)
-            (stable if tq[i] > tq[i + 1] else unstable).append(root)
-        return np.array(stable), np.array(unstable)
+        stable, unstable = _equilibria(self, float(span), int(n))
+        return stable.copy(), unstable.copy()
 
     def equilibrium(self, near: float = 0.0) -> float:
         """The stable equilibrium angle (rad) nearest ``near`` (exactly 0 without magnets)."""
@@ -330,6 +360,34 @@ class PendulumModel:
                 )
         if abs(theta0) >= math.pi / 2:
             raise ValueError(f"theta0 = {math.degrees(theta0):.4g}° must be within ±90°")
+
+
+@lru_cache(maxsize=256)
+def _equilibria(model: "PendulumModel", span: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = -span, span
+    if model.barrier is not None:
+        if model.barrier.side < 0:
+            lo = max(lo, model.barrier.angle)
+        else:
+            hi = min(hi, model.barrier.angle)
+    th = np.linspace(lo, hi, n)
+    tq = np.asarray(model.static_torque(th), dtype=float)
+    f = lambda x: float(model.static_torque(x))  # noqa: E731
+    sg = np.sign(tq)
+    stable, unstable = [], []
+    # strict crossings between grid points
+    for i in np.nonzero(sg[:-1] * sg[1:] < 0)[0]:
+        root = optimize.brentq(f, th[i], th[i + 1], xtol=1e-15, rtol=1e-15)
+        (stable if tq[i] > 0 else unstable).append(root)
+    # grid points where the torque is exactly zero (counted once, by its neighbours)
+    for i in np.nonzero(sg == 0)[0]:
+        left = sg[i - 1] if i > 0 else 0.0
+        right = sg[i + 1] if i + 1 < n else 0.0
+        if left > 0 and right < 0 or (left == 0 and right < 0) or (left > 0 and right == 0):
+            stable.append(float(th[i]))
+        elif left < 0 and right > 0 or (left == 0 and right > 0) or (left < 0 and right == 0):
+            unstable.append(float(th[i]))
+    return np.array(sorted(stable)), np.array(sorted(unstable))
 
 
 def magnets_from_config(cfg: dict, *, length: float):
