@@ -1,0 +1,547 @@
+"""Coefficient of restitution r of the barrier impacts (paper eq. 6) from a measured record.
+
+Each impact is instantaneous, θ'⁺ = −r θ'⁻ (eq. 6). A measured record has no exact events,
+so impacts are detected from the signal and the velocities just before and after are
+estimated from the smooth motion on each side:
+
+1. θ' and θ'' from the measurement chain (appendix A3: 10 Hz, 3rd-order Butterworth);
+   an impact is a spike of the impulsive acceleration θ'' + ω0² θ (the smooth part of
+   eq. 5 leaves only λθ' + μ sgn θ' ≈ 0.01 rad/s², the impact leaves (1 + r)|θ'⁻| smeared over
+   the filter's ~0.05 s), on the side of the barrier.
+2. The Butterworth smears the velocity jump, so v⁻ and v⁺ are *not* read from the filtered
+   velocity. Between events eq. (5) is a damped oscillation about a fixed centre, so on each
+   side of the impact the raw angle samples outside a guard window are fitted by
+   θ(τ) = c + p cos ω0τ + q sin ω0τ (damping changes the amplitude by < 0.1 % over the
+   window) and extrapolated to the impact: to the barrier angle if known, else to the
+   intersection of the two sides (which also estimates the barrier angle).
+3. r = −v⁺/v⁻ per impact, with its uncertainty from the two side fits; the mean, the spread
+   and an inverse-variance weighted mean over the impacts.
+
+:func:`fit_restitution` cross-checks r (and the barrier angle) by least squares of the full
+response with the exact solver.
+
+References
+----------
+Paper eq. (5), eq. (6) (θ'⁺ = −r θ'⁻, r ≈ 0.6 measured), appendix A3 (filtering), A4.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize, signal
+
+from .fit import (
+    _inv_normal,
+    _params_of,
+    _uniform,
+    model_response,
+    noise_level,
+    release_angle,
+    spectral_peak,
+    turning_points,
+    velocity_acceleration,
+)
+
+__all__ = ["Impact", "Restitution", "RestitutionFit", "restitution_from_impacts", "fit_restitution", "detect_impacts"]
+
+
+@dataclass(frozen=True)
+class Impact:
+    """One detected impact.
+
+    Attributes
+    ----------
+    time:
+        Impact time (s), from the extrapolated smooth motion on both sides.
+    theta:
+        Angle of the impact (rad): the barrier angle seen by this impact.
+    omega_before, omega_after:
+        θ'⁻ and θ'⁺ (rad/s) extrapolated to the impact.
+    restitution, restitution_std:
+        r = −θ'⁺/θ'⁻ and its standard uncertainty from the side fits.
+    spike:
+        Peak impulsive acceleration θ'' + ω0²θ of the detection (rad/s²).
+    """
+
+    time: float
+    theta: float
+    omega_before: float
+    omega_after: float
+    restitution: float
+    restitution_std: float
+    spike: float
+
+
+@dataclass(frozen=True, eq=False)
+class Restitution:
+    """The restitution coefficient of a record's impacts (eq. 6).
+
+    Attributes
+    ----------
+    impacts:
+        The per-impact estimates, in time order.
+    mean, std:
+        Plain mean and spread (sample standard deviation) of r over the impacts.
+    weighted, weighted_std:
+        Inverse-variance weighted mean of r and its standard error (grazing impacts with
+        small θ'⁻ weigh little).
+    barrier_angle, barrier_angle_std:
+        Barrier angle θc (rad; given, or the mean of the impact angles) and the spread of
+        the impact angles.
+    omega0:
+        Frequency of the side fits (rad/s).
+    noise:
+        Estimated rms noise of θ (rad).
+    """
+
+    impacts: tuple[Impact, ...]
+    mean: float
+    std: float
+    weighted: float
+    weighted_std: float
+    barrier_angle: float
+    barrier_angle_std: float
+    omega0: float
+    noise: float
+
+    @property
+    def r(self) -> float:
+        """The mean r over the impacts (the paper's "r ≈ 0.6")."""
+        return self.mean
+
+    @property
+    def values(self) -> np.ndarray:
+        """r per impact."""
+        return np.array([i.restitution for i in self.impacts])
+
+
+@dataclass(frozen=True, eq=False)
+class RestitutionFit:
+    """r (and θc) by least squares of the full response (cross-check of :class:`Restitution`).
+
+    Attributes
+    ----------
+    restitution, restitution_std:
+        r and its standard uncertainty, cov = s² (JᵀJ)⁻¹.
+    barrier_angle, barrier_angle_std:
+        θc (rad, signed) and its uncertainty (0 when held fixed).
+    clearance:
+        δ = L sin|θc| (m) for the case config.
+    theta0:
+        Fitted release angle (rad).
+    names, correlation:
+        Fitted parameters and their correlation matrix.
+    r2, residual_rms, n, window:
+        Fit quality on θ(t) and the fitted span (s).
+    """
+
+    restitution: float
+    restitution_std: float
+    barrier_angle: float
+    barrier_angle_std: float
+    clearance: float
+    theta0: float
+    names: tuple[str, ...]
+    correlation: np.ndarray
+    r2: float
+    residual_rms: float
+    n: int
+    window: tuple[float, float]
+
+
+def _butter_lowpass(y, dt, cutoff=10.0, order=3):
+    sos = signal.butter(order, cutoff, btype="low", fs=1.0 / dt, output="sos")
+    return signal.sosfiltfilt(sos, y)
+
+
+def _side_fit(tau, y, omega):
+    """LS fit y = c + p cos ωτ + q sin ωτ; returns coefficients and covariance factor (XᵀX)⁻¹."""
+    X = np.column_stack([np.ones_like(tau), np.cos(omega * tau), np.sin(omega * tau)])
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    res = y - X @ coef
+    return coef, np.linalg.inv(X.T @ X), res
+
+
+def _val(coef, omega, tau):
+    c, p, q = coef
+    return c + p * math.cos(omega * tau) + q * math.sin(omega * tau)
+
+
+def _vel(coef, omega, tau):
+    _, p, q = coef
+    return omega * (-p * math.sin(omega * tau) + q * math.cos(omega * tau))
+
+
+def _vel_grad(omega, tau):
+    return np.array([0.0, -omega * math.sin(omega * tau), omega * math.cos(omega * tau)])
+
+
+def detect_impacts(
+    t,
+    theta,
+    omega0: float,
+    *,
+    side: int = -1,
+    threshold: float | None = None,
+    cutoff: float = 10.0,
+    min_separation: float = 0.4,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Times of impact candidates: spikes of the impulsive acceleration θ'' + ω0² θ.
+
+    Parameters
+    ----------
+    t, theta:
+        Uniform time (s) and measured angle (rad).
+    omega0:
+        Natural frequency (rad/s) removing the smooth restoring acceleration.
+    side:
+        Barrier side (−1: the block on the negative side, SPEC section 2).
+    threshold:
+        Spike height (rad/s²); default 8 robust standard deviations of the signal.
+    cutoff:
+        Butterworth cut-off (Hz) of the measurement chain (appendix A3).
+
+    Returns
+    -------
+    times, heights : ndarray
+    """
+    t = np.asarray(t, float)
+    y = np.asarray(theta, float)
+    dt = float(t[1] - t[0])
+    _, alpha = velocity_acceleration(t, y, cutoff=cutoff, order=3)
+    f = alpha + omega0**2 * _butter_lowpass(y, dt, cutoff, 3)
+    g = -side * f  # an impact reverses θ' away from the barrier: a spike of this sign
+    if threshold is None:
+        mad = np.median(np.abs(g - np.median(g)))
+        threshold = 8.0 * 1.4826 * mad
+    idx, props = signal.find_peaks(g, height=threshold, distance=max(1, int(min_separation / dt)))
+    # an impact is at an extreme angle on the barrier side
+    keep = [i for i in idx if side * y[i] > 0 or abs(y[i]) < 0.5 * np.max(np.abs(y))]
+    heights = g[keep]
+    return t[keep], heights
+
+
+def restitution_from_impacts(
+    record,
+    *,
+    barrier_angle: float | None = None,
+    params=None,
+    side: int = -1,
+    guard: float = 0.03,
+    window: float = 0.45,
+    cutoff: float = 10.0,
+    threshold: float | None = None,
+) -> Restitution:
+    """r per impact from a measured Case 2 record (eq. 6), with mean and spread.
+
+    Parameters
+    ----------
+    record:
+        Measured record (uniform ``t``, ``theta``); no exact events are used.
+    barrier_angle:
+        Barrier angle θc (rad, signed). Default: estimated as the mean angle where the two
+        sides' smooth motions meet; then the velocities are taken where each side reaches it.
+    params:
+        Identified parameters (:class:`~tbexp.identify.fit.Identification`, model or mapping)
+        for ω0 and the offset; default: ω0 from the spectrum of the motion after the last
+        impact.
+    side:
+        −1 (block on the negative side) or +1.
+    guard:
+        Half-width (s) around the impact excluded from the side fits (tracking blur, and the
+        exact kink location being unknown to ±1 sample).
+    window:
+        Length (s) of the raw-θ span fitted on each side (clipped to the half swing).
+    cutoff:
+        Butterworth cut-off (Hz) of the detection signal (appendix A3).
+    threshold:
+        Detection spike height (rad/s²); see :func:`detect_impacts`.
+
+    Raises
+    ------
+    ValueError
+        When no impact is found.
+
+    References
+    ----------
+    Paper eq. (6), appendix A4 ("r ≈ 0.6").
+    """
+    if side not in (-1, 1):
+        raise ValueError(f"side must be -1 or +1, got {side!r}")
+    t, y = _uniform(record)
+    dt = float(t[1] - t[0])
+    sigma = noise_level(y)
+    offset = 0.0
+    if params is not None:
+        p = _params_of(params)
+        w = float(p["omega0"])
+        offset = float(p["offset"])
+    else:
+        w = None
+    y = y - offset
+    if w is None:
+        w = _smooth_frequency(t, y, sigma, side=side, threshold=threshold, cutoff=cutoff)
+    times, heights = detect_impacts(t, y, w, side=side, threshold=threshold, cutoff=cutoff)
+    if len(times) == 0:
+        raise ValueError(
+            "no impact found in the record: no spike of the impulsive acceleration on the "
+            f"barrier side (side = {side}); is it a Case 2 record released toward the barrier?"
+        )
+    # half-swing limits: velocity zeros from the turning points (smooth motion only)
+    nwin = max(3, int(round(window / dt)))
+    ng = max(1, int(round(guard / dt)))
+    quarter = 0.5 * math.pi / w  # the side fits stay well inside a half swing
+
+    first = []
+    for tm, hgt in zip(times, heights):
+        i = int(round(tm / dt))
+        nw = min(nwin, int(0.9 * quarter / dt))
+        lo = slice(max(0, i - ng - nw), max(0, i - ng))
+        hi = slice(min(len(t), i + ng + 1), min(len(t), i + ng + 1 + nw))
+        if lo.stop - lo.start < 5 or hi.stop - hi.start < 5:
+            continue
+        cl, Cl, rl = _side_fit(t[lo] - tm, y[lo], w)
+        cr, Cr, rr = _side_fit(t[hi] - tm, y[hi], w)
+        s2 = (rl @ rl + rr @ rr) / max(len(rl) + len(rr) - 6, 1)
+        # intersection of the two sides near the spike (the kink)
+        f = lambda tau: _val(cl, w, tau) - _val(cr, w, tau)  # noqa: E731
+        a, b = -(ng + 2) * dt - guard, (ng + 2) * dt + guard
+        if f(a) * f(b) < 0:
+            tau_x = optimize.brentq(f, a, b, xtol=1e-12)
+        else:
+            tau_x = 0.0
+        first.append((tm, hgt, cl, Cl, cr, Cr, s2, tau_x))
+    if not first:
+        raise ValueError("impacts found but too close to the record's ends to fit both sides")
+
+    angles = np.array([_val(cl, w, tx) for (_, _, cl, _, _, _, _, tx) in first])
+    if barrier_angle is None:
+        thc = float(np.mean(angles))
+        thc_sd = float(np.std(angles, ddof=1)) if len(angles) > 1 else 0.0
+        given = False
+    else:
+        thc = float(barrier_angle) - offset
+        thc_sd = 0.0
+        given = True
+
+    impacts = []
+    for (tm, hgt, cl, Cl, cr, Cr, s2, tx), ang in zip(first, angles):
+        # each side's crossing of the barrier angle (fallback: the intersection)
+        tl = _crossing(cl, w, thc, tx, -1, quarter)
+        tr = _crossing(cr, w, thc, tx, +1, quarter)
+        vm = _vel(cl, w, tl)
+        vp = _vel(cr, w, tr)
+        gl, gr = _vel_grad(w, tl), _vel_grad(w, tr)
+        var_m = s2 * gl @ Cl @ gl
+        var_p = s2 * gr @ Cr @ gr
+        if vm == 0 or vm * side < 0 or vp * side > 0:
+            continue  # not an impact reversal
+        r = -vp / vm
+        r_sd = abs(r) * math.sqrt(var_p / vp**2 + var_m / vm**2)
+        impacts.append(
+            Impact(
+                time=float(tm + 0.5 * (tl + tr)),
+                theta=float((thc if given else ang) + offset),
+                omega_before=float(vm),
+                omega_after=float(vp),
+                restitution=float(r),
+                restitution_std=float(r_sd),
+                spike=float(hgt),
+            )
+        )
+    if not impacts:
+        raise ValueError("no impact with a velocity reversal at the barrier was found")
+    rs = np.array([i.restitution for i in impacts])
+    sds = np.array([max(i.restitution_std, 1e-12) for i in impacts])
+    wts = 1.0 / sds**2
+    return Restitution(
+        impacts=tuple(impacts),
+        mean=float(rs.mean()),
+        std=float(rs.std(ddof=1)) if len(rs) > 1 else float("nan"),
+        weighted=float(np.sum(wts * rs) / np.sum(wts)),
+        weighted_std=float(1.0 / math.sqrt(np.sum(wts))),
+        barrier_angle=float(thc + offset),
+        barrier_angle_std=thc_sd,
+        omega0=float(w),
+        noise=sigma,
+    )
+
+
+def _smooth_frequency(t, y, sigma, *, side, threshold, cutoff) -> float:
+    """ω0 of the smooth motion after the last impact.
+
+    Each half swing of eq. (5) lasts π/ω_d exactly (friction shifts the centre, not the
+    period), so the mean spacing of the turning points after the impacts gives ω_d ≈ ω0;
+    fallback: the spectrum peak of the oscillating part.
+    """
+    floor = max(10.0 * sigma, 1e-9)
+    tp_t, _ = turning_points(t, y, min_prominence=floor)
+    if len(tp_t) < 2:
+        raise ValueError("record shows no oscillation above the noise: cannot estimate ω0")
+    t_end = tp_t[-1]
+    osc = t <= t_end
+    w_all = spectral_peak(t[osc], y[osc])
+    cand, _ = detect_impacts(t, y, w_all, side=side, threshold=threshold, cutoff=cutoff)
+    t_last = cand[-1] if len(cand) else 0.0
+    # each half swing of eq. (5) lasts exactly π/ω_d: the turning points after the impacts
+    # (the last one is dropped: at the sticking the curve is not symmetric about it)
+    after = tp_t[tp_t > t_last + 0.1][:-1]
+    if len(after) >= 4:
+        slope = np.polyfit(np.arange(len(after)), after, 1)[0]
+        return float(math.pi / slope)
+    m = (t > t_last + 0.5) & osc
+    if m.sum() * (t[1] - t[0]) >= 4 * 2 * math.pi / w_all:
+        return spectral_peak(t[m], y[m])
+    return w_all
+
+
+def _crossing(coef, w, level, tau_guess, direction, quarter):
+    """τ where a side's smooth motion reaches ``level`` nearest ``tau_guess``."""
+    f = lambda tau: _val(coef, w, tau) - level  # noqa: E731
+    span = 0.5 * quarter
+    grid = np.linspace(tau_guess - span, tau_guess + span, 201)
+    vals = np.array([f(x) for x in grid])
+    sc = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
+    if sc.size == 0:
+        return tau_guess  # grazing: the side never reaches the level, take the kink
+    roots = [optimize.brentq(f, grid[k], grid[k + 1], xtol=1e-13) for k in sc]
+    return min(roots, key=lambda r: abs(r - tau_guess))
+
+
+def fit_restitution(
+    record,
+    params,
+    *,
+    restitution: float | None = None,
+    barrier_angle: float | None = None,
+    fit_barrier: bool = True,
+    length: float = 1.168,
+    side: int = -1,
+    window: tuple[float, float] | None = None,
+    rel_step: float = 1e-6,
+) -> RestitutionFit:
+    """r (and the barrier angle) by least squares of the full response θ(t) (cross-check).
+
+    ω0, λ, μ (and the offset) are held at ``params``; r, θc (unless ``fit_barrier`` is
+    False) and θ0 are fitted with the exact solver (eq. 5 with the eq. 6 barrier).
+
+    Parameters
+    ----------
+    record:
+        Measured Case 2 record.
+    params:
+        Identified Case 1 parameters (:class:`Identification`, model or mapping).
+    restitution, barrier_angle:
+        Starting values; default from :func:`restitution_from_impacts`.
+    fit_barrier:
+        Fit θc too (else held at ``barrier_angle``).
+    length:
+        L (m) converting θc to the clearance δ = L sin|θc| of the model.
+    side:
+        Barrier side.
+    window:
+        (t_start, t_end) of the fit (s); default from the release to three periods after
+        the last detected impact.
+    rel_step:
+        Relative central finite-difference step of the Jacobian.
+
+    References
+    ----------
+    Paper eq. (5), (6), appendix A4.
+    """
+    p = _params_of(params)
+    t, y = _uniform(record)
+    est = None
+    if restitution is None or barrier_angle is None or window is None:
+        est = restitution_from_impacts(record, barrier_angle=barrier_angle, params=params, side=side)
+    r0 = float(restitution) if restitution is not None else est.mean
+    thc0 = float(barrier_angle) if barrier_angle is not None else est.barrier_angle
+    if thc0 * side <= 0:
+        raise ValueError(f"barrier angle {thc0!r} rad is not on the barrier side {side}")
+    if window is None:
+        t1 = min(float(t[-1]), est.impacts[-1].time + 3 * 2 * math.pi / p["omega0"])
+        window = (0.0, t1)
+    i0 = int(np.searchsorted(t, window[0] - 1e-12))
+    i1 = int(np.searchsorted(t, window[1] + 1e-12))
+    tt = t[:i1]
+    yy = y[i0:i1]
+    th0 = release_angle(t, y, p["omega0"], p["offset"])
+    names = ["restitution", "barrier_angle", "theta0"] if fit_barrier else ["restitution", "theta0"]
+
+    def unpack(x):
+        d = dict(zip(names, x))
+        d.setdefault("barrier_angle", thc0)
+        return d
+
+    def resid(x):
+        d = unpack(x)
+        thc = d["barrier_angle"]
+        th = model_response(
+            tt,
+            omega0=p["omega0"],
+            viscous=p["viscous"],
+            friction=p["friction"],
+            theta0=d["theta0"],
+            offset=p["offset"],
+            stiffness=p["stiffness"],
+            clearance=length * math.sin(abs(thc)),
+            restitution=min(max(d["restitution"], 0.0), 1.0),
+            barrier_side=side,
+            length=length,
+        )
+        return th[i0:] - yy
+
+    x0 = np.array([{"restitution": r0, "barrier_angle": thc0, "theta0": th0}[k] for k in names])
+    h = rel_step * np.array([1.0, abs(thc0), abs(th0)])[: len(names)] if fit_barrier else rel_step * np.array([1.0, abs(th0)])
+
+    def jac(x):
+        J = np.empty((len(yy), len(x)))
+        for j in range(len(x)):
+            xp, xm = x.copy(), x.copy()
+            xp[j] += h[j]
+            xm[j] -= h[j]
+            J[:, j] = (resid(xp) - resid(xm)) / (2 * h[j])
+        return J
+
+    lo = np.array([0.0 if k == "restitution" else -np.inf for k in names])
+    hi = np.array([1.0 if k == "restitution" else np.inf for k in names])
+    if fit_barrier:
+        k = names.index("barrier_angle")
+        if side < 0:
+            hi[k] = -1e-6
+        else:
+            lo[k] = 1e-6
+    x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sol = optimize.least_squares(resid, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale=np.abs(x0) + 1e-3, max_nfev=100)
+    J = jac(sol.x)
+    r = sol.fun
+    n, npar = J.shape
+    ss = float(r @ r)
+    cov = ss / max(n - npar, 1) * _inv_normal(J)
+    sd = np.sqrt(np.clip(np.diag(cov), 0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = np.where(np.outer(sd, sd) > 0, cov / np.outer(sd, sd), 0.0)
+    np.fill_diagonal(corr, 1.0)
+    d = unpack(sol.x)
+    sdd = dict(zip(names, sd))
+    sstot = float(np.sum((yy - yy.mean()) ** 2))
+    return RestitutionFit(
+        restitution=float(d["restitution"]),
+        restitution_std=float(sdd["restitution"]),
+        barrier_angle=float(d["barrier_angle"]),
+        barrier_angle_std=float(sdd.get("barrier_angle", 0.0)),
+        clearance=float(length * math.sin(abs(d["barrier_angle"]))),
+        theta0=float(d["theta0"]),
+        names=tuple(names),
+        correlation=corr,
+        r2=1.0 - ss / sstot,
+        residual_rms=math.sqrt(ss / n),
+        n=int(n),
+        window=(float(t[i0]), float(t[i1 - 1])),
+    )
