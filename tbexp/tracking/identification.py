@@ -1,0 +1,141 @@
+"""MLflow logging of an identification run (the only identification code that talks to MLflow).
+
+One run per identification, in the experiment ``identification`` by default:
+
+- params: the source, the fitted parameter names, the fit window, the initial guesses;
+- metrics: ω0, λ, μ, offset, θ0 with ``*_std`` (standard uncertainties from the Jacobian),
+  the pairwise correlations ``corr_a_b``, R², residual rms; ``validation_r2`` when a
+  validation record was given; the restitution estimates when given;
+- artifacts: the figures as PNG (``figures/<name>.png``), ``identification.json`` and,
+  when written, the case YAML.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from typing import Any, Mapping
+
+__all__ = ["log_identification"]
+
+
+def _finite(x: Any) -> bool:
+    try:
+        return math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+def log_identification(
+    ident,
+    *,
+    tracking_uri: str,
+    experiment: str = "identification",
+    run_name: str | None = None,
+    validation=None,
+    restitution=None,
+    restitution_fit=None,
+    figures: Mapping[str, Any] | None = None,
+    case_yaml: str | None = None,
+    params: Mapping[str, Any] | None = None,
+    tags: Mapping[str, str] | None = None,
+) -> str:
+    """Log an identification (and optional validation/restitution) as one MLflow run.
+
+    Parameters
+    ----------
+    ident:
+        :class:`~tbexp.identify.fit.Identification`.
+    tracking_uri:
+        MLflow tracking URI (e.g. ``sqlite:///path/mlflow.db`` or ``http://127.0.0.1:5000``).
+    experiment, run_name:
+        Where to log.
+    validation, restitution, restitution_fit:
+        Optional :class:`Validation`, :class:`Restitution`, :class:`RestitutionFit`.
+    figures:
+        ``{name: matplotlib Figure}``, saved as ``figures/<name>.png``.
+    case_yaml:
+        Text of the written case config, logged as ``case.yaml``.
+    params, tags:
+        Extra params (e.g. the source) and tags.
+
+    Returns
+    -------
+    str
+        The run id.
+    """
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=tracking_uri)
+    exp = client.get_experiment_by_name(experiment)
+    exp_id = exp.experiment_id if exp is not None else client.create_experiment(experiment)
+    run = client.create_run(exp_id, run_name=run_name, tags={"tbexp.kind": "identification", **dict(tags or {})})
+    rid = run.info.run_id
+    status = "FAILED"
+    try:
+        p = {
+            "fitted": ",".join(ident.names),
+            "stiffness": ident.stiffness,
+            "window_start_s": f"{ident.window[0]:.6g}",
+            "window_end_s": f"{ident.window[1]:.6g}",
+            "decay_shape": ident.initial.decay_shape,
+            "guess_omega0": f"{ident.initial.omega0:.8g}",
+            "guess_viscous": f"{ident.initial.viscous:.8g}",
+            "guess_friction": f"{ident.initial.friction:.8g}",
+            "success": str(ident.success),
+        }
+        p.update({k: str(v) for k, v in dict(params or {}).items()})
+        for k, v in p.items():
+            client.log_param(rid, k, v[:6000])
+        metrics = {k: v for k, v in ident.as_dict().items() if _finite(v)}
+        if validation is not None:
+            metrics["validation_r2"] = float(validation.r2)
+            metrics["validation_residual_rms"] = float(validation.residual_rms)
+            metrics["validation_theta0"] = float(validation.theta0)
+        if restitution is not None:
+            metrics.update(
+                restitution_mean=restitution.mean,
+                restitution_spread=restitution.std,
+                restitution_weighted=restitution.weighted,
+                restitution_weighted_std=restitution.weighted_std,
+                restitution_n_impacts=float(len(restitution.impacts)),
+                barrier_angle=restitution.barrier_angle,
+                barrier_angle_spread=restitution.barrier_angle_std,
+            )
+        if restitution_fit is not None:
+            metrics.update(
+                restitution_fit=restitution_fit.restitution,
+                restitution_fit_std=restitution_fit.restitution_std,
+                barrier_angle_fit=restitution_fit.barrier_angle,
+                barrier_angle_fit_std=restitution_fit.barrier_angle_std,
+                restitution_fit_r2=restitution_fit.r2,
+            )
+        for k, v in metrics.items():
+            if _finite(v):
+                client.log_metric(rid, k, float(v))
+        summary = {k: (float(v) if _finite(v) else None) for k, v in metrics.items()}
+        summary["names"] = list(ident.names)
+        summary["correlation"] = [[float(x) for x in row] for row in ident.correlation]
+        summary["covariance"] = [[float(x) for x in row] for row in ident.covariance]
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "identification.json")
+            with open(path, "w") as fh:
+                json.dump(summary, fh, indent=2)
+            client.log_artifact(rid, path)
+            if case_yaml is not None:
+                path = os.path.join(tmp, "case.yaml")
+                with open(path, "w") as fh:
+                    fh.write(case_yaml)
+                client.log_artifact(rid, path)
+            if figures:
+                fdir = os.path.join(tmp, "figures")
+                os.makedirs(fdir, exist_ok=True)
+                for name, fig in figures.items():
+                    fig.savefig(os.path.join(fdir, f"{name}.png"), dpi=110)
+                client.log_artifacts(rid, fdir, artifact_path="figures")
+        status = "FINISHED"
+    finally:
+        client.set_terminated(rid, status=status)
+    return rid
