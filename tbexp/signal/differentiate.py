@@ -1,0 +1,79 @@
+"""Angular velocity and acceleration from a sampled angle (paper appendix A3)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import butter, sosfiltfilt
+
+__all__ = ["velocity_acceleration"]
+
+
+def velocity_acceleration(
+    t: np.ndarray, theta: np.ndarray, *, cutoff: float = 10.0, order: int = 3
+) -> tuple[np.ndarray, np.ndarray]:
+    """θ' and θ'' of a measured angle, as the paper's appendix A3.
+
+    θ is differentiated (``numpy.gradient``, second-order central differences, second-order
+    one-sided at the ends), the result low-pass filtered by a Butterworth filter of
+    ``order`` with ``cutoff`` Hz applied forward and backward (zero phase,
+    ``scipy.signal.sosfiltfilt``; the effective order doubles), and the filtered velocity
+    differentiated again for the acceleration.
+
+    Parameters
+    ----------
+    t:
+        Uniform time grid (s).
+    theta:
+        Angle (rad).
+    cutoff:
+        Low-pass cut-off (Hz), 10 in the paper; must be below the Nyquist frequency.
+    order:
+        Butterworth order (3 in the paper).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        θ' (rad/s) and θ'' (rad/s²) on ``t``.
+
+    Raises
+    ------
+    ValueError
+        Non-uniform or too short grid, shape mismatch, non-finite values, cutoff not in
+        (0, Nyquist), order < 1.
+
+    References
+    ----------
+    Paper appendix A3.
+    """
+    t = np.asarray(t, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    if t.ndim != 1 or theta.shape != t.shape:
+        raise ValueError(f"t and theta must be 1-D of the same length, got {t.shape}, {theta.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(theta))):
+        raise ValueError("t or theta contains non-finite values")
+    order = int(order)
+    if order < 1:
+        raise ValueError(f"order must be at least 1, got {order}")
+    if t.size < 3:
+        raise ValueError(f"record too short: {t.size} samples")
+    steps = np.diff(t)
+    dt = float(np.mean(steps))
+    if not dt > 0 or np.max(np.abs(steps - dt)) > 1e-6 * dt + 1e-12:
+        raise ValueError(
+            f"t must be a uniform increasing grid (steps {steps.min()!r} … {steps.max()!r} s)"
+        )
+    nyquist = 0.5 / dt
+    if not (0 < cutoff < nyquist):
+        raise ValueError(f"cutoff {cutoff!r} Hz must lie in (0, Nyquist = {nyquist:g} Hz)")
+    sos = butter(order, cutoff, btype="low", fs=1.0 / dt, output="sos")
+    # sosfiltfilt's default odd-extension pad length: 3 * (2 * len(sos) + 1 - ...)
+    padlen = 3 * (2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
+    if t.size <= padlen:
+        raise ValueError(
+            f"record too short for the zero-phase filter: {t.size} samples, more than "
+            f"{padlen} needed"
+        )
+    omega_raw = np.gradient(theta, dt, edge_order=2)
+    omega = sosfiltfilt(sos, omega_raw)
+    alpha = np.gradient(omega, dt, edge_order=2)
+    return omega, alpha

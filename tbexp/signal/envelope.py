@@ -1,0 +1,292 @@
+"""The velocity envelope ⟨θ'⟩ of a free response (paper appendix A3, SPEC section 4).
+
+Local maxima of |θ'(t)| at least ``min_separation`` apart and at least ``min_height`` high,
+an Akima spline through them (C¹, no overshoot), extrapolated to the release (t = 0, the
+first sample) on the left and on the right until it reaches zero; zero outside.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import Akima1DInterpolator
+from scipy.signal import find_peaks
+
+__all__ = ["Envelope", "envelope", "velocity_maxima"]
+
+_LEFT_RULES = ("spline", "hold", "linear")
+
+
+@dataclass(frozen=True, eq=False)
+class Envelope:
+    """The envelope of |θ'| on a uniform time grid covering its whole support.
+
+    Attributes
+    ----------
+    t:
+        Uniform time grid (s). It starts at the record's first sample (the release, the
+        left end of the support) and is the record's grid, *extended* past the record's
+        end when the envelope reaches zero only after it (``extended`` is then True), so
+        that the whole support ``[t[0], t_end]`` is sampled and the bandwidth integral
+        covers it. ``t[:n_record]`` is the record's own grid.
+    values:
+        ⟨θ'⟩ on ``t`` (rad/s): zero after ``t_end``. Positive on ``[t[0], t_end)``.
+    peak_times, peak_values:
+        The maxima of |θ'| the spline goes through (s, rad/s), sub-sample refined if asked.
+    t_end:
+        Where the right extrapolation reaches zero (s).
+    left:
+        The left-edge rule used: ``"spline"`` (the first cubic's own polynomial, the
+        paper's), ``"hold"`` (constant first maximum) or ``"linear"`` (line through the
+        first two maxima).
+    right:
+        The right-edge rule that applied: ``"spline"`` (the last cubic reaches zero while
+        decreasing) or ``"linear"`` (the last cubic turns upward first: the straight line
+        through the last two maxima; or, if those do not decrease, through the largest
+        maximum and the last one).
+    n_record:
+        Number of samples of the record (``len(t)`` of the input).
+    """
+
+    t: np.ndarray
+    values: np.ndarray
+    peak_times: np.ndarray
+    peak_values: np.ndarray
+    t_end: float
+    left: str
+    right: str
+    n_record: int
+
+    @property
+    def dt(self) -> float:
+        """Sampling interval (s)."""
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def extended(self) -> bool:
+        """True when the grid was extended past the record so the envelope reaches zero."""
+        return len(self.t) > self.n_record
+
+    @property
+    def on_record(self) -> np.ndarray:
+        """The envelope on the record's own grid (``values[:n_record]``)."""
+        return self.values[: self.n_record]
+
+    @property
+    def squared(self) -> np.ndarray:
+        """⟨θ'⟩², proportional to the energy (paper Fig. 1c)."""
+        return self.values**2
+
+
+def _uniform_dt(t: np.ndarray) -> float:
+    if t.ndim != 1 or t.size < 3:
+        raise ValueError(f"t must be a 1-D grid of at least 3 samples, got shape {t.shape}")
+    steps = np.diff(t)
+    dt = float(np.mean(steps))
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError("t must be increasing")
+    if np.max(np.abs(steps - dt)) > 1e-6 * dt + 1e-12:
+        raise ValueError(
+            f"t must be uniform: steps range from {steps.min()!r} to {steps.max()!r} s"
+        )
+    return dt
+
+
+def velocity_maxima(
+    t: np.ndarray,
+    omega: np.ndarray,
+    *,
+    min_separation: float = 0.75,
+    min_height: float = 0.01,
+    refine: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The local maxima of |θ'| the envelope goes through.
+
+    Parameters
+    ----------
+    t, omega:
+        Uniform time grid (s) and angular velocity θ' (rad/s).
+    min_separation:
+        Minimum distance between maxima (s); 0.75 s in the paper.
+    min_height:
+        Minimum height of a maximum (rad/s); 0.01 rad/s in the paper.
+    refine:
+        Refine each maximum's time and height by the parabola through the three samples
+        around it (sub-sample accuracy: at 240 Hz the sampled height of a 0.45 Hz cosine is
+        low by up to 1.7e-5 relative, at 60 Hz by 2.8e-4; the time error is up to dt/2).
+        A refinement that would move the maximum by more than half a sample (not a smooth
+        maximum, e.g. a velocity jump) is not applied.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        Times (s) and heights (rad/s) of the maxima, in time order.
+
+    References
+    ----------
+    Paper appendix A3; SPEC section 4.
+    """
+    t = np.asarray(t, dtype=float)
+    speed = np.abs(np.asarray(omega, dtype=float))
+    if speed.shape != t.shape:
+        raise ValueError(f"omega has shape {speed.shape}, t has {t.shape}")
+    dt = _uniform_dt(t)
+    distance = max(1, math.ceil(min_separation / dt - 1e-9))
+    idx, _ = find_peaks(speed, height=min_height, distance=distance)
+    times = t[idx].copy()
+    heights = speed[idx].copy()
+    if refine and idx.size:
+        ym, y0, yp = speed[idx - 1], speed[idx], speed[idx + 1]
+        curv = ym - 2.0 * y0 + yp
+        ok = curv < 0
+        delta = np.zeros_like(y0)
+        delta[ok] = 0.5 * (ym[ok] - yp[ok]) / curv[ok]
+        ok &= np.abs(delta) <= 0.5
+        times[ok] += delta[ok] * dt
+        heights[ok] = y0[ok] - 0.25 * (ym[ok] - yp[ok]) * delta[ok]
+    return times, heights
+
+
+def envelope(
+    t: np.ndarray,
+    omega: np.ndarray,
+    *,
+    min_separation: float = 0.75,
+    min_height: float = 0.01,
+    left: str = "spline",
+    refine: bool = True,
+    min_maxima: int = 3,
+) -> Envelope:
+    """The envelope ⟨θ'⟩ of the angular velocity (paper appendix A3).
+
+    Local maxima of |θ'| (see :func:`velocity_maxima`) interpolated by an Akima spline
+    (``scipy.interpolate.Akima1DInterpolator``), extended on the left to the release (the
+    first sample, t = 0 for a record) and on the right until it reaches zero:
+
+    - left: ``"spline"`` continues the first cubic piece (the spline's own end polynomial,
+      the paper's rule); ``"hold"`` keeps the first maximum's value; ``"linear"`` continues
+      the straight line through the first two maxima. A left extension that would reach
+      zero or below before the release is an error (the envelope would not be positive).
+    - right: the last cubic piece is continued past the last maximum up to its first zero,
+      provided it keeps decreasing until then; if it turns upward first, the envelope
+      continues instead with the straight line through the last two maxima (or, if these
+      do not decrease, through the largest maximum and the last one).
+
+    The envelope is zero after the zero ``t_end``. If ``t_end`` lies after the record's
+    end, the time grid is extended (same step) to cover it: ``Envelope.t`` is then longer
+    than ``t`` and the bandwidth integral still covers the whole support.
+
+    Parameters
+    ----------
+    t, omega:
+        Uniform time grid (s), starting at the release, and θ' (rad/s).
+    min_separation, min_height, refine:
+        As :func:`velocity_maxima` (paper: 0.75 s, 0.01 rad/s).
+    left:
+        Left-edge rule, ``"spline"`` (default), ``"hold"`` or ``"linear"``.
+    min_maxima:
+        Fewest maxima accepted (3: an Akima spline needs at least 3 points here).
+
+    Returns
+    -------
+    Envelope
+
+    Raises
+    ------
+    ValueError
+        Fewer than ``min_maxima`` maxima (the message gives the counts, the thresholds and
+        the record length), a non-uniform grid, an unknown ``left`` rule, or an envelope
+        that is not positive on its support.
+
+    References
+    ----------
+    Paper appendix A3 (envelope rule); Akima (1970) [24]; SPEC section 4.
+    """
+    if left not in _LEFT_RULES:
+        raise ValueError(f"left must be one of {_LEFT_RULES}, got {left!r}")
+    t = np.asarray(t, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    if omega.shape != t.shape:
+        raise ValueError(f"omega has shape {omega.shape}, t has {t.shape}")
+    dt = _uniform_dt(t)
+    tp, vp = velocity_maxima(
+        t, omega, min_separation=min_separation, min_height=min_height, refine=refine
+    )
+    need = max(3, int(min_maxima))
+    if tp.size < need:
+        raise ValueError(
+            f"envelope: found {tp.size} maxima of |θ'| (at least {min_height} rad/s, "
+            f"{min_separation} s apart), {need} required; the record has {t.size} samples "
+            f"over {t[-1] - t[0]:.3f} s (too short or too quiet?)"
+        )
+    spline = Akima1DInterpolator(tp, vp, extrapolate=True)
+    t0 = float(t[0])
+
+    # --- right edge: first zero of the last cubic, if it keeps decreasing until then ----
+    c = spline.c[:, -1]  # last piece: c0 (x-x_k)^3 + c1 (x-x_k)^2 + c2 (x-x_k) + c3
+    xk = float(spline.x[-2])
+    last = float(tp[-1])
+    s_last = last - xk
+    t_end = None
+    right = "spline"
+    cubic = np.polynomial.Polynomial(c[::-1])
+    slope = cubic.deriv()
+    zeros = [float(r.real) for r in cubic.roots() if abs(r.imag) <= 1e-9 * (1 + abs(r)) and r.real > s_last]
+    turns = [float(r.real) for r in slope.roots() if abs(r.imag) <= 1e-9 * (1 + abs(r)) and r.real > s_last]
+    if zeros:
+        z = min(zeros)
+        if slope(s_last) < 0 and not any(tt < z for tt in turns):
+            t_end = xk + z
+    if t_end is None:
+        right = "linear"
+        k = len(tp) - 1
+        a = (vp[k] - vp[k - 1]) / (tp[k] - tp[k - 1])
+        if not a < 0:
+            j = int(np.argmax(vp))
+            a = (vp[k] - vp[j]) / (tp[k] - tp[j]) if j < k else 0.0
+        if not a < 0:
+            raise ValueError(
+                "envelope: the maxima do not decrease at the end of the record, the "
+                "envelope cannot be extended to zero (record too short?)"
+            )
+        t_end = last - vp[k] / a
+        line_slope = a
+
+    # --- the grid covering [t0, t_end] --------------------------------------------------
+    n_support = int(math.floor((t_end - t0) / dt)) + 2  # includes the first sample >= t_end
+    n = max(t.size, n_support)
+    grid = t0 + dt * np.arange(n)
+    grid[: t.size] = t
+    values = np.zeros(n)
+    inside = grid < t_end
+    tg = grid[inside]
+    v = spline(tg)
+    first = float(tp[0])
+    before = tg < first
+    if left == "hold":
+        v[before] = vp[0]
+    elif left == "linear":
+        a0 = (vp[1] - vp[0]) / (tp[1] - tp[0])
+        v[before] = vp[0] + a0 * (tg[before] - first)
+    after = tg > last
+    if right == "linear":
+        v[after] = vp[-1] + line_slope * (tg[after] - last)
+    values[inside] = v
+    if np.any(values[inside] <= 0):
+        bad = tg[values[inside] <= 0]
+        raise ValueError(
+            f"envelope: not positive on its support (at t = {bad[0]:.3f} s, left rule "
+            f"{left!r}); try left='hold' or left='linear'"
+        )
+    return Envelope(
+        t=grid,
+        values=values,
+        peak_times=tp,
+        peak_values=vp,
+        t_end=float(t_end),
+        left=left,
+        right=right,
+        n_record=int(t.size),
+    )

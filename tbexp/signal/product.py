@@ -1,0 +1,142 @@
+"""The time-bandwidth product Δt·Δω (raw and normalised) and the whole T-B analysis."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bandwidth import rms_bandwidth
+from .envelope import Envelope, envelope
+from .storage import storage_time
+
+__all__ = ["PAPER_NORMALIZATION", "TBProduct", "TBResult", "tb_product", "time_bandwidth"]
+
+#: The paper's normalisation factor (appendix A4): Case 1 tends to 1 at low energy. The
+#: friction-dominated limit (envelope 1 − t/T) gives exactly 4√(14/11)(1 − e^{-1/2}) ≈ 1.77557.
+PAPER_NORMALIZATION = 1.75
+
+
+@dataclass(frozen=True)
+class TBProduct:
+    """A time-bandwidth product.
+
+    Attributes
+    ----------
+    raw:
+        Δt·Δω (dimensionless).
+    normalized:
+        Δt·Δω / normalization (the paper's plotted value).
+    normalization:
+        The factor used (1.75 in the paper).
+    """
+
+    raw: float
+    normalized: float
+    normalization: float
+
+
+@dataclass(frozen=True, eq=False)
+class TBResult:
+    """The T-B analysis of one free response.
+
+    Attributes
+    ----------
+    bandwidth:
+        RMS bandwidth Δω (rad/s), eq. (2).
+    storage_time:
+        Storage time Δt (s): ⟨θ'⟩² falls to 1/e of its maximum.
+    tb_product, tb_product_normalized:
+        Δt·Δω and Δt·Δω / normalization.
+    normalization:
+        The normalisation factor (1.75).
+    envelope:
+        The :class:`~tbexp.signal.envelope.Envelope` the numbers come from.
+    """
+
+    bandwidth: float
+    storage_time: float
+    tb_product: float
+    tb_product_normalized: float
+    normalization: float
+    envelope: Envelope
+
+    def as_dict(self) -> dict[str, float]:
+        """The scalar results (for logging)."""
+        return {
+            "bandwidth": self.bandwidth,
+            "storage_time": self.storage_time,
+            "tb_product": self.tb_product,
+            "tb_product_normalized": self.tb_product_normalized,
+        }
+
+
+def tb_product(storage_time: float, bandwidth: float, normalization: float = PAPER_NORMALIZATION) -> TBProduct:
+    """Δt·Δω, raw and divided by ``normalization``.
+
+    Parameters
+    ----------
+    storage_time:
+        Δt (s).
+    bandwidth:
+        Δω (rad/s).
+    normalization:
+        Divisor of the normalised product (paper appendix A4: 1.75).
+
+    Returns
+    -------
+    TBProduct
+
+    References
+    ----------
+    Paper appendix A4 (normalisation by 1.75); SPEC section 4.
+    """
+    normalization = float(normalization)
+    if not (np.isfinite(normalization) and normalization > 0):
+        raise ValueError(f"normalization must be positive and finite, got {normalization!r}")
+    raw = float(storage_time) * float(bandwidth)
+    return TBProduct(raw=raw, normalized=raw / normalization, normalization=normalization)
+
+
+def time_bandwidth(
+    t: np.ndarray,
+    omega: np.ndarray,
+    *,
+    normalization: float = PAPER_NORMALIZATION,
+    method: str = "fft",
+    **envelope_options,
+) -> TBResult:
+    """Envelope, bandwidth, storage time and T-B product of a velocity record.
+
+    Parameters
+    ----------
+    t, omega:
+        Uniform time grid (s), starting at the release, and θ' (rad/s).
+    normalization:
+        Divisor of the normalised product (1.75).
+    method:
+        Bandwidth evaluation, ``"fft"`` or ``"autocorrelation"`` (same number).
+    **envelope_options:
+        Passed to :func:`~tbexp.signal.envelope.envelope` (``min_separation``,
+        ``min_height``, ``left``, ``refine``).
+
+    Returns
+    -------
+    TBResult
+
+    References
+    ----------
+    Paper eq. (2), appendices A3–A4; SPEC section 4.
+    """
+    env = envelope(t, omega, **envelope_options)
+    bw = rms_bandwidth(env, method=method)
+    st = storage_time(env)
+    prod = tb_product(st, bw, normalization)
+    return TBResult(
+        bandwidth=bw,
+        storage_time=st,
+        tb_product=prod.raw,
+        tb_product_normalized=prod.normalized,
+        normalization=prod.normalization,
+        envelope=env,
+    )
