@@ -901,6 +901,15 @@ def case_config(
     }
 
 
+def _yfloat(x: float) -> str:
+    """A float as YAML 1.1 reads it back as a float (PyYAML needs a dot in ``1.0e-06``)."""
+    r = repr(float(x))
+    if "e" in r and "." not in r.split("e")[0]:
+        m, e = r.split("e")
+        r = f"{m}.0e{e}"
+    return r
+
+
 def case_yaml(ident: Identification, **kwargs: Any) -> str:
     """:func:`case_config` as YAML text with the uncertainties in comments (no file I/O)."""
     import yaml
@@ -919,19 +928,19 @@ def case_yaml(ident: Identification, **kwargs: Any) -> str:
         f"name: {cfg['name']}\n",
         "description: " + desc + "\n",
         f"stiffness: {cfg['stiffness']}\n",
-        f"omega0: {cfg['omega0']!r}   # rad/s, ± {ident.omega0_std:.3g}\n",
-        f"viscous: {cfg['viscous']!r}   # lambda, 1/s, ± {ident.viscous_std:.3g}\n",
-        f"friction: {cfg['friction']!r}   # mu, rad/s^2, ± {ident.friction_std:.3g}\n",
-        f"length: {cfg['length']!r}   # m, pivot to ball centre\n",
+        f"omega0: {_yfloat(cfg['omega0'])}   # rad/s, ± {ident.omega0_std:.3g}\n",
+        f"viscous: {_yfloat(cfg['viscous'])}   # lambda, 1/s, ± {ident.viscous_std:.3g}\n",
+        f"friction: {_yfloat(cfg['friction'])}   # mu, rad/s^2, ± {ident.friction_std:.3g}\n",
+        f"length: {_yfloat(cfg['length'])}   # m, pivot to ball centre\n",
         "barrier:\n",
         f"  enabled: {'true' if b['enabled'] else 'false'}\n",
-        f"  clearance: {float(b['clearance'])!r}   # m, delta\n",
-        f"  restitution: {float(b['restitution'])!r}   # r, eq. (6)\n",
+        f"  clearance: {_yfloat(b['clearance'])}   # m, delta\n",
+        f"  restitution: {_yfloat(b['restitution'])}   # r, eq. (6)\n",
         f"  side: {int(b['side'])}\n",
-        f"  chatter_velocity: {float(b['chatter_velocity'])!r}\n",
+        f"  chatter_velocity: {_yfloat(b['chatter_velocity'])}\n",
         "magnets:\n",
         "  model: none\n",
-        f"angles_deg: [{', '.join(repr(a) for a in cfg['angles_deg'])}]\n",
+        f"angles_deg: [{', '.join(_yfloat(a) for a in cfg['angles_deg'])}]\n",
     ]
     text = "".join(lines)
     if yaml.safe_load(text) != cfg:  # pragma: no cover - guard the hand-written layout
