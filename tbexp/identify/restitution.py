@@ -219,8 +219,18 @@ def detect_impacts(
         mad = np.median(np.abs(g - np.median(g)))
         threshold = 8.0 * 1.4826 * mad
     idx, props = signal.find_peaks(g, height=threshold, distance=max(1, int(min_separation / dt)))
-    # an impact is at an extreme angle on the barrier side
-    keep = [i for i in idx if side * y[i] > 0 or abs(y[i]) < 0.5 * np.max(np.abs(y))]
+    # an impact is at the local extreme angle on the barrier side, away from the record's
+    # ends (where differentiation and filtering have edge effects)
+    edge = max(1, int(round(0.25 / dt)))
+    half = max(1, int(round(0.2 / dt)))
+    sigma = noise_level(y)
+    keep = []
+    for i in idx:
+        if i < edge or i > len(y) - 1 - edge:
+            continue
+        loc = side * y[max(0, i - half) : i + half + 1]
+        if side * y[i] > 0 and side * y[i] >= loc.max() - 5 * sigma - 0.05 * abs(y[i]):
+            keep.append(i)
     heights = g[keep]
     return t[keep], heights
 
@@ -384,19 +394,21 @@ def _smooth_frequency(t, y, sigma, *, side, threshold, cutoff) -> float:
         raise ValueError("record shows no oscillation above the noise: cannot estimate ω0")
     t_end = tp_t[-1]
     osc = t <= t_end
-    w_all = spectral_peak(t[osc], y[osc])
-    cand, _ = detect_impacts(t, y, w_all, side=side, threshold=threshold, cutoff=cutoff)
-    t_last = cand[-1] if len(cand) else 0.0
-    # each half swing of eq. (5) lasts exactly π/ω_d: the turning points after the impacts
-    # (the last one is dropped: at the sticking the curve is not symmetric about it)
-    after = tp_t[tp_t > t_last + 0.1][:-1]
-    if len(after) >= 4:
-        slope = np.polyfit(np.arange(len(after)), after, 1)[0]
-        return float(math.pi / slope)
-    m = (t > t_last + 0.5) & osc
-    if m.sum() * (t[1] - t[0]) >= 4 * 2 * math.pi / w_all:
-        return spectral_peak(t[m], y[m])
-    return w_all
+    w = spectral_peak(t[osc], y[osc])
+    # twice: a better ω0 removes the restoring acceleration better and finds weak impacts
+    for _ in range(2):
+        cand, _ = detect_impacts(t, y, w, side=side, threshold=threshold, cutoff=cutoff)
+        t_last = cand[-1] if len(cand) else 0.0
+        # each half swing of eq. (5) lasts exactly π/ω_d: turning points a period after the
+        # last impact (the last one is dropped: at the sticking the curve is not symmetric)
+        after = tp_t[tp_t > t_last + 2 * math.pi / w][:-1]
+        if len(after) >= 4:
+            w = float(math.pi / np.polyfit(np.arange(len(after)), after, 1)[0])
+            continue
+        m = (t > t_last + 0.5) & osc
+        if m.sum() * (t[1] - t[0]) >= 4 * 2 * math.pi / w:
+            w = spectral_peak(t[m], y[m])
+    return w
 
 
 def _crossing(coef, w, level, tau_guess, direction, quarter):
