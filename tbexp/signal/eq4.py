@@ -1,0 +1,205 @@
+"""Eq. (4): the bandwidth of θ' split into harmonic and interaction terms.
+
+With ⟨θ'⟩ ≈ Σ α_i ⟨θ'_i⟩ (eq. 3) and the envelope spectra Θ' = F{⟨θ'⟩},
+Θ'_i = F{⟨θ'_i⟩},
+
+    Δω² = Σ α_i⁴ E_i² Δω_i² / E_0²  +  4 ∫ ω² (|Θ'|⁴ − Σ α_i⁴ |Θ'_i|⁴) dω / E_0²,
+
+E_0² = ∫|Θ'|⁴ dω, E_i² = ∫|Θ'_i|⁴ dω, Δω_i² = 4 ∫ω²|Θ'_i|⁴ dω / E_i². The two terms add
+up to Δω² = 4 ∫ω²|Θ'|⁴ dω / E_0² (eq. 2) identically.
+
+The spectra are DFTs of the envelopes (zero outside their support) zero padded to
+``pad`` × the length: ∫|Θ'|⁴ is then exact for the sampled envelope (the DFT of |X|²
+is the linear autocorrelation once the length is ≥ 2N − 1) and ∫ω²|Θ'|⁴ converges as
+the frequency grid refines (pad 8 and 16 agree to < 1e-6 on the records tested).
+
+References
+----------
+Mojahed, Tsakmakidis, Bergman, Vakakis, eqs. (2)–(4), appendix A1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft as sfft
+
+__all__ = ["Eq4Terms", "fit_alphas", "spectral_moments", "eq4_terms"]
+
+
+def fit_alphas(envelope_values: np.ndarray, component_envelopes: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares α_i of eq. (3): ⟨θ'⟩ ≈ Σ α_i ⟨θ'_i⟩.
+
+    Parameters
+    ----------
+    envelope_values:
+        ⟨θ'⟩, shape (n,).
+    component_envelopes:
+        ⟨θ'_i⟩, shape (n_h, n), same grid.
+
+    Returns
+    -------
+    (alphas, relative_residual):
+        α (n_h,) and ‖⟨θ'⟩ − Σ α_i ⟨θ'_i⟩‖ / ‖⟨θ'⟩‖.
+
+    References
+    ----------
+    Paper eq. (3).
+    """
+    y = np.asarray(envelope_values, dtype=float)
+    A = np.atleast_2d(np.asarray(component_envelopes, dtype=float))
+    alphas, *_ = np.linalg.lstsq(A.T, y, rcond=None)
+    res = float(np.linalg.norm(y - alphas @ A) / np.linalg.norm(y))
+    return alphas, res
+
+
+def spectral_moments(x: np.ndarray, dt: float, *, pad: int = 8) -> tuple[float, float]:
+    """(∫|X(ω)|⁴ dω, ∫ ω²|X(ω)|⁴ dω) of X = F{x}, x zero outside its samples.
+
+    X(ω) = ∫ x(t) e^{−iωt} dt ≈ dt · DFT, on the grid ω_k = 2πk / (L dt), L ≥ pad·N;
+    both integrals over the whole real line (the rfft half doubled).
+
+    Parameters
+    ----------
+    x:
+        Samples on a uniform grid.
+    dt:
+        Step (s).
+    pad:
+        Zero-padding factor (≥ 2).
+
+    Returns
+    -------
+    (float, float)
+    """
+    x = np.asarray(x, dtype=float)
+    if pad < 2:
+        raise ValueError("pad must be ≥ 2")
+    L = sfft.next_fast_len(pad * x.size, real=True)
+    X = dt * sfft.rfft(x, L)
+    w = 2.0 * np.pi * np.arange(X.size) / (L * dt)
+    dw = 2.0 * np.pi / (L * dt)
+    weight = np.full(X.size, 2.0)
+    weight[0] = 1.0
+    if L % 2 == 0:
+        weight[-1] = 1.0
+    p4 = np.abs(X) ** 4 * weight
+    return float(p4.sum() * dw), float((w**2 * p4).sum() * dw)
+
+
+@dataclass(frozen=True)
+class Eq4Terms:
+    """The terms of eq. (4) for one record.
+
+    Attributes
+    ----------
+    orders:
+        Harmonic orders i.
+    alphas:
+        α_i of eq. (3) (least squares unless given).
+    fit_residual:
+        ‖⟨θ'⟩ − Σ α_i⟨θ'_i⟩‖ / ‖⟨θ'⟩‖.
+    E0_sq:
+        E_0² = ∫|Θ'|⁴ dω.
+    Ei_sq:
+        E_i² = ∫|Θ'_i|⁴ dω.
+    bandwidth_i_sq:
+        Δω_i² = 4∫ω²|Θ'_i|⁴ dω / E_i² ((rad/s)²).
+    harmonic_term:
+        Σ α_i⁴ E_i² Δω_i² / E_0².
+    interaction_term:
+        4∫ω²(|Θ'|⁴ − Σα_i⁴|Θ'_i|⁴) dω / E_0² (the paper's formula).
+    bandwidth_sq:
+        Δω² = 4∫ω²|Θ'|⁴ dω / E_0² from the same spectra.
+    pad:
+        Zero-padding factor of the spectra.
+    """
+
+    orders: tuple[int, ...]
+    alphas: np.ndarray
+    fit_residual: float
+    E0_sq: float
+    Ei_sq: np.ndarray
+    bandwidth_i_sq: np.ndarray
+    harmonic_term: float
+    interaction_term: float
+    bandwidth_sq: float
+    pad: int
+
+    @property
+    def bandwidth(self) -> float:
+        """Δω (rad/s)."""
+        return float(np.sqrt(self.bandwidth_sq))
+
+    @property
+    def closure(self) -> float:
+        """|harmonic + interaction − Δω²| / Δω² (0 up to rounding)."""
+        return abs(self.harmonic_term + self.interaction_term - self.bandwidth_sq) / self.bandwidth_sq
+
+
+def eq4_terms(
+    envelope_values: np.ndarray,
+    component_envelopes: np.ndarray,
+    dt: float,
+    *,
+    orders: tuple[int, ...] | None = None,
+    alphas: np.ndarray | None = None,
+    pad: int = 8,
+) -> Eq4Terms:
+    """Harmonic and interaction terms of eq. (4).
+
+    Parameters
+    ----------
+    envelope_values:
+        ⟨θ'⟩ on a uniform grid starting at the release, zero outside its support.
+    component_envelopes:
+        ⟨θ'_i⟩ (n_h, n) on the same grid (e.g. ``HarmonicDecay.component_envelopes``).
+    dt:
+        Step (s).
+    orders:
+        Harmonic orders (default 1..n_h).
+    alphas:
+        α_i; default the least-squares fit of eq. (3).
+    pad:
+        Zero padding of the envelope spectra (see :func:`spectral_moments`).
+
+    Returns
+    -------
+    Eq4Terms
+
+    References
+    ----------
+    Paper eqs. (2)–(4).
+    """
+    e = np.asarray(envelope_values, dtype=float)
+    C = np.atleast_2d(np.asarray(component_envelopes, dtype=float))
+    if C.shape[1] != e.size:
+        raise ValueError(f"components have {C.shape[1]} samples, the envelope {e.size}")
+    if orders is None:
+        orders = tuple(range(1, C.shape[0] + 1))
+    if alphas is None:
+        alphas, res = fit_alphas(e, C)
+    else:
+        alphas = np.asarray(alphas, dtype=float)
+        res = float(np.linalg.norm(e - alphas @ C) / np.linalg.norm(e))
+    m0, m2 = spectral_moments(e, dt, pad=pad)
+    mi = np.array([spectral_moments(c, dt, pad=pad) for c in C])
+    Ei_sq, Mi = mi[:, 0], mi[:, 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        bw_i_sq = np.where(Ei_sq > 0, 4.0 * Mi / Ei_sq, np.nan)
+    a4 = alphas**4
+    harmonic = float(np.sum(a4 * 4.0 * Mi) / m0)  # = Σ α⁴ E_i² Δω_i² / E_0²
+    interaction = float(4.0 * (m2 - np.sum(a4 * Mi)) / m0)
+    return Eq4Terms(
+        orders=tuple(orders),
+        alphas=alphas,
+        fit_residual=res,
+        E0_sq=m0,
+        Ei_sq=Ei_sq,
+        bandwidth_i_sq=bw_i_sq,
+        harmonic_term=harmonic,
+        interaction_term=interaction,
+        bandwidth_sq=float(4.0 * m2 / m0),
+        pad=int(pad),
+    )
