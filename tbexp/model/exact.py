@@ -228,29 +228,109 @@ def solve_exact(
     events = [e for e in events if e.time <= t_stop]
 
     # --- sample on the uniform grid -----------------------------------------------------
+    # Samples are grouped by segment (a searchsorted on the short list of segment starts,
+    # then np.repeat of the per-segment constants); a final rest is filled with constants.
+    # Each moving sample needs one expm1, one cos and one sin: the viscous work
+    # λ∫v² = λ[P i0 + Q ic + R is] reuses them through double-angle formulas, with its
+    # per-segment coefficients folded in below (i0 from expm1: exact also for tiny λ).
+    # Only the final segment can be a rest (stick or capture), all others move.
+    n = ts.size
     st = np.asarray(seg_t)
-    idx = np.searchsorted(st, ts, side="right") - 1
-    idx = np.clip(idx, 0, len(st) - 1)
-    tau = ts - st[idx]
-    cA = np.asarray(seg_A)[idx]
-    cB = np.asarray(seg_B)[idx]
-    cC = np.asarray(seg_C)[idx]
-    cD = np.asarray(seg_D)[idx]
-    mv = np.asarray(seg_mv)[idx]
-    cen = np.asarray(seg_c)[idx]
-    e = np.exp(-a * tau)
-    cw = np.cos(wd * tau)
-    sw = np.sin(wd * tau)
-    x = e * (cA * cw + cB * sw)
-    theta = cen + x
-    omega = e * (cC * cw + cD * sw)
-    alpha = mv * (-lam * omega - w02 * x)
-    vwork = np.where(mv > 0, _viscous_work(lam, cC, cD, a, wd, tau), 0.0)
+    kb = np.searchsorted(ts, st, side="left")  # first sample of each segment
+    counts = np.diff(np.append(kb, n))
+    k_move = n
+    if seg_mv[-1] == 0.0:  # the record ends at rest
+        k_move = int(kb[-1])
+    nseg_move = len(st) - (1 if k_move < n else 0)
+    cnt = counts[:nseg_move]
+
+    def per_segment(values):
+        return np.asarray(values[:nseg_move], dtype=float)
+
+    theta = np.empty(n)
+    omega = np.empty(n)
+    alpha = np.empty(n)
+    visc_s = np.empty(n)
+    fric_s = np.empty(n)
+    imp_s = np.empty(n)
+    if k_move > 0:
+        # Sample k of segment j sits at τ = mΔ + ε_j (m = k − k_j its local index, Δ = 1/rate,
+        # ε_j ∈ [0, Δ) the segment start's offset from its first sample). The exponentials and
+        # sinusoids factor: e^{−aτ} cos ω_dτ etc. are tables over m (a few hundred values)
+        # rotated by per-segment constants in ε_j, so no per-sample transcendental is needed.
+        k = k_move
+        m_max = int(cnt.max())
+        dt = 1.0 / rate
+        tm = np.arange(m_max) * dt
+        em = np.exp(-a * tm)
+        Ec, Es = em * np.cos(wd * tm), em * np.sin(wd * tm)
+        s_t = per_segment(seg_t)
+        s_k = kb[:nseg_move]
+        eps_ = ts[s_k] - s_t
+        ee = np.exp(-a * eps_)
+        ce, se = np.cos(wd * eps_), np.sin(wd * eps_)
+        sA, sB = per_segment(seg_A), per_segment(seg_B)
+        sC, sD = per_segment(seg_C), per_segment(seg_D)
+        m_idx = np.arange(k) - np.repeat(s_k, cnt)
+
+        def rep(values):  # segment constants at their samples
+            return np.repeat(values, cnt)
+
+        ec_m = Ec[m_idx]
+        es_m = Es[m_idx]
+        x = ec_m * rep(ee * (sA * ce + sB * se))
+        x += es_m * rep(ee * (sB * ce - sA * se))
+        om_m = omega[:k]
+        np.multiply(ec_m, rep(ee * (sC * ce + sD * se)), out=om_m)
+        om_m += es_m * rep(ee * (sD * ce - sC * se))
+        th_m = theta[:k]
+        np.add(rep(per_segment(seg_c)), x, out=th_m)
+        np.multiply(om_m, -lam, out=alpha[:k])
+        x *= w02
+        alpha[:k] -= x
+        if lam > 0.0:
+            # λ∫v² = P i0 + Q ic + R is folded into W − e^{−bτ}(W cos 2ω_dτ − U sin 2ω_dτ) + P i0,
+            # with i0 = (1 − e^{−bτ}) / b from expm1 (no cancellation for small λ)
+            b = 2.0 * a
+            k2 = 2.0 * wd
+            den = b * b + k2 * k2
+            P = lam * 0.5 * (sC * sC + sD * sD)
+            Q = lam * 0.5 * (sC * sC - sD * sD)
+            R = lam * sC * sD
+            U = (k2 * Q - b * R) / den
+            W = (b * Q + k2 * R) / den
+            e2m = em * em
+            E2c, E2s = e2m * np.cos(k2 * tm), e2m * np.sin(k2 * tm)
+            X1 = np.expm1(-b * tm)
+            y1 = np.expm1(-b * eps_)
+            ee2 = ee * ee
+            c2e, s2e = np.cos(k2 * eps_), np.sin(k2 * eps_)
+            Pb = P / b
+            v_m = visc_s[:k]
+            np.multiply(X1[m_idx], rep(-Pb * (1.0 + y1)), out=v_m)
+            v_m += rep(per_segment(seg_visc) + W - Pb * y1)
+            v_m -= E2c[m_idx] * rep(ee2 * (W * c2e - U * s2e))
+            v_m += E2s[m_idx] * rep(ee2 * (W * s2e + U * c2e))
+        else:
+            visc_s[:k] = 0.0
+        f_m = fric_s[:k]
+        np.subtract(th_m, rep(per_segment(seg_th0)), out=f_m)
+        np.abs(f_m, out=f_m)
+        f_m *= mu
+        f_m += rep(per_segment(seg_fric))
+        imp_s[:k] = rep(per_segment(seg_imp))
+    if k_move < n:
+        theta[k_move:] = seg_c[-1]
+        omega[k_move:] = 0.0
+        alpha[k_move:] = 0.0
+        visc_s[k_move:] = seg_visc[-1]
+        fric_s[k_move:] = seg_fric[-1]
+        imp_s[k_move:] = seg_imp[-1]
     energies = Energies(
         kinetic=0.5 * omega * omega,
         potential=0.5 * w02 * theta * theta,
-        viscous=np.asarray(seg_visc)[idx] + vwork,
-        friction=np.asarray(seg_fric)[idx] + mu * np.abs(theta - np.asarray(seg_th0)[idx]),
-        impact=np.asarray(seg_imp)[idx] + 0.0 * theta,
+        viscous=visc_s,
+        friction=fric_s,
+        impact=imp_s,
     )
     return ts, theta, omega, alpha, tuple(events), energies
