@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tbexp.signal import rms_bandwidth, rms_bandwidth_moments, storage_time, tb_product
-from tbexp.signal.bandwidth import _gram, _gram_by_quadrature
+from tbexp.signal.bandwidth import _forms_autocorrelation, _forms_fft, _forms_reference, _gram, _gram_by_quadrature
 
 RAMP_BANDWIDTH_T = 2.0 * math.sqrt(56.0 / 11.0)  # Δω·T of the envelope 1 - t/T
 RAMP_PRODUCT = 4.0 * math.sqrt(14.0 / 11.0) * (1.0 - math.exp(-0.5))
@@ -139,6 +139,14 @@ def test_fft_and_autocorrelation_methods_agree():
     a = rms_bandwidth(x, 1 / 240, method="autocorrelation")
     b = rms_bandwidth(x, 1 / 240, method="fft")
     assert b == pytest.approx(a, rel=1e-10)
+
+
+@pytest.mark.parametrize("n", [2, 3, 10, 1001])
+def test_fast_correlations_match_scipy_correlate(n):
+    x = np.abs(np.random.default_rng(n).normal(size=n)) + 0.5
+    ref = _forms_reference(x)
+    np.testing.assert_allclose(_forms_autocorrelation(x), ref, rtol=1e-11)
+    np.testing.assert_allclose(_forms_fft(x, 2), ref, rtol=1e-11)
 
 
 def test_leading_and_trailing_zeros_do_not_change_a_ramp_from_zero():

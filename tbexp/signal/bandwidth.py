@@ -26,10 +26,15 @@ differencing g, so no precision is lost for slowly decaying envelopes.
 Two independent evaluations of the same closed form:
 
 - ``method="autocorrelation"`` (default, SPEC section 4): the correlations in the time
-  domain (``scipy.signal.correlate``), then the banded quadratic forms by dot products;
+  domain (from one zero-padded FFT of the envelope; the ones with the two end jumps written
+  down directly), then the banded quadratic forms by dot products;
 - ``method="fft"``: the FFT form — spectra of the coefficient sequences zero padded to at
-  least 2N + 2 points, where the circular correlation equals the linear one, and the
-  quadratic forms as spectral sums weighted by the Gram symbols (the folded E² integrals).
+  least 2N + 2 points (×``pad``), where the circular correlation equals the linear one,
+  and the quadratic forms as spectral sums weighted by the Gram symbols (the folded
+  ∫E² and ∫ω²E² integrals).
+
+A third, slow evaluation with every correlation from ``scipy.signal.correlate``
+(``_forms_reference``) backs the tests.
 """
 
 from __future__ import annotations
@@ -181,24 +186,71 @@ def _lagged_products_time(corr: np.ndarray) -> np.ndarray:
     return out
 
 
-def _forms_autocorrelation(seq: dict[str, np.ndarray]) -> tuple[float, float]:
-    out = []
-    for which, pairs in ((0, _G0_PAIRS), (1, _G1_PAIRS)):
+def _forms_from_correlations(corr0: np.ndarray, corr1: np.ndarray) -> tuple[float, float]:
+    return (
+        float(np.sum(_gram(0) * _lagged_products_time(corr0))),
+        float(np.sum(_gram(1) * _lagged_products_time(corr1))),
+    )
+
+
+def _forms_autocorrelation(x: np.ndarray) -> tuple[float, float]:
+    """The correlations R_c[k], k = -(N-1)..N-1, in the time domain, then the Gram forms.
+
+    The three dense correlations come from one FFT of x (zero padded to ≥ 2N + 2, so the
+    circular correlation is the linear one); the ones with the jump sequence D (two
+    non-zeros) are written down directly.
+    """
+    n = x.size
+    m = _fft.next_fast_len(2 * n + 2, real=True)
+    ps, qs = _spectra_pq(x, m)
+
+    def corr(a, b):  # Σ_n a_n b_{n+k} for k = -(n-1)..(n-1)
+        c = _fft.irfft(np.conj(a) * b, m)
+        return np.concatenate([c[m - (n - 1):], c[:n]])
+
+    r_pp, r_pq, r_qq = corr(ps, ps), corr(ps, qs), corr(qs, qs)
+    r_qp = r_pq[::-1]
+    seq = _sequences(x)
+    zeros = np.zeros(n - 1)
+
+    def corr_jumps(a):  # Σ_n a_n D_{n+k}, D = x_0 at node 0 and -x_{N-1} at node N-1
+        rev = a[::-1]
+        return x[0] * np.concatenate([rev, zeros]) - x[-1] * np.concatenate([zeros, rev])
+
+    corr0 = np.array([r_pp, r_pq, r_qp, r_qq])  # _G0_PAIRS: AA, AB, BA, BB
+    corr1 = np.array([r_pq - r_pp, corr_jumps(seq["A"]), r_qq - r_qp, corr_jumps(seq["B"])])  # AC, AD, BC, BD
+    return _forms_from_correlations(corr0, corr1)
+
+
+def _forms_reference(x: np.ndarray) -> tuple[float, float]:
+    """Same forms, every correlation by ``scipy.signal.correlate`` (for the tests)."""
+    seq = _sequences(x)
+    corrs = []
+    for pairs in (_G0_PAIRS, _G1_PAIRS):
         # R_c[k] = Σ_n X_n Y_{n+k}: correlate(Y, X)[k + N - 1].
-        corr = np.array([_signal.correlate(seq[b], seq[a], mode="full") for a, b in pairs])
-        out.append(float(np.sum(_gram(which) * _lagged_products_time(corr))))
-    return out[0], out[1]
+        corrs.append(np.array([_signal.correlate(seq[b], seq[a], mode="full") for a, b in pairs]))
+    return _forms_from_correlations(*corrs)
+
+
+def _spectra_pq(x: np.ndarray, m: int):
+    """rfft (length m) of p_k = x_k and q_k = x_{k+1} (k = 0..N-2, zero at k = N-1)."""
+    n = x.size
+    nf = m // 2 + 1
+    xhat = _fft.rfft(x, m)
+    e1 = np.exp(2j * np.pi * np.arange(nf) / m)  # e^{iθ}, θ = 2π f / M
+    tail = x[-1] * np.exp(-2j * np.pi * np.arange(nf) * ((n - 1) / m))  # x_{N-1} e^{-iθ(N-1)}
+    return xhat - tail, e1 * (xhat - x[0])
 
 
 def _forms_fft(x: np.ndarray, pad: int) -> tuple[float, float]:
     n = x.size
     m = _fft.next_fast_len(max(pad * n, 2 * n + 2), real=True)  # no circular wrap
     nf = m // 2 + 1
-    xhat = _fft.rfft(x, m)
     e1 = np.exp(2j * np.pi * np.arange(nf) / m)  # e^{iθ}, θ = 2π f / M
-    tail = x[-1] * np.exp(-2j * np.pi * np.arange(nf) * ((n - 1) / m))  # x_{N-1} e^{-iθ(N-1)}
     # Spectra of the coefficient sequences of `_sequences`, from the one FFT of x:
-    spec = {"A": xhat - tail, "B": e1 * (xhat - x[0])}
+    p_hat, q_hat = _spectra_pq(x, m)
+    spec = {"A": p_hat, "B": q_hat}
+    tail = x[-1] * np.exp(-2j * np.pi * np.arange(nf) * ((n - 1) / m))
     spec["C"] = spec["B"] - spec["A"]
     spec["D"] = x[0] - tail
     weight = np.full(nf, 2.0)  # rfft: the negative frequencies are the conjugates
@@ -222,7 +274,7 @@ def _forms_fft(x: np.ndarray, pad: int) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def rms_bandwidth_moments(envelope, dt=None, *, method: str = "fft", pad: int = 2):
+def rms_bandwidth_moments(envelope, dt=None, *, method: str = "autocorrelation", pad: int = 2):
     """The two integrals of eq. (2): ``(∫ E² dω / 2π, ∫ ω² E² dω / 2π)``.
 
     Parameters
@@ -242,7 +294,7 @@ def rms_bandwidth_moments(envelope, dt=None, *, method: str = "fft", pad: int = 
     """
     x, dt = _check(envelope, dt)
     if method == "autocorrelation":
-        q0, q1 = _forms_autocorrelation(_sequences(x))
+        q0, q1 = _forms_autocorrelation(x)
     elif method == "fft":
         if int(pad) < 2:
             raise ValueError(f"pad must be at least 2 (zero padding ×2), got {pad!r}")
@@ -252,7 +304,7 @@ def rms_bandwidth_moments(envelope, dt=None, *, method: str = "fft", pad: int = 
     return dt**3 * q0, dt * q1
 
 
-def rms_bandwidth(envelope, dt=None, *, method: str = "fft", pad: int = 2) -> float:
+def rms_bandwidth(envelope, dt=None, *, method: str = "autocorrelation", pad: int = 2) -> float:
     """RMS bandwidth Δω of an envelope (rad/s), paper eq. (2).
 
     Δω = 2 sqrt( ∫ ω² E(ω)² dω / ∫ E(ω)² dω ), E(ω) = |F{⟨θ'⟩}(ω)|², both integrals over the
@@ -270,7 +322,7 @@ def rms_bandwidth(envelope, dt=None, *, method: str = "fft", pad: int = 2) -> fl
     method:
         ``"autocorrelation"`` (default; time-domain correlations and banded Gram forms) or
         ``"fft"`` (spectral sums, zero padded ×``pad`` ≥ 2). Both give the same number to
-        rounding.
+        rounding (about 1e-12 relative).
     pad:
         Zero-padding factor of the ``"fft"`` method (≥ 2; the result does not depend on it).
 

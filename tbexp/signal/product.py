@@ -103,7 +103,7 @@ def time_bandwidth(
     omega: np.ndarray,
     *,
     normalization: float = PAPER_NORMALIZATION,
-    method: str = "fft",
+    method: str = "autocorrelation",
     **envelope_options,
 ) -> TBResult:
     """Envelope, bandwidth, storage time and T-B product of a velocity record.
@@ -115,7 +115,7 @@ def time_bandwidth(
     normalization:
         Divisor of the normalised product (1.75).
     method:
-        Bandwidth evaluation, ``"fft"`` or ``"autocorrelation"`` (same number).
+        Bandwidth evaluation, ``"autocorrelation"`` (default) or ``"fft"`` (same number).
     **envelope_options:
         Passed to :func:`~tbexp.signal.envelope.envelope` (``min_separation``,
         ``min_height``, ``left``, ``refine``).
