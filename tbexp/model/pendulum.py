@@ -394,6 +394,7 @@ def magnets_from_config(cfg: dict, *, length: float):
     """Build a magnet term from its config (``model: dipole | inverse_cube | gaussian | none``)."""
     cfg = dict(cfg)
     model = cfg.pop("model", "dipole")
+    cfg = {k: v for k, v in cfg.items() if v is not None}  # the schema's fields of other models are null
     cfg.pop("enabled", None)
     if model in (None, "none", False):
         return None
