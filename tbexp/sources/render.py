@@ -1,0 +1,322 @@
+"""Render a record (simulated or measured) into a synthetic video of the pendulum.
+
+What the camera of paper appendix A3 would see: a white ball (2 in) with a small black
+tracking point at its centre, moving on its arc below a pivot that is above the frame,
+in front of a textured background; sensor noise, optical blur, motion blur over the
+exposure and the codec's compression (OpenCV ``VideoWriter``, ``mp4v`` by default).
+
+The geometry is orthographic: ``x = x_rest + s·L·sin θ``, ``y = y_pivot + s·L·cos θ`` with
+the pixel scale ``s`` (px/m) and ``y_pivot = y_rest − s·L`` (image y grows downward).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import queue
+import threading
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..record import Record
+
+__all__ = ["RenderedVideo", "render_video", "make_background", "DEFAULT_SCALE_PX_PER_M"]
+
+#: A phone camera (≈70° horizontal field of view) 14 in from the pendulum, full HD:
+#: 1920 px over ≈0.49 m.
+DEFAULT_SCALE_PX_PER_M = 3900.0
+
+
+@dataclass(frozen=True)
+class RenderedVideo:
+    """What was rendered, with the ground truth the tracker should recover.
+
+    Attributes
+    ----------
+    path:
+        The video file.
+    n_frames, fps, resolution:
+        Frames written, frame rate (Hz), ``(width, height)``.
+    scale_px_per_m, length:
+        Pixel scale and pendulum length used.
+    rest_px, pivot_px:
+        Rest point and pivot (px, image coordinates).
+    t, theta:
+        Frame times (s, from 0) and the record's angle at those times (rad).
+    x_px, y_px:
+        The ball centre's true position at each frame time (px).
+    """
+
+    path: str
+    n_frames: int
+    fps: float
+    resolution: tuple[int, int]
+    scale_px_per_m: float
+    length: float
+    rest_px: tuple[float, float]
+    pivot_px: tuple[float, float]
+    t: np.ndarray
+    theta: np.ndarray
+    x_px: np.ndarray
+    y_px: np.ndarray
+
+
+def make_background(resolution: tuple[int, int], kind: str | float = "texture", *, seed: int = 0) -> np.ndarray:
+    """A static background (float32, gray levels).
+
+    Parameters
+    ----------
+    resolution:
+        ``(width, height)``.
+    kind:
+        ``"texture"`` (vertical gradient plus smooth random texture and a few darker
+        vertical stripes, 50–150 gray levels), ``"gradient"`` or a constant gray level.
+    seed:
+        Random seed of the texture.
+    """
+    w, h = int(resolution[0]), int(resolution[1])
+    if isinstance(kind, (int, float)):
+        return np.full((h, w), float(kind), np.float32)
+    yy = np.linspace(0.0, 1.0, h, dtype=np.float32)[:, None]
+    xx = np.linspace(0.0, 1.0, w, dtype=np.float32)[None, :]
+    bg = 70.0 + 40.0 * yy + 15.0 * xx
+    if kind == "gradient":
+        return np.ascontiguousarray(np.broadcast_to(bg, (h, w)), dtype=np.float32)
+    if kind != "texture":
+        raise ValueError(f"background must be 'texture', 'gradient' or a gray level, got {kind!r}")
+    rng = np.random.default_rng(seed)
+    tex = rng.standard_normal((h, w)).astype(np.float32)
+    tex = cv2.GaussianBlur(tex, (0, 0), 6.0)
+    tex *= 12.0 / max(float(tex.std()), 1e-6)
+    bg = bg + tex
+    for _ in range(3):  # a few darker vertical stripes (a stand, a wall edge)
+        x0 = rng.uniform(0, w)
+        bg = bg - 20.0 * np.exp(-0.5 * ((np.arange(w)[None, :] - x0) / rng.uniform(3, 15)) ** 2)
+    return np.clip(bg, 0, 255).astype(np.float32)
+
+
+def _record_length(record: Record, default: float = 1.168) -> float:
+    params = record.meta.get("params") if isinstance(record.meta, dict) else None
+    for source in (params, record.meta):
+        try:
+            value = source["length"]  # type: ignore[index]
+        except (TypeError, KeyError):
+            continue
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            continue
+    model = record.meta.get("model")
+    if model is not None and hasattr(model, "length"):
+        return float(model.length)
+    return default
+
+
+def render_video(
+    record: Record,
+    path: str | os.PathLike,
+    *,
+    scale_px_per_m: float = DEFAULT_SCALE_PX_PER_M,
+    resolution: tuple[int, int] = (1920, 1080),
+    fps: float | None = None,
+    duration: float | None = None,
+    length: float | None = None,
+    rest_px: tuple[float, float] | None = None,
+    ball_diameter: float = 0.0508,
+    point_diameter: float = 0.006,
+    ball_level: float = 235.0,
+    point_level: float = 25.0,
+    shading: float = 0.12,
+    background: str | float = "texture",
+    noise: float = 2.0,
+    optical_blur: float = 0.8,
+    exposure: float = 0.5,
+    subframes: int = 5,
+    codec: str = "mp4v",
+    mirror: bool = False,
+    seed: int = 0,
+) -> RenderedVideo:
+    """Write a synthetic video of ``record`` and return the ground truth.
+
+    Parameters
+    ----------
+    record:
+        Any record (its ``t``, ``theta``); the angle is interpolated (linearly) at the
+        video's frame and sub-frame times when the video's rate differs from the record's.
+    path:
+        Output file (``.mp4`` for ``mp4v``, ``.avi`` for ``MJPG``…).
+    scale_px_per_m:
+        Pixel scale (px/m). The default, 3900 px/m, is a phone camera 14 in away in full HD;
+        keep it with a smaller ``resolution`` for fast tests (the frame then crops the scene).
+    resolution:
+        ``(width, height)`` in px.
+    fps:
+        Frame rate (Hz); default the record's rate.
+    duration:
+        Seconds to render (default: the whole record).
+    length:
+        Pivot to ball centre (m); default the record's model length, else 1.168 m.
+    rest_px:
+        Where the ball hangs at rest (px); default: placed so that the whole swing of the
+        record is centred in the frame.
+    ball_diameter, point_diameter:
+        Sizes (m) of the white ball and the black point at its centre.
+    ball_level, point_level:
+        Gray levels of the ball (at its centre) and of the point.
+    shading:
+        Relative darkening of the ball at its rim (a lit sphere).
+    background:
+        See :func:`make_background`.
+    noise:
+        Standard deviation of the Gaussian sensor noise (gray levels).
+    optical_blur:
+        Standard deviation of the lens' Gaussian point-spread function (px, 0 for none).
+    exposure:
+        Exposure time as a fraction of the frame interval (motion blur); 0 for none.
+    subframes:
+        Positions averaged over the exposure (motion blur).
+    codec:
+        FourCC passed to ``cv2.VideoWriter``.
+    mirror:
+        Positive angles to the image left instead of right.
+    seed:
+        Random seed (noise, texture).
+
+    Returns
+    -------
+    RenderedVideo
+    """
+    w, h = int(resolution[0]), int(resolution[1])
+    fps = float(record.rate if fps is None else fps)
+    if not (fps > 0 and math.isfinite(fps)):
+        raise ValueError(f"fps must be positive, got {fps!r}")
+    s = float(scale_px_per_m)
+    L = _record_length(record) if length is None else float(length)
+    t_rec = np.asarray(record.t, float) - float(record.t[0])
+    th_rec = np.asarray(record.theta, float)
+    t_end = t_rec[-1] if duration is None else min(float(duration), t_rec[-1])
+    n_frames = int(math.floor(t_end * fps + 1e-9)) + 1
+    t_frames = np.arange(n_frames) / fps
+    sign = -1.0 if mirror else 1.0
+
+    def position(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        th = np.interp(t, t_rec, th_rec)
+        return sign * s * L * np.sin(th), s * L * (1.0 - np.cos(th))  # relative to rest, y up
+
+    if rest_px is None:
+        dx, up = position(t_frames)
+        rest_x = 0.5 * w - 0.5 * (dx.min() + dx.max())
+        rest_y = 0.5 * h + 0.5 * up.max()
+        rest_px = (float(rest_x), float(rest_y))
+    rest_x, rest_y = float(rest_px[0]), float(rest_px[1])
+    pivot = (rest_x, rest_y - s * L)
+
+    R_ball = 0.5 * ball_diameter * s
+    r_point = 0.5 * point_diameter * s
+    bg = make_background((w, h), background, seed=seed)
+    if optical_blur > 0:
+        bg = cv2.GaussianBlur(bg, (0, 0), optical_blur)
+    cv2.setRNGSeed(int(seed) + 1)  # cv2.randn draws from OpenCV's generator
+    rng = np.random.default_rng(seed + 1)
+
+    fourcc = cv2.VideoWriter_fourcc(*codec)
+    writer = cv2.VideoWriter(os.fspath(path), fourcc, fps, (w, h), isColor=True)
+    if not writer.isOpened():
+        raise ValueError(f"cannot open a {codec!r} video writer for {os.fspath(path)!r}")
+    n_sub = max(1, int(subframes)) if exposure > 0 else 1
+    offsets = (np.arange(n_sub) + 0.5) / n_sub - 0.5 if n_sub > 1 else np.zeros(1)
+    offsets = offsets * (float(exposure) / fps)
+    margin = int(math.ceil(R_ball + 3 * optical_blur + 3))
+    # Sensor noise: a bank of independent Gaussian fields, each larger than the frame; a
+    # frame takes one of them at a random offset (a view, no copy): white noise shifted by
+    # whole pixels is a fresh draw for every pixel, at a fraction of the cost of drawing it.
+    pad = 64
+    bank = []
+    if noise > 0:
+        for _ in range(16):
+            buf = np.empty((h + pad, w + pad), np.float32)
+            cv2.randn(buf, 0.0, float(noise))
+            bank.append(buf)
+    frame = np.empty((h, w), np.float32)
+    img = np.empty((h, w), np.uint8)
+    # the encoder runs in a thread (cv2 releases the GIL) while the next frame is drawn
+    frames_q: queue.Queue = queue.Queue(maxsize=8)
+    write_error: list[BaseException] = []
+
+    def _writer_loop() -> None:
+        while True:
+            item = frames_q.get()
+            if item is None:
+                return
+            try:
+                writer.write(item)
+            except BaseException as exc:  # pragma: no cover - reported below
+                write_error.append(exc)
+
+    worker = threading.Thread(target=_writer_loop, daemon=True)
+    worker.start()
+    inv_r2 = 1.0 / (R_ball * R_ball)
+    try:
+        for tk in t_frames:
+            dx, up = position(tk + offsets)
+            cxs = rest_x + dx
+            cys = rest_y - up
+            if bank:
+                nb = bank[int(rng.integers(len(bank)))]
+                oy, ox = (int(v) for v in rng.integers(0, pad, size=2))
+                cv2.add(bg, nb[oy : oy + h, ox : ox + w], frame)
+            else:
+                np.copyto(frame, bg)
+            x0 = max(0, int(math.floor(cxs.min())) - margin)
+            x1 = min(w, int(math.ceil(cxs.max())) + margin + 1)
+            y0 = max(0, int(math.floor(cys.min())) - margin)
+            y1 = min(h, int(math.ceil(cys.max())) + margin + 1)
+            if x1 > x0 and y1 > y0:
+                patch_bg = bg[y0:y1, x0:x1]
+                xx = np.arange(x0, x1, dtype=np.float32)[None, :]
+                yy = np.arange(y0, y1, dtype=np.float32)[:, None]
+                acc = np.zeros_like(patch_bg)
+                for cx, cy in zip(cxs, cys):
+                    d2 = (xx - np.float32(cx)) ** 2 + (yy - np.float32(cy)) ** 2
+                    d = np.sqrt(d2)
+                    cov_b = np.clip(np.float32(R_ball + 0.5) - d, 0.0, 1.0)
+                    cov_p = np.clip(np.float32(r_point + 0.5) - d, 0.0, 1.0)
+                    inner = np.float32(ball_level) * (1.0 - np.float32(shading * inv_r2) * d2)
+                    inner += cov_p * (np.float32(point_level) - inner)
+                    acc += cov_b * (inner - patch_bg)
+                acc *= np.float32(1.0 / len(cxs))
+                acc += patch_bg
+                if optical_blur > 0:
+                    acc = cv2.GaussianBlur(acc, (0, 0), optical_blur)
+                frame[y0:y1, x0:x1] += acc - patch_bg
+            np.add(frame, 0.5, out=frame)
+            np.clip(frame, 0.0, 255.0, out=frame)
+            img[...] = frame
+            frames_q.put(cv2.cvtColor(img, cv2.COLOR_GRAY2BGR))
+            if write_error:
+                break
+    finally:
+        frames_q.put(None)
+        worker.join()
+        writer.release()
+    if write_error:
+        raise ValueError(f"writing {os.fspath(path)!r} failed: {write_error[0]}")
+    dx_true, up_true = position(t_frames)
+    xs_true = rest_x + dx_true
+    ys_true = rest_y - up_true
+    return RenderedVideo(
+        path=os.fspath(path),
+        n_frames=n_frames,
+        fps=fps,
+        resolution=(w, h),
+        scale_px_per_m=s,
+        length=L,
+        rest_px=(rest_x, rest_y),
+        pivot_px=pivot,
+        t=t_frames,
+        theta=np.interp(t_frames, t_rec, th_rec),
+        x_px=xs_true,
+        y_px=ys_true,
+    )
