@@ -285,7 +285,7 @@ def reconstruction_constant(bandwidth: float, center: float) -> float:
     Returns
     -------
     K:
-        Float (for cmor1.5-1.0, K ≈ 0.2316).
+        Float (for cmor1.5-1.0, K ≈ 0.4782).
 
     References
     ----------
@@ -298,7 +298,10 @@ def reconstruction_constant(bandwidth: float, center: float) -> float:
 
     width = 1.0 / (math.pi * math.sqrt(2 * B) * C)
     u0 = math.log(C)
-    val, _ = integrate.quad(f, u0 - 40 * width - 20, u0 + 40 * width, limit=400, points=[u0])
+    # Ψ(0) = exp(-π²BC²) > 0 (3.7e-7 for cmor1.5-1.0): the Morlet wavelet is not strictly
+    # admissible and the integrand has that plateau as ξ → 0; the integral stops at
+    # ξ = C e^-12 (the plateau beyond adds < 1e-5 of K, below any scale grid's reach).
+    val, _ = integrate.quad(f, u0 - 12.0, u0 + 40 * width, limit=400, points=[u0])
     return float(val)
 
 
