@@ -65,3 +65,19 @@ def test_too_short_record_is_an_error():
     t = np.arange(0.0, 0.05, 1 / 240)
     with pytest.raises(ValueError, match="too short"):
         velocity_acceleration(t, np.sin(t))
+
+
+def test_noisy_angle_gives_no_end_transient_above_the_envelope_threshold():
+    import numpy as np
+
+    import tbexp
+    from tbexp.signal import velocity_acceleration
+
+    rec = tbexp.simulate("case1", 6.9)
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(10):
+        noisy = rec.theta + np.radians(0.005) * rng.standard_normal(rec.t.size)
+        om, _ = velocity_acceleration(rec.t, noisy)
+        worst = max(worst, np.abs(om[-240:] - rec.omega[-240:]).max())
+    assert worst < 0.01  # the paper's 0.01 rad/s envelope threshold

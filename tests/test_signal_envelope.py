@@ -158,3 +158,28 @@ def test_min_height_excludes_small_maxima():
     tp_high, vp_high = velocity_maxima(t, w, min_height=0.1)
     assert 3 <= tp_high.size < tp_all.size
     assert np.all(vp_high >= 0.1)
+
+
+def test_maxima_after_the_oscillation_has_ended_are_ignored():
+    import numpy as np
+
+    from tbexp.signal import envelope
+
+    t = np.arange(0, 60, 1 / 240)
+    om = np.where(t < 30, np.exp(-0.1 * t) * np.sin(2.8 * t), 0.0)
+    om[int(50 * 240)] = 0.02  # a transient long after the motion stopped
+    env = envelope(t, om)
+    assert env.n_ignored == 1
+    assert env.peak_times[-1] < 30 and env.t_end < 45
+
+
+def test_gap_rule_can_be_switched_off():
+    import numpy as np
+
+    from tbexp.signal import envelope
+
+    t = np.arange(0, 60, 1 / 240)
+    om = np.where(t < 30, np.exp(-0.1 * t) * np.sin(2.8 * t), 0.0)
+    om[int(50 * 240)] = 0.02
+    env = envelope(t, om, max_gap=None)
+    assert env.n_ignored == 0 and abs(env.peak_times[-1] - 50.0) < 0.01 and env.t_end > 50

@@ -48,6 +48,8 @@ class Envelope:
         maximum and the last one).
     n_record:
         Number of samples of the record (``len(t)`` of the input).
+    n_ignored:
+        Maxima left out after the oscillation ended (see ``max_gap`` of :func:`envelope`).
     """
 
     t: np.ndarray
@@ -58,6 +60,7 @@ class Envelope:
     left: str
     right: str
     n_record: int
+    n_ignored: int = 0
 
     @property
     def dt(self) -> float:
@@ -158,6 +161,7 @@ def envelope(
     left: str = "spline",
     refine: bool = True,
     min_maxima: int = 3,
+    max_gap: float | None = 4.0,
 ) -> Envelope:
     """The envelope ⟨θ'⟩ of the angular velocity (paper appendix A3).
 
@@ -188,6 +192,12 @@ def envelope(
         Left-edge rule, ``"spline"`` (default), ``"hold"`` or ``"linear"``.
     min_maxima:
         Fewest maxima accepted (3: an Akima spline needs at least 3 points here).
+    max_gap:
+        The maxima of an oscillation come every half period. A maximum farther than
+        ``max_gap`` times the median spacing of the maxima before it from its predecessor
+        does not belong to the decaying oscillation (noise after the pendulum has come to
+        rest, a filter transient at the record's end): it and all later ones are ignored
+        (``Envelope.n_ignored``). ``None`` keeps every maximum (the paper's bare rule).
 
     Returns
     -------
@@ -215,6 +225,14 @@ def envelope(
         t, omega, min_separation=min_separation, min_height=min_height, refine=refine
     )
     need = max(3, int(min_maxima))
+    n_ignored = 0
+    if max_gap is not None and tp.size > 2:
+        gaps = np.diff(tp)
+        for k in range(1, gaps.size):
+            if gaps[k] > max_gap * float(np.median(gaps[:k])):
+                n_ignored = tp.size - (k + 1)
+                tp, vp = tp[: k + 1], vp[: k + 1]
+                break
     if tp.size < need:
         raise ValueError(
             f"envelope: found {tp.size} maxima of |θ'| (at least {min_height} rad/s, "
@@ -289,4 +307,5 @@ def envelope(
         left=left,
         right=right,
         n_record=int(t.size),
+        n_ignored=int(n_ignored),
     )
