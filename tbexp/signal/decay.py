@@ -102,6 +102,10 @@ def instantaneous_decay_rate(
                 [y[0] - s0 * np.arange(pad, 0, -1), y, y[-1] + s1 * np.arange(1, pad + 1)]
             )
             dy = gaussian_filter1d(ext, sigma, order=1, mode="nearest")[pad:-pad] / dt
+            # the truncated derivative-of-Gaussian kernel's response to a unit slope
+            ramp = np.arange(8 * int(sigma) + 9, dtype=float)
+            gain = gaussian_filter1d(ramp, sigma, order=1, mode="nearest")[ramp.size // 2]
+            dy = dy / gain
         else:
             dy = np.gradient(y, dt)
         out[i0:i1] = -dy
@@ -159,8 +163,16 @@ def mean_decay_rate(
         t_end = t[k - 1] + frac * (t[k] - t[k - 1])
     if not t_end > t_abs:
         raise ValueError("t_end must lie after the storage time")
-    l0 = np.log(np.interp(t_abs, t, e2))
-    l1 = np.log(np.interp(t_end, t, e2))
+    def log_e2(tq: float) -> float:  # ln ⟨θ'⟩² linear between samples (exact for e^{-λt})
+        k = int(np.clip(np.searchsorted(t, tq), 1, t.size - 1))
+        a, b = e2[k - 1], e2[k]
+        if a <= 0 or b <= 0:
+            return float(np.log(np.interp(tq, t, e2)))
+        w = (tq - t[k - 1]) / (t[k] - t[k - 1])
+        return float((1 - w) * np.log(a) + w * np.log(b))
+
+    l0 = log_e2(t_abs)
+    l1 = log_e2(t_end)
     return float((l0 - l1) / (t_end - t_abs))
 
 
