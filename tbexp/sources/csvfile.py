@@ -178,14 +178,15 @@ def read_csv_record(
     if np.any(dt > (1.0 + jitter) * step):
         i = int(np.argmax(dt > (1.0 + jitter) * step))
         raise CsvError(
-            f"gap in time at line {i + 3}: step {dt[i]:.6g} s after t = {t[i]:.6g} s, median step {step:.6g} s",
+            f"gap in time before line {i + 3}: step {dt[i]:.6g} s after t = {t[i]:.6g} s, median step {step:.6g} s",
             path=path,
         )
     if np.any(dev > jitter):
         i = int(np.argmax(dev > jitter))
         raise CsvError(f"irregular time step at line {i + 3}: {dt[i]:.6g} s vs median {step:.6g} s", path=path)
     if np.max(dev) > 1e-6:
-        n = int(round((t[-1] - t[0]) / step)) + 1
+        step = float((t[-1] - t[0]) / (t.size - 1))  # the mean step: jitter averages out
+        n = t.size
         t_uniform = t[0] + step * np.arange(n)
         t_uniform = t_uniform[t_uniform <= t[-1] + 1e-9 * step]
         theta = np.interp(t_uniform, t, theta)
