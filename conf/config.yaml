@@ -1,0 +1,28 @@
+# tbexp: the paper's study. `tbexp case=case2`, `tbexp -m case=case1,case2,case3`.
+defaults:
+  - tbexp_schema          # structured-config schema: every key below is validated
+  - case: case2
+  - source: simulated
+  - analyzers: default
+  - tracking: mlflow
+  - _self_
+
+repeats: 8                # tests per angle (the paper: eight)
+seed: 0                   # one seed determines a simulated sweep completely
+study: paper              # the MLflow experiment is tbexp-<study> unless tracking.experiment is set
+runs_dir: null            # default: <launch directory>/runs
+workers: 1                # process pool for the tests of one job
+force: false              # recompute tests even when cached
+progress: true
+
+hydra:
+  run:
+    dir: runs/hydra/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: runs/hydra/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  job:
+    chdir: false
+  callbacks:
+    tracking:
+      _target_: tbexp.experiment.callbacks.TrackingCallback

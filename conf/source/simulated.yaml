@@ -1,0 +1,15 @@
+# Simulated tests: the exact event-driven solver (Cases 1, 2) or the general one (Case 3),
+# with realistic repeat-to-repeat variation from the seed.
+name: simulated
+duration: 120.0          # s per test
+rate: 240.0              # Hz, the camera's frame rate
+solver: auto             # auto | exact | general
+noise:
+  enabled: true
+  release_angle_deg: 0.05   # rms scatter of the release angle
+  restitution: 0.02         # rms scatter of r between repeats
+  angle_deg: 0.005          # rms measurement noise on theta (camera tracking)
+differentiate: auto      # theta' from the noisy angle (10 Hz Butterworth) when angle noise > 0
+render: false            # true: route each repeat through render -> track (virtual experiment)
+cutoff: 10.0
+order: 3

@@ -1,0 +1,6 @@
+# MLflow: a local SQLite store under runs/ by default; MLFLOW_TRACKING_URI or `uri` for a server.
+enabled: true
+uri: null
+experiment: tbexp
+log_tests: true
+batch_size: 900

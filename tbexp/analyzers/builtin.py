@@ -1,0 +1,117 @@
+"""The built-in analyzers: the T-B chain of SPEC section 4.
+
+They are registered in ``pyproject.toml`` under the ``tbexp.analyzers`` entry-point
+group, exactly as a third-party plugin would be.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .base import AnalyzerError, AnalyzerResult, analyzer
+
+__all__ = ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
+
+
+@dataclass(frozen=True)
+class EnvelopeParams:
+    min_separation: float = 0.75  # s
+    min_height: float = 0.01  # rad/s
+    left: str = "spline"  # spline | hold | linear
+    max_gap: float | None = 4.0  # × median spacing: later maxima are after the motion ended (None: keep all)
+
+    def __post_init__(self):
+        if self.min_separation <= 0:
+            raise ValueError(f"min_separation must be positive, got {self.min_separation}")
+        if self.min_height < 0:
+            raise ValueError(f"min_height must be non-negative, got {self.min_height}")
+        if self.left not in ("spline", "hold", "linear"):
+            raise ValueError(f"left must be 'spline', 'hold' or 'linear', got {self.left!r}")
+
+
+@analyzer(name="envelope", params=EnvelopeParams, version="1")
+def envelope(record, upstream, params):
+    """Envelope ⟨θ'⟩: maxima of |θ'| ≥ 0.75 s apart and ≥ 0.01 rad/s, Akima spline (appendix A3)."""
+    from ..signal import envelope as envelope_fn
+
+    try:
+        env = envelope_fn(
+            record.t,
+            record.omega,
+            min_separation=params.min_separation,
+            min_height=params.min_height,
+            left=params.left,
+            max_gap=params.max_gap,
+        )
+    except ValueError as exc:
+        raise AnalyzerError(str(exc)) from None
+
+    def fig3():
+        from ..figures.velocity import velocity_envelope_figure
+
+        return velocity_envelope_figure(record, env)
+
+    return AnalyzerResult(
+        metrics={"envelope_peaks": float(len(env.peak_times)), "envelope_end": float(env.t_end)},
+        arrays={"envelope": env},
+        figures={"velocity_envelope": fig3},
+    )
+
+
+@analyzer(name="bandwidth", requires=("envelope",), version="1")
+def bandwidth(record, upstream, params):
+    """RMS bandwidth Δω of the envelope, eq. (2) (rad/s)."""
+    from ..signal import rms_bandwidth
+
+    env = upstream["envelope"].arrays["envelope"]
+    return AnalyzerResult(metrics={"bandwidth": float(rms_bandwidth(env.values, env.dt))})
+
+
+@analyzer(name="storage_time", requires=("envelope",), version="1")
+def storage_time(record, upstream, params):
+    """Storage time Δt: the squared envelope first falls to 1/e of its maximum (s)."""
+    from ..signal import storage_time as storage_time_fn
+
+    env = upstream["envelope"].arrays["envelope"]
+    return AnalyzerResult(metrics={"storage_time": float(storage_time_fn(env.t, env.values))})
+
+
+@dataclass(frozen=True)
+class ProductParams:
+    normalization: float = 1.75  # the paper's factor
+
+    def __post_init__(self):
+        if not self.normalization > 0:
+            raise ValueError(f"normalization must be positive, got {self.normalization}")
+
+
+@analyzer(name="tb_product", requires=("bandwidth", "storage_time"), params=ProductParams, version="1")
+def tb_product(record, upstream, params):
+    """Time-bandwidth product Δt·Δω, raw and divided by the paper's 1.75."""
+    bw = upstream["bandwidth"].metrics["bandwidth"]
+    st = upstream["storage_time"].metrics["storage_time"]
+    raw = bw * st
+    return AnalyzerResult(metrics={"tb_product": raw, "tb_product_normalized": raw / params.normalization})
+
+
+@analyzer(name="input_energy", version="1")
+def input_energy(record, upstream, params):
+    """Input energy per unit inertia (J kg⁻¹ m⁻²): the potential at release above rest."""
+    meta = record.meta
+    if "input_energy" in meta and meta.get("source") == "simulated":
+        return AnalyzerResult(metrics={"input_energy": float(meta["input_energy"])})
+    model = meta.get("model")
+    if model is None:
+        raise AnalyzerError("input_energy: the record carries no model (meta['model']) to evaluate the potential")
+    theta0 = meta.get("theta0")
+    if theta0 is None:
+        theta0 = float(record.theta[0])  # released from rest: the first measured angle
+    return AnalyzerResult(metrics={"input_energy": float(model.input_energy(theta0))})
+
+
+@analyzer(name="impacts", version="1")
+def impacts(record, upstream, params):
+    """Number of barrier impacts and the last impact time (simulated records: exact events)."""
+    imps = [e for e in record.events if e.kind == "impact"]
+    last = imps[-1].time if imps else 0.0
+    return AnalyzerResult(metrics={"n_impacts": float(len(imps)), "last_impact_time": float(last)})

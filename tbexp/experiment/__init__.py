@@ -1,0 +1,1 @@
+"""The experiment framework: configs, runner, results, Hydra callbacks (the edge, not the science)."""

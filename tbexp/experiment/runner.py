@@ -1,0 +1,312 @@
+"""The runner: one case over its angle grid, repeated tests, analyzers, per-angle statistics.
+
+Everything a test needs is validated before the first test runs (:func:`prepare`).
+Each completed test is persisted at once in the result store (``runs/cache``), so an
+interrupted sweep resumes; a failing test (bad input, an analyzer raising, too few
+envelope maxima, a timeout) is recorded with its reason and the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..analyzers.pipeline import AnalysisPlan
+from ..sources.base import TestSpec, make_source
+from .results import ResultStore, TestResult, aggregate
+
+__all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container"]
+
+
+def to_container(cfg: Any) -> dict:
+    """A plain, resolved dict from a DictConfig or mapping."""
+    try:
+        from omegaconf import OmegaConf
+
+        if OmegaConf.is_config(cfg):
+            return OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)  # type: ignore[return-value]
+    except ImportError:  # pragma: no cover
+        pass
+    return json.loads(json.dumps(dict(cfg), default=str))
+
+
+@lru_cache(maxsize=None)
+def code_version() -> str:
+    """Hash of the science and analyzer code (part of every cache key)."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for sub in ("model", "signal", "sources", "analyzers", "record.py"):
+        p = root / sub
+        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
+        for f in files:
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _plugin_version(plan: AnalysisPlan) -> dict[str, str]:
+    """Analyzer versions plus the content hash of modules outside tbexp (plugins)."""
+    import sys
+
+    out = {}
+    for name, ver in plan.versions().items():
+        mod = ver.split("@", 1)[1]
+        if not mod.startswith("tbexp."):
+            m = sys.modules.get(mod)
+            f = getattr(m, "__file__", None)
+            if f and os.path.isfile(f):
+                ver += ":" + hashlib.sha256(Path(f).read_bytes()).hexdigest()[:12]
+        out[name] = ver
+    return out
+
+
+def _hash(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:32]
+
+
+@dataclass
+class Study:
+    """A validated job: config, source, analysis plan and where results go."""
+
+    cfg: dict
+    runs_dir: Path
+    source: Any
+    plan: AnalysisPlan
+    analysis_key: dict
+
+    @property
+    def case(self) -> str:
+        return str(self.cfg["case"]["name"])
+
+    def test_key(self, spec: TestSpec) -> str:
+        return _hash({"source": self.source.fingerprint(spec), "analysis": self.analysis_key})
+
+    @property
+    def job_key(self) -> str:
+        """Hash of everything that determines this job's results."""
+        keep = {k: v for k, v in self.cfg.items() if k in ("case", "source", "analyzers", "repeats", "seed", "figures")}
+        return _hash({"cfg": keep, "analysis": self.analysis_key})
+
+
+def resolve_runs_dir(cfg: Mapping[str, Any]) -> Path:
+    """The absolute ``runs/`` folder: ``runs_dir`` if set, else ``<launch dir>/runs``."""
+    rd = cfg.get("runs_dir")
+    if rd:
+        return Path(rd).expanduser().resolve()
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        if HydraConfig.initialized():
+            return (Path(HydraConfig.get().runtime.cwd) / "runs").resolve()
+    except Exception:  # pragma: no cover
+        pass
+    return (Path.cwd() / "runs").resolve()
+
+
+def prepare(cfg: Any) -> Study:
+    """Validate a composed config and build the job (no test runs here).
+
+    Raises
+    ------
+    ValueError
+        Naming the offending key, for anything a test would trip over.
+    """
+    c = to_container(cfg)
+    for key in ("case", "source", "analyzers"):
+        if key not in c:
+            raise ValueError(f"config: missing key {key!r}")
+    if int(c.get("repeats", 8)) < 1:
+        raise ValueError(f"repeats: must be at least 1, got {c.get('repeats')}")
+    if not c["case"].get("angles_deg"):
+        raise ValueError("case.angles_deg: empty angle grid")
+    try:
+        source = make_source(c["source"], c["case"], repeats=int(c.get("repeats", 8)), seed=int(c.get("seed", 0)))
+    except ValueError as exc:
+        raise ValueError(f"case/source config: {exc}") from None
+    an = c["analyzers"]
+    plan = AnalysisPlan.build(an.get("run"), an.get("params"))
+    analysis_key = {
+        "analyzers": _plugin_version(plan),
+        "params": {n: repr(p) for n, p in plan.params.items()},
+        "code": code_version(),
+    }
+    return Study(cfg=c, runs_dir=resolve_runs_dir(c), source=source, plan=plan, analysis_key=analysis_key)
+
+
+# --- one test -------------------------------------------------------------------------------
+def _png(fig_factory, dpi: int) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig = fig_factory()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestResult:
+    """Load and analyse one test, recording (not raising) every failure."""
+    res = TestResult(case=spec.case, theta0_deg=spec.theta0_deg, repeat=spec.repeat, key=study.test_key(spec))
+    if spec.path:
+        res.info["path"] = spec.path
+    t0 = time.perf_counter()
+    try:
+        rec = study.source.load(spec)
+    except Exception as exc:
+        res.errors["source"] = f"{type(exc).__name__}: {exc}"
+        res.timings["load"] = time.perf_counter() - t0
+        return res
+    t1 = time.perf_counter()
+    res.timings["load"] = t1 - t0
+    meta = rec.meta
+    if "theta0" in meta:
+        res.info["theta0_actual_deg"] = math.degrees(meta["theta0"])
+    if meta.get("restitution_actual") is not None:
+        res.info["restitution_actual"] = float(meta["restitution_actual"])
+    analysis = study.plan.run(rec)
+    t2 = time.perf_counter()
+    res.timings["analysis"] = t2 - t1
+    res.metrics = dict(analysis.metrics)
+    res.errors.update(analysis.errors)
+    if want_figures:
+        dpi = int(study.cfg.get("figures", {}).get("dpi", 110))
+        for name, factory in analysis.figures().items():
+            try:
+                res.figures[name] = _png(factory, dpi)
+            except Exception as exc:  # a figure must never lose the numbers
+                res.info[f"figure_error.{name}"] = f"{type(exc).__name__}: {exc}"
+    res.timings["figures"] = time.perf_counter() - t2
+    return res
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_init(cfg: dict) -> None:
+    _WORKER["study"] = prepare(cfg)
+
+
+def _worker_run(spec: TestSpec, want_figures: bool) -> TestResult:
+    return execute_test(_WORKER["study"], spec, want_figures=want_figures)
+
+
+@dataclass
+class StudyOutcome:
+    study: Study
+    results: list[TestResult]
+    rows: list[dict]  # per-angle statistics
+    curve: list[TestResult] = field(default_factory=list)  # noise-free simulated curve
+    timings: dict[str, float] = field(default_factory=dict)
+    cached: int = 0
+
+    @property
+    def failed(self) -> list[TestResult]:
+        return [r for r in self.results if not r.ok]
+
+
+def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force: bool, desc: str,
+               figures_for: set[int], workers: int, progress: bool) -> tuple[list[TestResult], int]:
+    from tqdm.auto import tqdm
+
+    out: list[TestResult | None] = [None] * len(specs)
+    todo = []
+    cached = 0
+    for i, spec in enumerate(specs):
+        hit = None if force else store.get(study.test_key(spec))
+        if hit is not None and (i not in figures_for or hit.figures or not hit.ok):
+            out[i] = hit
+            cached += 1
+        else:
+            todo.append(i)
+    bar = tqdm(total=len(specs), initial=cached, desc=desc, unit="test", disable=not progress, leave=True)
+    try:
+        if workers > 1 and len(todo) > 1:
+            with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(study.cfg,)) as pool:
+                futs = {pool.submit(_worker_run, specs[i], i in figures_for): i for i in todo}
+                from concurrent.futures import as_completed
+
+                for fut in as_completed(futs):
+                    i = futs[fut]
+                    r = fut.result()
+                    store.put(r)
+                    out[i] = r
+                    bar.update(1)
+        else:
+            for i in todo:
+                r = execute_test(study, specs[i], want_figures=i in figures_for)
+                store.put(r)
+                out[i] = r
+                bar.update(1)
+    finally:
+        bar.close()
+    return [r for r in out if r is not None], cached
+
+
+def curve_specs(study: Study) -> list[TestSpec]:
+    """Angles of the dense noise-free curve: geometric over the grid's energy range."""
+    n = int(study.cfg.get("figures", {}).get("curve_points", 24))
+    angs = [float(a) for a in study.cfg["case"]["angles_deg"]]
+    lo, hi = 0.8 * min(angs), 1.05 * max(angs)
+    grid = np.geomspace(lo, hi, n) if n > 1 else np.array([hi])
+    return [TestSpec(case=study.case, theta0_deg=float(round(a, 6)), repeat=0, extra={"curve": True}) for a in grid]
+
+
+def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
+    """Run one case: every test (cached ones reused), the per-angle statistics and the curve."""
+    t_start = time.perf_counter()
+    study = study or prepare(cfg)
+    c = study.cfg
+    store = ResultStore(study.runs_dir / "cache" / "tests")
+    specs = study.source.tests()
+    if not specs:
+        raise ValueError(f"source {study.source.name!r}: no tests found for case {study.case!r}")
+    fig_on = bool(c.get("figures", {}).get("enabled", True)) and bool(c.get("figures", {}).get("per_angle", True))
+    first = {}
+    for i, s in enumerate(specs):
+        first.setdefault(s.theta0_deg, i)
+    figures_for = set(first.values()) if fig_on else set()
+    workers = max(1, int(c.get("workers", 1)))
+    progress = bool(c.get("progress", True))
+    results, cached = _run_specs(study, specs, store, force=bool(c.get("force")), desc=study.case,
+                                 figures_for=figures_for, workers=workers, progress=progress)
+    t_tests = time.perf_counter()
+    curve: list[TestResult] = []
+    if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
+        cstudy = curve_study(study)
+        curve, _ = _run_specs(cstudy, curve_specs(study), store, force=bool(c.get("force")),
+                              desc=f"{study.case} curve", figures_for=set(), workers=workers, progress=progress)
+    t_end = time.perf_counter()
+    timings = {"tests": t_tests - t_start, "curve": t_end - t_tests}
+    for stage in ("load", "analysis", "figures"):
+        timings[f"sum_{stage}"] = float(sum(r.timings.get(stage, 0.0) for r in results))
+    return StudyOutcome(study=study, results=results, rows=aggregate(results), curve=curve, timings=timings,
+                        cached=cached)
+
+
+def curve_study(study: Study) -> Study:
+    """The same job with a noise-free simulated source (the model curve of Fig. 4)."""
+    from ..sources.simulated import SimulatedSource
+
+    scfg = dict(study.cfg["source"])
+    if scfg.get("name") != "simulated":
+        scfg = {"name": "simulated", "duration": 120.0, "rate": 240.0, "solver": "auto"}
+    scfg["noise"] = {"enabled": False, "release_angle_deg": 0.0, "restitution": 0.0, "angle_deg": 0.0}
+    scfg["render"] = False
+    scfg["differentiate"] = "never"
+    src = SimulatedSource(source_cfg=scfg, case_cfg=study.cfg["case"], repeats=1, seed=0)
+    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
+                 analysis_key=study.analysis_key)

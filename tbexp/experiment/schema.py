@@ -1,0 +1,151 @@
+"""Structured-config schemas: every YAML in ``conf/`` is validated against these.
+
+Hydra merges the config files into these dataclasses (the primary config extends
+``tbexp_schema``), so a misspelt key, a wrong type or a missing value is reported
+with its full key path (``case.barrier.restitutio``) before any test runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+from omegaconf import MISSING
+
+__all__ = [
+    "BarrierConfig",
+    "MagnetsConfig",
+    "CaseConfig",
+    "NoiseConfig",
+    "SourceConfig",
+    "AnalyzersConfig",
+    "TrackingConfig",
+    "FiguresConfig",
+    "TbexpConfig",
+    "register_schemas",
+]
+
+
+@dataclass
+class BarrierConfig:
+    enabled: bool = False
+    clearance: float = 0.03  # m, delta
+    restitution: float = 0.6  # r (eq. 6)
+    side: int = -1  # the block's side; release is on the other side
+    chatter_velocity: float = 1.0e-6  # rad/s
+
+
+@dataclass
+class MagnetsConfig:
+    """Magnet model and its parameters (fields of the other models stay null)."""
+
+    model: str = "none"  # none | dipole | inverse_cube | gaussian
+    # dipole (SPEC section 6)
+    strength: Optional[float] = None
+    offset: Optional[float] = None
+    lateral: Optional[float] = None
+    vertical: Optional[float] = None
+    arm: Optional[float] = None
+    stacks: Optional[int] = None
+    ball_moment: Optional[str] = None
+    # inverse_cube: strength / ((x - position)^2 + height^2)^(3/2)
+    position: Optional[float] = None
+    height: Optional[float] = None
+    length: Optional[float] = None
+    # gaussian: height * exp(-(theta - centre)^2 / (2 width^2))
+    centre: Optional[float] = None
+    width: Optional[float] = None
+
+
+@dataclass
+class CaseConfig:
+    name: str = MISSING
+    description: str = ""
+    stiffness: str = "linear"  # linear | sin
+    omega0: float = MISSING  # rad/s
+    viscous: float = MISSING  # lambda, 1/s
+    friction: float = MISSING  # mu, rad/s^2
+    length: float = MISSING  # m
+    barrier: BarrierConfig = field(default_factory=BarrierConfig)
+    magnets: MagnetsConfig = field(default_factory=MagnetsConfig)
+    angles_deg: List[float] = MISSING
+
+
+@dataclass
+class NoiseConfig:
+    """Repeat-to-repeat variation of simulated tests (all rms)."""
+
+    enabled: bool = True
+    release_angle_deg: float = 0.05
+    restitution: float = 0.02
+    angle_deg: float = 0.005  # measurement noise on theta, as camera tracking
+
+
+@dataclass
+class SourceConfig:
+    name: str = "simulated"  # simulated | video | csv
+    # simulated
+    duration: float = 120.0  # s
+    rate: float = 240.0  # Hz
+    solver: str = "auto"  # auto | exact | general
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    differentiate: str = "auto"  # auto (when angle noise > 0) | always | never
+    render: bool = False  # simulated: route each repeat through render -> track
+    # measured (video, csv)
+    root: Optional[str] = None  # dataset folder (case/angle/repeat layout)
+    fps: Optional[float] = None  # override of the file's frame rate
+    confirm_fps: bool = False
+    # the paper's differentiation chain (appendix A3)
+    cutoff: float = 10.0  # Hz, Butterworth low-pass
+    order: int = 3
+    options: Dict[str, Any] = field(default_factory=dict)  # extra source-specific keys
+
+
+@dataclass
+class AnalyzersConfig:
+    run: List[str] = field(
+        default_factory=lambda: ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
+    )
+    params: Dict[str, Any] = field(default_factory=dict)
+    timeout: Optional[float] = None  # s per test (None: no limit)
+
+
+@dataclass
+class TrackingConfig:
+    enabled: bool = True
+    uri: Optional[str] = None  # default: sqlite:///<runs_dir>/mlflow.db; MLFLOW_TRACKING_URI overrides
+    experiment: str = "tbexp"
+    log_tests: bool = True  # a child run per test
+    batch_size: int = 900
+
+
+@dataclass
+class FiguresConfig:
+    enabled: bool = True
+    per_angle: bool = True  # Fig. 3 style, first successful repeat of each angle
+    curve_points: int = 24  # noise-free simulated curve in Fig. 4
+    dpi: int = 110
+
+
+@dataclass
+class TbexpConfig:
+    case: CaseConfig = MISSING
+    source: SourceConfig = MISSING
+    analyzers: AnalyzersConfig = MISSING
+    tracking: TrackingConfig = MISSING
+    figures: FiguresConfig = field(default_factory=FiguresConfig)
+    repeats: int = 8
+    seed: int = 0
+    study: str = "paper"
+    runs_dir: Optional[str] = None  # default: <launch dir>/runs
+    workers: int = 1  # process pool inside one job
+    force: bool = False  # recompute cached tests
+    progress: bool = True
+
+
+def register_schemas() -> None:
+    """Store the schemas in Hydra's ConfigStore (the primary config extends ``tbexp_schema``)."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    cs.store(name="tbexp_schema", node=TbexpConfig)

@@ -1,0 +1,72 @@
+"""Fig. 4 style: bandwidth, storage time and normalised T-B product against input energy."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .style import CURVE_COLOR, case_style, new_figure
+
+PANELS = (
+    ("bandwidth", "bandwidth Δω (rad/s)", "(a)"),
+    ("storage_time", "storage time Δt (s)", "(b)"),
+    ("tb_product_normalized", "Δt·Δω / 1.75", "(c)"),
+)
+
+
+def tb_energy_figure(
+    cases: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]],
+    *,
+    title: str | None = None,
+    normalization: float = 1.75,
+):
+    """Three panels against input energy (log axis): mean ± std error bars per angle and the
+    dense noise-free simulated curve, with the unity line on the product panel (paper Fig. 4).
+
+    Parameters
+    ----------
+    cases:
+        ``{case: {"rows": per-angle statistics (``<metric>_mean``, ``<metric>_std``),
+        "curve": per-test rows of the noise-free curve (metrics by name)}}``.
+    """
+    fig = new_figure(figsize=(13, 4.0))
+    axes = [fig.add_subplot(1, 3, i + 1) for i in range(3)]
+    for i, (case, data) in enumerate(cases.items()):
+        st = case_style(case, i)
+        curve = sorted(
+            [r for r in data.get("curve", []) if _num(r.get("input_energy"))], key=lambda r: float(r["input_energy"])
+        )
+        rows = [r for r in data.get("rows", []) if _num(r.get("input_energy_mean"))]
+        for ax, (m, label, tag) in zip(axes, PANELS):
+            if curve:
+                x = np.array([float(r["input_energy"]) for r in curve if _num(r.get(m))])
+                y = np.array([float(r[m]) for r in curve if _num(r.get(m))])
+                ax.plot(x, y, ls=st["ls"], color=CURVE_COLOR.get(case, st["color"]), lw=1.3,
+                        label=f"{st['label']}: model")
+            pts = [r for r in rows if _num(r.get(f"{m}_mean"))]
+            if pts:
+                ax.errorbar(
+                    [float(r["input_energy_mean"]) for r in pts],
+                    [float(r[f"{m}_mean"]) for r in pts],
+                    yerr=[float(r.get(f"{m}_std", 0.0) or 0.0) for r in pts],
+                    xerr=[float(r.get("input_energy_std", 0.0) or 0.0) for r in pts],
+                    fmt="o", ms=4, capsize=3, color=st["color"], mfc="white", label=f"{st['label']}: tests (mean ± std)",
+                )
+            ax.set_xscale("log")
+            ax.set_xlabel("input energy (J kg⁻¹ m⁻²)")
+            ax.set_ylabel(label)
+            ax.set_title(tag, loc="left", fontsize=10)
+            ax.grid(alpha=0.3, which="both")
+    axes[2].axhline(1.0, color="0.4", lw=0.8, ls=":", label="classical limit")
+    axes[2].legend(fontsize=7, loc="best")
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def _num(v: Any) -> bool:
+    try:
+        return np.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False

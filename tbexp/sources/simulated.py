@@ -1,0 +1,141 @@
+"""The simulated source: repeats that differ the way real repeats do, from one seed.
+
+Per test (case, angle, repeat) a generator seeded by ``(seed, case, angle, repeat)``
+draws a release-angle scatter, a restitution scatter and measurement noise on the
+angle; the noisy angle then goes through the paper's differentiation chain (10 Hz
+3rd-order zero-phase Butterworth, appendix A3), as a tracked video would. The same
+seed and config give bit-identical records in any order and any process; with the
+noise off every repeat equals the noise-free simulation.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..model.cases import case_model
+from ..model.simulate import simulate
+from ..record import Record
+from .base import TestSpec
+
+__all__ = ["SimulatedSource", "repeat_rng"]
+
+
+def repeat_rng(seed: int, case: str, theta0_deg: float, repeat: int) -> np.random.Generator:
+    """The generator of one repeat: independent of test order, process and angle grid."""
+    key = [int(seed) & 0xFFFFFFFF, zlib.crc32(case.encode()), int(round(theta0_deg * 1e6)) & 0xFFFFFFFF, int(repeat)]
+    return np.random.default_rng(np.random.SeedSequence(key))
+
+
+class SimulatedSource:
+    """Tests simulated with :func:`tbexp.simulate` plus realistic scatter and noise."""
+
+    name = "simulated"
+
+    def __init__(self, *, source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], repeats: int, seed: int):
+        self.cfg = dict(source_cfg)
+        self.case_cfg = dict(case_cfg)
+        self.repeats = int(repeats)
+        self.seed = int(seed)
+        self.model = case_model(self.case_cfg)  # validates the physical parameters now
+        noise = dict(self.cfg.get("noise") or {})
+        self.noise_on = bool(noise.get("enabled", True))
+        self.sigma_release = float(noise.get("release_angle_deg", 0.05)) if self.noise_on else 0.0
+        self.sigma_r = float(noise.get("restitution", 0.02)) if self.noise_on else 0.0
+        self.sigma_angle = float(noise.get("angle_deg", 0.005)) if self.noise_on else 0.0
+        for k, v in (("release_angle_deg", self.sigma_release), ("restitution", self.sigma_r), ("angle_deg", self.sigma_angle)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"source.noise.{k}: must be a non-negative rms, got {v!r}")
+        diff = self.cfg.get("differentiate", "auto")
+        if diff not in ("auto", "always", "never"):
+            raise ValueError(f"source.differentiate: 'auto', 'always' or 'never', got {diff!r}")
+        self.differentiate = diff == "always" or (diff == "auto" and self.sigma_angle > 0)
+        self.duration = float(self.cfg.get("duration", 120.0))
+        self.rate = float(self.cfg.get("rate", 240.0))
+        self.solver = str(self.cfg.get("solver", "auto"))
+        self.render = bool(self.cfg.get("render", False))
+        if self.repeats < 1:
+            raise ValueError(f"repeats: must be at least 1, got {self.repeats}")
+        for ang in self.case_cfg["angles_deg"]:
+            self.model.check_release(math.radians(float(ang)))
+
+    def tests(self) -> list[TestSpec]:
+        case = str(self.case_cfg["name"])
+        return [
+            TestSpec(case=case, theta0_deg=float(a), repeat=k)
+            for a in self.case_cfg["angles_deg"]
+            for k in range(self.repeats)
+        ]
+
+    def fingerprint(self, spec: TestSpec) -> Mapping[str, Any]:
+        return {
+            "source": {k: v for k, v in self.cfg.items()},
+            "case": self.case_cfg,
+            "seed": self.seed,
+            "test": [spec.case, spec.theta0_deg, spec.repeat],
+        }
+
+    def draw(self, spec: TestSpec) -> dict[str, Any]:
+        """The repeat's scatter: actual release angle and restitution, and the noise generator."""
+        rng = repeat_rng(self.seed, spec.case, spec.theta0_deg, spec.repeat)
+        theta0 = spec.theta0_deg + (self.sigma_release * rng.standard_normal() if self.sigma_release else 0.0)
+        overrides: dict[str, Any] = {}
+        if self.model.barrier is not None and self.sigma_r:
+            r = self.model.barrier.restitution + self.sigma_r * rng.standard_normal()
+            overrides["restitution"] = min(1.0, max(0.0, r))
+        return {"theta0_deg": theta0, "overrides": overrides, "rng": rng}
+
+    def load(self, spec: TestSpec) -> Record:
+        d = self.draw(spec)
+        rec = simulate(
+            self.model, d["theta0_deg"], duration=self.duration, rate=self.rate, solver=self.solver, **d["overrides"]
+        )
+        meta = {
+            "case": spec.case,
+            "theta0_nominal_deg": spec.theta0_deg,
+            "repeat": spec.repeat,
+            "restitution_actual": (d["overrides"].get("restitution") if d["overrides"] else
+                                   (self.model.barrier.restitution if self.model.barrier else None)),
+            "noise_angle_deg": self.sigma_angle,
+        }
+        if self.render:
+            return self._render_and_track(rec, spec, meta)
+        if self.sigma_angle > 0 or self.differentiate:
+            from ..signal import velocity_acceleration
+
+            theta = rec.theta
+            if self.sigma_angle > 0:
+                theta = theta + math.radians(self.sigma_angle) * d["rng"].standard_normal(theta.shape)
+            if self.differentiate:
+                omega, alpha = velocity_acceleration(
+                    rec.t, theta, cutoff=float(self.cfg.get("cutoff", 10.0)), order=int(self.cfg.get("order", 3))
+                )
+            else:
+                omega, alpha = rec.omega, rec.alpha
+            meta["differentiated"] = self.differentiate
+            return rec.replace(theta=theta, omega=omega, alpha=alpha, meta=meta)
+        meta["differentiated"] = False
+        return rec.replace(meta=meta)
+
+    def _render_and_track(self, rec: Record, spec: TestSpec, meta: dict) -> Record:
+        """The virtual experiment: render the repeat to a video, then track it like a real one."""
+        import os
+        import tempfile
+
+        from .render import render_video
+        from .video import track_video
+
+        opts = dict(self.cfg.get("options") or {})
+        render_opts = dict(opts.get("render", {}))
+        with tempfile.TemporaryDirectory(prefix="tbexp-render-") as tmp:
+            path = os.path.join(tmp, f"{spec.case}_{spec.theta0_deg:g}_{spec.repeat}.mp4")
+            render_video(rec, path, **render_opts)
+            tracked = track_video(path, length=self.model.length, **dict(opts.get("track", {})))
+        return tracked.replace(
+            events=rec.events,
+            meta={**meta, "source": "simulated+video", "model": self.model, "theta0": rec.meta["theta0"],
+                  "input_energy": rec.meta["input_energy"]},
+        )

@@ -1,0 +1,1 @@
+"""MLflow tracking: the only code that talks to MLflow."""

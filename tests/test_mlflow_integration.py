@@ -1,0 +1,124 @@
+"""MLflow for real: a local SQLite store, a real `mlflow server` on 127.0.0.1, parallel jobs."""
+
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+pytestmark = pytest.mark.integration
+
+SMALL = ["repeats=2", "source.duration=40", "figures.curve_points=3", "progress=false"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _tbexp(args, tmp_path, env_extra=None, timeout=600):
+    env = dict(os.environ)
+    env.pop("MLFLOW_TRACKING_URI", None)
+    env.update(env_extra or {})
+    cmd = [sys.executable, "-m", "tbexp.cli", *args]
+    out = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=timeout)
+    assert out.returncode == 0, (out.stdout[-2000:], out.stderr[-4000:])
+    return out
+
+
+@pytest.fixture(scope="module")
+def mlflow_server(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mlflow-server")
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
+         "--backend-store-uri", f"sqlite:///{d / 'server.db'}", "--artifacts-destination", str(d / "artifacts"),
+         "--workers", "1"],
+        cwd=d, stdout=open(d / "server.log", "wb"), stderr=subprocess.STDOUT,
+    )
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError("mlflow server exited: " + (d / "server.log").read_text()[-2000:])
+        try:
+            with urllib.request.urlopen(url + "/health", timeout=2) as r:
+                if r.status == 200:
+                    break
+        except OSError:
+            time.sleep(0.5)
+    else:
+        proc.kill()
+        raise RuntimeError("mlflow server did not answer within 120 s")
+    yield url
+    proc.terminate()
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def _runs(client, exp_name, kind):
+    exp = client.get_experiment_by_name(exp_name)
+    return client.search_runs([exp.experiment_id], filter_string=f"tags.`tbexp.kind` = '{kind}'", max_results=1000)
+
+
+def test_a_sweep_logs_over_http_to_a_real_tracking_server(mlflow_server, tmp_path):
+    _tbexp(["case=case2", "case.angles_deg=[1.0,8.6]", *SMALL, f"runs_dir={tmp_path / 'runs'}",
+            "tracking.experiment=http-test", f"hydra.run.dir={tmp_path / 'h'}"],
+           tmp_path, {"MLFLOW_TRACKING_URI": mlflow_server})
+    client = MlflowClient(tracking_uri=mlflow_server)
+    (case_run,) = _runs(client, "http-test", "case")
+    assert case_run.data.tags["case"] == "case2"
+    assert case_run.data.params["case.barrier.restitution"] == "0.6"
+    angles = _runs(client, "http-test", "angle")
+    assert sorted(r.data.tags["theta0_deg"] for r in angles) == ["1", "8.6"]
+    for r in angles:
+        for m in ("bandwidth", "storage_time", "tb_product", "tb_product_normalized", "input_energy"):
+            assert r.data.metrics[f"{m}_n"] == 2
+            assert f"{m}_mean" in r.data.metrics and f"{m}_std" in r.data.metrics
+    assert len(_runs(client, "http-test", "test")) == 4
+    arts = {a.path for a in client.list_artifacts(case_run.info.run_id)}
+    assert {"config.yaml", "angles.csv", "tests.csv", "curve.csv", "fig4_case2.png"} <= arts
+    (a86,) = [r for r in angles if r.data.tags["theta0_deg"] == "8.6"]
+    arts = {a.path for a in client.list_artifacts(a86.info.run_id)}
+    assert "tests.csv" in arts and any(p.endswith(".png") for p in arts)
+
+
+def test_a_multirun_against_an_unreachable_server_fails_before_any_work(tmp_path):
+    port = _free_port()
+    env = dict(os.environ, MLFLOW_TRACKING_URI=f"http://127.0.0.1:{port}")
+    cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", *SMALL, f"runs_dir={tmp_path / 'runs'}",
+           f"hydra.run.dir={tmp_path / 'h'}"]
+    t0 = time.time()
+    out = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode != 0
+    assert f"127.0.0.1:{port}" in out.stderr and "unreachable" in out.stderr
+    assert not (tmp_path / "runs" / "cache").exists()
+    assert time.time() - t0 < 60
+
+
+def test_parallel_jobs_share_one_sqlite_store_without_locking(tmp_path):
+    runs = tmp_path / "runs"
+    out = _tbexp(["-m", "case=case1,case2", "case.angles_deg=[3.3,8.6]", *SMALL, f"runs_dir={runs}",
+                  "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "tracking.experiment=parallel-test",
+                  f"hydra.sweep.dir={tmp_path / 'sweep'}"], tmp_path)
+    assert "locked" not in out.stderr.lower()
+    client = MlflowClient(tracking_uri=f"sqlite:///{runs / 'mlflow.db'}")
+    cases = _runs(client, "parallel-test", "case")
+    assert sorted(r.data.tags["case"] for r in cases) == ["case1", "case2"]
+    assert len(_runs(client, "parallel-test", "angle")) == 4
+    assert len(_runs(client, "parallel-test", "test")) == 8
+    (sweep,) = _runs(client, "parallel-test", "sweep")
+    assert all(r.data.tags["mlflow.parentRunId"] == sweep.info.run_id for r in cases)
+    arts = {a.path for a in client.list_artifacts(sweep.info.run_id)}
+    assert {"fig4_comparison.png", "comparison.csv"} <= arts
+    assert sweep.info.status == "FINISHED"
+
+
