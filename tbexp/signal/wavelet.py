@@ -137,12 +137,6 @@ def morlet_parameters(wavelet: str) -> tuple[float, float]:
     return float(w.bandwidth_frequency), float(w.center_frequency)
 
 
-def _support_factor(bandwidth: float, center: float, level: float = 1e-7) -> float:
-    """ξ/C at which Ψ(ξ) = exp(-π²B(ξ-C)²) falls to ``level`` on the high side."""
-    x = math.sqrt(-math.log(level) / (math.pi**2 * bandwidth)) / center
-    return 1.0 + x
-
-
 def _precision_for(scale_max: float, span: float = 16.0) -> int:
     """pywt ``precision`` so the wavelet is sampled finer than one signal sample."""
     return max(12, int(math.ceil(math.log2(span * scale_max * 1.25 + 1))))
