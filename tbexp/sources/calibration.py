@@ -176,8 +176,9 @@ def measure_ball(
 def detect_ball(gray: np.ndarray, *, min_radius: float = 6.0) -> tuple[tuple[float, float], float]:
     """Coarse centre and radius of the brightest round blob (the white ball).
 
-    Otsu threshold of the smoothed frame, then the bright contour of largest area whose
-    shape is round (area / enclosing-circle area ≥ 0.6).
+    The smoothed frame is thresholded half-way between its median (the background) and
+    its 99.9th percentile (the ball, the brightest thing in view); the bright contour of
+    largest area whose shape is round (area / enclosing-circle area ≥ 0.6) is the ball.
 
     Parameters
     ----------
@@ -196,7 +197,10 @@ def detect_ball(gray: np.ndarray, *, min_radius: float = 6.0) -> tuple[tuple[flo
         No round bright blob.
     """
     g = cv2.GaussianBlur(np.asarray(gray, np.uint8), (0, 0), 2.0)
-    _, mask = cv2.threshold(g, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    lo, hi = np.percentile(g[::4, ::4], [50.0, 99.9])
+    if hi - lo < 20.0:
+        raise ValueError("no bright ball in the frame (the frame is nearly uniform)")
+    _, mask = cv2.threshold(g, 0.5 * (lo + hi), 255, cv2.THRESH_BINARY)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     best = None
     for c in contours:

@@ -21,7 +21,7 @@ from typing import Sequence
 import numpy as np
 
 from ..record import Record
-from ._differentiate import velocity_acceleration
+from ..signal.differentiate import velocity_acceleration
 from .errors import CsvError
 
 __all__ = ["read_csv_record", "write_csv_record", "ANGLE_COLUMN_NAMES", "POSITION_COLUMN_NAMES"]
@@ -121,8 +121,8 @@ def read_csv_record(
         raise CsvError(f"cannot read as csv: {exc}", path=path) from exc
     df.columns = [str(c).strip() for c in df.columns]
     cols = list(df.columns)
-    if len(df) < 8:
-        raise CsvError(f"only {len(df)} rows: too short for a time series", path=path)
+    if len(df) < 32:
+        raise CsvError(f"only {len(df)} rows: too short for the differentiation filter (32 or more)", path=path)
     if time_column not in df.columns:
         raise CsvError(f"no time column {time_column!r} (columns: {cols})", path=path)
 

@@ -40,7 +40,7 @@ import cv2
 import numpy as np
 
 from ..record import Record
-from ._differentiate import velocity_acceleration
+from ..signal.differentiate import velocity_acceleration
 from .calibration import (
     BallFit,
     detect_ball,
@@ -575,8 +575,8 @@ def track_video(
         min_contrast=min_contrast,
     )
     n = trk.x_px.size
-    if n < 8:
-        raise VideoError(f"only {n} frames: too short to track", path=path)
+    if n < 32:
+        raise VideoError(f"only {n} frames: too short for the differentiation filter (32 or more)", path=path)
 
     ball_radius_px = None
     if scale_px_per_m is None:
