@@ -71,19 +71,19 @@ def test_gap_is_an_error_naming_file_and_line(tmp_path, sim):
 
 def test_missing_column_and_bad_values(tmp_path):
     path = tmp_path / "bad.csv"
-    path.write_text("time,theta\n" + "".join(f"{i / 240},{0.01 * i}\n" for i in range(20)))
+    path.write_text("time,theta\n" + "".join(f"{i / 240},{0.01 * i}\n" for i in range(40)))
     with pytest.raises(CsvError, match="no time column 't'") as exc:
         read_csv_record(path)
     assert "time" in str(exc.value) and str(path) in str(exc.value)
     with pytest.raises(CsvError, match="no angle column 'phi'"):
         read_csv_record(path, time_column="time", angle_column="phi")
     bad = tmp_path / "nan.csv"
-    bad.write_text("t,theta\n" + "".join(f"{i / 240},{'oops' if i == 7 else 0.01 * i}\n" for i in range(20)))
+    bad.write_text("t,theta\n" + "".join(f"{i / 240},{'oops' if i == 7 else 0.01 * i}\n" for i in range(40)))
     with pytest.raises(CsvError, match="line 9"):
         read_csv_record(bad)
     with pytest.raises(CsvError, match="does not exist"):
         read_csv_record(tmp_path / "none.csv")
     back = tmp_path / "back.csv"
-    back.write_text("t,theta\n" + "".join(f"{(i if i != 5 else 3) / 240},0\n" for i in range(20)))
+    back.write_text("t,theta\n" + "".join(f"{(i if i != 5 else 3) / 240},0\n" for i in range(40)))
     with pytest.raises(CsvError, match="not increasing"):
         read_csv_record(back)
