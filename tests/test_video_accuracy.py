@@ -82,3 +82,23 @@ def test_bandwidth_and_storage_time_within_2_percent(case2_video):
           f"simulator's exact velocity: {exact.bandwidth:.5f} rad/s, {exact.storage_time:.5f} s")
     assert abs(d_bw) <= 0.02
     assert abs(d_st) <= 0.02
+
+
+@pytest.mark.slow
+def test_full_hd_frame(tmp_path):
+    """The same checks on the full 1920×1080 frame (≈2 min to render on 2 cores)."""
+    sim = tbexp.simulate("case2", 11.2, duration=DURATION, rate=240.0)
+    path = tmp_path / "case2_11.2deg_1080p.mp4"
+    truth = render_video(sim, path, scale_px_per_m=SCALE, resolution=(1920, 1080), noise=2.0, seed=12)
+    rec = track_video(path)
+    rms = float(np.sqrt(np.mean(np.degrees(rec.theta - truth.theta) ** 2)))
+    assert rms <= 0.02
+    assert abs(rec.meta["scale_px_per_m"] / SCALE - 1.0) <= 0.01
+    omega_ref, _ = velocity_acceleration(sim.t, sim.theta)
+    ref = time_bandwidth(sim.t, omega_ref)
+    got = time_bandwidth(rec.t, rec.omega)
+    print(f"1080p: rms {rms:.5f} deg, scale {rec.meta['scale_px_per_m']:.2f} px/m, "
+          f"bandwidth {100 * (got.bandwidth / ref.bandwidth - 1):+.3f} %, "
+          f"storage {100 * (got.storage_time / ref.storage_time - 1):+.3f} %")
+    assert abs(got.bandwidth / ref.bandwidth - 1.0) <= 0.02
+    assert abs(got.storage_time / ref.storage_time - 1.0) <= 0.02
