@@ -115,3 +115,24 @@ class Record:
         if "meta" in changes:
             changes["meta"] = {**self.meta, **changes["meta"]}
         return dataclasses.replace(self, **changes)
+
+    def until(self, t_end: float) -> "Record":
+        """The record cut at ``t_end`` (samples with t ≤ t_end; later events dropped)."""
+        import dataclasses
+
+        n = int(np.searchsorted(self.t, t_end, side="right"))
+        n = max(n, 2)
+        en = self.energies
+        if en is not None:
+            en = Energies(*(getattr(en, f.name)[:n] for f in dataclasses.fields(Energies)))
+        return dataclasses.replace(
+            self,
+            t=self.t[:n],
+            theta=self.theta[:n],
+            omega=self.omega[:n],
+            alpha=self.alpha[:n],
+            events=tuple(e for e in self.events if e.time <= self.t[n - 1]),
+            energies=en,
+            meta={**self.meta, "duration": float(self.t[n - 1] - self.t[0])},
+        )
+

@@ -115,5 +115,7 @@ def test_example_plugin_installs_and_its_metric_reaches_mlflow(tmp_path):
     assert len(angle_runs) == 1
     m = angle_runs[0].data.metrics
     assert m["q_factor_n"] == 2
-    # Case 1 at 6 deg: friction and viscous damping give Q in the hundreds
-    assert 100 < m["q_factor_mean"] < 2000
+    # Case 1 at 6 deg: per half swing the velocity maxima lose 2 mu / (omega0^2 theta0) to friction
+    # and lambda pi / (2 omega0) to viscosity: delta = 2 x 0.01652 per period, Q = pi / delta = 95
+    # (the relative loss grows as the amplitude falls, so the fit over 12 maxima gives a little less)
+    assert 0.85 * 95.1 < m["q_factor_mean"] < 1.02 * 95.1

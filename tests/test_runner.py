@@ -43,7 +43,7 @@ def test_noise_off_repeats_equal_the_noise_free_simulation(tmp_path):
     cfg = compose_cfg(FAST + ["case=case2", "case.angles_deg=[8.6]", "source.noise.enabled=false"], runs_dir=tmp_path)
     study = prepare(cfg)
     recs = [study.source.load(s) for s in study.source.tests()]
-    ref = tbexp.simulate("case2", 8.6, duration=40.0)
+    ref = tbexp.simulate("case2", 8.6, duration=40.0, settle=5.0)
     for rec in recs:
         np.testing.assert_array_equal(rec.theta, ref.theta)
         np.testing.assert_array_equal(rec.omega, ref.omega)

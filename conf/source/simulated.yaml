@@ -1,7 +1,8 @@
 # Simulated tests: the exact event-driven solver (Cases 1, 2) or the general one (Case 3),
 # with realistic repeat-to-repeat variation from the seed.
 name: simulated
-duration: 120.0          # s per test
+duration: 300.0          # s, the longest record
+settle: 5.0              # s: a record ends this long after the pendulum comes to rest (as the videos)
 rate: 240.0              # Hz, the camera's frame rate
 solver: auto             # auto | exact | general
 noise:

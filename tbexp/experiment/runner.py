@@ -303,7 +303,7 @@ def curve_study(study: Study) -> Study:
 
     scfg = dict(study.cfg["source"])
     if scfg.get("name") != "simulated":
-        scfg = {"name": "simulated", "duration": 120.0, "rate": 240.0, "solver": "auto"}
+        scfg = {"name": "simulated", "duration": 300.0, "settle": 5.0, "rate": 240.0, "solver": "auto"}
     scfg["noise"] = {"enabled": False, "release_angle_deg": 0.0, "restitution": 0.0, "angle_deg": 0.0}
     scfg["render"] = False
     scfg["differentiate"] = "never"

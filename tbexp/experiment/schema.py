@@ -85,7 +85,8 @@ class NoiseConfig:
 class SourceConfig:
     name: str = "simulated"  # simulated | video | csv
     # simulated
-    duration: float = 120.0  # s
+    duration: float = 120.0  # s; with settle set, the longest record
+    settle: Optional[float] = None  # s after the pendulum comes to rest (null: fixed duration)
     rate: float = 240.0  # Hz
     solver: str = "auto"  # auto | exact | general
     noise: NoiseConfig = field(default_factory=NoiseConfig)

@@ -20,6 +20,7 @@ def simulate(
     duration: float = 120.0,
     rate: float = 240.0,
     solver: str = "auto",
+    settle: float | None = None,
     **overrides: Any,
 ) -> Record:
     """Simulate a release from rest at ``theta0_deg`` degrees.
@@ -36,6 +37,10 @@ def simulate(
     solver:
         ``"exact"`` (closed form between events; linear smooth part only), ``"general"``
         (DOP853 with event location) or ``"auto"`` (exact whenever it applies).
+    settle:
+        If given, ``duration`` is a maximum: the record ends ``settle`` seconds after the
+        pendulum comes to rest for good (as the paper's videos, recorded until the pendulum
+        settled), or at ``duration`` if it is still moving then.
     **overrides:
         Model parameters by name: ``omega0``, ``viscous`` (λ), ``friction`` (μ), ``length``,
         ``stiffness`` (``"linear"``/``"sin"``), ``clearance`` (δ; ``None`` removes the barrier),
@@ -81,4 +86,11 @@ def simulate(
         "model": model,
         "params": model.describe(),
     }
-    return Record(t=t, theta=theta, omega=omega, alpha=alpha, events=events, energies=energies, meta=meta)
+    rec = Record(t=t, theta=theta, omega=omega, alpha=alpha, events=events, energies=energies, meta=meta)
+    if settle is not None:
+        if not (math.isfinite(settle) and settle >= 0):
+            raise ValueError(f"settle must be a non-negative number of seconds, got {settle!r}")
+        rest = [e.time for e in events if e.kind == "stick"]
+        if rest and rest[0] + settle < t[-1]:
+            rec = rec.until(rest[0] + settle)
+    return rec

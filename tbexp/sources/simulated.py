@@ -54,6 +54,8 @@ class SimulatedSource:
             raise ValueError(f"source.differentiate: 'auto', 'always' or 'never', got {diff!r}")
         self.differentiate = diff == "always" or (diff == "auto" and self.sigma_angle > 0)
         self.duration = float(self.cfg.get("duration", 120.0))
+        settle = self.cfg.get("settle")
+        self.settle = None if settle is None else float(settle)
         self.rate = float(self.cfg.get("rate", 240.0))
         self.solver = str(self.cfg.get("solver", "auto"))
         self.render = bool(self.cfg.get("render", False))
@@ -91,7 +93,8 @@ class SimulatedSource:
     def load(self, spec: TestSpec) -> Record:
         d = self.draw(spec)
         rec = simulate(
-            self.model, d["theta0_deg"], duration=self.duration, rate=self.rate, solver=self.solver, **d["overrides"]
+            self.model, d["theta0_deg"], duration=self.duration, rate=self.rate, solver=self.solver,
+            settle=self.settle, **d["overrides"]
         )
         meta = {
             "case": spec.case,
