@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -75,14 +77,15 @@ def test_masks_partition_and_follow_ridge():
 def test_case2_reconstruction_and_hardening(sep_case2):
     """Case 2, 11.2°: all scales reproduce θ' to 3.9 % (limit: the velocity jumps'
     content above 115 Hz and below 0.01 Hz); the fundamental's frequency falls as
-    energy falls (hardening): above 0.6 Hz in the first 5 s, ~0.5 Hz after 10 s."""
+    energy falls (hardening): above 0.6 Hz in the first 5 s, the free ω_d/2π once the impacts stop."""
     rec, h = sep_case2
     assert h.reconstruction_error <= 0.10
     assert h.reconstruction_error <= 0.045
     f = h.ridge.frequency
     early = f[(h.t > 1) & (h.t < 5)].mean()
     late = f[(h.t > 12) & (h.t < 25)].mean()
-    assert early > 0.6 and 0.48 < late < 0.53 and early > 1.15 * late
+    f_free = math.sqrt(2.8247**2 - (0.0056 / 2) ** 2) / (2 * math.pi)  # no impacts after 6.6 s
+    assert early > 0.6 and late == pytest.approx(f_free, rel=0.01) and early > 1.15 * late
     # the 2nd harmonic dies early (paper: within ~5 s): its amplitude is 10 % of its
     # start at 6–7 s, < 5 % after 8 s (cmor8 smears by ~2 s), while the fundamental
     # still has 18 % at 8–10 s and lasts until the pendulum sticks (27.5 s)

@@ -116,8 +116,9 @@ def fundamental_ridge(
     spectrum:
         Wavelet spectrum of θ'.
     band:
-        (fmin, fmax) Hz searched for the fundamental. Default: a factor √2 either side
-        of the frequency with the largest time-integrated scalogram energy.
+        (fmin, fmax) Hz searched for the fundamental. Default: from half to √2 times the
+        frequency with the largest time-integrated scalogram energy (the fundamental of an
+        impacting record falls well below its energy-weighted frequency).
     max_step:
         Continuity: the ridge moves by at most this many scales between samples.
     min_amplitude:
@@ -137,7 +138,9 @@ def fundamental_ridge(
     amp = spectrum.amplitude
     if band is None:
         f_peak = f[int(np.argmax((amp**2).sum(axis=1)))]
-        band = (f_peak / math.sqrt(2.0), f_peak * math.sqrt(2.0))
+        # wide below: with impacts (hardening) the energy-weighted peak sits near the early,
+        # high frequency, and the fundamental falls to ~0.55x of it as the impacts stop
+        band = (f_peak / 2.0, f_peak * math.sqrt(2.0))
     allowed = np.broadcast_to(((f >= band[0]) & (f <= band[1]))[:, None], amp.shape)
     if not allowed.any():
         raise ValueError(f"no scale inside band {band}")
