@@ -1,5 +1,9 @@
 # Case 3: Case 2 plus repulsive permanent magnets at the block and under the ball.
 # The paper gives no magnet constants: point dipoles (SPEC section 6), a starting point.
+# Landscape (tbexp.model.landscape): equilibrium +1.104 deg, 0.634 Hz small-amplitude
+# frequency, hill top -1.462 deg (0.0095 deg in front of the block), hill energy 1.059e-2,
+# impacts from a release at rest from 3.550 deg (1.113e-2). See docs/case3-magnets.md;
+# alternatives: case3_hill_in_front, case3_inverse_cube, case3_gaussian.
 name: case3
 description: "Case 3: impacts plus repulsive magnets"
 stiffness: linear
@@ -21,5 +25,5 @@ magnets:
   vertical: 0.0          # dy, m
   arm: 1.1986            # Lm, m, pivot to the ball magnet
   stacks: 2
-  ball_moment: vertical  # vertical | radial (turns with the rod)
+  ball_moment: radial    # radial: the ball's magnet turns with the rod (physical) | vertical
 angles_deg: [1.9, 2.3, 2.5, 2.9, 3.3, 4.6, 6.2, 6.9, 8.6, 9.6]
