@@ -8,7 +8,10 @@ folder, then measures
   calibration + the differentiation chain), everything automatic;
 - their ratio (goal ≥ 0.9: tracking nearly free next to decoding);
 - the wall time of tracking ``--videos`` clips one after the other and in ``--workers``
-  parallel processes, and the speed-up.
+  parallel processes (one decoder thread each), and the speed-up.
+
+The single-clip timings are given with one decoder thread (stable on a shared machine)
+and with OpenCV's default (FFmpeg may decode on several threads when cores are free).
 
 Usage::
 
@@ -32,8 +35,14 @@ import tbexp  # noqa: E402
 from tbexp.sources import render_video, track_video  # noqa: E402
 
 
+THREADS: int | None = None  # decoder threads (None: OpenCV's default)
+
+
 def decode_only(path: str) -> int:
-    cap = cv2.VideoCapture(path)
+    if THREADS is None:
+        cap = cv2.VideoCapture(path)
+    else:
+        cap = cv2.VideoCapture(path, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, THREADS])
     n = 0
     while True:
         ok, _ = cap.read()
@@ -45,7 +54,11 @@ def decode_only(path: str) -> int:
 
 
 def track(path: str) -> int:
-    return len(track_video(path).t)
+    return len(track_video(path, decoder_threads=THREADS).t)
+
+
+def track_1thread(path: str) -> int:
+    return len(track_video(path, decoder_threads=1).t)
 
 
 def best_of(fn, path: str, repeat: int) -> tuple[float, float, int]:
@@ -65,11 +78,8 @@ def main(argv=None) -> int:
     ap.add_argument("--videos", type=int, default=4, help="clips for the parallel measurement")
     ap.add_argument("--workers", type=int, default=2, help="parallel processes")
     ap.add_argument("--repeat", type=int, default=3, help="best of N for the single-clip timings")
-    ap.add_argument("--threads", type=int, default=None,
-                    help="cv2.setNumThreads in every process (default: OpenCV's own)")
     args = ap.parse_args(argv)
-    if args.threads is not None:
-        cv2.setNumThreads(args.threads)
+    global THREADS
 
     with tempfile.TemporaryDirectory(prefix="tbexp-bench-") as tmp:
         sim = tbexp.simulate("case2", 11.2, duration=args.seconds, rate=240.0)
@@ -85,24 +95,27 @@ def main(argv=None) -> int:
               f"({t_render / (args.videos * n_frames) * 1e3:.1f} ms/frame)")
         print(f"cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
 
-        t_dec, c_dec, n = best_of(decode_only, clips[0], args.repeat)
-        t_trk, c_trk, n2 = best_of(track, clips[0], args.repeat)
-        assert n == n2 == n_frames, (n, n2, n_frames)
-        print()
-        print("| measurement            | frames/s (wall) | frames/s (CPU) | CPU ms/frame |")
-        print("|------------------------|----------------:|---------------:|-------------:|")
-        print(f"| decode only            | {n / t_dec:15.1f} | {n / c_dec:14.1f} | {1e3 * c_dec / n:12.3f} |")
-        print(f"| decode + track_video   | {n / t_trk:15.1f} | {n / c_trk:14.1f} | {1e3 * c_trk / n:12.3f} |")
-        print(f"| ratio track / decode   | {t_dec / t_trk:15.3f} | {c_dec / c_trk:14.3f} |              |")
+        for threads in (1, None):
+            THREADS = threads
+            t_dec, c_dec, n = best_of(decode_only, clips[0], args.repeat)
+            t_trk, c_trk, n2 = best_of(track, clips[0], args.repeat)
+            assert n == n2 == n_frames, (n, n2, n_frames)
+            label = "1 decoder thread" if threads == 1 else "OpenCV's default decoder threads"
+            print(f"\n{label} (load average {os.getloadavg()[0]:.2f})")
+            print("| measurement            | frames/s (wall) | frames/s (CPU) | CPU ms/frame |")
+            print("|------------------------|----------------:|---------------:|-------------:|")
+            print(f"| decode only            | {n / t_dec:15.1f} | {n / c_dec:14.1f} | {1e3 * c_dec / n:12.3f} |")
+            print(f"| decode + track_video   | {n / t_trk:15.1f} | {n / c_trk:14.1f} | {1e3 * c_trk / n:12.3f} |")
+            print(f"| ratio track / decode   | {t_dec / t_trk:15.3f} | {c_dec / c_trk:14.3f} |              |")
 
         print(f"\nload average before the parallel run {os.getloadavg()[0]:.2f} (other jobs on the machine share the cores)")
         t0 = time.perf_counter()
         for c in clips:
-            track(c)
+            track_1thread(c)
         t_seq = time.perf_counter() - t0
         t0 = time.perf_counter()
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            list(pool.map(track, clips))
+            list(pool.map(track_1thread, clips))
         t_par = time.perf_counter() - t0
         total = args.videos * n_frames
         print()

@@ -235,10 +235,16 @@ def find_dark_blob(gray: np.ndarray, centre: tuple[float, float], radius: float)
     ValueError
         Nothing markedly darker than the ball inside it.
     """
-    g = cv2.GaussianBlur(np.asarray(gray, np.float32), (0, 0), 2.0)
-    h, w = g.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    inside = (xx - centre[0]) ** 2 + (yy - centre[1]) ** 2 <= (0.85 * radius) ** 2
+    gray = np.asarray(gray)
+    h, w = gray.shape[:2]
+    r = 0.85 * float(radius)
+    x0, x1 = max(0, int(centre[0] - r) - 8), min(w, int(centre[0] + r) + 9)
+    y0, y1 = max(0, int(centre[1] - r) - 8), min(h, int(centre[1] + r) + 9)
+    if x1 <= x0 or y1 <= y0:
+        raise ValueError("the ball is outside the frame")
+    g = cv2.GaussianBlur(np.asarray(gray[y0:y1, x0:x1], np.float32), (0, 0), 2.0)
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    inside = (xx - centre[0]) ** 2 + (yy - centre[1]) ** 2 <= r**2
     vals = g[inside]
     if vals.size == 0:
         raise ValueError("the ball is outside the frame")
@@ -251,7 +257,7 @@ def find_dark_blob(gray: np.ndarray, centre: tuple[float, float], radius: float)
     if n < 2:
         raise ValueError("no dark tracking point on the ball")
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return float(cents[k][0]), float(cents[k][1])
+    return float(cents[k][0]) + x0, float(cents[k][1]) + y0
 
 
 def pivot_from_rest(rest_px: tuple[float, float], length: float, scale_px_per_m: float) -> tuple[float, float]:

@@ -248,12 +248,15 @@ class PointTrack:
     ball_fit_frames: tuple[int, ...]
 
 
-def _open(path: str) -> cv2.VideoCapture:
+def _open(path: str, threads: int | None = None) -> cv2.VideoCapture:
     if not os.path.exists(path):
         raise VideoError("video file does not exist", path=path)
     if os.path.isdir(path):
         raise VideoError("expected a video file, got a folder", path=path)
-    cap = cv2.VideoCapture(path)
+    if threads is None:
+        cap = cv2.VideoCapture(path)
+    else:
+        cap = cv2.VideoCapture(path, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, int(threads)])
     if not cap.isOpened():
         cap.release()
         raise VideoError("not a video OpenCV can open (unknown container or codec, or a damaged file)", path=path)
@@ -325,6 +328,7 @@ def track_point(
     ball_speed_px: float = 0.3,
     ball_every: int = 24,
     frame_count_tolerance: int = 0,
+    decoder_threads: int | None = None,
 ) -> PointTrack:
     """Follow the tracking point through a video: pixel trajectory and ball fits.
 
@@ -352,6 +356,9 @@ def track_point(
     frame_count_tolerance:
         Frames the decoder may deliver fewer than the header announces before the video
         counts as truncated.
+    decoder_threads:
+        Decoder threads (``CAP_PROP_N_THREADS``); default OpenCV's. 1 is best when several
+        videos are tracked in parallel processes.
 
     Returns
     -------
@@ -364,7 +371,7 @@ def track_point(
     """
     path = os.fspath(path)
     info = probe_video(path)
-    cap = _open(path)
+    cap = _open(path, decoder_threads)
     half = window // 2
     m = int(math.ceil(3 * sigma)) + 1 if sigma > 0 else 0
     xs: list[float] = []
@@ -510,6 +517,7 @@ def track_video(
     mirror: bool = False,
     frame_count_tolerance: int = 0,
     min_contrast: float = 15.0,
+    decoder_threads: int | None = None,
 ) -> Record:
     """Track a pendulum video and return its :class:`~tbexp.record.Record`.
 
@@ -544,7 +552,7 @@ def track_video(
         Butterworth cut-off (Hz) for θ'.
     mirror:
         Positive angles to the image left (camera on the other side).
-    frame_count_tolerance, min_contrast:
+    frame_count_tolerance, min_contrast, decoder_threads:
         See :func:`track_point`.
 
     Returns
@@ -573,6 +581,7 @@ def track_video(
         measure_ball_frames=scale_px_per_m is None,
         frame_count_tolerance=frame_count_tolerance,
         min_contrast=min_contrast,
+        decoder_threads=decoder_threads,
     )
     n = trk.x_px.size
     if n < 32:
