@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/python -m tbexp.summary
+	$(BIN)/tbexp -m case=case1,case2,case3
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

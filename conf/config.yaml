@@ -13,6 +13,7 @@ study: paper              # the MLflow experiment is tbexp-<study> unless tracki
 runs_dir: null            # default: <launch directory>/runs
 workers: 1                # process pool for the tests of one job
 force: false              # recompute tests even when cached
+timeout: null             # s per test (source + analyzers); a test past it is recorded as failed
 progress: true
 
 hydra:

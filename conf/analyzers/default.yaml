@@ -8,4 +8,3 @@ params:
     max_gap: 4.0           # maxima after a gap > 4x the median spacing: the motion has ended
   tb_product:
     normalization: 1.75    # the paper's factor
-timeout: null

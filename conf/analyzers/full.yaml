@@ -16,4 +16,3 @@ params:
   harmonics:
     n_harmonics: 2
     wavelet: cmor8-1.0
-timeout: null

@@ -104,9 +104,14 @@ class AnalysisPlan:
             out[a.name] = f"{a.version}@{mod}"
         return out
 
-    def run(self, record: Any, *, raise_errors: bool = False) -> Analysis:
+    def run(self, record: Any, *, raise_errors: bool = False, metrics: dict[str, float] | None = None) -> Analysis:
+        """Run every analyzer; failures are recorded per analyzer (or raised, if asked).
+
+        ``metrics``, if given, is filled as the analyzers complete (so what was computed
+        before an interruption, e.g. a timeout, is kept).
+        """
         results: dict[str, AnalyzerResult] = {}
-        metrics: dict[str, float] = {}
+        metrics = {} if metrics is None else metrics
         owner: dict[str, str] = {}
         errors: dict[str, str] = {}
         for an in self.analyzers:

@@ -16,6 +16,7 @@ from typing import Any
 
 from hydra.experimental.callback import Callback
 
+from ..tracking.mlflow_tracker import TAG_SWEEP_KEY
 from .job import SWEEP_FILE
 
 log = logging.getLogger("tbexp")
@@ -26,6 +27,23 @@ def _sweep_dir(config) -> Path:
     hc = config.hydra
     d = Path(hc.sweep.dir)
     return d if d.is_absolute() else Path(hc.runtime.cwd) / d
+
+
+def sweep_key(config) -> str:
+    """Hash of what determines a sweep: its overrides, the primary config and the code."""
+    import hashlib
+
+    from omegaconf import OmegaConf
+
+    from .runner import code_version
+
+    c = OmegaConf.to_container(config, resolve=False)
+    c.pop("hydra", None)
+    for k in ("progress", "workers", "force", "tracking"):
+        c.pop(k, None)
+    blob = json.dumps({"cfg": c, "overrides": sorted(config.hydra.overrides.task), "code": code_version()},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:32]
 
 
 def _tracking(config) -> tuple[Any, Any] | tuple[None, None]:
@@ -51,12 +69,18 @@ class TrackingCallback(Callback):
             return
         from ..tracking.mlflow_tracker import TAG_KIND, git_commit
 
-        overrides = list(config.hydra.overrides.task)
-        run_id = tracker.start_run(
-            f"sweep {config.get('study', '')}",
-            {TAG_KIND: "sweep", "overrides": " ".join(overrides)[:4900], "git_commit": git_commit(),
-             "seed": config.get("seed", 0)},
-        )
+        overrides = sorted(config.hydra.overrides.task)
+        key = sweep_key(config)
+        old = [r for r in tracker.find_sweep(key) if r.info.lifecycle_stage == "active"]
+        if old and not config.get("force", False):
+            run_id = old[0].info.run_id  # a rerun of the same sweep: resume it, log nothing twice
+            tracker.reopen(run_id)
+        else:
+            run_id = tracker.start_run(
+                f"sweep {config.get('study', '')}",
+                {TAG_KIND: "sweep", TAG_SWEEP_KEY: key, "overrides": " ".join(overrides)[:4900],
+                 "git_commit": git_commit(), "seed": config.get("seed", 0)},
+            )
         d = _sweep_dir(config)
         d.mkdir(parents=True, exist_ok=True)
         self._sweep_file = d / SWEEP_FILE

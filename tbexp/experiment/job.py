@@ -99,11 +99,13 @@ def run_job(cfg: Any) -> dict:
             run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(), figures=figs,
                                      log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")))
         except Exception as exc:
-            log.error(
-                "MLflow logging failed (%s: %s); every test is kept in %s — rerun the same command to log it",
-                type(exc).__name__, exc, study.runs_dir / "cache",
-            )
-            raise
+            from ..tracking.mlflow_tracker import TrackingUnavailable
+
+            raise TrackingUnavailable(
+                f"MLflow logging to {tracker.uri} failed ({type(exc).__name__}: {str(exc)[:500]}); "
+                f"every test is kept in {study.runs_dir / 'cache'}: rerun the same command to log them "
+                "without recomputing"
+            ) from exc
     t_log = time.perf_counter()
     timings = {
         "prepare": t_prep - t0,

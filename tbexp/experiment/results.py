@@ -12,7 +12,11 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["TestResult", "ResultStore", "aggregate", "STAT_SUFFIXES"]
+__all__ = ["TestResult", "ResultStore", "StoreError", "aggregate", "STAT_SUFFIXES"]
+
+
+class StoreError(OSError):
+    """The result store cannot be written (read-only folder, disk full…)."""
 
 STAT_SUFFIXES = ("mean", "std", "n")
 
@@ -79,11 +83,27 @@ class ResultStore:
         return TestResult(**data, figures=figs)
 
     def put(self, result: TestResult) -> None:
+        """Persist one result atomically (the JSON last: a result is complete or absent)."""
         d = self._dir(result.key)
-        d.mkdir(parents=True, exist_ok=True)
-        for n, png in result.figures.items():
-            _atomic_write(d / f"{n}.png", png)
-        _atomic_write(d / "result.json", json.dumps(result.to_json(), default=_json_default).encode())
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            for n, png in result.figures.items():
+                _atomic_write(d / f"{n}.png", png)
+            _atomic_write(d / "result.json", json.dumps(result.to_json(), default=_json_default).encode())
+        except OSError as exc:
+            raise StoreError(
+                exc.errno, f"cannot persist test {result.test_id} in {d}: {exc.strerror or exc}"
+            ) from None
+
+    def check_writable(self) -> None:
+        """Raise :class:`StoreError` now, before any test, if results could not be written."""
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            probe = self.root / ".write-probe"
+            _atomic_write(probe, b"ok")
+            probe.unlink()
+        except OSError as exc:
+            raise StoreError(exc.errno, f"the result store {self.root} is not writable: {exc.strerror or exc}") from None
 
 
 def _json_default(o: Any):

@@ -13,8 +13,11 @@ import io
 import json
 import math
 import os
+import signal
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -130,6 +133,9 @@ def prepare(cfg: Any) -> Study:
         raise ValueError(f"repeats: must be at least 1, got {c.get('repeats')}")
     if not c["case"].get("angles_deg"):
         raise ValueError("case.angles_deg: empty angle grid")
+    tmo = c.get("timeout")
+    if tmo is not None and not (isinstance(tmo, (int, float)) and tmo > 0):
+        raise ValueError(f"timeout: a positive number of seconds per test or null, got {tmo!r}")
     try:
         source = make_source(c["source"], c["case"], repeats=int(c.get("repeats", 8)), seed=int(c.get("seed", 0)))
     except ValueError as exc:
@@ -158,18 +164,53 @@ def _png(fig_factory, dpi: int) -> bytes:
     return buf.getvalue()
 
 
+class TestTimeout(BaseException):
+    """A test ran past the per-test timeout (a BaseException: analyzers cannot swallow it)."""
+
+    __test__ = False
+
+
+@contextmanager
+def deadline(seconds: float | None):
+    """Raise :class:`TestTimeout` in this (main) thread after ``seconds`` (SIGALRM)."""
+    if not seconds or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_alarm(signum, frame):
+        raise TestTimeout(f"exceeded the per-test timeout of {seconds:g} s")
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, float(seconds))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, old)
+
+
 def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestResult:
-    """Load and analyse one test, recording (not raising) every failure."""
+    """Load and analyse one test, recording (not raising) every failure, within the timeout."""
     res = TestResult(case=spec.case, theta0_deg=spec.theta0_deg, repeat=spec.repeat, key=study.test_key(spec))
     if spec.path:
         res.info["path"] = spec.path
+    t0 = time.perf_counter()
+    try:
+        with deadline(study.cfg.get("timeout")):
+            _execute(study, spec, res, want_figures)
+    except TestTimeout as exc:
+        res.errors["timeout"] = f"{exc} (after {time.perf_counter() - t0:.1f} s)"
+    return res
+
+
+def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool) -> None:
     t0 = time.perf_counter()
     try:
         rec = study.source.load(spec)
     except Exception as exc:
         res.errors["source"] = f"{type(exc).__name__}: {exc}"
         res.timings["load"] = time.perf_counter() - t0
-        return res
+        return
     t1 = time.perf_counter()
     res.timings["load"] = t1 - t0
     meta = rec.meta
@@ -177,10 +218,9 @@ def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestRes
         res.info["theta0_actual_deg"] = math.degrees(meta["theta0"])
     if meta.get("restitution_actual") is not None:
         res.info["restitution_actual"] = float(meta["restitution_actual"])
-    analysis = study.plan.run(rec)
+    analysis = study.plan.run(rec, metrics=res.metrics)
     t2 = time.perf_counter()
     res.timings["analysis"] = t2 - t1
-    res.metrics = dict(analysis.metrics)
     res.errors.update(analysis.errors)
     if want_figures:
         dpi = int(study.cfg.get("figures", {}).get("dpi", 110))
@@ -190,7 +230,6 @@ def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestRes
             except Exception as exc:  # a figure must never lose the numbers
                 res.info[f"figure_error.{name}"] = f"{type(exc).__name__}: {exc}"
     res.timings["figures"] = time.perf_counter() - t2
-    return res
 
 
 _WORKER: dict[str, Any] = {}
@@ -271,6 +310,7 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
     study = study or prepare(cfg)
     c = study.cfg
     store = ResultStore(study.runs_dir / "cache" / "tests")
+    store.check_writable()
     specs = study.source.tests()
     if not specs:
         raise ValueError(f"source {study.source.name!r}: no tests found for case {study.case!r}")

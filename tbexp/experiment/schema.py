@@ -108,7 +108,6 @@ class AnalyzersConfig:
         default_factory=lambda: ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
     )
     params: Dict[str, Any] = field(default_factory=dict)
-    timeout: Optional[float] = None  # s per test (None: no limit)
 
 
 @dataclass
@@ -141,6 +140,7 @@ class TbexpConfig:
     runs_dir: Optional[str] = None  # default: <launch dir>/runs
     workers: int = 1  # process pool inside one job
     force: bool = False  # recompute cached tests
+    timeout: Optional[float] = None  # s per test (source + analyzers); null: no limit
     progress: bool = True
 
 

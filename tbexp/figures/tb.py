@@ -30,7 +30,7 @@ def tb_energy_figure(
         ``{case: {"rows": per-angle statistics (``<metric>_mean``, ``<metric>_std``),
         "curve": per-test rows of the noise-free curve (metrics by name)}}``.
     """
-    fig = new_figure(figsize=(13, 4.0))
+    fig = new_figure(figsize=(13, 4.8))
     axes = [fig.add_subplot(1, 3, i + 1) for i in range(3)]
     for i, (case, data) in enumerate(cases.items()):
         st = case_style(case, i)
@@ -59,7 +59,10 @@ def tb_energy_figure(
             ax.set_title(tag, loc="left", fontsize=10)
             ax.grid(alpha=0.3, which="both")
     axes[2].axhline(1.0, color="0.4", lw=0.8, ls=":", label="classical limit")
-    axes[2].legend(fontsize=7, loc="best")
+    # one legend below the panels: inside panel (c) it covers the data
+    handles, labels = axes[2].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(4, max(1, len(labels))), fontsize=8,
+               frameon=False)
     if title:
         fig.suptitle(title, fontsize=11)
     return fig

@@ -214,7 +214,16 @@ def _half_time(model: PendulumModel, eq: float, end: float, energy: float, v0: f
             return math.sqrt(abs(a) / slope) if slope > 0 else 0.0
         return abs(a) * math.cos(phi) / math.sqrt(2.0 * ke)
 
-    val, _ = integrate.quad(g, 0.0, math.pi / 2, limit=200, epsabs=1e-12, epsrel=1e-10)
+    # the substituted integrand is smooth: Gauss-Legendre converges exponentially; near the
+    # separatrix (energy just above the hill, the orbit grazes its top) fall back to adaptive quad
+    vals = []
+    for n in (48, 96):
+        x, w = np.polynomial.legendre.leggauss(n)
+        phi = 0.25 * math.pi * (x + 1.0)
+        vals.append(0.25 * math.pi * float(sum(wi * g(pi) for wi, pi in zip(w, phi))))
+    if abs(vals[1] - vals[0]) <= 1e-8 * abs(vals[1]):  # round-off in E − ΔV limits this at tiny E
+        return vals[1]
+    val, _ = integrate.quad(g, 0.0, math.pi / 2, limit=400, epsabs=0.0, epsrel=1e-9)
     return float(val)
 
 

@@ -40,7 +40,7 @@ __all__ = [
 TAG_JOB_KEY = "tbexp.job_key"
 TAG_COMPLETE = "tbexp.complete"
 TAG_KIND = "tbexp.kind"
-TAG_SWEEP = "tbexp.sweep_id"
+TAG_SWEEP_KEY = "tbexp.sweep_key"
 
 
 class TrackingUnavailable(RuntimeError):
@@ -177,6 +177,10 @@ class Tracker:
         from mlflow.entities import Metric, Param, RunTag
 
         self._Metric, self._Param, self._RunTag = Metric, Param, RunTag
+        if uri.startswith(("http://", "https://")):
+            # fail in seconds, not minutes, when a server goes away mid-sweep (results stay cached)
+            os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "2")
+            os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "30")
         self.uri = uri
         self.experiment_id = prepare_store(uri, experiment, runs_dir)
         self.client = _client(uri)
@@ -225,6 +229,16 @@ class Tracker:
         return self.client.search_runs(
             [self.experiment_id], filter_string=f"tags.`{TAG_JOB_KEY}` = '{job_key}'", max_results=100
         )
+
+    def find_sweep(self, sweep_key: str) -> list:
+        return self.client.search_runs(
+            [self.experiment_id], filter_string=f"tags.`{TAG_SWEEP_KEY}` = '{sweep_key}'", max_results=10,
+            order_by=["attributes.start_time DESC"],
+        )
+
+    def reopen(self, run_id: str) -> None:
+        """Mark a finished run as running again (a resumed sweep)."""
+        _retry(self.client.update_run, run_id, status="RUNNING")
 
     def delete_tree(self, run_id: str) -> None:
         """Delete a run and all its descendants."""
