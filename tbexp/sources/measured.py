@@ -1,0 +1,106 @@
+"""The ``video`` and ``csv`` sources: a study's recordings on disk, as found there.
+
+The folder layout and the sidecar calibration are those of :mod:`tbexp.sources.dataset`
+(``ROOT/<case>/<angle>deg/<repeat>.<mp4|csv>``). Every recording found becomes a test
+(the repeats of an angle are what is on disk, eight in the paper); an empty angle folder
+is a failed test, recorded with its reason. The case config provides the model for the
+input energy and the pendulum length for the pixel → angle conversion.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from typing import Any, Mapping
+
+from ..model.cases import case_model
+from ..record import Record
+from .base import TestSpec, file_digest
+
+__all__ = ["VideoSource", "CsvSource"]
+
+
+@lru_cache(maxsize=4096)
+def _digest(path: str, size: int, mtime_ns: int) -> str:
+    return file_digest(path)
+
+
+def _content_key(path: str) -> str:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return "missing"
+    if os.path.isdir(path):
+        return "folder"
+    return _digest(path, st.st_size, st.st_mtime_ns)
+
+
+class _DatasetSource:
+    name = "dataset"
+    kind: str | None = None  # restrict to "video" or "csv" files (None: both)
+
+    def __init__(self, *, source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], repeats: int, seed: int):
+        from .dataset import discover
+
+        self.cfg = dict(source_cfg)
+        self.case_cfg = dict(case_cfg)
+        self.model = case_model(self.case_cfg)
+        root = self.cfg.get("root")
+        if not root:
+            raise ValueError(f"source.root: the folder of the recordings is required for source={self.name}")
+        self.root = os.path.abspath(os.path.expanduser(str(root)))
+        self.entries = [e for e in discover(self.root, str(self.case_cfg["name"]))
+                        if self.kind is None or e.kind in (self.kind, "empty")]
+        if not self.entries:
+            raise ValueError(f"source.root: no {self.kind or ''} recordings for case "
+                             f"{self.case_cfg['name']!r} under {self.root}")
+
+    def _overrides(self) -> dict[str, Any]:
+        ov: dict[str, Any] = {"length": self.model.length}
+        for key in ("fps", "confirm_fps", "cutoff"):
+            if self.cfg.get(key) is not None:
+                ov[key] = self.cfg[key]
+        ov.update(dict(self.cfg.get("options") or {}))
+        return ov
+
+    def tests(self) -> list[TestSpec]:
+        out, count = [], {}
+        for e in self.entries:
+            k = count.get(e.theta0_deg, 0)
+            count[e.theta0_deg] = k + 1
+            out.append(TestSpec(case=e.case, theta0_deg=e.theta0_deg, repeat=k, path=e.path,
+                                extra={"repeat_name": e.repeat}))
+        return out
+
+    def _entry(self, spec: TestSpec):
+        for e in self.entries:
+            if e.path == spec.path:
+                return e
+        raise ValueError(f"{spec.path}: not a recording of this study")
+
+    def fingerprint(self, spec: TestSpec) -> Mapping[str, Any]:
+        e = self._entry(spec)
+        return {"file": _content_key(spec.path), "calibration": dict(e.calibration), "overrides": self._overrides(),
+                "case": self.case_cfg, "test": [spec.case, spec.theta0_deg, spec.extra.get("repeat_name")]}
+
+    def load(self, spec: TestSpec) -> Record:
+        from .dataset import load_entry
+
+        rec = load_entry(self._entry(spec), **self._overrides())
+        # released from rest: the first measured angle is the release angle (input energy)
+        return rec.replace(meta={"model": self.model, "theta0": float(rec.theta[0]),
+                                 "theta0_nominal_deg": spec.theta0_deg, "repeat": spec.repeat})
+
+
+class VideoSource(_DatasetSource):
+    """Videos (and csv files) under ``source.root`` in the dataset layout."""
+
+    name = "video"
+    kind = None
+
+
+class CsvSource(_DatasetSource):
+    """Csv time series under ``source.root`` in the dataset layout."""
+
+    name = "csv"
+    kind = "csv"
