@@ -138,7 +138,7 @@ class DipoleMagnets:
         1 (in the plane of motion, z = 0) or 2 (at z = ±lateral).
     ball_moment:
         ``"vertical"``: the ball magnet's moment stays vertical; ``"radial"``: it turns
-        with the rod (along −P/|P|).
+        with the rod (along P/|P|, down the rod away from the pivot: vertical at rest).
     """
 
     strength: float = 3.702e-7
