@@ -104,31 +104,67 @@ class TrackingCallback(Callback):
             raise
 
 
+def _parse_overrides(text: str | None) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in json.loads(text or "[]"):
+        if "=" not in item:
+            continue
+        k, v = item.split("=", 1)
+        k = k.lstrip("+~")
+        try:
+            out[k] = float(v)
+        except ValueError:
+            out[k] = v
+    return out
+
+
 def summarize_sweep(tracker, sweep_run_id: str) -> int:
-    """Read the sweep's case runs back from MLflow and log the comparison; number of cases."""
+    """Read the sweep's case runs back from MLflow and log the comparison; number of jobs.
+
+    Logs ``comparison.csv`` (every angle of every job, with the job's overrides as columns),
+    ``fig4_comparison.png`` (all jobs on shared axes, up to 8) and, when numeric parameters
+    were swept, ``landscape_<parameter>.png`` (the design-space T-B landscape).
+    """
+    from ..figures.landscape import tb_landscape_figure
     from ..figures.tb import tb_energy_figure
     from ..tracking.mlflow_tracker import _csv, read_csv_text
 
     cases: dict[str, dict] = {}
-    table = []
+    table: list[dict] = []
+    jobs: list[dict] = []
     for run in sorted(tracker.children(sweep_run_id, "case"), key=lambda r: r.info.start_time):
         name = run.data.tags.get("case", run.info.run_name)
-        label = name
-        k = 2
-        while label in cases:  # the same case swept over a parameter: keep each
-            label = f"{name} #{k}"
-            k += 1
+        ov = _parse_overrides(run.data.tags.get("tbexp.overrides"))
+        params = {k: v for k, v in ov.items() if k != "case"}
+        label = name + ("" if not params else " " + ", ".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, float)
+                                                               else f"{k.split('.')[-1]}={v}" for k, v in params.items()))
+        while label in cases:
+            label += "'"
         rows = read_csv_text(tracker.read_text(run.info.run_id, "angles.csv"))
         try:
             curve = read_csv_text(tracker.read_text(run.info.run_id, "curve.csv"))
         except Exception:
             curve = []
         cases[label] = {"rows": rows, "curve": curve}
+        jobs.append(ov)
         for r in rows:
-            table.append({"label": label, "run_id": run.info.run_id, **r})
+            table.append({"label": label, "run_id": run.info.run_id, **ov, **r})
     if not cases:
         return 0
-    fig = tb_energy_figure(cases, title="T-B characteristics across cases (mean ± std of the repeats; model curves)")
-    tracker.log_figure(sweep_run_id, fig, "fig4_comparison.png")
+    if len(cases) <= 8:
+        fig = tb_energy_figure(cases, title="T-B characteristics across the sweep (mean ± std of the repeats; model curves)")
+        tracker.log_figure(sweep_run_id, fig, "fig4_comparison.png")
     tracker.log_text(sweep_run_id, _csv(table), "comparison.csv")
+    keys = sorted({k for j in jobs for k in j})
+    swept = [k for k in keys if len({j.get(k) for j in jobs}) > 1 and all(isinstance(j.get(k), float) for j in jobs)]
+    for k in swept:
+        others = [o for o in keys if o != k and len({j.get(o) for j in jobs}) > 1]
+        fixed = {}
+        for o in others:
+            vals = sorted({j.get(o) for j in jobs}, key=lambda v: (isinstance(v, str), v))
+            fixed[o] = vals[len(vals) // 2]
+        pts = [r for r in table if all(r.get(o) == v for o, v in fixed.items())]
+        if pts:
+            tracker.log_figure(sweep_run_id, tb_landscape_figure(pts, k, fixed=fixed),
+                               f"landscape_{k.replace('.', '_')}.png")
     return len(cases)

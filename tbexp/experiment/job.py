@@ -36,6 +36,18 @@ def sweep_parent() -> str | None:
     return None
 
 
+def job_overrides() -> list[str]:
+    """This job's command-line overrides (its coordinates in a sweep)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        if HydraConfig.initialized():
+            return [str(o) for o in HydraConfig.get().overrides.task]
+    except Exception:  # pragma: no cover
+        pass
+    return []
+
+
 def case_figures(outcome: StudyOutcome) -> dict[str, Any]:
     from ..figures.tb import tb_energy_figure
     from .results import results_table
@@ -97,7 +109,8 @@ def run_job(cfg: Any) -> dict:
         yaml_text = OmegaConf.to_yaml(cfg) if OmegaConf.is_config(cfg) else OmegaConf.to_yaml(OmegaConf.create(c))
         try:
             run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(), figures=figs,
-                                     log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")))
+                                     log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")),
+                                     extra_tags={"tbexp.overrides": json.dumps(job_overrides())})
         except Exception as exc:
             from ..tracking.mlflow_tracker import TrackingUnavailable
 

@@ -177,6 +177,7 @@ class Tracker:
         from mlflow.entities import Metric, Param, RunTag
 
         self._Metric, self._Param, self._RunTag = Metric, Param, RunTag
+        os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
         if uri.startswith(("http://", "https://")):
             # fail in seconds, not minutes, when a server goes away mid-sweep (results stay cached)
             os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "2")
