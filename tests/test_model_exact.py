@@ -211,3 +211,13 @@ def test_model_is_from_params_equivalent_to_case2():
     a = tbexp.simulate(m, 11.2)
     b = tbexp.simulate("case2", 11.2)
     assert np.array_equal(a.theta, b.theta)
+
+
+def test_a_segment_starting_after_the_last_sample_is_handled():
+    # an impact between the last sample and the record's end (found by the Case 3 bisection)
+    import tbexp
+
+    rec = tbexp.simulate("case2", 1.5569562809503825, duration=4.44874521696434, rate=50)
+    ref = tbexp.simulate("case2", 1.5569562809503825, duration=4.44874521696434, rate=50, solver="general")
+    assert rec.t.size == ref.t.size
+    assert abs(rec.theta - ref.theta).max() < 1e-8

@@ -266,7 +266,7 @@ def solve_exact(
         Ec, Es = em * np.cos(wd * tm), em * np.sin(wd * tm)
         s_t = per_segment(seg_t)
         s_k = kb[:nseg_move]
-        eps_ = ts[s_k] - s_t
+        eps_ = ts[np.minimum(s_k, n - 1)] - s_t  # a segment starting after the last sample has none
         ee = np.exp(-a * eps_)
         ce, se = np.cos(wd * eps_), np.sin(wd * eps_)
         sA, sB = per_segment(seg_A), per_segment(seg_B)
