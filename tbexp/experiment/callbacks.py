@@ -151,6 +151,15 @@ def summarize_sweep(tracker, sweep_run_id: str) -> int:
             table.append({"label": label, "run_id": run.info.run_id, **ov, **r})
     if not cases:
         return 0
+    from ..tracking.mlflow_tracker import TAG_SUMMARY
+
+    done = "|".join(sorted(r["run_id"] for r in table)) if table else ""
+    import hashlib
+
+    summary_key = hashlib.sha256(done.encode()).hexdigest()[:32]
+    sweep = tracker.client.get_run(sweep_run_id)
+    if sweep.data.tags.get(TAG_SUMMARY) == summary_key:
+        return len(cases)  # a rerun that changed nothing: the summary is already there
     if len(cases) <= 8:
         fig = tb_energy_figure(cases, title="T-B characteristics across the sweep (mean ± std of the repeats; model curves)")
         tracker.log_figure(sweep_run_id, fig, "fig4_comparison.png")
@@ -167,4 +176,5 @@ def summarize_sweep(tracker, sweep_run_id: str) -> int:
         if pts:
             tracker.log_figure(sweep_run_id, tb_landscape_figure(pts, k, fixed=fixed),
                                f"landscape_{k.replace('.', '_')}.png")
+    tracker.log(sweep_run_id, tags={TAG_SUMMARY: summary_key})
     return len(cases)

@@ -49,18 +49,21 @@ def job_overrides() -> list[str]:
 
 
 def case_figures(outcome: StudyOutcome) -> dict[str, Any]:
-    from ..figures.tb import tb_energy_figure
+    """Figure factories of the case run (built only when the run is logged)."""
     from .results import results_table
 
     case = outcome.study.case
-    norm = float(outcome.study.plan.params.get("tb_product").normalization) if "tb_product" in outcome.study.plan.params else 1.75
-    fig = tb_energy_figure(
-        {case: {"rows": outcome.rows, "curve": results_table(outcome.curve)}},
-        title=f"{case}: T-B characteristics ({outcome.study.cfg['source'].get('name')}, "
-        f"{outcome.study.cfg.get('repeats')} repeats)",
-        normalization=norm,
-    )
-    return {f"fig4_{case}.png": fig}
+
+    def fig4():
+        from ..figures.tb import tb_energy_figure
+
+        return tb_energy_figure(
+            {case: {"rows": outcome.rows, "curve": results_table(outcome.curve)}},
+            title=f"{case}: T-B characteristics ({outcome.study.cfg['source'].get('name')}, "
+            f"{outcome.study.cfg.get('repeats')} repeats)",
+        )
+
+    return {f"fig4_{case}.png": fig4}
 
 
 def summary_text(outcome: StudyOutcome) -> str:

@@ -19,10 +19,21 @@ from .errors import (
     TrackingError,
     VideoError,
 )
-from .video import probe_video, track_point, track_video
-from .render import RenderedVideo, render_video
-from .csvfile import read_csv_record, write_csv_record
-from .dataset import DatasetEntry, discover, load_calibration, load_entry
+_LAZY = {  # OpenCV and the readers load on first use: `import tbexp.sources.base` stays light
+    "probe_video": ".video", "track_point": ".video", "track_video": ".video",
+    "RenderedVideo": ".render", "render_video": ".render",
+    "read_csv_record": ".csvfile", "write_csv_record": ".csvfile",
+    "DatasetEntry": ".dataset", "discover": ".dataset", "load_calibration": ".dataset", "load_entry": ".dataset",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "SourceError",

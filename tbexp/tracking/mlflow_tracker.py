@@ -41,6 +41,7 @@ TAG_JOB_KEY = "tbexp.job_key"
 TAG_COMPLETE = "tbexp.complete"
 TAG_KIND = "tbexp.kind"
 TAG_SWEEP_KEY = "tbexp.sweep_key"
+TAG_SUMMARY = "tbexp.summary_key"
 
 
 class TrackingUnavailable(RuntimeError):
@@ -64,6 +65,16 @@ def _client(uri: str):
     from mlflow.tracking import MlflowClient
 
     return MlflowClient(tracking_uri=uri)
+
+
+_CLIENTS: dict[str, Any] = {}
+
+
+def _cached_client(uri: str):
+    """One MlflowClient per store and process (opening a SQLite store checks its schema: ~0.3 s)."""
+    if uri not in _CLIENTS:
+        _CLIENTS[uri] = _client(uri)
+    return _CLIENTS[uri]
 
 
 def check_reachable(uri: str, timeout: float = 10.0) -> None:
@@ -92,10 +103,10 @@ def check_reachable(uri: str, timeout: float = 10.0) -> None:
             ) from None
 
 
-def prepare_store(uri: str, experiment: str, runs_dir: str | Path | None = None) -> str:
+def prepare_store(uri: str, experiment: str, runs_dir: str | Path | None = None, client=None) -> str:
     """Create the store (tables) and the experiment once, before any job starts; its id."""
     check_reachable(uri)
-    client = _client(uri)
+    client = client or _client(uri)
     exp = client.get_experiment_by_name(experiment)
     if exp is not None:
         if exp.lifecycle_stage == "deleted":
@@ -183,8 +194,8 @@ class Tracker:
             os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "2")
             os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "30")
         self.uri = uri
-        self.experiment_id = prepare_store(uri, experiment, runs_dir)
-        self.client = _client(uri)
+        self.client = _cached_client(uri)
+        self.experiment_id = prepare_store(uri, experiment, runs_dir, self.client)
         self.batch_size = max(1, min(1000, int(batch_size)))
 
     # --- primitives ------------------------------------------------------------------------
@@ -318,7 +329,7 @@ class Tracker:
         if outcome.curve:
             self.log_text(run_id, _csv(results_table(outcome.curve)), "curve.csv")
         for name, fig in (figures or {}).items():
-            self.log_figure(run_id, fig, name)
+            self.log_figure(run_id, fig() if callable(fig) else fig, name)
         self.log(run_id, tags={TAG_COMPLETE: "true"})
         self.finish(run_id)
         return run_id
