@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run test test-all bench clean
+.PHONY: setup run paper test test-all bench clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -18,6 +18,9 @@ setup: $(STAMP)
 run: $(STAMP)
 	$(BIN)/tbexp -m case=case1,case2,case3
 
+paper: $(STAMP)
+	$(BIN)/tbexp paper
+
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
@@ -25,7 +28,7 @@ test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_solvers.py
+	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
 
 clean:
 	rm -rf $(VENV) runs/mlflow.db runs/mlartifacts runs/hydra runs/cache

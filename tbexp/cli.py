@@ -76,7 +76,7 @@ def main() -> None:
     if argv and argv[0] in SUBCOMMANDS:
         cmd = argv[0]
         fn = _load(SUBCOMMANDS[cmd])
-        sys.exit(fn(argv[1:] if cmd not in ("track", "render") else argv) or 0)
+        sys.exit(fn(argv[1:] if cmd not in ("track", "render", "identify") else argv) or 0)
     hydra_main()
 
 
