@@ -61,6 +61,32 @@ def _read_video(path: str, length: float):
     return track_video(path, length=length)
 
 
+def study_test(test_id: str, overrides: list[str]):
+    """One test of a study, loaded exactly as the runner does (same config, seed and source).
+
+    ``test_id`` is the runner's ``case/<angle>deg/repNN`` (as in ``tests.csv`` and MLflow);
+    ``overrides`` are the study's Hydra overrides (``source=video source.root=DIR`` …).
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from ..experiment.runner import prepare
+    from ..experiment.schema import register_schemas
+    from ..model.cases import conf_dir
+
+    case = test_id.split("/", 1)[0]
+    register_schemas()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base=None):
+        cfg = compose(config_name="config", overrides=[f"case={case}", *overrides])
+    study = prepare(cfg)
+    for spec in study.source.tests():
+        if spec.test_id == test_id:
+            return study.source.load(spec)
+    known = ", ".join(s.test_id for s in study.source.tests()[:6])
+    raise SystemExit(f"--study-test: no test {test_id!r} in this study (e.g. {known}, …)")
+
+
 def load_source(spec: str, args, *, seed_offset: int = 0):
     """A record from a csv path, a video path or ``caseN:ANGLE``."""
     if ":" in spec and not os.path.exists(spec) and spec.split(":")[0].startswith("case"):
@@ -80,10 +106,12 @@ def cmd_identify(args) -> int:
     from . import case_yaml, identify, validate
     from .figures import fit_figure, restitution_figure, validation_figure
 
-    sources = [s for s in (args.csv, args.video, args.simulate) if s]
+    sources = [s for s in (args.csv, args.video, args.simulate, args.study_test) if s]
     if len(sources) != 1:
-        raise SystemExit("give exactly one of --csv, --video, --simulate")
-    if args.csv:
+        raise SystemExit("give exactly one of --csv, --video, --simulate, --study-test")
+    if args.study_test:
+        rec, label = study_test(args.study_test, list(args.override or [])), f"study:{args.study_test}"
+    elif args.csv:
         rec, label = _read_csv(args.csv, args.length), f"csv:{args.csv}"
     elif args.video:
         rec, label = _read_video(args.video, args.length), f"video:{args.video}"
@@ -166,6 +194,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", help="csv record (tbexp.sources.csvfile)")
     p.add_argument("--video", help="240 fps video (tbexp.sources.video.track_video)")
     p.add_argument("--simulate", help="CASE:ANGLE_DEG, e.g. case1:6")
+    p.add_argument("--study-test", help="a test of a study as the runner loads it, e.g. case1/6deg/rep01")
+    p.add_argument("--override", action="append", help="a Hydra override of that study (repeatable), "
+                   "e.g. --override source=video --override source.root=DIR")
     p.add_argument("--validate", help="validation SOURCE (csv, video or CASE:ANGLE)")
     p.add_argument("--restitution", help="Case 2 SOURCE for r (csv, video or CASE:ANGLE)")
     p.add_argument("--out-case", help="write the identified values as a case YAML here")
