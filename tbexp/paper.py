@@ -439,7 +439,8 @@ def reproduce(out: Path, *, repeats: int = 8, quick: bool = False, case3: str = 
     # Extended Data Fig. 6: identification on 6°, validation on 15°
     ident, val = identification()
     figs["ext_fig6_identification"] = validation_figure(
-        val, title=f"Extended Data Fig. 6 — identified on a noisy 6° record, validated on 15°: R² = {val.r2:.4f}")
+        val, title=f"Extended Data Fig. 6 — identified on a noisy 6° record, validated on 15°: R² = {val.r2:.4f}",
+        measured_label="simulated test (model + 0.005° noise)")
     rest = restitution()
 
     # numbers

@@ -52,7 +52,8 @@ def _wavelet_module():
     return wavelet if hasattr(wavelet, "wavelet_spectrum") else None
 
 
-def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0, wavelet: bool = True):
+def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0, wavelet: bool = True,
+                      measured_label: str = "experiment"):
     """Extended Data Fig. 6: measured vs model response, spectra and wavelet spectra.
 
     Parameters
@@ -80,7 +81,7 @@ def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0
     fig = _figure((11, 7.5))
     gs = fig.add_gridspec(2, 2)
     ax = fig.add_subplot(gs[0, 0])
-    ax.plot(t, ym, "k-", lw=0.8, label="experiment (measured)")
+    ax.plot(t, ym, "k-", lw=0.8, label=measured_label)
     ax.plot(t, yp, "r--", lw=0.8, label="model, eq. (5)")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("θ (deg)")
@@ -90,7 +91,7 @@ def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0
     f, sm = fourier_spectrum(t, ym)
     _, sp = fourier_spectrum(t, yp)
     keep = (f > 0) & (f <= fmax)
-    ax.semilogy(f[keep], sm[keep], "k-", lw=0.8, label="experiment")
+    ax.semilogy(f[keep], sm[keep], "k-", lw=0.8, label=measured_label)
     ax.semilogy(f[keep], sp[keep], "r--", lw=0.8, label="model")
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylim(max(sm[keep].max(), sp[keep].max()) * 1e-6, None)
@@ -110,7 +111,7 @@ def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0
         )
     else:
         fmin = max(0.05, 2.0 / max(t[-1], 1e-9))
-        for k, (y, lab) in enumerate(((ym, "(c) experiment"), (yp, "(d) model"))):
+        for k, (y, lab) in enumerate(((ym, f"(c) {measured_label}"), (yp, "(d) model"))):
             ws = wmod.wavelet_spectrum(t, np.radians(y), fmin=fmin, fmax=fmax)
             ax = fig.add_subplot(gs[1, k])
             step = max(1, len(t) // 2000)
