@@ -1,6 +1,6 @@
 # MLflow: a local SQLite store under runs/ by default; MLFLOW_TRACKING_URI or `uri` for a server.
 enabled: true
 uri: null
-experiment: tbexp
+experiment: tbexp-${study}   # one experiment per study (top-level key `study`)
 log_tests: true
 batch_size: 900

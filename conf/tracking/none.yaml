@@ -1,5 +1,5 @@
 enabled: false
 uri: null
-experiment: tbexp
+experiment: tbexp-${study}   # one experiment per study (top-level key `study`)
 log_tests: false
 batch_size: 900
