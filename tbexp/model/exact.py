@@ -326,9 +326,18 @@ def solve_exact(
         visc_s[k_move:] = seg_visc[-1]
         fric_s[k_move:] = seg_fric[-1]
         imp_s[k_move:] = seg_imp[-1]
+    kinetic = np.zeros(n)
+    potential = np.empty(n)
+    if k_move > 0:
+        np.multiply(omega[:k_move], omega[:k_move], out=kinetic[:k_move])
+        kinetic[:k_move] *= 0.5
+        np.multiply(theta[:k_move], theta[:k_move], out=potential[:k_move])
+        potential[:k_move] *= 0.5 * w02
+    if k_move < n:
+        potential[k_move:] = 0.5 * w02 * seg_c[-1] * seg_c[-1]
     energies = Energies(
-        kinetic=0.5 * omega * omega,
-        potential=0.5 * w02 * theta * theta,
+        kinetic=kinetic,
+        potential=potential,
         viscous=visc_s,
         friction=fric_s,
         impact=imp_s,
