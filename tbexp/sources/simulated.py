@@ -19,6 +19,7 @@ import numpy as np
 from ..model.cases import case_model
 from ..model.simulate import simulate
 from ..record import Record
+from ..signal.differentiate import velocity_acceleration
 from .base import TestSpec
 
 __all__ = ["SimulatedSource", "repeat_rng"]
@@ -96,32 +97,25 @@ class SimulatedSource:
             self.model, d["theta0_deg"], duration=self.duration, rate=self.rate, solver=self.solver,
             settle=self.settle, **d["overrides"]
         )
+        barrier = rec.meta["model"].barrier
         meta = {
             "case": spec.case,
             "theta0_nominal_deg": spec.theta0_deg,
             "repeat": spec.repeat,
-            "restitution_actual": (d["overrides"].get("restitution") if d["overrides"] else
-                                   (self.model.barrier.restitution if self.model.barrier else None)),
+            "restitution_actual": None if barrier is None else barrier.restitution,
             "noise_angle_deg": self.sigma_angle,
+            "differentiated": self.differentiate and not self.render,
         }
         if self.render:
             return self._render_and_track(rec, spec, meta)
-        if self.sigma_angle > 0 or self.differentiate:
-            from ..signal import velocity_acceleration
-
-            theta = rec.theta
-            if self.sigma_angle > 0:
-                theta = theta + math.radians(self.sigma_angle) * d["rng"].standard_normal(theta.shape)
-            if self.differentiate:
-                omega, alpha = velocity_acceleration(
-                    rec.t, theta, cutoff=float(self.cfg.get("cutoff", 10.0)), order=int(self.cfg.get("order", 3))
-                )
-            else:
-                omega, alpha = rec.omega, rec.alpha
-            meta["differentiated"] = self.differentiate
-            return rec.replace(theta=theta, omega=omega, alpha=alpha, meta=meta)
-        meta["differentiated"] = False
-        return rec.replace(meta=meta)
+        theta, omega, alpha = rec.theta, rec.omega, rec.alpha
+        if self.sigma_angle > 0:  # camera tracking noise on the angle
+            theta = theta + math.radians(self.sigma_angle) * d["rng"].standard_normal(theta.shape)
+        if self.differentiate:  # then the paper's chain, as for a video (appendix A3)
+            omega, alpha = velocity_acceleration(
+                rec.t, theta, cutoff=float(self.cfg.get("cutoff", 10.0)), order=int(self.cfg.get("order", 3))
+            )
+        return rec.replace(theta=theta, omega=omega, alpha=alpha, meta=meta)
 
     def _render_and_track(self, rec: Record, spec: TestSpec, meta: dict) -> Record:
         """The virtual experiment: render the repeat to a video, then track it like a real one."""
