@@ -271,7 +271,7 @@ class Tracker:
             same_parent = old.data.tags.get("mlflow.parentRunId") == parent
             if complete and not force and same_parent:
                 return old.info.run_id  # already logged exactly once: reuse
-            if not complete or force or same_parent:
+            if not complete or same_parent:  # a killed job's remains, or the run being replaced
                 self.delete_tree(old.info.run_id)
         c = study.cfg
         tags = {
