@@ -1,6 +1,5 @@
 """A reduced reproduction of the paper (2 repeats) and the paper's figure functions."""
 
-import math
 
 import numpy as np
 import pytest

@@ -57,7 +57,6 @@ def test_refinement_moves_peak_times_by_at_most_half_a_sample():
 def test_envelope_goes_through_the_maxima():
     t, w = damped()
     env = envelope(t, w)
-    i = np.searchsorted(env.t, env.peak_times)
     # the spline passes through each maximum; on the grid, within one sample's change
     np.testing.assert_allclose(np.interp(env.peak_times, env.t, env.values), env.peak_values, rtol=1e-4)
 

@@ -46,25 +46,20 @@ def sweep_key(config) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:32]
 
 
-def _tracking(config) -> tuple[Any, Any] | tuple[None, None]:
+def _tracking(config):
+    """The tracker of the sweep's (base) config, or None when tracking is disabled."""
     from omegaconf import OmegaConf
 
-    from ..tracking.mlflow_tracker import Tracker, resolve_tracking_uri
+    from ..tracking.mlflow_tracker import tracker_from_config
     from .runner import resolve_runs_dir
 
-    c = OmegaConf.to_container(config, resolve=False)
-    c.pop("hydra", None)
     tcfg = OmegaConf.to_container(config.tracking, resolve=True)
-    if not tcfg.get("enabled", True):
-        return None, None
-    runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
-    uri = resolve_tracking_uri(tcfg, runs_dir)
-    return Tracker(uri, tcfg.get("experiment", "tbexp"), runs_dir, batch_size=tcfg.get("batch_size", 900)), runs_dir
+    return tracker_from_config(tcfg, resolve_runs_dir({"runs_dir": config.get("runs_dir")}))
 
 
 class TrackingCallback(Callback):
     def on_multirun_start(self, config, **kwargs) -> None:
-        tracker, _ = _tracking(config)  # creates the store and the experiment once, here
+        tracker = _tracking(config)  # creates the store and the experiment once, here
         if tracker is None:
             return
         from ..tracking.mlflow_tracker import TAG_KIND, git_commit

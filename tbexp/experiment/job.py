@@ -95,13 +95,10 @@ def run_job(cfg: Any) -> dict:
     t0 = time.perf_counter()
     study = prepare(cfg)  # validation: nothing runs before this passes
     c = study.cfg
-    tracker = None
-    tcfg = c.get("tracking", {})
-    if tcfg.get("enabled", True):
-        from ..tracking.mlflow_tracker import Tracker, resolve_tracking_uri
+    from ..tracking.mlflow_tracker import tracker_from_config
 
-        uri = resolve_tracking_uri(tcfg, study.runs_dir)
-        tracker = Tracker(uri, tcfg.get("experiment", "tbexp"), study.runs_dir, batch_size=tcfg.get("batch_size", 900))
+    tcfg = c.get("tracking", {})
+    tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test
     t_prep = time.perf_counter()
     outcome = run_study(cfg, study=study)
     t_run = time.perf_counter()

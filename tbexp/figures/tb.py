@@ -39,6 +39,7 @@ def tb_energy_figure(
         )
         rows = [r for r in data.get("rows", []) if _num(r.get("input_energy_mean"))]
         for ax, (m, label, tag) in zip(axes, PANELS):
+            label = label.replace("1.75", f"{normalization:g}")
             if curve:
                 x = np.array([float(r["input_energy"]) for r in curve if _num(r.get(m))])
                 y = np.array([float(r[m]) for r in curve if _num(r.get(m))])

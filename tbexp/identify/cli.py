@@ -169,12 +169,14 @@ def cmd_identify(args) -> int:
         os.makedirs(args.figures, exist_ok=True)
         for k, fig in figures.items():
             fig.savefig(os.path.join(args.figures, f"{k}.png"), dpi=110)
-    if args.tracking_uri:
+    if not args.no_mlflow:
         from ..tracking.identification import log_identification
+        from ..tracking.mlflow_tracker import resolve_tracking_uri
 
+        uri = args.tracking_uri or resolve_tracking_uri(None, Path.cwd() / "runs")
         rid = log_identification(
             ident,
-            tracking_uri=args.tracking_uri,
+            tracking_uri=uri,
             experiment=args.experiment,
             validation=val,
             restitution=rest,
@@ -183,7 +185,7 @@ def cmd_identify(args) -> int:
             case_yaml=text,
             params={"source": label, "validate": args.validate or "", "restitution_source": args.restitution or ""},
         )
-        print(f"logged to MLflow run {rid} ({args.tracking_uri})")
+        print(f"logged to MLflow run {rid} ({uri})")
     return 0
 
 
@@ -201,7 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--restitution", help="Case 2 SOURCE for r (csv, video or CASE:ANGLE)")
     p.add_argument("--out-case", help="write the identified values as a case YAML here")
     p.add_argument("--case-name", help="name in the case YAML (default: the file's stem)")
-    p.add_argument("--tracking-uri", help="MLflow tracking URI, e.g. sqlite:///runs/mlflow.db")
+    p.add_argument("--tracking-uri", help="MLflow tracking URI (default: $MLFLOW_TRACKING_URI or "
+                   "sqlite:///<cwd>/runs/mlflow.db, the study's store)")
+    p.add_argument("--no-mlflow", action="store_true", help="do not log an MLflow run")
     p.add_argument("--experiment", default="identification", help="MLflow experiment")
     p.add_argument("--figures", help="also save the figures as PNG in this folder")
     p.add_argument("--fit-offset", action="store_true", help="also fit a constant angle offset")

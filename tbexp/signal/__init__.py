@@ -16,3 +16,12 @@ from .wavelet import WaveletSpectrum, inverse_wavelet, morlet_parameters, recons
 from .harmonics import HarmonicSeparation, Ridge, fundamental_ridge, harmonic_masks, harmonic_ridge, separate_harmonics
 from .decay import HarmonicDecay, energy_share, harmonic_decay, instantaneous_decay_rate, mean_decay_rate
 from .eq4 import Eq4Terms, eq4_terms, fit_alphas, spectral_moments
+
+__all__ = [
+    "rms_bandwidth", "rms_bandwidth_moments", "velocity_acceleration", "Envelope", "envelope", "velocity_maxima",
+    "PAPER_NORMALIZATION", "TBProduct", "TBResult", "tb_product", "time_bandwidth", "storage_time",
+    "WaveletSpectrum", "inverse_wavelet", "morlet_parameters", "reconstruction_constant", "wavelet_spectrum",
+    "HarmonicSeparation", "Ridge", "fundamental_ridge", "harmonic_masks", "harmonic_ridge", "separate_harmonics",
+    "HarmonicDecay", "energy_share", "harmonic_decay", "instantaneous_decay_rate", "mean_decay_rate",
+    "Eq4Terms", "eq4_terms", "fit_alphas", "spectral_moments",
+]

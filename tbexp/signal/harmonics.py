@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .wavelet import WaveletSpectrum, _inverse_terms, inverse_wavelet, wavelet_spectrum
+from .wavelet import WaveletSpectrum, _inverse_terms, wavelet_spectrum
 
 __all__ = [
     "Ridge",

@@ -32,7 +32,6 @@ import argparse
 import math
 import os
 import sys
-import warnings
 from dataclasses import dataclass
 from typing import Sequence
 

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from typing import Any, Mapping
 
 __all__ = ["log_identification"]
@@ -66,13 +64,10 @@ def log_identification(
     str
         The run id.
     """
-    from mlflow.tracking import MlflowClient
+    from .mlflow_tracker import Tracker
 
-    client = MlflowClient(tracking_uri=tracking_uri)
-    exp = client.get_experiment_by_name(experiment)
-    exp_id = exp.experiment_id if exp is not None else client.create_experiment(experiment)
-    run = client.create_run(exp_id, run_name=run_name, tags={"tbexp.kind": "identification", **dict(tags or {})})
-    rid = run.info.run_id
+    tracker = Tracker(tracking_uri, experiment)
+    rid = tracker.start_run(run_name or "identification", {"tbexp.kind": "identification", **dict(tags or {})})
     status = "FAILED"
     try:
         p = {
@@ -86,9 +81,7 @@ def log_identification(
             "guess_friction": f"{ident.initial.friction:.8g}",
             "success": str(ident.success),
         }
-        p.update({k: str(v) for k, v in dict(params or {}).items()})
-        for k, v in p.items():
-            client.log_param(rid, k, v[:6000])
+        p.update({k: str(v)[:6000] for k, v in dict(params or {}).items()})
         metrics = {k: v for k, v in ident.as_dict().items() if _finite(v)}
         if validation is not None:
             metrics["validation_r2"] = float(validation.r2)
@@ -112,30 +105,18 @@ def log_identification(
                 barrier_angle_fit_std=restitution_fit.barrier_angle_std,
                 restitution_fit_r2=restitution_fit.r2,
             )
-        for k, v in metrics.items():
-            if _finite(v):
-                client.log_metric(rid, k, float(v))
-        summary = {k: (float(v) if _finite(v) else None) for k, v in metrics.items()}
+        metrics = {k: float(v) for k, v in metrics.items() if _finite(v)}
+        tracker.log(rid, metrics=metrics, params=p)
+        summary: dict[str, Any] = dict(metrics)
         summary["names"] = list(ident.names)
         summary["correlation"] = [[float(x) for x in row] for row in ident.correlation]
         summary["covariance"] = [[float(x) for x in row] for row in ident.covariance]
-        with tempfile.TemporaryDirectory() as tmp:
-            path = os.path.join(tmp, "identification.json")
-            with open(path, "w") as fh:
-                json.dump(summary, fh, indent=2)
-            client.log_artifact(rid, path)
-            if case_yaml is not None:
-                path = os.path.join(tmp, "case.yaml")
-                with open(path, "w") as fh:
-                    fh.write(case_yaml)
-                client.log_artifact(rid, path)
-            if figures:
-                fdir = os.path.join(tmp, "figures")
-                os.makedirs(fdir, exist_ok=True)
-                for name, fig in figures.items():
-                    fig.savefig(os.path.join(fdir, f"{name}.png"), dpi=110)
-                client.log_artifacts(rid, fdir, artifact_path="figures")
+        tracker.log_text(rid, json.dumps(summary, indent=2), "identification.json")
+        if case_yaml is not None:
+            tracker.log_text(rid, case_yaml, "case.yaml")
+        for name, fig in (figures or {}).items():
+            tracker.log_figure(rid, fig, f"{name}.png", artifact_path="figures")
         status = "FINISHED"
     finally:
-        client.set_terminated(rid, status=status)
+        tracker.finish(rid, status)
     return rid

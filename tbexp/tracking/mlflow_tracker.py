@@ -35,6 +35,7 @@ __all__ = [
     "flatten",
     "git_commit",
     "TrackingUnavailable",
+    "tracker_from_config",
 ]
 
 TAG_JOB_KEY = "tbexp.job_key"
@@ -113,8 +114,10 @@ def prepare_store(uri: str, experiment: str, runs_dir: str | Path | None = None,
             client.restore_experiment(exp.experiment_id)
         return exp.experiment_id
     loc = None
-    if uri.startswith("sqlite:") and runs_dir is not None:
-        loc = (Path(runs_dir).resolve() / "mlartifacts" / experiment).as_uri()
+    if uri.startswith("sqlite:///"):
+        # artifacts next to the store: MLflow's default (./mlruns of the working dir) scatters them
+        root = Path(runs_dir) if runs_dir is not None else Path(uri[len("sqlite:///"):]).parent
+        loc = (root.resolve() / "mlartifacts" / experiment).as_uri()
     try:
         return client.create_experiment(experiment, artifact_location=loc)
     except Exception:  # created by a concurrent job in between
@@ -222,16 +225,16 @@ class Tracker:
     def log_text(self, run_id: str, text: str, name: str) -> None:
         _retry(self.client.log_text, run_id, text, name)
 
-    def log_png(self, run_id: str, png: bytes, name: str) -> None:
+    def log_png(self, run_id: str, png: bytes, name: str, artifact_path: str | None = None) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             p = Path(tmp) / name
             p.write_bytes(png)
-            _retry(self.client.log_artifact, run_id, str(p))
+            _retry(self.client.log_artifact, run_id, str(p), artifact_path)
 
-    def log_figure(self, run_id: str, fig, name: str, dpi: int = 110) -> None:
+    def log_figure(self, run_id: str, fig, name: str, dpi: int = 110, artifact_path: str | None = None) -> None:
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=dpi)
-        self.log_png(run_id, buf.getvalue(), name)
+        self.log_png(run_id, buf.getvalue(), name, artifact_path)
 
     def finish(self, run_id: str, status: str = "FINISHED") -> None:
         _retry(self.client.set_terminated, run_id, status)
@@ -358,3 +361,13 @@ def read_csv_text(text: str) -> list[dict[str, Any]]:
                 out[k] = v
         rows.append(out)
     return rows
+
+
+def tracker_from_config(tracking_cfg: Mapping[str, Any], runs_dir: str | Path) -> "Tracker | None":
+    """The tracker a ``tracking`` config asks for (``None`` when tracking is disabled)."""
+    if not tracking_cfg.get("enabled", True):
+        return None
+    uri = resolve_tracking_uri(tracking_cfg, runs_dir)
+    return Tracker(uri, tracking_cfg.get("experiment", "tbexp"), runs_dir,
+                   batch_size=tracking_cfg.get("batch_size", 900))
+
