@@ -26,9 +26,9 @@ def test_exact_energy_balance_to_1e_9(case, th_deg):
 
 
 @pytest.mark.parametrize("th_deg", [3.3, 6.9, 9.6])
-def test_case3_general_energy_balance_to_1e_7(th_deg):
+def test_case3_fast_energy_balance_to_1e_7(th_deg):
     rec = tbexp.simulate("case3", th_deg)
-    assert rec.meta["solver"] == "general"
+    assert rec.meta["solver"] == "fast"
     assert _balance(rec) <= 1e-7
 
 

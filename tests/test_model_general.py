@@ -1,4 +1,5 @@
-"""The general solver (nonlinear force terms): agreement, sin stiffness, Case 3 chatter and capture."""
+"""The solvers for nonlinear force terms (fast by default, dop853 the reference): agreement,
+sin stiffness, Case 3 chatter and capture."""
 
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ def test_general_with_initial_velocity_agrees_with_exact():
 
 def test_sin_stiffness_energy_balance_to_1e_7():
     rec = tbexp.simulate("case2", 11.2, stiffness="sin")
-    assert rec.meta["solver"] == "general"
+    assert rec.meta["solver"] == "fast"
     assert _balance(rec) <= 1e-7
     # the input energy is ω0²(1 − cos θ0)
     assert rec.energies.total[0] == pytest.approx(W0**2 * (1 - math.cos(math.radians(11.2))), rel=1e-14)

@@ -13,6 +13,8 @@ from .pendulum import Barrier, PendulumModel
 from .cases import case_model, load_case
 from .exact import solve_exact
 from .general import solve_general
+from .fast import solve_fast
+from .solution import Solution
 from .simulate import simulate
 
 __all__ = [
@@ -24,10 +26,12 @@ __all__ = [
     "LinearStiffness",
     "PendulumModel",
     "PendulumStiffness",
+    "Solution",
     "ViscousDamping",
     "case_model",
     "load_case",
     "simulate",
     "solve_exact",
+    "solve_fast",
     "solve_general",
 ]

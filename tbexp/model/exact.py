@@ -21,6 +21,7 @@ from scipy import optimize
 
 from ..record import Energies, Event
 from .pendulum import PendulumModel
+from .solution import Solution
 
 __all__ = ["solve_exact", "sample_times"]
 
@@ -93,9 +94,9 @@ def solve_exact(
 
     Returns
     -------
-    t, theta, omega, alpha, events, energies
+    Solution
         Samples (see :func:`sample_times`), the exact event list (events up to the record's
-        end only) and the energy bookkeeping.
+        end only) and the energy bookkeeping (``solver="exact"``).
     """
     if not model.is_linear:
         raise ValueError("solve_exact needs a linear smooth part (linear stiffness, no magnets)")
@@ -342,4 +343,4 @@ def solve_exact(
         friction=fric_s,
         impact=imp_s,
     )
-    return ts, theta, omega, alpha, tuple(events), energies
+    return Solution(ts, theta, omega, alpha, tuple(events), energies, solver="exact")

@@ -26,6 +26,7 @@ from scipy.integrate import solve_ivp
 from ..record import Energies, Event
 from .exact import sample_times
 from .pendulum import PendulumModel
+from .solution import Solution
 
 __all__ = ["solve_general"]
 
@@ -209,4 +210,4 @@ def solve_general(
         friction=fric_s,
         impact=imp_s,
     )
-    return ts, theta, omega, alpha, tuple(events), energies
+    return Solution(ts, theta, omega, alpha, tuple(events), energies, solver="dop853")

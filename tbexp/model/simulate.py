@@ -10,6 +10,8 @@ from .cases import case_model
 from .exact import solve_exact
 from .general import solve_general
 
+SOLVERS = ("auto", "exact", "fast", "dop853", "general")
+
 __all__ = ["simulate"]
 
 
@@ -35,8 +37,11 @@ def simulate(
     duration, rate:
         Record length (s) and sampling rate (Hz, default 240: the camera's).
     solver:
-        ``"exact"`` (closed form between events; linear smooth part only), ``"general"``
-        (DOP853 with event location) or ``"auto"`` (exact whenever it applies).
+        ``"exact"`` (closed form between events; linear smooth part only), ``"fast"``
+        (compiled DOP853 with event location, any force terms: :func:`~tbexp.model.fast.solve_fast`),
+        ``"dop853"`` (the reference: scipy's DOP853 with event location,
+        :func:`~tbexp.model.general.solve_general`; ``"general"`` is the same) or ``"auto"``
+        (exact whenever it applies, else fast; dop853 if numba is not installed).
     settle:
         If given, ``duration`` is a maximum: the record ends ``settle`` seconds after the
         pendulum comes to rest for good (as the paper's videos, recorded until the pendulum
@@ -63,16 +68,20 @@ def simulate(
         raise ValueError(f"rate must be positive and finite, got {rate!r}")
     theta0 = math.radians(float(theta0_deg))
     model.check_release(theta0)
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {', '.join(map(repr, SOLVERS))}, got {solver!r}")
     if solver == "auto":
-        solver = "exact" if model.is_linear else "general"
+        solver = "exact" if model.is_linear else ("fast" if _have_numba() else "dop853")
     if solver == "exact":
         solver_opts.pop("rtol", None)
         solver_opts.pop("atol", None)
         out = solve_exact(model, theta0, duration=duration, rate=rate, **solver_opts)
-    elif solver == "general":
-        out = solve_general(model, theta0, duration=duration, rate=rate, **solver_opts)
+    elif solver == "fast":
+        from .fast import solve_fast
+
+        out = solve_fast(model, theta0, duration=duration, rate=rate, **solver_opts)
     else:
-        raise ValueError(f"solver must be 'auto', 'exact' or 'general', got {solver!r}")
+        out = solve_general(model, theta0, duration=duration, rate=rate, **solver_opts)
     t, theta, omega, alpha, events, energies = out
     meta = {
         "source": "simulated",
@@ -94,3 +103,9 @@ def simulate(
         if rest and rest[0] + settle < t[-1]:
             rec = rec.until(rest[0] + settle)
     return rec
+
+
+def _have_numba() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("numba") is not None
