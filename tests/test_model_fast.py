@@ -147,7 +147,7 @@ def test_jit_falls_back_when_no_cache_dir_is_writable(monkeypatch, tmp_path):
     numba = pytest.importorskip("numba")
     from numba.core import caching, config
 
-    from tbexp.model import _jit
+    from tbexp.signal import _jit
 
     monkeypatch.setattr(caching.CacheImpl, "_locator_classes", [caching.UserProvidedCacheLocator])
     monkeypatch.setattr(config, "CACHE_DIR", "/proc/tbexp-unwritable")

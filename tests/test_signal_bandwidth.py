@@ -193,3 +193,19 @@ def test_tb_product_rejects_a_bad_normalization():
 def test_tb_product_custom_normalization():
     prod = tb_product(2.0, 0.5, normalization=2.0)
     assert (prod.raw, prod.normalized, prod.normalization) == (1.0, 0.5, 2.0)
+
+
+@pytest.mark.parametrize("n", [5, 64, 1001])
+def test_spectral_method_matches_the_reference_forms(n):
+    from tbexp.signal.bandwidth import _forms_spectral
+
+    rng = np.random.default_rng(n)
+    x = np.abs(rng.normal(size=n)) + 0.1
+    np.testing.assert_allclose(_forms_spectral(x), _forms_reference(x), rtol=1e-11)
+
+
+def test_spectral_method_is_the_default_and_agrees_with_autocorrelation():
+    t, x = exponential(0.05, 240.0)
+    a = rms_bandwidth(x, 1 / 240, method="autocorrelation")
+    assert rms_bandwidth(x, 1 / 240) == pytest.approx(a, rel=1e-11)
+    assert rms_bandwidth(x, 1 / 240, method="spectral") == rms_bandwidth(x, 1 / 240)

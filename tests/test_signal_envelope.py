@@ -182,3 +182,15 @@ def test_gap_rule_can_be_switched_off():
     om[int(50 * 240)] = 0.02
     env = envelope(t, om, max_gap=None)
     assert env.n_ignored == 0 and abs(env.peak_times[-1] - 50.0) < 0.01 and env.t_end > 50
+
+
+def test_gap_rule_running_median_matches_numpy_median():
+    from tbexp.signal.envelope import _first_gap
+
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        gaps = rng.uniform(0.5, 1.5, size=int(rng.integers(2, 40)))
+        if trial % 3 == 0:
+            gaps[int(rng.integers(1, gaps.size))] *= rng.uniform(2.0, 8.0)
+        expected = next((k for k in range(1, gaps.size) if gaps[k] > 4.0 * float(np.median(gaps[:k]))), None)
+        assert _first_gap(gaps, 4.0) == expected

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ..signal._jit import jit
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2

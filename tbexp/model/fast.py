@@ -18,7 +18,7 @@ reference (tests/test_model_fast.py). Which θ range: the interval the motion ca
 with its initial energy (the potential's level set around θ0, clipped at the barrier),
 with a margin; if the motion ever leaves it, the solve is repeated on a wider table.
 
-Compilation: numba with ``cache=True`` (see :mod:`tbexp.model._jit` for an unwritable cache
+Compilation: numba with ``cache=True`` (see :mod:`tbexp.signal._jit` for an unwritable cache
 directory); the first call in a fresh environment compiles for a few seconds
 (docs/performance.md), later processes load the cache.
 """

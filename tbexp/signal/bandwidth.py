@@ -23,9 +23,12 @@ are exact integrals of polynomials (computed once by Gauss–Legendre quadrature
 these degrees). g' is built from the correlation of x with its own derivative x', never by
 differencing g, so no precision is lost for slowly decaying envelopes.
 
-Two independent evaluations of the same closed form:
+Three evaluations of the same closed form:
 
-- ``method="autocorrelation"`` (default, SPEC section 4): the correlations in the time
+- ``method="spectral"`` (default): the FFT form below with ``pad = 2``, its spectral sums
+  in one compiled (numba) pass over the one spectrum of the envelope: O(N log N) time and
+  O(N) memory with a small constant (:mod:`tbexp.signal._spectral`);
+- ``method="autocorrelation"`` (docs/physics.md, the autocorrelation form): the correlations in the time
   domain (from one zero-padded FFT of the envelope; the ones with the two end jumps written
   down directly), then the banded quadratic forms by dot products;
 - ``method="fft"``: the FFT form — spectra of the coefficient sequences zero padded to at
@@ -41,7 +44,6 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import fft as _fft
-from scipy import signal as _signal
 
 __all__ = ["rms_bandwidth", "rms_bandwidth_moments"]
 
@@ -224,11 +226,13 @@ def _forms_autocorrelation(x: np.ndarray) -> tuple[float, float]:
 
 def _forms_reference(x: np.ndarray) -> tuple[float, float]:
     """Same forms, every correlation by ``scipy.signal.correlate`` (for the tests)."""
+    from scipy.signal import correlate as _correlate  # lazy: scipy.signal is slow to import
+
     seq = _sequences(x)
     corrs = []
     for pairs in (_G0_PAIRS, _G1_PAIRS):
         # R_c[k] = Σ_n X_n Y_{n+k}: correlate(Y, X)[k + N - 1].
-        corrs.append(np.array([_signal.correlate(seq[b], seq[a], mode="full") for a, b in pairs]))
+        corrs.append(np.array([_correlate(seq[b], seq[a], mode="full") for a, b in pairs]))
     return _forms_from_correlations(*corrs)
 
 
@@ -274,7 +278,27 @@ def _forms_fft(x: np.ndarray, pad: int) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def rms_bandwidth_moments(envelope, dt=None, *, method: str = "autocorrelation", pad: int = 2):
+def _forms_spectral(x: np.ndarray) -> tuple[float, float]:
+    """The FFT form (``pad = 2``) in one compiled pass over one spectrum: lean in memory."""
+    from ._spectral import spectral_forms
+
+    n = x.size
+    m = _fft.next_fast_len(2 * n + 2, real=True)
+    xhat = _fft.rfft(x, m)
+    q0, q1 = spectral_forms(xhat, float(x[0]), float(x[-1]), n, m, _GRAM0, _GRAM1)
+    return float(q0), float(q1)
+
+
+_METHODS = ("spectral", "autocorrelation", "fft")
+
+
+def _have_numba() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("numba") is not None
+
+
+def rms_bandwidth_moments(envelope, dt=None, *, method: str = "spectral", pad: int = 2):
     """The two integrals of eq. (2): ``(∫ E² dω / 2π, ∫ ω² E² dω / 2π)``.
 
     Parameters
@@ -293,18 +317,22 @@ def rms_bandwidth_moments(envelope, dt=None, *, method: str = "autocorrelation",
     Mojahed, Tsakmakidis, Bergman, Vakakis, eq. (2); SPEC section 4.
     """
     x, dt = _check(envelope, dt)
-    if method == "autocorrelation":
+    if method == "spectral" and not _have_numba():
+        method = "autocorrelation"
+    if method == "spectral":
+        q0, q1 = _forms_spectral(x)
+    elif method == "autocorrelation":
         q0, q1 = _forms_autocorrelation(x)
     elif method == "fft":
         if int(pad) < 2:
             raise ValueError(f"pad must be at least 2 (zero padding ×2), got {pad!r}")
         q0, q1 = _forms_fft(x, int(pad))
     else:
-        raise ValueError(f"method must be 'autocorrelation' or 'fft', got {method!r}")
+        raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
     return dt**3 * q0, dt * q1
 
 
-def rms_bandwidth(envelope, dt=None, *, method: str = "autocorrelation", pad: int = 2) -> float:
+def rms_bandwidth(envelope, dt=None, *, method: str = "spectral", pad: int = 2) -> float:
     """RMS bandwidth Δω of an envelope (rad/s), paper eq. (2).
 
     Δω = 2 sqrt( ∫ ω² E(ω)² dω / ∫ E(ω)² dω ), E(ω) = |F{⟨θ'⟩}(ω)|², both integrals over the
@@ -320,8 +348,10 @@ def rms_bandwidth(envelope, dt=None, *, method: str = "autocorrelation", pad: in
     dt:
         Sampling interval (s).
     method:
-        ``"autocorrelation"`` (default; time-domain correlations and banded Gram forms) or
-        ``"fft"`` (spectral sums, zero padded ×``pad`` ≥ 2). Both give the same number to
+        ``"spectral"`` (default: the FFT form's spectral sums in one compiled pass, memory
+        of one spectrum; the autocorrelation method if numba is missing),
+        ``"autocorrelation"`` (time-domain correlations and banded Gram forms) or ``"fft"``
+        (spectral sums in numpy, zero padded ×``pad`` ≥ 2). All give the same number to
         rounding (about 1e-12 relative).
     pad:
         Zero-padding factor of the ``"fft"`` method (≥ 2; the result does not depend on it).

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import Akima1DInterpolator
-from scipy.signal import find_peaks
 
 __all__ = ["Envelope", "envelope", "velocity_maxima"]
 
@@ -97,6 +96,33 @@ def _uniform_dt(t: np.ndarray) -> float:
     return dt
 
 
+def _first_gap(gaps: np.ndarray, factor: float) -> int | None:
+    """The first k ≥ 1 with gaps[k] > factor · median(gaps[:k]), else None.
+
+    The running median of the gaps before k is kept in two heaps (the lower half as a
+    max-heap, the upper half as a min-heap): O(n log n) for n gaps, the same numbers as
+    ``np.median`` (the mean of the two middle values for an even count).
+    """
+    import heapq
+
+    low: list[float] = []  # max-heap of the lower half (negated)
+    high: list[float] = []  # min-heap of the upper half
+    for k in range(1, gaps.size):
+        g = float(gaps[k - 1])
+        if low and g > -low[0]:
+            heapq.heappush(high, g)
+        else:
+            heapq.heappush(low, -g)
+        if len(low) > len(high) + 1:
+            heapq.heappush(high, -heapq.heappop(low))
+        elif len(high) > len(low):
+            heapq.heappush(low, -heapq.heappop(high))
+        median = -low[0] if len(low) > len(high) else 0.5 * (-low[0] + high[0])
+        if gaps[k] > factor * median:
+            return k
+    return None
+
+
 def velocity_maxima(
     t: np.ndarray,
     omega: np.ndarray,
@@ -137,6 +163,8 @@ def velocity_maxima(
         raise ValueError(f"omega has shape {speed.shape}, t has {t.shape}")
     dt = _uniform_dt(t)
     distance = max(1, math.ceil(min_separation / dt - 1e-9))
+    from scipy.signal import find_peaks  # lazy: scipy.signal is slow to import
+
     idx, _ = find_peaks(speed, height=min_height, distance=distance)
     times = t[idx].copy()
     heights = speed[idx].copy()
@@ -227,12 +255,10 @@ def envelope(
     need = max(3, int(min_maxima))
     n_ignored = 0
     if max_gap is not None and tp.size > 2:
-        gaps = np.diff(tp)
-        for k in range(1, gaps.size):
-            if gaps[k] > max_gap * float(np.median(gaps[:k])):
-                n_ignored = tp.size - (k + 1)
-                tp, vp = tp[: k + 1], vp[: k + 1]
-                break
+        k = _first_gap(np.diff(tp), float(max_gap))
+        if k is not None:
+            n_ignored = tp.size - (k + 1)
+            tp, vp = tp[: k + 1], vp[: k + 1]
     if tp.size < need:
         raise ValueError(
             f"envelope: found {tp.size} maxima of |θ'| (at least {min_height} rad/s, "

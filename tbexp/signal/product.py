@@ -103,7 +103,7 @@ def time_bandwidth(
     omega: np.ndarray,
     *,
     normalization: float = PAPER_NORMALIZATION,
-    method: str = "autocorrelation",
+    method: str = "spectral",
     **envelope_options,
 ) -> TBResult:
     """Envelope, bandwidth, storage time and T-B product of a velocity record.
@@ -115,7 +115,8 @@ def time_bandwidth(
     normalization:
         Divisor of the normalised product (1.75).
     method:
-        Bandwidth evaluation, ``"autocorrelation"`` (default) or ``"fft"`` (same number).
+        Bandwidth evaluation, ``"spectral"`` (default), ``"autocorrelation"`` or ``"fft"``
+        (the same number to rounding, see :func:`~tbexp.signal.bandwidth.rms_bandwidth`).
     **envelope_options:
         Passed to :func:`~tbexp.signal.envelope.envelope` (``min_separation``,
         ``min_height``, ``left``, ``refine``).
