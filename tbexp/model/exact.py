@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize
 
 from ..record import Energies, Event
 from .pendulum import PendulumModel
@@ -182,6 +181,8 @@ def solve_exact(
 
             def g(tau):
                 return math.exp(-a * tau) * (A * math.cos(wd * tau) + B * math.sin(wd * tau)) - target
+
+            from scipy import optimize
 
             tau_hit = optimize.brentq(g, 0.0, tau_end, xtol=1e-16, rtol=4 * np.finfo(float).eps, maxiter=200)
             # Newton polish on the closed form (velocity is the derivative of x)

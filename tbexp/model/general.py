@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..record import Energies, Event
 from .exact import sample_times
@@ -47,6 +46,8 @@ def solve_general(
     Parameters and returns as :func:`tbexp.model.exact.solve_exact`; ``rtol`` and ``atol``
     are DOP853's tolerances.
     """
+    from scipy.integrate import solve_ivp  # lazy: keep `import tbexp` light
+
     lam = model.damping
     mu = model.mu
     bar = model.barrier

@@ -14,7 +14,6 @@ from functools import lru_cache
 from typing import Any, Mapping
 
 import numpy as np
-from scipy import optimize
 
 from .forces import (
     CoulombFriction,
@@ -364,6 +363,8 @@ class PendulumModel:
 
 @lru_cache(maxsize=256)
 def _equilibria(model: "PendulumModel", span: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    from scipy import optimize  # lazy: keep `import tbexp` light
+
     lo, hi = -span, span
     if model.barrier is not None:
         if model.barrier.side < 0:

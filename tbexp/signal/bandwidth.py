@@ -43,7 +43,8 @@ A third, slow evaluation with every correlation from ``scipy.signal.correlate``
 from __future__ import annotations
 
 import numpy as np
-from scipy import fft as _fft
+
+from ._lazy import scipy_fft as _fft
 
 __all__ = ["rms_bandwidth", "rms_bandwidth_moments"]
 
@@ -203,11 +204,11 @@ def _forms_autocorrelation(x: np.ndarray) -> tuple[float, float]:
     non-zeros) are written down directly.
     """
     n = x.size
-    m = _fft.next_fast_len(2 * n + 2, real=True)
+    m = _fft().next_fast_len(2 * n + 2, real=True)
     ps, qs = _spectra_pq(x, m)
 
     def corr(a, b):  # Σ_n a_n b_{n+k} for k = -(n-1)..(n-1)
-        c = _fft.irfft(np.conj(a) * b, m)
+        c = _fft().irfft(np.conj(a) * b, m)
         return np.concatenate([c[m - (n - 1):], c[:n]])
 
     r_pp, r_pq, r_qq = corr(ps, ps), corr(ps, qs), corr(qs, qs)
@@ -240,7 +241,7 @@ def _spectra_pq(x: np.ndarray, m: int):
     """rfft (length m) of p_k = x_k and q_k = x_{k+1} (k = 0..N-2, zero at k = N-1)."""
     n = x.size
     nf = m // 2 + 1
-    xhat = _fft.rfft(x, m)
+    xhat = _fft().rfft(x, m)
     e1 = np.exp(2j * np.pi * np.arange(nf) / m)  # e^{iθ}, θ = 2π f / M
     tail = x[-1] * np.exp(-2j * np.pi * np.arange(nf) * ((n - 1) / m))  # x_{N-1} e^{-iθ(N-1)}
     return xhat - tail, e1 * (xhat - x[0])
@@ -248,7 +249,7 @@ def _spectra_pq(x: np.ndarray, m: int):
 
 def _forms_fft(x: np.ndarray, pad: int) -> tuple[float, float]:
     n = x.size
-    m = _fft.next_fast_len(max(pad * n, 2 * n + 2), real=True)  # no circular wrap
+    m = _fft().next_fast_len(max(pad * n, 2 * n + 2), real=True)  # no circular wrap
     nf = m // 2 + 1
     e1 = np.exp(2j * np.pi * np.arange(nf) / m)  # e^{iθ}, θ = 2π f / M
     # Spectra of the coefficient sequences of `_sequences`, from the one FFT of x:
@@ -283,8 +284,8 @@ def _forms_spectral(x: np.ndarray) -> tuple[float, float]:
     from ._spectral import spectral_forms
 
     n = x.size
-    m = _fft.next_fast_len(2 * n + 2, real=True)
-    xhat = _fft.rfft(x, m)
+    m = _fft().next_fast_len(2 * n + 2, real=True)
+    xhat = _fft().rfft(x, m)
     q0, q1 = spectral_forms(xhat, float(x[0]), float(x[-1]), n, m, _GRAM0, _GRAM1)
     return float(q0), float(q1)
 

@@ -33,7 +33,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 __all__ = [
     "HarmonicDecay",
@@ -88,6 +87,8 @@ def instantaneous_decay_rate(
         return out
     valid = e > floor * peak
     sigma = smoothing / dt
+    if sigma > 0:
+        from scipy.ndimage import gaussian_filter1d
     for i0, i1 in _runs(valid):
         if i1 - i0 < 3:
             continue

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
 
 __all__ = ["velocity_acceleration"]
 
@@ -68,6 +67,8 @@ def velocity_acceleration(
     nyquist = 0.5 / dt
     if not (0 < cutoff < nyquist):
         raise ValueError(f"cutoff {cutoff!r} Hz must lie in (0, Nyquist = {nyquist:g} Hz)")
+    from scipy.signal import butter, sosfiltfilt  # lazy: scipy.signal is slow to import
+
     sos = butter(order, cutoff, btype="low", fs=1.0 / dt, output="sos")
     # sosfiltfilt's default odd-extension pad length: 3 * (2 * len(sos) + 1 - ...)
     padlen = 3 * (2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))

@@ -11,7 +11,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import Akima1DInterpolator
 
 __all__ = ["Envelope", "envelope", "velocity_maxima"]
 
@@ -265,6 +264,8 @@ def envelope(
             f"{min_separation} s apart), {need} required; the record has {t.size} samples "
             f"over {t[-1] - t[0]:.3f} s (too short or too quiet?)"
         )
+    from scipy.interpolate import Akima1DInterpolator
+
     spline = Akima1DInterpolator(tp, vp, extrapolate=True)
     t0 = float(t[0])
 

@@ -23,7 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft as sfft
+
+from ._lazy import scipy_fft as sfft
 
 __all__ = ["Eq4Terms", "fit_alphas", "spectral_moments", "eq4_terms"]
 
@@ -76,8 +77,8 @@ def spectral_moments(x: np.ndarray, dt: float, *, pad: int = 8) -> tuple[float, 
     x = np.asarray(x, dtype=float)
     if pad < 2:
         raise ValueError("pad must be ≥ 2")
-    L = sfft.next_fast_len(pad * x.size, real=True)
-    X = dt * sfft.rfft(x, L)
+    L = sfft().next_fast_len(pad * x.size, real=True)
+    X = dt * sfft().rfft(x, L)
     w = 2.0 * np.pi * np.arange(X.size) / (L * dt)
     dw = 2.0 * np.pi / (L * dt)
     weight = np.full(X.size, 2.0)

@@ -46,9 +46,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ._lazy import scipy_fft as sfft
 import pywt
-from scipy import integrate
-import scipy.fft as sfft
 
 __all__ = [
     "WaveletSpectrum",
@@ -160,8 +160,8 @@ def _analytic_cwt(x: np.ndarray, scales: np.ndarray, B: float, C: float) -> np.n
     lengths = 2 ** np.ceil(np.log2(n + reach + 1)).astype(int)
     for L in np.unique(lengths):
         L = int(L)
-        X = sfft.fft(x, L, workers=1)
-        nu = sfft.fftfreq(L)
+        X = sfft().fft(x, L, workers=1)
+        nu = sfft().fftfreq(L)
         buf = np.zeros(L, dtype=complex)
         for k in np.nonzero(lengths == L)[0]:
             a = float(scales[k])
@@ -174,7 +174,7 @@ def _analytic_cwt(x: np.ndarray, scales: np.ndarray, B: float, C: float) -> np.n
                 buf[j0:] = X[j0:] * (math.sqrt(a) * np.exp(-(math.pi**2) * B * (a * nu[j0:] - C) ** 2))
             sl = slice(i0, i1)
             buf[sl] = X[sl] * (math.sqrt(a) * np.exp(-(math.pi**2) * B * (a * nu[sl] - C) ** 2))
-            out[k] = sfft.ifft(buf, workers=1)[:n]
+            out[k] = sfft().ifft(buf, workers=1)[:n]
     return out
 
 
@@ -295,6 +295,8 @@ def reconstruction_constant(bandwidth: float, center: float) -> float:
     # Ψ(0) = exp(-π²BC²) > 0 (3.7e-7 for cmor1.5-1.0): the Morlet wavelet is not strictly
     # admissible and the integrand has that plateau as ξ → 0; the integral stops at
     # ξ = C e^-12 (the plateau beyond adds < 1e-5 of K, below any scale grid's reach).
+    from scipy import integrate
+
     val, _ = integrate.quad(f, u0 - 12.0, u0 + 40 * width, limit=400, points=[u0])
     return float(val)
 
