@@ -15,17 +15,26 @@ FS = 240.0
 
 
 def test_spectral_moments_closed_form():
-    """e^{-λt/2}: Δω = 2 sqrt(∫ω²|X|⁴ / ∫|X|⁴) = λ (eq. 1–2); ∫|X|⁴ = 2π ∫ g² exactly."""
-    from scipy.signal import correlate
+    """e^{-at}, t ≥ 0: ∫|X|⁴ dω = π/(2a³), ∫ω²|X|⁴ dω = π/(2a), Δω = 2a = λ (eq. 1–2).
 
+    The only error left is the piecewise-linear interpolation, O((a dt)²) ≈ 2e-8 here."""
     lam = 0.2
+    a = lam / 2
     dt = 1 / FS
-    t = np.arange(int(150 / dt)) * dt  # e^{-15}: truncation negligible
-    x = np.exp(-lam * t / 2)
-    m0, m2 = spectral_moments(x, dt)
-    assert 2 * np.sqrt(m2 / m0) == pytest.approx(lam, rel=1e-3)
-    g = correlate(x, x, mode="full", method="fft") * dt
-    assert m0 == pytest.approx(2 * np.pi * np.sum(g**2) * dt, rel=1e-9)
+    t = np.arange(int(300 / dt)) * dt  # e^{-30}: truncation negligible
+    m0, m2 = spectral_moments(np.exp(-a * t), dt)
+    assert m0 == pytest.approx(np.pi / (2 * a**3), rel=1e-7)
+    assert m2 == pytest.approx(np.pi / (2 * a), rel=1e-7)
+    assert 2 * np.sqrt(m2 / m0) == pytest.approx(lam, rel=1e-7)
+
+
+def test_spectral_moments_are_2pi_times_the_bandwidth_moments():
+    from tbexp.signal.bandwidth import rms_bandwidth_moments
+
+    x = np.abs(np.sin(np.arange(500) / 30.0)) + 0.05
+    m0, m2 = spectral_moments(x, 0.01)
+    g0, g2 = rms_bandwidth_moments(x, 0.01)
+    assert (m0, m2) == (2 * np.pi * g0, 2 * np.pi * g2)
 
 
 def test_single_component_is_all_harmonic():
@@ -53,17 +62,13 @@ def case2():
 
 def test_case2_terms_add_up(case2):
     """Harmonic + interaction = Δω² to rounding (1e-6 required; ~1e-16 measured);
-    Δω from the padded spectra agrees with the exact rms_bandwidth to 0.1 %."""
+    Δω of eq. (4) is the exact rms_bandwidth to 1e-9."""
     rec, d = case2
     q = eq4_terms(d.envelope, d.component_envelopes, rec.dt)
     assert q.closure <= 1e-6
     total = q.harmonic_term + q.interaction_term
     assert total == pytest.approx(q.bandwidth_sq, rel=1e-6)
-    assert q.bandwidth == pytest.approx(rms_bandwidth(d.envelope, rec.dt), rel=2e-3)
-    # zero padding is adequate: pad 8 and 16 agree
-    q16 = eq4_terms(d.envelope, d.component_envelopes, rec.dt, pad=16)
-    assert q16.bandwidth_sq == pytest.approx(q.bandwidth_sq, rel=1e-6)
-    assert q16.harmonic_term == pytest.approx(q.harmonic_term, rel=1e-6)
+    assert q.bandwidth == pytest.approx(rms_bandwidth(d.envelope, rec.dt), rel=1e-9)
     # Δω_i² from E_i²: the harmonic term is Σ α⁴ E_i² Δω_i² / E_0²
     assert q.harmonic_term == pytest.approx(
         float(np.sum(q.alphas**4 * q.Ei_sq * q.bandwidth_i_sq) / q.E0_sq), rel=1e-12

@@ -81,3 +81,16 @@ def test_noisy_angle_gives_no_end_transient_above_the_envelope_threshold():
         om, _ = velocity_acceleration(rec.t, noisy)
         worst = max(worst, np.abs(om[-240:] - rec.omega[-240:]).max())
     assert worst < 0.01  # the paper's 0.01 rad/s envelope threshold
+
+
+@pytest.mark.parametrize("name", ["envelope", "velocity_acceleration", "wavelet_spectrum", "separate_harmonics",
+                                  "instantaneous_decay_rate"])
+def test_every_function_taking_t_rejects_a_non_uniform_grid(name):
+    import tbexp.signal as sig
+
+    t = np.arange(2000) / 240.0
+    t[1000:] += 0.5 / 240.0  # a dropped half frame
+    x = np.cos(2 * np.pi * 0.45 * t) * np.exp(-0.01 * t)
+    fn = getattr(sig, name)
+    with pytest.raises(ValueError, match="uniform increasing grid"):
+        fn(t, np.abs(x) + 0.1 if name == "instantaneous_decay_rate" else x)

@@ -34,6 +34,8 @@ from typing import Callable
 
 import numpy as np
 
+from ._grid import check_grid
+
 __all__ = [
     "HarmonicDecay",
     "instantaneous_decay_rate",
@@ -80,7 +82,7 @@ def instantaneous_decay_rate(
     e = np.asarray(envelope_values, dtype=float)
     if e.shape != t.shape:
         raise ValueError(f"t has shape {t.shape}, envelope has {e.shape}")
-    dt = float(t[1] - t[0])
+    dt = check_grid(t)
     out = np.full(t.shape, np.nan)
     peak = float(np.max(e)) if e.size else 0.0
     if not peak > 0:
@@ -352,7 +354,7 @@ def harmonic_decay(
         envelope_fn=env_fn,
     )
     n = max([len(full.values)] + [len(c.values) for c in comps if c is not None])
-    dt = float(t[1] - t[0])
+    dt = check_grid(t)
     grid = t[0] + dt * np.arange(n)
     e = _on_grid(n, full)
     ce = np.array([_on_grid(n, c) for c in comps])

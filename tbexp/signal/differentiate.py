@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._grid import check_grid
+
 __all__ = ["velocity_acceleration"]
 
 
@@ -56,14 +58,7 @@ def velocity_acceleration(
     order = int(order)
     if order < 1:
         raise ValueError(f"order must be at least 1, got {order}")
-    if t.size < 3:
-        raise ValueError(f"record too short: {t.size} samples")
-    steps = np.diff(t)
-    dt = float(np.mean(steps))
-    if not dt > 0 or np.max(np.abs(steps - dt)) > 1e-6 * dt + 1e-12:
-        raise ValueError(
-            f"t must be a uniform increasing grid (steps {steps.min()!r} … {steps.max()!r} s)"
-        )
+    dt = check_grid(t)
     nyquist = 0.5 / dt
     if not (0 < cutoff < nyquist):
         raise ValueError(f"cutoff {cutoff!r} Hz must lie in (0, Nyquist = {nyquist:g} Hz)")

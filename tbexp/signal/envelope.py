@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._grid import check_grid
+
 __all__ = ["Envelope", "envelope", "velocity_maxima"]
 
 _LEFT_RULES = ("spline", "hold", "linear")
@@ -81,20 +83,6 @@ class Envelope:
         return self.values**2
 
 
-def _uniform_dt(t: np.ndarray) -> float:
-    if t.ndim != 1 or t.size < 3:
-        raise ValueError(f"t must be a 1-D grid of at least 3 samples, got shape {t.shape}")
-    steps = np.diff(t)
-    dt = float(np.mean(steps))
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError("t must be increasing")
-    if np.max(np.abs(steps - dt)) > 1e-6 * dt + 1e-12:
-        raise ValueError(
-            f"t must be uniform: steps range from {steps.min()!r} to {steps.max()!r} s"
-        )
-    return dt
-
-
 def _first_gap(gaps: np.ndarray, factor: float) -> int | None:
     """The first k ≥ 1 with gaps[k] > factor · median(gaps[:k]), else None.
 
@@ -160,7 +148,7 @@ def velocity_maxima(
     speed = np.abs(np.asarray(omega, dtype=float))
     if speed.shape != t.shape:
         raise ValueError(f"omega has shape {speed.shape}, t has {t.shape}")
-    dt = _uniform_dt(t)
+    dt = check_grid(t)
     distance = max(1, math.ceil(min_separation / dt - 1e-9))
     from scipy.signal import find_peaks  # lazy: scipy.signal is slow to import
 
@@ -247,7 +235,7 @@ def envelope(
     omega = np.asarray(omega, dtype=float)
     if omega.shape != t.shape:
         raise ValueError(f"omega has shape {omega.shape}, t has {t.shape}")
-    dt = _uniform_dt(t)
+    dt = check_grid(t)
     tp, vp = velocity_maxima(
         t, omega, min_separation=min_separation, min_height=min_height, refine=refine
     )

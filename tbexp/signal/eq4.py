@@ -8,10 +8,10 @@ With ⟨θ'⟩ ≈ Σ α_i ⟨θ'_i⟩ (eq. 3) and the envelope spectra Θ' = F{
 E_0² = ∫|Θ'|⁴ dω, E_i² = ∫|Θ'_i|⁴ dω, Δω_i² = 4 ∫ω²|Θ'_i|⁴ dω / E_i². The two terms add
 up to Δω² = 4 ∫ω²|Θ'|⁴ dω / E_0² (eq. 2) identically.
 
-The spectra are DFTs of the envelopes (zero outside their support) zero padded to
-``pad`` × the length: ∫|Θ'|⁴ is then exact for the sampled envelope (the DFT of |X|²
-is the linear autocorrelation once the length is ≥ 2N − 1) and ∫ω²|Θ'|⁴ converges as
-the frequency grid refines (pad 8 and 16 agree to < 1e-6 on the records tested).
+The integrals are those of :func:`~tbexp.signal.bandwidth.rms_bandwidth_moments`: exact,
+in closed form, for the piecewise-linear interpolant of each envelope on its support (the
+function eq. (2) is evaluated on), so the Δω of eq. (4) is the Δω of
+:func:`~tbexp.signal.bandwidth.rms_bandwidth` to rounding.
 
 References
 ----------
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._lazy import scipy_fft as sfft
+from .bandwidth import rms_bandwidth_moments
 
 __all__ = ["Eq4Terms", "fit_alphas", "spectral_moments", "eq4_terms"]
 
@@ -55,38 +55,39 @@ def fit_alphas(envelope_values: np.ndarray, component_envelopes: np.ndarray) -> 
     return alphas, res
 
 
-def spectral_moments(x: np.ndarray, dt: float, *, pad: int = 8) -> tuple[float, float]:
-    """(∫|X(ω)|⁴ dω, ∫ ω²|X(ω)|⁴ dω) of X = F{x}, x zero outside its samples.
+def spectral_moments(x: np.ndarray, dt: float) -> tuple[float, float]:
+    """(∫|X(ω)|⁴ dω, ∫ ω²|X(ω)|⁴ dω) of X = F{x}, over the whole real line, exactly.
 
-    X(ω) = ∫ x(t) e^{−iωt} dt ≈ dt · DFT, on the grid ω_k = 2πk / (L dt), L ≥ pad·N;
-    both integrals over the whole real line (the rfft half doubled).
+    x stands for its piecewise-linear interpolant on its support, zero outside (as in
+    :func:`~tbexp.signal.bandwidth.rms_bandwidth`); by Parseval these are 2π times
+    :func:`~tbexp.signal.bandwidth.rms_bandwidth_moments`. An identically zero x gives (0, 0).
 
     Parameters
     ----------
-    x:
+    x : numpy.ndarray
         Samples on a uniform grid.
-    dt:
+    dt : float
         Step (s).
-    pad:
-        Zero-padding factor (≥ 2).
 
     Returns
     -------
     (float, float)
+        In units of [x]⁴ s³ and [x]⁴ s.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> dt = 1 / 240
+    >>> x = np.exp(-0.1 * np.arange(0.0, 300.0, dt))  # e^{-λt/2}, λ = 0.2
+    >>> m0, m2 = spectral_moments(x, dt)
+    >>> round(float(2 * np.sqrt(m2 / m0)), 6)  # Δω = λ
+    0.2
     """
     x = np.asarray(x, dtype=float)
-    if pad < 2:
-        raise ValueError("pad must be ≥ 2")
-    L = sfft().next_fast_len(pad * x.size, real=True)
-    X = dt * sfft().rfft(x, L)
-    w = 2.0 * np.pi * np.arange(X.size) / (L * dt)
-    dw = 2.0 * np.pi / (L * dt)
-    weight = np.full(X.size, 2.0)
-    weight[0] = 1.0
-    if L % 2 == 0:
-        weight[-1] = 1.0
-    p4 = np.abs(X) ** 4 * weight
-    return float(p4.sum() * dw), float((w**2 * p4).sum() * dw)
+    if not np.any(x):
+        return 0.0, 0.0
+    g0, g1 = rms_bandwidth_moments(x, dt)
+    return float(2.0 * np.pi * g0), float(2.0 * np.pi * g1)
 
 
 @dataclass(frozen=True)
@@ -112,9 +113,7 @@ class Eq4Terms:
     interaction_term:
         4∫ω²(|Θ'|⁴ − Σα_i⁴|Θ'_i|⁴) dω / E_0² (the paper's formula).
     bandwidth_sq:
-        Δω² = 4∫ω²|Θ'|⁴ dω / E_0² from the same spectra.
-    pad:
-        Zero-padding factor of the spectra.
+        Δω² = 4∫ω²|Θ'|⁴ dω / E_0² from the same integrals (= ``rms_bandwidth``²).
     """
 
     orders: tuple[int, ...]
@@ -126,7 +125,6 @@ class Eq4Terms:
     harmonic_term: float
     interaction_term: float
     bandwidth_sq: float
-    pad: int
 
     @property
     def bandwidth(self) -> float:
@@ -146,7 +144,6 @@ def eq4_terms(
     *,
     orders: tuple[int, ...] | None = None,
     alphas: np.ndarray | None = None,
-    pad: int = 8,
 ) -> Eq4Terms:
     """Harmonic and interaction terms of eq. (4).
 
@@ -162,8 +159,6 @@ def eq4_terms(
         Harmonic orders (default 1..n_h).
     alphas:
         α_i; default the least-squares fit of eq. (3).
-    pad:
-        Zero padding of the envelope spectra (see :func:`spectral_moments`).
 
     Returns
     -------
@@ -184,8 +179,8 @@ def eq4_terms(
     else:
         alphas = np.asarray(alphas, dtype=float)
         res = float(np.linalg.norm(e - alphas @ C) / np.linalg.norm(e))
-    m0, m2 = spectral_moments(e, dt, pad=pad)
-    mi = np.array([spectral_moments(c, dt, pad=pad) for c in C])
+    m0, m2 = spectral_moments(e, dt)
+    mi = np.array([spectral_moments(c, dt) for c in C])
     Ei_sq, Mi = mi[:, 0], mi[:, 1]
     with np.errstate(invalid="ignore", divide="ignore"):
         bw_i_sq = np.where(Ei_sq > 0, 4.0 * Mi / Ei_sq, np.nan)
@@ -202,5 +197,4 @@ def eq4_terms(
         harmonic_term=harmonic,
         interaction_term=interaction,
         bandwidth_sq=float(4.0 * m2 / m0),
-        pad=int(pad),
     )

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._grid import check_grid
+
 from .wavelet import WaveletSpectrum, _inverse_terms, wavelet_spectrum
 
 __all__ = [
@@ -334,8 +336,8 @@ def separate_harmonics(
     """
     t = np.asarray(t, dtype=float)
     x = np.asarray(theta_dot, dtype=float)
+    dt = check_grid(t)
     if spectrum is None:
-        dt = float(t[1] - t[0])
         if fmax is None:
             fmax = 0.48 / dt
         spectrum = wavelet_spectrum(

@@ -47,6 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._grid import check_grid
+
 from ._lazy import scipy_fft as sfft
 import pywt
 
@@ -225,7 +227,7 @@ def wavelet_spectrum(
     x = np.asarray(x, dtype=float)
     if t.ndim != 1 or x.shape != t.shape:
         raise ValueError("t and x must be 1-D arrays of the same length")
-    dt = float(t[1] - t[0])
+    dt = check_grid(t)
     fs = 1.0 / dt
     if not (0 < fmin < fmax < fs / 2):
         raise ValueError(f"need 0 < fmin < fmax < Nyquist ({fs / 2:g} Hz)")
