@@ -100,7 +100,7 @@ def test_unknown_force_term_runs_on_the_fast_path_to_1e_8(th_deg):
 def test_tabulation_error_is_below_its_tolerance_and_its_effect_below_1e_10():
     m = case_model("case3")
     lo, hi = math.radians(-1.5), math.radians(10.0)
-    coefs, t_lo, h, err = torque_table(m, lo, hi, 1e-12)
+    coefs, pcoefs, t_lo, h, err, v_lo = torque_table(m, lo, hi, 1e-12)
     x = np.linspace(lo, hi, 200_001)
     i = np.clip(((x - t_lo) / h).astype(int), 0, coefs.shape[0] - 1)
     u = x - (t_lo + i * h)
@@ -112,6 +112,16 @@ def test_tabulation_error_is_below_its_tolerance_and_its_effect_below_1e_10():
     a = solve_fast(m, math.radians(6.9))
     b = solve_fast(m, math.radians(6.9), table_tol=1e-10)
     assert np.max(np.abs(a.theta - b.theta)) <= 1e-10
+
+
+@pytest.mark.parametrize("case", ["case3", "case3_gaussian"])
+def test_fast_samples_potential_and_acceleration_match_the_model(case):
+    m = case_model(case)
+    sol = solve_fast(m, math.radians(6.9), duration=30.0)
+    assert np.max(np.abs(sol.energies.potential - m.potential(sol.theta))) <= 1e-12
+    moving = sol.omega != 0
+    alpha = -m.damping * sol.omega + m.static_torque(sol.theta) - m.mu * np.sign(sol.omega)
+    assert np.max(np.abs(sol.alpha[moving] - alpha[moving])) <= 1e-11
 
 
 def test_fast_chatter_and_capture_match_dop853():

@@ -364,3 +364,33 @@ def solve(ts, t_stop, th0, v0, lam, mu, mu_stick, has_bar, thc, side, rest, chat
             imp_s[k] = imp
             sgn_s[k] = 0.0
     return ev[:n_ev].copy(), status, steps, t
+
+
+@jit
+def sample_terms(theta, omega, sgn_s, lam, mu, stiff, w02, tab, ptab, lo, h_tab, v_lo, alpha, potential):
+    """θ'' and the potential at the samples: closed-form stiffness plus the tables.
+
+    ``ptab`` holds the quartic antiderivative of the torque spline (zero at ``lo``), so the
+    tabulated terms' potential is ``v_lo − P(θ)``.
+    """
+    n_tab = tab.shape[0]
+    for k in range(theta.shape[0]):
+        th = theta[k]
+        if stiff == 0:
+            v = 0.5 * w02 * th * th
+        else:
+            sh = math.sin(0.5 * th)
+            v = 2.0 * w02 * sh * sh
+        if n_tab > 0:
+            i = int(math.floor((th - lo) / h_tab))
+            if i < 0:
+                i = 0
+            elif i > n_tab - 1:
+                i = n_tab - 1
+            x = th - (lo + i * h_tab)
+            v += v_lo - ((((ptab[i, 0] * x + ptab[i, 1]) * x + ptab[i, 2]) * x + ptab[i, 3]) * x + ptab[i, 4])
+        potential[k] = v
+        if sgn_s[k] != 0.0:
+            alpha[k] = -lam * omega[k] + torque(th, stiff, w02, tab, lo, h_tab) - mu * sgn_s[k]
+        else:
+            alpha[k] = 0.0

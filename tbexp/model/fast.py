@@ -14,7 +14,8 @@ spline's largest deviation from the term's own ``torque`` at the grid midpoints 
 cubic spline's error peaks) is below ``table_tol`` (default 1e-12 rad/s²). A force error δ
 shifts θ by at most about δ/ω0² statically and δ·T/(2ω0) at resonance over a record of
 length T: 2e-11 rad for 120 s, far below the 1e-8 rad this path is held to against the
-reference (tests/test_model_fast.py). Which θ range: the interval the motion can reach
+reference (tests/test_model_fast.py). The samples' θ'' and potential come from the same
+table (the potential from the spline's exact antiderivative). Which θ range: the interval the motion can reach
 with its initial energy (the potential's level set around θ0, clipped at the barrier),
 with a margin; if the motion ever leaves it, the solve is repeated on a wider table.
 
@@ -63,7 +64,7 @@ def _other_torque(model: PendulumModel, theta: np.ndarray) -> np.ndarray:
 @lru_cache(maxsize=64)
 def torque_table(
     model: PendulumModel, lo: float, hi: float, tol: float = 1e-12
-) -> tuple[np.ndarray, float, float, float]:
+) -> tuple[np.ndarray, np.ndarray, float, float, float, float]:
     """Tabulate the model's non-stiffness torque on [lo, hi] as a C² cubic spline.
 
     Parameters
@@ -81,17 +82,22 @@ def torque_table(
     coefficients : numpy.ndarray
         Shape (n, 4): on [lo + i h, lo + (i+1) h] the torque is
         ``((c0 x + c1) x + c2) x + c3`` with x the offset from the interval's start.
+    antiderivative : numpy.ndarray
+        Shape (n, 5): the spline's quartic antiderivative P (P(lo) = 0), so that the terms'
+        potential is ``v_lo − P(θ)``.
     lo, h : float
         Grid start and spacing (rad).
     error : float
         The largest midpoint deviation found (rad/s²).
+    v_lo : float
+        The terms' own potential at ``lo``.
 
     Examples
     --------
     >>> import math
     >>> from tbexp.model import case_model
     >>> m = case_model("case3")
-    >>> c, lo, h, err = torque_table(m, math.radians(-1.5), math.radians(10.0))
+    >>> c, p, lo, h, err, v_lo = torque_table(m, math.radians(-1.5), math.radians(10.0))
     >>> err <= 1e-12 and c.shape[1] == 4
     True
     """
@@ -115,7 +121,9 @@ def torque_table(
             "is it smooth? use solver='dop853'"
         )
     coefs = np.ascontiguousarray(spline.c.T)
-    return coefs, float(grid[0]), float(grid[1] - grid[0]), err
+    pcoefs = np.ascontiguousarray(spline.antiderivative().c.T)
+    v_lo = sum(float(m.potential(float(grid[0]))) for m in model.magnets)
+    return coefs, pcoefs, float(grid[0]), float(grid[1] - grid[0]), err, v_lo
 
 
 def _reachable(model: PendulumModel, theta0: float, omega_init: float) -> tuple[float, float]:
@@ -206,10 +214,10 @@ def solve_fast(
             # round outward so that nearby release angles share one table
             step = math.radians(0.5)
             a, b = step * math.floor(a / step), step * math.ceil(b / step)
-            tab, t_lo, h_tab, err = torque_table(model, a, b, table_tol)
+            tab, ptab, t_lo, h_tab, err, v_lo = torque_table(model, a, b, table_tol)
             info.update(table_spacing=h_tab, table_error=err, table_range=(t_lo, t_lo + h_tab * tab.shape[0]))
         else:
-            tab, t_lo, h_tab = np.empty((0, 4)), 0.0, 1.0
+            tab, ptab, t_lo, h_tab, v_lo = np.empty((0, 4)), np.empty((0, 5)), 0.0, 1.0, 0.0
         safe_lo, safe_hi = a + 0.5 * _MARGIN, b - 0.5 * _MARGIN
         theta, omega = np.empty(n), np.empty(n)
         visc_s, fric_s, imp_s, sgn_s = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
@@ -239,11 +247,12 @@ def solve_fast(
     events = tuple(
         Event(_KINDS[int(k)], float(t), float(th), float(vb), float(va)) for k, t, th, vb, va in ev
     )
-    tq = np.asarray(model.static_torque(theta), dtype=float)
-    alpha = np.where(sgn_s != 0, -model.damping * omega + tq - model.mu * sgn_s, 0.0)
+    alpha, potential = np.empty(n), np.empty(n)
+    kern.sample_terms(theta, omega, sgn_s, model.damping, model.mu, stiff, model.omega0**2, tab, ptab,
+                      t_lo, h_tab, v_lo, alpha, potential)
     energies = Energies(
         kinetic=0.5 * omega * omega,
-        potential=np.asarray(model.potential(theta), dtype=float),
+        potential=potential,
         viscous=visc_s,
         friction=fric_s,
         impact=imp_s,
