@@ -32,6 +32,11 @@ def sample_times(duration: float, rate: float) -> np.ndarray:
 
     A tolerance of 1e-9 samples absorbs rounding in ``duration · rate`` (120 s at 240 Hz
     gives 28 801 samples).
+
+    Examples
+    --------
+    >>> sample_times(120.0, 240.0).size
+    28801
     """
     n = int(math.floor(duration * rate + 1e-9)) + 1
     return np.arange(n) / rate
@@ -96,6 +101,14 @@ def solve_exact(
     Solution
         Samples (see :func:`sample_times`), the exact event list (events up to the record's
         end only) and the energy bookkeeping (``solver="exact"``).
+
+    Examples
+    --------
+    >>> import math
+    >>> from tbexp.model import case_model
+    >>> sol = solve_exact(case_model("case1"), math.radians(15.0), duration=5.0)
+    >>> sol.solver, [e.kind for e in sol.events][:2]
+    ('exact', ['velocity_zero', 'velocity_zero'])
     """
     if not model.is_linear:
         raise ValueError("solve_exact needs a linear smooth part (linear stiffness, no magnets)")

@@ -190,7 +190,7 @@ def solve_fast(
     >>> from tbexp.model import case_model, solve_fast
     >>> sol = solve_fast(case_model("case3"), math.radians(6.9), duration=10.0)
     >>> sol.solver, sol.theta.size, sol.events[0].kind
-    ('fast', 2401, 'velocity_zero')
+    ('fast', 2401, 'impact')
     >>> e = sol.energies.total
     >>> bool(abs(e[-1] - e[0]) <= 1e-7 * e[0])
     True

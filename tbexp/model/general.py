@@ -45,6 +45,14 @@ def solve_general(
 
     Parameters and returns as :func:`tbexp.model.exact.solve_exact`; ``rtol`` and ``atol``
     are DOP853's tolerances.
+
+    Examples
+    --------
+    >>> import math
+    >>> from tbexp.model import case_model
+    >>> sol = solve_general(case_model("case3"), math.radians(6.9), duration=5.0)
+    >>> sol.solver, sol.events[0].kind
+    ('dop853', 'impact')
     """
     from scipy.integrate import solve_ivp  # lazy: keep `import tbexp` light
 

@@ -57,6 +57,15 @@ def simulate(
     Record
         ``t``, ``theta``, ``omega``, ``alpha`` sampled at ``rate``, the exact events, the energy
         bookkeeping and ``meta`` with every parameter.
+
+    Examples
+    --------
+    >>> import tbexp
+    >>> rec = tbexp.simulate("case2", 11.2, duration=10.0)
+    >>> rec.meta["solver"], rec.t.size, rec.impacts[0].kind
+    ('exact', 2401, 'impact')
+    >>> tbexp.simulate("case3", 6.9, duration=10.0).meta["solver"]
+    'fast'
     """
     solver_opts = {k: overrides.pop(k) for k in ("max_events", "rtol", "atol") if k in overrides}
     model = case_model(case)

@@ -313,6 +313,13 @@ def rms_bandwidth_moments(envelope, dt=None, *, method: str = "spectral", pad: i
         ``∫ g(τ)² dτ`` and ``∫ g'(τ)² dτ`` (Parseval: the spectral integrals over 2π),
         in units of [envelope]⁴ s³ and [envelope]⁴ s.
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g0, g1 = rms_bandwidth_moments(np.exp(-0.1 * np.arange(0.0, 300.0, 0.01)), 0.01)
+    >>> round(float(2 * np.sqrt(g1 / g0)), 6)  # Δω = λ = 0.2 for e^{-λt/2}
+    0.2
+
     References
     ----------
     Mojahed, Tsakmakidis, Bergman, Vakakis, eq. (2); SPEC section 4.
@@ -367,6 +374,16 @@ def rms_bandwidth(envelope, dt=None, *, method: str = "spectral", pad: int = 2) 
     ValueError
         Non-uniform input shapes, non-finite values, an identically zero envelope, bad
         ``dt``/``method``/``pad``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> dt = 1 / 240
+    >>> round(rms_bandwidth(np.exp(-0.05 * np.arange(0.0, 1600.0, dt) / 2), dt), 6)  # λ
+    0.05
+    >>> T = 10.0  # the ramp 1 − t/T: Δω = 2√(56/11)/T
+    >>> round(rms_bandwidth(np.clip(1 - np.arange(0.0, 12.0, dt) / T, 0, None), dt) * T, 5)
+    4.51261
 
     References
     ----------

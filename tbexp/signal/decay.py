@@ -74,6 +74,14 @@ def instantaneous_decay_rate(
     gamma:
         Same shape as ``t``.
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 60.0, 1 / 60)
+    >>> gamma = instantaneous_decay_rate(t, np.exp(-0.05 * t))  # ⟨θ'⟩² = e^{-0.1 t}
+    >>> round(float(np.nanmedian(gamma)), 6)
+    0.1
+
     References
     ----------
     Paper appendix A1, Extended Data Figs. 2 and 4.
@@ -146,6 +154,13 @@ def mean_decay_rate(
     -------
     float
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 200.0, 1 / 60)
+    >>> round(mean_decay_rate(t, np.exp(-0.05 * t), 10.0), 6)  # ⟨θ'⟩² = e^{-0.1 t}
+    0.1
+
     References
     ----------
     Paper appendix A1 (mean decay rate 0.24 1/s, Case 2; 0.18 1/s, Case 3).
@@ -191,6 +206,12 @@ def energy_share(envelopes: np.ndarray) -> np.ndarray:
     -------
     share:
         Same shape; columns sum to 1 where any envelope is non-zero, NaN elsewhere.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> energy_share(np.array([[2.0, 2.0], [1.0, 1.0]]))[:, 0].round(3)  # ⟨θ'_i⟩² / Σ⟨θ'_j⟩²
+    array([0.8, 0.2])
     """
     e2 = np.asarray(envelopes, dtype=float) ** 2
     tot = e2.sum(axis=0)
@@ -334,6 +355,15 @@ def harmonic_decay(
     Returns
     -------
     HarmonicDecay
+
+    Examples
+    --------
+    >>> import tbexp
+    >>> from tbexp.signal import separate_harmonics
+    >>> rec = tbexp.simulate("case2", 11.2, duration=30.0, rate=60.0)
+    >>> dec = harmonic_decay(separate_harmonics(rec.t, rec.omega))
+    >>> dec.orders[0], dec.component_envelopes.shape[1] == dec.envelope.size
+    (1, True)
 
     References
     ----------

@@ -45,6 +45,14 @@ def velocity_acceleration(
         Non-uniform or too short grid, shape mismatch, non-finite values, cutoff not in
         (0, Nyquist), order < 1.
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 20.0, 1 / 240)
+    >>> omega, alpha = velocity_acceleration(t, np.sin(2.0 * t), cutoff=5.0)
+    >>> bool(np.max(np.abs(omega[480:-480] - 2.0 * np.cos(2.0 * t[480:-480]))) < 1e-3)
+    True
+
     References
     ----------
     Paper appendix A3.

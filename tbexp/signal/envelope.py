@@ -140,6 +140,14 @@ def velocity_maxima(
     (numpy.ndarray, numpy.ndarray)
         Times (s) and heights (rad/s) of the maxima, in time order.
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 30.0, 1 / 240)
+    >>> times, heights = velocity_maxima(t, np.exp(-0.05 * t) * np.cos(np.pi * t))
+    >>> times[:3].round(3), bool(np.all(np.diff(heights) < 0))  # the decay moves them by −a/π²
+    (array([0.995, 1.995, 2.995]), True)
+
     References
     ----------
     Paper appendix A3; SPEC section 4.
@@ -224,6 +232,14 @@ def envelope(
         Fewer than ``min_maxima`` maxima (the message gives the counts, the thresholds and
         the record length), a non-uniform grid, an unknown ``left`` rule, or an envelope
         that is not positive on its support.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 60.0, 1 / 240)
+    >>> env = envelope(t, np.exp(-0.05 * t) * np.cos(np.pi * t))
+    >>> env.left, bool(np.all(env.values[: env.n_record] > 0)), env.extended
+    ('spline', True, True)
 
     References
     ----------

@@ -44,6 +44,15 @@ def fit_alphas(envelope_values: np.ndarray, component_envelopes: np.ndarray) -> 
     (alphas, relative_residual):
         α (n_h,) and ‖⟨θ'⟩ − Σ α_i ⟨θ'_i⟩‖ / ‖⟨θ'⟩‖.
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(1000) / 240.0
+    >>> a, b = np.exp(-t), np.exp(-3 * t)
+    >>> alphas, residual = fit_alphas(0.8 * a + 1.3 * b, np.array([a, b]))
+    >>> alphas.round(6), bool(residual < 1e-12)
+    (array([0.8, 1.3]), True)
+
     References
     ----------
     Paper eq. (3).
@@ -163,6 +172,14 @@ def eq4_terms(
     Returns
     -------
     Eq4Terms
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> e = np.exp(-0.1 * np.arange(0.0, 60.0, 1 / 240))
+    >>> q = eq4_terms(e, e[None, :], 1 / 240)
+    >>> bool(abs(q.harmonic_term / q.bandwidth_sq - 1) < 1e-12), bool(q.closure < 1e-12)
+    (True, True)
 
     References
     ----------

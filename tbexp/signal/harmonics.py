@@ -132,6 +132,15 @@ def fundamental_ridge(
     -------
     Ridge
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from tbexp.signal import wavelet_spectrum
+    >>> t = np.arange(0.0, 20.0, 1 / 60)
+    >>> ridge = fundamental_ridge(wavelet_spectrum(t, np.cos(2 * np.pi * 0.5 * t), fmin=0.2, fmax=2.0))
+    >>> bool(abs(np.median(ridge.frequency) - 0.5) < 0.02)
+    True
+
     References
     ----------
     Paper Fig. 3 (insets of d, f).
@@ -183,6 +192,16 @@ def harmonic_ridge(spectrum: WaveletSpectrum, fundamental: Ridge, order: int) ->
     Returns
     -------
     Ridge
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from tbexp.signal import wavelet_spectrum
+    >>> t = np.arange(0.0, 20.0, 1 / 60)
+    >>> ws = wavelet_spectrum(t, np.cos(2 * np.pi * 0.5 * t) + 0.3 * np.cos(2 * np.pi * 1.5 * t), fmin=0.2, fmax=4.0)
+    >>> third = harmonic_ridge(ws, fundamental_ridge(ws), 3)
+    >>> bool(abs(np.median(third.frequency) - 1.5) < 0.05)
+    True
     """
     f = spectrum.frequencies
     amp = spectrum.amplitude
@@ -221,6 +240,13 @@ def harmonic_masks(frequencies: np.ndarray, f1: np.ndarray, n_harmonics: int) ->
     -------
     labels:
         int8 array (n_f, n).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> labels = harmonic_masks(np.array([0.4, 0.5, 1.0, 1.5]), np.array([0.5]), 3)
+    >>> labels.shape[0]
+    4
     """
     r = frequencies[:, None] / f1[None, :]
     labels = np.zeros(r.shape, dtype=np.int8)
@@ -328,6 +354,15 @@ def separate_harmonics(
     Returns
     -------
     HarmonicSeparation
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 40.0, 1 / 60)
+    >>> x = np.cos(2 * np.pi * 0.5 * t) + 0.2 * np.cos(2 * np.pi * 1.5 * t)
+    >>> sep = separate_harmonics(t, x, n_harmonics=3, fmin=0.1, fmax=5.0)
+    >>> sep.orders, sep.components.shape[1] == t.size
+    ((1, 2, 3), True)
 
     References
     ----------

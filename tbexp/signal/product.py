@@ -87,6 +87,12 @@ def tb_product(storage_time: float, bandwidth: float, normalization: float = PAP
     -------
     TBProduct
 
+    Examples
+    --------
+    >>> p = tb_product(20.0, 0.05)
+    >>> round(p.raw, 12), round(p.normalized, 6)
+    (1.0, 0.571429)
+
     References
     ----------
     Paper appendix A4 (normalisation by 1.75); SPEC section 4.
@@ -124,6 +130,14 @@ def time_bandwidth(
     Returns
     -------
     TBResult
+
+    Examples
+    --------
+    >>> import tbexp
+    >>> rec = tbexp.simulate("case1", 6.0, duration=120.0)
+    >>> res = time_bandwidth(rec.t, rec.omega)
+    >>> round(res.tb_product_normalized, 3)
+    0.971
 
     References
     ----------

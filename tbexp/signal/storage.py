@@ -34,6 +34,13 @@ def storage_time(t, envelope=None) -> float:
         Shape mismatch, an identically zero or negative envelope, or an envelope that never
         falls to 1/e of its maximum within the samples.
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 200.0, 1 / 240)
+    >>> round(storage_time(t, np.exp(-0.05 * t / 2)), 4)  # Δt = 1/λ for e^{-λt/2}
+    20.0
+
     References
     ----------
     Mojahed, Tsakmakidis, Bergman, Vakakis, Fig. 1c and eq. (1) (Δt = 1/λ for the envelope

@@ -132,6 +132,11 @@ def morlet_parameters(wavelet: str) -> tuple[float, float]:
     -------
     (B, C):
         Floats.
+
+    Examples
+    --------
+    >>> morlet_parameters("cmor1.5-1.0")
+    (1.5, 1.0)
     """
     w = pywt.ContinuousWavelet(wavelet)
     if w.family_name != "Complex Morlet wavelets" and not wavelet.startswith("cmor"):
@@ -218,6 +223,15 @@ def wavelet_spectrum(
     -------
     WaveletSpectrum
 
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 20.0, 1 / 60)
+    >>> ws = wavelet_spectrum(t, np.cos(2 * np.pi * 0.5 * t), fmin=0.2, fmax=2.0)
+    >>> f_peak = ws.frequencies[np.argmax(ws.magnitude[:, t.size // 2])]
+    >>> bool(abs(f_peak - 0.5) < 0.02)
+    True
+
     References
     ----------
     Paper Fig. 3 (normalised wavelet transform magnitude); PyWavelets ``cwt``,
@@ -283,6 +297,11 @@ def reconstruction_constant(bandwidth: float, center: float) -> float:
     K:
         Float (for cmor1.5-1.0, K ≈ 0.4782).
 
+    Examples
+    --------
+    >>> bool(reconstruction_constant(1.5, 1.0) > 0)
+    True
+
     References
     ----------
     Morlet's single-integral inverse; Mojahed, Bergman, Vakakis (2021), MSSP 156, 107691.
@@ -326,6 +345,15 @@ def inverse_wavelet(spectrum: WaveletSpectrum, mask: np.ndarray | None = None, *
     -------
     x:
         Reconstructed signal on ``spectrum.t``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 40.0, 1 / 60)
+    >>> x = np.cos(2 * np.pi * 0.5 * t)
+    >>> back = inverse_wavelet(wavelet_spectrum(t, x, fmin=0.05, fmax=5.0))
+    >>> bool(np.max(np.abs(back - x)[600:-600]) < 0.02)
+    True
 
     References
     ----------
