@@ -202,8 +202,8 @@ def solve_fast(
     t_stop = max(float(duration), float(ts[-1]))
     bar = model.barrier
     has_bar = bar is not None
-    thc = bar.angle if has_bar else 0.0
-    side = float(bar.side) if has_bar else 0.0
+    thc = bar.angle if bar is not None else 0.0
+    side = float(bar.side) if bar is not None else 0.0
     stiff = 0 if isinstance(model.stiffness, LinearStiffness) else 1
     lo, hi = _reachable(model, float(theta0), float(omega_init))
     A, B, C, E3, E5, D = _coefficients()
@@ -224,7 +224,7 @@ def solve_fast(
         ev, status, steps, t_end = kern.solve(
             ts, t_stop, float(theta0), float(omega_init), model.damping, model.mu,
             model.mu * (1.0 + 4.0 * np.finfo(float).eps), has_bar, thc, side,
-            bar.restitution if has_bar else 0.0, bar.chatter_velocity if has_bar else 0.0,
+            bar.restitution if bar is not None else 0.0, bar.chatter_velocity if bar is not None else 0.0,
             stiff, model.omega0**2, tab, t_lo, h_tab,
             safe_lo if model.magnets else -math.inf, safe_hi if model.magnets else math.inf,
             float(rtol), float(atol), int(max_events), A, B, C, E3, E5, D,

@@ -114,8 +114,8 @@ def solve_general(
         def ev_vzero(_t, y):
             return y[1]
 
-        ev_vzero.terminal = True
-        ev_vzero.direction = -s  # moving negative: v rises through 0
+        ev_vzero.terminal = True  # type: ignore[attr-defined]
+        ev_vzero.direction = -s  # type: ignore[attr-defined]  # moving negative: v rises through 0
         evs = [ev_vzero]
         toward = thc is not None and s == side
         if toward:
@@ -123,8 +123,8 @@ def solve_general(
             def ev_bar(_t, y):
                 return y[0] - thc
 
-            ev_bar.terminal = True
-            ev_bar.direction = side
+            ev_bar.terminal = True  # type: ignore[attr-defined]
+            ev_bar.direction = side  # type: ignore[attr-defined]
             evs.append(ev_bar)
 
         sol = solve_ivp(
@@ -188,6 +188,7 @@ def solve_general(
             th, v = th_new, 0.0
             events.append(Event("velocity_zero", t, th))
         else:
+            assert bar is not None and thc is not None
             fric += mu * abs(thc - th)
             th = thc
             v_minus = v_new

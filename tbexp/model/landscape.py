@@ -136,7 +136,7 @@ def barrier_holds(model: PendulumModel) -> bool:
     friction μ (the sticking rule on the total static torque, SPEC 6).
     """
     tq = barrier_contact_torque(model)
-    if tq is None:
+    if tq is None or model.barrier is None:
         return False
     return bool(tq * model.barrier.side > 0 or abs(tq) <= model.mu)
 
@@ -191,7 +191,7 @@ def turning_points(model: PendulumModel, energy: float) -> tuple[float, float, b
     f = lambda th: float(model.potential(th)) - v0 - energy  # noqa: E731
     plus = release_angle_for_energy(model, energy)
     ec = critical_energy(model)
-    if ec is not None and energy >= ec:
+    if ec is not None and energy >= ec and model.barrier is not None:
         return float(model.barrier.angle), plus, True
     lo = eq - 1e-3
     while f(lo) < 0:
@@ -279,9 +279,9 @@ class ImpactOnset:
 def _reaches_barrier(model: PendulumModel, theta0: float, duration: float) -> bool:
     from .simulate import simulate
 
-    # the general (DOP853) solver: it also applies to the linear model, and a grazing first
-    # impact at the end of a short record trips the exact solver's sampling (IndexError)
-    rec = simulate(model, math.degrees(theta0), duration=duration, rate=50.0, solver="general")
+    # the fast (compiled DOP853) solver for every model, linear ones included, so that the
+    # bisection sees one solver's event location whatever the model
+    rec = simulate(model, math.degrees(theta0), duration=duration, rate=50.0, solver="fast")
     return any(e.kind == "impact" for e in rec.events)
 
 

@@ -150,6 +150,7 @@ class PendulumModel:
         name: str = "custom",
     ) -> "PendulumModel":
         """Build a model from parameter names (``clearance=None``: no barrier)."""
+        stiff: LinearStiffness | PendulumStiffness
         if stiffness == "linear":
             stiff = LinearStiffness(omega0)
         elif stiffness in ("sin", "pendulum", "nonlinear"):
@@ -375,7 +376,8 @@ def _equilibria(model: "PendulumModel", span: float, n: int) -> tuple[np.ndarray
     tq = np.asarray(model.static_torque(th), dtype=float)
     f = lambda x: float(model.static_torque(x))  # noqa: E731
     sg = np.sign(tq)
-    stable, unstable = [], []
+    stable: list[float] = []
+    unstable: list[float] = []
     # strict crossings between grid points
     for i in np.nonzero(sg[:-1] * sg[1:] < 0)[0]:
         root = optimize.brentq(f, th[i], th[i + 1], xtol=1e-15, rtol=1e-15)

@@ -371,7 +371,9 @@ def harmonic_decay(
     """
     env_fn = envelope_fn or _default_envelope()
     if storage_time_fn is None:
-        from .storage import storage_time as storage_time_fn
+        from .storage import storage_time
+
+        storage_time_fn = storage_time
     t, x = separation.t, separation.signal
     full = env_fn(t, x, min_separation=min_separation, min_height=min_height)
     comps = component_envelopes(

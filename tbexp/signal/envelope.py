@@ -110,6 +110,12 @@ def _first_gap(gaps: np.ndarray, factor: float) -> int | None:
     return None
 
 
+def _real_roots_after(poly: np.polynomial.Polynomial, s: float) -> list[float]:
+    """The real roots of ``poly`` greater than ``s`` (imaginary part ≤ 1e-9 relative)."""
+    roots = [complex(r) for r in poly.roots()]
+    return [r.real for r in roots if abs(r.imag) <= 1e-9 * (1 + abs(r)) and r.real > s]
+
+
 def velocity_maxima(
     t: np.ndarray,
     omega: np.ndarray,
@@ -282,8 +288,8 @@ def envelope(
     right = "spline"
     cubic = np.polynomial.Polynomial(c[::-1])
     slope = cubic.deriv()
-    zeros = [float(r.real) for r in cubic.roots() if abs(r.imag) <= 1e-9 * (1 + abs(r)) and r.real > s_last]
-    turns = [float(r.real) for r in slope.roots() if abs(r.imag) <= 1e-9 * (1 + abs(r)) and r.real > s_last]
+    zeros = _real_roots_after(cubic, s_last)
+    turns = _real_roots_after(slope, s_last)
     if zeros:
         z = min(zeros)
         if slope(s_last) < 0 and not any(tt < z for tt in turns):
