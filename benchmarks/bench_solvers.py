@@ -151,7 +151,7 @@ def main(argv=None):
         print(f"{k:5} vs DOP853: speed-up {min(r):.0f}×–{max(r):.0f}× (median {np.median(r):.0f}×), "
               f"max |Δθ| {worst[k]:.1e} rad")
     print(f"fast path one-off costs: table for a new magnet model {table_ms:.1f} ms CPU; first solve in a "
-          f"fresh process {first:.0f} ms CPU (numba loads its cache; with no cache it compiles, ~10 s)")
+          f"fresh process {first:.0f} ms CPU (numba loads its cache; compiling without a cache costs ~15 s CPU once)")
     return 0
 
 

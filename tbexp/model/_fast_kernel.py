@@ -48,6 +48,19 @@ def _rhs(th, v, s, lam, mu, stiff, w02, tab, lo, h_tab, out, j):
 
 
 @jit
+def _stages(K, A, y, h, first, stop, s, lam, mu, stiff, w02, tab, lo, h_tab):
+    """Runge–Kutta stages K[first:stop] from the earlier ones (θ, θ' need them; the third
+    component, the viscous work, never enters the right-hand side)."""
+    for st in range(first, stop):
+        d0 = 0.0
+        d1 = 0.0
+        for j in range(st):
+            d0 += K[j, 0] * A[st, j]
+            d1 += K[j, 1] * A[st, j]
+        _rhs(y[0] + h * d0, y[1] + h * d1, s, lam, mu, stiff, w02, tab, lo, h_tab, K, st)
+
+
+@jit
 def _dense(F, y_old, x, c):
     """Component ``c`` of DOP853's 7th-order interpolant at x = (t − t_old)/h."""
     y = 0.0
@@ -228,13 +241,7 @@ def solve(ts, t_stop, th0, v0, lam, mu, mu_stick, has_bar, thc, side, rest, chat
                 h_abs = h
                 for c in range(3):
                     K[0, c] = f[c]
-                for st in range(1, 12):
-                    d0 = 0.0
-                    d1 = 0.0
-                    for j in range(st):
-                        d0 += K[j, 0] * A[st, j]
-                        d1 += K[j, 1] * A[st, j]
-                    _rhs(y[0] + h * d0, y[1] + h * d1, s, lam, mu, stiff, w02, tab, lo, h_tab, K, st)
+                _stages(K, A, y, h, 1, 12, s, lam, mu, stiff, w02, tab, lo, h_tab)
                 for c in range(3):
                     acc = 0.0
                     for j in range(12):
@@ -271,13 +278,7 @@ def solve(ts, t_stop, th0, v0, lam, mu, mu_stick, has_bar, thc, side, rest, chat
                 break
             steps += 1
             # dense output: three extra stages, then the interpolant's coefficients
-            for st in range(13, 16):
-                d0 = 0.0
-                d1 = 0.0
-                for j in range(st):
-                    d0 += K[j, 0] * A[st, j]
-                    d1 += K[j, 1] * A[st, j]
-                _rhs(y[0] + h * d0, y[1] + h * d1, s, lam, mu, stiff, w02, tab, lo, h_tab, K, st)
+            _stages(K, A, y, h, 13, 16, s, lam, mu, stiff, w02, tab, lo, h_tab)
             for c in range(3):
                 dy = y_new[c] - y[c]
                 F[0, c] = dy

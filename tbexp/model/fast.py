@@ -20,8 +20,8 @@ with its initial energy (the potential's level set around θ0, clipped at the ba
 with a margin; if the motion ever leaves it, the solve is repeated on a wider table.
 
 Compilation: numba with ``cache=True`` (see :mod:`tbexp.signal._jit` for an unwritable cache
-directory); the first call in a fresh environment compiles for a few seconds
-(docs/performance.md), later processes load the cache.
+directory); the first call in a fresh environment compiles (about 15 s of CPU,
+docs/performance.md), later processes load the cache (under a second).
 """
 
 from __future__ import annotations
