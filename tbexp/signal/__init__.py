@@ -11,7 +11,7 @@ from .envelope import Envelope, envelope, velocity_maxima
 from .product import PAPER_NORMALIZATION, TBProduct, TBResult, tb_product, time_bandwidth
 from .storage import storage_time
 
-# harmonic analysis (issue 4): wavelet spectra, harmonic separation, decay rates, eq. (4)
+# harmonic analysis: wavelet spectra, harmonic separation, decay rates, eq. (4)
 from .wavelet import WaveletSpectrum, inverse_wavelet, morlet_parameters, reconstruction_constant, wavelet_spectrum
 from .harmonics import HarmonicSeparation, Ridge, fundamental_ridge, harmonic_masks, harmonic_ridge, separate_harmonics
 from .decay import HarmonicDecay, energy_share, harmonic_decay, instantaneous_decay_rate, mean_decay_rate
