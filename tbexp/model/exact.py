@@ -70,15 +70,15 @@ def solve_exact(
 
     Parameters
     ----------
-    model:
+    model : PendulumModel
         A model whose smooth part is linear (``model.is_linear``).
-    theta0:
+    theta0 : float
         Release angle (rad), on the side away from the barrier.
-    duration, rate:
+    duration, rate : float
         Record length (s) and sampling rate (Hz); samples at t = k / rate, k = 0 … duration·rate.
-    omega_init:
+    omega_init : float
         Initial angular velocity (rad/s); 0 for a release from rest.
-    max_events:
+    max_events : int
         Guard against runaway event sequences: a clear RuntimeError beyond it.
 
     Returns

@@ -123,20 +123,20 @@ class DipoleMagnets:
 
     Parameters
     ----------
-    strength:
+    strength : float
         C = μ0 |mb| |ms| / (4π I) per stack (m³/s²). Positive for the repulsive
         side-by-side arrangement with parallel moments.
-    offset:
+    offset : float
         s_m, horizontal distance (m) from the ball magnet's rest position toward the barrier.
-    lateral:
+    lateral : float
         h, lateral half-distance (m) between the two stacks (3 in apart → 0.0381 m).
-    vertical:
+    vertical : float
         dy, vertical offset (m) of the stacks below the ball magnet's rest height.
-    arm:
+    arm : float
         Lm, pivot-to-ball-magnet distance (m).
-    stacks:
+    stacks : int
         1 (in the plane of motion, z = 0) or 2 (at z = ±lateral).
-    ball_moment:
+    ball_moment : str
         ``"vertical"``: the ball magnet's moment stays vertical; ``"radial"``: it turns
         with the rod (along P/|P|, down the rod away from the pivot: vertical at rest).
     """

@@ -259,11 +259,11 @@ class ImpactOnset:
 
     Attributes
     ----------
-    theta0:
+    theta0 : float
         Smallest release angle (rad) whose first swing reaches the barrier (within ``tol``).
-    energy:
+    energy : float
         Its input energy above θ_eq (J kg⁻¹ m⁻²).
-    tol:
+    tol : float
         Bracket width of the bisection (rad).
     """
 
@@ -329,16 +329,16 @@ class Landscape:
 
     Attributes
     ----------
-    equilibrium, hill_top, barrier_angle:
+    equilibrium, hill_top, barrier_angle : float
         θ_eq, the unstable equilibrium in front of the barrier (None if none), θc.
-    hill_energy, barrier_energy, critical_energy:
+    hill_energy, barrier_energy, critical_energy : float or None
         V(hill) − V(θ_eq), V(θc) − V(θ_eq), and the larger of the two (energy to reach
         the barrier conservatively).
-    small_amplitude_frequency:
+    small_amplitude_frequency : float
         √V''(θ_eq) (rad/s).
-    barrier_torque:
+    barrier_torque : float or None
         Static torque at the barrier (rad/s²), signed.
-    barrier_holds:
+    barrier_holds : bool
         A pendulum at rest on the block stays there (capture possible).
     hill_to_barrier:
         Angular distance (rad) between the hill top and the barrier.

@@ -42,15 +42,15 @@ class Barrier:
 
     Parameters
     ----------
-    clearance:
+    clearance : float
         δ, horizontal gap (m) between the ball and the block with the pendulum at rest.
-    length:
+    length : float
         L, pivot to ball centre (m); the barrier angle is θc = side · asin(δ / L).
-    restitution:
+    restitution : float
         r in [0, 1]: θ'⁺ = −r θ'⁻.
-    side:
+    side : int
         −1 (the block on the negative side, the default) or +1.
-    chatter_velocity:
+    chatter_velocity : float
         Rebound speed (rad/s) below which impact accumulation is resolved: the pendulum
         stays in contact with the barrier (and rests there if the forces hold it).
     """

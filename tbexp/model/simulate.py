@@ -29,24 +29,24 @@ def simulate(
 
     Parameters
     ----------
-    case:
+    case : str, mapping or PendulumModel
         ``"case1"``, ``"case2"``, ``"case3"`` (the shipped configs), a case mapping, or a
         :class:`~tbexp.model.pendulum.PendulumModel`.
-    theta0_deg:
+    theta0_deg : float
         Release angle in degrees, on the side away from the barrier (positive by default).
-    duration, rate:
+    duration, rate : float
         Record length (s) and sampling rate (Hz, default 240: the camera's).
-    solver:
+    solver : str
         ``"exact"`` (closed form between events; linear smooth part only), ``"fast"``
         (compiled DOP853 with event location, any force terms: :func:`~tbexp.model.fast.solve_fast`),
         ``"dop853"`` (the reference: scipy's DOP853 with event location,
         :func:`~tbexp.model.general.solve_general`; ``"general"`` is the same) or ``"auto"``
         (exact whenever it applies, else fast; dop853 if numba is not installed).
-    settle:
+    settle : float or None
         If given, ``duration`` is a maximum: the record ends ``settle`` seconds after the
         pendulum comes to rest for good (as the paper's videos, recorded until the pendulum
         settled), or at ``duration`` if it is still moving then.
-    **overrides:
+    **overrides : Any
         Model parameters by name: ``omega0``, ``viscous`` (λ), ``friction`` (μ), ``length``,
         ``stiffness`` (``"linear"``/``"sin"``), ``clearance`` (δ; ``None`` removes the barrier),
         ``restitution`` (r), ``magnets.<field>`` (e.g. ``magnets.strength``), and the solver

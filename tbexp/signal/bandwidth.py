@@ -304,7 +304,7 @@ def rms_bandwidth_moments(envelope, dt=None, *, method: str = "spectral", pad: i
 
     Parameters
     ----------
-    envelope, dt, method, pad:
+    envelope, dt, method, pad : numpy.ndarray or Envelope, float, str, int
         As :func:`rms_bandwidth`.
 
     Returns
@@ -349,19 +349,19 @@ def rms_bandwidth(envelope, dt=None, *, method: str = "spectral", pad: int = 2) 
 
     Parameters
     ----------
-    envelope:
+    envelope : numpy.ndarray or Envelope
         The envelope samples on a uniform grid starting at the start of its support (for the
         T-B analysis: the release, t = 0), or an :class:`~tbexp.signal.envelope.Envelope`
         (its own grid is used; ``dt`` may then be omitted).
-    dt:
+    dt : float
         Sampling interval (s).
-    method:
+    method : str
         ``"spectral"`` (default: the FFT form's spectral sums in one compiled pass, memory
         of one spectrum; the autocorrelation method if numba is missing),
         ``"autocorrelation"`` (time-domain correlations and banded Gram forms) or ``"fft"``
         (spectral sums in numpy, zero padded ×``pad`` ≥ 2). All give the same number to
         rounding (about 1e-12 relative).
-    pad:
+    pad : int
         Zero-padding factor of the ``"fft"`` method (≥ 2; the result does not depend on it).
 
     Returns

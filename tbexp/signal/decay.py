@@ -59,14 +59,14 @@ def instantaneous_decay_rate(
 
     Parameters
     ----------
-    t:
+    t : numpy.ndarray
         Uniform time grid (s).
-    envelope_values:
+    envelope_values : numpy.ndarray
         An envelope on ``t`` (≥ 0).
-    smoothing:
+    smoothing : float
         Standard deviation (s) of the Gaussian applied to ln ⟨θ'⟩² before
         differentiating; 0 for the raw finite-difference derivative.
-    floor:
+    floor : float
         γ is defined where the envelope exceeds ``floor`` × its maximum; NaN elsewhere.
 
     Returns
@@ -138,16 +138,16 @@ def mean_decay_rate(
 
     Parameters
     ----------
-    t, envelope_values:
+    t, envelope_values : numpy.ndarray
         Uniform grid (s) and envelope on it.
-    storage_time:
+    storage_time : float
         Δt (s from ``t[0]``), e.g. from :func:`tbexp.signal.storage.storage_time`.
-    t_end:
+    t_end : float or None
         End of the average (s). Default: where ⟨θ'⟩² first falls to ``end_level`` ×
         its maximum after Δt (the energy has dropped by 1/end_level; a linearly
         decaying envelope has an unbounded rate at its zero, so the average must stop
         before it). For an exponential envelope the result is λ whatever t_end.
-    end_level:
+    end_level : float
         Energy level ending the default average (1e-2: 4.6 energy e-folds).
 
     Returns
@@ -199,7 +199,7 @@ def energy_share(envelopes: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    envelopes:
+    envelopes : numpy.ndarray
         (n_components, n) envelopes on a common grid.
 
     Returns
@@ -244,13 +244,13 @@ def component_envelopes(
 
     Parameters
     ----------
-    t, components, orders:
+    t, components, orders : numpy.ndarray, numpy.ndarray, tuple of int
         Time grid, (n_h, n) components θ'_i and their orders.
-    full_peak:
+    full_peak : float
         max |θ'| of the full signal (rad/s).
-    min_separation, min_height:
+    min_separation, min_height : float
         The full-signal thresholds (paper: 0.75 s, 0.01 rad/s).
-    envelope_fn:
+    envelope_fn : Callable or None
         ``envelope(t, omega, min_separation=, min_height=)`` returning an object with
         ``.t`` and ``.values``; default :func:`tbexp.signal.envelope.envelope`.
 
@@ -285,30 +285,30 @@ class HarmonicDecay:
 
     Attributes
     ----------
-    t:
+    t : numpy.ndarray
         Common time grid (s): the longest envelope grid (the record's, extended if an
         envelope reaches zero after the record's end).
-    envelope:
+    envelope : numpy.ndarray
         ⟨θ'⟩ of the full signal on ``t``.
-    component_envelopes:
+    component_envelopes : numpy.ndarray
         (n_h, n) ⟨θ'_i⟩ on ``t`` (zeros for a component without an envelope).
-    orders:
+    orders : tuple[int, ...]
         Harmonic orders.
-    rate:
+    rate : numpy.ndarray
         γ of the full signal (1/s), NaN where undefined.
-    component_rates:
+    component_rates : numpy.ndarray
         (n_h, n) γ_i (1/s); negative where a harmonic gains energy.
-    storage_time:
+    storage_time : float
         Δt of the full signal (s).
-    mean_rate:
+    mean_rate : float
         Mean decay rate of the full signal after Δt (1/s).
-    component_mean_rates:
+    component_mean_rates : numpy.ndarray
         Mean γ_i after Δt (same interval as ``mean_rate``), NaN if undefined.
-    mean_interval:
+    mean_interval : tuple[float, float]
         (Δt, t_end) of the averages (s from t[0]).
-    share:
+    share : numpy.ndarray
         (n_h, n) energy share of each harmonic among the separated ones.
-    smoothing:
+    smoothing : float
         Gaussian standard deviation used for γ (s).
     """
 
@@ -343,13 +343,13 @@ def harmonic_decay(
     ----------
     separation:
         A :class:`tbexp.signal.harmonics.HarmonicSeparation`.
-    smoothing, floor:
+    smoothing, floor : float
         See :func:`instantaneous_decay_rate`.
-    end_level:
+    end_level : float
         See :func:`mean_decay_rate`.
-    min_separation, min_height, envelope_fn:
+    min_separation, min_height, envelope_fn : float, float, callable or None
         Envelope rule (see :func:`component_envelopes`).
-    storage_time_fn:
+    storage_time_fn : Callable or None
         ``storage_time(t, values)``; default :func:`tbexp.signal.storage.storage_time`.
 
     Returns

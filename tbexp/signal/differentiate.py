@@ -25,13 +25,13 @@ def velocity_acceleration(
 
     Parameters
     ----------
-    t:
+    t : numpy.ndarray
         Uniform time grid (s).
-    theta:
+    theta : numpy.ndarray
         Angle (rad).
-    cutoff:
+    cutoff : float
         Low-pass cut-off (Hz), 10 in the paper; must be below the Nyquist frequency.
-    order:
+    order : int
         Butterworth order (3 in the paper).
 
     Returns

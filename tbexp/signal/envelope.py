@@ -25,30 +25,30 @@ class Envelope:
 
     Attributes
     ----------
-    t:
+    t : numpy.ndarray
         Uniform time grid (s). It starts at the record's first sample (the release, the
         left end of the support) and is the record's grid, *extended* past the record's
         end when the envelope reaches zero only after it (``extended`` is then True), so
         that the whole support ``[t[0], t_end]`` is sampled and the bandwidth integral
         covers it. ``t[:n_record]`` is the record's own grid.
-    values:
+    values : numpy.ndarray
         ⟨θ'⟩ on ``t`` (rad/s): zero after ``t_end``. Positive on ``[t[0], t_end)``.
-    peak_times, peak_values:
+    peak_times, peak_values : numpy.ndarray
         The maxima of |θ'| the spline goes through (s, rad/s), sub-sample refined if asked.
-    t_end:
+    t_end : float
         Where the right extrapolation reaches zero (s).
-    left:
+    left : str
         The left-edge rule used: ``"spline"`` (the first cubic's own polynomial, the
         paper's), ``"hold"`` (constant first maximum) or ``"linear"`` (line through the
         first two maxima).
-    right:
+    right : str
         The right-edge rule that applied: ``"spline"`` (the last cubic reaches zero while
         decreasing) or ``"linear"`` (the last cubic turns upward first: the straight line
         through the last two maxima; or, if those do not decrease, through the largest
         maximum and the last one).
-    n_record:
+    n_record : int
         Number of samples of the record (``len(t)`` of the input).
-    n_ignored:
+    n_ignored : int
         Maxima left out after the oscillation ended (see ``max_gap`` of :func:`envelope`).
     """
 
@@ -128,13 +128,13 @@ def velocity_maxima(
 
     Parameters
     ----------
-    t, omega:
+    t, omega : numpy.ndarray
         Uniform time grid (s) and angular velocity θ' (rad/s).
-    min_separation:
+    min_separation : float
         Minimum distance between maxima (s); 0.75 s in the paper.
-    min_height:
+    min_height : float
         Minimum height of a maximum (rad/s); 0.01 rad/s in the paper.
-    refine:
+    refine : bool
         Refine each maximum's time and height by the parabola through the three samples
         around it (sub-sample accuracy: at 240 Hz the sampled height of a 0.45 Hz cosine is
         low by up to 1.7e-5 relative, at 60 Hz by 2.8e-4; the time error is up to dt/2).
@@ -213,15 +213,15 @@ def envelope(
 
     Parameters
     ----------
-    t, omega:
+    t, omega : numpy.ndarray
         Uniform time grid (s), starting at the release, and θ' (rad/s).
-    min_separation, min_height, refine:
+    min_separation, min_height, refine : float, float, bool
         As :func:`velocity_maxima` (paper: 0.75 s, 0.01 rad/s).
-    left:
+    left : str
         Left-edge rule, ``"spline"`` (default), ``"hold"`` or ``"linear"``.
-    min_maxima:
+    min_maxima : int
         Fewest maxima accepted (3: an Akima spline needs at least 3 points here).
-    max_gap:
+    max_gap : float or None
         The maxima of an oscillation come every half period. A maximum farther than
         ``max_gap`` times the median spacing of the maxima before it from its predecessor
         does not belong to the decaying oscillation (noise after the pendulum has come to

@@ -34,9 +34,9 @@ def fit_alphas(envelope_values: np.ndarray, component_envelopes: np.ndarray) -> 
 
     Parameters
     ----------
-    envelope_values:
+    envelope_values : numpy.ndarray
         ⟨θ'⟩, shape (n,).
-    component_envelopes:
+    component_envelopes : numpy.ndarray
         ⟨θ'_i⟩, shape (n_h, n), same grid.
 
     Returns
@@ -105,23 +105,23 @@ class Eq4Terms:
 
     Attributes
     ----------
-    orders:
+    orders : tuple[int, ...]
         Harmonic orders i.
-    alphas:
+    alphas : numpy.ndarray
         α_i of eq. (3) (least squares unless given).
-    fit_residual:
+    fit_residual : float
         ‖⟨θ'⟩ − Σ α_i⟨θ'_i⟩‖ / ‖⟨θ'⟩‖.
-    E0_sq:
+    E0_sq : float
         E_0² = ∫|Θ'|⁴ dω.
-    Ei_sq:
+    Ei_sq : numpy.ndarray
         E_i² = ∫|Θ'_i|⁴ dω.
-    bandwidth_i_sq:
+    bandwidth_i_sq : numpy.ndarray
         Δω_i² = 4∫ω²|Θ'_i|⁴ dω / E_i² ((rad/s)²).
-    harmonic_term:
+    harmonic_term : float
         Σ α_i⁴ E_i² Δω_i² / E_0².
-    interaction_term:
+    interaction_term : float
         4∫ω²(|Θ'|⁴ − Σα_i⁴|Θ'_i|⁴) dω / E_0² (the paper's formula).
-    bandwidth_sq:
+    bandwidth_sq : float
         Δω² = 4∫ω²|Θ'|⁴ dω / E_0² from the same integrals (= ``rms_bandwidth``²).
     """
 
@@ -158,15 +158,15 @@ def eq4_terms(
 
     Parameters
     ----------
-    envelope_values:
+    envelope_values : numpy.ndarray
         ⟨θ'⟩ on a uniform grid starting at the release, zero outside its support.
-    component_envelopes:
+    component_envelopes : numpy.ndarray
         ⟨θ'_i⟩ (n_h, n) on the same grid (e.g. ``HarmonicDecay.component_envelopes``).
-    dt:
+    dt : float
         Step (s).
-    orders:
+    orders : tuple[int, ...] or None
         Harmonic orders (default 1..n_h).
-    alphas:
+    alphas : numpy.ndarray or None
         α_i; default the least-squares fit of eq. (3).
 
     Returns

@@ -41,16 +41,16 @@ class Ridge:
 
     Attributes
     ----------
-    t:
+    t : numpy.ndarray
         Time axis (s).
-    frequency:
+    frequency : numpy.ndarray
         Instantaneous frequency (Hz), refined between scales by a parabola through
         the amplitude maximum and its two neighbours in ln f.
-    amplitude:
+    amplitude : numpy.ndarray
         Scalogram amplitude 2|W|/√a at the ridge (tone amplitude, signal units).
-    index:
+    index : numpy.ndarray
         Nearest scale index of the ridge in ``spectrum.frequencies``.
-    order:
+    order : int
         Harmonic order (1 for the fundamental).
     """
 
@@ -115,15 +115,15 @@ def fundamental_ridge(
 
     Parameters
     ----------
-    spectrum:
+    spectrum : WaveletSpectrum
         Wavelet spectrum of θ'.
-    band:
+    band : tuple[float, float] or None
         (fmin, fmax) Hz searched for the fundamental. Default: from half to √2 times the
         frequency with the largest time-integrated scalogram energy (the fundamental of an
         impacting record falls well below its energy-weighted frequency).
-    max_step:
+    max_step : int
         Continuity: the ridge moves by at most this many scales between samples.
-    min_amplitude:
+    min_amplitude : float
         Where the ridge amplitude is below this fraction of its maximum (the pendulum
         has stopped, or not a cycle yet), the frequency is held at the nearest
         reliable value instead of following noise.
@@ -182,11 +182,11 @@ def harmonic_ridge(spectrum: WaveletSpectrum, fundamental: Ridge, order: int) ->
 
     Parameters
     ----------
-    spectrum:
+    spectrum : WaveletSpectrum
         Wavelet spectrum of θ' (a high-Q wavelet for weak harmonics, e.g. cmor10-1.0).
-    fundamental:
+    fundamental : Ridge
         :func:`fundamental_ridge`.
-    order:
+    order : int
         Harmonic order i ≥ 1.
 
     Returns
@@ -229,11 +229,11 @@ def harmonic_masks(frequencies: np.ndarray, f1: np.ndarray, n_harmonics: int) ->
 
     Parameters
     ----------
-    frequencies:
+    frequencies : numpy.ndarray
         Scale frequencies (Hz), shape (n_f,).
-    f1:
+    f1 : numpy.ndarray
         Fundamental ridge frequency per time sample (Hz), shape (n,).
-    n_harmonics:
+    n_harmonics : int
         Number of harmonics kept.
 
     Returns
@@ -263,25 +263,25 @@ class HarmonicSeparation:
 
     Attributes
     ----------
-    t:
+    t : numpy.ndarray
         Time axis (s).
-    signal:
+    signal : numpy.ndarray
         The input θ' (rad/s).
-    reconstruction:
+    reconstruction : numpy.ndarray
         Inverse transform over all scales (what the scales can represent).
-    components:
+    components : numpy.ndarray
         θ'_i, shape (n_harmonics, n); row i−1 is harmonic i.
-    amplitudes:
+    amplitudes : numpy.ndarray
         |analytic θ'_i|: the instantaneous amplitude of each component, same shape.
-    residual:
+    residual : numpy.ndarray
         What no mask holds: reconstruction − Σ components (computed from its own mask).
-    orders:
+    orders : tuple[int, ...]
         (1, 2, …, n_harmonics).
-    ridge:
+    ridge : Ridge
         The fundamental ridge used for the masks.
-    labels:
+    labels : numpy.ndarray
         int8 (n_f, n): which component owns each CWT cell (0 = residual).
-    spectrum:
+    spectrum : WaveletSpectrum
         The wavelet spectrum inverted.
     """
 
@@ -329,26 +329,26 @@ def separate_harmonics(
 
     Parameters
     ----------
-    t, theta_dot:
+    t, theta_dot : numpy.ndarray
         Uniform time grid (s) and angular velocity θ' (rad/s).
-    n_harmonics:
+    n_harmonics : int
         Harmonics separated (the paper shows the fundamental and the 2nd).
-    wavelet:
+    wavelet : str
         cmorB-C for the separation. The masks meet at the geometric midpoints between
         harmonics; the tightest gap that matters for the 2nd harmonic is to the 3rd,
         ½ ln(3/2) = 0.20 in ln f. B = 8 (relative bandwidth 1/(π√16) = 0.08) keeps a
         pure tone's share in its own mask ≥ 98.5 % for i ≤ 2 (B = 3: 89 %), at the
         cost of a time resolution √(B/2)/f ≈ 4.4 s at 0.45 Hz (2.2 s for the 2nd
         harmonic). A lower Q localises faster changes but leaks between harmonics.
-    fmin, fmax:
+    fmin, fmax : float
         Scale range (Hz). Wide by default (0.01 Hz to 0.48 × the sampling rate): the
         inverse only recovers what the scales cover — θ''s slow drift below fmin and
         the impact jumps' content above fmax are lost (the reconstruction error budget).
-    voices_per_octave, engine:
+    voices_per_octave, engine : int, str
         See :func:`tbexp.signal.wavelet.wavelet_spectrum`.
-    band:
+    band : tuple[float, float] or None
         Search band of the fundamental ridge (Hz), see :func:`fundamental_ridge`.
-    spectrum:
+    spectrum : WaveletSpectrum or None
         A precomputed spectrum (then wavelet/fmin/fmax/… are ignored).
 
     Returns

@@ -23,11 +23,11 @@ class TBProduct:
 
     Attributes
     ----------
-    raw:
+    raw : float
         Δt·Δω (dimensionless).
-    normalized:
+    normalized : float
         Δt·Δω / normalization (the paper's plotted value).
-    normalization:
+    normalization : float
         The factor used (1.75 in the paper).
     """
 
@@ -42,15 +42,15 @@ class TBResult:
 
     Attributes
     ----------
-    bandwidth:
+    bandwidth : float
         RMS bandwidth Δω (rad/s), eq. (2).
-    storage_time:
+    storage_time : float
         Storage time Δt (s): ⟨θ'⟩² falls to 1/e of its maximum.
-    tb_product, tb_product_normalized:
+    tb_product, tb_product_normalized : float
         Δt·Δω and Δt·Δω / normalization.
-    normalization:
+    normalization : float
         The normalisation factor (1.75).
-    envelope:
+    envelope : Envelope
         The :class:`~tbexp.signal.envelope.Envelope` the numbers come from.
     """
 
@@ -76,11 +76,11 @@ def tb_product(storage_time: float, bandwidth: float, normalization: float = PAP
 
     Parameters
     ----------
-    storage_time:
+    storage_time : float
         Δt (s).
-    bandwidth:
+    bandwidth : float
         Δω (rad/s).
-    normalization:
+    normalization : float
         Divisor of the normalised product (paper appendix A4: 1.75).
 
     Returns
@@ -116,14 +116,14 @@ def time_bandwidth(
 
     Parameters
     ----------
-    t, omega:
+    t, omega : numpy.ndarray
         Uniform time grid (s), starting at the release, and θ' (rad/s).
-    normalization:
+    normalization : float
         Divisor of the normalised product (1.75).
-    method:
+    method : str
         Bandwidth evaluation, ``"spectral"`` (default), ``"autocorrelation"`` or ``"fft"``
         (the same number to rounding, see :func:`~tbexp.signal.bandwidth.rms_bandwidth`).
-    **envelope_options:
+    **envelope_options : Any
         Passed to :func:`~tbexp.signal.envelope.envelope` (``min_separation``,
         ``min_height``, ``left``, ``refine``).
 

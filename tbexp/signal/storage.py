@@ -16,11 +16,11 @@ def storage_time(t, envelope=None) -> float:
 
     Parameters
     ----------
-    t:
+    t : numpy.ndarray
         Uniform or not, increasing time grid (s) starting at the release (Δt is measured
         from ``t[0]``); or an :class:`~tbexp.signal.envelope.Envelope`, whose own grid and
         values are used (then ``envelope`` is omitted).
-    envelope:
+    envelope : numpy.ndarray or Envelope
         ⟨θ'⟩ on ``t`` (any unit).
 
     Returns

@@ -67,29 +67,29 @@ class WaveletSpectrum:
 
     Attributes
     ----------
-    t:
+    t : numpy.ndarray
         Time axis (s), the input grid.
-    frequencies:
+    frequencies : numpy.ndarray
         Frequency of every scale (Hz), ascending, log spaced.
-    scales:
+    scales : numpy.ndarray
         Scales in samples of the full-rate grid (``C / (f dt)``), descending.
-    coefficients:
+    coefficients : numpy.ndarray
         Complex CWT coefficients, shape ``(len(frequencies), len(t))``, pywt's L2
         convention (see module docstring).
-    amplitude:
+    amplitude : numpy.ndarray
         ``2 |W| / √a``: the local amplitude of a tone (signal units, rad/s for θ').
-    magnitude:
+    magnitude : numpy.ndarray
         ``amplitude / amplitude.max()``, in (0, 1] — the paper's normalised wavelet
         transform magnitude.
-    wavelet:
+    wavelet : str
         The pywt name, ``"cmorB-C"``.
-    bandwidth, center:
+    bandwidth, center : float
         B and C of the wavelet.
-    dt:
+    dt : float
         Sampling interval (s).
-    log_step:
+    log_step : float
         Spacing of the frequency axis in ln f (the quadrature weight of the inverse).
-    engine:
+    engine : str
         ``"fft"`` or ``"pywt"`` (see :func:`wavelet_spectrum`).
     """
 
@@ -125,7 +125,7 @@ def morlet_parameters(wavelet: str) -> tuple[float, float]:
 
     Parameters
     ----------
-    wavelet:
+    wavelet : str
         A pywt name such as ``"cmor1.5-1.0"``.
 
     Returns
@@ -199,19 +199,19 @@ def wavelet_spectrum(
 
     Parameters
     ----------
-    t:
+    t : numpy.ndarray
         Uniform time grid (s).
-    x:
+    x : numpy.ndarray
         The signal, normally the angular velocity θ' (rad/s).
-    wavelet:
+    wavelet : str
         pywt complex Morlet name ``"cmorB-C"``; high Q (e.g. ``"cmor10-1.0"``) for
         weak harmonics, low Q (``"cmor1-1.0"``) for impact localisation.
-    fmin, fmax:
+    fmin, fmax : float
         Frequency range (Hz), 0 < fmin < fmax < Nyquist.
-    voices_per_octave:
+    voices_per_octave : int
         Scales per octave. The inverse needs a step in ln f well below the wavelet's
         relative bandwidth 1/(π C √(2B)); 16 is ample for B ≥ 1.
-    engine:
+    engine : str
         ``"fft"`` (default): the same wavelet and normalisation as pywt, evaluated
         exactly in the frequency domain (band-limited, one inverse FFT per scale);
         ``"pywt"``: ``pywt.cwt(..., method="fft")`` with ``precision`` raised so the
@@ -289,7 +289,7 @@ def reconstruction_constant(bandwidth: float, center: float) -> float:
 
     Parameters
     ----------
-    bandwidth, center:
+    bandwidth, center : float
         B and C of ``cmorB-C``.
 
     Returns
@@ -333,11 +333,11 @@ def inverse_wavelet(spectrum: WaveletSpectrum, mask: np.ndarray | None = None, *
 
     Parameters
     ----------
-    spectrum:
+    spectrum : WaveletSpectrum
         The forward transform.
-    mask:
+    mask : numpy.ndarray or None
         Boolean array of the coefficients' shape (cells kept), or ``None`` for all.
-    analytic:
+    analytic : bool
         Return the complex (analytic) reconstruction instead of its real part; its
         modulus is the component's instantaneous amplitude.
 
