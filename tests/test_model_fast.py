@@ -183,3 +183,41 @@ def test_fast_solver_runs_with_an_unusable_numba_cache_dir(tmp_path):
     assert out.stdout.split()[0] == "fast"
     ref = tbexp.simulate("case3", 6.9, duration=5.0, solver="dop853")
     assert int(out.stdout.split()[1]) == len(ref.events)
+
+
+@dataclass(frozen=True)
+class RippledHill(LorentzHill):
+    """A smooth term plus a 3e-11 rad/s² ripple far finer than any table: a noise floor."""
+
+    def torque(self, theta):
+        return super().torque(theta) + 3e-11 * np.sin(1.234567e7 * np.asarray(theta))
+
+    def potential(self, theta):
+        return super().potential(theta) + 3e-11 / 1.234567e7 * np.cos(1.234567e7 * np.asarray(theta))
+
+
+@dataclass(frozen=True)
+class KinkedTerm(LorentzHill):
+    """Not smooth: a kink in the torque at θ = −0.02 rad (a cubic spline cannot reach 1e-10)."""
+
+    def torque(self, theta):
+        return 0.01 * np.abs(np.asarray(theta) + 0.02)
+
+
+def _with_term(term):
+    base = case_model("case2")
+    return PendulumModel(base.stiffness, base.viscous, base.friction, base.length, base.barrier,
+                         magnets=(term,), name="custom-term")
+
+
+def test_a_term_with_a_noise_floor_is_tabulated_to_its_floor_and_still_agrees():
+    m = _with_term(RippledHill())
+    sol = solve_fast(m, math.radians(5.0), duration=30.0)
+    assert 1e-12 < sol.info["table_error"] <= 1e-10
+    ref = solve_fast(_with_term(LorentzHill()), math.radians(5.0), duration=30.0)
+    assert np.max(np.abs(sol.theta - ref.theta)) <= 1e-9
+
+
+def test_a_term_that_cannot_be_tabulated_is_a_clear_error():
+    with pytest.raises(ValueError, match="cannot be tabulated.*dop853"):
+        solve_fast(_with_term(KinkedTerm()), math.radians(5.0), duration=1.0)

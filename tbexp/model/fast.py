@@ -42,6 +42,10 @@ __all__ = ["solve_fast", "torque_table"]
 
 _KINDS = ("velocity_zero", "impact", "contact", "stick")
 _MARGIN = math.radians(1.0)
+#: Largest tabulation error accepted when a term's torque cannot be tabulated to the asked
+#: tolerance because refining stops helping (its own rounding or table noise): 1e-10 rad/s²
+#: moves θ by at most ~2e-9 rad over 120 s (δ·T/(2ω0)), still well below the 1e-8 rad bound.
+_TOL_FLOOR = 1e-10
 
 
 @lru_cache(maxsize=1)
@@ -75,7 +79,8 @@ def torque_table(
         The θ range (rad).
     tol : float
         Largest allowed deviation (rad/s²) of the spline from the terms' ``torque`` at
-        the grid midpoints.
+        the grid midpoints. The grid is halved until it is met; if halving stops reducing
+        the error (the term's own noise floor), up to 1e-10 rad/s² is accepted.
 
     Returns
     -------
@@ -105,7 +110,7 @@ def torque_table(
 
     width = hi - lo
     n = max(64, int(math.ceil(width / 4e-5)))
-    err = math.inf
+    err = previous = math.inf
     for _ in range(8):
         grid = np.linspace(lo, hi, n + 1)
         spline = CubicSpline(grid, _other_torque(model, grid), bc_type="not-a-knot")
@@ -113,8 +118,11 @@ def torque_table(
         err = float(np.max(np.abs(spline(mid) - _other_torque(model, mid))))
         if err <= tol:
             break
+        if err > previous / 4 and err <= _TOL_FLOOR:
+            break  # the term's own noise floor (a tabulated or numerical model): good enough
+        previous = err
         n *= 2
-    else:
+    if err > tol and not err <= _TOL_FLOOR:
         raise ValueError(
             f"fast solver: the magnet torque cannot be tabulated to {tol:g} rad/s² on "
             f"[{math.degrees(lo):.3g}°, {math.degrees(hi):.3g}°] (error {err:.3g}): "
