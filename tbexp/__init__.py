@@ -13,7 +13,12 @@ from __future__ import annotations
 from .record import Energies, Event, Record
 from .model.simulate import simulate
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError, version as _version
+
+try:
+    __version__ = _version("tbexp")
+except PackageNotFoundError:  # a source tree on sys.path, not installed
+    __version__ = "0+unknown"
 
 __all__ = ["Energies", "Event", "Record", "simulate", "analyze", "track_video", "identify", "__version__"]
 

@@ -14,6 +14,9 @@ import numpy as np
 
 __all__ = ["Event", "Energies", "Record"]
 
+#: The fields the framework reads; a record built with them only in ``meta`` gets them from there.
+_TYPED = ("theta0", "input_energy", "source", "model")
+
 
 @dataclass(frozen=True)
 class Event:
@@ -74,7 +77,28 @@ class Record:
     energies:
         Energy bookkeeping (simulation only), else ``None``.
     meta:
-        Parameters that made the record (model parameters, source, rate, case, θ0…).
+        Free-form provenance (model parameters, rate, case, file, seed…).
+    theta0:
+        Release angle (rad) when known (simulation; measured: the first sample).
+    input_energy:
+        Input energy per unit inertia (J kg⁻¹ m⁻²) when the source knows it exactly.
+    source:
+        What made the record (``"simulated"``, ``"video"``, ``"csv"``, ``"simulated+noise"``…).
+    model:
+        The :class:`~tbexp.model.pendulum.PendulumModel` behind the record, when there is one
+        (the ``input_energy`` analyzer evaluates its potential).
+
+    The four typed fields default to ``None`` and are filled from ``meta`` (same key) when
+    not given, so a source that still writes ``meta["theta0"]`` keeps working.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from tbexp.record import Record
+    >>> t = np.arange(4) / 240.0
+    >>> rec = Record(t, np.zeros(4), np.zeros(4), np.zeros(4), meta={"theta0": 0.1, "source": "csv"})
+    >>> rec.theta0, rec.source, rec.input_energy
+    (0.1, 'csv', None)
     """
 
     t: np.ndarray
@@ -84,8 +108,21 @@ class Record:
     events: tuple[Event, ...] = ()
     energies: Energies | None = None
     meta: Mapping[str, Any] = field(default_factory=dict)
+    theta0: float | None = None
+    input_energy: float | None = None
+    source: str | None = None
+    model: object | None = None
 
     def __post_init__(self) -> None:
+        for name in _TYPED:
+            if getattr(self, name) is None and self.meta.get(name) is not None:
+                object.__setattr__(self, name, self.meta[name])
+        for name in ("theta0", "input_energy"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, float(value))
+        if self.source is not None:
+            object.__setattr__(self, "source", str(self.source))
         n = len(self.t)
         for name in ("theta", "omega", "alpha"):
             if len(getattr(self, name)) != n:
@@ -109,11 +146,19 @@ class Record:
         return tuple(e for e in self.events if e.kind == "impact")
 
     def replace(self, **changes: Any) -> "Record":
-        """A copy with some fields changed (``meta`` is merged, not replaced)."""
+        """A copy with some fields changed (``meta`` is merged, not replaced).
+
+        A typed field named in the new ``meta`` (e.g. ``meta={"source": "simulated+noise"}``)
+        follows it unless the field itself is given.
+        """
         import dataclasses
 
         if "meta" in changes:
-            changes["meta"] = {**self.meta, **changes["meta"]}
+            new = dict(changes["meta"])
+            changes["meta"] = {**self.meta, **new}
+            for name in _TYPED:
+                if name in new and name not in changes:
+                    changes[name] = new[name]
         return dataclasses.replace(self, **changes)
 
     def until(self, t_end: float) -> "Record":

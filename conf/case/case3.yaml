@@ -4,19 +4,14 @@
 # frequency, hill top -1.462 deg (0.0095 deg in front of the block), hill energy 1.059e-2,
 # impacts from a release at rest from 3.550 deg (1.113e-2). See docs/case3-magnets.md;
 # alternatives: case3_hill_in_front, case3_inverse_cube, case3_gaussian.
+defaults:
+  - _base
+  - _self_
+
 name: case3
 description: "Case 3: impacts plus repulsive magnets"
-stiffness: linear
-omega0: 2.8247
-viscous: 0.0056
-friction: 0.0056
-length: 1.168
 barrier:
   enabled: true
-  clearance: 0.03
-  restitution: 0.6
-  side: -1
-  chatter_velocity: 1.0e-6
 magnets:
   model: dipole          # dipole | inverse_cube | gaussian | none
   strength: 3.702e-7     # C = mu0 |mb||ms| / (4 pi I) per stack, m^3/s^2

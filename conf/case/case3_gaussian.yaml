@@ -3,19 +3,14 @@
 # Without the magnets' long-range tail it barely shifts the equilibrium or stiffens the small
 # oscillations, and its deep well between hill and block captures the pendulum at several
 # paper angles (3.3-6.9 deg): it does NOT reproduce the paper (docs/case3-magnets.md).
+defaults:
+  - _base
+  - _self_
+
 name: case3_gaussian
 description: "Case 3 (alternative): a Gaussian potential hill in theta"
-stiffness: linear
-omega0: 2.8247
-viscous: 0.0056
-friction: 0.0056
-length: 1.168
 barrier:
   enabled: true
-  clearance: 0.03
-  restitution: 0.6
-  side: -1
-  chatter_velocity: 1.0e-6
 magnets:
   model: gaussian
   height: 0.008204       # H, rad^2/s^2 (J kg^-1 m^-2)

@@ -5,19 +5,14 @@
 # energy above the equilibrium is the paper's critical energy, 1.0e-2 (a calibration to the
 # paper's quoted number, not to the T-B result). Reproduces the claim only slightly more
 # strongly than the default (product excess over Case 1 +0.8..+2.0 % vs +0.4..+2.0 %).
+defaults:
+  - _base
+  - _self_
+
 name: case3_hill_in_front
 description: "Case 3 (alternative): dipoles, the hill clearly in front of the block"
-stiffness: linear
-omega0: 2.8247
-viscous: 0.0056
-friction: 0.0056
-length: 1.168
 barrier:
   enabled: true
-  clearance: 0.03
-  restitution: 0.6
-  side: -1
-  chatter_velocity: 1.0e-6
 magnets:
   model: dipole
   strength: 3.923e-7     # C per stack, m^3/s^2 (hill energy = 1.0e-2)

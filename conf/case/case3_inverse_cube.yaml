@@ -2,19 +2,14 @@
 # horizontal position x = Lm sin(theta): V = k / ((x - x_m)^2 + h^2)^(3/2). The constants are
 # the default dipoles' (k = 2 stacks x 3.702e-7, x_m = -s_m, h = 3 in / 2, Lm): the planar
 # limit of the SPEC-6 model (vertical moments, no vertical offset, the arc's rise neglected).
+defaults:
+  - _base
+  - _self_
+
 name: case3_inverse_cube
 description: "Case 3 (alternative): plain C/r^3 in the horizontal position"
-stiffness: linear
-omega0: 2.8247
-viscous: 0.0056
-friction: 0.0056
-length: 1.168
 barrier:
   enabled: true
-  clearance: 0.03
-  restitution: 0.6
-  side: -1
-  chatter_velocity: 1.0e-6
 magnets:
   model: inverse_cube
   strength: 7.404e-7     # k, m^3/s^2 (two stacks of C = 3.702e-7)

@@ -1,47 +1,134 @@
-"""The shipped cases (``conf/case/*.yaml``) as plain mappings and models."""
+"""The shipped cases (``conf/case/*.yaml``) as plain mappings and models.
+
+The configs ship inside the package (``tbexp/conf``, read with :mod:`importlib.resources`),
+so an installed wheel finds them without a checkout. A case file names its base in a
+Hydra defaults list (``defaults: [_base, _self_]``) and states only what differs;
+:func:`load_case` composes it the way Hydra does (OmegaConf merge of the defaults in
+order, ``_self_`` where it stands), so ``tbexp.simulate("case2", …)`` and
+``tbexp case=case2`` read the same values.
+"""
 
 from __future__ import annotations
 
 import os
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
-__all__ = ["conf_dir", "load_case", "case_model", "CASE_NAMES"]
+__all__ = ["conf_dir", "load_case", "case_model", "case_names", "CASE_NAMES"]
 
 CASE_NAMES = ("case1", "case2", "case3")
 
 
 def conf_dir() -> Path:
-    """The Hydra config folder: ``$TBEXP_CONF`` or the checkout's ``conf/``."""
+    """The Hydra config folder: ``$TBEXP_CONF``, else the configs shipped in the package.
+
+    Returns
+    -------
+    pathlib.Path
+        A directory holding ``config.yaml`` and the config groups (``case/``, ``source/``…).
+
+    Raises
+    ------
+    FileNotFoundError
+        When neither exists (e.g. a zipped install).
+    """
     env = os.environ.get("TBEXP_CONF")
     if env:
         return Path(env).resolve()
-    here = Path(__file__).resolve().parents[2] / "conf"
-    if here.is_dir():
-        return here
+    shipped = resources.files("tbexp") / "conf"
+    if isinstance(shipped, Path) and (shipped / "config.yaml").is_file():
+        return shipped.resolve()
     raise FileNotFoundError(
-        "tbexp: config folder not found; set TBEXP_CONF to the project's conf/ directory"
+        "tbexp: config folder not found in the installed package; set TBEXP_CONF to a conf/ directory"
     )
+
+
+def case_names() -> list[str]:
+    """The case configs in ``conf/case`` (without the ``_``-prefixed bases), sorted."""
+    return sorted(p.stem for p in (conf_dir() / "case").glob("*.yaml") if not p.stem.startswith("_"))
+
+
+def _read_yaml(path: Path) -> dict:
+    import yaml
+
+    from ..errors import ConfigError
+
+    with open(path) as fh:
+        data = yaml.safe_load(fh)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of case parameters")
+    return data
+
+
+def _compose(name: str, chain: tuple[str, ...] = ()):
+    """The case ``name`` merged over its defaults list (an OmegaConf ``DictConfig``)."""
+    from omegaconf import OmegaConf
+
+    from ..errors import ConfigError
+
+    folder = conf_dir() / "case"
+    path = folder / f"{name}.yaml"
+    if name in chain:
+        raise ConfigError(f"{path}: defaults list loops back to {name!r} ({' -> '.join(chain + (name,))})")
+    if not path.is_file():
+        raise ConfigError(f"unknown case {name!r}: no file {path} (known: {case_names()})")
+    data = _read_yaml(path)
+    defaults = data.pop("defaults", None) or []
+    if not isinstance(defaults, list):
+        raise ConfigError(f"{path}: defaults must be a list, got {type(defaults).__name__}")
+    parts = []
+    for entry in defaults:
+        if entry == "_self_":
+            parts.append(OmegaConf.create(data))
+        elif isinstance(entry, str):
+            parts.append(_compose(entry, chain + (name,)))
+        else:
+            raise ConfigError(f"{path}: defaults entry {entry!r}: only names of case files and _self_ are supported")
+    if "_self_" not in defaults:  # Hydra appends _self_ when it is not listed
+        parts.append(OmegaConf.create(data))
+    return OmegaConf.merge(*parts)
 
 
 @lru_cache(maxsize=None)
 def _read_case(name: str) -> dict:
-    import yaml
+    from omegaconf import OmegaConf
+    from omegaconf.errors import MissingMandatoryValue
 
-    path = conf_dir() / "case" / f"{name}.yaml"
-    if not path.is_file():
-        known = sorted(p.stem for p in (conf_dir() / "case").glob("*.yaml"))
-        raise ValueError(f"unknown case {name!r}: no file {path} (known: {known})")
-    with open(path) as fh:
-        data = yaml.safe_load(fh)
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a mapping of case parameters")
-    return data
+    from ..errors import ConfigError
+
+    try:
+        return OmegaConf.to_container(_compose(name), resolve=True, throw_on_missing=True)  # type: ignore[return-value]
+    except MissingMandatoryValue as err:
+        raise ConfigError(f"case {name!r}: missing value for case.{err.full_key}") from err
 
 
 def load_case(name: str) -> dict[str, Any]:
-    """The case config by name, as a fresh nested dict."""
+    """The case config by name (base plus the case's deltas), as a fresh nested dict.
+
+    Parameters
+    ----------
+    name : str
+        A file stem in ``conf/case`` (``"case1"``, ``"case2"``, ``"case3"``, …).
+
+    Returns
+    -------
+    dict
+        The composed mapping, the same values as ``tbexp case=<name>`` composes.
+
+    Raises
+    ------
+    tbexp.errors.ConfigError
+        Unknown case, a file that is not a mapping, or a missing value (names the key).
+
+    Examples
+    --------
+    >>> from tbexp.model.cases import load_case
+    >>> c = load_case("case2")
+    >>> c["barrier"]["enabled"], c["length"]
+    (True, 1.168)
+    """
     import copy
 
     return copy.deepcopy(_read_case(name))
@@ -56,12 +143,9 @@ def case_model(case: Any):
     if isinstance(case, str):
         case = load_case(case)
     if hasattr(case, "items"):
-        try:  # OmegaConf DictConfig
-            from omegaconf import OmegaConf
+        from omegaconf import OmegaConf
 
-            if OmegaConf.is_config(case):
-                case = OmegaConf.to_container(case, resolve=True)
-        except ImportError:  # pragma: no cover
-            pass
+        if OmegaConf.is_config(case):
+            case = OmegaConf.to_container(case, resolve=True)
         return PendulumModel.from_config(case)
     raise TypeError(f"case must be a name, a mapping or a PendulumModel, got {type(case).__name__}")
