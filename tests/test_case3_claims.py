@@ -1,4 +1,4 @@
-"""The paper's Case 3 claim with the default magnets, noise-free (issue 8, SPEC section 6)."""
+"""The paper's Case 3 claim with the default magnets, noise-free (docs/physics.md §5)."""
 
 import math
 

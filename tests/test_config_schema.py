@@ -8,7 +8,7 @@ from omegaconf.errors import MissingMandatoryValue
 
 from helpers import compose_cfg
 from tbexp.experiment.runner import prepare, to_container
-from tbexp.model.cases import conf_dir
+from tbexp.model.cases import conf_dir, load_case
 
 PAPER_GRID_CASE2 = [0.7, 1.0, 1.2, 1.5, 3.3, 5.1, 6.9, 8.6, 9.6, 11.2]
 PAPER_GRID_CASE3 = [1.9, 2.3, 2.5, 2.9, 3.3, 4.6, 6.2, 6.9, 8.6, 9.6]
@@ -50,6 +50,13 @@ def test_wrong_type_names_full_path():
     assert "case.omega0" in str(err.value)
 
 
+def _full_case_text(name: str) -> str:
+    """A shipped case as one complete YAML (base and deltas composed), as a user would write it."""
+    import yaml
+
+    return yaml.safe_dump(load_case(name), sort_keys=False)
+
+
 def _user_conf(tmp_path, case_text: str):
     conf = tmp_path / "conf"
     shutil.copytree(conf_dir(), conf)
@@ -58,7 +65,8 @@ def _user_conf(tmp_path, case_text: str):
 
 
 def test_misspelt_key_in_a_user_case_yaml_names_full_path(tmp_path):
-    text = (conf_dir() / "case" / "case2.yaml").read_text().replace("restitution: 0.6", "restitutoin: 0.6")
+    text = _full_case_text("case2").replace("restitution: 0.6", "restitutoin: 0.6")
+    assert "restitutoin" in text
     conf = _user_conf(tmp_path, text)
     with pytest.raises(Exception) as err:
         compose_cfg(["case=mine"], config_dir=conf)
@@ -67,8 +75,7 @@ def test_misspelt_key_in_a_user_case_yaml_names_full_path(tmp_path):
 
 
 def test_missing_value_in_a_user_case_yaml_is_reported_before_any_test(tmp_path):
-    text = "\n".join(l for l in (conf_dir() / "case" / "case2.yaml").read_text().splitlines()
-                     if not l.startswith("omega0"))
+    text = "\n".join(l for l in _full_case_text("case2").splitlines() if not l.startswith("omega0"))
     conf = _user_conf(tmp_path, text)
     cfg = compose_cfg(["case=mine"], config_dir=conf)
     with pytest.raises(MissingMandatoryValue) as err:

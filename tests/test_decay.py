@@ -1,4 +1,4 @@
-"""Instantaneous decay rates of the harmonics (issue 4, Ext. Data Figs. 2 and 4)."""
+"""Instantaneous decay rates of the harmonics (Ext. Data Figs. 2 and 4)."""
 
 from __future__ import annotations
 

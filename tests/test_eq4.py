@@ -1,4 +1,4 @@
-"""Eq. (4): harmonic and interaction terms of the bandwidth (issue 4)."""
+"""Eq. (4): harmonic and interaction terms of the bandwidth."""
 
 from __future__ import annotations
 

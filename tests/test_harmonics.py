@@ -1,4 +1,4 @@
-"""Fundamental ridge and harmonic separation by inverse wavelet transform (issue 4)."""
+"""Fundamental ridge and harmonic separation by inverse wavelet transform."""
 
 from __future__ import annotations
 

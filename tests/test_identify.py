@@ -1,4 +1,4 @@
-"""System identification (issue 7): ω0, λ, μ from θ(t); validation R²; restitution r.
+"""System identification: ω0, λ, μ from θ(t); validation R²; restitution r.
 
 Simulated "measurements": the paper's parameters (λ = 0.0056 1/s, ω0 = 2.8247 rad/s,
 μ = 0.0056 rad/s², appendix A4), 0.005° rms Gaussian noise on θ with a fixed seed, θ' and
@@ -22,7 +22,7 @@ from tbexp.identify import (
     restitution_from_impacts,
     validate,
 )
-from tbexp.identify.fit import velocity_acceleration
+from tbexp.signal import velocity_acceleration
 from tbexp.model import PendulumModel
 
 OMEGA0, LAM, MU = 2.8247, 0.0056, 0.0056
@@ -204,4 +204,4 @@ def test_case_yaml_round_trip_loads_as_model(ident6):
     assert model.damping == ident6.viscous
     assert model.mu == ident6.friction
     assert model.barrier is None
-    assert set(cfg) == set(yaml.safe_load(open(tbexp.model.cases.conf_dir() / "case" / "case1.yaml")))
+    assert cfg == {**tbexp.model.cases.load_case("case1"), **{k: cfg[k] for k in ("name", "description", "omega0", "viscous", "friction")}}

@@ -10,7 +10,7 @@ import pytest
 import tbexp
 from tbexp.model import PendulumModel, case_model, solve_exact
 
-W0, LAM, MU = 2.8247, 0.0056, 0.0056  # paper's identified values (SPEC section 2)
+W0, LAM, MU = 2.8247, 0.0056, 0.0056  # paper's identified values (docs/physics.md §1)
 BAND = MU / W0**2
 
 

@@ -136,7 +136,7 @@ def test_case3_equilibria_hill_in_front_of_the_barrier():
     assert stable.size == 1 and unstable.size == 1  # the one behind the barrier is unreachable
     eq, hill = stable[0], unstable[0]
     assert thc < hill < 0 < eq
-    assert math.degrees(eq) == pytest.approx(1.1, abs=0.05)  # SPEC section 6
+    assert math.degrees(eq) == pytest.approx(1.1, abs=0.05)  # docs/physics.md §5
     for x in (eq, hill):
         assert abs(float(m.static_torque(x))) <= 1e-12
     h = 1e-6

@@ -1,4 +1,4 @@
-"""Render → track on a synthetic Case 2 video at 11.2° (issue 6, "tests that must pass").
+"""Render → track on a synthetic Case 2 video at 11.2° (the accuracy the tracking must reach).
 
 The video is written and decoded by OpenCV at test time (mp4v, 240 fps, Gaussian sensor
 noise σ = 2 gray levels, optical blur, motion blur over half the frame interval, a textured

@@ -1,4 +1,4 @@
-"""Wavelet spectrum of θ' and the Morlet single-integral inverse (issue 4)."""
+"""Wavelet spectrum of θ' and the Morlet single-integral inverse."""
 
 from __future__ import annotations
 

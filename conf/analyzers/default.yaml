@@ -1,4 +1,4 @@
-# The T-B analysis of every test (SPEC section 4). Parameters are validated by each analyzer.
+# The T-B analysis of every test (docs/physics.md §3). Parameters are validated by each analyzer.
 run: [envelope, bandwidth, storage_time, tb_product, input_energy, impacts]
 params:
   envelope:

@@ -1,5 +1,5 @@
 # Case 3: Case 2 plus repulsive permanent magnets at the block and under the ball.
-# The paper gives no magnet constants: point dipoles (SPEC section 6), a starting point.
+# The paper gives no magnet constants: point dipoles (docs/physics.md §5), a starting point.
 # Landscape (tbexp.model.landscape): equilibrium +1.104 deg, 0.634 Hz small-amplitude
 # frequency, hill top -1.462 deg (0.0095 deg in front of the block), hill energy 1.059e-2,
 # impacts from a release at rest from 3.550 deg (1.113e-2). See docs/case3-magnets.md;

@@ -1,4 +1,4 @@
-# Case 3 alternative: the SPEC-6 dipoles with the stacks 4 mm closer to the ball's rest
+# Case 3 alternative: the dipoles of docs/physics.md §5 with the stacks 4 mm closer to the ball's rest
 # position (s_m = 20 mm), so that the hill top stands 0.28 deg in front of the block (the
 # default's is 0.0095 deg) and the region between hill and block is a genuine magnetic
 # capture well (torque onto the block 0.108 rad/s^2, 19 mu). C is set so that the hill

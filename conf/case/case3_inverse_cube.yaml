@@ -1,7 +1,7 @@
-# Case 3 alternative: the plain repulsive C/r^3 of SPEC section 2 in the ball magnet's
+# Case 3 alternative: the plain repulsive C/r^3 of docs/physics.md §1 in the ball magnet's
 # horizontal position x = Lm sin(theta): V = k / ((x - x_m)^2 + h^2)^(3/2). The constants are
 # the default dipoles' (k = 2 stacks x 3.702e-7, x_m = -s_m, h = 3 in / 2, Lm): the planar
-# limit of the SPEC-6 model (vertical moments, no vertical offset, the arc's rise neglected).
+# limit of the docs/physics.md §5 model (vertical moments, no vertical offset, the arc's rise neglected).
 defaults:
   - _base
   - _self_

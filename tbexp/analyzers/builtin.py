@@ -1,4 +1,4 @@
-"""The built-in analyzers: the T-B chain of SPEC section 4.
+"""The built-in analyzers: the T-B chain of docs/physics.md §3.
 
 They are registered in ``pyproject.toml`` under the ``tbexp.analyzers`` entry-point
 group, exactly as a third-party plugin would be.

@@ -40,7 +40,7 @@ class MagnetsConfig:
     """Magnet model and its parameters (fields of the other models stay null)."""
 
     model: str = "none"  # none | dipole | inverse_cube | gaussian
-    # dipole (SPEC section 6)
+    # dipole (docs/physics.md §5)
     strength: Optional[float] = None
     offset: Optional[float] = None
     lateral: Optional[float] = None

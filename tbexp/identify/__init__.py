@@ -3,20 +3,20 @@
 - :func:`identify` — ω0, λ, μ (and an optional angle offset) from a measured θ(t);
 - :func:`validate` — R² of θ(t) of identified parameters on another record;
 - :func:`restitution_from_impacts` — r per impact of a Case 2 record (eq. 6);
-- :func:`fit_restitution` — r (and the barrier angle) by least squares of the full response.
+- :func:`fit_restitution` — r (and the barrier angle) by least squares of the full response;
+- :func:`case_config`, :func:`case_yaml` — the identified values as a case config.
+
+Modules: ``fit`` (the least squares), ``guess`` (its starting point), ``validate``,
+``export`` (case config), ``restitution``/``restitution_fit`` (eq. 6), ``response`` (the
+model's θ(t) and shared helpers), ``figures``, ``cli``.
 """
 
-from .fit import (
-    Identification,
-    InitialGuess,
-    Validation,
-    case_config,
-    case_yaml,
-    identify,
-    initial_guess,
-    validate,
-)
-from .restitution import Impact, Restitution, RestitutionFit, fit_restitution, restitution_from_impacts
+from .export import case_config, case_yaml
+from .fit import Identification, identify
+from .guess import InitialGuess, initial_guess
+from .restitution import Impact, Restitution, restitution_from_impacts
+from .restitution_fit import RestitutionFit, fit_restitution
+from .validate import Validation, validate
 
 __all__ = [
     "Identification",

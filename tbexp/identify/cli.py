@@ -7,8 +7,8 @@
 A SOURCE for ``--validate``/``--restitution`` is a ``.csv`` file, a video file, or
 ``caseN:ANGLE`` (simulated). Simulated records get ``--noise-deg`` rms Gaussian noise on θ
 (default 0.005°, fixed ``--seed``) and θ', θ'' recomputed by the measurement chain.
-The I/O lives here; the science is in :mod:`tbexp.identify.fit` and
-:mod:`tbexp.identify.restitution`.
+The I/O lives here; the science is in :mod:`tbexp.identify` (``fit``, ``validate``,
+``restitution``, ``export``).
 """
 
 from __future__ import annotations
@@ -19,45 +19,32 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
+from ..errors import ConfigError, TbexpError
+from ..model.apparatus import FRAME_RATE, LENGTH
 
 VIDEO_EXT = {".mp4", ".avi", ".mov", ".mkv", ".m4v", ".mpg", ".mpeg", ".wmv"}
 
 
 def _simulated(spec: str, *, noise_deg: float, seed: int, duration: float, rate: float):
-    import tbexp
-
-    from .fit import velocity_acceleration
+    from .response import noisy_simulation
 
     try:
         case, angle = spec.split(":")
-        angle = float(angle)
+        angle_deg = float(angle)
     except ValueError:
-        raise SystemExit(f"--simulate expects CASE:ANGLE_DEG (e.g. case1:6), got {spec!r}") from None
-    rec = tbexp.simulate(case, angle, duration=duration, rate=rate)
-    if noise_deg > 0:
-        rng = np.random.default_rng(seed)
-        th = rec.theta + rng.normal(0.0, math.radians(noise_deg), rec.theta.shape)
-        om, al = velocity_acceleration(rec.t, th)
-        rec = rec.replace(
-            theta=th, omega=om, alpha=al, events=(), energies=None, meta={"source": "simulated+noise", "noise_deg": noise_deg, "seed": seed}
-        )
-    return rec
+        raise ConfigError(f"--simulate expects CASE:ANGLE_DEG (e.g. case1:6), got {spec!r}") from None
+    return noisy_simulation(case, angle_deg, duration=duration, rate=rate, noise_deg=noise_deg, seed=seed)
 
 
 def _read_csv(path: str, length: float):
-    try:
-        from ..sources.csvfile import read_csv_record
-    except ImportError as exc:
-        raise SystemExit(f"--csv needs tbexp.sources.csvfile.read_csv_record, not available here ({exc})") from None
+    from ..sources.csvfile import read_csv_record
+
     return read_csv_record(path, length=length)
 
 
 def _read_video(path: str, length: float):
-    try:
-        from ..sources.video import track_video
-    except ImportError as exc:
-        raise SystemExit(f"--video needs tbexp.sources.video.track_video, not available here ({exc})") from None
+    from .. import track_video
+
     return track_video(path, length=length)
 
 
@@ -84,7 +71,7 @@ def study_test(test_id: str, overrides: list[str]):
         if spec.test_id == test_id:
             return study.source.load(spec)
     known = ", ".join(s.test_id for s in study.source.tests()[:6])
-    raise SystemExit(f"--study-test: no test {test_id!r} in this study (e.g. {known}, …)")
+    raise ConfigError(f"--study-test: no test {test_id!r} in this study (e.g. {known}, …)")
 
 
 def load_source(spec: str, args, *, seed_offset: int = 0):
@@ -108,7 +95,7 @@ def cmd_identify(args) -> int:
 
     sources = [s for s in (args.csv, args.video, args.simulate, args.study_test) if s]
     if len(sources) != 1:
-        raise SystemExit("give exactly one of --csv, --video, --simulate, --study-test")
+        raise ConfigError("give exactly one of --csv, --video, --simulate, --study-test")
     if args.study_test:
         rec, label = study_test(args.study_test, list(args.override or [])), f"study:{args.study_test}"
     elif args.csv:
@@ -141,7 +128,7 @@ def cmd_identify(args) -> int:
     rest = rfit = None
     barrier = None
     if args.restitution:
-        from .restitution import fit_restitution, restitution_from_impacts
+        from . import fit_restitution, restitution_from_impacts
 
         rrec = load_source(args.restitution, args, seed_offset=2)
         rest = restitution_from_impacts(rrec, params=ident)
@@ -210,18 +197,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--figures", help="also save the figures as PNG in this folder")
     p.add_argument("--fit-offset", action="store_true", help="also fit a constant angle offset")
     p.add_argument("--model", default="linear", choices=["linear", "sin"])
-    p.add_argument("--length", type=float, default=1.168, help="pivot to ball centre (m)")
+    p.add_argument("--length", type=float, default=LENGTH, help=f"pivot to ball centre (m, default {LENGTH})")
     p.add_argument("--noise-deg", type=float, default=0.005, help="rms noise added to simulated θ (deg)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--duration", type=float, default=120.0, help="simulated record length (s)")
-    p.add_argument("--rate", type=float, default=240.0, help="simulated sampling rate (Hz)")
+    p.add_argument("--rate", type=float, default=FRAME_RATE, help="simulated sampling rate (Hz)")
     p.set_defaults(func=cmd_identify)
     return ap
 
 
 def main(argv=None) -> int:
+    """``tbexp identify``: exit 0 on success, 2 on bad input (one line on stderr)."""
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except TbexpError as exc:
+        print(f"tbexp identify: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -2,7 +2,7 @@
 
 - :func:`validation_figure` — like the paper's Extended Data Fig. 6: (a) measured θ(t)
   (black solid) vs the model (red dashed), (b) their Fourier spectra, (c), (d) the wavelet
-  spectra of both (``tbexp.signal.wavelet``; skipped with a note when it is absent).
+  spectra of both (:func:`tbexp.signal.wavelet_spectrum`).
 - :func:`fit_figure` — the identification fit and its residuals.
 - :func:`restitution_figure` — r per impact against the impact velocity.
 
@@ -44,14 +44,6 @@ def fourier_spectrum(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return np.fft.rfftfreq(n, dt), spec
 
 
-def _wavelet_module():
-    try:
-        from ..signal import wavelet  # type: ignore
-    except ImportError:
-        return None
-    return wavelet if hasattr(wavelet, "wavelet_spectrum") else None
-
-
 def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0, wavelet: bool = True,
                       measured_label: str = "experiment"):
     """Extended Data Fig. 6: measured vs model response, spectra and wavelet spectra.
@@ -59,7 +51,7 @@ def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0
     Parameters
     ----------
     validation:
-        A :class:`~tbexp.identify.fit.Validation` (its ``t``, ``theta_measured``,
+        A :class:`~tbexp.identify.validate.Validation` (its ``t``, ``theta_measured``,
         ``theta_model``, ``r2``).
     title:
         Figure title (default: the R²).
@@ -98,21 +90,16 @@ def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0
     ax.set_ylabel("|F{θ}| (deg)")
     ax.set_title("(b) Fourier transform")
     ax.legend(fontsize=8)
-    wmod = _wavelet_module() if wavelet else None
-    if wmod is None:
+    if not wavelet:
         ax = fig.add_subplot(gs[1, :])
         ax.axis("off")
-        ax.text(
-            0.5,
-            0.5,
-            "(c), (d) wavelet spectra skipped: tbexp.signal.wavelet is not available",
-            ha="center",
-            va="center",
-        )
+        ax.text(0.5, 0.5, "(c), (d) wavelet spectra not drawn (wavelet=False)", ha="center", va="center")
     else:
+        from ..signal import wavelet_spectrum
+
         fmin = max(0.05, 2.0 / max(t[-1], 1e-9))
         for k, (y, lab) in enumerate(((ym, f"(c) {measured_label}"), (yp, "(d) model"))):
-            ws = wmod.wavelet_spectrum(t, np.radians(y), fmin=fmin, fmax=fmax)
+            ws = wavelet_spectrum(t, np.radians(y), fmin=fmin, fmax=fmax)
             ax = fig.add_subplot(gs[1, k])
             step = max(1, len(t) // 2000)
             im = ax.pcolormesh(
@@ -141,7 +128,7 @@ def fit_figure(ident, record, *, title: str | None = None):
     -------
     matplotlib.figure.Figure
     """
-    from .fit import model_response
+    from .response import model_response
 
     t = np.asarray(record.t, float)
     t = t - t[0]

@@ -16,7 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-__all__ = ["conf_dir", "load_case", "case_model", "case_names", "CASE_NAMES"]
+__all__ = ["conf_dir", "load_case", "base_case", "case_model", "case_names", "CASE_NAMES"]
 
 CASE_NAMES = ("case1", "case2", "case3")
 
@@ -132,6 +132,25 @@ def load_case(name: str) -> dict[str, Any]:
     import copy
 
     return copy.deepcopy(_read_case(name))
+
+
+def base_case() -> dict[str, Any]:
+    """The values every case shares (``conf/case/_base.yaml``), without the per-case ``name`` and grid.
+
+    Examples
+    --------
+    >>> from tbexp.model.cases import base_case
+    >>> b = base_case()
+    >>> b["omega0"], b["barrier"]["restitution"], "angles_deg" in b
+    (2.8247, 0.6, False)
+    """
+    import copy
+
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.to_container(_compose("_base"), resolve=True, throw_on_missing=False)
+    assert isinstance(cfg, dict)
+    return copy.deepcopy({k: v for k, v in cfg.items() if v != "???"})
 
 
 def case_model(case: Any):

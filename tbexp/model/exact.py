@@ -38,7 +38,7 @@ def sample_times(duration: float, rate: float) -> np.ndarray:
 
 
 def _viscous_work_scalar(lam, C, D, a, wd, tau):
-    """Scalar (math-only) version of :func:`_viscous_work`, for the event loop."""
+    """λ ∫_0^τ v(s)² ds for v = e^{−as}(C cos ω_d s + D sin ω_d s) (scalar, for the event loop)."""
     if lam == 0.0:
         return 0.0
     b = 2.0 * a
@@ -49,21 +49,6 @@ def _viscous_work_scalar(lam, C, D, a, wd, tau):
     sk, ck = math.sin(k * tau), math.cos(k * tau)
     ic = (e * (k * sk - b * ck) + b) / den
     is_ = (e * (-b * sk - k * ck) + k) / den
-    return lam * (0.5 * (C * C + D * D) * i0 + 0.5 * (C * C - D * D) * ic + C * D * is_)
-
-
-def _viscous_work(lam, C, D, a, wd, tau):
-    """λ ∫_0^τ v(s)² ds for v = e^{−as}(C cos ω_d s + D sin ω_d s) (vectorised)."""
-    b = 2.0 * a
-    k = 2.0 * wd
-    if b > 0:
-        i0 = -np.expm1(-b * tau) / b
-    else:
-        i0 = tau
-    e = np.exp(-b * tau)
-    den = b * b + k * k
-    ic = (e * (k * np.sin(k * tau) - b * np.cos(k * tau)) + b) / den
-    is_ = (e * (-b * np.sin(k * tau) - k * np.cos(k * tau)) + k) / den
     return lam * (0.5 * (C * C + D * D) * i0 + 0.5 * (C * C - D * D) * ic + C * D * is_)
 
 

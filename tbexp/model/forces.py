@@ -4,7 +4,7 @@ All coefficients are normalised by the moment of inertia I (paper eq. 5), so a
 "torque" here is an angular acceleration (rad/s²) and a "potential" an energy per
 unit inertia (J kg⁻¹ m⁻² = rad²/s²).
 
-Sign convention (SPEC section 6): θ is measured from the vertical, positive toward
+Sign convention (docs/physics.md §5): θ is measured from the vertical, positive toward
 the release side; the barrier and the magnets sit on the negative side.
 
 Conservative terms provide ``potential(theta)`` and ``torque(theta) = -dV/dθ``
@@ -113,7 +113,7 @@ class CoulombFriction:
 
 @dataclass(frozen=True)
 class DipoleMagnets:
-    """Repulsive point-dipole magnets (SPEC section 6), one ball magnet and ``stacks`` fixed ones.
+    """Repulsive point-dipole magnets (docs/physics.md §5), one ball magnet and ``stacks`` fixed ones.
 
     The ball magnet sits at P = arm·(sin θ, −cos θ, 0); the fixed stacks at
     S = (−offset, −arm − vertical, z) with z = ±lateral (two stacks) or 0 (one stack).
@@ -242,7 +242,7 @@ class DipoleMagnets:
 
 @dataclass(frozen=True)
 class InverseCubeMagnets:
-    """Dipole-like repulsive potential in the ball's horizontal position (SPEC section 2).
+    """Dipole-like repulsive potential in the ball's horizontal position (docs/physics.md §1).
 
     V_m(x) = strength / ((x − position)² + height²)^(3/2),  x = length · sin θ.
     """

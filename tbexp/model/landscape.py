@@ -4,7 +4,7 @@ Pure functions of a :class:`~tbexp.model.pendulum.PendulumModel` (no I/O). They 
 the conservative part V(θ) (gravity plus magnets, per unit inertia) and the one-sided
 barrier of Cases 2 and 3:
 
-- the stable **equilibrium** θ_eq (shifted away from the block by the magnets, SPEC 6);
+- the stable **equilibrium** θ_eq (shifted away from the block by the magnets, docs/physics.md §5);
 - the **hill top**: the unstable equilibrium between the barrier and θ_eq (the paper's
   "unstable equilibrium point close to and in front of the steel block", appendix A2);
 - the **critical energy** above θ_eq: the conservative energy needed to reach the barrier
@@ -18,7 +18,7 @@ barrier of Cases 2 and 3:
   that falls as the energy grows (paper Results, Case 3);
 - the **barrier contact torque** and the angles where friction can hold the pendulum.
 
-Sign convention (SPEC 6): the barrier on the negative side, the release on the positive one.
+Sign convention (docs/physics.md §5): the barrier on the negative side, the release on the positive one.
 
 References
 ----------
@@ -133,7 +133,7 @@ def barrier_holds(model: PendulumModel) -> bool:
     """True when a pendulum brought to rest on the barrier stays there.
 
     Either the forces press it onto the block, or they pull it away by no more than the
-    friction μ (the sticking rule on the total static torque, SPEC 6).
+    friction μ (the sticking rule on the total static torque, docs/physics.md §5).
     """
     tq = barrier_contact_torque(model)
     if tq is None:
@@ -279,8 +279,7 @@ class ImpactOnset:
 def _reaches_barrier(model: PendulumModel, theta0: float, duration: float) -> bool:
     from .simulate import simulate
 
-    # the general (DOP853) solver: it also applies to the linear model, and a grazing first
-    # impact at the end of a short record trips the exact solver's sampling (IndexError)
+    # the general (DOP853) solver, which also applies to the linear model
     rec = simulate(model, math.degrees(theta0), duration=duration, rate=50.0, solver="general")
     return any(e.kind == "impact" for e in rec.events)
 

@@ -279,18 +279,8 @@ class PendulumModel:
             tq = tq + m.torque(theta)
         return tq
 
-    def static_torque_scalar(self, theta: float) -> float:
-        """Fast scalar version of :meth:`static_torque` for the ODE right-hand side."""
-        if isinstance(self.stiffness, LinearStiffness):
-            tq = -(self.omega0**2) * theta
-        else:
-            tq = -(self.omega0**2) * math.sin(theta)
-        for m in self.magnets:
-            tq += m.torque_scalar(theta)
-        return tq
-
     def torque_function(self):
-        """A fast scalar closure θ ↦ static torque (same values as :meth:`static_torque_scalar`)."""
+        """A fast scalar closure θ ↦ static torque (same values as :meth:`static_torque`)."""
         w02 = self.omega0**2
         mags = tuple(getattr(m, "torque_function", lambda m=m: m.torque_scalar)() for m in self.magnets)
         linear = isinstance(self.stiffness, LinearStiffness)
@@ -344,7 +334,7 @@ class PendulumModel:
 
         For the linear model without magnets this is ½ ω0² θ0²; for the sin model
         ω0² (1 − cos θ0); with magnets the magnetic potential is included and the energy is
-        measured above the shifted equilibrium (SPEC sections 2 and 6).
+        measured above the shifted equilibrium (docs/physics.md §1, §5).
         """
         return float(self.potential(theta0) - self.potential(self.equilibrium()))
 

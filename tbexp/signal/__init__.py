@@ -1,6 +1,6 @@
 """Signal analysis of a free response: the time-bandwidth (T-B) chain of the paper.
 
-Pure functions on numpy arrays (SPEC section 4, paper eq. (2), appendix A3):
+Pure functions on numpy arrays (docs/physics.md §3, paper eq. (2), appendix A3):
 :func:`envelope`, :func:`rms_bandwidth`, :func:`storage_time`, :func:`tb_product`,
 :func:`time_bandwidth` and :func:`velocity_acceleration`.
 """
@@ -11,11 +11,12 @@ from .envelope import Envelope, envelope, velocity_maxima
 from .product import PAPER_NORMALIZATION, TBProduct, TBResult, tb_product, time_bandwidth
 from .storage import storage_time
 
-# harmonic analysis (issue 4): wavelet spectra, harmonic separation, decay rates, eq. (4)
+# harmonic analysis: wavelet spectra, harmonic separation, decay rates, eq. (4)
 from .wavelet import WaveletSpectrum, inverse_wavelet, morlet_parameters, reconstruction_constant, wavelet_spectrum
 from .harmonics import HarmonicSeparation, Ridge, fundamental_ridge, harmonic_masks, harmonic_ridge, separate_harmonics
 from .decay import HarmonicDecay, energy_share, harmonic_decay, instantaneous_decay_rate, mean_decay_rate
 from .eq4 import Eq4Terms, eq4_terms, fit_alphas, spectral_moments
+from ._fitting import lowpass, noise_level, spectral_peak, turning_points
 
 __all__ = [
     "rms_bandwidth", "rms_bandwidth_moments", "velocity_acceleration", "Envelope", "envelope", "velocity_maxima",
@@ -24,4 +25,5 @@ __all__ = [
     "HarmonicSeparation", "Ridge", "fundamental_ridge", "harmonic_masks", "harmonic_ridge", "separate_harmonics",
     "HarmonicDecay", "energy_share", "harmonic_decay", "instantaneous_decay_rate", "mean_decay_rate",
     "Eq4Terms", "eq4_terms", "fit_alphas", "spectral_moments",
+    "lowpass", "noise_level", "spectral_peak", "turning_points",
 ]

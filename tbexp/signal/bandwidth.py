@@ -25,7 +25,7 @@ differencing g, so no precision is lost for slowly decaying envelopes.
 
 Two independent evaluations of the same closed form:
 
-- ``method="autocorrelation"`` (default, SPEC section 4): the correlations in the time
+- ``method="autocorrelation"`` (default, docs/physics.md §3): the correlations in the time
   domain (from one zero-padded FFT of the envelope; the ones with the two end jumps written
   down directly), then the banded quadratic forms by dot products;
 - ``method="fft"``: the FFT form — spectra of the coefficient sequences zero padded to at
@@ -290,7 +290,7 @@ def rms_bandwidth_moments(envelope, dt=None, *, method: str = "autocorrelation",
 
     References
     ----------
-    Mojahed, Tsakmakidis, Bergman, Vakakis, eq. (2); SPEC section 4.
+    Mojahed, Tsakmakidis, Bergman, Vakakis, eq. (2); docs/physics.md §3.
     """
     x, dt = _check(envelope, dt)
     if method == "autocorrelation":
@@ -340,7 +340,7 @@ def rms_bandwidth(envelope, dt=None, *, method: str = "autocorrelation", pad: in
     References
     ----------
     Mojahed, Tsakmakidis, Bergman, Vakakis, eq. (1)–(2) (Δω = λ for the envelope
-    e^{-λt/2}); SPEC section 4 (autocorrelation form, closed forms).
+    e^{-λt/2}); docs/physics.md §3 (autocorrelation form, closed forms).
     """
     m0, m1 = rms_bandwidth_moments(envelope, dt, method=method, pad=pad)
     if not m0 > 0:

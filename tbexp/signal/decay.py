@@ -22,7 +22,7 @@ linear and preserves a constant slope, so an exponential envelope e^{−λt/2} g
 References
 ----------
 Mojahed, Tsakmakidis, Bergman, Vakakis, appendix A1, Extended Data Figs. 2 and 4;
-SPEC section 4 (instantaneous decay rate, mean decay rate after the storage time).
+docs/physics.md §3 (instantaneous decay rate, mean decay rate after the storage time).
 A. Mojahed, L. A. Bergman, A. F. Vakakis (2021), MSSP 156, 107691.
 """
 
@@ -196,7 +196,7 @@ def energy_share(envelopes: np.ndarray) -> np.ndarray:
 
 
 def _default_envelope() -> Callable:
-    from .envelope import envelope  # the shared ⟨θ'⟩ rule (SPEC section 4)
+    from .envelope import envelope  # the shared ⟨θ'⟩ rule (docs/physics.md §3)
 
     return envelope
 
@@ -334,7 +334,7 @@ def harmonic_decay(
 
     References
     ----------
-    Paper appendix A1, Extended Data Figs. 2 and 4; SPEC section 4.
+    Paper appendix A1, Extended Data Figs. 2 and 4; docs/physics.md §3.
     """
     env_fn = envelope_fn or _default_envelope()
     if storage_time_fn is None:

@@ -1,4 +1,4 @@
-"""The velocity envelope ⟨θ'⟩ of a free response (paper appendix A3, SPEC section 4).
+"""The velocity envelope ⟨θ'⟩ of a free response (paper appendix A3, docs/physics.md §3).
 
 Local maxima of |θ'(t)| at least ``min_separation`` apart and at least ``min_height`` high,
 an Akima spline through them (C¹, no overshoot), extrapolated to the release (t = 0, the
@@ -129,7 +129,7 @@ def velocity_maxima(
 
     References
     ----------
-    Paper appendix A3; SPEC section 4.
+    Paper appendix A3; docs/physics.md §3.
     """
     t = np.asarray(t, dtype=float)
     speed = np.abs(np.asarray(omega, dtype=float))
@@ -212,7 +212,7 @@ def envelope(
 
     References
     ----------
-    Paper appendix A3 (envelope rule); Akima (1970) [24]; SPEC section 4.
+    Paper appendix A3 (envelope rule); Akima (1970) [24]; docs/physics.md §3.
     """
     if left not in _LEFT_RULES:
         raise ValueError(f"left must be one of {_LEFT_RULES}, got {left!r}")

@@ -89,7 +89,7 @@ def tb_product(storage_time: float, bandwidth: float, normalization: float = PAP
 
     References
     ----------
-    Paper appendix A4 (normalisation by 1.75); SPEC section 4.
+    Paper appendix A4 (normalisation by 1.75); docs/physics.md §3.
     """
     normalization = float(normalization)
     if not (np.isfinite(normalization) and normalization > 0):
@@ -126,7 +126,7 @@ def time_bandwidth(
 
     References
     ----------
-    Paper eq. (2), appendices A3–A4; SPEC section 4.
+    Paper eq. (2), appendices A3–A4; docs/physics.md §3.
     """
     env = envelope(t, omega, **envelope_options)
     bw = rms_bandwidth(env, method=method)

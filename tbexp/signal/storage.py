@@ -1,4 +1,4 @@
-"""Storage time (decay-time constant) Δt of an envelope (SPEC section 4, paper Fig. 1c)."""
+"""Storage time (decay-time constant) Δt of an envelope (docs/physics.md §3, paper Fig. 1c)."""
 
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ def storage_time(t, envelope=None) -> float:
     References
     ----------
     Mojahed, Tsakmakidis, Bergman, Vakakis, Fig. 1c and eq. (1) (Δt = 1/λ for the envelope
-    e^{-λt/2}); SPEC section 4.
+    e^{-λt/2}); docs/physics.md §3.
     """
     from .envelope import Envelope
 
