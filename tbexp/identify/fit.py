@@ -253,7 +253,7 @@ def identify(
 
     def unpack(x):
         p = dict(fixed)
-        p.update(zip(names, x))
+        p.update(zip(names, x, strict=True))
         return p
 
     def resid(x):
@@ -270,7 +270,7 @@ def identify(
         return th[i0:] - yy
 
     x0 = np.array([start[k] for k in names], float)
-    scale = np.array([max(abs(v), s) for v, s in zip(x0, _scales(names, guess))])
+    scale = np.array([max(abs(v), s) for v, s in zip(x0, _scales(names, guess), strict=True)])
     h = rel_step * scale
 
     def jac(x):
@@ -321,7 +321,7 @@ def identify(
     ac = float(np.corrcoef(r[:-1], r[1:])[0, 1]) if n > 3 and np.std(r) > 0 else 0.0
     vals = unpack(x)
     stds = {k: 0.0 for k in _ORDER}
-    stds.update({k: float(s) for k, s in zip(names, sd)})
+    stds.update({k: float(s) for k, s in zip(names, sd, strict=True)})
     return Identification(
         omega0=float(vals["omega0"]),
         viscous=float(vals["viscous"]),

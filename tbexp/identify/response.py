@@ -83,8 +83,8 @@ def release_angle(t: np.ndarray, theta: np.ndarray, omega0: float, offset: float
     t = np.asarray(t, float) - t[0]
     T = 2 * math.pi / omega0
     m = t <= fraction * T
-    if m.sum() < 3:
-        m = slice(0, 3)
+    if m.sum() < 3:  # t is increasing: the first samples
+        m[:3] = True
     c = np.cos(omega0 * t[m])
     return float(np.dot(np.asarray(theta)[m] - offset, c) / np.dot(c, c))
 

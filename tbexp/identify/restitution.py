@@ -261,7 +261,7 @@ def restitution_from_impacts(
     quarter = 0.5 * math.pi / w  # the side fits stay well inside a half swing
 
     first = []
-    for tm, hgt in zip(times, heights):
+    for tm, hgt in zip(times, heights, strict=True):
         i = int(round(tm / dt))
         nw = min(nwin, int(0.9 * quarter / dt))
         lo = slice(max(0, i - ng - nw), max(0, i - ng))
@@ -272,7 +272,9 @@ def restitution_from_impacts(
         cr, Cr, rr = _side_fit(t[hi] - tm, y[hi], w)
         s2 = (rl @ rl + rr @ rr) / max(len(rl) + len(rr) - 6, 1)
         # intersection of the two sides near the spike (the kink)
-        f = lambda tau: _val(cl, w, tau) - _val(cr, w, tau)  # noqa: E731
+        def f(tau, cl=cl, cr=cr):
+            return _val(cl, w, tau) - _val(cr, w, tau)
+
         a, b = -(ng + 2) * dt - guard, (ng + 2) * dt + guard
         if f(a) * f(b) < 0:
             tau_x = optimize.brentq(f, a, b, xtol=1e-12)
@@ -293,7 +295,7 @@ def restitution_from_impacts(
         given = True
 
     impacts = []
-    for (tm, hgt, cl, Cl, cr, Cr, s2, tx), ang in zip(first, angles):
+    for (tm, hgt, cl, Cl, cr, Cr, s2, tx), ang in zip(first, angles, strict=True):
         # each side's crossing of the barrier angle (fallback: the intersection)
         tl = _crossing(cl, w, thc, tx, -1, quarter)
         tr = _crossing(cr, w, thc, tx, +1, quarter)

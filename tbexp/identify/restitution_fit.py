@@ -111,7 +111,7 @@ def fit_restitution(
     names = ["restitution", "barrier_angle", "theta0"] if fit_barrier else ["restitution", "theta0"]
 
     def unpack(x):
-        d = dict(zip(names, x))
+        d = dict(zip(names, x, strict=True))
         d.setdefault("barrier_angle", thc0)
         return d
 
@@ -167,7 +167,7 @@ def fit_restitution(
         corr = np.where(np.outer(sd, sd) > 0, cov / np.outer(sd, sd), 0.0)
     np.fill_diagonal(corr, 1.0)
     d = unpack(sol.x)
-    sdd = dict(zip(names, sd))
+    sdd = dict(zip(names, sd, strict=True))
     sstot = float(np.sum((yy - yy.mean()) ** 2))
     return RestitutionFit(
         restitution=float(d["restitution"]),

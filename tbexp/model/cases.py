@@ -150,7 +150,7 @@ def base_case() -> dict[str, Any]:
 
     cfg = OmegaConf.to_container(_compose("_base"), resolve=True, throw_on_missing=False)
     assert isinstance(cfg, dict)
-    return copy.deepcopy({k: v for k, v in cfg.items() if v != "???"})
+    return copy.deepcopy({str(k): v for k, v in cfg.items() if v != "???"})
 
 
 def case_model(case: Any):

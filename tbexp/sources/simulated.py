@@ -97,7 +97,7 @@ class SimulatedSource:
             self.model, d["theta0_deg"], duration=self.duration, rate=self.rate, solver=self.solver,
             settle=self.settle, **d["overrides"]
         )
-        barrier = rec.meta["model"].barrier
+        barrier = rec.model.barrier
         meta = {
             "case": spec.case,
             "theta0_nominal_deg": spec.theta0_deg,
@@ -133,6 +133,6 @@ class SimulatedSource:
             tracked = track_video(path, length=self.model.length, **dict(opts.get("track", {})))
         return tracked.replace(
             events=rec.events,
-            meta={**meta, "source": "simulated+video", "model": self.model, "theta0": rec.meta["theta0"],
-                  "input_energy": rec.meta["input_energy"]},
+            meta={**meta, "source": "simulated+video", "model": self.model, "theta0": rec.theta0,
+                  "input_energy": rec.input_energy},
         )
