@@ -47,3 +47,14 @@ def test_cli_logs_parameters_uncertainties_r2_and_figures(cli_run):
     assert m["validation_r2"] >= 0.99
     arts = {a.path for a in client.list_artifacts(run.info.run_id, "figures")}
     assert {"figures/fit.png", "figures/validation.png"} <= arts
+
+
+def test_bad_simulate_spec_is_one_line_and_exit_code_2(capsys):
+    assert main(["identify", "--simulate", "case1-6", "--no-mlflow"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tbexp identify: --simulate expects CASE:ANGLE_DEG") and "\n" not in err
+
+
+def test_two_sources_at_once_is_a_usage_error(capsys):
+    assert main(["identify", "--simulate", "case1:6", "--csv", "x.csv", "--no-mlflow"]) == 2
+    assert "exactly one of" in capsys.readouterr().err

@@ -31,8 +31,8 @@ def _simulated(spec: str, *, noise_deg: float, seed: int, duration: float, rate:
     try:
         case, angle = spec.split(":")
         angle_deg = float(angle)
-    except ValueError:
-        raise ConfigError(f"--simulate expects CASE:ANGLE_DEG (e.g. case1:6), got {spec!r}") from None
+    except ValueError as exc:
+        raise ConfigError(f"--simulate expects CASE:ANGLE_DEG (e.g. case1:6), got {spec!r}") from exc
     return noisy_simulation(case, angle_deg, duration=duration, rate=rate, noise_deg=noise_deg, seed=seed)
 
 
