@@ -20,7 +20,7 @@ from omegaconf import OmegaConf
 
 from helpers import compose_cfg
 from tbexp.experiment import schema
-from tbexp.model.apparatus import BARRIER_SIDE, CLEARANCE, FRAME_RATE, LENGTH, RESTITUTION
+from tbexp.model.apparatus import BALL_DIAMETER, BARRIER_SIDE, CLEARANCE, FRAME_RATE, LENGTH, MAGNET_ARM, RESTITUTION
 from tbexp.model.cases import base_case, case_names, conf_dir, load_case
 from tbexp.signal import PAPER_NORMALIZATION
 
@@ -199,6 +199,23 @@ def test_length_literal_is_written_once_in_the_files_of_this_part():
                                        "tbexp.model.apparatus.LENGTH")
 def test_length_literal_is_written_once():
     assert [h.split(":")[0] for h in _literals(LENGTH)] == ["tbexp/model/apparatus.py"]
+
+
+@pytest.mark.xfail(strict=True, reason="0.0508 still a literal in tbexp/sources/render.py:127, video.py:510,697: "
+                                       "use tbexp.model.apparatus.BALL_DIAMETER")
+def test_ball_diameter_literal_is_written_once():
+    assert [h.split(":")[0] for h in _literals(BALL_DIAMETER)] == ["tbexp/model/apparatus.py"]
+
+
+@pytest.mark.xfail(strict=True, reason="1.1986 still a literal in tbexp/model/forces.py:148: "
+                                       "use tbexp.model.apparatus.MAGNET_ARM")
+def test_magnet_arm_literal_is_written_once():
+    assert [h.split(":")[0] for h in _literals(MAGNET_ARM)] == ["tbexp/model/apparatus.py"]
+
+
+@pytest.mark.parametrize("case", ["case3", "case3_hill_in_front"])
+def test_dipole_arm_of_the_shipped_cases_is_the_apparatus(case):
+    assert load_case(case)["magnets"]["arm"] == MAGNET_ARM
 
 
 @pytest.mark.xfail(strict=True, reason="1.75 still a literal in tbexp/analyzers/builtin.py:81 and "
