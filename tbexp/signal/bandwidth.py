@@ -28,7 +28,7 @@ Three evaluations of the same closed form:
 - ``method="spectral"`` (default): the FFT form below with ``pad = 2``, its spectral sums
   in one compiled (numba) pass over the one spectrum of the envelope: O(N log N) time and
   O(N) memory with a small constant (:mod:`tbexp.signal._spectral`);
-- ``method="autocorrelation"`` (docs/physics.md, the autocorrelation form): the correlations in the time
+- ``method="autocorrelation"`` (docs/physics.md §3, the autocorrelation form): the correlations in the time
   domain (from one zero-padded FFT of the envelope; the ones with the two end jumps written
   down directly), then the banded quadratic forms by dot products;
 - ``method="fft"``: the FFT form — spectra of the coefficient sequences zero padded to at
@@ -322,7 +322,7 @@ def rms_bandwidth_moments(envelope, dt=None, *, method: str = "spectral", pad: i
 
     References
     ----------
-    Mojahed, Tsakmakidis, Bergman, Vakakis, eq. (2); SPEC section 4.
+    Mojahed, Tsakmakidis, Bergman, Vakakis, eq. (2); docs/physics.md §3.
     """
     x, dt = _check(envelope, dt)
     if method == "spectral" and not _have_numba():
@@ -388,7 +388,7 @@ def rms_bandwidth(envelope, dt=None, *, method: str = "spectral", pad: int = 2) 
     References
     ----------
     Mojahed, Tsakmakidis, Bergman, Vakakis, eq. (1)–(2) (Δω = λ for the envelope
-    e^{-λt/2}); SPEC section 4 (autocorrelation form, closed forms).
+    e^{-λt/2}); docs/physics.md §3 (autocorrelation form, closed forms).
     """
     m0, m1 = rms_bandwidth_moments(envelope, dt, method=method, pad=pad)
     if not m0 > 0:
