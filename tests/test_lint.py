@@ -53,8 +53,6 @@ def test_mypy_finds_nothing_in_this_parts_modules():
     assert not own, "\n".join(own)
 
 
-@pytest.mark.xfail(strict=True, reason="findings in the solver part's modules: signal/envelope.py, signal/decay.py, "
-                                       "model/pendulum.py, model/exact.py, model/general.py, model/landscape.py")
 def test_mypy_finds_nothing():
     findings = _mypy_findings()
     assert not findings, "\n".join(findings)
