@@ -13,7 +13,8 @@ study: paper              # the MLflow experiment is tbexp-<study> unless tracki
 runs_dir: null            # default: <launch directory>/runs
 workers: 1                # process pool for the tests of one job
 force: false              # recompute tests even when cached
-timeout: null             # s per test (source + analyzers); a test past it is recorded as failed
+timeout: 300              # s per test (source + analyzers); a test past it is recorded as failed; null: no limit
+retry_failed: false       # recompute the failed tests found in the cache
 progress: true
 
 hydra:

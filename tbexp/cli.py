@@ -3,7 +3,8 @@
     tbexp case=case2                         one case over its grid (Hydra overrides)
     tbexp -m case=case1,case2,case3          a multirun; any key can be swept
     tbexp simulate case2 11.2                print a simulation summary
-    tbexp analyzers                          list the installed analyzer plugins
+    tbexp analyzers                          list the installed analyzers (origin, parameters, metrics)
+    tbexp new-analyzer NAME                  create an analyzer plugin package from a template
     tbexp track VIDEO [...]                  track one video (see docs/video.md)
     tbexp render ...                         render a synthetic video
     tbexp identify ...                       system identification (see docs/identification.md)
@@ -15,7 +16,8 @@ import sys
 
 SUBCOMMANDS = {
     "simulate": "tbexp.cli:_simulate_main",
-    "analyzers": "tbexp.cli:_analyzers_main",
+    "analyzers": "tbexp.analyzers.cli:main",
+    "new-analyzer": "tbexp.analyzers.cli:new_analyzer",
     "track": "tbexp.sources.video:main",
     "render": "tbexp.sources.video:main",
     "identify": "tbexp.identify.cli:main",
@@ -44,14 +46,6 @@ def _simulate_main(argv: list[str]) -> int:
     rec = simulate(a.case, a.theta0_deg, duration=a.duration, rate=a.rate)
     for k, v in analyze(rec).items():
         print(f"{k:24s} {v:.6g}")
-    return 0
-
-
-def _analyzers_main(argv: list[str]) -> int:
-    from .analyzers import available_analyzers
-
-    for name, an in sorted(available_analyzers().items()):
-        print(f"{name:20s} requires={list(an.requires)} version={an.version} ({type(an).__module__})")
     return 0
 
 

@@ -2,17 +2,21 @@
 
 An analyzer is an object with
 
-- ``name``: a unique string (the key other analyzers depend on);
+- ``name``: its registered name (the key other analyzers depend on, and the namespace
+  of its metrics: ``<name>.<metric>``);
 - ``requires``: names of the analyzers whose results it needs (run first);
 - ``params``: a dataclass type of its parameters (validated from the config);
 - ``version``: a string that changes whenever its results would change (cache key);
+- ``metrics`` (optional but recommended): the :class:`Metric` declarations of what it
+  returns (name, unit, description); listed by ``tbexp analyzers``, checked at run time;
 - ``__call__(record, upstream, params) -> AnalyzerResult``.
 
-Analyzers never talk to MLflow or touch files: they return numbers, arrays and
-figure factories; the runner and the tracker do the rest. Write one as a class, or
-decorate a function with :func:`analyzer`::
+Analyzers never talk to MLflow, never touch files and never import plotting code: they
+return numbers, arrays and figure requests; the runner and the tracker do the rest.
+Write one as a class, or decorate a function with :func:`analyzer`::
 
-    @analyzer(name="log_decrement", requires=("envelope",), params=LogDecParams)
+    @analyzer(name="log_decrement", requires=("envelope",), params=LogDecParams,
+              metrics=[Metric("q_factor", "1", "quality factor π/δ")])
     def log_decrement(record, upstream, params):
         env = upstream["envelope"].arrays["envelope"]
         ...
@@ -23,13 +27,27 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Protocol, runtime_checkable
+from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 
-__all__ = ["AnalyzerResult", "Analyzer", "analyzer", "NoParams", "validate_params", "AnalyzerError"]
+from ..errors import AnalyzerError as _TbexpAnalyzerError
+
+__all__ = [
+    "AnalyzerResult",
+    "Analyzer",
+    "analyzer",
+    "Metric",
+    "FigureRequest",
+    "NoParams",
+    "validate_params",
+    "AnalyzerError",
+    "declared_metrics",
+    "metric_declared",
+]
 
 
-class AnalyzerError(ValueError):
+class AnalyzerError(_TbexpAnalyzerError, ValueError):
     """An analyzer could not produce its result for this record (recorded, the sweep goes on)."""
 
 
@@ -39,26 +57,78 @@ class NoParams:
 
 
 @dataclass(frozen=True)
+class Metric:
+    """A declared metric of an analyzer.
+
+    Attributes
+    ----------
+    name:
+        The metric's name inside its analyzer's namespace; ``{k}`` stands for a run of word
+        characters (``mean_decay_rate_h{k}`` declares ``mean_decay_rate_h1``, ``…_h2`` …).
+    unit:
+        SI unit (``"rad/s"``, ``"s"``, ``"1"`` for dimensionless).
+    description:
+        One line for ``tbexp analyzers``.
+
+    Examples
+    --------
+    >>> Metric("q_factor", "1", "quality factor").matches("q_factor")
+    True
+    >>> Metric("alpha_h{k}", "1").matches("alpha_h2")
+    True
+    """
+
+    name: str
+    unit: str = ""
+    description: str = ""
+
+    def matches(self, name: str) -> bool:
+        if "{" not in self.name:
+            return name == self.name
+        pattern = re.sub(r"\\\{\w*\\\}", r"\\w+", re.escape(self.name))
+        return re.fullmatch(pattern, name) is not None
+
+
+@dataclass(frozen=True)
+class FigureRequest:
+    """A figure an analyzer asks for, by reference: ``target(*args, **kwargs)`` builds it.
+
+    ``target`` is an import path ``"package.module:function"`` returning a matplotlib Figure.
+    The runner imports and calls it only for the tests whose figures are logged, so analyzers
+    stay free of plotting imports.
+
+    Examples
+    --------
+    >>> FigureRequest("tbexp.figures.velocity:velocity_envelope_figure", (None, None)).target
+    'tbexp.figures.velocity:velocity_envelope_figure'
+    """
+
+    target: str
+    args: tuple = ()
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class AnalyzerResult:
     """What an analyzer returns.
 
     Attributes
     ----------
     metrics:
-        Scalar results by name (floats). Names are global across analyzers
-        (``bandwidth``, ``storage_time`` …) and become MLflow metrics.
+        Scalar results by name (floats), in the analyzer's namespace: the result store and
+        MLflow show them as ``<analyzer>.<metric>`` (built-in analyzers keep their flat names).
     arrays:
-        Array results by name (kept in memory for downstream analyzers and figures).
+        Array results by name (kept in memory for downstream analyzers, made read-only).
     figures:
-        Figure factories by name: zero-argument callables returning a matplotlib Figure,
-        called only for the tests whose figures are logged.
+        By name: a :class:`FigureRequest`, or a zero-argument callable returning a matplotlib
+        Figure; built only for the tests whose figures are logged.
     info:
         Small non-numeric facts (strings, ints) worth recording.
     """
 
     metrics: Mapping[str, float] = field(default_factory=dict)
     arrays: Mapping[str, Any] = field(default_factory=dict)
-    figures: Mapping[str, Callable[[], Any]] = field(default_factory=dict)
+    figures: Mapping[str, "FigureRequest | Callable[[], Any]"] = field(default_factory=dict)
     info: Mapping[str, Any] = field(default_factory=dict)
 
 
@@ -82,19 +152,35 @@ class FunctionAnalyzer:
     params: type = NoParams
     version: str = "1"
     description: str = ""
+    metrics: tuple[Metric, ...] = ()
 
     def __call__(self, record, upstream, params):
         return self.func(record, upstream, params)
 
 
+def _metric(m: Any) -> Metric:
+    if isinstance(m, Metric):
+        return m
+    if isinstance(m, str):
+        return Metric(m)
+    if isinstance(m, (tuple, list)) and 1 <= len(m) <= 3:
+        return Metric(*m)
+    raise TypeError(f"a metric declaration is a Metric, a name or a (name, unit, description) tuple, got {m!r}")
+
+
 def analyzer(
     *,
     name: str,
-    requires: tuple[str, ...] | list[str] = (),
+    requires: Sequence[str] = (),
     params: type = NoParams,
     version: str = "1",
+    metrics: Sequence[Any] = (),
 ) -> Callable[[Callable[..., AnalyzerResult]], FunctionAnalyzer]:
-    """Decorator turning ``f(record, upstream, params) -> AnalyzerResult`` into an analyzer."""
+    """Decorator turning ``f(record, upstream, params) -> AnalyzerResult`` into an analyzer.
+
+    ``metrics`` declares what it returns: :class:`Metric` objects or ``(name, unit,
+    description)`` tuples.
+    """
 
     def wrap(func):
         if not dataclasses.is_dataclass(params):
@@ -106,34 +192,64 @@ def analyzer(
             params=params,
             version=str(version),
             description=(func.__doc__ or "").strip().split("\n")[0],
+            metrics=tuple(_metric(m) for m in metrics),
         )
 
     return wrap
 
 
-def validate_params(an: Any, values: Mapping[str, Any] | None, *, where: str = "analyzers.params") -> Any:
+def declared_metrics(an: Any) -> tuple[Metric, ...]:
+    """The analyzer's metric declarations (empty when it declares none)."""
+    return tuple(_metric(m) for m in (getattr(an, "metrics", None) or ()))
+
+
+def metric_declared(an: Any, name: str) -> bool:
+    """Whether ``name`` is one of the analyzer's declared metrics (always, if it declares none)."""
+    decl = declared_metrics(an)
+    return not decl or any(m.matches(name) for m in decl)
+
+
+def _required_fields(cls) -> set[str]:
+    return {f.name for f in dataclasses.fields(cls)
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING}
+
+
+def validate_params(an: Any, values: Mapping[str, Any] | None, *, where: str = "analyzers.params",
+                    key: str | None = None) -> Any:
     """Build ``an.params`` from a mapping, reporting unknown keys and wrong types with their path."""
     cls = getattr(an, "params", NoParams)
     values = dict(values or {})
-    path = f"{where}.{an.name}"
+    for k in _required_fields(cls) & set(values):
+        if values[k] is None:  # the config node shows a required field as null
+            del values[k]
+    path = f"{where}.{key or an.name}"
     known = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - set(known))
     if unknown:
         raise ValueError(f"{path}: unknown parameter(s) {unknown}; known: {sorted(known)}")
-    for key, value in values.items():
-        default = known[key].default
+    for k, value in values.items():
+        default = known[k].default
         if default is not dataclasses.MISSING and default is not None and value is not None:
             want = type(default)
             if want is float and isinstance(value, int) and not isinstance(value, bool):
-                values[key] = float(value)
+                values[k] = float(value)
                 continue
             if want is bool and not isinstance(value, bool) or (want is not bool and isinstance(value, bool)):
-                raise ValueError(f"{path}.{key}: expected {want.__name__}, got {value!r}")
+                raise ValueError(f"{path}.{k}: expected {want.__name__}, got {value!r}")
             if not isinstance(value, want):
-                raise ValueError(f"{path}.{key}: expected {want.__name__}, got {type(value).__name__} {value!r}")
+                raise ValueError(f"{path}.{k}: expected {want.__name__}, got {type(value).__name__} {value!r}")
             if want is float and not math.isfinite(value):
-                raise ValueError(f"{path}.{key}: must be finite, got {value!r}")
+                raise ValueError(f"{path}.{k}: must be finite, got {value!r}")
     try:
         return cls(**values)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{path}: {exc}") from None
+
+
+def default_params(an: Any) -> dict[str, Any] | None:
+    """The parameter defaults of an analyzer (``None`` if some parameter has no default)."""
+    cls = getattr(an, "params", NoParams)
+    try:
+        return dataclasses.asdict(cls())
+    except TypeError:
+        return None

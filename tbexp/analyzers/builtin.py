@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .base import AnalyzerError, AnalyzerResult, analyzer
+from .base import AnalyzerError, AnalyzerResult, FigureRequest, Metric, analyzer
 
 __all__ = ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
 
@@ -29,7 +29,10 @@ class EnvelopeParams:
             raise ValueError(f"left must be 'spline', 'hold' or 'linear', got {self.left!r}")
 
 
-@analyzer(name="envelope", params=EnvelopeParams, version="1")
+@analyzer(name="envelope", params=EnvelopeParams, version="1", metrics=[
+    Metric("envelope_peaks", "1", "number of maxima of |θ'| the envelope goes through"),
+    Metric("envelope_end", "s", "time of the last envelope maximum (end of the motion)"),
+])
 def envelope(record, upstream, params):
     """Envelope ⟨θ'⟩: maxima of |θ'| ≥ 0.75 s apart and ≥ 0.01 rad/s, Akima spline (appendix A3)."""
     from ..signal import envelope as envelope_fn
@@ -46,19 +49,15 @@ def envelope(record, upstream, params):
     except ValueError as exc:
         raise AnalyzerError(str(exc)) from None
 
-    def fig3():
-        from ..figures.velocity import velocity_envelope_figure
-
-        return velocity_envelope_figure(record, env)
-
     return AnalyzerResult(
         metrics={"envelope_peaks": float(len(env.peak_times)), "envelope_end": float(env.t_end)},
         arrays={"envelope": env},
-        figures={"velocity_envelope": fig3},
+        figures={"velocity_envelope": FigureRequest("tbexp.figures.velocity:velocity_envelope_figure", (record, env))},
     )
 
 
-@analyzer(name="bandwidth", requires=("envelope",), version="1")
+@analyzer(name="bandwidth", requires=("envelope",), version="1",
+          metrics=[Metric("bandwidth", "rad/s", "RMS bandwidth Δω of the envelope, eq. (2)")])
 def bandwidth(record, upstream, params):
     """RMS bandwidth Δω of the envelope, eq. (2) (rad/s)."""
     from ..signal import rms_bandwidth
@@ -67,7 +66,8 @@ def bandwidth(record, upstream, params):
     return AnalyzerResult(metrics={"bandwidth": float(rms_bandwidth(env.values, env.dt))})
 
 
-@analyzer(name="storage_time", requires=("envelope",), version="1")
+@analyzer(name="storage_time", requires=("envelope",), version="1",
+          metrics=[Metric("storage_time", "s", "storage time Δt: ⟨θ'⟩² falls to 1/e of its maximum")])
 def storage_time(record, upstream, params):
     """Storage time Δt: the squared envelope first falls to 1/e of its maximum (s)."""
     from ..signal import storage_time as storage_time_fn
@@ -85,16 +85,21 @@ class ProductParams:
             raise ValueError(f"normalization must be positive, got {self.normalization}")
 
 
-@analyzer(name="tb_product", requires=("bandwidth", "storage_time"), params=ProductParams, version="1")
+@analyzer(name="tb_product", requires=("bandwidth", "storage_time"), params=ProductParams, version="1", metrics=[
+    Metric("tb_product", "1", "time-bandwidth product Δt·Δω"),
+    Metric("tb_product_normalized", "1", "Δt·Δω divided by the normalization (the paper: 1.75)"),
+])
 def tb_product(record, upstream, params):
     """Time-bandwidth product Δt·Δω, raw and divided by the paper's 1.75."""
-    bw = upstream["bandwidth"].metrics["bandwidth"]
-    st = upstream["storage_time"].metrics["storage_time"]
-    raw = bw * st
-    return AnalyzerResult(metrics={"tb_product": raw, "tb_product_normalized": raw / params.normalization})
+    from ..signal import tb_product as tb_product_fn
+
+    p = tb_product_fn(upstream["storage_time"].metrics["storage_time"], upstream["bandwidth"].metrics["bandwidth"],
+                      normalization=params.normalization)
+    return AnalyzerResult(metrics={"tb_product": p.raw, "tb_product_normalized": p.normalized})
 
 
-@analyzer(name="input_energy", version="1")
+@analyzer(name="input_energy", version="1",
+          metrics=[Metric("input_energy", "J kg⁻¹ m⁻²", "potential energy at release above rest, per unit inertia")])
 def input_energy(record, upstream, params):
     """Input energy per unit inertia (J kg⁻¹ m⁻²): the potential at release above rest."""
     meta = record.meta
@@ -109,7 +114,10 @@ def input_energy(record, upstream, params):
     return AnalyzerResult(metrics={"input_energy": float(model.input_energy(theta0))})
 
 
-@analyzer(name="impacts", version="1")
+@analyzer(name="impacts", version="1", metrics=[
+    Metric("n_impacts", "1", "number of barrier impacts"),
+    Metric("last_impact_time", "s", "time of the last impact (0 without impacts)"),
+])
 def impacts(record, upstream, params):
     """Number of barrier impacts and the last impact time (simulated records: exact events)."""
     imps = [e for e in record.events if e.kind == "impact"]

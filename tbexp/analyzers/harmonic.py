@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import AnalyzerError, AnalyzerResult, analyzer
+from .base import AnalyzerError, AnalyzerResult, FigureRequest, Metric, analyzer
 
 __all__ = ["wavelet", "harmonics"]
 
@@ -29,7 +29,10 @@ class WaveletParams:
             raise ValueError(f"wavelet must be a complex Morlet 'cmorB-C', got {self.wavelet!r}")
 
 
-@analyzer(name="wavelet", params=WaveletParams, version="1")
+@analyzer(name="wavelet", params=WaveletParams, version="1", metrics=[
+    Metric("fundamental_frequency_start", "Hz", "fundamental's ridge frequency over the first tenth of the motion"),
+    Metric("fundamental_frequency_end", "Hz", "fundamental's ridge frequency over the last tenth of the motion"),
+])
 def wavelet(record, upstream, params):
     """Normalised CWT magnitude of θ' and the fundamental's ridge (paper Fig. 3b, d, f)."""
     from ..signal import fundamental_ridge, wavelet_spectrum
@@ -46,18 +49,14 @@ def wavelet(record, upstream, params):
     n = f.size
     early, late = f[: max(1, n // 10)], f[-max(1, n // 10):]
 
-    def fig():
-        from ..figures.analyzer_figures import wavelet_figure
-
-        return wavelet_figure(record, spec, ridge)
-
     return AnalyzerResult(
         metrics={
             "fundamental_frequency_start": float(np.median(early)),
             "fundamental_frequency_end": float(np.median(late)),
         },
         arrays={"spectrum": spec, "ridge": ridge},
-        figures={"wavelet_spectrum": fig},
+        figures={"wavelet_spectrum": FigureRequest("tbexp.figures.analyzer_figures:wavelet_figure",
+                                                    (record, spec, ridge))},
     )
 
 
@@ -75,7 +74,15 @@ class HarmonicParams:
             raise ValueError(f"smoothing must be positive, got {self.smoothing}")
 
 
-@analyzer(name="harmonics", requires=("envelope", "storage_time"), params=HarmonicParams, version="1")
+@analyzer(name="harmonics", requires=("envelope", "storage_time"), params=HarmonicParams, version="1", metrics=[
+    Metric("reconstruction_error", "1", "relative rms error of θ' rebuilt from the separated harmonics"),
+    Metric("mean_decay_rate", "1/s", "mean decay rate γ of the full signal after Δt"),
+    Metric("eq4_harmonic_term", "(rad/s)²", "harmonic term Σα_i⁴E_i²Δω_i²/E_0² of eq. (4)"),
+    Metric("eq4_interaction_term", "(rad/s)²", "interaction term of eq. (4)"),
+    Metric("mean_decay_rate_h{k}", "1/s", "mean decay rate γ_k of harmonic k after Δt"),
+    Metric("min_decay_rate_h{k}", "1/s", "smallest decay rate of harmonic k"),
+    Metric("alpha_h{k}", "1", "weight α_k of harmonic k in eq. (3)"),
+])
 def harmonics(record, upstream, params):
     """Harmonic separation by inverse CWT, decay rates of each harmonic, eq. (4) terms."""
     from ..signal import eq4_terms, harmonic_decay, separate_harmonics
@@ -101,10 +108,7 @@ def harmonics(record, upstream, params):
             metrics[f"min_decay_rate_h{order}"] = float(np.nanmin(rate))
         metrics[f"alpha_h{order}"] = float(eq4.alphas[k])
 
-    def fig():
-        from ..figures.analyzer_figures import decay_rate_figure
-
-        return decay_rate_figure(dec, title=f"{record.meta.get('case', '')} θ0 = {record.meta.get('theta0_deg', 0):.3g}°")
-
+    title = f"{record.meta.get('case', '')} θ0 = {record.meta.get('theta0_deg', 0):.3g}°"
     return AnalyzerResult(metrics=metrics, arrays={"separation": sep, "decay": dec, "eq4": eq4},
-                          figures={"decay_rates": fig})
+                          figures={"decay_rates": FigureRequest("tbexp.figures.analyzer_figures:decay_rate_figure",
+                                                                (dec,), {"title": title})})

@@ -1,66 +1,99 @@
-"""Run analyzers on a record in dependency order.
+"""Run analyzers on a record in dependency order, isolated from each other.
 
 :func:`analyze` is the public one-call form (``tbexp.analyze(record) -> dict``);
-:class:`AnalysisPlan` is what the runner builds once per job (parameters validated
-before the first test) and applies to every test, recording failures instead of
-raising them.
+:class:`AnalysisPlan` is what the runner builds once per job (parameters validated and
+declared metric names checked before the first test) and applies to every test, recording
+failures instead of raising them.
+
+Isolation: every analyzer sees the record through read-only views of its arrays, upstream
+results' arrays are made read-only once their analyzer returns, and each analyzer's metrics
+live in its own namespace (``<analyzer>.<metric>``; the built-in analyzers keep their flat
+names ``bandwidth``, ``storage_time`` … as aliases).
 """
 
 from __future__ import annotations
 
-import math
-import traceback
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
-from .base import AnalyzerResult, validate_params
-from .registry import available_analyzers
+from ..errors import ConfigError
+from .base import AnalyzerResult, default_params, declared_metrics, validate_params
+from .checks import check_result, describe_failure, freeze_result, read_only_record
+from .registry import Entry, Registry, is_builtin, registry
 
-__all__ = ["DEFAULT_ANALYZERS", "AnalysisPlan", "Analysis", "analyze"]
+__all__ = ["DEFAULT_ANALYZERS", "AnalysisPlan", "Analysis", "analyze", "metric_key"]
 
 DEFAULT_ANALYZERS = ("envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts")
 
 
+def metric_key(key: str, metric: str, builtin: bool = False) -> str:
+    """The name a metric is stored and logged under: ``<analyzer>.<metric>`` (flat for built-ins)."""
+    return metric if builtin else f"{key.replace(':', '.')}.{metric}"
+
+
 @dataclass(frozen=True)
 class Analysis:
-    """The results of all analyzers on one record."""
+    """The results of all analyzers on one record.
+
+    ``metrics`` holds the stored names (built-ins flat, plugins ``<analyzer>.<metric>``);
+    ``results`` the raw :class:`AnalyzerResult` of each analyzer by its plan key.
+    """
 
     metrics: dict[str, float]
     results: dict[str, AnalyzerResult]
     errors: dict[str, str] = field(default_factory=dict)  # analyzer -> reason
+    tracebacks: dict[str, str] = field(default_factory=dict)  # analyzer -> formatted traceback
 
     @property
     def ok(self) -> bool:
         return not self.errors
 
+    def qualified(self) -> dict[str, float]:
+        """Every metric under its namespaced name ``<analyzer>.<metric>``."""
+        return {metric_key(k, m): float(v) for k, r in self.results.items() for m, v in r.metrics.items()}
+
     def figures(self) -> dict[str, Any]:
+        """Figure name -> :class:`FigureRequest` or factory, over all analyzers."""
         out = {}
         for res in self.results.values():
             out.update(res.figures)
         return out
 
 
-def _order(names: Sequence[str], table: Mapping[str, Any]) -> list[str]:
-    order: list[str] = []
+def _plan_order(names: Sequence[str], reg: Registry, disable: Sequence[str]) -> list[tuple[str, Entry]]:
+    order: list[tuple[str, Entry]] = []
+    done: set[str] = set()
     visiting: set[str] = set()
 
-    def visit(n: str, chain: tuple[str, ...]):
-        if n in order:
+    def visit(name: str, chain: tuple[str, ...]):
+        key, entry = reg.resolve(name, disable, required_by=chain[-1] if chain else None)
+        if key in done:
             return
-        if n not in table:
-            via = f" (required by {chain[-1]!r})" if chain else ""
-            raise ValueError(f"unknown analyzer {n!r}{via}; installed: {sorted(table)}")
-        if n in visiting:
-            raise ValueError(f"analyzer dependency cycle: {' -> '.join(chain + (n,))}")
-        visiting.add(n)
-        for dep in table[n].requires:
-            visit(dep, chain + (n,))
-        visiting.discard(n)
-        order.append(n)
+        if key in visiting:
+            raise ConfigError(f"analyzer dependency cycle: {' -> '.join(chain + (key,))}")
+        visiting.add(key)
+        for dep in entry.analyzer.requires:
+            visit(dep, chain + (key,))
+        visiting.discard(key)
+        done.add(key)
+        order.append((key, entry))
 
     for n in names:
         visit(n, ())
     return order
+
+
+def _check_declared_clash(order: Sequence[tuple[str, Entry]]) -> None:
+    owner: dict[str, str] = {}
+    for key, e in order:
+        for m in declared_metrics(e.analyzer):
+            if m.name in owner:
+                raise ConfigError(
+                    f"analyzers: metric {m.name!r} is declared by both {owner[m.name]} and {key!r} "
+                    f"({e.qualified}); run only one of them or switch one off with analyzers.disable=[...]"
+                )
+            owner[m.name] = f"{key!r} ({e.qualified})"
 
 
 @dataclass(frozen=True)
@@ -68,87 +101,125 @@ class AnalysisPlan:
     """Analyzers in dependency order with validated parameters."""
 
     analyzers: tuple[Any, ...]
-    params: Mapping[str, Any]
+    params: Mapping[str, Any]  # plan key -> params dataclass instance
+    entries: tuple[Entry, ...] = ()
+    keys: tuple[str, ...] = ()
+    registry: Registry | None = field(default=None, compare=False, repr=False)
 
     @classmethod
     def build(
         cls,
         names: Sequence[str] | None = None,
         params: Mapping[str, Mapping[str, Any]] | None = None,
-        table: Mapping[str, Any] | None = None,
+        table: Mapping[str, Any] | Registry | None = None,
+        disable: Sequence[str] = (),
     ) -> "AnalysisPlan":
-        table = available_analyzers() if table is None else table
+        """Resolve, order and validate; :class:`~tbexp.errors.ConfigError` names what is wrong.
+
+        ``params`` may hold entries for analyzers that do not run (the config carries every
+        installed analyzer's defaults): only non-default values for them are an error.
+        """
+        reg = registry() if table is None else table if isinstance(table, Registry) else Registry.from_table(table)
         names = list(DEFAULT_ANALYZERS if names is None else names)
-        params = dict(params or {})
-        order = _order(names, table)
-        stray = sorted(set(params) - set(order))
-        if stray:
-            raise ValueError(
-                f"analyzers.params: parameters given for analyzer(s) {stray} that do not run; running: {order}"
-            )
-        ps = {n: validate_params(table[n], params.get(n)) for n in order}
-        return cls(analyzers=tuple(table[n] for n in order), params=ps)
+        disable = list(disable or ())
+        params = {k: dict(v or {}) for k, v in dict(params or {}).items()}
+        order = _plan_order(names, reg, disable)
+        _check_declared_clash(order)
+        keys = [k for k, _ in order]
+        for k in sorted(set(params) - set(keys)):
+            try:
+                _, e = reg.resolve(k)
+            except ConfigError as exc:
+                raise ConfigError(f"analyzers.params.{k}: {exc}") from None
+            try:
+                given = dataclasses.asdict(validate_params(e.analyzer, params[k], key=k))
+            except ValueError as exc:
+                raise ConfigError(str(exc)) from None
+            if given != default_params(e.analyzer):
+                changed = sorted(p for p, v in given.items() if v != (default_params(e.analyzer) or {}).get(p))
+                raise ConfigError(
+                    f"analyzers.params.{k}: parameter(s) {changed} set for analyzer {k!r}, which does not run; "
+                    f"running: {keys}"
+                )
+        ps = {}
+        for k, e in order:
+            try:
+                ps[k] = validate_params(e.analyzer, params.get(k), key=k)
+            except ValueError as exc:
+                raise ConfigError(str(exc)) from None
+        return cls(analyzers=tuple(e.analyzer for _, e in order), params=ps, entries=tuple(e for _, e in order),
+                   keys=tuple(keys), registry=reg)
 
     @property
     def names(self) -> tuple[str, ...]:
-        return tuple(a.name for a in self.analyzers)
+        return self.keys or tuple(a.name for a in self.analyzers)
 
     def versions(self) -> dict[str, str]:
-        """Analyzer name -> version string (part of the cache key)."""
+        """Analyzer key -> ``version@module`` (part of the cache key)."""
         out = {}
-        for a in self.analyzers:
-            mod = getattr(type(a), "__module__", "")
-            func = getattr(a, "func", None)
-            if func is not None:
-                mod = func.__module__
-            out[a.name] = f"{a.version}@{mod}"
+        for k, e in zip(self.names, self.entries):
+            out[k] = f"{e.analyzer.version}@{e.value.split(':')[0]}"
         return out
 
-    def run(self, record: Any, *, raise_errors: bool = False, metrics: dict[str, float] | None = None) -> Analysis:
+    def tags(self) -> dict[str, str]:
+        """MLflow tags: each analyzer's version and every installed plugin distribution's version."""
+        out = {f"tbexp.analyzer.{k}": f"{e.analyzer.version} ({e.dist} {e.dist_version})"
+               for k, e in zip(self.names, self.entries)}
+        reg = self.registry
+        for e in (reg.entries if reg is not None else self.entries):
+            if not e.builtin:
+                out[f"tbexp.plugin.{e.dist}"] = e.dist_version
+        return out
+
+    def params_flat(self) -> dict[str, str]:
+        """MLflow params: ``analyzer.<key>.<parameter>`` of every running analyzer, resolved."""
+        out = {}
+        for k, p in self.params.items():
+            for f in dataclasses.fields(p):
+                out[f"analyzer.{k}.{f.name}"] = str(getattr(p, f.name))
+        return out
+
+    def run(self, record: Any, *, raise_errors: bool = False, metrics: dict[str, float] | None = None,
+            current: dict[str, str] | None = None) -> Analysis:
         """Run every analyzer; failures are recorded per analyzer (or raised, if asked).
 
         ``metrics``, if given, is filled as the analyzers complete (so what was computed
-        before an interruption, e.g. a timeout, is kept).
+        before an interruption, e.g. a timeout, is kept); ``current["analyzer"]`` names the
+        analyzer running (for the timeout message).
         """
         results: dict[str, AnalyzerResult] = {}
         metrics = {} if metrics is None else metrics
-        owner: dict[str, str] = {}
         errors: dict[str, str] = {}
-        for an in self.analyzers:
-            failed = [d for d in an.requires if d not in results]
+        tracebacks: dict[str, str] = {}
+        view = read_only_record(record)
+        key_of = {e.name: k for k, e in zip(self.names, self.entries)}
+        for key, an in zip(self.names, self.analyzers):
+            deps = {d: key_of.get(d, d) for d in an.requires}
+            failed = [d for d, k in deps.items() if k not in results]
             if failed:
-                errors[an.name] = f"skipped: required analyzer(s) {failed} failed"
+                errors[key] = f"skipped: required analyzer(s) {failed} failed"
                 continue
+            if current is not None:
+                current["analyzer"] = key
+            builtin = is_builtin(an)
             try:
-                res = an(record, {d: results[d] for d in an.requires}, self.params[an.name])
-                if not isinstance(res, AnalyzerResult):
-                    raise TypeError(f"analyzer {an.name!r} returned {type(res).__name__}, not AnalyzerResult")
-                bad = {k: v for k, v in res.metrics.items() if not _finite(v)}
-                if bad:
-                    raise ValueError(f"analyzer {an.name!r} returned non-finite metric(s) {bad}")
-                clash = {k: owner[k] for k in res.metrics if k in owner}
+                res = an(view, {d: results[k] for d, k in deps.items()}, self.params[key])
+                check_result(key, an, res)
+                new = {metric_key(key, m, builtin): float(v) for m, v in res.metrics.items()}
+                clash = sorted(set(new) & set(metrics))
                 if clash:
-                    raise ValueError(f"analyzer {an.name!r} returned metric(s) already set by {clash}")
+                    raise ValueError(f"analyzer {key!r} returned metric(s) {clash} already set by another analyzer")
             except Exception as exc:
                 if raise_errors:
                     raise
-                errors[an.name] = f"{type(exc).__name__}: {exc}"
-                tb = traceback.extract_tb(exc.__traceback__)
-                if tb:
-                    errors[an.name] += f" (at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno})"
+                errors[key], tracebacks[key] = describe_failure(key, exc)
                 continue
-            results[an.name] = res
-            for k, v in res.metrics.items():
-                metrics[k] = float(v)
-                owner[k] = an.name
-        return Analysis(metrics=metrics, results=results, errors=errors)
-
-
-def _finite(v: Any) -> bool:
-    try:
-        return math.isfinite(float(v))
-    except (TypeError, ValueError):
-        return False
+            freeze_result(res)
+            results[key] = res
+            metrics.update(new)
+        if current is not None:
+            current.pop("analyzer", None)
+        return Analysis(metrics=metrics, results=results, errors=errors, tracebacks=tracebacks)
 
 
 def analyze(
@@ -167,6 +238,20 @@ def analyze(
         Names of the analyzers to run (default: the T-B set); their dependencies are added.
     params:
         Parameters by analyzer name, e.g. ``{"envelope": {"left": "hold"}}``.
+
+    Returns
+    -------
+    dict
+        Every metric under ``<analyzer>.<metric>``; the built-in ones also under their flat
+        names (``bandwidth`` is ``bandwidth.bandwidth``).
+
+    Examples
+    --------
+    >>> import tbexp
+    >>> m = tbexp.analyze(tbexp.simulate("case1", 10.0, duration=60))
+    >>> m["tb_product"] == m["tb_product.tb_product"]
+    True
     """
     plan = AnalysisPlan.build(analyzers, params)
-    return plan.run(record, raise_errors=True).metrics
+    res = plan.run(record, raise_errors=True)
+    return {**res.qualified(), **res.metrics}

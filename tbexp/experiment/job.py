@@ -81,10 +81,10 @@ def summary_text(outcome: StudyOutcome) -> str:
             f"{r['theta0_deg']:7.2f} {r.get('input_energy_mean', float('nan')):9.2e} {ms('bandwidth', '.4f'):>17} "
             f"{ms('storage_time', '.2f'):>15} {ms('tb_product_normalized', '.3f'):>15} {r.get('tb_product_normalized_n', 0):3d}"
         )
-    for r in outcome.failed[:10]:
-        lines.append(f"  FAILED {r.test_id}: " + "; ".join(f"{k}: {v}" for k, v in r.errors.items()))
-    if len(outcome.failed) > 10:
-        lines.append(f"  … and {len(outcome.failed) - 10} more failed tests (see tests.csv in MLflow)")
+    if outcome.failed:
+        from .results import failure_summary
+
+        lines.append(failure_summary(outcome.results))
     return "\n".join(lines)
 
 
@@ -110,7 +110,8 @@ def run_job(cfg: Any) -> dict:
         try:
             run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(), figures=figs,
                                      log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")),
-                                     extra_tags={"tbexp.overrides": json.dumps(job_overrides())})
+                                     extra_tags={"tbexp.overrides": json.dumps(job_overrides()), **study.plan.tags()},
+                                     extra_params=study.plan.params_flat())
         except Exception as exc:
             from ..tracking.mlflow_tracker import TrackingUnavailable
 

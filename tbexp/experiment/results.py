@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -12,7 +13,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["TestResult", "ResultStore", "StoreError", "aggregate", "STAT_SUFFIXES"]
+__all__ = ["TestResult", "ResultStore", "StoreError", "aggregate", "failure_groups", "failure_summary", "STAT_SUFFIXES"]
 
 
 class StoreError(OSError):
@@ -35,6 +36,7 @@ class TestResult:
     errors: dict[str, str] = field(default_factory=dict)  # stage/analyzer -> reason
     info: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)  # s: load, analysis, figures
+    tracebacks: dict[str, str] = field(default_factory=dict, repr=False)  # stage/analyzer -> full traceback
     figures: dict[str, bytes] = field(default_factory=dict, repr=False)  # PNG bytes
 
     @property
@@ -130,18 +132,34 @@ def _atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-def aggregate(results: Iterable[TestResult]) -> list[dict[str, Any]]:
+def aggregate(results: Iterable[TestResult], required: Iterable[str] | None = None) -> list[dict[str, Any]]:
     """Per angle: mean, sample standard deviation (ddof = 1) and count of every metric.
 
-    Only the tests that produced a metric enter its statistics (``<metric>_n`` says how
-    many); ``tests_ok`` and ``tests_failed`` count whole tests.
+    Only the tests whose required stages succeeded enter the statistics: by default every
+    stage (loading, every analyzer that ran, the timeout), so a test that failed anywhere
+    contributes nothing; ``required`` narrows it to some analyzers/stages (``"source"`` and
+    ``"timeout"`` always count). ``<metric>_n`` is the number of values actually aggregated;
+    ``tests_ok`` and ``tests_failed`` count whole tests.
 
     Returns
     -------
     list of dict
         One row per (case, angle), sorted by angle: ``case``, ``theta0_deg``, ``tests``,
         ``tests_ok``, ``tests_failed`` and ``<metric>_mean``, ``<metric>_std``, ``<metric>_n``.
+
+    Examples
+    --------
+    >>> ok = TestResult("c", 5.0, 0, "k0", metrics={"bandwidth": 1.0})
+    >>> bad = TestResult("c", 5.0, 1, "k1", metrics={"bandwidth": 3.0}, errors={"qdrift": "boom"})
+    >>> row = aggregate([ok, bad])[0]
+    >>> row["bandwidth_n"], row["bandwidth_mean"], row["tests_failed"]
+    (1, 1.0, 1)
     """
+    need = None if required is None else set(required) | {"source", "timeout"}
+
+    def counts(r: TestResult) -> bool:
+        return r.ok if need is None else not (set(r.errors) & need)
+
     groups: dict[tuple[str, float], list[TestResult]] = {}
     for r in results:
         groups.setdefault((r.case, r.theta0_deg), []).append(r)
@@ -154,14 +172,61 @@ def aggregate(results: Iterable[TestResult]) -> list[dict[str, Any]]:
             "tests_ok": sum(r.ok for r in rs),
             "tests_failed": sum(not r.ok for r in rs),
         }
+        used = [r for r in rs if counts(r)]
         names = sorted({m for r in rs for m in r.metrics})
         for m in names:
-            vals = np.array([r.metrics[m] for r in rs if m in r.metrics and math.isfinite(r.metrics[m])])
+            vals = np.array([r.metrics[m] for r in used if m in r.metrics and math.isfinite(r.metrics[m])])
             row[f"{m}_n"] = int(vals.size)
             row[f"{m}_mean"] = float(vals.mean()) if vals.size else float("nan")
             row[f"{m}_std"] = float(vals.std(ddof=1)) if vals.size > 1 else 0.0 if vals.size else float("nan")
         rows.append(row)
     return rows
+
+
+_NOISE = re.compile(r" \((?:at|after) [^()]*(?:\([^()]*\)[^()]*)*\)")
+
+
+def _reason(stage: str, message: str) -> str:
+    """A failure reason without its location and duration (so equal failures group together)."""
+    return f"{stage}: {_NOISE.sub('', message)}"
+
+
+def failure_groups(results: Iterable[TestResult], first: int = 3) -> list[tuple[str, int, list[str]]]:
+    """Failures grouped by reason: ``(reason, count, first test ids)``, most frequent first.
+
+    A skipped analyzer (its dependency failed) is not a reason of its own.
+
+    Examples
+    --------
+    >>> rs = [TestResult("c", 5.0, i, f"k{i}", errors={"qdrift": "ValueError: x (at /p/q.py:3 in f)"})
+    ...       for i in range(4)]
+    >>> failure_groups(rs, first=2)
+    [('qdrift: ValueError: x', 4, ['c/5deg/rep01', 'c/5deg/rep02'])]
+    """
+    groups: dict[str, list[str]] = {}
+    for r in sorted(results, key=lambda r: (r.case, r.theta0_deg, r.repeat)):
+        for stage, msg in r.errors.items():
+            if str(msg).startswith("skipped:"):
+                continue
+            groups.setdefault(_reason(stage, str(msg)), []).append(r.test_id)
+    out = [(reason, len(ids), ids[:first]) for reason, ids in groups.items()]
+    return sorted(out, key=lambda g: (-g[1], g[0]))
+
+
+def failure_summary(results: Iterable[TestResult], first: int = 3, max_reasons: int = 10) -> str:
+    """Printable summary of the failed tests: one line per reason with its count and first ids."""
+    results = list(results)
+    failed = [r for r in results if not r.ok]
+    if not failed:
+        return ""
+    groups = failure_groups(failed, first)
+    lines = [f"{len(failed)} of {len(results)} tests failed:"]
+    for reason, n, ids in groups[:max_reasons]:
+        more = f", … {n - len(ids)} more" if n > len(ids) else ""
+        lines.append(f"  {n:4d} × {reason[:300]}  [{', '.join(ids)}{more}]")
+    if len(groups) > max_reasons:
+        lines.append(f"  … and {len(groups) - max_reasons} more reasons (see tests.csv in MLflow)")
+    return "\n".join(lines)
 
 
 def results_table(results: Iterable[TestResult]) -> list[Mapping[str, Any]]:

@@ -58,20 +58,60 @@ def code_version() -> str:
     return h.hexdigest()[:16]
 
 
-def _plugin_version(plan: AnalysisPlan) -> dict[str, str]:
-    """Analyzer versions plus the content hash of modules outside tbexp (plugins)."""
-    import sys
+DEFAULT_TIMEOUT = 300.0  # s per test (record loading + analyzers), when the config does not say
 
+
+def _tree_hash(paths: set[Path]) -> str:
+    h = hashlib.sha256()
+    for base in sorted(paths):
+        files = sorted(f for f in base.rglob("*") if f.is_file() and "__pycache__" not in f.parts
+                       and f.suffix not in (".pyc", ".pyo")) if base.is_dir() else [base]
+        for f in files:
+            h.update(str(f.relative_to(base.parent)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _package_roots(modules: set[str]) -> set[Path]:
+    """The directories (or single files) of the top-level packages of ``modules``."""
+    import importlib.util
+
+    roots: set[Path] = set()
+    for mod in modules:
+        top = mod.split(".")[0]
+        try:
+            spec = importlib.util.find_spec(top)
+        except (ImportError, ValueError):
+            spec = None
+        if spec is None:
+            continue
+        if spec.submodule_search_locations:
+            roots.update(Path(p).resolve() for p in spec.submodule_search_locations if os.path.isdir(p))
+        elif spec.origin and os.path.isfile(spec.origin):
+            roots.add(Path(spec.origin).resolve())
+    return roots
+
+
+def _plugin_version(plan: AnalysisPlan) -> dict[str, str]:
+    """Per analyzer: its version, its distribution and version and, for plugins, the content
+    hash of their whole top-level package (every file: helper modules and data included)."""
     out = {}
-    for name, ver in plan.versions().items():
-        mod = ver.split("@", 1)[1]
-        if not mod.startswith("tbexp."):
-            m = sys.modules.get(mod)
-            f = getattr(m, "__file__", None)
-            if f and os.path.isfile(f):
-                ver += ":" + hashlib.sha256(Path(f).read_bytes()).hexdigest()[:12]
-        out[name] = ver
+    for key, entry in zip(plan.names, plan.entries):
+        an = entry.analyzer
+        ver = f"{an.version}@{entry.dist}=={entry.dist_version}"
+        if not entry.builtin:
+            mods = {entry.value.split(":")[0], getattr(getattr(an, "func", None), "__module__", None) or "",
+                    type(an).__module__}
+            roots = _package_roots({m for m in mods if m and not m.startswith(("tbexp.", "builtins"))})
+            ver += ":" + (_tree_hash(roots) if roots else "nohash")
+        out[key] = ver
     return out
+
+
+@lru_cache(maxsize=None)
+def figure_code_version() -> str:
+    """Hash of tbexp's figure code: a cached test's figures are redrawn when it changes."""
+    return _tree_hash({Path(__file__).resolve().parents[1] / "figures"})
 
 
 def _hash(obj: Any) -> str:
@@ -92,13 +132,19 @@ class Study:
     def case(self) -> str:
         return str(self.cfg["case"]["name"])
 
+    @property
+    def timeout(self) -> float | None:
+        """Seconds per test (``timeout`` in the config; default 300 s; null: no limit)."""
+        return self.cfg.get("timeout", DEFAULT_TIMEOUT)
+
     def test_key(self, spec: TestSpec) -> str:
         return _hash({"source": self.source.fingerprint(spec), "analysis": self.analysis_key})
 
     @property
     def job_key(self) -> str:
         """Hash of everything that determines this job's results."""
-        keep = {k: v for k, v in self.cfg.items() if k in ("case", "source", "analyzers", "repeats", "seed", "figures")}
+        # the analyzers enter through analysis_key (running ones, resolved parameters, versions)
+        keep = {k: v for k, v in self.cfg.items() if k in ("case", "source", "repeats", "seed", "figures")}
         return _hash({"cfg": keep, "analysis": self.analysis_key})
 
 
@@ -133,7 +179,7 @@ def prepare(cfg: Any) -> Study:
         raise ValueError(f"repeats: must be at least 1, got {c.get('repeats')}")
     if not c["case"].get("angles_deg"):
         raise ValueError("case.angles_deg: empty angle grid")
-    tmo = c.get("timeout")
+    tmo = c.get("timeout", DEFAULT_TIMEOUT)
     if tmo is not None and not (isinstance(tmo, (int, float)) and tmo > 0):
         raise ValueError(f"timeout: a positive number of seconds per test or null, got {tmo!r}")
     try:
@@ -141,7 +187,7 @@ def prepare(cfg: Any) -> Study:
     except ValueError as exc:
         raise ValueError(f"case/source config: {exc}") from None
     an = c["analyzers"]
-    plan = AnalysisPlan.build(an.get("run"), an.get("params"))
+    plan = AnalysisPlan.build(an.get("run"), an.get("params"), disable=an.get("disable") or ())
     analysis_key = {
         "analyzers": _plugin_version(plan),
         "params": {n: repr(p) for n, p in plan.params.items()},
@@ -151,13 +197,25 @@ def prepare(cfg: Any) -> Study:
 
 
 # --- one test -------------------------------------------------------------------------------
+def _figure(value: Any) -> Any:
+    """A matplotlib Figure from a :class:`~tbexp.analyzers.FigureRequest` or a factory."""
+    from ..analyzers.base import FigureRequest
+
+    if isinstance(value, FigureRequest):
+        import importlib
+
+        mod, _, func = value.target.partition(":")
+        return getattr(importlib.import_module(mod), func)(*value.args, **dict(value.kwargs))
+    return value()
+
+
 def _png(fig_factory, dpi: int) -> bytes:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    fig = fig_factory()
+    fig = _figure(fig_factory)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     plt.close(fig)
@@ -190,25 +248,41 @@ def deadline(seconds: float | None):
 
 
 def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestResult:
-    """Load and analyse one test, recording (not raising) every failure, within the timeout."""
+    """Load and analyse one test, recording (not raising) every failure, within the timeout.
+
+    A timeout is recorded under ``errors["timeout"]`` naming the analyzer (or the loading)
+    that was running; ``info["timeout_s"]`` keeps the limit, so a rerun with another limit
+    retries the failed tests. Tracebacks of failures go to ``TestResult.tracebacks``.
+    """
     res = TestResult(case=spec.case, theta0_deg=spec.theta0_deg, repeat=spec.repeat, key=study.test_key(spec))
     if spec.path:
         res.info["path"] = spec.path
+    res.info["timeout_s"] = study.timeout
+    current: dict[str, str] = {}
     t0 = time.perf_counter()
     try:
-        with deadline(study.cfg.get("timeout")):
-            _execute(study, spec, res, want_figures)
+        with deadline(study.timeout):
+            _execute(study, spec, res, want_figures, current)
     except TestTimeout as exc:
-        res.errors["timeout"] = f"{exc} (after {time.perf_counter() - t0:.1f} s)"
+        import traceback
+
+        running = current.get("analyzer")
+        where = f"while analyzer {running!r} was running" if running else f"while {current.get('stage', 'loading')}"
+        res.errors["timeout"] = f"{exc} {where} (after {time.perf_counter() - t0:.1f} s)"
+        res.tracebacks["timeout"] = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
     return res
 
 
-def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool) -> None:
+def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool, current: dict) -> None:
     t0 = time.perf_counter()
+    current["stage"] = "loading the record"
     try:
         rec = study.source.load(spec)
     except Exception as exc:
+        import traceback
+
         res.errors["source"] = f"{type(exc).__name__}: {exc}"
+        res.tracebacks["source"] = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
         res.timings["load"] = time.perf_counter() - t0
         return
     t1 = time.perf_counter()
@@ -218,17 +292,23 @@ def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool) 
         res.info["theta0_actual_deg"] = math.degrees(meta["theta0"])
     if meta.get("restitution_actual") is not None:
         res.info["restitution_actual"] = float(meta["restitution_actual"])
-    analysis = study.plan.run(rec, metrics=res.metrics)
+    current["stage"] = "analysing"
+    analysis = study.plan.run(rec, metrics=res.metrics, current=current)
     t2 = time.perf_counter()
     res.timings["analysis"] = t2 - t1
     res.errors.update(analysis.errors)
+    res.tracebacks.update(analysis.tracebacks)
     if want_figures:
+        current["stage"] = "drawing figures"
         dpi = int(study.cfg.get("figures", {}).get("dpi", 110))
+        for name, png in dict(meta.get("figures") or {}).items():  # figures a source asks to log
+            res.figures[name.removesuffix(".png")] = bytes(png)
         for name, factory in analysis.figures().items():
             try:
                 res.figures[name] = _png(factory, dpi)
             except Exception as exc:  # a figure must never lose the numbers
                 res.info[f"figure_error.{name}"] = f"{type(exc).__name__}: {exc}"
+        res.info["figure_code"] = figure_code_version()
     res.timings["figures"] = time.perf_counter() - t2
 
 
@@ -236,6 +316,9 @@ _WORKER: dict[str, Any] = {}
 
 
 def _worker_init(cfg: dict) -> None:
+    import warnings
+
+    warnings.filterwarnings("ignore", message="tbexp: ", category=RuntimeWarning)  # the parent warned once
     _WORKER["study"] = prepare(cfg)
 
 
@@ -257,6 +340,23 @@ class StudyOutcome:
         return [r for r in self.results if not r.ok]
 
 
+def reusable(hit: TestResult, study: Study, *, want_figures: bool) -> bool:
+    """Whether a cached result stands (its key already covers the record and the analyzers).
+
+    A failed test is retried when ``retry_failed`` is set, or when the timeout changed and it
+    failed past loading (a timeout or an analyzer exception); a successful test whose figures
+    are wanted is redone when it has none or they were drawn by other figure code.
+    """
+    if not hit.ok:
+        if study.cfg.get("retry_failed"):
+            return False
+        past_loading = set(hit.errors) != {"source"}
+        return not (past_loading and hit.info.get("timeout_s", DEFAULT_TIMEOUT) != study.timeout)
+    if want_figures:
+        return bool(hit.figures) and hit.info.get("figure_code") == figure_code_version()
+    return True
+
+
 def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force: bool, desc: str,
                figures_for: set[int], workers: int, progress: bool) -> tuple[list[TestResult], int]:
     from tqdm.auto import tqdm
@@ -266,7 +366,7 @@ def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force
     cached = 0
     for i, spec in enumerate(specs):
         hit = None if force else store.get(study.test_key(spec))
-        if hit is not None and (i not in figures_for or hit.figures or not hit.ok):
+        if hit is not None and reusable(hit, study, want_figures=i in figures_for):
             out[i] = hit
             cached += 1
         else:

@@ -107,6 +107,8 @@ class AnalyzersConfig:
     run: List[str] = field(
         default_factory=lambda: ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
     )
+    disable: List[str] = field(default_factory=list)  # analyzers switched off (bare or dist:name)
+    # replaced in register_schemas() by one node per installed analyzer (its params dataclass)
     params: Dict[str, Any] = field(default_factory=dict)
 
 
@@ -140,7 +142,8 @@ class TbexpConfig:
     runs_dir: Optional[str] = None  # default: <launch dir>/runs
     workers: int = 1  # process pool inside one job
     force: bool = False  # recompute cached tests
-    timeout: Optional[float] = None  # s per test (source + analyzers); null: no limit
+    timeout: Optional[float] = 300.0  # s per test (source + analyzers); null: no limit
+    retry_failed: bool = False  # recompute cached failed tests
     progress: bool = True
 
 
@@ -149,4 +152,16 @@ def register_schemas() -> None:
     from hydra.core.config_store import ConfigStore
 
     cs = ConfigStore.instance()
-    cs.store(name="tbexp_schema", node=TbexpConfig)
+    cs.store(name="tbexp_schema", node=_with_installed_analyzers())
+
+
+def _with_installed_analyzers() -> type:
+    """TbexpConfig whose ``analyzers.params`` has a typed node for every installed analyzer."""
+    from dataclasses import make_dataclass
+
+    from ..analyzers.config import params_schema
+
+    params = params_schema()
+    analyzers = make_dataclass("AnalyzersConfig", [("params", params, field(default_factory=params))],
+                               bases=(AnalyzersConfig,))
+    return make_dataclass("TbexpConfig", [("analyzers", analyzers, field(default=MISSING))], bases=(TbexpConfig,))

@@ -265,7 +265,8 @@ class Tracker:
         _retry(self.client.delete_run, run_id)
 
     def log_job(self, outcome, *, config_yaml: str, parent: str | None = None, figures: Mapping[str, Any] | None = None,
-                log_tests: bool = True, force: bool = False, extra_tags: Mapping[str, Any] | None = None) -> str:
+                log_tests: bool = True, force: bool = False, extra_tags: Mapping[str, Any] | None = None,
+                extra_params: Mapping[str, Any] | None = None) -> str:
         """Log one case (a Hydra job) with its angles and tests; returns the case run id."""
         study = outcome.study
         key = study.job_key
@@ -288,7 +289,8 @@ class Tracker:
             **(extra_tags or {}),
         }
         run_id = self.start_run(study.case, tags, parent)
-        self.log(run_id, params=flatten({k: v for k, v in c.items() if k not in ("hydra",)}))
+        self.log(run_id, params={**flatten({k: v for k, v in c.items() if k not in ("hydra",)}),
+                                 **{k: str(v) for k, v in (extra_params or {}).items()}})
         self.log_text(run_id, config_yaml, "config.yaml")
         summary = {
             "tests": len(outcome.results),
@@ -325,6 +327,8 @@ class Tracker:
                     )
                     info = {k: v for k, v in r.info.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
                     self.log(trun, metrics={**r.metrics, **info})
+                    if getattr(r, "tracebacks", None):
+                        self.log_text(trun, "\n\n".join(r.tracebacks.values()), "traceback.txt")
                     self.finish(trun, "FINISHED" if r.ok else "FAILED")
             self.finish(arun)
         self.log_text(run_id, _csv(outcome.rows), "angles.csv")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tbexp.analyzers import AnalyzerError, AnalyzerResult, analyzer
+from tbexp.analyzers import AnalyzerError, AnalyzerResult, Metric, analyzer
 
 __all__ = ["log_decrement", "LogDecrementParams", "fit_log_decrement"]
 
@@ -36,7 +36,11 @@ def fit_log_decrement(peak_times: np.ndarray, peak_values: np.ndarray) -> tuple[
     return float(sigma), float(sigma * period)
 
 
-@analyzer(name="log_decrement", requires=("envelope",), params=LogDecrementParams, version="1")
+@analyzer(name="log_decrement", requires=("envelope",), params=LogDecrementParams, version="1", metrics=[
+    Metric("log_decrement", "1", "logarithmic decrement δ per period of the envelope maxima"),
+    Metric("amplitude_decay_rate", "1/s", "amplitude decay rate σ of the fitted maxima"),
+    Metric("q_factor", "1", "quality factor Q = π/δ"),
+])
 def log_decrement(record, upstream, params):
     """Logarithmic decrement, amplitude decay rate and Q factor of the envelope maxima."""
     env = upstream["envelope"].arrays["envelope"]
