@@ -107,6 +107,13 @@ class FigureRequest:
     args: tuple = ()
     kwargs: Mapping[str, Any] = field(default_factory=dict)
 
+    def __call__(self) -> Any:
+        """Import ``target`` and build the figure (a figure factory, like a plain callable)."""
+        import importlib
+
+        mod, _, func = self.target.partition(":")
+        return getattr(importlib.import_module(mod), func)(*self.args, **dict(self.kwargs))
+
 
 @dataclass(frozen=True)
 class AnalyzerResult:
@@ -243,7 +250,11 @@ def validate_params(an: Any, values: Mapping[str, Any] | None, *, where: str = "
     try:
         return cls(**values)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{path}: {exc}") from None
+        msg = str(exc)
+        first = msg.split(" ", 1)[0]
+        if first in known:  # "left must be …": name the key
+            raise ValueError(f"{path}.{first}: {msg}") from None
+        raise ValueError(f"{path}: {msg}") from None
 
 
 def default_params(an: Any) -> dict[str, Any] | None:

@@ -104,6 +104,7 @@ class AnalysisPlan:
     params: Mapping[str, Any]  # plan key -> params dataclass instance
     entries: tuple[Entry, ...] = ()
     keys: tuple[str, ...] = ()
+    deps: tuple[Mapping[str, str], ...] = ()  # per analyzer: required name -> plan key
     registry: Registry | None = field(default=None, compare=False, repr=False)
 
     @classmethod
@@ -147,8 +148,9 @@ class AnalysisPlan:
                 ps[k] = validate_params(e.analyzer, params.get(k), key=k)
             except ValueError as exc:
                 raise ConfigError(str(exc)) from None
+        deps = tuple({d: reg.resolve(d, disable)[0] for d in e.analyzer.requires} for _, e in order)
         return cls(analyzers=tuple(e.analyzer for _, e in order), params=ps, entries=tuple(e for _, e in order),
-                   keys=tuple(keys), registry=reg)
+                   keys=tuple(keys), deps=deps, registry=reg)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -192,9 +194,8 @@ class AnalysisPlan:
         errors: dict[str, str] = {}
         tracebacks: dict[str, str] = {}
         view = read_only_record(record)
-        key_of = {e.name: k for k, e in zip(self.names, self.entries)}
-        for key, an in zip(self.names, self.analyzers):
-            deps = {d: key_of.get(d, d) for d in an.requires}
+        all_deps = self.deps or tuple({d: d for d in an.requires} for an in self.analyzers)
+        for key, an, deps in zip(self.names, self.analyzers, all_deps):
             failed = [d for d, k in deps.items() if k not in results]
             if failed:
                 errors[key] = f"skipped: required analyzer(s) {failed} failed"

@@ -169,13 +169,13 @@ def discover(eps=None, *, warn: bool = True) -> Registry:
     if eps is None:
         eps = entry_points(group=GROUP)
     reg = Registry()
-    seen: set[tuple[str, str]] = set()
+    seen: set[tuple[str, str, str]] = set()
     for ep in eps:
         dist_obj = getattr(ep, "dist", None)
         dist = getattr(dist_obj, "name", None) or ""
-        if (ep.name, ep.value) in seen:  # the same distribution seen twice on sys.path
+        if (dist, ep.name, ep.value) in seen:  # the same distribution seen twice on sys.path
             continue
-        seen.add((ep.name, ep.value))
+        seen.add((dist, ep.name, ep.value))
         origin = f"analyzer plugin {ep.name!r} ({ep.value}, from {dist or 'an unknown distribution'})"
         try:
             an = check_analyzer(ep.load(), origin)

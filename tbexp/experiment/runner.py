@@ -197,25 +197,13 @@ def prepare(cfg: Any) -> Study:
 
 
 # --- one test -------------------------------------------------------------------------------
-def _figure(value: Any) -> Any:
-    """A matplotlib Figure from a :class:`~tbexp.analyzers.FigureRequest` or a factory."""
-    from ..analyzers.base import FigureRequest
-
-    if isinstance(value, FigureRequest):
-        import importlib
-
-        mod, _, func = value.target.partition(":")
-        return getattr(importlib.import_module(mod), func)(*value.args, **dict(value.kwargs))
-    return value()
-
-
 def _png(fig_factory, dpi: int) -> bytes:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    fig = _figure(fig_factory)
+    fig = fig_factory()  # a FigureRequest or a plain factory
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     plt.close(fig)
