@@ -208,3 +208,20 @@ def test_builtin_analyzers_do_not_import_the_figure_code():
             if isinstance(node, ast.ImportFrom):
                 mod = "." * node.level + (node.module or "")
                 assert "figures" not in mod, f"{f.name} imports {mod}"
+
+
+def test_the_plugin_guide_examples_run_as_written(monkeypatch):
+    import re
+    import sys
+    import types
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "plugins.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    module = types.ModuleType("tbexp_peak_ratio")
+    exec(compile(blocks[0], "docs/plugins.md", "exec"), module.__dict__)
+    monkeypatch.setitem(sys.modules, "tbexp_peak_ratio", module)
+    ns: dict = {}
+    exec(compile(blocks[-1], "docs/plugins.md", "exec"), ns)
+    tests = [v for k, v in ns.items() if k.startswith("test_")]
+    assert len(tests) == 1
+    tests[0]()
