@@ -129,3 +129,43 @@ def test_a_job_whose_tests_all_fail_reports_the_count_and_the_reasons(fixture_pl
     out = run_job(compose_cfg(FAST + ["analyzers.run=[always_fails]"], runs_dir=tmp_path))
     assert out["failed"] == 2
     assert "2 × always_fails: RuntimeError: this analyzer always fails" in capsys.readouterr().out
+
+
+def test_mlflow_gets_the_plugin_versions_its_parameters_and_the_traceback_of_each_failed_test(
+        fixture_plugins, tmp_path):
+    # P12 and P10: versions as tags, resolved parameters as params, tracebacks on the test runs
+    from mlflow.tracking import MlflowClient
+
+    from tbexp.experiment.job import run_job
+
+    ov = [o for o in FAST if o != "tracking.enabled=false"] + [
+        "analyzers.run=[tb_product,peak_velocity,always_fails]", "analyzers.params.peak_velocity.scale=3",
+        "tracking.experiment=plugin-tags"]
+    run_job(compose_cfg(ov, runs_dir=tmp_path))
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("plugin-tags")
+    case = client.search_runs([exp.experiment_id], filter_string="tags.`tbexp.kind` = 'case'")[0]
+    assert case.data.tags["tbexp.plugin.tbexp-fixtures"] == "0.3"
+    assert case.data.tags["tbexp.analyzer.peak_velocity"] == "1 (tbexp-fixtures 0.3)"
+    assert case.data.tags["tbexp.analyzer.bandwidth"].startswith("1 (tbexp ")
+    assert case.data.params["analyzer.peak_velocity.scale"] == "3.0"
+    tests = client.search_runs([exp.experiment_id], filter_string="tags.`tbexp.kind` = 'test'")
+    assert len(tests) == 2
+    for t in tests:
+        assert t.data.metrics["peak_velocity.peak_velocity"] > 0 and "bandwidth" in t.data.metrics
+        text = client.download_artifacts(t.info.run_id, "traceback.txt", str(tmp_path))
+        assert "RuntimeError: this analyzer always fails" in open(text).read()
+
+
+def test_cached_figures_drawn_by_other_figure_code_are_redrawn(tmp_path, monkeypatch):
+    # issue 13: the figure code is part of what a cached figure depends on
+    from tbexp.experiment import runner
+
+    ov = [o for o in FAST if o != "figures.enabled=false"] + ["figures.curve_points=0"]
+    first = run_study(compose_cfg(ov, runs_dir=tmp_path))
+    assert first.results[0].figures and first.results[0].info["figure_code"] == runner.figure_code_version()
+    assert run_study(compose_cfg(ov, runs_dir=tmp_path)).cached == 2
+    monkeypatch.setattr(runner, "figure_code_version", lambda: "other figure code")
+    again = run_study(compose_cfg(ov, runs_dir=tmp_path))
+    assert again.cached == 1  # the repeat with figures is redone, the other one stands
+    assert again.results[0].info["figure_code"] == "other figure code"

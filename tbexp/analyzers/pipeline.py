@@ -165,7 +165,7 @@ class AnalysisPlan:
 
     def tags(self) -> dict[str, str]:
         """MLflow tags: each analyzer's version and every installed plugin distribution's version."""
-        out = {f"tbexp.analyzer.{k}": f"{e.analyzer.version} ({e.dist} {e.dist_version})"
+        out = {f"tbexp.analyzer.{k.replace(':', '.')}": f"{e.analyzer.version} ({e.dist} {e.dist_version})"
                for k, e in zip(self.names, self.entries)}
         reg = self.registry
         for e in (reg.entries if reg is not None else self.entries):
@@ -178,7 +178,7 @@ class AnalysisPlan:
         out = {}
         for k, p in self.params.items():
             for f in dataclasses.fields(p):
-                out[f"analyzer.{k}.{f.name}"] = str(getattr(p, f.name))
+                out[f"analyzer.{k.replace(':', '.')}.{f.name}"] = str(getattr(p, f.name))
         return out
 
     def run(self, record: Any, *, raise_errors: bool = False, metrics: dict[str, float] | None = None,
