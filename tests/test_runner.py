@@ -87,7 +87,8 @@ def test_a_failing_test_is_recorded_and_the_sweep_goes_on(tmp_path):
         assert "input_energy" in r.metrics  # independent analyzers still ran
     row = out.rows[0]
     assert row["tests_failed"] == 2 and row["tests_ok"] == 0
-    assert row["input_energy_n"] == 2 and "bandwidth_n" not in row
+    # failed tests do not enter the per-angle statistics (issue 15, P9)
+    assert row["input_energy_n"] == 0 and "bandwidth_n" not in row
 
 
 def test_a_source_failure_is_recorded_per_test(tmp_path):

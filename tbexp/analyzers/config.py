@@ -14,7 +14,27 @@ from typing import Any, Optional
 
 from .registry import Registry, registry
 
-__all__ = ["params_schema", "omegaconf_type"]
+__all__ = ["params_schema", "installed_schema", "omegaconf_type"]
+
+# The schema classes are made at run time from the installed analyzers; they live in this
+# module under these names (see __getattr__), so pickle (submitit, process pools) finds them.
+_PREFIX = "_Installed"
+_CLASSES: dict[str, type] = {}
+
+
+def _named(cls: type, name: str) -> type:
+    cls.__module__, cls.__name__, cls.__qualname__ = __name__, name, name
+    _CLASSES[name] = cls
+    return cls
+
+
+def __getattr__(name: str) -> Any:
+    if name.startswith(_PREFIX):
+        if name not in _CLASSES:
+            installed_schema()
+        if name in _CLASSES:
+            return _CLASSES[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 _SIMPLE = (int, float, bool, str)
 
@@ -39,7 +59,7 @@ def omegaconf_type(tp: Any) -> Any:
     return Any
 
 
-def _node(cls: type) -> type:
+def _node(cls: type, analyzer_name: str) -> type:
     try:
         hints = typing.get_type_hints(cls)
     except Exception:  # unresolvable annotations: every field Any
@@ -58,7 +78,7 @@ def _node(cls: type) -> type:
             fields.append((f.name, Any, field(default_factory=f.default_factory)))
         else:  # required: null in the config until set
             fields.append((f.name, Optional[tp] if tp in _SIMPLE else Any, field(default=None)))
-    return make_dataclass(f"{cls.__name__}Node", fields)
+    return _named(make_dataclass(f"{cls.__name__}Node", fields), f"{_PREFIX}Params_{analyzer_name}")
 
 
 def params_schema(reg: Registry | None = None) -> type:
@@ -69,6 +89,19 @@ def params_schema(reg: Registry | None = None) -> type:
         cls = getattr(entry.analyzer, "params", None)
         if cls is None or not dataclasses.is_dataclass(cls) or not dataclasses.fields(cls):
             continue
-        node = _node(cls)
+        node = _node(cls, name)
         fields.append((name, node, field(default_factory=node)))
-    return make_dataclass("AnalyzerParamsConfig", fields)
+    return _named(make_dataclass("AnalyzerParamsConfig", fields), f"{_PREFIX}Params")
+
+
+def installed_schema() -> type:
+    """``TbexpConfig`` whose ``analyzers.params`` has a typed node per installed analyzer."""
+    from ..experiment.schema import AnalyzersConfig, TbexpConfig
+
+    params = params_schema()
+    analyzers = _named(make_dataclass("AnalyzersConfig", [("params", params, field(default_factory=params))],
+                                      bases=(AnalyzersConfig,)), f"{_PREFIX}AnalyzersConfig")
+    from omegaconf import MISSING
+
+    return _named(make_dataclass("TbexpConfig", [("analyzers", analyzers, field(default=MISSING))],
+                                 bases=(TbexpConfig,)), f"{_PREFIX}TbexpConfig")

@@ -234,7 +234,8 @@ def results_table(results: Iterable[TestResult]) -> list[Mapping[str, Any]]:
     rows = []
     for r in sorted(results, key=lambda r: (r.case, r.theta0_deg, r.repeat)):
         row = {"case": r.case, "theta0_deg": r.theta0_deg, "repeat": r.repeat + 1, "ok": r.ok}
-        row.update({k: v for k, v in r.info.items() if isinstance(v, (int, float, str, bool)) or v is None})
+        row.update({k: v for k, v in r.info.items()
+                    if (isinstance(v, (int, float, str, bool)) or v is None) and k != "figure_code"})
         row.update(r.metrics)
         row["error"] = "; ".join(f"{k}: {v}" for k, v in r.errors.items())
         rows.append(row)

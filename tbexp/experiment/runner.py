@@ -12,7 +12,6 @@ import hashlib
 import io
 import json
 import math
-import os
 import signal
 import threading
 import time
@@ -27,6 +26,7 @@ import numpy as np
 
 from ..analyzers.pipeline import AnalysisPlan
 from ..sources.base import TestSpec, make_source
+from .fingerprint import figure_code_version, plugin_versions
 from .results import ResultStore, TestResult, aggregate
 
 __all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container"]
@@ -59,59 +59,6 @@ def code_version() -> str:
 
 
 DEFAULT_TIMEOUT = 300.0  # s per test (record loading + analyzers), when the config does not say
-
-
-def _tree_hash(paths: set[Path]) -> str:
-    h = hashlib.sha256()
-    for base in sorted(paths):
-        files = sorted(f for f in base.rglob("*") if f.is_file() and "__pycache__" not in f.parts
-                       and f.suffix not in (".pyc", ".pyo")) if base.is_dir() else [base]
-        for f in files:
-            h.update(str(f.relative_to(base.parent)).encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
-
-
-def _package_roots(modules: set[str]) -> set[Path]:
-    """The directories (or single files) of the top-level packages of ``modules``."""
-    import importlib.util
-
-    roots: set[Path] = set()
-    for mod in modules:
-        top = mod.split(".")[0]
-        try:
-            spec = importlib.util.find_spec(top)
-        except (ImportError, ValueError):
-            spec = None
-        if spec is None:
-            continue
-        if spec.submodule_search_locations:
-            roots.update(Path(p).resolve() for p in spec.submodule_search_locations if os.path.isdir(p))
-        elif spec.origin and os.path.isfile(spec.origin):
-            roots.add(Path(spec.origin).resolve())
-    return roots
-
-
-def _plugin_version(plan: AnalysisPlan) -> dict[str, str]:
-    """Per analyzer: its version, its distribution and version and, for plugins, the content
-    hash of their whole top-level package (every file: helper modules and data included)."""
-    out = {}
-    for key, entry in zip(plan.names, plan.entries):
-        an = entry.analyzer
-        ver = f"{an.version}@{entry.dist}=={entry.dist_version}"
-        if not entry.builtin:
-            mods = {entry.value.split(":")[0], getattr(getattr(an, "func", None), "__module__", None) or "",
-                    type(an).__module__}
-            roots = _package_roots({m for m in mods if m and not m.startswith(("tbexp.", "builtins"))})
-            ver += ":" + (_tree_hash(roots) if roots else "nohash")
-        out[key] = ver
-    return out
-
-
-@lru_cache(maxsize=None)
-def figure_code_version() -> str:
-    """Hash of tbexp's figure code: a cached test's figures are redrawn when it changes."""
-    return _tree_hash({Path(__file__).resolve().parents[1] / "figures"})
 
 
 def _hash(obj: Any) -> str:
@@ -189,7 +136,7 @@ def prepare(cfg: Any) -> Study:
     an = c["analyzers"]
     plan = AnalysisPlan.build(an.get("run"), an.get("params"), disable=an.get("disable") or ())
     analysis_key = {
-        "analyzers": _plugin_version(plan),
+        "analyzers": plugin_versions(plan),
         "params": {n: repr(p) for n, p in plan.params.items()},
         "code": code_version(),
     }

@@ -152,16 +152,6 @@ def register_schemas() -> None:
     from hydra.core.config_store import ConfigStore
 
     cs = ConfigStore.instance()
-    cs.store(name="tbexp_schema", node=_with_installed_analyzers())
+    from ..analyzers.config import installed_schema  # analyzers.params: a node per installed analyzer
 
-
-def _with_installed_analyzers() -> type:
-    """TbexpConfig whose ``analyzers.params`` has a typed node for every installed analyzer."""
-    from dataclasses import make_dataclass
-
-    from ..analyzers.config import params_schema
-
-    params = params_schema()
-    analyzers = make_dataclass("AnalyzersConfig", [("params", params, field(default_factory=params))],
-                               bases=(AnalyzersConfig,))
-    return make_dataclass("TbexpConfig", [("analyzers", analyzers, field(default=MISSING))], bases=(TbexpConfig,))
+    cs.store(name="tbexp_schema", node=installed_schema())
