@@ -181,13 +181,15 @@ def test_a_failure_in_code_compiled_from_a_string_names_its_module(rec):
     assert "<string>:4 in located (module generated.plugin_module)" in res.errors["located"]
 
 
-def test_analyze_returns_the_paper_metrics_flat_and_namespaced():
+def test_analyze_returns_the_paper_metrics_under_their_flat_names():
     m = tbexp.analyze(tbexp.simulate("case2", 8.6, duration=60))
     for k in ("bandwidth", "storage_time", "tb_product", "tb_product_normalized", "input_energy"):
         assert k in m
     assert m["tb_product_normalized"] == pytest.approx(m["tb_product"] / 1.75)
     assert m["tb_product"] == pytest.approx(m["bandwidth"] * m["storage_time"])
-    assert m["bandwidth.bandwidth"] == m["bandwidth"]
+    assert not any("." in k for k in m)
+    res = AnalysisPlan.build().run(tbexp.simulate("case2", 8.6, duration=60))
+    assert res.qualified()["bandwidth.bandwidth"] == res.metrics["bandwidth"]  # the namespaced name
 
 
 def test_plan_tags_and_params_carry_versions_and_resolved_parameters():

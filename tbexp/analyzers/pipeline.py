@@ -243,16 +243,16 @@ def analyze(
     Returns
     -------
     dict
-        Every metric under ``<analyzer>.<metric>``; the built-in ones also under their flat
-        names (``bandwidth`` is ``bandwidth.bandwidth``).
+        Metric name -> value, as stored and logged: the built-in analyzers' metrics under
+        their flat names (``bandwidth``, the alias of ``bandwidth.bandwidth``), every other
+        analyzer's as ``<analyzer>.<metric>``.
 
     Examples
     --------
     >>> import tbexp
     >>> m = tbexp.analyze(tbexp.simulate("case1", 10.0, duration=60))
-    >>> m["tb_product"] == m["tb_product.tb_product"]
+    >>> abs(m["tb_product"] - m["bandwidth"] * m["storage_time"]) < 1e-12
     True
     """
     plan = AnalysisPlan.build(analyzers, params)
-    res = plan.run(record, raise_errors=True)
-    return {**res.qualified(), **res.metrics}
+    return plan.run(record, raise_errors=True).metrics

@@ -108,7 +108,7 @@ class AnalyzersConfig:
         default_factory=lambda: ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
     )
     disable: List[str] = field(default_factory=list)  # analyzers switched off (bare or dist:name)
-    # replaced in register_schemas() by one node per installed analyzer (its params dataclass)
+    # starts from every installed analyzer's defaults (register_schemas), validated in prepare()
     params: Dict[str, Any] = field(default_factory=dict)
 
 
@@ -150,8 +150,11 @@ class TbexpConfig:
 def register_schemas() -> None:
     """Store the schemas in Hydra's ConfigStore (the primary config extends ``tbexp_schema``)."""
     from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf
+
+    from ..analyzers.config import installed_params
 
     cs = ConfigStore.instance()
-    from ..analyzers.config import installed_schema  # analyzers.params: a node per installed analyzer
-
-    cs.store(name="tbexp_schema", node=installed_schema())
+    node = OmegaConf.structured(TbexpConfig)
+    node.analyzers = AnalyzersConfig(params=installed_params())  # every installed analyzer's defaults
+    cs.store(name="tbexp_schema", node=node)
