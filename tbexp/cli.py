@@ -17,7 +17,7 @@ import sys
 SUBCOMMANDS = {
     "simulate": "tbexp.cli:_simulate_main",
     "analyzers": "tbexp.analyzers.cli:main",
-    "new-analyzer": "tbexp.analyzers.cli:new_analyzer",
+    "new-analyzer": "tbexp.analyzers.template:main",
     "track": "tbexp.sources.video:main",
     "render": "tbexp.sources.video:main",
     "identify": "tbexp.identify.cli:main",

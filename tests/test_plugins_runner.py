@@ -62,9 +62,11 @@ def test_the_default_timeout_is_300_s(tmp_path):
 
 def test_the_timeout_message_names_the_analyzer_that_was_running(fixture_plugins, tmp_path):
     # P7/P10; what completed before the hang is kept
-    out = run_study(compose_cfg(FAST + ["analyzers.run=[tb_product,hangs]", "timeout=1.5"], runs_dir=tmp_path))
+    # 6 s: loading and the T-B chain finish well before it even on a busy machine
+    out = run_study(compose_cfg(FAST + ["analyzers.run=[tb_product,hangs]", "timeout=6", "repeats=1"],
+                                runs_dir=tmp_path))
     for r in out.results:
-        assert "1.5 s while analyzer 'hangs' was running" in r.errors["timeout"]
+        assert "timeout of 6 s while analyzer 'hangs' was running" in r.errors["timeout"]
         assert "bandwidth" in r.metrics
         assert "hangs" in r.tracebacks["timeout"]  # where it hung
 
