@@ -107,6 +107,8 @@ class AnalyzersConfig:
     run: List[str] = field(
         default_factory=lambda: ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
     )
+    disable: List[str] = field(default_factory=list)  # analyzers switched off (bare or dist:name)
+    # starts from every installed analyzer's defaults (register_schemas), validated in prepare()
     params: Dict[str, Any] = field(default_factory=dict)
 
 
@@ -140,13 +142,19 @@ class TbexpConfig:
     runs_dir: Optional[str] = None  # default: <launch dir>/runs
     workers: int = 1  # process pool inside one job
     force: bool = False  # recompute cached tests
-    timeout: Optional[float] = None  # s per test (source + analyzers); null: no limit
+    timeout: Optional[float] = 300.0  # s per test (source + analyzers); null: no limit
+    retry_failed: bool = False  # recompute cached failed tests
     progress: bool = True
 
 
 def register_schemas() -> None:
     """Store the schemas in Hydra's ConfigStore (the primary config extends ``tbexp_schema``)."""
     from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf
+
+    from ..analyzers.config import installed_params
 
     cs = ConfigStore.instance()
-    cs.store(name="tbexp_schema", node=TbexpConfig)
+    node = OmegaConf.structured(TbexpConfig)
+    node.analyzers = AnalyzersConfig(params=installed_params())  # every installed analyzer's defaults
+    cs.store(name="tbexp_schema", node=node)
