@@ -18,9 +18,9 @@ progress: true
 
 hydra:
   run:
-    dir: runs/hydra/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${tbexp.runs_dir:${runs_dir}}/hydra/${now:%Y-%m-%d}/${now:%H-%M-%S}   # under runs_dir (default runs/)
   sweep:
-    dir: runs/hydra/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${tbexp.runs_dir:${runs_dir}}/hydra/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   job:
     chdir: false

@@ -1,4 +1,4 @@
-"""One Hydra job: validate, run the case, make its figures, log it to MLflow, print a summary."""
+"""One Hydra job: validate, run the case, make its figures, log it to MLflow, log a summary (``tbexp`` logger)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..errors import TrackingError
+from ..progress import stage
 from .runner import StudyOutcome, prepare, run_study, to_container
 
 log = logging.getLogger("tbexp")
@@ -93,12 +95,14 @@ def run_job(cfg: Any) -> dict:
     from omegaconf import OmegaConf
 
     t0 = time.perf_counter()
-    study = prepare(cfg)  # validation: nothing runs before this passes
-    c = study.cfg
-    from ..tracking.mlflow_tracker import tracker_from_config
+    show = bool(cfg.get("progress", True))
+    with stage("prepare", "validating the job and opening the MLflow store", enabled=show):
+        study = prepare(cfg)  # validation: nothing runs before this passes
+        c = study.cfg
+        from ..tracking.mlflow_tracker import tracker_from_config
 
-    tcfg = c.get("tracking", {})
-    tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test
+        tcfg = c.get("tracking", {})
+        tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test
     t_prep = time.perf_counter()
     outcome = run_study(cfg, study=study)
     t_run = time.perf_counter()
@@ -108,13 +112,12 @@ def run_job(cfg: Any) -> dict:
     if tracker is not None:
         yaml_text = OmegaConf.to_yaml(cfg) if OmegaConf.is_config(cfg) else OmegaConf.to_yaml(OmegaConf.create(c))
         try:
-            run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(), figures=figs,
-                                     log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")),
-                                     extra_tags={"tbexp.overrides": json.dumps(job_overrides())})
+            with stage("logging", f"logging {study.case} to MLflow", enabled=show):
+                run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(), figures=figs,
+                                         log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")),
+                                         extra_tags={"tbexp.overrides": json.dumps(job_overrides())})
         except Exception as exc:
-            from ..tracking.mlflow_tracker import TrackingUnavailable
-
-            raise TrackingUnavailable(
+            raise TrackingError(
                 f"MLflow logging to {tracker.uri} failed ({type(exc).__name__}: {str(exc)[:500]}); "
                 f"every test is kept in {study.runs_dir / 'cache'}: rerun the same command to log them "
                 "without recomputing"
@@ -131,9 +134,9 @@ def run_job(cfg: Any) -> dict:
         "logging": t_log - t_fig,
         "total": t_log - t0,
     }
-    print(summary_text(outcome))
-    print("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
+    log.info(summary_text(outcome))
+    log.info("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     if run_id:
-        print(f"MLflow run {run_id} in {tracker.uri}")
+        log.info(f"MLflow run {run_id} in {tracker.uri}")
     return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "failed": len(outcome.failed),
             "cfg": to_container(cfg) if not isinstance(cfg, dict) else cfg}

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ConfigError
+
 VIDEO_EXT = {".mp4", ".avi", ".mov", ".mkv", ".m4v", ".mpg", ".mpeg", ".wmv"}
 
 
@@ -32,8 +34,8 @@ def _simulated(spec: str, *, noise_deg: float, seed: int, duration: float, rate:
     try:
         case, angle = spec.split(":")
         angle = float(angle)
-    except ValueError:
-        raise SystemExit(f"--simulate expects CASE:ANGLE_DEG (e.g. case1:6), got {spec!r}") from None
+    except ValueError as exc:
+        raise ConfigError(f"--simulate expects CASE:ANGLE_DEG (e.g. case1:6), got {spec!r}") from exc
     rec = tbexp.simulate(case, angle, duration=duration, rate=rate)
     if noise_deg > 0:
         rng = np.random.default_rng(seed)
@@ -49,7 +51,7 @@ def _read_csv(path: str, length: float):
     try:
         from ..sources.csvfile import read_csv_record
     except ImportError as exc:
-        raise SystemExit(f"--csv needs tbexp.sources.csvfile.read_csv_record, not available here ({exc})") from None
+        raise ConfigError(f"--csv needs tbexp.sources.csvfile.read_csv_record, not available here ({exc})") from exc
     return read_csv_record(path, length=length)
 
 
@@ -57,7 +59,7 @@ def _read_video(path: str, length: float):
     try:
         from ..sources.video import track_video
     except ImportError as exc:
-        raise SystemExit(f"--video needs tbexp.sources.video.track_video, not available here ({exc})") from None
+        raise ConfigError(f"--video needs tbexp.sources.video.track_video, not available here ({exc})") from exc
     return track_video(path, length=length)
 
 
@@ -84,7 +86,7 @@ def study_test(test_id: str, overrides: list[str]):
         if spec.test_id == test_id:
             return study.source.load(spec)
     known = ", ".join(s.test_id for s in study.source.tests()[:6])
-    raise SystemExit(f"--study-test: no test {test_id!r} in this study (e.g. {known}, …)")
+    raise ConfigError(f"--study-test: no test {test_id!r} in this study (e.g. {known}, …)")
 
 
 def load_source(spec: str, args, *, seed_offset: int = 0):
@@ -108,7 +110,7 @@ def cmd_identify(args) -> int:
 
     sources = [s for s in (args.csv, args.video, args.simulate, args.study_test) if s]
     if len(sources) != 1:
-        raise SystemExit("give exactly one of --csv, --video, --simulate, --study-test")
+        raise ConfigError("give exactly one of --csv, --video, --simulate, --study-test")
     if args.study_test:
         rec, label = study_test(args.study_test, list(args.override or [])), f"study:{args.study_test}"
     elif args.csv:

@@ -1,0 +1,85 @@
+"""The ``tbexp`` command: the Hydra app (the study) and the utility subcommands.
+
+    tbexp case=case2                         one case over its grid (Hydra overrides)
+    tbexp -m case=case1,case2,case3          a multirun; any key can be swept
+    tbexp simulate case2 11.2                one simulated release and its T-B metrics, with units
+    tbexp analyzers                          the installed analyzer plugins
+    tbexp track VIDEO [...]                  track one video (docs/video.md)
+    tbexp render VIDEO [...]                 render a synthetic video of a simulated release
+    tbexp identify ...                       system identification (docs/identification.md)
+    tbexp paper [--quick]                    the paper's figures and numbers
+
+Every subcommand lives in its own module of this package (``main(argv) -> int``) and is
+imported only when it runs, so ``tbexp --help`` stays fast. ``main()`` is the only place
+that turns an error into an exit code (the contract, also in ``tbexp --help``):
+
+====  =====================================================================
+0     every test succeeded
+1     unexpected internal error (the traceback is printed)
+2     could not start: usage, config or validation error, unusable store
+3     the job(s) finished but some tests failed (results kept)
+4     tracking/MLflow failed after the tests (results kept in the cache)
+130   interrupted (Ctrl-C, SIGTERM); results so far kept
+====  =====================================================================
+
+A user mistake is one line on stderr naming the key, file or value; ``--debug`` (anywhere
+on the command line) or ``HYDRA_FULL_ERROR=1`` adds the traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Sequence
+
+from ._report import EXIT_CODES, exit_code, report
+
+__all__ = ["main", "SUBCOMMANDS", "EXIT_CODES"]
+
+#: name -> (module with ``main(argv) -> int``, one line for ``tbexp --help``)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "simulate": ("tbexp.cli.simulate", "one simulated release and its T-B metrics (θ0 in deg; outputs with units)"),
+    "analyzers": ("tbexp.cli.analyzers", "list the installed analyzer plugins (name, inputs, version, module)"),
+    "track": ("tbexp.cli.track", "track one video into θ(t) in rad, ω in rad/s (docs/video.md)"),
+    "render": ("tbexp.cli.render", "render a synthetic video of a simulated release (fps in Hz, θ0 in deg)"),
+    "identify": ("tbexp.cli.identify", "identify ω0 (rad/s), λ (1/s), μ (rad/s²), r from a record"),
+    "paper": ("tbexp.cli.paper", "reproduce the paper's figures and numbers (Fig. 3, Fig. 4, Table 1)"),
+}
+
+
+def debug_requested(argv: Sequence[str]) -> bool:
+    """``--debug`` on the command line or ``HYDRA_FULL_ERROR`` set: show tracebacks."""
+    return "--debug" in argv or os.environ.get("HYDRA_FULL_ERROR", "") not in ("", "0")
+
+
+def run_subcommand(name: str, argv: list[str]) -> int:
+    """Import the subcommand's module (only now) and run its ``main``."""
+    import importlib
+
+    module = importlib.import_module(SUBCOMMANDS[name][0])
+    return int(module.main(argv) or 0)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``tbexp`` console script; returns the exit code."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = debug_requested(args)
+    args = [a for a in args if a != "--debug"]
+    try:
+        if args and args[0] in SUBCOMMANDS:
+            return run_subcommand(args[0], args[1:])
+        from .app import run_app
+
+        return run_app(args, debug=debug)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2, already printed)
+        if exc.code is None or isinstance(exc.code, int):
+            return int(exc.code or 0)
+        return report(exc, debug=debug)
+    except BrokenPipeError:  # `tbexp --help | head`
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        return 0
+    except BaseException as exc:  # noqa: BLE001 - the one place that maps errors to exit codes
+        return report(exc, debug=debug)
+
+
+__all__ += ["exit_code", "run_subcommand", "debug_requested"]

@@ -1,0 +1,127 @@
+"""Errors to exit codes and one-line messages (the only place that decides either).
+
+A user mistake (a config key, a value, a file, a case name) is one line on stderr that
+names it, with a "did you mean" where a near match exists; the traceback is shown only
+with ``--debug`` or ``HYDRA_FULL_ERROR=1``. An unexpected error (exit 1) always shows it.
+"""
+
+from __future__ import annotations
+
+import difflib
+import sys
+import traceback
+from typing import Iterable
+
+__all__ = ["EXIT_CODES", "exit_code", "one_line", "report", "did_you_mean", "schema_fields"]
+
+EXIT_CODES = {
+    0: "every test succeeded",
+    1: "unexpected internal error",
+    2: "could not start (usage, config or validation error, unusable store): nothing ran",
+    3: "finished, but some tests failed (results kept)",
+    4: "tracking/MLflow failed after the tests (results kept in the cache)",
+    130: "interrupted (results so far kept)",
+}
+
+#: Exceptions that stop a job before its first test: (module, class) of classes that
+#: predate :mod:`tbexp.errors` (looked up only if their module is loaded: no import here).
+_START_ERRORS = (
+    ("tbexp.tracking.mlflow_tracker", "TrackingUnavailable"),
+    ("tbexp.experiment.results", "StoreError"),
+    ("tbexp.analyzers.base", "AnalyzerError"),
+    ("tbexp.analyzers.registry", "DuplicateAnalyzerError"),
+    ("tbexp.sources.errors", "SourceError"),
+)
+
+
+def did_you_mean(word: str, candidates: Iterable[str], prefix: str = "") -> str:
+    """``" (did you mean PREFIX+x?)"`` for the closest candidate, or ``""``."""
+    close = difflib.get_close_matches(str(word), sorted({str(c) for c in candidates}), n=1, cutoff=0.6)
+    return f" (did you mean {prefix}{close[0]}?)" if close else ""
+
+
+def schema_fields(object_type) -> list[str]:
+    """Field names of a structured-config node type (a dataclass), else ``[]``."""
+    import dataclasses
+
+    if object_type is not None and dataclasses.is_dataclass(object_type):
+        return [f.name for f in dataclasses.fields(object_type)]
+    return []
+
+
+def _is_config_exception(exc: BaseException) -> bool:
+    mod = type(exc).__module__ or ""
+    return mod.startswith(("hydra.", "omegaconf."))
+
+
+def exit_code(exc: BaseException) -> int:
+    """The exit code of the contract for an exception that ended the command."""
+    if isinstance(exc, KeyboardInterrupt):
+        return 130
+    from ..errors import AnalyzerError, ConfigError, SourceError, StoreError, TrackingError
+
+    if isinstance(exc, TrackingError):
+        return 4
+    if isinstance(exc, (ConfigError, SourceError, StoreError, AnalyzerError)) or _is_config_exception(exc):
+        return 2
+    for mod, name in _START_ERRORS:
+        cls = getattr(sys.modules.get(mod), name, None)
+        if isinstance(cls, type) and isinstance(exc, cls):
+            return 2
+    if isinstance(exc, ValueError) and getattr(exc, "tbexp_stage", None) == "prepare":
+        return 2  # raised while validating the job, before any test
+    if isinstance(exc, SystemExit) and not isinstance(exc.code, int):
+        return 2  # a usage message
+    return 1
+
+
+def _hydra_message(exc: BaseException) -> str | None:
+    """A one-line message for Hydra's composition errors, with a "did you mean"."""
+    from hydra.errors import MissingConfigException, OverrideParseException
+
+    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file and exc.options is not None:
+        group, _, name = str(exc.missing_cfg_file).rpartition("/")
+        opts = [str(o) for o in exc.options]
+        return (f"{group}={name}: no config {name!r} in group {group!r}{did_you_mean(name, opts)}; "
+                f"available: {', '.join(opts)}")
+    if isinstance(exc, OverrideParseException):
+        return f"cannot parse the override {exc.override!r}: {exc.message.splitlines()[0]}"
+    cause = exc.__cause__
+    key = getattr(cause, "full_key", None)
+    if cause is not None and key and type(cause).__name__ == "ConfigAttributeError":
+        parent, _, leaf = str(key).rpartition(".")
+        fields = schema_fields(getattr(cause, "object_type", None))
+        hint = did_you_mean(leaf, fields, prefix=f"{parent}." if parent else "")
+        return f"{key}: unknown config key{hint}" + ("" if hint else f"; valid keys here: {', '.join(fields)}")
+    if cause is not None and key:
+        msg = getattr(cause, "msg", None) or str(cause)
+        return f"{key}: {str(msg).splitlines()[0]}"
+    return None
+
+
+def one_line(exc: BaseException) -> str:
+    """The message of ``exc`` on one line (Hydra's multi-line errors condensed)."""
+    msg = None
+    if _is_config_exception(exc):
+        try:
+            msg = _hydra_message(exc)
+        except Exception:  # noqa: BLE001 - fall back to the plain message
+            msg = None
+    if msg is None:
+        msg = exc.code if isinstance(exc, SystemExit) else str(exc)
+        msg = " ".join(part.strip() for part in str(msg).splitlines() if part.strip()) or type(exc).__name__
+    return str(msg)
+
+
+def report(exc: BaseException, *, debug: bool, stream=None) -> int:
+    """Print ``exc`` as the command's error (one line; the traceback if debugging or unexpected)."""
+    stream = stream or sys.stderr
+    code = exit_code(exc)
+    if code == 130:
+        print("tbexp: interrupted; completed tests are kept (rerun the same command to resume)", file=stream)
+        return code
+    if debug or code == 1:
+        traceback.print_exception(type(exc), exc, exc.__traceback__, file=stream)
+    kind = "internal error" if code == 1 else "error"
+    print(f"tbexp: {kind}: {one_line(exc)}", file=stream)
+    return code

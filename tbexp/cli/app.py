@@ -1,0 +1,346 @@
+"""The study as a Hydra app: ``tbexp [OVERRIDE ...]`` and ``tbexp -m KEY=A,B ...``.
+
+Hydra composes the config and launches the job(s); this module makes that behave as a
+command line tool:
+
+- the app is named ``tbexp`` (``hydra.job.name``: the help header, the job log
+  ``tbexp.log``); ``tbexp --help`` lists the subcommands, the config groups, the config,
+  Hydra's flags and the exit codes (``hydra/help=tbexp``, from :data:`SUBCOMMANDS`);
+- the job log holds the job's output (``hydra/job_logging=tbexp``: plain messages on the
+  terminal, info on stdout and warnings/errors on stderr, timestamped in the file);
+- every job catches its own error, logs it as one line and records its outcome in
+  ``<job dir>/tbexp_outcome.json``; after Hydra returns, :func:`run_app` turns the
+  outcomes of every job (serial, joblib or submitit launchers alike) into the exit code;
+- composition errors (an unknown key or case, a bad value) reach :func:`tbexp.cli.main`
+  as exceptions (Hydra is run with ``HYDRA_FULL_ERROR`` set, which makes it re-raise);
+- after composition every key is checked against the structured-config schema, so
+  ``+case.barrier.restitutoin=0.5`` is an error that names ``case.barrier.restitution``;
+- ``hydra.run.dir`` and ``hydra.sweep.dir`` live under ``runs_dir`` (resolver
+  ``tbexp.runs_dir``);
+- start-up shows a status line after 2 s; a multirun shows an overall bar over its jobs.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+import traceback
+import uuid
+from pathlib import Path
+from typing import Any, Sequence
+
+from hydra.experimental.callback import Callback
+from omegaconf import OmegaConf
+
+from ..progress import FileCountBar, Status
+from ._keys import check_keys
+from ._report import EXIT_CODES, exit_code, one_line
+
+__all__ = ["run_app", "task", "OutcomeCallback", "OUTCOME_FILE", "combine_codes", "help_config", "job_count"]
+
+log = logging.getLogger("tbexp")
+
+OUTCOME_FILE = "tbexp_outcome.json"
+LAUNCH_ENV = "TBEXP_LAUNCH_ID"
+DEBUG_ENV = "TBEXP_DEBUG"
+#: the order in which one job's code wins over another's in a multirun
+_SEVERITY = (130, 1, 2, 4, 3, 0)
+
+_OUTCOMES: list[dict] = []  # outcomes of the jobs run in this process
+_SWEEP: dict[str, Any] = {}  # set by OutcomeCallback in the launching process
+_STARTUP: list[Status] = []
+
+
+def _runs_dir(value: Any) -> str:
+    return "runs" if value in (None, "", "None", "null") else str(value)
+
+
+OmegaConf.register_new_resolver("tbexp.runs_dir", _runs_dir, replace=True)
+
+
+# --- configs registered in Hydra's ConfigStore ----------------------------------------------
+def help_config() -> dict:
+    """The ``hydra/help=tbexp`` node: subcommands, config groups, config, flags, exit codes."""
+    from . import SUBCOMMANDS
+
+    subs = "\n".join(f"  {name:10s} {text}" for name, (_, text) in SUBCOMMANDS.items())
+    codes = "\n".join(f"  {code:<4d} {text}" for code, text in EXIT_CODES.items())
+    template = (
+        "${hydra.help.header}\n"
+        "Usage:\n"
+        "  tbexp [OVERRIDE ...]            run the study (one Hydra job), e.g. tbexp case=case3 repeats=4\n"
+        "  tbexp -m KEY=A,B [...]          a multirun (sweep), e.g. tbexp -m case=case1,case2,case3\n"
+        "  tbexp SUBCOMMAND --help         help of a subcommand\n\n"
+        "== Subcommands ==\n" + subs + "\n\n"
+        "== Configuration groups ==\n"
+        "Compose your configuration from those groups (group=option)\n\n$APP_CONFIG_GROUPS\n\n"
+        "== Config ==\n"
+        "Override anything in the config (foo.bar=value); units: angles in deg, times in s, rates in Hz\n\n"
+        "$CONFIG\n"
+        "== Flags ==\n"
+        "  --debug    show the traceback of an error (also: HYDRA_FULL_ERROR=1)\n"
+        "$FLAGS_HELP\n\n"
+        "== Exit codes ==\n" + codes + "\n\n"
+        "${hydra.help.footer}\n"
+    )
+    return {
+        "app_name": "tbexp",
+        "header": "tbexp: time-bandwidth experiments on a pendulum with a barrier and magnets (a Hydra app).\n",
+        "footer": "Hydra's own help: tbexp --hydra-help. Docs: README.md and docs/.",
+        "template": template,
+    }
+
+
+def job_logging_config() -> dict:
+    """The ``hydra/job_logging=tbexp`` node: the job's output on the terminal and in ``tbexp.log``."""
+    return {
+        "version": 1,
+        "formatters": {
+            "plain": {"format": "%(message)s"},
+            "detailed": {"format": "[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"},
+        },
+        "filters": {"info_only": {"()": "tbexp.cli.app.BelowWarning"}},
+        "handlers": {
+            "console": {"class": "logging.StreamHandler", "formatter": "plain", "stream": "ext://sys.stdout",
+                        "filters": ["info_only"]},
+            "errors": {"class": "logging.StreamHandler", "formatter": "plain", "stream": "ext://sys.stderr",
+                       "level": "WARNING"},
+            "file": {"class": "logging.FileHandler", "formatter": "detailed",
+                     "filename": "${hydra.runtime.output_dir}/${hydra.job.name}.log"},
+        },
+        "root": {"level": "INFO", "handlers": ["console", "errors", "file"]},
+        "disable_existing_loggers": False,
+    }
+
+
+class BelowWarning(logging.Filter):
+    """Pass DEBUG and INFO records only (warnings and errors go to stderr)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.levelno < logging.WARNING
+
+
+def register() -> None:
+    """Store the schemas and the help/logging configs (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
+    from ..experiment.schema import register_schemas
+
+    register_schemas()
+    cs = ConfigStore.instance()
+    cs.store(group="hydra/help", name="tbexp", node=help_config())
+    cs.store(group="hydra/job_logging", name="tbexp", node=job_logging_config())
+
+
+def injected_overrides(args: Sequence[str]) -> list[str]:
+    """Hydra overrides that make the app ``tbexp`` (each left out when the user sets it)."""
+    def given(*prefixes: str) -> bool:
+        return any(a.lstrip("+~").startswith(prefixes) for a in args)
+
+    out = []
+    if not given("hydra/help=", "hydra.help"):
+        out.append("hydra/help=tbexp")
+    if not given("hydra/job_logging=", "hydra.job_logging"):
+        out.append("hydra/job_logging=tbexp")
+    if not given("hydra.job.name="):
+        out.append("hydra.job.name=tbexp")
+    out.append("+hydra.callbacks.tbexp_outcome._target_=tbexp.cli.app.OutcomeCallback")
+    return out
+
+
+# --- the job ----------------------------------------------------------------------------------
+def _job_dir() -> Path | None:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        if HydraConfig.initialized():
+            return Path(HydraConfig.get().runtime.output_dir)
+    except Exception:  # noqa: BLE001 - outside a Hydra job
+        return None
+    return None
+
+
+def _record(outcome: dict) -> None:
+    _OUTCOMES.append(outcome)
+    d = _job_dir()
+    if d is not None:
+        d.mkdir(parents=True, exist_ok=True)
+        (d / OUTCOME_FILE).write_text(json.dumps(outcome))
+
+
+def _overrides() -> list[str]:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return [str(o) for o in HydraConfig.get().overrides.task] if HydraConfig.initialized() else []
+    except Exception:  # noqa: BLE001
+        return []
+
+
+def task(cfg: Any) -> dict:
+    """The Hydra task function: one job; never raises an ``Exception`` (it records it)."""
+    for status in _STARTUP:
+        status.stop()
+    base = {"launch": os.environ.get(LAUNCH_ENV), "overrides": _overrides(), "job_dir": str(_job_dir() or "")}
+    try:
+        from ..experiment.job import run_job
+
+        check_keys(cfg)
+        result = run_job(cfg)
+    except KeyboardInterrupt:
+        _record({**base, "code": 130, "error": "interrupted", "failed": None})
+        raise
+    except Exception as exc:  # noqa: BLE001 - every error of the job becomes its outcome
+        code = exit_code(exc)
+        if code == 1 or os.environ.get(DEBUG_ENV):
+            log.error("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip())
+        log.error("tbexp: %s: %s", "internal error" if code == 1 else "error", one_line(exc))
+        outcome = {**base, "code": code, "error": one_line(exc), "failed": None}
+    else:
+        failed = int(result.get("failed", 0) or 0)
+        if failed:
+            log.warning("tbexp: %d test(s) failed (exit 3; their results and reasons are kept)", failed)
+        outcome = {**base, "code": 3 if failed else 0, "error": None, "failed": failed,
+                   "run_id": result.get("run_id")}
+    _record(outcome)
+    return outcome
+
+
+# --- a multirun: where its jobs are, how many, the overall bar ------------------------------
+def job_count(config: Any) -> int | None:
+    """The number of jobs of a multirun with the basic sweeper (``n_trials`` for others), if known."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    hc = config.hydra
+    target = str(OmegaConf.select(hc, "sweeper._target_", default="") or "")
+    if "BasicSweeper" not in target:
+        n = OmegaConf.select(hc, "sweeper.n_trials", default=None)
+        return int(n) if isinstance(n, int) else None
+    sweeps: dict[str, str] = {}
+    params = OmegaConf.select(hc, "sweeper.params", default=None) or {}
+    for k, v in params.items():
+        sweeps[str(k)] = f"{k}={v}"
+    for o in hc.overrides.task:
+        sweeps[str(o).split("=", 1)[0].lstrip("+~")] = str(o)
+    total = 1
+    for o in OverridesParser.create().parse_overrides(list(sweeps.values())):
+        if o.is_sweep_override():
+            try:
+                total *= len(list(o.sweep_string_iterator()))
+            except Exception:  # noqa: BLE001 - an interval sweep has no count
+                return None
+    return total
+
+
+def _this_launch(path: Path, launch: str | None, _seen: dict = {}) -> bool:  # noqa: B006 - a cache
+    if path not in _seen:
+        try:
+            _seen[path] = json.loads(path.read_text()).get("launch") == launch
+        except (OSError, ValueError):
+            return False
+    return _seen[path]
+
+
+class OutcomeCallback(Callback):
+    """In the launching process: remember the sweep dir, show the overall bar over its jobs."""
+
+    def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
+        for status in _STARTUP:
+            status.stop()
+        d = Path(str(config.hydra.sweep.dir))
+        d = d if d.is_absolute() else Path(str(config.hydra.runtime.cwd)) / d
+        launch = os.environ.get(LAUNCH_ENV)
+        bar = FileCountBar(d, f"*/{OUTCOME_FILE}", job_count(config), accept=lambda p: _this_launch(p, launch),
+                           desc="tbexp jobs", enabled=bool(config.get("progress", True)))
+        _SWEEP.update(dir=d, bar=bar)
+        bar.start()
+
+    def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        bar = _SWEEP.get("bar")
+        if bar is not None:
+            bar.stop()
+
+
+def combine_codes(codes: Sequence[int]) -> int:
+    """One exit code for several jobs: the most severe (130, 1, 2, 4, 3, then 0)."""
+    for code in _SEVERITY:
+        if code in codes:
+            return code
+    return max(codes) if codes else 0
+
+
+def _sweep_outcomes(launch: str) -> list[dict]:
+    d = _SWEEP.get("dir")
+    if d is None:
+        return []
+    out = []
+    for f in sorted(Path(d).glob(f"*/{OUTCOME_FILE}")):
+        try:
+            o = json.loads(f.read_text())
+        except (OSError, ValueError):
+            continue
+        if o.get("launch") == launch:
+            out.append(o)
+    return out
+
+
+def _summarise(outcomes: list[dict]) -> None:
+    bad = [o for o in outcomes if o.get("code")]
+    if not bad:
+        return
+    print(f"tbexp: {len(outcomes)} jobs, {len(outcomes) - len(bad)} ok; exit {combine_codes([o['code'] for o in bad])}:",
+          file=sys.stderr)
+    for o in bad:
+        what = o.get("error") or EXIT_CODES.get(o["code"], "")
+        print(f"  {' '.join(o.get('overrides') or []) or '(no overrides)'}: exit {o['code']}: {what}", file=sys.stderr)
+
+
+_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc")
+
+
+def run_app(args: list[str], *, debug: bool) -> int:
+    """Run the Hydra app with ``args``; the exit code of all its jobs (errors propagate)."""
+    from ._completion import complete, is_query
+
+    if is_query(args):
+        return complete(args)
+    register()
+    launch = uuid.uuid4().hex
+    saved_env = {k: os.environ.get(k) for k in ("HYDRA_FULL_ERROR", LAUNCH_ENV, DEBUG_ENV)}
+    saved_argv = sys.argv
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra re-raises: main() reports errors as one line
+    os.environ[LAUNCH_ENV] = launch
+    if debug:
+        os.environ[DEBUG_ENV] = "1"
+    else:
+        os.environ.pop(DEBUG_ENV, None)
+    sys.argv = [saved_argv[0] if saved_argv else "tbexp", *args, *injected_overrides(args)]
+    _OUTCOMES.clear()
+    _SWEEP.clear()
+    if not any(a.split("=", 1)[0] in _INFO_FLAGS for a in args):
+        _STARTUP.append(Status("starting (composing the config, importing)", after=2.0))
+        _STARTUP[-1].start()
+    try:
+        import hydra
+
+        from ..model.cases import conf_dir
+
+        hydra.main(version_base=None, config_path=str(conf_dir()), config_name="config")(task)()
+    finally:
+        for status in _STARTUP:
+            status.stop()
+        _STARTUP.clear()
+        if _SWEEP.get("bar") is not None:
+            _SWEEP["bar"].stop()
+        sys.argv = saved_argv
+        for k, v in saved_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    outcomes = _sweep_outcomes(launch) if _SWEEP else [o for o in _OUTCOMES if o.get("launch") == launch]
+    if _SWEEP:
+        _summarise(outcomes)
+    return combine_codes([int(o["code"]) for o in outcomes])

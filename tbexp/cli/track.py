@@ -1,0 +1,13 @@
+"""``tbexp track ...``: delegates to :func:`tbexp.sources.video.main` (docs/video.md)."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+__all__ = ["main"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from ..sources.video import main as video_main
+
+    return int(video_main(["track", *(argv or [])]) or 0)

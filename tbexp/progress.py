@@ -1,0 +1,147 @@
+"""Feedback for long stretches without output: :func:`stage` and :class:`FileCountBar`.
+
+A stretch that lasts longer than ``after`` seconds (start-up, validation, MLflow logging)
+shows what is being done and for how long: a live ``tqdm`` status line on a terminal, one
+line otherwise (logs stay readable). A stage also tags an exception escaping it with the
+stage's name (``exc.tbexp_stage``), so the command can tell "could not start" from a
+failure after the tests.
+
+Examples
+--------
+>>> from tbexp.progress import stage
+>>> with stage("prepare", "validating the config", enabled=False):
+...     x = 1 + 1
+>>> try:
+...     with stage("prepare", "validating", enabled=False):
+...         raise ValueError("repeats: must be at least 1")
+... except ValueError as exc:
+...     exc.tbexp_stage
+'prepare'
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Callable, Iterator
+
+__all__ = ["stage", "Status", "FileCountBar"]
+
+
+class Status(threading.Thread):
+    """A status line ``tbexp: DESC … elapsed`` shown after ``after`` s, refreshed until :meth:`stop`."""
+
+    def __init__(self, desc: str, after: float, interval: float = 0.5):
+        super().__init__(daemon=True)
+        self.desc, self.after, self.interval = desc, after, interval
+        self.done = threading.Event()
+
+    def run(self) -> None:
+        if self.done.wait(self.after):
+            return
+        stream = sys.stderr
+        if not getattr(stream, "isatty", lambda: False)():
+            print(f"tbexp: {self.desc}…", file=stream, flush=True)
+            return
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=None, desc=f"tbexp: {self.desc}", bar_format="{desc} … {elapsed}", leave=False,
+                   file=stream, initial=0)
+        try:
+            while not self.done.wait(self.interval):
+                bar.refresh()
+        finally:
+            bar.close()
+
+    def stop(self) -> None:
+        self.done.set()
+        if self.is_alive():
+            self.join(timeout=2.0)
+
+
+@contextmanager
+def stage(name: str, desc: str, *, enabled: bool = True, after: float = 2.0) -> Iterator[None]:
+    """Show ``desc`` if the enclosed stretch lasts longer than ``after`` s; tag errors with ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The stage's name, set as ``tbexp_stage`` on an exception escaping it (unless set).
+    desc : str
+        What is being done, for the user ("logging case2 to MLflow").
+    enabled : bool
+        Show nothing when False (the ``progress`` config key).
+    after : float
+        Seconds of silence before the status appears.
+    """
+    status = Status(desc, after) if enabled else None
+    if status is not None:
+        status.start()
+    try:
+        yield
+    except BaseException as exc:
+        if getattr(exc, "tbexp_stage", None) is None:
+            try:
+                exc.tbexp_stage = name  # type: ignore[attr-defined]
+            except AttributeError:  # pragma: no cover - exceptions with __slots__
+                pass
+        raise
+    finally:
+        if status is not None:
+            status.stop()
+
+
+class FileCountBar(threading.Thread):
+    """An overall bar over jobs that each leave a file when done (any launcher, any process).
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The folder the jobs write into (a Hydra sweep dir).
+    pattern : str
+        Glob of a finished job's file below ``root``.
+    total : int or None
+        Number of jobs, if known.
+    accept : callable, optional
+        ``accept(path) -> bool``: whether a file belongs to this launch.
+    """
+
+    def __init__(self, root: Path, pattern: str, total: int | None, *, accept: Callable[[Path], bool] | None = None,
+                 desc: str = "jobs", interval: float = 1.0, enabled: bool = True):
+        super().__init__(daemon=True)
+        self.root, self.pattern, self.total, self.accept = Path(root), pattern, total, accept
+        self.desc, self.interval, self.enabled = desc, interval, enabled
+        self.done = threading.Event()
+        self.count = 0
+
+    def _count(self) -> int:
+        files = self.root.glob(self.pattern) if self.root.is_dir() else []
+        return sum(1 for f in files if self.accept is None or self.accept(f))
+
+    def run(self) -> None:
+        if not self.enabled:
+            return
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=self.total, desc=self.desc, unit="job", file=sys.stderr, leave=True, position=0)
+        try:
+            while True:
+                finished = self.done.wait(self.interval)
+                n = self._count()
+                if n > self.count:
+                    bar.update(n - self.count)
+                    self.count = n
+                if finished:
+                    break
+        finally:
+            bar.close()
+
+    def stop(self) -> None:
+        self.done.set()
+        if self.is_alive():
+            self.join(timeout=10.0)
+        else:
+            self.count = self._count()
+
