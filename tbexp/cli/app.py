@@ -252,7 +252,7 @@ class OutcomeCallback(Callback):
         d = Path(str(config.hydra.sweep.dir))
         d = d if d.is_absolute() else Path(str(config.hydra.runtime.cwd)) / d
         launch = os.environ.get(LAUNCH_ENV)
-        bar = FileCountBar(d, f"*/{OUTCOME_FILE}", job_count(config), accept=lambda p: _this_launch(p, launch),
+        bar = FileCountBar(d, f"**/{OUTCOME_FILE}", job_count(config), accept=lambda p: _this_launch(p, launch),
                            desc="tbexp jobs", enabled=bool(config.get("progress", True)))
         _SWEEP.update(dir=d, bar=bar)
         bar.start()
@@ -276,7 +276,7 @@ def _sweep_outcomes(launch: str) -> list[dict]:
     if d is None:
         return []
     out = []
-    for f in sorted(Path(d).glob(f"*/{OUTCOME_FILE}")):
+    for f in sorted(Path(d).glob(f"**/{OUTCOME_FILE}")):
         try:
             o = json.loads(f.read_text())
         except (OSError, ValueError):

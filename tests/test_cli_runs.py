@@ -1,0 +1,125 @@
+"""Real ``tbexp`` runs (subprocesses, tiny studies): exit codes, the job log, runs_dir, multiruns."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from test_cli import error_lines, tbexp
+
+BASE = ["case=case2", "repeats=1", "tracking=none", "figures.enabled=false"]
+TINY = [*BASE, "case.angles_deg=[3.3]"]
+#: 0.01 deg: the pendulum sticks at release (friction beats the spring), so the envelope fails
+STUCK = "case.angles_deg=[0.01]"
+
+
+def outcomes(root: Path) -> list[dict]:
+    return [json.loads(f.read_text()) for f in sorted(root.rglob("tbexp_outcome.json"))]
+
+
+def test_a_run_that_succeeds_exits_0_and_its_job_log_holds_the_table(tmp_path):
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    out = tbexp(*TINY, f"runs_dir={tmp_path / 'elsewhere'}", cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    assert "Δω (rad/s)" in out.stdout and "   3.30 " in out.stdout  # still on the terminal
+    (log,) = (tmp_path / "elsewhere" / "hydra").glob("*/*/tbexp.log")
+    text = log.read_text()
+    assert "[tbexp][INFO] - case2: 1 tests (0 cached, 0 failed)" in text
+    assert "Δω (rad/s)" in text and "   3.30 " in text and "timings (s):" in text
+
+
+def test_runs_dir_moves_the_hydra_output_too(tmp_path):
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    out = tbexp(*TINY, f"runs_dir={tmp_path / 'elsewhere'}", cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    assert list(cwd.iterdir()) == []  # no runs/hydra in the launch directory
+    (cfg,) = (tmp_path / "elsewhere" / "hydra").glob("*/*/.hydra/config.yaml")
+    assert "restitution: 0.6" in cfg.read_text()
+
+
+def test_without_runs_dir_the_hydra_output_is_under_the_launch_directorys_runs(tmp_path):
+    out = tbexp(*TINY, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert len(list((tmp_path / "runs" / "hydra").glob("*/*/tbexp.log"))) == 1
+
+
+def test_a_run_with_failed_tests_exits_3_and_keeps_them(tmp_path):
+    out = tbexp(*BASE, STUCK, f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    assert out.returncode == 3, out.stderr
+    assert "FAILED case2/0.01deg/rep01: envelope" in out.stdout
+    assert "tbexp: 1 test(s) failed" in out.stderr
+    assert len(list((tmp_path / "runs" / "cache" / "tests").glob("*/*/result.json"))) == 1
+
+
+def test_a_config_error_found_in_the_job_is_one_line_and_exits_2(tmp_path):
+    out = tbexp(*BASE, "case.angles_deg=[]", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    assert "Traceback" not in out.stderr and "Error executing job" not in out.stderr
+    lines = error_lines(out.stderr)
+    assert len(lines) == 1 and lines[0].startswith("tbexp: error: ") and "case.angles_deg" in lines[0]
+    assert not (tmp_path / "runs" / "cache").exists()
+    (log,) = (tmp_path / "runs" / "hydra").glob("*/*/tbexp.log")
+    assert "case.angles_deg" in log.read_text()  # the job log has the reason too
+
+
+def test_a_serial_multirun_exits_with_the_most_severe_code_of_its_jobs(tmp_path):
+    out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[0.01]", "progress=false", f"runs_dir={tmp_path / 'runs'}",
+                cwd=tmp_path)
+    assert out.returncode == 3, out.stderr
+    assert sorted(o["code"] for o in outcomes(tmp_path / "runs" / "hydra" / "multirun")) == [0, 3]
+    assert "tbexp: 2 jobs, 1 ok; exit 3:" in out.stderr
+
+
+def test_a_multirun_with_a_job_that_cannot_start_exits_2_after_running_the_others(tmp_path):
+    out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[]", "progress=false", f"runs_dir={tmp_path / 'runs'}",
+                cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    codes = {next(v for v in o["overrides"] if v.startswith("case.angles_deg")): o["code"]
+             for o in outcomes(tmp_path / "runs" / "hydra" / "multirun")}
+    assert codes == {"case.angles_deg=[3.3]": 0, "case.angles_deg=[]": 2}
+
+
+def test_a_joblib_multirun_exit_code_counts_the_jobs_of_every_worker(tmp_path):
+    out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[0.01]", "progress=false", f"runs_dir={tmp_path / 'runs'}",
+                "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", cwd=tmp_path)
+    assert out.returncode == 3, out.stderr
+    assert sorted(o["code"] for o in outcomes(tmp_path / "runs" / "hydra" / "multirun")) == [0, 3]
+
+
+def test_ctrl_c_exits_130_and_keeps_the_completed_tests(tmp_path):
+    env = dict(os.environ)
+    env.pop("MLFLOW_TRACKING_URI", None)
+    cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=40", "case.angles_deg=[3.3]", "tracking=none",
+           "figures.enabled=false", f"runs_dir={tmp_path / 'runs'}"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        cache = tmp_path / "runs" / "cache" / "tests"
+        deadline = time.monotonic() + 600
+        while not list(cache.glob("*/*/result.json")):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "tbexp: interrupted" in err and "Traceback" not in err
+    assert len(list(cache.glob("*/*/result.json"))) >= 1
+
+
+@pytest.mark.parametrize("args", [["--help"], ["--cfg", "job"], ["simulate", "--help"]])
+def test_informational_commands_exit_0(args, tmp_path):
+    out = tbexp(*args, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
