@@ -2,6 +2,7 @@
 
 import pytest
 
+from tbexp.errors import ConfigError
 from tbexp.identify import identify
 from tbexp.identify.cli import study_test
 
@@ -16,5 +17,5 @@ def test_a_study_test_is_identified_with_the_papers_parameters():
 
 
 def test_an_unknown_study_test_names_what_exists():
-    with pytest.raises(SystemExit, match="no test .case1/6deg/rep99.*case1/0.7deg/rep01"):
+    with pytest.raises(ConfigError, match="no test .case1/6deg/rep99.*case1/0.7deg/rep01"):
         study_test("case1/6deg/rep99", [])

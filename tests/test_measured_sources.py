@@ -87,7 +87,7 @@ def test_video_study_from_the_command_line_reaches_mlflow(tmp_path):
            "figures.curve_points=2", "progress=false", f"runs_dir={runs}", "tracking.experiment=video",
            f"hydra.run.dir={tmp_path / 'h'}"]
     out = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.returncode == 3, out.stderr[-3000:]  # finished, one test failed (exit-code contract)
     assert "rep02.mp4" in out.stdout  # the bad file is reported, the study went on
     client = MlflowClient(tracking_uri=f"sqlite:///{runs / 'mlflow.db'}")
     exp = client.get_experiment_by_name("video")

@@ -52,6 +52,15 @@ def debug_requested(argv: Sequence[str]) -> bool:
     return "--debug" in argv or os.environ.get("HYDRA_FULL_ERROR", "") not in ("", "0")
 
 
+#: flags with which the Hydra app only prints something (no job starts)
+INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc")
+
+
+def starts_jobs(args: Sequence[str]) -> bool:
+    """Whether ``tbexp ARGS`` runs the study (rather than printing help, config or completions)."""
+    return not any(a.split("=", 1)[0] in INFO_FLAGS for a in args)
+
+
 def run_subcommand(name: str, argv: list[str]) -> int:
     """Import the subcommand's module (only now) and run its ``main``."""
     import importlib
@@ -68,9 +77,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args and args[0] in SUBCOMMANDS:
             return run_subcommand(args[0], args[1:])
-        from .app import run_app
+        startup = None
+        if starts_jobs(args):  # a status line if the start-up (imports, composition) takes > 2 s
+            from ..progress import Status
 
-        return run_app(args, debug=debug)
+            startup = Status("starting (importing, composing the config)", after=2.0)
+            startup.start()
+        try:
+            from .app import run_app
+
+            return run_app(args, debug=debug, startup=startup)
+        finally:
+            if startup is not None:
+                startup.stop()
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2, already printed)
         if exc.code is None or isinstance(exc.code, int):
             return int(exc.code or 0)
@@ -82,4 +101,4 @@ def main(argv: Sequence[str] | None = None) -> int:
         return report(exc, debug=debug)
 
 
-__all__ += ["exit_code", "run_subcommand", "debug_requested"]
+__all__ += ["exit_code", "run_subcommand", "debug_requested", "starts_jobs", "INFO_FLAGS"]

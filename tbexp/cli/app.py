@@ -50,7 +50,7 @@ _SEVERITY = (130, 1, 2, 4, 3, 0)
 
 _OUTCOMES: list[dict] = []  # outcomes of the jobs run in this process
 _SWEEP: dict[str, Any] = {}  # set by OutcomeCallback in the launching process
-_STARTUP: list[Status] = []
+_STATUS: list[Status] = []  # status lines to stop when the next stretch starts
 
 
 def _runs_dir(value: Any) -> str:
@@ -181,7 +181,7 @@ def _overrides() -> list[str]:
 
 def task(cfg: Any) -> dict:
     """The Hydra task function: one job; never raises an ``Exception`` (it records it)."""
-    for status in _STARTUP:
+    for status in _STATUS:
         status.stop()
     base = {"launch": os.environ.get(LAUNCH_ENV), "overrides": _overrides(), "job_dir": str(_job_dir() or "")}
     try:
@@ -247,7 +247,7 @@ class OutcomeCallback(Callback):
     """In the launching process: remember the sweep dir, show the overall bar over its jobs."""
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
-        for status in _STARTUP:
+        for status in _STATUS:
             status.stop()
         d = Path(str(config.hydra.sweep.dir))
         d = d if d.is_absolute() else Path(str(config.hydra.runtime.cwd)) / d
@@ -261,6 +261,10 @@ class OutcomeCallback(Callback):
         bar = _SWEEP.get("bar")
         if bar is not None:
             bar.stop()
+        # the other callbacks' end hooks run after this one (the sweep summary): say so if long
+        if config.get("progress", True):
+            _STATUS.append(Status("finishing the multirun (sweep summary)", after=2.0))
+            _STATUS[-1].start()
 
 
 def combine_codes(codes: Sequence[int]) -> int:
@@ -297,16 +301,18 @@ def _summarise(outcomes: list[dict]) -> None:
         print(f"  {' '.join(o.get('overrides') or []) or '(no overrides)'}: exit {o['code']}: {what}", file=sys.stderr)
 
 
-_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc")
+def run_app(args: list[str], *, debug: bool, startup: Status | None = None) -> int:
+    """Run the Hydra app with ``args``; the exit code of all its jobs (errors propagate).
 
-
-def run_app(args: list[str], *, debug: bool) -> int:
-    """Run the Hydra app with ``args``; the exit code of all its jobs (errors propagate)."""
+    ``startup`` is a running status line, stopped when the first job (or the multirun) starts.
+    """
     from ._completion import complete, is_query
 
     if is_query(args):
         return complete(args)
     register()
+    if startup is not None:
+        _STATUS.append(startup)
     launch = uuid.uuid4().hex
     saved_env = {k: os.environ.get(k) for k in ("HYDRA_FULL_ERROR", LAUNCH_ENV, DEBUG_ENV)}
     saved_argv = sys.argv
@@ -319,9 +325,6 @@ def run_app(args: list[str], *, debug: bool) -> int:
     sys.argv = [saved_argv[0] if saved_argv else "tbexp", *args, *injected_overrides(args)]
     _OUTCOMES.clear()
     _SWEEP.clear()
-    if not any(a.split("=", 1)[0] in _INFO_FLAGS for a in args):
-        _STARTUP.append(Status("starting (composing the config, importing)", after=2.0))
-        _STARTUP[-1].start()
     try:
         import hydra
 
@@ -329,9 +332,9 @@ def run_app(args: list[str], *, debug: bool) -> int:
 
         hydra.main(version_base=None, config_path=str(conf_dir()), config_name="config")(task)()
     finally:
-        for status in _STARTUP:
+        for status in _STATUS:
             status.stop()
-        _STARTUP.clear()
+        _STATUS.clear()
         if _SWEEP.get("bar") is not None:
             _SWEEP["bar"].stop()
         sys.argv = saved_argv
