@@ -30,7 +30,8 @@ def tbexp(*args: str, cwd: Path, env: dict | None = None, timeout: float = 600) 
 
 
 def error_lines(stderr: str) -> list[str]:
-    return [line for line in stderr.splitlines() if line.strip()]
+    """The lines of stderr without the status lines of slow stretches (``tbexp: doing X…``)."""
+    return [line for line in stderr.splitlines() if line.strip() and not line.endswith("…")]
 
 
 # --- help --------------------------------------------------------------------------------------
@@ -243,3 +244,11 @@ def test_outcome_files_are_json_with_the_exit_code(tmp_path):
     (f,) = (tmp_path / "runs" / "hydra").glob("*/*/tbexp_outcome.json")
     o = json.loads(f.read_text())
     assert o["code"] == 0 and o["failed"] == 0 and o["error"] is None
+
+
+def test_the_dispatch_is_lazy_nothing_heavy_is_imported_before_a_subcommand_runs(tmp_path):
+    code = ("import sys, tbexp.cli; heavy = [m for m in ('hydra', 'mlflow', 'matplotlib', 'cv2', 'tbexp.paper', "
+            "'tbexp.sources.video', 'tbexp.identify') if m in sys.modules]; print(heavy)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

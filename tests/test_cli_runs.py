@@ -72,11 +72,17 @@ def test_a_config_error_found_in_the_job_is_one_line_and_exits_2(tmp_path):
 
 
 def test_a_serial_multirun_exits_with_the_most_severe_code_of_its_jobs(tmp_path):
-    out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[0.01]", "progress=false", f"runs_dir={tmp_path / 'runs'}",
-                cwd=tmp_path)
+    out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[0.01]", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
     assert out.returncode == 3, out.stderr
     assert sorted(o["code"] for o in outcomes(tmp_path / "runs" / "hydra" / "multirun")) == [0, 3]
     assert "tbexp: 2 jobs, 1 ok; exit 3:" in out.stderr
+
+
+def test_a_multirun_shows_an_overall_bar_over_its_jobs(tmp_path):
+    out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[4.4]", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    bar = [part for part in out.stderr.replace("\r", "\n").splitlines() if part.startswith("tbexp jobs:")]
+    assert bar and "| 0/2 " in bar[0] and "| 2/2 " in bar[-1]
 
 
 def test_a_multirun_with_a_job_that_cannot_start_exits_2_after_running_the_others(tmp_path):

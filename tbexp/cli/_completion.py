@@ -44,10 +44,7 @@ def complete(args: Sequence[str]) -> int:
     if not only:
         import sys
 
-        import hydra
-
-        from ..model.cases import conf_dir
-        from .app import task
+        from .app import hydra_app
 
         register()
         buf = io.StringIO()
@@ -55,7 +52,7 @@ def complete(args: Sequence[str]) -> int:
         sys.argv = [saved[0] if saved else "tbexp", *args]
         try:
             with contextlib.redirect_stdout(buf):
-                hydra.main(version_base=None, config_path=str(conf_dir()), config_name="config")(task)()
+                hydra_app()()
         finally:
             sys.argv = saved
         hydra_words = buf.getvalue().split()

@@ -38,7 +38,7 @@ from ..progress import FileCountBar, Status
 from ._keys import check_keys
 from ._report import EXIT_CODES, exit_code, one_line
 
-__all__ = ["run_app", "task", "OutcomeCallback", "OUTCOME_FILE", "combine_codes", "help_config", "job_count"]
+__all__ = ["run_app", "hydra_app", "task", "OutcomeCallback", "OUTCOME_FILE", "combine_codes", "help_config", "job_count"]
 
 log = logging.getLogger("tbexp")
 
@@ -179,8 +179,13 @@ def _overrides() -> list[str]:
         return []
 
 
-def task(cfg: Any) -> dict:
-    """The Hydra task function: one job; never raises an ``Exception`` (it records it)."""
+def task(cfg: Any) -> Any:
+    """The Hydra task function: one job; records its outcome and never raises an ``Exception``.
+
+    Returns what :func:`~tbexp.experiment.job.run_job` returns (a sweeper may use it), or
+    ``None`` when the job failed: its error is logged as one line (with the traceback if it
+    is unexpected or ``--debug`` is on) and its exit code is in ``tbexp_outcome.json``.
+    """
     for status in _STATUS:
         status.stop()
     base = {"launch": os.environ.get(LAUNCH_ENV), "overrides": _overrides(), "job_dir": str(_job_dir() or "")}
@@ -197,15 +202,13 @@ def task(cfg: Any) -> dict:
         if code == 1 or os.environ.get(DEBUG_ENV):
             log.error("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip())
         log.error("tbexp: %s: %s", "internal error" if code == 1 else "error", one_line(exc))
-        outcome = {**base, "code": code, "error": one_line(exc), "failed": None}
-    else:
-        failed = int(result.get("failed", 0) or 0)
-        if failed:
-            log.warning("tbexp: %d test(s) failed (exit 3; their results and reasons are kept)", failed)
-        outcome = {**base, "code": 3 if failed else 0, "error": None, "failed": failed,
-                   "run_id": result.get("run_id")}
-    _record(outcome)
-    return outcome
+        _record({**base, "code": code, "error": one_line(exc), "failed": None})
+        return None
+    failed = int(result.get("failed", 0) or 0)
+    if failed:
+        log.warning("tbexp: %d test(s) failed (exit 3; their results and reasons are kept)", failed)
+    _record({**base, "code": 3 if failed else 0, "error": None, "failed": failed, "run_id": result.get("run_id")})
+    return result
 
 
 # --- a multirun: where its jobs are, how many, the overall bar ------------------------------
@@ -234,13 +237,18 @@ def job_count(config: Any) -> int | None:
     return total
 
 
-def _this_launch(path: Path, launch: str | None, _seen: dict = {}) -> bool:  # noqa: B006 - a cache
-    if path not in _seen:
+_OF_THIS_LAUNCH: set[Path] = set()  # outcome files already seen to belong to this launch
+
+
+def _this_launch(path: Path, launch: str | None) -> bool:
+    if path not in _OF_THIS_LAUNCH:
         try:
-            _seen[path] = json.loads(path.read_text()).get("launch") == launch
+            if json.loads(path.read_text()).get("launch") != launch:
+                return False  # (an earlier launch's file may still be overwritten by this one)
         except (OSError, ValueError):
             return False
-    return _seen[path]
+        _OF_THIS_LAUNCH.add(path)
+    return True
 
 
 class OutcomeCallback(Callback):
@@ -301,6 +309,15 @@ def _summarise(outcomes: list[dict]) -> None:
         print(f"  {' '.join(o.get('overrides') or []) or '(no overrides)'}: exit {o['code']}: {what}", file=sys.stderr)
 
 
+def hydra_app():
+    """The ``@hydra.main`` app over the shipped configs (reads ``sys.argv``)."""
+    import hydra
+
+    from ..model.cases import conf_dir
+
+    return hydra.main(version_base=None, config_path=str(conf_dir()), config_name="config")(task)
+
+
 def run_app(args: list[str], *, debug: bool, startup: Status | None = None) -> int:
     """Run the Hydra app with ``args``; the exit code of all its jobs (errors propagate).
 
@@ -326,11 +343,7 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None) -> i
     _OUTCOMES.clear()
     _SWEEP.clear()
     try:
-        import hydra
-
-        from ..model.cases import conf_dir
-
-        hydra.main(version_base=None, config_path=str(conf_dir()), config_name="config")(task)()
+        hydra_app()()
     finally:
         for status in _STATUS:
             status.stop()
