@@ -94,9 +94,11 @@ def test_a_multirun_with_a_job_that_cannot_start_exits_2_after_running_the_other
     assert codes == {"case.angles_deg=[3.3]": 0, "case.angles_deg=[]": 2}
 
 
-def test_a_joblib_multirun_exit_code_counts_the_jobs_of_every_worker(tmp_path):
+@pytest.mark.parametrize("launcher", [["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
+                                      ["hydra/launcher=submitit_local"]], ids=["joblib", "submitit_local"])
+def test_a_parallel_multirun_exit_code_counts_the_jobs_of_every_worker(launcher, tmp_path):
     out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[0.01]", "progress=false", f"runs_dir={tmp_path / 'runs'}",
-                "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", cwd=tmp_path)
+                *launcher, cwd=tmp_path)
     assert out.returncode == 3, out.stderr
     assert sorted(o["code"] for o in outcomes(tmp_path / "runs" / "hydra" / "multirun")) == [0, 3]
 

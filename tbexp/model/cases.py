@@ -31,8 +31,14 @@ def _read_case(name: str) -> dict:
 
     path = conf_dir() / "case" / f"{name}.yaml"
     if not path.is_file():
+        import difflib
+
+        from ..errors import ConfigError
+
         known = sorted(p.stem for p in (conf_dir() / "case").glob("*.yaml"))
-        raise ValueError(f"unknown case {name!r}: no file {path} (known: {known})")
+        close = difflib.get_close_matches(name, known, n=1)
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        raise ConfigError(f"unknown case {name!r}{hint}: no file {path} (known: {known})")
     with open(path) as fh:
         data = yaml.safe_load(fh)
     if not isinstance(data, dict):
