@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
@@ -37,6 +38,7 @@ class Status(threading.Thread):
         super().__init__(daemon=True)
         self.desc, self.after, self.interval = desc, after, interval
         self.done = threading.Event()
+        self.started = time.time()
 
     def run(self) -> None:
         if self.done.wait(self.after):
@@ -49,6 +51,7 @@ class Status(threading.Thread):
 
         bar = tqdm(total=None, desc=f"tbexp: {self.desc}", bar_format="{desc} … {elapsed}", leave=False,
                    file=stream, initial=0)
+        bar.start_t = self.started  # the elapsed time of the whole stretch, not of the status line
         try:
             while not self.done.wait(self.interval):
                 bar.refresh()
@@ -130,11 +133,12 @@ class FileCountBar(threading.Thread):
             while True:
                 finished = self.done.wait(self.interval)
                 n = self._count()
+                if finished:
+                    bar.n = self.count = max(n, self.count)  # shown once, by close()
+                    break
                 if n > self.count:
                     bar.update(n - self.count)
                     self.count = n
-                if finished:
-                    break
         finally:
             bar.close()
 
