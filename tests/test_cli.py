@@ -127,6 +127,15 @@ def test_plus_on_a_misspelt_key_is_an_error_naming_the_nearest_valid_key(tmp_pat
     assert not (tmp_path / "runs" / "cache").exists()  # no test ran
 
 
+def test_a_new_key_in_a_free_form_mapping_points_to_plus(tmp_path):
+    out = tbexp("source.options.x=1", cwd=tmp_path)
+    assert out.returncode == 2
+    assert error_lines(out.stderr) == [
+        "tbexp: error: source.options.x: not in the config (source.options is a free-form mapping); "
+        "To append to your config use +source.options.x=1"
+    ]
+
+
 def test_a_wrong_type_is_one_line_naming_the_key(tmp_path):
     out = tbexp("source.duration=abc", cwd=tmp_path)
     assert out.returncode == 2

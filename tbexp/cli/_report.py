@@ -92,7 +92,11 @@ def _hydra_message(exc: BaseException) -> str | None:
         parent, _, leaf = str(key).rpartition(".")
         fields = schema_fields(getattr(cause, "object_type", None))
         hint = did_you_mean(leaf, fields, prefix=f"{parent}." if parent else "")
-        return f"{key}: unknown config key{hint}" + ("" if hint else f"; valid keys here: {', '.join(fields)}")
+        if not fields:  # a free-form mapping (Dict[str, Any]): adding keys with + is how it is used
+            plus = [ln.strip() for ln in str(exc).splitlines() if ln.strip().startswith("To append")]
+            return f"{key}: not in the config ({parent} is a free-form mapping)" + (f"; {plus[0]}" if plus else "")
+        listing = f"; valid keys here: {', '.join(fields)}" if not hint else ""
+        return f"{key}: unknown config key{hint}{listing}"
     if cause is not None and key:
         msg = getattr(cause, "msg", None) or str(cause)
         return f"{key}: {str(msg).splitlines()[0]}"
