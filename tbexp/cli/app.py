@@ -260,7 +260,11 @@ class OutcomeCallback(Callback):
         d = Path(str(config.hydra.sweep.dir))
         d = d if d.is_absolute() else Path(str(config.hydra.runtime.cwd)) / d
         launch = os.environ.get(LAUNCH_ENV)
-        bar = FileCountBar(d, f"**/{OUTCOME_FILE}", job_count(config), accept=lambda p: _this_launch(p, launch),
+        try:
+            total = job_count(config)
+        except Exception:  # noqa: BLE001 - an unknown count only changes how the bar looks
+            total = None
+        bar = FileCountBar(d, f"**/{OUTCOME_FILE}", total, accept=lambda p: _this_launch(p, launch),
                            desc="tbexp jobs", enabled=bool(config.get("progress", True)))
         _SWEEP.update(dir=d, bar=bar)
         bar.start()
