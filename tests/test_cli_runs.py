@@ -60,6 +60,19 @@ def test_a_run_with_failed_tests_exits_3_and_keeps_them(tmp_path):
     assert len(list((tmp_path / "runs" / "cache" / "tests").glob("*/*/result.json"))) == 1
 
 
+def test_mlflow_failing_after_the_tests_exits_4_and_keeps_the_tests(tmp_path):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    (runs / "mlartifacts").write_text("a file where the artifact folder goes")  # the store opens; artifacts fail
+    out = tbexp("case=case2", "repeats=1", "case.angles_deg=[3.3]", "figures.enabled=false", f"runs_dir={runs}",
+                cwd=tmp_path)
+    assert out.returncode == 4, out.stderr
+    lines = [ln for ln in error_lines(out.stderr) if ln.startswith("tbexp:")]
+    assert len(lines) == 1 and lines[0].startswith("tbexp: error: MLflow logging to sqlite:")
+    assert "rerun the same command" in lines[0] and "Traceback" not in out.stderr
+    assert len(list((runs / "cache" / "tests").glob("*/*/result.json"))) == 1
+
+
 def test_a_config_error_found_in_the_job_is_one_line_and_exits_2(tmp_path):
     out = tbexp(*BASE, "case.angles_deg=[]", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
     assert out.returncode == 2, out.stderr
