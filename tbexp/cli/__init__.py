@@ -34,7 +34,8 @@ from typing import Sequence
 
 from ._report import EXIT_CODES, exit_code, report
 
-__all__ = ["main", "SUBCOMMANDS", "EXIT_CODES"]
+__all__ = ["main", "SUBCOMMANDS", "EXIT_CODES", "INFO_FLAGS", "exit_code", "run_subcommand", "debug_requested",
+           "starts_jobs"]
 
 #: name -> (module with ``main(argv) -> int``, one line for ``tbexp --help``)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
@@ -94,11 +95,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if exc.code is None or isinstance(exc.code, int):
             return int(exc.code or 0)
         return report(exc, debug=debug)
-    except BrokenPipeError:  # `tbexp --help | head`
-        sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+    except BrokenPipeError:  # `tbexp --help | head`: the reader left; no error (the Python docs' recipe)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except BaseException as exc:  # noqa: BLE001 - the one place that maps errors to exit codes
         return report(exc, debug=debug)
 
-
-__all__ += ["exit_code", "run_subcommand", "debug_requested", "starts_jobs", "INFO_FLAGS"]
