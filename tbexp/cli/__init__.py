@@ -32,7 +32,7 @@ import os
 import sys
 from typing import Sequence
 
-from ._report import EXIT_CODES, exit_code, report
+from ._report import DEBUG_ENV, EXIT_CODES, exit_code, report
 
 __all__ = ["main", "SUBCOMMANDS", "EXIT_CODES", "INFO_FLAGS", "exit_code", "run_subcommand", "debug_requested",
            "starts_jobs"]
@@ -77,7 +77,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = [a for a in args if a != "--debug"]
     try:
         if args and args[0] in SUBCOMMANDS:
-            return run_subcommand(args[0], args[1:])
+            saved = os.environ.get(DEBUG_ENV)
+            if debug:
+                os.environ[DEBUG_ENV] = "1"  # subcommands that report errors themselves re-raise
+            try:
+                return run_subcommand(args[0], args[1:])
+            finally:
+                if saved is None:
+                    os.environ.pop(DEBUG_ENV, None)
+                else:
+                    os.environ[DEBUG_ENV] = saved
         startup = None
         if starts_jobs(args):  # a status line if the start-up (imports, composition) takes > 2 s
             from ..progress import Status

@@ -12,7 +12,10 @@ import sys
 import traceback
 from typing import Iterable
 
-__all__ = ["EXIT_CODES", "exit_code", "one_line", "report", "did_you_mean", "schema_fields"]
+__all__ = ["DEBUG_ENV", "EXIT_CODES", "exit_code", "one_line", "report", "did_you_mean", "schema_fields"]
+
+#: set (to 1) while ``--debug`` is on, for code that reports errors itself (jobs, subcommands)
+DEBUG_ENV = "TBEXP_DEBUG"
 
 EXIT_CODES = {
     0: "every test succeeded",

@@ -36,7 +36,7 @@ from omegaconf import OmegaConf
 
 from ..progress import FileCountBar, Status
 from ._keys import check_keys
-from ._report import EXIT_CODES, exit_code, one_line
+from ._report import DEBUG_ENV, EXIT_CODES, exit_code, one_line
 
 __all__ = ["run_app", "hydra_app", "task", "OutcomeCallback", "OUTCOME_FILE", "combine_codes", "help_config", "job_count"]
 
@@ -44,7 +44,6 @@ log = logging.getLogger("tbexp")
 
 OUTCOME_FILE = "tbexp_outcome.json"
 LAUNCH_ENV = "TBEXP_LAUNCH_ID"
-DEBUG_ENV = "TBEXP_DEBUG"
 #: the order in which one job's code wins over another's in a multirun
 _SEVERITY = (130, 1, 2, 4, 3, 0)
 
