@@ -2,6 +2,7 @@
 
 import pytest
 
+from tbexp.errors import ConfigError
 from tbexp.identify import identify
 from tbexp.errors import ConfigError
 from tbexp.identify.cli import study_test

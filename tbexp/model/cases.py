@@ -73,7 +73,12 @@ def _compose(name: str, chain: tuple[str, ...] = ()):
     if name in chain:
         raise ConfigError(f"{path}: defaults list loops back to {name!r} ({' -> '.join(chain + (name,))})")
     if not path.is_file():
-        raise ConfigError(f"unknown case {name!r}: no file {path} (known: {case_names()})")
+        import difflib
+
+        known = case_names()
+        close = difflib.get_close_matches(name, known, n=1)
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        raise ConfigError(f"unknown case {name!r}{hint}: no file {path} (known: {known})")
     data = _read_yaml(path)
     defaults = data.pop("defaults", None) or []
     if not isinstance(defaults, list):
