@@ -14,6 +14,7 @@ runs_dir: null            # default: <launch directory>/runs
 workers: 1                # process pool for the tests of one job
 force: false              # recompute tests even when cached
 timeout: null             # s per test (source + analyzers); a test past it is recorded as failed
+lock_wait: 0              # s to wait for a live process that holds this job on this store (0: refuse at once)
 progress: true
 
 hydra:
@@ -21,7 +22,7 @@ hydra:
     dir: runs/hydra/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
     dir: runs/hydra/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+    subdir: ${hydra.job.num}    # never built from override values: nothing escapes the sweep dir
   job:
     chdir: false
   callbacks:

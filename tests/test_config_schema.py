@@ -4,7 +4,7 @@ import shutil
 
 import pytest
 from omegaconf import OmegaConf
-from omegaconf.errors import MissingMandatoryValue
+from tbexp.errors import ConfigError
 
 from helpers import compose_cfg
 from tbexp.experiment.runner import prepare, to_container
@@ -71,9 +71,9 @@ def test_missing_value_in_a_user_case_yaml_is_reported_before_any_test(tmp_path)
                      if not l.startswith("omega0"))
     conf = _user_conf(tmp_path, text)
     cfg = compose_cfg(["case=mine"], config_dir=conf)
-    with pytest.raises(MissingMandatoryValue) as err:
+    with pytest.raises(ConfigError) as err:  # one line naming the key (was omegaconf's MissingMandatoryValue)
         prepare(cfg)
-    assert "case.omega0" in str(err.value)
+    assert "case.omega0" in str(err.value) and "\n" not in str(err.value)
 
 
 def test_bad_physical_value_is_reported_by_name_before_any_test(tmp_path):

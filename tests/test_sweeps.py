@@ -17,7 +17,7 @@ from mlflow.tracking import MlflowClient
 
 from helpers import SMALL, compose_cfg
 from tbexp.analyzers import AnalysisPlan, available_analyzers, load_analyzers
-from tbexp.experiment.results import StoreError
+from tbexp.errors import StoreError
 from tbexp.experiment.runner import prepare, run_study
 
 FAST = SMALL + ["tracking.enabled=false", "figures.enabled=false"]

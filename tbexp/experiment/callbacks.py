@@ -2,8 +2,8 @@
 
 Parallel jobs that open a new SQLite store at once race on creating its tables; so
 the launching process creates the store, the experiment and the sweep's parent run in
-``on_multirun_start``, and writes the parent id to ``<sweep dir>/tbexp_sweep.json``
-for the jobs. ``on_multirun_end`` reads the case runs back from MLflow and logs the
+``on_multirun_start``, and records the parent id for the jobs under ``runs_dir/sweeps``,
+keyed by the store and the sweep folder (:func:`tbexp.tracking.store.write_sweep_state`). ``on_multirun_end`` reads the case runs back from MLflow and logs the
 comparison across cases (Fig. 4 on shared axes and its table) into the sweep run.
 """
 
@@ -17,7 +17,6 @@ from typing import Any
 from hydra.experimental.callback import Callback
 
 from ..tracking.mlflow_tracker import TAG_SWEEP_KEY
-from .job import SWEEP_FILE
 
 log = logging.getLogger("tbexp")
 
@@ -51,14 +50,20 @@ def _tracking(config):
     from omegaconf import OmegaConf
 
     from ..tracking.mlflow_tracker import tracker_from_config
+    from ..tracking.store import preflight
     from .runner import resolve_runs_dir
 
     tcfg = OmegaConf.to_container(config.tracking, resolve=True)
-    return tracker_from_config(tcfg, resolve_runs_dir({"runs_dir": config.get("runs_dir")}))
+    runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
+    preflight(runs_dir, tcfg)  # read-only runs_dir, a damaged mlflow.db: refused before any client is built
+    return tracker_from_config(tcfg, runs_dir)
 
 
 class TrackingCallback(Callback):
     def on_multirun_start(self, config, **kwargs) -> None:
+        from .locks import sigterm_as_interrupt
+
+        sigterm_as_interrupt()  # SIGTERM to the launcher: like Ctrl-C (its jobs' workers die with it)
         tracker = _tracking(config)  # creates the store and the experiment once, here
         if tracker is None:
             return
@@ -76,11 +81,12 @@ class TrackingCallback(Callback):
                 {TAG_KIND: "sweep", TAG_SWEEP_KEY: key, "overrides": " ".join(overrides)[:4900],
                  "git_commit": git_commit(), "seed": config.get("seed", 0)},
             )
-        d = _sweep_dir(config)
-        d.mkdir(parents=True, exist_ok=True)
-        self._sweep_file = d / SWEEP_FILE
+        from ..tracking.store import write_sweep_state
+        from .runner import resolve_runs_dir
+
+        runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
+        self._sweep_file = write_sweep_state(runs_dir, tracker.uri, _sweep_dir(config), run_id)
         self._tracker = tracker
-        self._sweep_file.write_text(json.dumps({"run_id": run_id, "uri": tracker.uri}))
         log.info("tbexp sweep run %s (%s)", run_id, tracker.uri)
 
     def on_multirun_end(self, config, **kwargs) -> None:

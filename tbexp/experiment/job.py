@@ -12,11 +12,8 @@ from .runner import StudyOutcome, prepare, run_study, to_container
 
 log = logging.getLogger("tbexp")
 
-SWEEP_FILE = "tbexp_sweep.json"
-
-
-def sweep_parent() -> str | None:
-    """The sweep run id written by the multirun callback, when this job is part of a sweep."""
+def sweep_parent(runs_dir: str | Path, uri: str) -> str | None:
+    """The sweep run id of this job's multirun on the store ``uri`` (never one of another store)."""
     try:
         from hydra.core.hydra_config import HydraConfig
 
@@ -25,15 +22,14 @@ def sweep_parent() -> str | None:
         hc = HydraConfig.get()
         if str(hc.mode) != "RunMode.MULTIRUN":
             return None
-        f = Path(hc.sweep.dir)
-        if not f.is_absolute():
-            f = Path(hc.runtime.cwd) / f
-        f = f / SWEEP_FILE
-        if f.is_file():
-            return json.loads(f.read_text()).get("run_id")
+        d = Path(hc.sweep.dir)
+        if not d.is_absolute():
+            d = Path(hc.runtime.cwd) / d
+        from ..tracking.store import read_sweep_state
+
+        return read_sweep_state(runs_dir, uri, d)
     except Exception:  # pragma: no cover - never block a job on this
         return None
-    return None
 
 
 def job_overrides() -> list[str]:
@@ -81,23 +77,48 @@ def summary_text(outcome: StudyOutcome) -> str:
             f"{r['theta0_deg']:7.2f} {r.get('input_energy_mean', float('nan')):9.2e} {ms('bandwidth', '.4f'):>17} "
             f"{ms('storage_time', '.2f'):>15} {ms('tb_product_normalized', '.3f'):>15} {r.get('tb_product_normalized_n', 0):3d}"
         )
-    for r in outcome.failed[:10]:
-        lines.append(f"  FAILED {r.test_id}: " + "; ".join(f"{k}: {v}" for k, v in r.errors.items()))
-    if len(outcome.failed) > 10:
-        lines.append(f"  … and {len(outcome.failed) - 10} more failed tests (see tests.csv in MLflow)")
+    from .results import failure_groups
+
+    groups = failure_groups(outcome.results)
+    if groups:
+        lines.append(f"FAILED: {len(outcome.failed)} of {len(outcome.results)} tests, by reason:")
+    for reason, n, first in groups[:10]:
+        lines.append(f"  {n} × {reason} — {', '.join(first)}{' …' if n > len(first) else ''}")
+    if len(groups) > 10:
+        lines.append(f"  … and {len(groups) - 10} more reasons (see tests.csv in MLflow)")
     return "\n".join(lines)
 
 
 def run_job(cfg: Any) -> dict:
-    """The body of the ``tbexp`` Hydra app."""
-    from omegaconf import OmegaConf
+    """The body of the ``tbexp`` Hydra app.
+
+    Returns the job's outcome: ``tests``, ``failed`` (0 only when every test succeeded),
+    ``failures`` (reason, count, first test ids), ``run_id``, ``rows``, ``timings``, ``cfg``.
+    """
+    from .locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt
 
     t0 = time.perf_counter()
-    study = prepare(cfg)  # validation: nothing runs before this passes
+    if in_worker_process():
+        die_with_parent()  # a joblib/loky worker: never compute and log on after the launcher died
+    else:
+        sigterm_as_interrupt()  # SIGTERM: like Ctrl-C (the pool is torn down, completed tests kept)
+    study = prepare(cfg)  # validation and store checks: nothing runs before this passes
     c = study.cfg
-    from ..tracking.mlflow_tracker import tracker_from_config
+    from ..tracking.mlflow_tracker import resolve_tracking_uri, tracker_from_config
 
     tcfg = c.get("tracking", {})
+    store_id = resolve_tracking_uri(tcfg, study.runs_dir) if tcfg.get("enabled", True) else "no-tracking"
+    with job_lock(study.runs_dir, store_id, study.job_key, wait=float(c.get("lock_wait") or 0.0),
+                  label=f"{study.case} ({study.job_key[:12]})"):
+        return _run_locked(cfg, study, t0, tcfg, tracker_from_config)
+
+
+def _run_locked(cfg: Any, study, t0: float, tcfg: dict, tracker_from_config) -> dict:
+    from omegaconf import OmegaConf
+
+    from .results import failure_groups
+
+    c = study.cfg
     tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test
     t_prep = time.perf_counter()
     outcome = run_study(cfg, study=study)
@@ -108,7 +129,8 @@ def run_job(cfg: Any) -> dict:
     if tracker is not None:
         yaml_text = OmegaConf.to_yaml(cfg) if OmegaConf.is_config(cfg) else OmegaConf.to_yaml(OmegaConf.create(c))
         try:
-            run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(), figures=figs,
+            run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(study.runs_dir, tracker.uri),
+                                     figures=figs,
                                      log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")),
                                      extra_tags={"tbexp.overrides": json.dumps(job_overrides())})
         except Exception as exc:
@@ -135,5 +157,6 @@ def run_job(cfg: Any) -> dict:
     print("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     if run_id:
         print(f"MLflow run {run_id} in {tracker.uri}")
-    return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "failed": len(outcome.failed),
+    return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "tests": len(outcome.results),
+            "failed": len(outcome.failed), "failures": failure_groups(outcome.results),
             "cfg": to_container(cfg) if not isinstance(cfg, dict) else cfg}

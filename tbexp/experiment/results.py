@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import logging
 import math
 import os
 import tempfile
@@ -12,10 +14,16 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["TestResult", "ResultStore", "StoreError", "aggregate", "STAT_SUFFIXES"]
+from ..errors import StoreError as _StoreError
+
+__all__ = ["TestResult", "ResultStore", "StoreError", "aggregate", "failure_groups", "STAT_SUFFIXES"]
+
+log = logging.getLogger("tbexp")
+
+FORMAT = 2  # result.json layout: {"format", "sha256", "result", "figures": {name: {"file", "sha256"}}}
 
 
-class StoreError(OSError):
+class StoreError(_StoreError, OSError):
     """The result store cannot be written (read-only folder, disk full…)."""
 
 STAT_SUFFIXES = ("mean", "std", "n")
@@ -53,57 +61,126 @@ class TestResult:
 
 
 class ResultStore:
-    """Completed tests on disk, one JSON file (+ PNGs) per test, written atomically.
+    """Completed tests on disk, one JSON file (+ PNGs) per test, written atomically and checksummed.
 
-    A test is persisted the moment it completes; a rerun with the same key reuses it.
+    A test is persisted the moment it completes; a rerun with the same key reuses it. Every
+    entry carries the SHA-256 of its result and of each figure: an entry that does not verify
+    (a damaged disk, a hand-edited file, a torn write) is reported and recomputed, never
+    trusted. Nothing depends on file times. Job manifests (``<root>/../jobs/<job key>.json``:
+    the resolved config and the keys of its tests) let ``tbexp store rebuild`` relog a job.
     """
 
     def __init__(self, root: str | Path):
         self.root = Path(root)
+        self.jobs_dir = self.root.parent / "jobs"
+        self.damaged: list[str] = []  # keys of entries found damaged (and so recomputed)
 
     def _dir(self, key: str) -> Path:
         return self.root / key[:2] / key
 
+    def keys(self) -> list[str]:
+        """Every key with an entry on disk (verified or not)."""
+        return sorted(p.parent.name for p in self.root.glob("*/*/result.json"))
+
     def get(self, key: str) -> TestResult | None:
+        """The verified result of ``key``; ``None`` when absent or damaged (then recompute)."""
         d = self._dir(key)
         f = d / "result.json"
         if not f.is_file():
             return None
         try:
-            data = json.loads(f.read_text())
-        except (OSError, json.JSONDecodeError):
-            return None  # a torn write from a killed job: recompute
-        names = data.pop("figure_names", [])
+            return self._read(key, d, f)
+        except (OSError, ValueError, TypeError, KeyError) as exc:
+            self.damaged.append(key)
+            log.warning("tbexp: cached result %s is damaged (%s): recomputing it", f, exc)
+            return None
+
+    def _read(self, key: str, d: Path, f: Path) -> TestResult:
+        doc = json.loads(f.read_text())
+        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+            raise ValueError("not a checksummed entry (an older tbexp or a foreign file)")
+        payload = doc["result"]
+        if _sha(_canonical(payload)) != doc["sha256"]:
+            raise ValueError("checksum mismatch of the result")
+        if payload.get("key") != key:
+            raise ValueError(f"entry holds key {payload.get('key')!r}")
         figs = {}
-        for n in names:
-            p = d / f"{n}.png"
-            if not p.is_file():
-                return None
-            figs[n] = p.read_bytes()
-        return TestResult(**data, figures=figs)
+        for name, meta in doc["figures"].items():
+            png = (d / meta["file"]).read_bytes()
+            if _sha(png) != meta["sha256"]:
+                raise ValueError(f"checksum mismatch of figure {name!r}")
+            figs[name] = png
+        payload = dict(payload)
+        payload.pop("figure_names", None)
+        return TestResult(**payload, figures=figs)
+
+    def verify(self, key: str) -> str | None:
+        """``None`` if the entry of ``key`` is whole, else what is wrong with it."""
+        d = self._dir(key)
+        try:
+            self._read(key, d, d / "result.json")
+        except (OSError, ValueError, TypeError, KeyError) as exc:
+            return f"{type(exc).__name__}: {exc}"
+        return None
 
     def put(self, result: TestResult) -> None:
         """Persist one result atomically (the JSON last: a result is complete or absent)."""
         d = self._dir(result.key)
         try:
             d.mkdir(parents=True, exist_ok=True)
-            for n, png in result.figures.items():
-                _atomic_write(d / f"{n}.png", png)
-            _atomic_write(d / "result.json", json.dumps(result.to_json(), default=_json_default).encode())
+            figs = {}
+            for i, (n, png) in enumerate(sorted(result.figures.items())):
+                fname = f"figure-{i:02d}.png"  # never the figure's name: names do not become paths
+                _atomic_write(d / fname, png)
+                figs[n] = {"file": fname, "sha256": _sha(png)}
+            payload = json.loads(json.dumps(result.to_json(), default=_json_default))
+            doc = {"format": FORMAT, "sha256": _sha(_canonical(payload)), "result": payload, "figures": figs}
+            _atomic_write(d / "result.json", json.dumps(doc).encode())
         except OSError as exc:
             raise StoreError(
                 exc.errno, f"cannot persist test {result.test_id} in {d}: {exc.strerror or exc}"
             ) from None
 
+    def put_job(self, job_key: str, manifest: Mapping[str, Any]) -> None:
+        """Record which tests make up a job (what ``tbexp store rebuild`` relogs)."""
+        try:
+            self.jobs_dir.mkdir(parents=True, exist_ok=True)
+            body = json.loads(json.dumps(dict(manifest), default=_json_default))
+            doc = {"format": FORMAT, "sha256": _sha(_canonical(body)), "job": body}
+            _atomic_write(self.jobs_dir / f"{job_key}.json", json.dumps(doc).encode())
+        except OSError as exc:
+            raise StoreError(exc.errno, f"cannot record job {job_key} in {self.jobs_dir}: {exc.strerror or exc}") from None
+
+    def jobs(self) -> dict[str, dict]:
+        """The verified job manifests by job key (damaged ones are left out and reported)."""
+        out = {}
+        for f in sorted(self.jobs_dir.glob("*.json")):
+            try:
+                doc = json.loads(f.read_text())
+                if _sha(_canonical(doc["job"])) != doc["sha256"]:
+                    raise ValueError("checksum mismatch")
+                out[f.stem] = doc["job"]
+            except (OSError, ValueError, TypeError, KeyError) as exc:
+                log.warning("tbexp: job manifest %s is damaged (%s): skipped", f, exc)
+        return out
+
     def check_writable(self) -> None:
         """Raise :class:`StoreError` now, before any test, if results could not be written."""
         try:
             self.root.mkdir(parents=True, exist_ok=True)
-            probe = self.root / ".write-probe"
+            probe = self.root / f".write-probe-{os.getpid()}"
             _atomic_write(probe, b"ok")
             probe.unlink()
         except OSError as exc:
             raise StoreError(exc.errno, f"the result store {self.root} is not writable: {exc.strerror or exc}") from None
+
+
+def _canonical(payload: Any) -> bytes:
+    return json.dumps(payload, sort_keys=True, separators=(",", ":")).encode()
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
 
 
 def _json_default(o: Any):
@@ -174,3 +251,26 @@ def results_table(results: Iterable[TestResult]) -> list[Mapping[str, Any]]:
         row["error"] = "; ".join(f"{k}: {v}" for k, v in r.errors.items())
         rows.append(row)
     return rows
+
+
+def failure_groups(results: Iterable[TestResult], first: int = 3) -> list[tuple[str, int, list[str]]]:
+    """Failed tests grouped by reason: ``(reason, count, first few test ids)``, most frequent first.
+
+    The reason is the failing stage and the first line of its message, with numbers kept
+    (two tests failing for the same cause give the same reason).
+
+    Examples
+    --------
+    >>> from tbexp.experiment.results import TestResult, failure_groups
+    >>> rs = [TestResult("c", 1.0, k, key=str(k), errors={"source": "bad file"}) for k in range(2)]
+    >>> failure_groups(rs)
+    [('source: bad file', 2, ['c/1deg/rep01', 'c/1deg/rep02'])]
+    """
+    groups: dict[str, list[str]] = {}
+    for r in results:
+        if r.ok:
+            continue
+        stage, msg = next(iter(r.errors.items()))
+        reason = f"{stage}: {str(msg).splitlines()[0][:160] if msg else ''}"
+        groups.setdefault(reason, []).append(r.test_id)
+    return sorted(((k, len(v), v[:first]) for k, v in groups.items()), key=lambda g: (-g[1], g[0]))

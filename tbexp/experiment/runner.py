@@ -13,6 +13,7 @@ import io
 import json
 import math
 import os
+import re
 import signal
 import threading
 import time
@@ -117,37 +118,51 @@ def resolve_runs_dir(cfg: Mapping[str, Any]) -> Path:
     return (Path.cwd() / "runs").resolve()
 
 
-def prepare(cfg: Any) -> Study:
+def prepare(cfg: Any, *, preflight: bool = True) -> Study:
     """Validate a composed config and build the job (no test runs here).
+
+    Everything is checked before any test and any MLflow call: the whole config
+    (:func:`~tbexp.experiment.validate.validate_config`: every key path, value and range,
+    names that become paths), the case model and source, the analysis plan and, with
+    ``preflight``, the stores (:func:`~tbexp.tracking.store.preflight`: ``runs_dir`` writable,
+    ``mlflow.db`` an MLflow SQLite store).
 
     Raises
     ------
-    ValueError
-        Naming the offending key, for anything a test would trip over.
+    ConfigError
+        Naming the offending key, value and allowed range, for anything a test would trip over.
+    StoreError
+        When ``runs_dir`` is not writable or ``mlflow.db`` is empty, foreign or damaged.
     """
-    c = to_container(cfg)
-    for key in ("case", "source", "analyzers"):
-        if key not in c:
-            raise ValueError(f"config: missing key {key!r}")
-    if int(c.get("repeats", 8)) < 1:
-        raise ValueError(f"repeats: must be at least 1, got {c.get('repeats')}")
-    if not c["case"].get("angles_deg"):
-        raise ValueError("case.angles_deg: empty angle grid")
-    tmo = c.get("timeout")
-    if tmo is not None and not (isinstance(tmo, (int, float)) and tmo > 0):
-        raise ValueError(f"timeout: a positive number of seconds per test or null, got {tmo!r}")
+    from ..errors import ConfigError
+    from .validate import validate_config
+
+    try:
+        c = to_container(cfg)
+    except Exception as exc:  # omegaconf: a ??? value, a broken interpolation
+        key = getattr(exc, "full_key", None)
+        raise ConfigError(f"{key or 'config'}: {str(exc).splitlines()[0]}") from None
+    validate_config(c)
     try:
         source = make_source(c["source"], c["case"], repeats=int(c.get("repeats", 8)), seed=int(c.get("seed", 0)))
-    except ValueError as exc:
-        raise ValueError(f"case/source config: {exc}") from None
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ConfigError(f"case/source config: {exc}") from None
     an = c["analyzers"]
-    plan = AnalysisPlan.build(an.get("run"), an.get("params"))
+    try:
+        plan = AnalysisPlan.build(an.get("run"), an.get("params"))
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ConfigError(f"analyzers: {exc}") from None
     analysis_key = {
         "analyzers": _plugin_version(plan),
         "params": {n: repr(p) for n, p in plan.params.items()},
         "code": code_version(),
     }
-    return Study(cfg=c, runs_dir=resolve_runs_dir(c), source=source, plan=plan, analysis_key=analysis_key)
+    study = Study(cfg=c, runs_dir=resolve_runs_dir(c), source=source, plan=plan, analysis_key=analysis_key)
+    if preflight:
+        from ..tracking.store import preflight as check_stores
+
+        check_stores(study.runs_dir, c.get("tracking"))
+    return study
 
 
 # --- one test -------------------------------------------------------------------------------
@@ -200,7 +215,22 @@ def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestRes
             _execute(study, spec, res, want_figures)
     except TestTimeout as exc:
         res.errors["timeout"] = f"{exc} (after {time.perf_counter() - t0:.1f} s)"
+    res.figures = _safe_figure_names(res)
     return res
+
+
+def _safe_figure_names(res: TestResult) -> dict[str, bytes]:
+    """Figure names become artifact paths: slug unsafe ones, keeping the original in ``info``."""
+    from .validate import check_name
+
+    out = {}
+    for name, png in res.figures.items():
+        safe = name
+        if check_name("figure", name) is not None:
+            safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).replace("..", "_").strip("._") or "figure"
+            res.info[f"figure_name.{safe}"] = name
+        out[safe] = png
+    return out
 
 
 def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool) -> None:
@@ -235,8 +265,12 @@ def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool) 
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(cfg: dict) -> None:
-    _WORKER["study"] = prepare(cfg)
+def _worker_init(cfg: dict, parent: int) -> None:
+    from .locks import die_with_parent
+
+    die_with_parent(parent)  # no orphan computes on after its job was killed
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent tears down
+    _WORKER["study"] = prepare(cfg, preflight=False)
 
 
 def _worker_run(spec: TestSpec, want_figures: bool) -> TestResult:
@@ -274,16 +308,22 @@ def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force
     bar = tqdm(total=len(specs), initial=cached, desc=desc, unit="test", disable=not progress, leave=True)
     try:
         if workers > 1 and len(todo) > 1:
-            with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(study.cfg,)) as pool:
-                futs = {pool.submit(_worker_run, specs[i], i in figures_for): i for i in todo}
-                from concurrent.futures import as_completed
+            from concurrent.futures import as_completed
 
+            pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(study.cfg, os.getpid()))
+            try:
+                futs = {pool.submit(_worker_run, specs[i], i in figures_for): i for i in todo}
                 for fut in as_completed(futs):
                     i = futs[fut]
                     r = fut.result()
-                    store.put(r)
+                    store.put(r)  # kept the moment it completes, whatever happens next
                     out[i] = r
                     bar.update(1)
+            except BaseException:
+                _kill_pool(pool)  # Ctrl-C, SIGTERM, a full disk: stop the workers now, not after their tests
+                raise
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
         else:
             for i in todo:
                 r = execute_test(study, specs[i], want_figures=i in figures_for)
@@ -293,6 +333,32 @@ def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force
     finally:
         bar.close()
     return [r for r in out if r is not None], cached
+
+
+def _kill_pool(pool: ProcessPoolExecutor) -> None:
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.kill()
+        except (OSError, ValueError, AttributeError):
+            pass
+    for p in procs:
+        try:
+            p.join(timeout=600)
+        except (OSError, ValueError, AttributeError, AssertionError):
+            pass
+
+
+def _job_overrides() -> list[str]:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        if HydraConfig.initialized():
+            return [str(o) for o in HydraConfig.get().overrides.task]
+    except Exception:  # pragma: no cover
+        pass
+    return []
 
 
 def curve_specs(study: Study) -> list[TestSpec]:
@@ -313,7 +379,9 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
     store.check_writable()
     specs = study.source.tests()
     if not specs:
-        raise ValueError(f"source {study.source.name!r}: no tests found for case {study.case!r}")
+        from ..errors import SourceError
+
+        raise SourceError(f"source {study.source.name!r}: no tests found for case {study.case!r}")
     fig_on = bool(c.get("figures", {}).get("enabled", True)) and bool(c.get("figures", {}).get("per_angle", True))
     first = {}
     for i, s in enumerate(specs):
@@ -329,6 +397,8 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
         cstudy = curve_study(study)
         curve, _ = _run_specs(cstudy, curve_specs(study), store, force=bool(c.get("force")),
                               desc=f"{study.case} curve", figures_for=set(), workers=workers, progress=progress)
+    store.put_job(study.job_key, {"cfg": c, "tests": [r.key for r in results], "curve": [r.key for r in curve],
+                                  "overrides": _job_overrides(), "written": time.time()})
     t_end = time.perf_counter()
     timings = {"tests": t_tests - t_start, "curve": t_end - t_tests}
     for stage in ("load", "analysis", "figures"):

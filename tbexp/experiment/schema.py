@@ -141,6 +141,7 @@ class TbexpConfig:
     workers: int = 1  # process pool inside one job
     force: bool = False  # recompute cached tests
     timeout: Optional[float] = None  # s per test (source + analyzers); null: no limit
+    lock_wait: float = 0.0  # s to wait for a live process holding this job on this store (0: refuse at once)
     progress: bool = True
 
 

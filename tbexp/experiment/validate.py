@@ -1,0 +1,311 @@
+"""Validation of a whole resolved config, before any test and any MLflow call.
+
+:func:`validate_config` checks every key a job reads: the case (its physical parameters and
+its angle grid), the source (every numeric parameter finite, in range and in its unit), the
+analyzers (installed, "did you mean" for a misspelt name), tracking, figures and every
+name that becomes part of a path. Each problem is one line naming the key path, the value
+and what is allowed; all problems are reported at once in one :class:`~tbexp.errors.ConfigError`.
+
+Examples
+--------
+>>> from tbexp.experiment.validate import check_name, suggest
+>>> check_name("case.name", "case2") is None
+True
+>>> check_name("case.name", "../../x")
+"case.name = '../../x': a name that becomes a path must match [A-Za-z0-9_.-]+ without '..'"
+>>> suggest("duratoin", ["duration", "settle", "rate"])
+" (did you mean 'duration'?)"
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import re
+from pathlib import Path
+from typing import Any, Iterable, Mapping, get_args, get_origin, get_type_hints
+
+from ..errors import ConfigError
+
+__all__ = ["validate_config", "check_name", "suggest", "NAME_PATTERN", "unknown_keys"]
+
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
+_NAME_RULE = "a name that becomes a path must match [A-Za-z0-9_.-]+ without '..'"
+_MAX_SAMPLES = 5e7  # samples per record (duration × rate): beyond this a record does not fit in memory
+
+
+def suggest(key: str, candidates: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest candidate, or ``''``."""
+    close = difflib.get_close_matches(str(key), sorted(set(candidates)), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def check_name(path: str, value: Any) -> str | None:
+    """The problem with a name that becomes part of a file path, or ``None`` if it is safe."""
+    s = str(value)
+    if not NAME_PATTERN.fullmatch(s) or ".." in s:
+        return f"{path} = {s!r}: {_NAME_RULE}"
+    return None
+
+
+def _fields(cls) -> dict[str, Any]:
+    return {f.name: f for f in dataclasses.fields(cls)}
+
+
+def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list[str]:
+    """Keys of ``cfg`` that the structured-config ``schema`` does not know, with suggestions.
+
+    Free-form mappings (``source.options``, ``analyzers.params``) are not descended into.
+    """
+    out = []
+    hints = get_type_hints(schema)
+    known = _fields(schema)
+    for k, v in cfg.items():
+        if k == "hydra":
+            continue
+        if k not in known:
+            out.append(f"{prefix}{k}: unknown key{suggest(k, known)}")
+            continue
+        t = hints.get(k)
+        if dataclasses.is_dataclass(t) and isinstance(v, Mapping):
+            out.extend(unknown_keys(v, t, f"{prefix}{k}."))
+        elif get_origin(t) is not None and any(dataclasses.is_dataclass(a) for a in get_args(t)):
+            sub = next(a for a in get_args(t) if dataclasses.is_dataclass(a))
+            if isinstance(v, Mapping):
+                out.extend(unknown_keys(v, sub, f"{prefix}{k}."))
+    return out
+
+
+class _Checker:
+    """Collects one line per problem."""
+
+    def __init__(self, cfg: Mapping[str, Any]):
+        self.cfg = cfg
+        self.errors: list[str] = []
+
+    def get(self, path: str, default: Any = None) -> Any:
+        node: Any = self.cfg
+        for part in path.split("."):
+            if not isinstance(node, Mapping) or part not in node:
+                return default
+            node = node[part]
+        return node
+
+    def number(self, path: str, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+               hi_open: bool = False, unit: str = "", integer: bool = False, nullable: bool = False,
+               default: Any = None) -> float | None:
+        v = self.get(path, default)
+        if v is None:
+            if not nullable:
+                self.errors.append(f"{path}: missing value")
+            return None
+        u = f" {unit}" if unit else ""
+        allowed = _range_text(lo, hi, lo_open, hi_open, unit, integer) + (" or null" if nullable else "")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            try:
+                v = float(str(v))
+            except ValueError:
+                self.errors.append(f"{path} = {v!r}: not a number; must be {allowed}")
+                return None
+        x = float(v)
+        bad = not math.isfinite(x)
+        bad = bad or (integer and x != int(x))
+        bad = bad or (lo is not None and (x <= lo if lo_open else x < lo))
+        bad = bad or (hi is not None and (x >= hi if hi_open else x > hi))
+        if bad:
+            self.errors.append(f"{path} = {v!r}{u}: must be {allowed}")
+            return None
+        return x
+
+    def choice(self, path: str, options: Iterable[str], default: Any = None) -> Any:
+        v = self.get(path, default)
+        opts = list(options)
+        if v not in opts:
+            self.errors.append(f"{path} = {v!r}: allowed {' | '.join(map(str, opts))}{suggest(str(v), map(str, opts))}")
+            return None
+        return v
+
+    def name(self, path: str, default: Any = None) -> None:
+        v = self.get(path, default)
+        if v is None or str(v) == "":
+            self.errors.append(f"{path}: missing value")
+            return
+        problem = check_name(path, v)
+        if problem:
+            self.errors.append(problem)
+
+
+def _range_text(lo, hi, lo_open, hi_open, unit, integer) -> str:
+    kind = "an integer" if integer else "a finite number"
+    u = f" {unit}" if unit else ""
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '≥'} {lo:g}{u}")
+    if hi is not None:
+        parts.append(f"{'<' if hi_open else '≤'} {hi:g}{u}")
+    return kind + (" " + " and ".join(parts) if parts else "")
+
+
+def _check_top(ck: _Checker) -> None:
+    ck.number("repeats", lo=1, hi=100000, integer=True, default=8)
+    ck.number("seed", lo=0, hi=2**32 - 1, integer=True, default=0)
+    ck.number("workers", lo=1, hi=512, integer=True, default=1)
+    ck.number("timeout", lo=0, lo_open=True, unit="s", nullable=True)
+    ck.number("lock_wait", lo=0, unit="s", default=0.0)
+    ck.name("study", default="paper")
+    rd = ck.get("runs_dir")
+    if rd is not None and str(rd).strip() == "":
+        ck.errors.append("runs_dir = '': an empty path; use null for <launch directory>/runs")
+
+
+def _check_case(ck: _Checker) -> None:
+    ck.name("case.name")
+    ck.choice("case.stiffness", ("linear", "sin"), default="linear")
+    ck.number("case.omega0", lo=0, lo_open=True, hi=1e4, unit="rad/s")
+    ck.number("case.viscous", lo=0, unit="1/s")
+    ck.number("case.friction", lo=0, unit="rad/s^2")
+    ck.number("case.length", lo=0, lo_open=True, hi=100, unit="m")
+    ck.number("case.barrier.clearance", lo=0, lo_open=True, unit="m", default=0.03)
+    ck.number("case.barrier.restitution", lo=0, hi=1, default=0.6)
+    ck.choice("case.barrier.side", (-1, 1), default=-1)
+    ck.number("case.barrier.chatter_velocity", lo=0, unit="rad/s", default=1e-6)
+    angles = ck.get("case.angles_deg")
+    if angles is None:
+        ck.errors.append("case.angles_deg: missing value")
+        return
+    if isinstance(angles, (str, bytes)) or not isinstance(angles, Iterable) or not list(angles):
+        ck.errors.append(f"case.angles_deg = {angles!r}: a non-empty list of release angles in degrees")
+        return
+    signs = set()
+    for i, a in enumerate(angles):
+        x = ck.number(f"case.angles_deg.{i}", lo=-90, hi=90, unit="°", default=a) if not isinstance(a, Mapping) else None
+        if x is None:
+            continue
+        if x == 0:
+            ck.errors.append(f"case.angles_deg.{i} = {a!r}°: a release from rest (θ0 = 0) never moves, so it has no "
+                             "storage time, no bandwidth and no T-B product; use non-zero angles within ±90°")
+            continue
+        signs.add(x > 0)
+    if len(signs) > 1:
+        ck.errors.append(f"case.angles_deg = {list(angles)!r}: release angles of one grid must lie on one side "
+                         "(all positive or all negative)")
+
+
+def _check_source(ck: _Checker) -> None:
+    from importlib.metadata import entry_points
+
+    from ..sources.base import SOURCE_GROUP
+
+    names = sorted({ep.name for ep in entry_points(group=SOURCE_GROUP)})
+    name = ck.choice("source.name", names, default="simulated")
+    duration = ck.number("source.duration", lo=0, lo_open=True, hi=1e6, unit="s", default=120.0)
+    ck.number("source.settle", lo=0, hi=1e6, unit="s", nullable=True)
+    rate = ck.number("source.rate", lo=0, lo_open=True, hi=1e6, unit="Hz", default=240.0)
+    ck.choice("source.solver", ("auto", "exact", "general"), default="auto")
+    ck.choice("source.differentiate", ("auto", "always", "never"), default="auto")
+    for k, unit in (("release_angle_deg", "°"), ("restitution", ""), ("angle_deg", "°")):
+        ck.number(f"source.noise.{k}", lo=0, unit=unit, default=0.0)
+    cutoff = ck.number("source.cutoff", lo=0, lo_open=True, unit="Hz", default=10.0)
+    ck.number("source.order", lo=1, hi=10, integer=True, default=3)
+    fps = ck.number("source.fps", lo=0, lo_open=True, hi=1e5, unit="Hz", nullable=True)
+    if name == "simulated":
+        if duration and rate and duration * rate > _MAX_SAMPLES:
+            ck.errors.append(f"source.duration × source.rate = {duration * rate:.3g} samples per record: "
+                             f"at most {_MAX_SAMPLES:.0e} (shorten the record or lower the rate)")
+        if cutoff and rate and cutoff >= rate / 2:
+            ck.errors.append(f"source.cutoff = {cutoff:g} Hz: must be below the Nyquist frequency "
+                             f"source.rate/2 = {rate / 2:g} Hz")
+    elif name in ("video", "csv"):
+        root = ck.get("source.root")
+        if root in (None, "", "???"):
+            ck.errors.append(f"source.root: missing value (the dataset folder, required for source={name})")
+        elif not Path(str(root)).expanduser().is_dir():
+            ck.errors.append(f"source.root = {str(root)!r}: no such folder")
+        if cutoff and fps and cutoff >= fps / 2:
+            ck.errors.append(f"source.cutoff = {cutoff:g} Hz: must be below the Nyquist frequency "
+                             f"source.fps/2 = {fps / 2:g} Hz")
+
+
+def _check_analyzers(ck: _Checker) -> None:
+    from ..analyzers import available_analyzers
+
+    table = available_analyzers()
+    run = ck.get("analyzers.run")
+    if not run or isinstance(run, (str, bytes)):
+        ck.errors.append(f"analyzers.run = {run!r}: a non-empty list of analyzer names; installed: {sorted(table)}")
+    else:
+        for i, n in enumerate(run):
+            if n not in table:
+                ck.errors.append(f"analyzers.run.{i} = {n!r}: no such analyzer{suggest(str(n), table)}; "
+                                 f"installed: {sorted(table)}")
+    params = ck.get("analyzers.params") or {}
+    if not isinstance(params, Mapping):
+        ck.errors.append(f"analyzers.params = {params!r}: a mapping analyzer name → parameters")
+        return
+    for n, p in params.items():
+        if n not in table:
+            ck.errors.append(f"analyzers.params.{n}: no such analyzer{suggest(str(n), table)}; installed: {sorted(table)}")
+        elif p is not None and not isinstance(p, Mapping):
+            ck.errors.append(f"analyzers.params.{n} = {p!r}: a mapping parameter → value")
+
+
+def _check_tracking(ck: _Checker) -> None:
+    if ck.get("tracking") is None:
+        return
+    uri = ck.get("tracking.uri")
+    if uri is not None and not re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", str(uri)):
+        ck.errors.append(f"tracking.uri = {uri!r}: expected sqlite:///<absolute path>, http(s)://host:port "
+                         "or file:///<path>")
+    ck.name("tracking.experiment", default="tbexp")
+    ck.number("tracking.batch_size", lo=1, hi=1000, integer=True, default=900)
+
+
+def _check_figures(ck: _Checker) -> None:
+    ck.number("figures.curve_points", lo=0, hi=10000, integer=True, default=24)
+    ck.number("figures.dpi", lo=10, hi=1200, integer=True, default=110)
+
+
+def validate_config(cfg: Mapping[str, Any]) -> None:
+    """Check a resolved config (a plain dict); raise :class:`ConfigError` listing every problem.
+
+    Parameters
+    ----------
+    cfg : mapping
+        The resolved config of one job (``case``, ``source``, ``analyzers``, ``tracking``…).
+
+    Raises
+    ------
+    ConfigError
+        One line per problem: the key path, the value and the allowed range or choices.
+
+    Examples
+    --------
+    >>> from tbexp.experiment.validate import validate_config
+    >>> cfg = {"case": {"name": "c", "omega0": 4.0, "viscous": 0.01, "friction": 0.0,
+    ...                 "length": 0.5, "angles_deg": [3.0]},
+    ...        "source": {"name": "simulated", "duration": -1},
+    ...        "analyzers": {"run": ["envelope"]}}
+    >>> try:
+    ...     validate_config(cfg)
+    ... except ValueError as exc:
+    ...     print(exc)
+    source.duration = -1 s: must be a finite number > 0 s and ≤ 1e+06 s
+    """
+    from .schema import TbexpConfig
+
+    ck = _Checker(cfg)
+    for key in ("case", "source", "analyzers"):
+        if not isinstance(cfg.get(key), Mapping):
+            ck.errors.append(f"{key}: missing section")
+    if ck.errors:
+        raise ConfigError("\n".join(ck.errors))
+    ck.errors.extend(unknown_keys(cfg, TbexpConfig))
+    _check_top(ck)
+    _check_case(ck)
+    _check_source(ck)
+    _check_analyzers(ck)
+    _check_tracking(ck)
+    _check_figures(ck)
+    if ck.errors:
+        raise ConfigError("\n".join(ck.errors))
