@@ -20,6 +20,7 @@ SUBCOMMANDS = {
     "render": "tbexp.sources.video:main",
     "identify": "tbexp.identify.cli:main",
     "paper": "tbexp.paper:main",
+    "store": "tbexp.tracking.store:main",
 }
 
 

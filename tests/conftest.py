@@ -1,12 +1,108 @@
-"""Shared test fixtures."""
+"""Shared test fixtures.
+
+Real services on a busy machine: :func:`start_mlflow_server` starts ``mlflow server`` in its
+own process group (``start_new_session=True``), polls its ``/health`` with a generous budget
+(600 s: a loaded 2-core machine starts it in minutes, not seconds) and kills the whole group
+(uvicorn, the job runner, the huey consumers) in a ``finally``, on success, failure and
+timeout alike. Tests assert behaviour, never wall-clock limits.
+"""
 
 from __future__ import annotations
 
 import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+
+READY_BUDGET = 600.0  # s: readiness of a service on a loaded machine
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def group_members(pgid: int) -> list[int]:
+    """PIDs of the live (not zombie) processes in process group ``pgid`` (from /proc)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()
+        if fields[0] != "Z" and int(fields[2]) == pgid:
+            out.append(int(d.name))
+    return out
+
+
+def kill_group(proc: subprocess.Popen, grace: float = 20.0) -> None:
+    """SIGTERM the process group of ``proc``, SIGKILL what is left, reap, wait until it is empty."""
+    for sig, wait in ((signal.SIGTERM, grace), (signal.SIGKILL, READY_BUDGET)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            pass
+        end = time.monotonic() + wait
+        while time.monotonic() < end:
+            try:
+                proc.wait(timeout=0.2)
+            except subprocess.TimeoutExpired:
+                pass
+            if proc.poll() is not None and not group_members(proc.pid):
+                return
+
+
+def wait_healthy(url: str, proc: subprocess.Popen, budget: float = READY_BUDGET, log: Path | None = None) -> None:
+    """Poll ``url/health`` until it answers 200; raise if the process exits or the budget runs out."""
+    end = time.monotonic() + budget
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            raise RuntimeError("mlflow server exited: " + (log.read_text()[-2000:] if log else ""))
+        try:
+            with urllib.request.urlopen(url + "/health", timeout=5) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            time.sleep(0.5)
+    raise TimeoutError(f"mlflow server {url} did not answer within {budget:g} s")
+
+
+def spawn_mlflow_server(d: Path, port: int) -> subprocess.Popen:
+    """``mlflow server`` on 127.0.0.1:port with a SQLite store in ``d``, in its own process group."""
+    d.mkdir(parents=True, exist_ok=True)
+    with open(d / "server.log", "ab") as log:
+        return subprocess.Popen(
+            [sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
+             "--backend-store-uri", f"sqlite:///{d / 'server.db'}", "--artifacts-destination", str(d / "artifacts"),
+             "--workers", "1"],
+            cwd=d, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+@contextmanager
+def start_mlflow_server(d: Path, port: int | None = None, budget: float = READY_BUDGET):
+    """A live ``mlflow server`` (yields ``(url, proc)``); its whole process group is killed at exit."""
+    port = port or free_port()
+    proc = spawn_mlflow_server(d, port)
+    try:
+        url = f"http://127.0.0.1:{port}"
+        wait_healthy(url, proc, budget, d / "server.log")
+        yield url, proc
+    finally:
+        kill_group(proc)
 
 
 def reference_solve(

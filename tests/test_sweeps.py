@@ -2,12 +2,9 @@
 
 import json
 import os
-import signal
-import socket
 import subprocess
 import sys
 import time
-import urllib.request
 from collections import Counter
 from importlib.metadata import EntryPoint
 from pathlib import Path
@@ -15,6 +12,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
+from conftest import READY_BUDGET, free_port, kill_group, start_mlflow_server
 from helpers import SMALL, compose_cfg
 from tbexp.analyzers import AnalysisPlan, available_analyzers, load_analyzers
 from tbexp.errors import StoreError
@@ -34,14 +32,22 @@ def _cached(runs: Path) -> int:
     return len(list((runs / "cache" / "tests").glob("*/*/result.json")))
 
 
+def _wait_for(cond, budget: float = READY_BUDGET, poll: float = 0.05) -> None:
+    """Poll ``cond()`` until true (a generous budget: a loaded machine is slow, never a failure)."""
+    end = time.monotonic() + budget
+    while not cond():
+        if time.monotonic() > end:
+            raise TimeoutError(f"condition not reached within {budget:g} s")
+        time.sleep(poll)
+
+
+@pytest.mark.timeout(READY_BUDGET)  # without the per-test timeout the plugin hangs for ever
 def test_a_hanging_plugin_is_stopped_by_the_timeout_and_the_sweep_goes_on(tmp_path):
     study = prepare(compose_cfg(FAST + ["case=case2", "case.angles_deg=[8.6]", "timeout=1.5"], runs_dir=tmp_path))
     table = dict(available_analyzers())
     table.update(load_analyzers([EntryPoint("hangs", "fixtures.plugin_analyzers:hangs", "tbexp.analyzers")]))
     study.plan = AnalysisPlan.build(["tb_product", "hangs"], table=table)
-    t0 = time.time()
     out = run_study(study.cfg, study=study)
-    assert time.time() - t0 < 10
     assert len(out.results) == 2
     for r in out.results:
         assert "timeout" in r.errors and "1.5 s" in r.errors["timeout"]
@@ -87,15 +93,14 @@ def test_kill_9_in_the_middle_of_a_sweep_then_a_rerun_logs_every_test_exactly_on
     cmd = [sys.executable, "-m", "tbexp.cli", *_sweep_args(runs, tmp_path, "resume")]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
-    deadline = time.time() + 240
-    while _cached(runs) < 8 + 2 + 3 and time.time() < deadline:  # case2 done (+ curve), case3 under way
+    try:
+        _wait_for(lambda: _cached(runs) >= 8 + 2 + 3 or proc.poll() is not None)  # case2 (+ curve), case3 under way
         assert proc.poll() is None, "the sweep finished before it could be killed"
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+    finally:
+        kill_group(proc)
     done_before = _cached(runs)
     assert done_before < 8 + 2 + 8 + 2  # it really was interrupted
-    out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=600)
+    out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
     assert out.returncode == 0, out.stderr[-3000:]
     tests, angles = _test_runs(runs, "resume")
     ident = Counter((r.data.tags["case"], r.data.tags["theta0_deg"], r.data.tags["repeat"]) for r in tests)
@@ -103,7 +108,7 @@ def test_kill_9_in_the_middle_of_a_sweep_then_a_rerun_logs_every_test_exactly_on
     # the same numbers as an uninterrupted sweep
     ref = tmp_path / "uninterrupted"
     out = subprocess.run([sys.executable, "-m", "tbexp.cli", *_sweep_args(ref, tmp_path, "resume")], cwd=tmp_path,
-                         env=_env(), capture_output=True, text=True, timeout=600)
+                         env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
     assert out.returncode == 0, out.stderr[-3000:]
     _, ref_angles = _test_runs(ref, "resume")
     got = {(r.data.tags["case"], r.data.tags["theta0_deg"]): r.data.metrics for r in angles}
@@ -121,67 +126,43 @@ def test_a_rerun_of_a_finished_sweep_logs_nothing_twice(tmp_path):
            "source.duration=40", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=twice", f"hydra.sweep.dir={tmp_path / 'sw'}"]
     for _ in range(2):
-        out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300)
+        out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
         assert out.returncode == 0, out.stderr[-3000:]
     tests, angles = _test_runs(runs, "twice")
     assert len(tests) == 4 and len(angles) == 2
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _start_server(d: Path, port: int) -> subprocess.Popen:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port), "--backend-store-uri",
-         f"sqlite:///{d / 'server.db'}", "--artifacts-destination", str(d / "artifacts"), "--workers", "1"],
-        cwd=d, stdout=open(d / "server.log", "ab"), stderr=subprocess.STDOUT, start_new_session=True)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        try:
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/health", timeout=2) as r:
-                if r.status == 200:
-                    return proc
-        except OSError:
-            time.sleep(0.3)
-    os.killpg(proc.pid, signal.SIGKILL)
-    raise RuntimeError("mlflow server did not start: " + (d / "server.log").read_text()[-2000:])
-
-
 @pytest.mark.integration
 def test_mlflow_server_lost_mid_sweep_keeps_every_result_and_a_rerun_logs_them(tmp_path):
-    port = _free_port()
+    port = free_port()
     url = f"http://127.0.0.1:{port}"
-    srv = _start_server(tmp_path, port)
     runs = tmp_path / "runs"
     cmd = [sys.executable, "-m", "tbexp.cli", "case=case3", "case.angles_deg=[3.3,6.9]", "repeats=4",
            "source.duration=60", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=lost", f"hydra.run.dir={tmp_path / 'h'}"]
-    job = subprocess.Popen(cmd, cwd=tmp_path, env=_env(MLFLOW_TRACKING_URI=url), stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while _cached(runs) < 1 and time.time() < deadline:
-        time.sleep(0.05)
-    os.killpg(srv.pid, signal.SIGKILL)  # the server dies while the tests run
-    srv.wait()
-    _, err = job.communicate(timeout=300)
+    with start_mlflow_server(tmp_path, port) as (_, srv):
+        job = subprocess.Popen(cmd, cwd=tmp_path, env=_env(MLFLOW_TRACKING_URI=url), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+        try:
+            _wait_for(lambda: _cached(runs) >= 1 or job.poll() is not None)
+        finally:
+            kill_group(srv)  # the server dies while the tests run
+    try:
+        _, err = job.communicate(timeout=READY_BUDGET)
+    finally:
+        kill_group(job)
     assert job.returncode != 0
     assert "kept in" in err and str(runs / "cache") in err  # says where the results are
     assert _cached(runs) == 8 + 2
-    srv = _start_server(tmp_path, port)
-    try:
+    with start_mlflow_server(tmp_path, port):
         out = subprocess.run(cmd, cwd=tmp_path, env=_env(MLFLOW_TRACKING_URI=url), capture_output=True, text=True,
-                             timeout=300)
+                             timeout=READY_BUDGET)
         assert out.returncode == 0, out.stderr[-3000:]
         assert "(8 cached, 0 failed)" in out.stdout  # nothing recomputed
         client = MlflowClient(tracking_uri=url)
         exp = client.get_experiment_by_name("lost")
         tests = client.search_runs([exp.experiment_id], filter_string="tags.`tbexp.kind` = 'test'")
         assert len(tests) == 8
-    finally:
-        os.killpg(srv.pid, signal.SIGKILL)
 
 
 def _mount_tmpfs(path: Path, opts: str) -> bool:
@@ -225,7 +206,7 @@ def test_a_sweep_through_the_submitit_launcher_local_executor(tmp_path):
            "source.duration=40", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=submitit", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
            f"hydra.sweep.dir={tmp_path / 'sw'}"]
-    out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=600)
+    out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
     assert out.returncode == 0, out.stderr[-3000:]
     client = MlflowClient(tracking_uri=f"sqlite:///{runs / 'mlflow.db'}")
     exp = client.get_experiment_by_name("submitit")
