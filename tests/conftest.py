@@ -35,18 +35,45 @@ def free_port() -> int:
 
 def group_members(pgid: int) -> list[int]:
     """PIDs of the live (not zombie) processes in process group ``pgid`` (from /proc)."""
-    out = []
+    return [int(d.name) for d in Path("/proc").iterdir()
+            if d.name.isdigit() and (st := _stat(int(d.name))) is not None and st[0] != "Z" and int(st[2]) == pgid]
+
+
+def _stat(pid: int) -> list[str] | None:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat[stat.rindex(")") + 2:].split()
+
+
+def alive(pid: int) -> bool:
+    """True while ``pid`` runs (a zombie is dead)."""
+    st = _stat(pid)
+    return st is not None and st[0] != "Z"
+
+
+def descendants(pid: int) -> list[int]:
+    """Live descendants of ``pid`` (children, grandchildren…), from /proc."""
+    kids: dict[int, list[int]] = {}
     for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            stat = (d / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2:].split()
-        if fields[0] != "Z" and int(fields[2]) == pgid:
-            out.append(int(d.name))
+        if d.name.isdigit() and (st := _stat(int(d.name))) is not None and st[0] != "Z":
+            kids.setdefault(int(st[1]), []).append(int(d.name))
+    out, todo = [], [pid]
+    while todo:
+        for k in kids.get(todo.pop(), []):
+            out.append(k)
+            todo.append(k)
     return out
+
+
+def wait_until(cond, budget: float = READY_BUDGET, poll: float = 0.05) -> None:
+    """Poll ``cond()`` until true; a generous budget (a loaded machine is slow, never a failure)."""
+    end = time.monotonic() + budget
+    while not cond():
+        if time.monotonic() > end:
+            raise TimeoutError(f"condition not reached within {budget:g} s")
+        time.sleep(poll)
 
 
 def kill_group(proc: subprocess.Popen, grace: float = 20.0) -> None:
@@ -191,3 +218,24 @@ def reference_solve(
 def reference():
     """The independent scipy reference integrator :func:`reference_solve`."""
     return reference_solve
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """The suite leaves no child process behind: any left is listed, killed, and fails the run."""
+    left = descendants(os.getpid())
+    if not left:
+        return
+    lines = []
+    for pid in left:
+        try:
+            lines.append(f"{pid}: {Path(f'/proc/{pid}/cmdline').read_bytes().replace(bytes(1), b' ').decode()[:200]}")
+        except OSError:
+            continue
+    for pid in left:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    if lines:
+        sys.stderr.write("\nthe test suite left child processes behind (killed now):\n  " + "\n  ".join(lines) + "\n")
+        session.exitstatus = 1

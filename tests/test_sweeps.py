@@ -4,7 +4,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from collections import Counter
 from importlib.metadata import EntryPoint
 from pathlib import Path
@@ -12,7 +11,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from conftest import READY_BUDGET, free_port, kill_group, start_mlflow_server
+from conftest import READY_BUDGET, free_port, kill_group, start_mlflow_server, wait_until
 from helpers import SMALL, compose_cfg
 from tbexp.analyzers import AnalysisPlan, available_analyzers, load_analyzers
 from tbexp.errors import StoreError
@@ -30,15 +29,6 @@ def _env(**extra):
 
 def _cached(runs: Path) -> int:
     return len(list((runs / "cache" / "tests").glob("*/*/result.json")))
-
-
-def _wait_for(cond, budget: float = READY_BUDGET, poll: float = 0.05) -> None:
-    """Poll ``cond()`` until true (a generous budget: a loaded machine is slow, never a failure)."""
-    end = time.monotonic() + budget
-    while not cond():
-        if time.monotonic() > end:
-            raise TimeoutError(f"condition not reached within {budget:g} s")
-        time.sleep(poll)
 
 
 @pytest.mark.timeout(READY_BUDGET)  # without the per-test timeout the plugin hangs for ever
@@ -94,7 +84,7 @@ def test_kill_9_in_the_middle_of_a_sweep_then_a_rerun_logs_every_test_exactly_on
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
-        _wait_for(lambda: _cached(runs) >= 8 + 2 + 3 or proc.poll() is not None)  # case2 (+ curve), case3 under way
+        wait_until(lambda: _cached(runs) >= 8 + 2 + 3 or proc.poll() is not None)  # case2 (+ curve), case3 under way
         assert proc.poll() is None, "the sweep finished before it could be killed"
     finally:
         kill_group(proc)
@@ -144,7 +134,7 @@ def test_mlflow_server_lost_mid_sweep_keeps_every_result_and_a_rerun_logs_them(t
         job = subprocess.Popen(cmd, cwd=tmp_path, env=_env(MLFLOW_TRACKING_URI=url), stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, start_new_session=True)
         try:
-            _wait_for(lambda: _cached(runs) >= 1 or job.poll() is not None)
+            wait_until(lambda: _cached(runs) >= 1 or job.poll() is not None)
         finally:
             kill_group(srv)  # the server dies while the tests run
     try:

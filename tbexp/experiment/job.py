@@ -116,10 +116,16 @@ def run_job(cfg: Any) -> dict:
 def _run_locked(cfg: Any, study, t0: float, tcfg: dict, tracker_from_config) -> dict:
     from omegaconf import OmegaConf
 
+    from ..tracking.mlflow_tracker import resolve_tracking_uri
     from .results import failure_groups
 
+    from .locks import job_lock
+
     c = study.cfg
-    tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test
+    store_id = resolve_tracking_uri(tcfg, study.runs_dir) if tcfg.get("enabled", True) else "no-tracking"
+    with job_lock(study.runs_dir, store_id, "store-init", wait=600.0, label="MLflow store creation"):
+        # processes that open a new SQLite store at once race on creating its tables: one at a time
+        tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test
     t_prep = time.perf_counter()
     outcome = run_study(cfg, study=study)
     t_run = time.perf_counter()
