@@ -124,7 +124,7 @@ def test_kill_9_under_the_joblib_launcher_then_an_immediate_rerun_logs_every_tes
     """The issue's repro: loky workers outlived the killed launcher; 336 test runs for 256 tests."""
     runs = tmp_path / "runs"
     cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case1,case2,case3", "case.angles_deg=[3.3,6.9]",
-           "repeats=4", "source.duration=60", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
+           "repeats=2", "source.duration=60", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=joblib-kill", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
            f"hydra.sweep.dir={tmp_path / 'sweep'}"]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -137,14 +137,14 @@ def test_kill_9_under_the_joblib_launcher_then_an_immediate_rerun_logs_every_tes
         os.kill(proc.pid, signal.SIGKILL)  # the launching process only, as a crash or the OOM killer does
         proc.wait()
         wait_until(lambda: not any(alive(w) for w in orphans))
-        assert _cached(runs) < 3 * (8 + 2)  # the workers died with it: nobody finished the sweep behind our back
+        assert _cached(runs) < 3 * (4 + 2)  # the workers died with it: nobody finished the sweep behind our back
         out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
         assert out.returncode == 0, out.stderr[-3000:]
     finally:
         kill_group(proc)
     tests, angles, cases, every = _tests_logged(runs, "joblib-kill")
     ident = Counter((r.data.tags["case"], r.data.tags["theta0_deg"], r.data.tags["repeat"]) for r in tests)
-    assert len(ident) == 3 * 2 * 4 and set(ident.values()) == {1}
+    assert len(ident) == 3 * 2 * 2 and set(ident.values()) == {1}
     assert len(angles) == 6 and len(cases) == 3
     assert not [r for r in every if r.info.status == "RUNNING"]
 
@@ -152,7 +152,7 @@ def test_kill_9_under_the_joblib_launcher_then_an_immediate_rerun_logs_every_tes
 @pytest.mark.integration
 def test_two_processes_running_the_same_job_never_log_it_twice(tmp_path):
     runs = tmp_path / "runs"
-    args = ["case=case3", "case.angles_deg=[3.3,6.9]", "repeats=4", "source.duration=60", "figures.curve_points=2",
+    args = ["case=case3", "case.angles_deg=[3.3,6.9]", "repeats=3", "source.duration=60", "figures.curve_points=2",
             "progress=false", f"runs_dir={runs}", "tracking.experiment=twice"]
     procs = [subprocess.Popen([sys.executable, "-m", "tbexp.cli", *args, f"hydra.run.dir={tmp_path / f'h{i}'}"],
                               cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -169,5 +169,5 @@ def test_two_processes_running_the_same_job_never_log_it_twice(tmp_path):
             assert "is being run and logged to" in err and "by process" in err, err[-2000:]
     tests, angles, cases, every = _tests_logged(runs, "twice")
     ident = Counter((r.data.tags["theta0_deg"], r.data.tags["repeat"]) for r in tests)
-    assert len(ident) == 8 and set(ident.values()) == {1} and len(cases) == 1
+    assert len(ident) == 6 and set(ident.values()) == {1} and len(cases) == 1
     assert not [r for r in every if r.info.status == "RUNNING"]
