@@ -106,6 +106,18 @@ def test_the_command_line_rejects_a_bad_source_before_running_any_test(tmp_path)
     assert not (tmp_path / "runs" / "mlflow.db").exists()
 
 
+def test_a_multirun_with_one_bad_job_runs_none_of_its_jobs(tmp_path):
+    env = dict(os.environ)
+    env.pop("MLFLOW_TRACKING_URI", None)
+    out = subprocess.run([sys.executable, "-m", "tbexp.cli", "-m", "case=case2", "source.duration=40,-1", "repeats=1",
+                          "progress=false", f"runs_dir={tmp_path / 'runs'}", f"hydra.sweep.dir={tmp_path / 'sw'}"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode != 0
+    assert "job 1 (case=case2 source.duration=-1" in out.stderr and "source.duration = -1.0 s" in out.stderr
+    assert not list((tmp_path / "runs").glob("cache/tests/*/*/result.json"))  # job 0, valid, did not run either
+    assert not (tmp_path / "runs" / "mlflow.db").exists()
+
+
 def test_a_job_with_failed_tests_reports_them_grouped_by_reason(tmp_path):
     # 2 s records: too short for three envelope maxima at 1.5 deg, so every test fails the same way
     cfg = compose_cfg(FAST + ["case=case1", "case.angles_deg=[1.5,2.0]", "source.duration=2"], runs_dir=tmp_path)

@@ -102,7 +102,7 @@ def test_the_disk_filling_up_during_mlflow_logging_keeps_every_result_and_a_reru
         assert len(ident) == 16 and set(ident.values()) == {1} and len(kind("case")) == 1
         assert not [r for r in every if r.info.status == "RUNNING"]
     finally:
-        subprocess.run(["umount", str(small)])
+        subprocess.run(["umount", "-l", str(small)])  # lazy: this process may still hold the db open
 
 
 @pytest.mark.slow  # ~7 min on a loaded 2-core machine (two server starts, 4 loky workers): `make test-all`

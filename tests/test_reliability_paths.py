@@ -42,6 +42,8 @@ def test_a_hostile_multirun_writes_nothing_outside_runs_dir(tmp_path):
     assert _files(tmp_path, runs) == before  # nothing new anywhere but under runs_dir
     assert not absolute.exists()
     assert not list(runs.glob("cache/tests/*/*/result.json"))
+    assert not (runs / "mlflow.db").exists()  # every job was validated before the sweep run was created
+    assert "job 1 (case.name=" in out.stderr and "job 2 (case.name=" in out.stderr  # all bad jobs listed
 
 
 def test_the_sweep_subdir_is_the_job_number_only(tmp_path):

@@ -143,7 +143,7 @@ def test_a_new_runs_dir_on_a_read_only_filesystem_fails_at_once_naming_it(tmp_pa
         assert f"runs_dir {runs} is not writable" in out.stderr
         assert "unable to open database file" not in out.stderr and "sqlalchemy" not in out.stderr.lower()
     finally:
-        subprocess.run(["umount", str(ro)])
+        subprocess.run(["umount", "-l", str(ro)])
 
 
 def test_an_existing_read_only_mlflow_db_is_refused_before_any_client(logged, tmp_path):
@@ -157,7 +157,7 @@ def test_an_existing_read_only_mlflow_db_is_refused_before_any_client(logged, tm
         with pytest.raises(StoreError, match=f"the folder of the MLflow store {ro} is not writable"):
             prepare(compose_cfg(JOB + [f"tracking.uri=sqlite:///{ro / 'mlflow.db'}"], runs_dir=runs))
     finally:
-        subprocess.run(["umount", str(ro)])
+        subprocess.run(["umount", "-l", str(ro)])
 
 
 # --- the result cache ------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +65,17 @@ class TrackingCallback(Callback):
         from .locks import sigterm_as_interrupt
 
         sigterm_as_interrupt()  # SIGTERM to the launcher: like Ctrl-C (its jobs' workers die with it)
+        from ..errors import ConfigError
+        from .validate import SWEEP_INVALID_ENV, validate_sweep
+
+        try:
+            validate_sweep(config)  # every job's config, before the store and the sweep run exist
+        except ConfigError as exc:
+            # Hydra turns a callback's exception into a warning and runs the jobs anyway: the
+            # first job raises this instead (nothing runs, nothing is logged)
+            os.environ[SWEEP_INVALID_ENV] = str(exc)
+            return
+        os.environ.pop(SWEEP_INVALID_ENV, None)
         tracker = _tracking(config)  # creates the store and the experiment once, here
         if tracker is None:
             return

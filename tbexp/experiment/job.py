@@ -32,6 +32,15 @@ def sweep_parent(runs_dir: str | Path, uri: str) -> str | None:
         return None
 
 
+def _multirun() -> bool:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return HydraConfig.initialized() and str(HydraConfig.get().mode) == "RunMode.MULTIRUN"
+    except Exception:  # pragma: no cover
+        return False
+
+
 def job_overrides() -> list[str]:
     """This job's command-line overrides (its coordinates in a sweep)."""
     try:
@@ -97,6 +106,13 @@ def run_job(cfg: Any) -> dict:
     """
     from .locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt
 
+    import os
+
+    from ..errors import ConfigError
+    from .validate import SWEEP_INVALID_ENV
+
+    if os.environ.get(SWEEP_INVALID_ENV) and _multirun():  # set by the multirun callback: a job is invalid
+        raise ConfigError(os.environ[SWEEP_INVALID_ENV])
     t0 = time.perf_counter()
     if in_worker_process():
         die_with_parent()  # a joblib/loky worker: never compute and log on after the launcher died

@@ -28,7 +28,9 @@ from typing import Any, Iterable, Mapping, get_args, get_origin, get_type_hints
 
 from ..errors import ConfigError
 
-__all__ = ["validate_config", "check_name", "suggest", "NAME_PATTERN", "unknown_keys"]
+SWEEP_INVALID_ENV = "TBEXP_SWEEP_INVALID"  # the problems of a multirun's jobs, found before it started
+
+__all__ = ["validate_config", "validate_sweep", "SWEEP_INVALID_ENV", "check_name", "suggest", "NAME_PATTERN", "unknown_keys"]
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
 _NAME_RULE = "a name that becomes a path must match [A-Za-z0-9_.-]+ without '..'"
@@ -309,3 +311,47 @@ def validate_config(cfg: Mapping[str, Any]) -> None:
     _check_figures(ck)
     if ck.errors:
         raise ConfigError("\n".join(ck.errors))
+
+
+def validate_sweep(config: Any, limit: int = 64) -> None:
+    """Validate the jobs of a basic-sweeper multirun before its sweep run or store is created.
+
+    Composes each job's config the way Hydra will (up to ``limit`` jobs; the rest are checked
+    when they start) and runs :func:`~tbexp.experiment.runner.prepare` on it without touching
+    any store. Other sweepers (Optuna) choose their jobs as they go: nothing to check ahead.
+
+    Raises
+    ------
+    ConfigError
+        ``job <n> (<overrides>): <problem>``, one line per problem of every bad job.
+    """
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf, open_dict
+
+    from .runner import prepare
+
+    if not str(OmegaConf.select(config, "hydra.sweeper._target_") or "").endswith("BasicSweeper"):
+        return
+    gh = GlobalHydra.instance()
+    if not gh.is_initialized():
+        return
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    loader = gh.config_loader()
+    params = OmegaConf.select(config, "hydra.sweeper.params") or {}
+    args = [f"{k}={v}" for k, v in params.items()] + list(config.hydra.overrides.task)
+    batches = BasicSweeper.split_arguments(OverridesParser.create(config_loader=loader).parse_overrides(args), None)
+    problems: list[str] = []
+    for i, overrides in enumerate([job for batch in batches for job in batch][:limit]):
+        try:
+            job = loader.load_sweep_config(config, list(overrides))
+            with open_dict(job):
+                job.pop("hydra", None)
+            prepare(job, preflight=False)
+        except ConfigError as exc:
+            problems.extend(f"job {i} ({' '.join(overrides)}): {line}" for line in str(exc).splitlines())
+        except Exception:  # noqa: BLE001 - anything else is the job's own error, reported when it runs
+            continue
+    if problems:
+        raise ConfigError("\n".join(problems))
