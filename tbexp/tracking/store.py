@@ -94,7 +94,7 @@ def check_sqlite_store(db: str | Path, cache: str | Path | None = None) -> None:
     if head != _SQLITE_MAGIC:
         raise StoreError(f"MLflow store {db} is not an SQLite file ({size} bytes); {_recover_hint(db, cache)}")
     try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=60)
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
         try:
             tables = {r[0] for r in con.execute("select name from sqlite_master where type='table'")}
             check = con.execute("pragma quick_check").fetchone()[0]
