@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -104,11 +105,8 @@ def run_job(cfg: Any) -> dict:
     Returns the job's outcome: ``tests``, ``failed`` (0 only when every test succeeded),
     ``failures`` (reason, count, first test ids), ``run_id``, ``rows``, ``timings``, ``cfg``.
     """
-    from .locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt
-
-    import os
-
     from ..errors import ConfigError
+    from .locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt
     from .validate import SWEEP_INVALID_ENV
 
     if os.environ.get(SWEEP_INVALID_ENV) and _multirun():  # set by the multirun callback: a job is invalid
@@ -126,19 +124,16 @@ def run_job(cfg: Any) -> dict:
     store_id = resolve_tracking_uri(tcfg, study.runs_dir) if tcfg.get("enabled", True) else "no-tracking"
     with job_lock(study.runs_dir, store_id, study.job_key, wait=float(c.get("lock_wait") or 0.0),
                   label=f"{study.case} ({study.job_key[:12]})"):
-        return _run_locked(cfg, study, t0, tcfg, tracker_from_config)
+        return _run_locked(cfg, study, t0, tcfg, store_id, tracker_from_config)
 
 
-def _run_locked(cfg: Any, study, t0: float, tcfg: dict, tracker_from_config) -> dict:
+def _run_locked(cfg: Any, study, t0: float, tcfg: dict, store_id: str, tracker_from_config) -> dict:
     from omegaconf import OmegaConf
 
-    from ..tracking.mlflow_tracker import resolve_tracking_uri
+    from .locks import job_lock
     from .results import failure_groups
 
-    from .locks import job_lock
-
     c = study.cfg
-    store_id = resolve_tracking_uri(tcfg, study.runs_dir) if tcfg.get("enabled", True) else "no-tracking"
     with job_lock(study.runs_dir, store_id, "store-init", wait=600.0, label="MLflow store creation"):
         # processes that open a new SQLite store at once race on creating its tables: one at a time
         tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test

@@ -256,8 +256,8 @@ def results_table(results: Iterable[TestResult]) -> list[Mapping[str, Any]]:
 def failure_groups(results: Iterable[TestResult], first: int = 3) -> list[tuple[str, int, list[str]]]:
     """Failed tests grouped by reason: ``(reason, count, first few test ids)``, most frequent first.
 
-    The reason is the failing stage and the first line of its message, with numbers kept
-    (two tests failing for the same cause give the same reason).
+    The reason is the failing stage and the first line of its message (two tests failing
+    for the same cause give the same reason); a measured test's id is followed by its file.
 
     Examples
     --------
@@ -271,6 +271,7 @@ def failure_groups(results: Iterable[TestResult], first: int = 3) -> list[tuple[
         if r.ok:
             continue
         stage, msg = next(iter(r.errors.items()))
-        reason = f"{stage}: {str(msg).splitlines()[0][:160] if msg else ''}"
-        groups.setdefault(reason, []).append(r.test_id)
+        reason = f"{stage}: {str(msg).splitlines()[0][:300] if msg else ''}"
+        path = r.info.get("path")
+        groups.setdefault(reason, []).append(r.test_id + (f" ({Path(path).name})" if path else ""))
     return sorted(((k, len(v), v[:first]) for k, v in groups.items()), key=lambda g: (-g[1], g[0]))
