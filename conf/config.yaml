@@ -15,6 +15,7 @@ workers: 1                # process pool for the tests of one job
 force: false              # recompute tests even when cached
 timeout: 300              # s per test (source + analyzers); a test past it is recorded as failed; null: no limit
 retry_failed: false       # recompute the failed tests found in the cache
+lock_wait: 0              # s to wait for a live process that holds this job on this store (0: refuse at once)
 progress: true
 
 hydra:
@@ -22,7 +23,7 @@ hydra:
     dir: ${tbexp.runs_dir:${runs_dir}}/hydra/${now:%Y-%m-%d}/${now:%H-%M-%S}   # under runs_dir (default runs/)
   sweep:
     dir: ${tbexp.runs_dir:${runs_dir}}/hydra/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+    subdir: ${hydra.job.num}    # never built from override values: nothing escapes the sweep dir
   job:
     chdir: false
   callbacks:

@@ -8,6 +8,7 @@
     tbexp track VIDEO [...]                  track one video (docs/video.md)
     tbexp render VIDEO [...]                 render a synthetic video of a simulated release
     tbexp identify ...                       system identification (docs/identification.md)
+    tbexp store check|rebuild                check the MLflow store / relog it from the result cache
     tbexp paper [--quick]                    the paper's figures and numbers
 
 Every subcommand lives in its own module of this package (``main(argv) -> int``) and is
@@ -46,6 +47,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "track": ("tbexp.cli.track", "track one video into θ(t) in rad, ω in rad/s (docs/video.md)"),
     "render": ("tbexp.cli.render", "render a synthetic video of a simulated release (fps in Hz, θ0 in deg)"),
     "identify": ("tbexp.cli.identify", "identify ω0 (rad/s), λ (1/s), μ (rad/s²), r from a record"),
+    "store": ("tbexp.cli.store", "check the MLflow store, or rebuild it from the result cache (check|rebuild)"),
     "paper": ("tbexp.cli.paper", "reproduce the paper's figures and numbers (Fig. 3, Fig. 4, Table 1)"),
 }
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -14,11 +15,8 @@ from .runner import StudyOutcome, prepare, run_study, to_container
 
 log = logging.getLogger("tbexp")
 
-SWEEP_FILE = "tbexp_sweep.json"
-
-
-def sweep_parent() -> str | None:
-    """The sweep run id written by the multirun callback, when this job is part of a sweep."""
+def sweep_parent(runs_dir: str | Path, uri: str) -> str | None:
+    """The sweep run id of this job's multirun on the store ``uri`` (never one of another store)."""
     try:
         from hydra.core.hydra_config import HydraConfig
 
@@ -27,15 +25,23 @@ def sweep_parent() -> str | None:
         hc = HydraConfig.get()
         if str(hc.mode) != "RunMode.MULTIRUN":
             return None
-        f = Path(hc.sweep.dir)
-        if not f.is_absolute():
-            f = Path(hc.runtime.cwd) / f
-        f = f / SWEEP_FILE
-        if f.is_file():
-            return json.loads(f.read_text()).get("run_id")
+        d = Path(hc.sweep.dir)
+        if not d.is_absolute():
+            d = Path(hc.runtime.cwd) / d
+        from ..tracking.store import read_sweep_state
+
+        return read_sweep_state(runs_dir, uri, d)
     except Exception:  # pragma: no cover - never block a job on this
         return None
-    return None
+
+
+def _multirun() -> bool:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return HydraConfig.initialized() and str(HydraConfig.get().mode) == "RunMode.MULTIRUN"
+    except Exception:  # pragma: no cover
+        return False
 
 
 def job_overrides() -> list[str]:
@@ -91,17 +97,45 @@ def summary_text(outcome: StudyOutcome) -> str:
 
 
 def run_job(cfg: Any) -> dict:
-    """The body of the ``tbexp`` Hydra app."""
-    from omegaconf import OmegaConf
+    """The body of the ``tbexp`` Hydra app.
 
+    Returns the job's outcome: ``tests``, ``failed`` (0 only when every test succeeded),
+    ``failures`` (reason, count, first test ids), ``run_id``, ``rows``, ``timings``, ``cfg``.
+    """
+    from ..errors import ConfigError
+    from .locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt
+    from .validate import SWEEP_INVALID_ENV
+
+    if os.environ.get(SWEEP_INVALID_ENV) and _multirun():  # set by the multirun callback: a job is invalid
+        raise ConfigError(os.environ[SWEEP_INVALID_ENV])
     t0 = time.perf_counter()
     show = bool(cfg.get("progress", True))
-    with stage("prepare", "validating the job and opening the MLflow store", enabled=show):
-        study = prepare(cfg)  # validation: nothing runs before this passes
-        c = study.cfg
-        from ..tracking.mlflow_tracker import tracker_from_config
+    if in_worker_process():
+        die_with_parent()  # a joblib/loky worker: never compute and log on after the launcher died
+    else:
+        sigterm_as_interrupt()  # SIGTERM: like Ctrl-C (the pool is torn down, completed tests kept)
+    with stage("prepare", "validating the job", enabled=show):
+        study = prepare(cfg)  # validation and store checks: nothing runs before this passes
+    c = study.cfg
+    from ..tracking.mlflow_tracker import resolve_tracking_uri, tracker_from_config
 
-        tcfg = c.get("tracking", {})
+    tcfg = c.get("tracking", {})
+    store_id = resolve_tracking_uri(tcfg, study.runs_dir) if tcfg.get("enabled", True) else "no-tracking"
+    with job_lock(study.runs_dir, store_id, study.job_key, wait=float(c.get("lock_wait") or 0.0),
+                  label=f"{study.case} ({study.job_key[:12]})"):
+        return _run_locked(cfg, study, t0, tcfg, store_id, tracker_from_config, show)
+
+
+def _run_locked(cfg: Any, study, t0: float, tcfg: dict, store_id: str, tracker_from_config, show: bool) -> dict:
+    from omegaconf import OmegaConf
+
+    from .locks import job_lock
+    from .results import failure_groups
+
+    c = study.cfg
+    with stage("store", "opening the MLflow store", enabled=show), \
+            job_lock(study.runs_dir, store_id, "store-init", wait=600.0, label="MLflow store creation"):
+        # processes that open a new SQLite store at once race on creating its tables: one at a time
         tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test
     t_prep = time.perf_counter()
     outcome = run_study(cfg, study=study)
@@ -113,7 +147,7 @@ def run_job(cfg: Any) -> dict:
         yaml_text = OmegaConf.to_yaml(cfg) if OmegaConf.is_config(cfg) else OmegaConf.to_yaml(OmegaConf.create(c))
         try:
             with stage("logging", f"logging {study.case} to MLflow", enabled=show):
-                run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(), figures=figs,
+                run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(study.runs_dir, tracker.uri), figures=figs,
                                          log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")),
                                          extra_tags={"tbexp.overrides": json.dumps(job_overrides()),
                                                      **study.plan.tags()},
@@ -140,5 +174,6 @@ def run_job(cfg: Any) -> dict:
     log.info("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     if run_id:
         log.info(f"MLflow run {run_id} in {tracker.uri}")
-    return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "failed": len(outcome.failed),
+    return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "tests": len(outcome.results),
+            "failed": len(outcome.failed), "failures": failure_groups(outcome.results),
             "cfg": to_container(cfg) if not isinstance(cfg, dict) else cfg}

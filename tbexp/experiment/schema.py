@@ -144,6 +144,7 @@ class TbexpConfig:
     force: bool = False  # recompute cached tests
     timeout: Optional[float] = 300.0  # s per test (source + analyzers); null: no limit
     retry_failed: bool = False  # recompute cached failed tests
+    lock_wait: float = 0.0  # s to wait for a live process holding this job on this store (0: refuse at once)
     progress: bool = True
 
 
