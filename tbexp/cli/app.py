@@ -60,11 +60,25 @@ OmegaConf.register_new_resolver("tbexp.runs_dir", _runs_dir, replace=True)
 
 
 # --- configs registered in Hydra's ConfigStore ----------------------------------------------
+def config_groups() -> dict[str, list[str]]:
+    """The shipped config groups and their options, without the ``_``-prefixed bases (``case/_base``)."""
+    from ..model.cases import conf_dir
+
+    root = conf_dir()
+    out = {}
+    for d in sorted(p for p in root.iterdir() if p.is_dir()):
+        options = sorted(f.stem for f in d.glob("*.yaml") if not f.stem.startswith("_"))
+        if options:
+            out[d.name] = options
+    return out
+
+
 def help_config() -> dict:
     """The ``hydra/help=tbexp`` node: subcommands, config groups, config, flags, exit codes."""
     from . import SUBCOMMANDS
 
     subs = "\n".join(f"  {name:10s} {text}" for name, (_, text) in SUBCOMMANDS.items())
+    groups = "\n".join(f"{group}: {', '.join(options)}" for group, options in config_groups().items())
     codes = "\n".join(f"  {code:<4d} {text}" for code, text in EXIT_CODES.items())
     template = (
         "${hydra.help.header}\n"
@@ -74,7 +88,7 @@ def help_config() -> dict:
         "  tbexp SUBCOMMAND --help         help of a subcommand\n\n"
         "== Subcommands ==\n" + subs + "\n\n"
         "== Configuration groups ==\n"
-        "Compose your configuration from those groups (group=option)\n\n$APP_CONFIG_GROUPS\n\n"
+        "Compose your configuration from those groups (group=option)\n\n" + groups + "\n\n"
         "== Config ==\n"
         "Override anything in the config (foo.bar=value); units: angles in deg, times in s, rates in Hz\n\n"
         "$CONFIG\n"
