@@ -16,8 +16,8 @@ import sys
 SUBCOMMANDS = {
     "simulate": "tbexp.cli:_simulate_main",
     "analyzers": "tbexp.cli:_analyzers_main",
-    "track": "tbexp.sources.video:main",
-    "render": "tbexp.sources.video:main",
+    "track": "tbexp.sources.video.cli:main",
+    "render": "tbexp.sources.video.cli:main",
     "identify": "tbexp.identify.cli:main",
     "paper": "tbexp.paper:main",
 }

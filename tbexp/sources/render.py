@@ -5,6 +5,15 @@ tracking point at its centre, moving on its arc below a pivot that is above the 
 in front of a textured background; sensor noise, optical blur, motion blur over the
 exposure and the codec's compression (OpenCV ``VideoWriter``, ``mp4v`` by default).
 
+Realism knobs for testing the tracker on what real cameras record: frame rate and
+variable frame timing (``frame_times``), the ball's colour (``ball_color``), a specular
+highlight (``highlight``), no tracking point (``point_diameter=0``), textured, cluttered
+(a barrier block and magnets in view) or plain-wall backgrounds, the pivot in or out of
+the frame (``scale_px_per_m``, ``rest_px``), lighting flicker (``flicker``), motion blur
+(``exposure``), sensor noise (``noise``), H.264/HEVC compression (``codec="h264"``, PyAV),
+rotation metadata (``rotation``) and partial occlusion (``occluders``). :data:`BALLS` holds
+ready-made bobs (``white`` with its black point as in the paper, ``steel``, ``red``).
+
 The geometry is orthographic: ``x = x_rest + s·L·sin θ``, ``y = y_pivot + s·L·cos θ`` with
 the pixel scale ``s`` (px/m) and ``y_pivot = y_rest − s·L`` (image y grows downward).
 """
@@ -21,8 +30,16 @@ import cv2
 import numpy as np
 
 from ..record import Record
+from .video_writer import FrameWriter, jittered_times
 
-__all__ = ["RenderedVideo", "render_video", "make_background", "DEFAULT_SCALE_PX_PER_M"]
+__all__ = ["RenderedVideo", "render_video", "make_background", "jittered_times", "BALLS", "DEFAULT_SCALE_PX_PER_M"]
+
+#: Ready-made bobs (keyword arguments of :func:`render_video`).
+BALLS = {
+    "white": {"ball_level": 235.0, "point_diameter": 0.006},
+    "steel": {"ball_level": 150.0, "shading": 0.55, "highlight": 140.0, "point_diameter": 0.0},
+    "red": {"ball_color": (40.0, 35.0, 200.0), "shading": 0.3, "highlight": 40.0, "point_diameter": 0.0},
+}
 
 #: A phone camera (≈70° horizontal field of view) 14 in from the pendulum, full HD:
 #: 1920 px over ≈0.49 m.
@@ -72,7 +89,9 @@ def make_background(resolution: tuple[int, int], kind: str | float = "texture", 
         ``(width, height)``.
     kind:
         ``"texture"`` (vertical gradient plus smooth random texture and a few darker
-        vertical stripes, 50–150 gray levels), ``"gradient"`` or a constant gray level.
+        vertical stripes, 50–150 gray levels), ``"clutter"`` (the texture with a dark
+        barrier block, two magnets and a stand in view), ``"wall"`` (a white wall, lit
+        unevenly), ``"gradient"`` or a constant gray level.
     seed:
         Random seed of the texture.
     """
@@ -84,8 +103,27 @@ def make_background(resolution: tuple[int, int], kind: str | float = "texture", 
     bg = 70.0 + 40.0 * yy + 15.0 * xx
     if kind == "gradient":
         return np.ascontiguousarray(np.broadcast_to(bg, (h, w)), dtype=np.float32)
+    if kind == "wall":
+        wall = 215.0 + 20.0 * xx - 15.0 * (yy - 0.5) ** 2
+        return np.ascontiguousarray(np.broadcast_to(wall, (h, w)), dtype=np.float32)
+    if kind == "clutter":
+        img = make_background(resolution, "texture", seed=seed)
+        rng = np.random.default_rng(seed + 100)
+        for frac, level in ((0.62, 35.0), (0.3, 60.0)):  # a barrier block, a stand
+            x0 = int(frac * w)
+            img[int(0.55 * h):, x0 : x0 + max(4, w // 20)] = level
+        for cx in (0.18, 0.85):  # two magnets (dark discs with a bright rim)
+            c = (int(cx * w), int(0.8 * h))
+            r = max(4, h // 14)
+            cv2.circle(img, c, r + 2, 190.0, -1, cv2.LINE_AA)
+            cv2.circle(img, c, r, 30.0, -1, cv2.LINE_AA)
+        for _ in range(6):  # clutter: cables, labels
+            p0 = (int(rng.uniform(0, w)), int(rng.uniform(0, h)))
+            p1 = (int(rng.uniform(0, w)), int(rng.uniform(0, h)))
+            cv2.line(img, p0, p1, float(rng.uniform(20, 230)), int(rng.integers(1, 4)), cv2.LINE_AA)
+        return np.clip(img, 0, 255).astype(np.float32)
     if kind != "texture":
-        raise ValueError(f"background must be 'texture', 'gradient' or a gray level, got {kind!r}")
+        raise ValueError(f"background must be 'texture', 'clutter', 'wall', 'gradient' or a gray level, got {kind!r}")
     rng = np.random.default_rng(seed)
     tex = rng.standard_normal((h, w)).astype(np.float32)
     tex = cv2.GaussianBlur(tex, (0, 0), 6.0)
@@ -137,6 +175,13 @@ def render_video(
     codec: str = "mp4v",
     mirror: bool = False,
     seed: int = 0,
+    ball_color: tuple[float, float, float] | None = None,
+    highlight: float = 0.0,
+    frame_times: np.ndarray | None = None,
+    flicker: tuple[float, float] | None = None,
+    occluders: tuple[tuple[float, float, float, float, float], ...] = (),
+    rotation: int = 0,
+    crf: int = 23,
 ) -> RenderedVideo:
     """Write a synthetic video of ``record`` and return the ground truth.
 
@@ -178,11 +223,32 @@ def render_video(
     subframes:
         Positions averaged over the exposure (motion blur).
     codec:
-        FourCC passed to ``cv2.VideoWriter``.
+        FourCC passed to ``cv2.VideoWriter`` (``mp4v``, ``MJPG``…), or ``h264``/``hevc``
+        (libx264/libx265 through PyAV; see :mod:`tbexp.sources.video_writer`).
     mirror:
         Positive angles to the image left instead of right.
     seed:
         Random seed (noise, texture).
+    ball_color:
+        The ball's colour (B, G, R levels at its centre); default a gray ball at
+        ``ball_level``. A coloured video is written.
+    highlight:
+        Peak of a specular highlight (gray levels added; 0 for none), a Gaussian spot
+        up and left of the ball's centre (a lamp above the camera), fixed to the ball.
+    frame_times:
+        Capture time of every frame (s, from 0): variable frame timing, written as real
+        per-frame timestamps (PyAV). Default ``k / fps``.
+    flicker:
+        ``(amplitude, frequency)``: the scene light is ``1 + amplitude·sin(2π f t)``
+        (averaged over the exposure), as under mains lighting (100/120 Hz).
+    occluders:
+        Static rectangles ``(x0, y0, x1, y1, level)`` in px drawn in front of the ball
+        (a magnet, the barrier): partial occlusion.
+    rotation:
+        Rotation metadata (clockwise degrees, 0/90/180/270; mp4): the frames are stored
+        turned and the container says how to display them upright.
+    crf:
+        Quality of the H.264/HEVC encoder (23: FFmpeg's default; higher is worse).
 
     Returns
     -------
@@ -197,8 +263,13 @@ def render_video(
     t_rec = np.asarray(record.t, float) - float(record.t[0])
     th_rec = np.asarray(record.theta, float)
     t_end = t_rec[-1] if duration is None else min(float(duration), t_rec[-1])
-    n_frames = int(math.floor(t_end * fps + 1e-9)) + 1
-    t_frames = np.arange(n_frames) / fps
+    if frame_times is None:
+        n_frames = int(math.floor(t_end * fps + 1e-9)) + 1
+        t_frames = np.arange(n_frames) / fps
+    else:
+        t_frames = np.asarray(frame_times, float)
+        t_frames = t_frames[t_frames <= t_end + 1e-12]
+        n_frames = t_frames.size
     sign = -1.0 if mirror else 1.0
 
     def position(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -221,10 +292,9 @@ def render_video(
     cv2.setRNGSeed(int(seed) + 1)  # cv2.randn draws from OpenCV's generator
     rng = np.random.default_rng(seed + 1)
 
-    fourcc = cv2.VideoWriter_fourcc(*codec)
-    writer = cv2.VideoWriter(os.fspath(path), fourcc, fps, (w, h), isColor=True)
-    if not writer.isOpened():
-        raise ValueError(f"cannot open a {codec!r} video writer for {os.fspath(path)!r}")
+    writer = FrameWriter(path, codec, fps, (w, h), variable=frame_times is not None, rotation=rotation, crf=crf)
+    levels = [float(ball_level)] if ball_color is None else [float(c) for c in ball_color]
+    colour = ball_color is not None
     n_sub = max(1, int(subframes)) if exposure > 0 else 1
     offsets = (np.arange(n_sub) + 0.5) / n_sub - 0.5 if n_sub > 1 else np.zeros(1)
     offsets = offsets * (float(exposure) / fps)
@@ -241,6 +311,9 @@ def render_video(
             bank.append(buf)
     frame = np.empty((h, w), np.float32)
     img = np.empty((h, w), np.uint8)
+    frame3 = np.empty((h, w, 3), np.float32) if colour else None
+    if colour:
+        bg3 = np.repeat(bg[:, :, None], 3, axis=2)
     # the encoder runs in a thread (cv2 releases the GIL) while the next frame is drawn
     frames_q: queue.Queue = queue.Queue(maxsize=8)
     write_error: list[BaseException] = []
@@ -251,9 +324,69 @@ def render_video(
             if item is None:
                 return
             try:
-                writer.write(item)
+                writer.write(*item)
             except BaseException as exc:  # pragma: no cover - reported below
                 write_error.append(exc)
+
+    hl_sigma = 0.12 * R_ball
+    hl_off = (-0.3 * R_ball, -0.35 * R_ball)
+
+    def _compose(tk: float, cxs: np.ndarray, cys: np.ndarray) -> np.ndarray:
+        """Any knob on: colour, highlight, flicker, occluders (the gray default path is below)."""
+        base = bg3 if colour else bg
+        out = frame3 if colour else frame
+        np.copyto(out, base)
+        x0 = max(0, int(math.floor(cxs.min())) - margin)
+        x1 = min(w, int(math.ceil(cxs.max())) + margin + 1)
+        y0 = max(0, int(math.floor(cys.min())) - margin)
+        y1 = min(h, int(math.ceil(cys.max())) + margin + 1)
+        if x1 > x0 and y1 > y0:
+            xx = np.arange(x0, x1, dtype=np.float32)[None, :]
+            yy = np.arange(y0, y1, dtype=np.float32)[:, None]
+            pb = base[y0:y1, x0:x1]
+            acc = np.zeros(pb.shape, np.float32)
+            for cx, cy in zip(cxs, cys):
+                d2 = (xx - np.float32(cx)) ** 2 + (yy - np.float32(cy)) ** 2
+                d = np.sqrt(d2)
+                cov_b = np.clip(np.float32(R_ball + 0.5) - d, 0.0, 1.0)
+                cov_p = np.clip(np.float32(r_point + 0.5) - d, 0.0, 1.0) if r_point > 0 else None
+                shade = 1.0 - np.float32(shading * inv_r2) * d2
+                spot = None
+                if highlight > 0:
+                    s2 = (xx - np.float32(cx + hl_off[0])) ** 2 + (yy - np.float32(cy + hl_off[1])) ** 2
+                    spot = np.float32(highlight) * np.exp(s2 * np.float32(-0.5 / hl_sigma**2))
+                for c, level in enumerate(levels):
+                    inner = np.float32(level) * shade
+                    if spot is not None:
+                        inner = inner + spot
+                    if cov_p is not None:
+                        inner += cov_p * (np.float32(point_level) - inner)
+                    if colour:
+                        acc[:, :, c] += cov_b * (inner - pb[:, :, c])
+                    else:
+                        acc += cov_b * (inner - pb)
+            acc *= np.float32(1.0 / len(cxs))
+            if optical_blur > 0:
+                acc = cv2.GaussianBlur(acc, (0, 0), optical_blur)
+            out[y0:y1, x0:x1] += acc
+        for ox0, oy0, ox1, oy1, level in occluders:
+            out[max(0, int(oy0)) : max(0, int(oy1)), max(0, int(ox0)) : max(0, int(ox1))] = float(level)
+        if flicker is not None:
+            amp, freq = flicker
+            gain = 1.0 + float(amp) * float(np.mean(np.sin(2 * np.pi * float(freq) * (tk + offsets))))
+            out *= np.float32(gain)
+        if bank:
+            nb = bank[int(rng.integers(len(bank)))]
+            oy, ox = (int(v) for v in rng.integers(0, pad, size=2))
+            if colour:
+                for c in range(3):
+                    out[:, :, c] += nb[(oy + 7 * c) % pad : (oy + 7 * c) % pad + h, ox : ox + w]
+            else:
+                out += nb[oy : oy + h, ox : ox + w]
+        out += 0.5
+        np.clip(out, 0.0, 255.0, out=out)
+        u8 = out.astype(np.uint8)
+        return u8 if colour else cv2.cvtColor(u8, cv2.COLOR_GRAY2BGR)
 
     worker = threading.Thread(target=_writer_loop, daemon=True)
     worker.start()
@@ -263,6 +396,11 @@ def render_video(
             dx, up = position(tk + offsets)
             cxs = rest_x + dx
             cys = rest_y - up
+            if colour or flicker is not None or occluders:
+                frames_q.put((_compose(tk, cxs, cys), tk))
+                if write_error:
+                    break
+                continue
             if bank:
                 nb = bank[int(rng.integers(len(bank)))]
                 oy, ox = (int(v) for v in rng.integers(0, pad, size=2))
@@ -294,13 +432,13 @@ def render_video(
             np.add(frame, 0.5, out=frame)
             np.clip(frame, 0.0, 255.0, out=frame)
             img[...] = frame
-            frames_q.put(cv2.cvtColor(img, cv2.COLOR_GRAY2BGR))
+            frames_q.put((cv2.cvtColor(img, cv2.COLOR_GRAY2BGR), tk))
             if write_error:
                 break
     finally:
         frames_q.put(None)
         worker.join()
-        writer.release()
+        writer.close()
     if write_error:
         raise ValueError(f"writing {os.fspath(path)!r} failed: {write_error[0]}")
     dx_true, up_true = position(t_frames)

@@ -1,46 +1,28 @@
-"""Track the pendulum in a video (paper appendix A3) and return a :class:`~tbexp.record.Record`.
+"""``method="paper"``: the tracking of paper appendix A3, exactly as it always was.
 
-The chain:
-
-1. frames are decoded one at a time (``cv2.VideoCapture``; the video is never held in
-   memory) and only the regions that are needed are converted to grayscale;
+1. frames are decoded one at a time and only the regions that are needed are converted to
+   grayscale;
 2. a 60×60 window follows the black tracking point (its position predicted from the two
    previous frames, re-centred when the point is found off-centre); inside it a 2-D
-   Gaussian smoothing with σ = 2 px (``cv2.GaussianBlur``), then the point's sub-pixel
-   location (:func:`locate_point`: the darkness-weighted centroid of the dark blob, the
-   default, or a quadratic fit around the minimum);
-3. calibration: the pixel scale from the ball's diameter (sub-pixel circle fits of the white
-   ball in frames where it is nearly still: turning points and the settled end), or given;
-   the rest point, or the pivot directly (see :func:`track_video`), or given;
-4. the angle by exact geometry, θ = atan2(Δx, Δy) from the pivot, which is ``L·scale``
-   pixels above the rest point (image y grows downward);
-5. θ' and θ'' as in the paper: ``np.gradient``, zero-phase 3rd-order Butterworth low-pass at
-   10 Hz, ``np.gradient`` again.
-
-Every bad input raises a :class:`~tbexp.sources.errors.SourceError` (a ``ValueError``)
-naming the file and, where it applies, the frame.
-
-Command line::
-
-    python -m tbexp.sources.video track clip.mp4 [--fps 240 --confirm-fps] [--out clip.csv]
-    python -m tbexp.sources.video render clip.mp4 --case case2 --theta0 11.2 --duration 20
+   Gaussian smoothing with σ = 2 px, then the point's sub-pixel location
+   (:func:`~tbexp.sources.video.locate.locate_point`);
+3. calibration: the pixel scale from the white ball's diameter (sub-pixel circle fits in
+   frames where it is nearly still), or given; the rest point, or the pivot, or given;
+4. θ = atan2(Δx, Δy) from the pivot, ``L·scale`` pixels above the rest point;
+5. θ' and θ'' as in the paper (``np.gradient``, 10 Hz zero-phase Butterworth, ``np.gradient``).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
-import sys
 from dataclasses import dataclass
-from typing import Sequence
 
-import cv2
 import numpy as np
 
-from ..record import Record
-from ..signal.differentiate import velocity_acceleration
-from .calibration import (
+from ...record import Record
+from ...signal.differentiate import velocity_acceleration
+from ..calibration import (
     BallFit,
     detect_ball,
     find_dark_blob,
@@ -49,149 +31,11 @@ from .calibration import (
     pivot_from_rest,
     pixel_to_angle,
 )
-from .errors import CalibrationError, FrameRateError, TrackingError, VideoError
+from ..errors import CalibrationError, TrackingError, VideoError
+from .io import VideoInfo, open_video, probe_video, read_frames, resolve_fps, to_gray
+from .locate import locate_point, smooth_window
 
-__all__ = [
-    "PointLocation",
-    "VideoInfo",
-    "TrackQuality",
-    "PointTrack",
-    "smooth_window",
-    "locate_point",
-    "probe_video",
-    "track_point",
-    "track_video",
-    "main",
-]
-
-#: Relative tolerance between a given frame rate and the file's before it is a mismatch.
-FPS_TOLERANCE = 1e-3
-
-
-# ---------------------------------------------------------------------------------------
-# pure tracking math
-# ---------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class PointLocation:
-    """The tracking point found in one window.
-
-    Attributes
-    ----------
-    x, y:
-        Sub-pixel position in window coordinates (px; pixel centres at integers).
-    contrast:
-        Ball level minus the point's darkest level in the smoothed window (gray levels).
-    area:
-        Pixels of the dark blob (darker than half-way).
-    touches_border:
-        The dark blob reaches the window's edge (the point is leaving the window).
-    """
-
-    x: float
-    y: float
-    contrast: float
-    area: int
-    touches_border: bool
-
-
-def smooth_window(region: np.ndarray, sigma: float = 2.0) -> np.ndarray:
-    """2-D Gaussian smoothing (σ in px) as float32; ``sigma <= 0`` returns a float copy."""
-    region = np.asarray(region, np.float32)
-    if sigma <= 0:
-        return region.copy()
-    return cv2.GaussianBlur(region, (0, 0), float(sigma), borderType=cv2.BORDER_REFLECT)
-
-
-def locate_point(window: np.ndarray, *, method: str = "centroid", min_contrast: float = 15.0) -> PointLocation | None:
-    """Sub-pixel location of the dark tracking point in a (smoothed) window.
-
-    Parameters
-    ----------
-    window:
-        Smoothed grayscale window, bright ball around a dark point.
-    method:
-        ``"centroid"``: the centroid of the darkness ``(thr − I)`` over the connected dark
-        blob around the minimum, ``thr`` half-way between the minimum and the ball level
-        (80th percentile of the window). ``"quadratic"``: vertex of a least-squares 2-D
-        quadratic over the 5×5 pixels around the minimum.
-    min_contrast:
-        Below this contrast (gray levels) there is no point: returns ``None``.
-
-    Returns
-    -------
-    PointLocation or None
-    """
-    win = np.asarray(window, np.float32)
-    h, w = win.shape
-    flat = win.ravel()
-    k = int(np.argmin(flat))
-    vmin = float(flat[k])
-    white = float(np.partition(flat, int(0.8 * (flat.size - 1)))[int(0.8 * (flat.size - 1))])
-    contrast = white - vmin
-    if not contrast >= min_contrast:
-        return None
-    iy, ix = divmod(k, w)
-    thr = vmin + 0.5 * contrast
-    mask = (win < thr).astype(np.uint8)
-    _, labels = cv2.connectedComponents(mask, connectivity=8)
-    comp = labels == labels[iy, ix]
-    area = int(comp.sum())
-    touches = bool(comp[0, :].any() or comp[-1, :].any() or comp[:, 0].any() or comp[:, -1].any())
-    if method == "centroid":
-        ys, xs = np.nonzero(comp)
-        wts = thr - win[ys, xs]
-        sw = float(wts.sum())
-        x, y = float((wts * xs).sum() / sw), float((wts * ys).sum() / sw)
-    elif method == "quadratic":
-        if not (2 <= ix < w - 2 and 2 <= iy < h - 2):
-            x, y = float(ix), float(iy)
-        else:
-            dy, dx = np.mgrid[-2:3, -2:3]
-            z = win[iy - 2 : iy + 3, ix - 2 : ix + 3].ravel().astype(float)
-            dx, dy = dx.ravel().astype(float), dy.ravel().astype(float)
-            a = np.column_stack([np.ones_like(dx), dx, dy, dx * dx, dx * dy, dy * dy])
-            c, *_ = np.linalg.lstsq(a, z, rcond=None)
-            hess = np.array([[2 * c[3], c[4]], [c[4], 2 * c[5]]])
-            try:
-                off = np.linalg.solve(hess, -c[1:3])
-            except np.linalg.LinAlgError:
-                off = np.zeros(2)
-            if not np.all(np.isfinite(off)) or np.max(np.abs(off)) > 2.0:
-                off = np.clip(np.nan_to_num(off), -2.0, 2.0)
-            x, y = ix + float(off[0]), iy + float(off[1])
-    else:
-        raise ValueError(f"method must be 'centroid' or 'quadratic', got {method!r}")
-    return PointLocation(x, y, contrast, area, touches)
-
-
-# ---------------------------------------------------------------------------------------
-# video I/O and the tracking loop
-# ---------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class VideoInfo:
-    """What the file's header says.
-
-    Attributes
-    ----------
-    path:
-        The file.
-    fps:
-        Stored frame rate (Hz; ``nan`` if none).
-    n_frames:
-        Frame count in the header (``-1`` if unknown).
-    width, height:
-        Frame size (px).
-    """
-
-    path: str
-    fps: float
-    n_frames: int
-    width: int
-    height: int
+__all__ = ["TrackQuality", "PointTrack", "track_point", "track_video_paper"]
 
 
 @dataclass(frozen=True)
@@ -245,73 +89,6 @@ class PointTrack:
     quality: TrackQuality
     ball_fits: tuple[BallFit, ...]
     ball_fit_frames: tuple[int, ...]
-
-
-def _open(path: str, threads: int | None = None) -> cv2.VideoCapture:
-    if not os.path.exists(path):
-        raise VideoError("video file does not exist", path=path)
-    if os.path.isdir(path):
-        raise VideoError("expected a video file, got a folder", path=path)
-    if threads is None:
-        cap = cv2.VideoCapture(path)
-    else:
-        cap = cv2.VideoCapture(path, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, int(threads)])
-    if not cap.isOpened():
-        cap.release()
-        raise VideoError("not a video OpenCV can open (unknown container or codec, or a damaged file)", path=path)
-    return cap
-
-
-def probe_video(path: str | os.PathLike) -> VideoInfo:
-    """The header of a video: frame rate, frame count, size.
-
-    Raises
-    ------
-    VideoError
-        The file does not exist or is not a video.
-    """
-    path = os.fspath(path)
-    cap = _open(path)
-    try:
-        fps = float(cap.get(cv2.CAP_PROP_FPS))
-        n = int(round(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
-        w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
-        h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
-    finally:
-        cap.release()
-    if not (fps > 0 and math.isfinite(fps)):
-        fps = float("nan")
-    return VideoInfo(path, fps, n if n > 0 else -1, w, h)
-
-
-def _gray(region: np.ndarray) -> np.ndarray:
-    if region.ndim == 2:
-        return region
-    if region.shape[2] == 1:
-        return region[:, :, 0]
-    return cv2.cvtColor(region, cv2.COLOR_BGR2GRAY)
-
-
-def _read_frames(cap: cv2.VideoCapture, info: VideoInfo, tolerance: int):
-    """Yield (index, BGR frame) and check the count against the header at the end."""
-    k = 0
-    while True:
-        try:
-            ok, frame = cap.read()
-        except cv2.error as exc:  # pragma: no cover - decoder crash
-            raise VideoError(f"decoding failed: {exc}", path=info.path, frame=k) from exc
-        if not ok or frame is None:
-            break
-        yield k, frame
-        k += 1
-    if k == 0:
-        raise VideoError("no frame could be decoded (not a video, or an unsupported codec)", path=info.path, frame=0)
-    if info.n_frames > 0 and k < info.n_frames - tolerance:
-        raise VideoError(
-            f"truncated video: decoding stopped after {k} of the {info.n_frames} frames the header announces",
-            path=info.path,
-            frame=k,
-        )
 
 
 def track_point(
@@ -370,7 +147,7 @@ def track_point(
     """
     path = os.fspath(path)
     info = probe_video(path)
-    cap = _open(path, decoder_threads)
+    cap = open_video(path, decoder_threads)
     half = window // 2
     m = int(math.ceil(3 * sigma)) + 1 if sigma > 0 else 0
     xs: list[float] = []
@@ -385,10 +162,10 @@ def track_point(
     c_ref = None
     last_fit = -(10**9)
     try:
-        for k, frame in _read_frames(cap, info, frame_count_tolerance):
+        for k, frame in read_frames(cap, info, frame_count_tolerance):
             fh, fw = frame.shape[:2]
             if k == 0:
-                gray0 = _gray(frame)
+                gray0 = to_gray(frame)
                 if start_px is None:
                     try:
                         centre, r_coarse = detect_ball(gray0)
@@ -426,7 +203,7 @@ def track_point(
                         path=path,
                         frame=k,
                     )
-                region = _gray(frame[y0 - m : y0 + window + m, x0 - m : x0 + window + m])
+                region = to_gray(frame[y0 - m : y0 + window + m, x0 - m : x0 + window + m])
                 sm = smooth_window(region, sigma)[m : m + window, m : m + window]
                 loc = locate_point(sm, method=method, min_contrast=min_contrast)
                 if loc is None:
@@ -461,7 +238,7 @@ def track_point(
                     bx0, by0 = max(0, int(bx - rr)), max(0, int(by - rr))
                     bx1, by1 = min(fw, int(bx + rr) + 2), min(fh, int(by + rr) + 2)
                     if bx1 - bx0 > ball_r and by1 - by0 > ball_r:  # rays leaving the frame are dropped
-                        patch = _gray(frame[by0:by1, bx0:bx1])
+                        patch = to_gray(frame[by0:by1, bx0:bx1])
                         try:
                             f = measure_ball(patch, (bx - bx0, by - by0), ball_r)
                         except ValueError:
@@ -476,28 +253,10 @@ def track_point(
     return PointTrack(info, np.asarray(xs), np.asarray(ys), quality, tuple(fits), tuple(fit_frames))
 
 
-def _resolve_fps(info: VideoInfo, fps: float | None, confirm_fps: bool) -> float:
-    if fps is None:
-        if not math.isfinite(info.fps):
-            raise FrameRateError("the file stores no frame rate: give fps=", path=info.path)
-        return info.fps
-    fps = float(fps)
-    if not (fps > 0 and math.isfinite(fps)):
-        raise FrameRateError(f"fps must be positive, got {fps!r}", path=info.path)
-    if math.isfinite(info.fps) and abs(fps - info.fps) > FPS_TOLERANCE * info.fps and not confirm_fps:
-        raise FrameRateError(
-            f"the configured frame rate {fps:g} Hz disagrees with the file's {info.fps:g} Hz; "
-            "if the camera captured at the configured rate (e.g. slow-motion footage stored at a "
-            "playback rate), set confirm_fps=True",
-            path=info.path,
-        )
-    return fps
-
-
-def track_video(
+def track_video_paper(
     path: str | os.PathLike,
     *,
-    length: float = 1.168,
+    length: float | None = 1.168,
     scale_px_per_m: float | None = None,
     rest_px: tuple[float, float] | None = None,
     pivot_px: tuple[float, float] | None = None,
@@ -518,7 +277,7 @@ def track_video(
     min_contrast: float = 15.0,
     decoder_threads: int | None = None,
 ) -> Record:
-    """Track a pendulum video and return its :class:`~tbexp.record.Record`.
+    """``method="paper"``: track a pendulum video as in appendix A3 and return its :class:`~tbexp.record.Record`.
 
     Parameters
     ----------
@@ -569,8 +328,9 @@ def track_video(
         mismatch (:class:`FrameRateError`), calibration impossible (:class:`CalibrationError`).
     """
     path = os.fspath(path)
+    length = 1.168 if length is None else float(length)
     info = probe_video(path)
-    rate = _resolve_fps(info, fps, confirm_fps)
+    rate = resolve_fps(info, fps, confirm_fps)
     trk = track_point(
         path,
         window=window,
@@ -669,100 +429,3 @@ def track_video(
         "y_px": trk.y_px,
     }
     return Record(t=t, theta=theta, omega=np.asarray(omega), alpha=np.asarray(alpha), meta=meta)
-
-
-# ---------------------------------------------------------------------------------------
-# command line
-# ---------------------------------------------------------------------------------------
-
-
-def _pair(text: str) -> tuple[float, float]:
-    parts = text.replace("x", ",").split(",")
-    if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"expected two numbers 'X,Y', got {text!r}")
-    return float(parts[0]), float(parts[1])
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m tbexp.sources.video {track,render} ...``; returns the exit status."""
-    parser = argparse.ArgumentParser(prog="python -m tbexp.sources.video", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-
-    p_t = sub.add_parser("track", help="track a video and print / write the angle time series")
-    p_t.add_argument("path")
-    p_t.add_argument("--fps", type=float, default=None, help="capture frame rate (Hz); default the file's")
-    p_t.add_argument("--confirm-fps", action="store_true", help="accept an --fps that differs from the file's")
-    p_t.add_argument("--length", type=float, default=1.168, help="pivot to ball centre (m)")
-    p_t.add_argument("--scale", type=float, default=None, help="pixel scale (px/m); default from the ball")
-    p_t.add_argument("--ball-diameter", type=float, default=0.0508, help="ball diameter (m)")
-    p_t.add_argument("--rest", type=_pair, default=None, metavar="X,Y", help="rest point (px)")
-    p_t.add_argument("--start", type=_pair, default=None, metavar="X,Y", help="tracking point in frame 0 (px)")
-    p_t.add_argument("--window", type=int, default=60)
-    p_t.add_argument("--sigma", type=float, default=2.0)
-    p_t.add_argument("--mirror", action="store_true", help="positive angles to the image left")
-    p_t.add_argument("--out", default=None, help="write t, theta, omega, alpha to this csv file")
-
-    p_r = sub.add_parser("render", help="render a simulated release into a synthetic video")
-    p_r.add_argument("path")
-    p_r.add_argument("--case", default="case2")
-    p_r.add_argument("--theta0", type=float, default=11.2, help="release angle (deg)")
-    p_r.add_argument("--duration", type=float, default=20.0)
-    p_r.add_argument("--fps", type=float, default=240.0)
-    p_r.add_argument("--scale", type=float, default=None, help="pixel scale (px/m)")
-    p_r.add_argument("--resolution", type=_pair, default=(1920, 1080), metavar="WxH")
-    p_r.add_argument("--noise", type=float, default=2.0, help="sensor noise (gray levels)")
-    p_r.add_argument("--codec", default="mp4v")
-    p_r.add_argument("--seed", type=int, default=0)
-
-    args = parser.parse_args(argv)
-    try:
-        if args.command == "track":
-            rec = track_video(
-                args.path,
-                length=args.length,
-                scale_px_per_m=args.scale,
-                rest_px=args.rest,
-                fps=args.fps,
-                confirm_fps=args.confirm_fps,
-                window=args.window,
-                sigma=args.sigma,
-                start_px=args.start,
-                ball_diameter=args.ball_diameter,
-                mirror=args.mirror,
-            )
-            mt = rec.meta
-            print(f"{mt['path']}: {mt['n_frames']} frames at {mt['rate']:g} Hz")
-            print(f"  scale {mt['scale_px_per_m']:.2f} px/m ({mt['scale_method']}), rest point "
-                  f"({mt['rest_px'][0]:.2f}, {mt['rest_px'][1]:.2f}) px ({mt['rest_method']})")
-            print(f"  theta from {np.degrees(rec.theta.min()):.3f} to {np.degrees(rec.theta.max()):.3f} deg, "
-                  f"min contrast {mt['tracking_min_contrast']:.1f}")
-            if args.out:
-                from .csvfile import write_csv_record
-
-                write_csv_record(rec, args.out)
-                print(f"  wrote {args.out}")
-        else:
-            from ..model.simulate import simulate
-            from .render import DEFAULT_SCALE_PX_PER_M, render_video
-
-            rec = simulate(args.case, args.theta0, duration=args.duration, rate=args.fps)
-            out = render_video(
-                rec,
-                args.path,
-                scale_px_per_m=args.scale or DEFAULT_SCALE_PX_PER_M,
-                resolution=(int(args.resolution[0]), int(args.resolution[1])),
-                fps=args.fps,
-                noise=args.noise,
-                codec=args.codec,
-                seed=args.seed,
-            )
-            print(f"wrote {out.path}: {out.n_frames} frames {out.resolution[0]}x{out.resolution[1]} at {out.fps:g} Hz, "
-                  f"scale {out.scale_px_per_m:g} px/m, rest point ({out.rest_px[0]:.2f}, {out.rest_px[1]:.2f}) px")
-    except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

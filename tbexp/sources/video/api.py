@@ -1,0 +1,241 @@
+"""``track_video``: a video file → a :class:`~tbexp.record.Record` (``method="auto"`` or ``"paper"``).
+
+``method="auto"`` (the default) works on ordinary recordings with no hints:
+
+1. the bob is found and followed (:mod:`.detect`, :mod:`.track`);
+2. a circle fitted to its path gives the pivot (also out of the frame) and the arm (px);
+   a path that is not a circle is rejected (:mod:`.geometry`);
+3. θ = atan2 about the pivot, minus the rest point's angle (settled tail, swing symmetry,
+   or the image vertical, in that order of preference; see :func:`~.geometry.rest_angle`);
+4. time comes from the container's timestamps; a variable frame rate is detected and θ is
+   resampled (cubic spline) onto a uniform grid before it is differentiated;
+5. the scale (px/m) from a given ``scale_px_per_m``, else the arm and a given ``length``,
+   else the bob's size and a given ``ball_diameter``, else the small-amplitude period;
+6. θ', θ'' as for every measured record (10 Hz zero-phase low-pass).
+
+The record's ``meta["quality"]`` says what was done and how well: per-frame confidence,
+gaps interpolated, frames re-detected, variable frame rate and resampling, flicker,
+rotation, the arc's residual, the scale and rest methods. ``meta["figures"]`` holds the
+contact sheet (PNG bytes), which the study runner logs with the test.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from ...record import Record
+from ...signal.differentiate import velocity_acceleration
+from ..errors import CalibrationError, VideoError
+from .geometry import angles_about, fit_arc, oscillation_period, rest_angle, scale_from_period
+from .io import frame_timing, resolve_fps
+from .track import AutoTrack, track_auto
+
+__all__ = ["METHODS", "track_video", "record_from_track"]
+
+METHODS = ("auto", "paper")
+_PAPER_LOCATE = ("centroid", "quadratic")
+
+
+def _fill_gaps(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    ok = np.isfinite(v)
+    if ok.all():
+        return v
+    return np.interp(t, t[ok], v[ok])
+
+
+def record_from_track(
+    trk: AutoTrack,
+    *,
+    length: float | None = None,
+    scale_px_per_m: float | None = None,
+    ball_diameter: float | None = None,
+    rest_px: tuple[float, float] | None = None,
+    pivot_px: tuple[float, float] | None = None,
+    rest: str = "auto",
+    fps: float | None = None,
+    confirm_fps: bool = False,
+    cutoff: float = 10.0,
+    mirror: bool = False,
+    settle_seconds: float = 1.0,
+    min_periods: int = 1,
+    figures: bool = True,
+) -> Record:
+    """The geometry, timing and differentiation of an :class:`AutoTrack` (see :func:`track_video`)."""
+    info, path = trk.info, trk.info.path
+    rate = resolve_fps(info, fps, confirm_fps)
+    tscale = info.fps / rate if math.isfinite(info.fps) else 1.0
+    n = trk.frames.size
+    timing = frame_timing(trk.times_ms, n, rate, scale=tscale)
+    t_raw = timing.t
+    x = _fill_gaps(t_raw, trk.x_px)
+    y = _fill_gaps(t_raw, trk.y_px)
+    last = int(trk.frames[-1])
+
+    scale = None if scale_px_per_m is None else float(scale_px_per_m)
+    scale_method = "given" if scale is not None else None
+    blob_scale = None if not ball_diameter else trk.detection.size / float(ball_diameter)
+    known_r = None
+    if length:
+        s0 = scale if scale is not None else blob_scale
+        known_r = None if s0 is None else float(length) * s0
+    try:
+        if pivot_px is not None:
+            pivot = (float(pivot_px[0]), float(pivot_px[1]))
+            arm = float(np.median(np.hypot(x - pivot[0], y - pivot[1])))
+            arc_method, arc_rms, sagitta = "given pivot", float("nan"), float("nan")
+        else:
+            arc = fit_arc(x, y, radius_px=known_r)
+            pivot, arm, arc_method, arc_rms, sagitta = arc.pivot, arc.radius, arc.method, arc.rms_residual, arc.sagitta
+    except ValueError as exc:
+        raise CalibrationError(str(exc), path=path, frame=last) from None
+
+    theta_v = angles_about(x, y, pivot)
+    if rest_px is not None:
+        th_rest, rest_method = float(angles_about([rest_px[0]], [rest_px[1]], pivot)[0]), "given"
+    else:
+        try:
+            th_rest, rest_method = rest_angle(theta_v, timing.rate, mode=rest, settle_seconds=settle_seconds)
+        except ValueError as exc:
+            raise CalibrationError(str(exc), path=path, frame=last) from None
+    theta = theta_v - th_rest
+    if mirror:
+        theta = -theta
+
+    noise = float(np.median(np.abs(np.diff(theta, 2)))) / math.sqrt(6) * 1.4826
+    amp = float(np.max(np.abs(theta)))
+    period, n_per = oscillation_period(t_raw, theta, hysteresis=max(5 * noise, 0.05 * amp))
+    if n_per < min_periods:
+        dur = t_raw[-1] - t_raw[0]
+        raise VideoError(
+            f"the clip is shorter than one period of the swing ({dur:.2f} s, {n} frames, no full oscillation "
+            "found): record at least one full swing", path=path, frame=last)
+
+    if scale is None and length:
+        scale, scale_method = arm / float(length), "arm length and the given length"
+    if scale is None and blob_scale is not None:
+        scale, scale_method = blob_scale, "bob size and the given ball_diameter"
+    if scale is None and math.isfinite(period):
+        t0 = period / (1.0 + amp**2 / 16.0)  # the small-amplitude period
+        scale, scale_method = scale_from_period(arm, t0), "small-amplitude period (point mass)"
+
+    if timing.variable:
+        from scipy.interpolate import CubicSpline
+
+        t = np.arange(int(math.floor((t_raw[-1] - t_raw[0]) * timing.rate)) + 1) / timing.rate
+        theta_u = CubicSpline(t_raw - t_raw[0], theta)(t)
+    else:
+        t, theta_u = t_raw, theta
+    omega, alpha = velocity_acceleration(t, theta_u, cutoff=cutoff, order=3)
+
+    b = trk.brightness
+    quality = {
+        "confidence": trk.score,
+        "min_confidence": float(np.min(trk.score)),
+        "median_confidence": float(np.median(trk.score)),
+        "gaps": trk.gaps,
+        "interpolated_frames": int(np.sum(~np.isfinite(trk.x_px))),
+        "redetected_frames": int(trk.research.size),
+        "first_frame": int(trk.frames[0]),
+        "variable_frame_rate": bool(timing.variable),
+        "frame_interval_jitter": float(timing.jitter),
+        "resampled": bool(timing.variable),
+        "timestamps": timing.source,
+        "flicker": float(np.std(b) / max(np.mean(b), 1e-9)),
+        "rotation": int(info.rotation),
+        "arc_method": arc_method,
+        "arc_rms_px": arc_rms,
+        "arc_sagitta_px": sagitta,
+        "background_changed_fraction": trk.detection.changed_fraction,
+        "working_factor": int(trk.factor),
+    }
+    rest_pt = (pivot[0] + arm * math.sin(th_rest), pivot[1] + arm * math.cos(th_rest))
+    meta = {
+        "source": "video",
+        "path": path,
+        "method": "auto",
+        "rate": float(timing.rate),
+        "fps_file": info.fps,
+        "codec": info.codec,
+        "n_frames": int(n),
+        "resolution": (info.width, info.height),
+        "length": None if length is None else float(length),
+        "scale_px_per_m": None if scale is None else float(scale),
+        "scale_method": scale_method,
+        "bob_diameter_px": float(trk.detection.size),
+        "ball_diameter": ball_diameter,
+        "pivot_px": pivot,
+        "arm_px": float(arm),
+        "rest_px": rest_pt,
+        "rest_method": rest_method,
+        "period": period,
+        "omega_observed": 2 * math.pi / period if math.isfinite(period) else float("nan"),
+        "cutoff": float(cutoff),
+        "quality": quality,
+        "tracking_min_confidence": quality["min_confidence"],
+        "tracking_interpolated_frames": quality["interpolated_frames"],
+        "x_px": x,
+        "y_px": y,
+        "t_frames": t_raw,
+    }
+    rec = Record(t=t, theta=theta_u, omega=np.asarray(omega), alpha=np.asarray(alpha), meta=meta)
+    if figures:
+        from .overlay import contact_sheet
+
+        meta["figures"] = {"video_track.png": contact_sheet(trk, rec)}
+    return rec
+
+
+def track_video(path: str | os.PathLike, *, method: str = "auto", **options) -> Record:
+    """Track a pendulum video and return its :class:`~tbexp.record.Record`.
+
+    Parameters
+    ----------
+    path:
+        Video file (mp4, mov, mkv, avi…; H.264, HEVC, MPEG-4, MJPEG: what OpenCV's FFmpeg decodes).
+    method:
+        ``"auto"`` (default): any ordinary recording, no hints (see the module docstring
+        and docs/video.md). ``"paper"``: paper appendix A3 exactly (white ball with a
+        black point, 60×60 window, σ = 2 px, darkness centroid); its options are those of
+        :func:`~tbexp.sources.video.paper.track_video_paper`. ``"centroid"`` and
+        ``"quadratic"`` (the paper's sub-pixel methods, the old meaning of ``method``)
+        select ``"paper"`` with that sub-pixel method.
+    **options:
+        ``method="auto"``: ``length`` (m), ``scale_px_per_m``, ``ball_diameter`` (m),
+        ``rest_px``, ``pivot_px``, ``rest`` (``auto|settled|symmetry|vertical``), ``fps`` and
+        ``confirm_fps``, ``start_px`` (a hint), ``cutoff`` (Hz), ``mirror``,
+        ``settle_seconds``, ``min_score`` (confidence threshold), ``frame_count_tolerance``,
+        ``decoder_threads``, ``figures`` (contact sheet in ``meta["figures"]``).
+
+    Returns
+    -------
+    Record
+
+    Raises
+    ------
+    VideoError
+        Every bad input, naming the file and the frame (subclasses: TrackingError,
+        FrameRateError, CalibrationError).
+
+    Examples
+    --------
+    >>> rec = track_video("clip.mp4", length=1.168)  # doctest: +SKIP
+    >>> rec.meta["quality"]["variable_frame_rate"]  # doctest: +SKIP
+    False
+    """
+    if method in _PAPER_LOCATE:
+        options["method"] = method
+        method = "paper"
+    if method == "paper":
+        from .paper import track_video_paper
+
+        return track_video_paper(path, **options)
+    if method != "auto":
+        raise ValueError(f"method must be 'auto' or 'paper', got {method!r}")
+    track_keys = {"start_px", "min_score", "frame_count_tolerance", "decoder_threads"}
+    ignored = {"window", "sigma", "settle_px", "min_sagitta_px", "min_contrast"}  # paper-only knobs
+    trk = track_auto(path, **{k: v for k, v in options.items() if k in track_keys})
+    rec_opts = {k: v for k, v in options.items() if k not in track_keys | ignored}
+    return record_from_track(trk, **rec_opts)

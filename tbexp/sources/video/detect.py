@@ -1,0 +1,221 @@
+"""Find the bob with no hints: the one object that moves (``method="auto"``).
+
+From the first second or so of the clip (:data:`DETECT_SECONDS`), decoded as luma and
+reduced so that the longer side is at most :data:`DETECT_SIZE` px:
+
+1. each frame is divided by its median brightness (lighting flicker normalised);
+2. the static background is the per-pixel median over the frames (the swinging bob is
+   away from any pixel most of the time, so it vanishes from the median);
+3. each frame's difference from the background is thresholded at 6 noise σ (the noise
+   from the median absolute difference), cleaned by a morphological opening (a string,
+   single pixels) and grouped into blobs (a dilation merges the pieces of one bob: its
+   highlight and its dark rim);
+4. the bob is the blob of largest motion energy (Σ|difference|); its first frame, centre
+   and size start the tracker.
+
+Whatever its colour or material (dark, white, coloured, shiny steel) and whatever the
+static background (plain, textured, cluttered, a barrier and magnets in view), the bob is
+what moves. Bad clips get a :class:`~tbexp.sources.errors.TrackingError` naming the file
+and a frame: nothing moves; two objects move; the whole picture moves (a moving camera).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..errors import TrackingError
+
+__all__ = ["DETECT_SECONDS", "DETECT_SIZE", "Detection", "detect_bob", "normalise_brightness"]
+
+#: Seconds of the clip's start that the background model is built from.
+DETECT_SECONDS = 1.2
+#: Longer side (px) of the reduced frames the detection works on.
+DETECT_SIZE = 480
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The moving bob as found by the background model.
+
+    Attributes
+    ----------
+    frame:
+        First frame in which the bob is seen moving (the track starts there).
+    x, y:
+        Its centre in that frame (full-resolution px).
+    size:
+        Its diameter (full-resolution px; from the blob's area at its largest).
+    positions:
+        ``(frame, x, y)`` of the bob in each detection frame where it was found.
+    background:
+        The median background (reduced frame, brightness-normalised).
+    factor:
+        Reduction factor of the detection frames.
+    changed_fraction:
+        Median fraction of the frame that differs from the background (a moving camera
+        makes it large).
+    """
+
+    frame: int
+    x: float
+    y: float
+    size: float
+    positions: tuple[tuple[int, float, float], ...]
+    background: np.ndarray
+    factor: int
+    changed_fraction: float
+
+
+def normalise_brightness(img: np.ndarray) -> np.ndarray:
+    """``img`` divided by its median brightness, times 128 (float32): flicker removed."""
+    img = np.asarray(img, np.float32)
+    med = float(np.median(img[::4, ::4]))
+    return img * np.float32(128.0 / max(med, 1.0))
+
+
+def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
+    """Least-squares circle through a blob's outline (``None`` if it is not round)."""
+    from ..calibration import fit_circle
+
+    filled = cv2.morphologyEx(blob, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+    contours, _ = cv2.findContours(filled, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return None
+    c = max(contours, key=cv2.contourArea)[:, 0, :].astype(float)
+    if c.shape[0] < 12:
+        return None
+    cx, cy, r = fit_circle(c[:, 0], c[:, 1])
+    res = np.hypot(c[:, 0] - cx, c[:, 1] - cy) - r
+    if float(np.sqrt(np.mean(res**2))) > 0.1 * r:
+        return None
+    return cx, cy, r + 0.5  # the outline runs through the outer pixels' centres
+
+
+def detect_bob(
+    frames: list[np.ndarray],
+    indices: list[int],
+    factor: int,
+    *,
+    path: str,
+    start_px: tuple[float, float] | None = None,
+    min_size_px: float = 4.0,
+    second_object_ratio: float = 0.35,
+) -> Detection:
+    """Find the one swinging object in reduced, brightness-normalised luma frames.
+
+    Parameters
+    ----------
+    frames:
+        Reduced luma frames (float32, normalised by :func:`normalise_brightness`).
+    indices:
+        Their frame numbers in the clip.
+    factor:
+        Reduction factor (full-resolution px per reduced px).
+    path:
+        The clip (for the error messages).
+    start_px:
+        A hint (full-resolution px): the moving blob nearest to it is the bob.
+    min_size_px:
+        Smallest bob diameter (reduced px) that counts as an object.
+    second_object_ratio:
+        A second blob with at least this fraction of the bob's motion energy, seen in a
+        third of the frames or more, is a second moving object (an error).
+
+    Returns
+    -------
+    Detection
+
+    Raises
+    ------
+    TrackingError
+        No moving object; two moving objects; the camera moves.
+    """
+    stack = np.stack(frames)
+    step = max(1, len(frames) // 64)
+    bg = np.median(stack[::step], axis=0).astype(np.float32)
+    diffs = np.abs(stack - bg[None])
+    noise = 1.4826 * float(np.median(diffs[::step, ::2, ::2]))
+    thr = max(6.0 * noise, 6.0)
+    masks = (diffs > thr).astype(np.uint8)
+    changed = masks.reshape(len(frames), -1).mean(axis=1)
+    changed_med = float(np.median(changed))
+    if changed_med > 0.25:
+        k = int(np.argmax(changed > 0.25))
+        raise TrackingError(
+            f"the whole picture moves ({100 * changed_med:.0f} % of the frame changes against the "
+            "background): is the camera moving? fix the camera (a tripod) or stabilise the clip first",
+            path=path, frame=indices[k])
+    open_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+    found: list[tuple[int, float, float, float, float, int]] = []  # (i, x, y, energy, area, n_strong)
+    blobs: dict[int, np.ndarray] = {}
+    two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
+    areas = []
+    for i, m in enumerate(masks):
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, open_k)
+        if not m.any():
+            continue
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        a_max = float(stats[1:, cv2.CC_STAT_AREA].max())
+        r_merge = int(max(2, round(0.35 * np.sqrt(a_max))))
+        dil = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
+        n, lab = cv2.connectedComponents(dil, connectivity=8)
+        lab = lab * m  # the groups, restricted to the moving pixels themselves
+        d = diffs[i]
+        energy = np.bincount(lab.ravel(), weights=d.ravel(), minlength=n)[1:]
+        area = np.bincount(lab.ravel(), minlength=n)[1:].astype(float)
+        order = np.argsort(energy)[::-1]
+        cand = [j for j in order if area[j] >= 0.25 * np.pi * min_size_px**2]
+        if not cand:
+            continue
+        if start_px is not None:
+            cents = []
+            for j in cand:
+                ys, xs = np.nonzero(lab == j + 1)
+                cents.append(np.hypot(xs.mean() * factor - start_px[0], ys.mean() * factor - start_px[1]))
+            cand = [cand[int(np.argmin(cents))]] + [c for c in cand if c != cand[int(np.argmin(cents))]]
+        j = cand[0]
+        ys, xs = np.nonzero(lab == j + 1)
+        w = d[ys, xs]
+        x, y = float((xs * w).sum() / w.sum()), float((ys * w).sum() / w.sum())
+        found.append((i, x, y, float(energy[j]), float(area[j]), len(cand)))
+        blobs[i] = (lab == j + 1).astype(np.uint8)
+        areas.append(float(area[j]))
+        if len(cand) > 1 and energy[cand[1]] >= second_object_ratio * energy[j]:
+            ys2, xs2 = np.nonzero(lab == cand[1] + 1)
+            two.append((i, (x * factor, y * factor), (float(xs2.mean()) * factor, float(ys2.mean()) * factor)))
+    if len(found) < max(3, 0.2 * len(frames)):
+        raise TrackingError(
+            f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
+            f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",
+            path=path, frame=indices[0])
+    if len(two) >= max(3, len(found) / 3):
+        i, p1, p2 = two[0]
+        raise TrackingError(
+            f"two moving objects, near ({p1[0]:.0f}, {p1[1]:.0f}) and ({p2[0]:.0f}, {p2[1]:.0f}) px: "
+            "give start_px (--start X,Y) to say which one is the bob, or crop the clip",
+            path=path, frame=indices[i])
+    # the bob's size: its blob at its largest (the bob clear of where it was in the median)
+    a_ref = float(np.percentile(areas, 90))
+    size = 2.0 * np.sqrt(a_ref / np.pi) * factor
+    first = found[0]
+    # the track starts at the first frame where the bob is seen whole
+    for f in found:
+        if f[4] >= 0.5 * a_ref:
+            first = f
+            break
+    positions = tuple((indices[f[0]], f[1] * factor + 0.5 * (factor - 1), f[2] * factor + 0.5 * (factor - 1))
+                      for f in found)
+    k0 = found.index(first)
+    x0, y0 = positions[k0][1], positions[k0][2]
+    fit = _blob_circle(blobs[first[0]])
+    if fit is not None and abs(2 * fit[2] * factor / size - 1) < 0.25:  # a whole round bob: its outline's circle
+        x0 = fit[0] * factor + 0.5 * (factor - 1)
+        y0 = fit[1] * factor + 0.5 * (factor - 1)
+        size = 2 * fit[2] * factor
+    return Detection(
+        frame=positions[k0][0], x=x0, y=y0, size=float(size), positions=positions,
+        background=bg, factor=int(factor), changed_fraction=changed_med,
+    )

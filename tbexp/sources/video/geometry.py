@@ -1,0 +1,283 @@
+"""Geometry from the trajectory: circle fit → pivot and arm, θ, rest point, scale, period.
+
+Pure functions on arrays. The tracked point of a rigid pendulum runs on a circle about the
+pivot (any point fixed to the bob does, whatever its offset from the bob's centre), so a
+circle fit to the path gives the pivot — also when it is outside the frame — and the arm in
+pixels; the angle is then θ = atan2(x − x_p, y − y_p) about the fitted pivot (image y
+down, positive to the image right), minus the angle of the rest point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..calibration import fit_arc_pivot, fit_circle
+
+__all__ = [
+    "G",
+    "ArcFit",
+    "fit_arc",
+    "angles_about",
+    "rest_angle",
+    "oscillation_period",
+    "scale_from_period",
+]
+
+#: Standard gravity (m/s²).
+G = 9.80665
+
+
+@dataclass(frozen=True)
+class ArcFit:
+    """The circle the tracked point runs on.
+
+    Attributes
+    ----------
+    pivot:
+        Centre (px; may lie outside the frame).
+    radius:
+        Arm length (px).
+    rms_residual:
+        RMS distance of the points from the circle (px).
+    sagitta:
+        Height of the arc above its chord (px): how well the circle is determined.
+    method:
+        ``"circle fit"`` (pivot and radius from the path) or ``"known radius"`` (only the
+        pivot fitted, the radius given: a flat arc).
+    """
+
+    pivot: tuple[float, float]
+    radius: float
+    rms_residual: float
+    sagitta: float
+    method: str
+
+
+def _sagitta(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Arc height above the principal axis, the chord length, and the axis' tilt (rad from horizontal)."""
+    pts = np.column_stack([x - x.mean(), y - y.mean()])
+    _, _, vt = np.linalg.svd(pts, full_matrices=False)
+    u = pts @ vt[0]
+    v = pts @ vt[1]
+    chord = float(np.ptp(u))
+    # fit v = a u² + b u + c; the sagitta is the quadratic's rise over the chord
+    a = np.polyfit(u, v, 2)[0]
+    tilt = math.atan2(abs(vt[0][1]), abs(vt[0][0]))
+    return abs(a) * (0.5 * chord) ** 2, chord, tilt
+
+
+def fit_arc(
+    x: np.ndarray,
+    y: np.ndarray,
+    *,
+    radius_px: float | None = None,
+    min_sagitta: float = 3.0,
+    max_residual: float = 0.02,
+) -> ArcFit:
+    """Fit the pendulum's arc: the pivot and the arm length (px).
+
+    Parameters
+    ----------
+    x, y:
+        Tracked positions (px, image coordinates, y down); ``nan`` are ignored.
+    radius_px:
+        The arm length if known (``length × scale``): used when the arc is too flat for
+        a free fit.
+    min_sagitta:
+        Smallest arc height (px) for which the radius is fitted freely.
+    max_residual:
+        Largest RMS residual, as a fraction of the chord, for the path to count as a circle.
+
+    Returns
+    -------
+    ArcFit
+
+    Raises
+    ------
+    ValueError
+        The path is not a pendulum's arc (it runs vertically, the pivot would be below the
+        bob, or the points scatter about the circle), or is too flat to fit and no radius
+        was given. The message says which.
+
+    Examples
+    --------
+    >>> th = np.radians(np.linspace(-10, 10, 200))
+    >>> fit = fit_arc(300 + 900 * np.sin(th), -500 + 900 * np.cos(th))
+    >>> [round(v, 6) for v in (*fit.pivot, fit.radius)]
+    [300.0, -500.0, 900.0]
+    """
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = np.asarray(x, float)[ok], np.asarray(y, float)[ok]
+    if x.size < 10:
+        raise ValueError(f"only {x.size} tracked points: too few for the arc")
+    sag, chord, tilt = _sagitta(x, y)
+    if chord < 1.0:
+        raise ValueError(f"the bob hardly moves (its path is {chord:.2f} px long)")
+    if tilt > math.radians(50):
+        raise ValueError(f"the path runs {math.degrees(tilt):.0f}° from the horizontal, not on a pendulum's arc "
+                         "(a bob on a spring? a rotated clip without rotation metadata?)")
+    if sag >= min_sagitta:
+        cx, cy, r = fit_circle(x, y, iterations=20)
+        method = "circle fit"
+    elif radius_px is not None:
+        cx, cy = fit_arc_pivot(x, y, float(radius_px))
+        r = float(radius_px)
+        method = "known radius"
+    else:
+        raise ValueError(f"the arc is too flat to find the pivot (sagitta {sag:.2f} px over a {chord:.0f} px chord): "
+                         "give the length and ball_diameter (or scale_px_per_m), or pivot_px")
+    res = np.hypot(x - cx, y - cy) - r
+    rms = float(np.sqrt(np.mean(res**2)))
+    if rms > max(0.5, max_residual * chord):
+        raise ValueError(f"the path is not a circle: the points scatter {rms:.1f} px about the best circle "
+                         f"({100 * rms / chord:.1f} % of the swing; a bob on a spring? a camera that moved?)")
+    if not cy < float(np.min(y)):
+        raise ValueError(f"the fitted pivot ({cx:.0f}, {cy:.0f}) px is not above the bob: not a hanging pendulum")
+    return ArcFit((float(cx), float(cy)), float(r), rms, float(sag), method)
+
+
+def angles_about(x: np.ndarray, y: np.ndarray, pivot: tuple[float, float]) -> np.ndarray:
+    """θ = atan2(x − x_p, y − y_p) (rad): zero straight below the pivot, positive to the image right."""
+    return np.arctan2(np.asarray(x, float) - pivot[0], np.asarray(y, float) - pivot[1])
+
+
+def _extrema(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the local maxima and minima of a (smooth) swing."""
+    d = np.diff(theta)
+    s = np.sign(d)
+    s[s == 0] = 1
+    turn = np.nonzero(s[1:] != s[:-1])[0] + 1
+    return turn[d[turn - 1] > 0], turn[d[turn - 1] < 0]
+
+
+def _impacts(th: np.ndarray, turns: np.ndarray, sharp: float = 0.3) -> bool:
+    """Some turning points are impacts: the bob still moves fast in the frames next to them.
+
+    At a smooth turning point the step between frames is ~ω·dt of the swing's fastest step;
+    at an impact (a barrier) the velocity reverses within a frame, the step stays large.
+    """
+    step = np.abs(np.diff(th))
+    fast = float(np.max(step)) if step.size else 0.0
+    if fast <= 0 or turns.size < 2:
+        return False
+    turns = turns[(turns > 0) & (turns < th.size - 1)]
+    s = np.maximum(step[turns - 1], step[turns]) / fast
+    return bool(np.mean(s > sharp) > 0.2)
+
+
+def rest_angle(
+    theta: np.ndarray,
+    rate: float,
+    *,
+    mode: str = "auto",
+    settle_seconds: float = 1.0,
+    settle_angle: float = 2e-4,
+) -> tuple[float, str]:
+    """The angle of the rest point about the pivot, and how it was found.
+
+    Parameters
+    ----------
+    theta:
+        Angle about the pivot from the image vertical (rad), per frame.
+    rate:
+        Frames per second.
+    mode:
+        ``"settled"``: the median of the last ``settle_seconds`` (the bob must have come to
+        rest: peak-to-peak ≤ ``settle_angle``); ``"symmetry"``: the centre of the swing, the
+        median over the half-periods of (minimum + mean of the neighbouring maxima) / 2,
+        exact for a linear decay; ``"vertical"``: straight below the pivot (a level camera);
+        ``"auto"``: settled if the clip ends at rest, else symmetry if the swing turns
+        smoothly on both sides, else (impacts on a barrier make the swing asymmetric)
+        vertical.
+
+    Returns
+    -------
+    (angle, method)
+    """
+    th = np.asarray(theta, float)
+    n_end = max(2, min(th.size, int(round(settle_seconds * rate))))
+    tail = th[-n_end:]
+    settled = float(np.ptp(tail)) <= settle_angle
+    if mode == "settled" or (mode == "auto" and settled):
+        if not settled:
+            raise ValueError(f"the bob has not settled in the last {settle_seconds:g} s "
+                             f"(it moves {math.degrees(np.ptp(tail)):.3f}°)")
+        return float(np.median(tail)), "settled end"
+    if mode == "vertical":
+        return 0.0, "vertical (level camera)"
+    imax, imin = _extrema(th)
+    centres = []
+    for k in imin:
+        before, after = imax[imax < k], imax[imax > k]
+        if before.size and after.size:
+            centres.append(0.5 * (th[k] + 0.5 * (th[before[-1]] + th[after[0]])))
+    if mode == "symmetry" and not centres:
+        raise ValueError("less than one full swing: the centre of the swing is undefined")
+    if centres:
+        c = float(np.median(centres))
+        if mode == "symmetry" or not _impacts(th, np.concatenate([imax, imin])):
+            return c, "swing symmetry"
+    if mode not in ("auto", "symmetry"):
+        raise ValueError(f"rest must be 'auto', 'settled', 'symmetry' or 'vertical', got {mode!r}")
+    return 0.0, "vertical (level camera; impacts make the swing asymmetric)"
+
+
+def oscillation_period(t: np.ndarray, theta: np.ndarray, *, hysteresis: float = 0.0) -> tuple[float, int]:
+    """Mean period from the upward zero crossings of ``theta`` (linearly interpolated).
+
+    A crossing counts only when ``theta`` went below ``-hysteresis`` before it and rises
+    above ``+hysteresis`` after it (noise about the rest point makes no crossings).
+
+    Returns
+    -------
+    (period, n_periods)
+        ``(nan, 0)`` with fewer than two upward crossings (less than one period).
+
+    Examples
+    --------
+    >>> t = np.arange(0, 10, 0.01)
+    >>> round(oscillation_period(t, np.sin(2 * np.pi * t / 1.7 + 0.3))[0], 6)
+    1.7
+    """
+    th = np.asarray(theta, float)
+    t = np.asarray(t, float)
+    ok = np.isfinite(th)
+    t, th = t[ok], th[ok]
+    h = float(hysteresis)
+    tc, state, last_up = [], 0, None
+    for k in range(th.size - 1):
+        if th[k] < 0 <= th[k + 1]:
+            last_up = t[k] - th[k] * (t[k + 1] - t[k]) / (th[k + 1] - th[k])
+        v = th[k + 1]
+        if v < -h:
+            state = -1
+        elif v > h and state == -1:
+            state = 1
+            if last_up is not None:
+                tc.append(last_up)
+    if len(tc) < 2:
+        return float("nan"), 0
+    return float((tc[-1] - tc[0]) / (len(tc) - 1)), len(tc) - 1
+
+
+def scale_from_period(radius_px: float, period: float, ball_radius_m: float = 0.0) -> float:
+    """Pixel scale (px/m) from the small-amplitude period of a ball on a light string.
+
+    A physical pendulum (a ball of radius r at distance L) swings with
+    T = 2π √((L² + 2r²/5) / (g L)); L is solved from T (the ball radius in metres if known,
+    else a point mass), and the scale is ``radius_px / L``.
+
+    Examples
+    --------
+    >>> L = 1.0
+    >>> T = 2 * np.pi * np.sqrt(L / G)
+    >>> round(scale_from_period(1000.0, T), 6)
+    1000.0
+    """
+    leq = G * (period / (2 * math.pi)) ** 2  # L + 2r²/(5L) = leq
+    r2 = 0.4 * ball_radius_m**2
+    length = 0.5 * (leq + math.sqrt(max(leq * leq - 4 * r2, 0.0)))
+    return float(radius_px) / length

@@ -1,0 +1,248 @@
+"""Video input: opening, probing, frame timestamps, rotation, luma decoding.
+
+OpenCV's FFmpeg backend decodes H.264, HEVC, MPEG-4 part 2 and MJPEG (whatever its bundled
+FFmpeg was built with). Two things are read beyond the pixels:
+
+- **timestamps** — each frame's presentation time (``CAP_PROP_POS_MSEC``, the container's
+  pts), so that variable-frame-rate recordings (phones, screen recorders) are timed right;
+- **rotation** — the display matrix of the container (``CAP_PROP_ORIENTATION_META``);
+  OpenCV applies it (``CAP_PROP_ORIENTATION_AUTO``), so frames arrive upright.
+
+With ``luma=True`` frames are read without colour conversion (``CAP_PROP_CONVERT_RGB = 0``):
+for YUV codecs the FFmpeg backend then returns the Y plane itself, which saves the
+YUV → BGR conversion (about a third of the decoding CPU). A codec whose frames are not
+YUV falls back to BGR → gray.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Iterator
+
+import cv2
+import numpy as np
+
+from ..errors import FrameRateError, VideoError
+
+__all__ = [
+    "FPS_TOLERANCE",
+    "VideoInfo",
+    "FrameTiming",
+    "open_video",
+    "probe_video",
+    "read_frames",
+    "to_gray",
+    "frame_timing",
+    "resolve_fps",
+]
+
+#: Relative tolerance between a given frame rate and the file's before it is a mismatch.
+FPS_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    """What the file's header says.
+
+    Attributes
+    ----------
+    path:
+        The file.
+    fps:
+        Stored frame rate (Hz; ``nan`` if none).
+    n_frames:
+        Frame count in the header (``-1`` if unknown).
+    width, height:
+        Frame size as displayed (px; after the rotation metadata).
+    rotation:
+        Rotation metadata (degrees clockwise, 0/90/180/270) that OpenCV applies.
+    codec:
+        FourCC of the stream (``""`` if unknown).
+    """
+
+    path: str
+    fps: float
+    n_frames: int
+    width: int
+    height: int
+    rotation: int = 0
+    codec: str = ""
+
+
+def open_video(path: str, threads: int | None = None, *, luma: bool = False) -> cv2.VideoCapture:
+    """A ``cv2.VideoCapture`` on ``path`` (rotation applied), or :class:`VideoError`.
+
+    ``luma=True`` asks for the raw Y plane (no colour conversion); ``threads`` sets
+    ``CAP_PROP_N_THREADS`` (1 is best when several videos decode in parallel processes).
+    """
+    if not os.path.exists(path):
+        raise VideoError("video file does not exist", path=path)
+    if os.path.isdir(path):
+        raise VideoError("expected a video file, got a folder", path=path)
+    params: list[int] = []
+    if threads is not None:
+        params += [cv2.CAP_PROP_N_THREADS, int(threads)]
+    cap = cv2.VideoCapture(path, cv2.CAP_ANY, params) if params else cv2.VideoCapture(path)
+    if not cap.isOpened():
+        cap.release()
+        raise VideoError("not a video OpenCV can open (unknown container or codec, or a damaged file)", path=path)
+    if luma:
+        cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)
+    return cap
+
+
+def probe_video(path: str | os.PathLike) -> VideoInfo:
+    """The header of a video: frame rate, frame count, size, rotation, codec.
+
+    Raises
+    ------
+    VideoError
+        The file does not exist or is not a video.
+
+    Examples
+    --------
+    >>> probe_video("clip.mp4").fps  # doctest: +SKIP
+    240.0
+    """
+    path = os.fspath(path)
+    cap = open_video(path)
+    try:
+        fps = float(cap.get(cv2.CAP_PROP_FPS))
+        n = int(round(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
+        w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+        h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        rot = int(round(cap.get(cv2.CAP_PROP_ORIENTATION_META))) % 360
+        cc = int(cap.get(cv2.CAP_PROP_FOURCC))
+    finally:
+        cap.release()
+    if not (fps > 0 and math.isfinite(fps)):
+        fps = float("nan")
+    codec = "".join(chr((cc >> (8 * i)) & 0xFF) for i in range(4)).strip("\x00 ") if cc > 0 else ""
+    return VideoInfo(path, fps, n if n > 0 else -1, w, h, rot if rot in (0, 90, 180, 270) else 0, codec)
+
+
+def to_gray(frame: np.ndarray) -> np.ndarray:
+    """A 2-D gray view of a decoded frame (BGR → gray; 2-D frames as they are)."""
+    if frame.ndim == 2:
+        return frame
+    if frame.shape[2] == 1:
+        return frame[:, :, 0]
+    return cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+
+
+def read_frames(cap: cv2.VideoCapture, info: VideoInfo, tolerance: int = 0, *, times: list | None = None,
+                start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
+    """Yield ``(index, frame)``; append each frame's time (ms) to ``times`` if given.
+
+    At the end the count is checked against the header: fewer frames than announced
+    (beyond ``tolerance``) is a truncated file, a :class:`VideoError` naming the frame.
+    """
+    k = start
+    while True:
+        try:
+            ok, frame = cap.read()
+        except cv2.error as exc:  # pragma: no cover - decoder crash
+            raise VideoError(f"decoding failed: {exc}", path=info.path, frame=k) from exc
+        if not ok or frame is None:
+            break
+        if times is not None:
+            times.append(cap.get(cv2.CAP_PROP_POS_MSEC))
+        yield k, frame
+        k += 1
+    if k == 0:
+        raise VideoError("no frame could be decoded (not a video, or an unsupported codec)", path=info.path, frame=0)
+    if info.n_frames > 0 and k < info.n_frames - tolerance:
+        raise VideoError(
+            f"truncated video: decoding stopped after {k} of the {info.n_frames} frames the header announces",
+            path=info.path,
+            frame=k,
+        )
+
+
+def resolve_fps(info: VideoInfo, fps: float | None, confirm_fps: bool) -> float:
+    """The capture rate: the file's, or a given one (which must agree unless confirmed)."""
+    if fps is None:
+        if not math.isfinite(info.fps):
+            raise FrameRateError("the file stores no frame rate: give fps=", path=info.path)
+        return info.fps
+    fps = float(fps)
+    if not (fps > 0 and math.isfinite(fps)):
+        raise FrameRateError(f"fps must be positive, got {fps!r}", path=info.path)
+    if math.isfinite(info.fps) and abs(fps - info.fps) > FPS_TOLERANCE * info.fps and not confirm_fps:
+        raise FrameRateError(
+            f"the configured frame rate {fps:g} Hz disagrees with the file's {info.fps:g} Hz; "
+            "if the camera captured at the configured rate (e.g. slow-motion footage stored at a "
+            "playback rate), set confirm_fps=True",
+            path=info.path,
+        )
+    return fps
+
+
+@dataclass(frozen=True)
+class FrameTiming:
+    """The frames' capture times and whether they are uniform.
+
+    Attributes
+    ----------
+    t:
+        Capture time of each frame (s, from 0).
+    rate:
+        The rate of the uniform grid (Hz): the confirmed/given rate, else the median frame rate.
+    variable:
+        The timestamps are not uniform (beyond the container's rounding): variable frame rate.
+    jitter:
+        Largest deviation of a frame interval from the median interval, relative.
+    source:
+        ``"container"`` (the pts) or ``"rate"`` (index / rate: the container had none).
+    """
+
+    t: np.ndarray
+    rate: float
+    variable: bool
+    jitter: float
+    source: str
+
+
+def frame_timing(times_ms: np.ndarray, n: int, rate: float, *, scale: float = 1.0,
+                 rounding_ms: float = 1.0) -> FrameTiming:
+    """Frame times from the container's timestamps, checked for a variable frame rate.
+
+    Parameters
+    ----------
+    times_ms:
+        ``CAP_PROP_POS_MSEC`` of each frame (ms).
+    n:
+        Frames.
+    rate:
+        The nominal rate (Hz): used when the container's times are unusable.
+    scale:
+        Factor from container time to capture time (``fps_file / fps`` for confirmed
+        slow-motion footage).
+    rounding_ms:
+        Timestamp resolution of the container (Matroska stores ms): deviations within it
+        are not a variable rate.
+
+    Examples
+    --------
+    >>> ft = frame_timing(np.arange(10) * 1000 / 30, 10, 30.0)
+    >>> ft.variable, round(ft.rate, 6)
+    (False, 30.0)
+    """
+    tm = np.asarray(times_ms, float)[:n]
+    uniform_t = np.arange(n) / rate
+    if tm.size != n or n < 3 or not np.all(np.isfinite(tm)) or not np.all(np.diff(tm) > 0):
+        return FrameTiming(uniform_t, rate, False, 0.0, "rate")
+    t = (tm - tm[0]) * 1e-3 * scale
+    dt = np.diff(t)
+    med = float(np.median(dt))
+    jitter = float(np.max(np.abs(dt - med)) / med)
+    # residual against the best uniform grid: rounding of a constant rate stays within it
+    k = np.arange(n)
+    slope, icpt = np.polyfit(k, t, 1)
+    resid = float(np.max(np.abs(t - (slope * k + icpt))))
+    variable = resid > 1e-3 * rounding_ms * scale + 1e-9 and jitter > 0.02
+    if not variable:
+        return FrameTiming(uniform_t, rate, False, jitter, "container")
+    return FrameTiming(t, 1.0 / med, True, jitter, "container")

@@ -1,0 +1,184 @@
+"""Sub-pixel localisation: the paper's darkness centroid and the template match of ``auto``.
+
+- :func:`smooth_window`, :func:`locate_point` — paper appendix A3: σ = 2 px Gaussian
+  smoothing, then the darkness-weighted centroid of the dark tracking point;
+- :func:`match_template` — ``method="auto"``: normalised cross-correlation
+  (``cv2.TM_CCOEFF_NORMED``, invariant to brightness gain and offset, so lighting flicker
+  does not move the peak) of the bob's template over a search region, the peak refined to
+  sub-pixel by a parabola through its neighbours in x and in y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+__all__ = ["PointLocation", "smooth_window", "locate_point", "Match", "match_template"]
+
+
+@dataclass(frozen=True)
+class PointLocation:
+    """The tracking point found in one window.
+
+    Attributes
+    ----------
+    x, y:
+        Sub-pixel position in window coordinates (px; pixel centres at integers).
+    contrast:
+        Ball level minus the point's darkest level in the smoothed window (gray levels).
+    area:
+        Pixels of the dark blob (darker than half-way).
+    touches_border:
+        The dark blob reaches the window's edge (the point is leaving the window).
+    """
+
+    x: float
+    y: float
+    contrast: float
+    area: int
+    touches_border: bool
+
+
+def smooth_window(region: np.ndarray, sigma: float = 2.0) -> np.ndarray:
+    """2-D Gaussian smoothing (σ in px) as float32; ``sigma <= 0`` returns a float copy."""
+    region = np.asarray(region, np.float32)
+    if sigma <= 0:
+        return region.copy()
+    return cv2.GaussianBlur(region, (0, 0), float(sigma), borderType=cv2.BORDER_REFLECT)
+
+
+def locate_point(window: np.ndarray, *, method: str = "centroid", min_contrast: float = 15.0) -> PointLocation | None:
+    """Sub-pixel location of the dark tracking point in a (smoothed) window.
+
+    Parameters
+    ----------
+    window:
+        Smoothed grayscale window, bright ball around a dark point.
+    method:
+        ``"centroid"``: the centroid of the darkness ``(thr − I)`` over the connected dark
+        blob around the minimum, ``thr`` half-way between the minimum and the ball level
+        (80th percentile of the window). ``"quadratic"``: vertex of a least-squares 2-D
+        quadratic over the 5×5 pixels around the minimum.
+    min_contrast:
+        Below this contrast (gray levels) there is no point: returns ``None``.
+
+    Returns
+    -------
+    PointLocation or None
+    """
+    win = np.asarray(window, np.float32)
+    h, w = win.shape
+    flat = win.ravel()
+    k = int(np.argmin(flat))
+    vmin = float(flat[k])
+    white = float(np.partition(flat, int(0.8 * (flat.size - 1)))[int(0.8 * (flat.size - 1))])
+    contrast = white - vmin
+    if not contrast >= min_contrast:
+        return None
+    iy, ix = divmod(k, w)
+    thr = vmin + 0.5 * contrast
+    mask = (win < thr).astype(np.uint8)
+    _, labels = cv2.connectedComponents(mask, connectivity=8)
+    comp = labels == labels[iy, ix]
+    area = int(comp.sum())
+    touches = bool(comp[0, :].any() or comp[-1, :].any() or comp[:, 0].any() or comp[:, -1].any())
+    if method == "centroid":
+        ys, xs = np.nonzero(comp)
+        wts = thr - win[ys, xs]
+        sw = float(wts.sum())
+        x, y = float((wts * xs).sum() / sw), float((wts * ys).sum() / sw)
+    elif method == "quadratic":
+        if not (2 <= ix < w - 2 and 2 <= iy < h - 2):
+            x, y = float(ix), float(iy)
+        else:
+            dy, dx = np.mgrid[-2:3, -2:3]
+            z = win[iy - 2 : iy + 3, ix - 2 : ix + 3].ravel().astype(float)
+            dx, dy = dx.ravel().astype(float), dy.ravel().astype(float)
+            a = np.column_stack([np.ones_like(dx), dx, dy, dx * dx, dx * dy, dy * dy])
+            c, *_ = np.linalg.lstsq(a, z, rcond=None)
+            hess = np.array([[2 * c[3], c[4]], [c[4], 2 * c[5]]])
+            try:
+                off = np.linalg.solve(hess, -c[1:3])
+            except np.linalg.LinAlgError:
+                off = np.zeros(2)
+            if not np.all(np.isfinite(off)) or np.max(np.abs(off)) > 2.0:
+                off = np.clip(np.nan_to_num(off), -2.0, 2.0)
+            x, y = ix + float(off[0]), iy + float(off[1])
+    else:
+        raise ValueError(f"method must be 'centroid' or 'quadratic', got {method!r}")
+    return PointLocation(x, y, contrast, area, touches)
+
+
+@dataclass(frozen=True)
+class Match:
+    """The template's best placement in a search region.
+
+    Attributes
+    ----------
+    x, y:
+        Sub-pixel position of the template's centre in region coordinates (px).
+    score:
+        Peak normalised cross-correlation (−1…1): the match confidence.
+    on_border:
+        The peak lies on the region's border (the bob may lie outside it).
+    """
+
+    x: float
+    y: float
+    score: float
+    on_border: bool
+
+
+def _parabola(fm: float, f0: float, fp: float) -> float:
+    den = fm - 2.0 * f0 + fp
+    if not den < 0:
+        return 0.0
+    off = 0.5 * (fm - fp) / den
+    return float(min(0.5, max(-0.5, off)))
+
+
+def match_template(region: np.ndarray, template: np.ndarray, mask: np.ndarray | None = None) -> Match | None:
+    """Where ``template`` sits in ``region``: normalised cross-correlation, sub-pixel peak.
+
+    Parameters
+    ----------
+    region:
+        Search region (float32, 2-D), at least as large as the template.
+    template:
+        The bob's appearance (float32, 2-D, odd sides).
+    mask:
+        Weights of the template's pixels (float32, same shape; e.g. a disc over the bob):
+        the background in the template's corners, which does not move with the bob, is
+        left out.
+
+    Returns
+    -------
+    Match or None
+        ``None`` if the region is smaller than the template.
+
+    Examples
+    --------
+    >>> yy, xx = np.mgrid[0:40, 0:40].astype(np.float32)
+    >>> img = 100 + 80 * np.exp(-((xx - 21.3) ** 2 + (yy - 17.6) ** 2) / 18).astype(np.float32)
+    >>> tpl = (100 + 80 * np.exp(-((xx[:15, :15] - 7) ** 2 + (yy[:15, :15] - 7) ** 2) / 18)).astype(np.float32)
+    >>> m = match_template(img, tpl)
+    >>> round(m.x, 1), round(m.y, 1)
+    (21.3, 17.6)
+    """
+    th, tw = template.shape
+    rh, rw = region.shape
+    if rh < th or rw < tw:
+        return None
+    if mask is None:
+        res = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED)
+    else:
+        res = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED, mask=mask)
+        np.nan_to_num(res, copy=False, nan=-1.0, posinf=-1.0, neginf=-1.0)
+    _, score, _, (ix, iy) = cv2.minMaxLoc(res)
+    h, w = res.shape
+    dx = _parabola(res[iy, ix - 1], res[iy, ix], res[iy, ix + 1]) if 0 < ix < w - 1 else 0.0
+    dy = _parabola(res[iy - 1, ix], res[iy, ix], res[iy + 1, ix]) if 0 < iy < h - 1 else 0.0
+    border = ix == 0 or iy == 0 or ix == w - 1 or iy == h - 1
+    return Match(ix + dx + 0.5 * (tw - 1), iy + dy + 0.5 * (th - 1), float(score), bool(border and (w > 1 or h > 1)))

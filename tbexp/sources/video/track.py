@@ -1,0 +1,302 @@
+"""``method="auto"``: follow the bob through the clip, in one decoding pass.
+
+1. **detection** (:mod:`.detect`): the first :data:`~.detect.DETECT_SECONDS` are decoded as
+   luma, reduced, and the moving bob found against the median background;
+2. **tracking**: the clip is decoded again from the start, as luma only. The bob's template
+   is cut from the first frame it was seen in, at a working scale where it is about
+   :data:`WORK_DIAMETER` px across (large bobs are tracked on a reduced copy of a small
+   region, which keeps the cost per frame independent of the resolution). In each frame a
+   constant-acceleration predictor (the last three positions) says where the bob will be;
+   the search region is the template plus three times the recent prediction error, so it
+   grows with the motion and at any frame rate (24–960 fps). The template is matched by
+   normalised cross-correlation (:func:`~.locate.match_template`, sub-pixel peak); the
+   peak value is the frame's confidence;
+3. **re-detection**: when the confidence falls below ``min_score`` (occlusion, an impact
+   that the predictor did not foresee) the region is widened to the predicted motion, then
+   to the whole frame; frames where the bob is still not found are gaps, interpolated
+   later and reported. The bob is never declared gone while it is in the frame: the region
+   is padded at the frame's edges, so a bob partly out of view is still matched.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from ..errors import TrackingError
+from .detect import DETECT_SECONDS, DETECT_SIZE, Detection, detect_bob, normalise_brightness
+from .io import VideoInfo, open_video, probe_video, read_frames, to_gray
+from .locate import match_template
+
+__all__ = ["WORK_DIAMETER", "AutoTrack", "track_auto"]
+
+#: The bob's diameter (px) at the working scale of the template match.
+WORK_DIAMETER = 30.0
+
+
+@dataclass(frozen=True)
+class AutoTrack:
+    """The bob's pixel trajectory, frame by frame, from :func:`track_auto`.
+
+    Attributes
+    ----------
+    info:
+        The video header.
+    frames:
+        Frame numbers of the track (from the detection's first frame to the last).
+    x_px, y_px:
+        Template centre per frame (px, displayed image coordinates); ``nan`` in gaps.
+    score:
+        Match confidence per frame (normalised cross-correlation peak, 0…1).
+    times_ms:
+        The container's timestamp of each frame of the track (ms).
+    brightness:
+        Mean luma of each frame (for the flicker report).
+    detection:
+        What the background model found.
+    factor:
+        Working-scale reduction (px per working px).
+    template:
+        The bob's template (working scale).
+    research:
+        Frames where the search had to be widened (re-detection).
+    stills:
+        A few full frames (luma) kept for the contact sheet: frame → image.
+    """
+
+    info: VideoInfo
+    frames: np.ndarray
+    x_px: np.ndarray
+    y_px: np.ndarray
+    score: np.ndarray
+    times_ms: np.ndarray
+    brightness: np.ndarray
+    detection: Detection
+    factor: int
+    template: np.ndarray
+    research: np.ndarray
+    stills: dict = field(default_factory=dict)
+
+    @property
+    def gaps(self) -> list[tuple[int, int]]:
+        """``(first, last)`` frame numbers of each run of frames where the bob was not found."""
+        bad = ~np.isfinite(self.x_px)
+        out, k = [], 0
+        while k < bad.size:
+            if bad[k]:
+                j = k
+                while j + 1 < bad.size and bad[j + 1]:
+                    j += 1
+                out.append((int(self.frames[k]), int(self.frames[j])))
+                k = j + 1
+            else:
+                k += 1
+        return out
+
+
+def _luma(frame: np.ndarray) -> np.ndarray:
+    return frame if frame.ndim == 2 else to_gray(frame)
+
+
+def _reduce(img: np.ndarray, f: int) -> np.ndarray:
+    img = np.asarray(img, np.float32)
+    if f == 1:
+        return img
+    h, w = img.shape
+    return cv2.resize(img[: h - h % f, : w - w % f], (w // f, h // f), interpolation=cv2.INTER_AREA)
+
+
+class _Matcher:
+    """Template match around a point of a full-resolution luma frame, at the working scale."""
+
+    def __init__(self, template: np.ndarray, f: int, shape: tuple[int, int], mask: np.ndarray | None = None):
+        self.t = template
+        self.mask = mask
+        self.f = f
+        self.h, self.w = shape
+        self.half = 0.5 * (template.shape[0] - 1)
+
+    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float):
+        """Best match with the template centre within ``reach`` working px of (cx, cy)."""
+        f = self.f
+        r = (self.half + reach + 1.0) * f
+        x0, x1 = int(math.floor((cx - r) / f)) * f, int(math.ceil((cx + r) / f)) * f
+        y0, y1 = int(math.floor((cy - r) / f)) * f, int(math.ceil((cy + r) / f)) * f
+        wf, hf = self.w - self.w % f, self.h - self.h % f
+        cx0, cx1, cy0, cy1 = max(0, x0), min(wf, x1), max(0, y0), min(hf, y1)
+        if cx1 - cx0 < f or cy1 - cy0 < f:
+            return None
+        roi = _reduce(luma[cy0:cy1, cx0:cx1], f)
+        pl, pr, pt, pb = (cx0 - x0) // f, (x1 - cx1) // f, (cy0 - y0) // f, (y1 - cy1) // f
+        if pl or pr or pt or pb:  # the region reaches past the frame: pad (a bob half in view is still found)
+            cap = self.t.shape[0] - 1
+            roi = cv2.copyMakeBorder(roi, min(pt, cap), min(pb, cap), min(pl, cap), min(pr, cap), cv2.BORDER_REPLICATE)
+            pl, pt = min(pl, cap), min(pt, cap)
+        m = match_template(roi, self.t, self.mask)
+        if m is None:
+            return None
+        return (cx0 / f - pl + m.x) * f + 0.5 * (f - 1), (cy0 / f - pt + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
+
+
+def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
+    """Constant-acceleration extrapolation to frame ``k``; also the speed (px/frame)."""
+    if len(hist) >= 3 and hist[-1][0] - hist[-3][0] == 2 and k - hist[-1][0] == 1:
+        (_, x1, y1), (_, x2, y2), (_, x3, y3) = hist[-1], hist[-2], hist[-3]
+        return 3 * x1 - 3 * x2 + x3, 3 * y1 - 3 * y2 + y3, math.hypot(x1 - x2, y1 - y2)
+    if len(hist) >= 2:
+        (k1, x1, y1), (k2, x2, y2) = hist[-1], hist[-2]
+        vx, vy = (x1 - x2) / (k1 - k2), (y1 - y2) / (k1 - k2)
+        return x1 + vx * (k - k1), y1 + vy * (k - k1), math.hypot(vx, vy)
+    return hist[-1][1], hist[-1][2], 0.0
+
+
+def track_auto(
+    path: str | os.PathLike,
+    *,
+    start_px: tuple[float, float] | None = None,
+    min_score: float = 0.5,
+    frame_count_tolerance: int = 0,
+    decoder_threads: int | None = None,
+    detect_seconds: float = DETECT_SECONDS,
+    n_stills: int = 4,
+    mask_scale: float = 0.9,
+) -> AutoTrack:
+    """Detect the swinging bob and follow it through the clip (no hints needed).
+
+    Parameters
+    ----------
+    path:
+        Video file.
+    start_px:
+        Optional hint (px): of several moving objects, the one nearest to this point.
+    min_score:
+        Match confidence (normalised cross-correlation) below which the bob counts as not
+        found in a frame.
+    frame_count_tolerance:
+        Frames the decoder may deliver fewer than the header announces.
+    decoder_threads:
+        Decoder threads (``CAP_PROP_N_THREADS``).
+    detect_seconds:
+        Seconds of the clip's start used for the background model.
+    n_stills:
+        Frames kept for the contact sheet.
+    mask_scale:
+        Diameter of the template's circular mask, relative to the bob's (0: no mask, the
+        whole square template).
+
+    Returns
+    -------
+    AutoTrack
+
+    Raises
+    ------
+    VideoError, TrackingError
+        Not a video or truncated; nothing or two objects moving; a moving camera; the bob
+        lost for good (names the frame).
+    """
+    path = os.fspath(path)
+    info = probe_video(path)
+    fps = info.fps if math.isfinite(info.fps) else 30.0
+    n_detect = int(min(max(48, round(detect_seconds * fps)), 1200))
+    fb = max(1, int(math.ceil(max(info.width, info.height) / DETECT_SIZE)))
+    cap = open_video(path, decoder_threads, luma=True)
+    small, idx = [], []
+    try:
+        for k, frame in read_frames(cap, info, frame_count_tolerance if info.n_frames > n_detect else 10**9):
+            small.append(normalise_brightness(_reduce(_luma(frame), fb)))
+            idx.append(k)
+            if k + 1 >= n_detect:
+                break
+    finally:
+        cap.release()
+    det = detect_bob(small, idx, fb, path=path, start_px=start_px)
+    del small
+    f = max(1, int(det.size // WORK_DIAMETER))
+    side = max(7, int(round(1.15 * det.size / f)) | 1)
+
+    n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
+    keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
+    frames, xs, ys, sc, tms, bright, research = [], [], [], [], [], [], []
+    stills: dict[int, np.ndarray] = {}
+    hist: list[tuple[int, float, float]] = []
+    err = 0.0
+    matcher = None
+    template = None
+    times: list[float] = []
+    lost_run = 0
+    cap = open_video(path, decoder_threads, luma=True)
+    try:
+        for k, frame in read_frames(cap, info, frame_count_tolerance, times=times):
+            if k < det.frame:
+                continue
+            luma = _luma(frame)
+            if matcher is None:
+                h, w = luma.shape
+                half = 0.5 * (side - 1)
+                cx = int(round(det.x / f - 0.5 * (f - 1) / f))
+                cy = int(round(det.y / f - 0.5 * (f - 1) / f))
+                red = _reduce(luma, f)
+                x0, y0 = int(cx - half), int(cy - half)
+                pad = max(0, -x0, -y0, x0 + side - red.shape[1], y0 + side - red.shape[0])
+                if pad:
+                    red = cv2.copyMakeBorder(red, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+                template = np.ascontiguousarray(red[y0 + pad : y0 + pad + side, x0 + pad : x0 + pad + side])
+                if float(template.std()) < 1.0:
+                    raise TrackingError("the moving object has no contrast in the luma (a colour the camera "
+                                        "records as gray as the background?)", path=path, frame=k)
+                mask = np.zeros((side, side), np.float32)
+                cv2.circle(mask, (side // 2, side // 2), int(round(mask_scale * 0.5 * det.size / f)), 1.0, -1)
+                matcher = _Matcher(template, f, (h, w), mask if mask_scale > 0 else None)
+                got = matcher.at(luma, det.x, det.y, 2.0)
+                hit = got if got is not None else (det.x, det.y, 1.0, False)
+            else:
+                px, py, speed = _predict(hist, k)
+                reach = 3.0 * err / f + 2.0
+                hit = matcher.at(luma, px, py, reach)
+                if hit is None or hit[2] < min_score or hit[3]:
+                    research.append(k)
+                    wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
+                    if wide is not None and (hit is None or wide[2] > hit[2]):
+                        hit = wide
+                    if hit is None or hit[2] < min_score:
+                        glob = matcher.at(luma, 0.5 * luma.shape[1], 0.5 * luma.shape[0], 0.5 * max(luma.shape) / f)
+                        if glob is not None and (hit is None or glob[2] > hit[2]):
+                            hit = glob
+            frames.append(k)
+            tms.append(times[-1])
+            bright.append(float(luma[::16, ::16].mean()))
+            if hit is not None and hit[2] >= min_score:
+                if hist:
+                    px, py, _ = _predict(hist, k)
+                    e = math.hypot(hit[0] - px, hit[1] - py)
+                    err = 0.7 * err + 0.3 * e if e < 10 * err + 5 * f else err
+                hist.append((k, hit[0], hit[1]))
+                del hist[:-3]
+                xs.append(hit[0])
+                ys.append(hit[1])
+                lost_run = 0
+            else:
+                xs.append(np.nan)
+                ys.append(np.nan)
+                lost_run += 1
+            sc.append(0.0 if hit is None else max(0.0, float(hit[2])))
+            if k in keep:
+                stills[k] = luma.copy()
+    finally:
+        cap.release()
+    x = np.asarray(xs)
+    n_ok = int(np.isfinite(x).sum())
+    if n_ok < 0.8 * x.size:
+        first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
+        raise TrackingError(
+            f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
+            f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
+    return AutoTrack(
+        info=info, frames=np.asarray(frames), x_px=x, y_px=np.asarray(ys), score=np.asarray(sc),
+        times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
+        template=template, research=np.asarray(research, int), stills=stills,
+    )
