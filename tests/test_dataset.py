@@ -83,7 +83,7 @@ def test_load_entry_dispatches_video_and_csv(tmp_path):
     truth = render_video(sim, folder / "rep01.mp4", scale_px_per_m=3900.0, resolution=(480, 360), seed=1)
     write_csv_record(sim, folder / "rep02.csv")
     (tmp_path / "tbexp.yaml").write_text(
-        f"calibration:\n  scale_px_per_m: 3900.0\n  rest_px: [{truth.rest_px[0]}, {truth.rest_px[1]}]\n  fps: 240\n"
+        f"calibration:\n  method: paper\n  scale_px_per_m: 3900.0\n  rest_px: [{truth.rest_px[0]}, {truth.rest_px[1]}]\n  fps: 240\n"
     )
     video, csv = discover(tmp_path, "case2")
     rv = load_entry(video)

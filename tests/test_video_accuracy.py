@@ -29,7 +29,7 @@ def case2_video(tmp_path_factory):
     sim = tbexp.simulate("case2", 11.2, duration=DURATION, rate=240.0)
     path = tmp_path_factory.mktemp("video") / "case2_11.2deg.mp4"
     truth = render_video(sim, path, scale_px_per_m=SCALE, resolution=(1280, 320), noise=2.0, seed=11)
-    tracked = track_video(path)  # everything automatic: first location, scale, rest point, fps
+    tracked = track_video(path, method="paper")  # everything automatic: first location, scale, rest point, fps
     return sim, truth, tracked
 
 
@@ -90,7 +90,7 @@ def test_full_hd_frame(tmp_path):
     sim = tbexp.simulate("case2", 11.2, duration=DURATION, rate=240.0)
     path = tmp_path / "case2_11.2deg_1080p.mp4"
     truth = render_video(sim, path, scale_px_per_m=SCALE, resolution=(1920, 1080), noise=2.0, seed=12)
-    rec = track_video(path)
+    rec = track_video(path, method="paper")
     rms = float(np.sqrt(np.mean(np.degrees(rec.theta - truth.theta) ** 2)))
     assert rms <= 0.02
     assert abs(rec.meta["scale_px_per_m"] / SCALE - 1.0) <= 0.01

@@ -56,7 +56,7 @@ def test_truncated_video_names_the_frame(tmp_path):
     cut = tmp_path / "cut.avi"
     cut.write_bytes(data[: int(0.6 * len(data))])
     with pytest.raises(VideoError, match="truncated") as exc:
-        track_video(cut, scale_px_per_m=SCALE, rest_px=truth.rest_px)
+        track_video(cut, method="paper", scale_px_per_m=SCALE, rest_px=truth.rest_px)
     assert exc.value.path == str(cut)
     assert 0 < exc.value.frame < truth.n_frames
     assert f"frame {exc.value.frame}" in str(exc.value)
@@ -75,13 +75,13 @@ def test_truncated_mp4_is_reported_unreadable(tmp_path, small_clip):
 def test_fps_mismatch_is_an_error_unless_confirmed(small_clip):
     path, truth = small_clip
     with pytest.raises(FrameRateError, match="disagrees") as exc:
-        track_video(path, fps=120.0, scale_px_per_m=SCALE, rest_px=truth.rest_px)
+        track_video(path, method="paper", fps=120.0, scale_px_per_m=SCALE, rest_px=truth.rest_px)
     assert exc.value.path == str(path)
-    rec = track_video(path, fps=120.0, confirm_fps=True, scale_px_per_m=SCALE, rest_px=truth.rest_px)
+    rec = track_video(path, method="paper", fps=120.0, confirm_fps=True, scale_px_per_m=SCALE, rest_px=truth.rest_px)
     assert rec.rate == 120.0 and rec.t[1] == pytest.approx(1 / 120.0)
     assert rec.meta["fps_file"] == pytest.approx(240.0)
     # agreeing fps is fine without confirmation
-    assert track_video(path, fps=240.0, scale_px_per_m=SCALE, rest_px=truth.rest_px).rate == 240.0
+    assert track_video(path, method="paper", fps=240.0, scale_px_per_m=SCALE, rest_px=truth.rest_px).rate == 240.0
 
 
 def test_point_jumping_out_of_the_window_names_the_frame(tmp_path):
@@ -91,7 +91,7 @@ def test_point_jumping_out_of_the_window_names_the_frame(tmp_path):
     render_video(_record(theta), path, scale_px_per_m=SCALE, resolution=RES, rest_px=(200.0, 200.0),
                  exposure=0.0, seed=3)
     with pytest.raises(TrackingError) as exc:
-        track_video(path, scale_px_per_m=SCALE, rest_px=(200.0, 200.0))
+        track_video(path, method="paper", scale_px_per_m=SCALE, rest_px=(200.0, 200.0))
     assert exc.value.frame == 30 and exc.value.path == str(path)
     assert "window" in str(exc.value)
 
@@ -102,7 +102,7 @@ def test_point_leaving_the_frame_names_the_frame(tmp_path):
     path = tmp_path / "exit.mp4"
     truth = render_video(_record(theta), path, scale_px_per_m=SCALE, resolution=RES, rest_px=(150.0, 200.0), seed=4)
     with pytest.raises(TrackingError, match="left the frame") as exc:
-        track_video(path, scale_px_per_m=SCALE, rest_px=(150.0, 200.0))
+        track_video(path, method="paper", scale_px_per_m=SCALE, rest_px=(150.0, 200.0))
     # the 60 px window (plus the smoothing margin) reaches the right edge
     k = exc.value.frame
     assert truth.x_px[k] + 30 + 7 >= RES[0] - 1.5
@@ -113,5 +113,5 @@ def test_no_ball_in_the_first_frame(tmp_path):
     path = tmp_path / "empty.mp4"
     render_video(_record(np.zeros(20)), path, scale_px_per_m=SCALE, resolution=RES, rest_px=(-500.0, 200.0), seed=5)
     with pytest.raises(TrackingError) as exc:
-        track_video(path)
+        track_video(path, method="paper")
     assert exc.value.frame == 0 and str(path) in str(exc.value)

@@ -109,7 +109,7 @@ def test_settled_end_gives_the_rest_point(tmp_path):
     rec = Record(t, theta, 0 * t, 0 * t, meta={"rate": rate})
     path = tmp_path / "settle.mp4"
     truth = render_video(rec, path, scale_px_per_m=3900.0, resolution=(480, 360), rest_px=(240.0, 200.0), seed=7)
-    out = track_video(path)
+    out = track_video(path, method="paper")
     assert out.meta["rest_method"] == "settled end"
     # rests 0.01° off the vertical: the settled end is there, not at the true rest point
     x_end = truth.x_px[-1]
@@ -122,7 +122,7 @@ def test_command_line_render_then_track(tmp_path, capsys):
     out_csv = tmp_path / "clip.csv"
     assert main(["render", str(clip), "--case", "case1", "--theta0", "1.0", "--duration", "1.0",
                  "--resolution", "480x360"]) == 0
-    assert main(["track", str(clip), "--scale", "3900", "--rest", "240,200", "--out", str(out_csv)]) == 0
+    assert main(["track", str(clip), "--method", "paper", "--scale", "3900", "--rest", "240,200", "--out", str(out_csv)]) == 0
     assert "240 Hz" in capsys.readouterr().out
     rec = read_csv_record(out_csv)
     assert len(rec.t) == 241
@@ -134,5 +134,5 @@ def test_mirror_flips_the_sign(tmp_path):
     sim = tbexp.simulate("case1", 1.0, duration=0.5, rate=240.0)
     path = tmp_path / "m.mp4"
     truth = render_video(sim, path, scale_px_per_m=3900.0, resolution=(480, 360), mirror=True, seed=8)
-    rec = track_video(path, scale_px_per_m=3900.0, rest_px=truth.rest_px, mirror=True)
+    rec = track_video(path, method="paper", scale_px_per_m=3900.0, rest_px=truth.rest_px, mirror=True)
     assert np.degrees(np.sqrt(np.mean((rec.theta - truth.theta) ** 2))) < 0.01

@@ -108,6 +108,7 @@ class FrameWriter:
             self._s.width, self._s.height = sw, sh
             self._s.pix_fmt = "yuvj420p" if enc == "mjpeg" else "yuv420p"
             self._s.time_base = Fraction(1, 90000)
+            self._s.codec_context.time_base = Fraction(1, 90000)
             if enc in ("libx264", "libx265"):
                 self._s.options = {"crf": str(int(crf)), "preset": "veryfast",
                                    **({"x265-params": "log-level=error"} if enc == "libx265" else {})}

@@ -245,4 +245,4 @@ def frame_timing(times_ms: np.ndarray, n: int, rate: float, *, scale: float = 1.
     variable = resid > 1e-3 * rounding_ms * scale + 1e-9 and jitter > 0.02
     if not variable:
         return FrameTiming(uniform_t, rate, False, jitter, "container")
-    return FrameTiming(t, 1.0 / med, True, jitter, "container")
+    return FrameTiming(t, (n - 1) / float(t[-1] - t[0]), True, jitter, "container")

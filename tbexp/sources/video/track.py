@@ -158,7 +158,8 @@ def track_auto(
     path: str | os.PathLike,
     *,
     start_px: tuple[float, float] | None = None,
-    min_score: float = 0.5,
+    min_score: float = 0.3,
+    redetect_score: float = 0.6,
     frame_count_tolerance: int = 0,
     decoder_threads: int | None = None,
     detect_seconds: float = DETECT_SECONDS,
@@ -175,7 +176,9 @@ def track_auto(
         Optional hint (px): of several moving objects, the one nearest to this point.
     min_score:
         Match confidence (normalised cross-correlation) below which the bob counts as not
-        found in a frame.
+        found near its predicted place (motion blur and occlusion lower it).
+    redetect_score:
+        The confidence a match far from the prediction (the whole-frame search) needs.
     frame_count_tolerance:
         Frames the decoder may deliver fewer than the header announces.
     decoder_threads:
@@ -264,7 +267,7 @@ def track_auto(
                         hit = wide
                     if hit is None or hit[2] < min_score:
                         glob = matcher.at(luma, 0.5 * luma.shape[1], 0.5 * luma.shape[0], 0.5 * max(luma.shape) / f)
-                        if glob is not None and (hit is None or glob[2] > hit[2]):
+                        if glob is not None and glob[2] >= redetect_score and (hit is None or glob[2] > hit[2]):
                             hit = glob
             frames.append(k)
             tms.append(times[-1])
