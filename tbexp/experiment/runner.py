@@ -218,11 +218,13 @@ def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool) 
         res.info["theta0_actual_deg"] = math.degrees(meta["theta0"])
     if meta.get("restitution_actual") is not None:
         res.info["restitution_actual"] = float(meta["restitution_actual"])
+    res.info.update(meta.get("info") or {})  # a source's checks (e.g. measured-record sanity)
     analysis = study.plan.run(rec, metrics=res.metrics)
     t2 = time.perf_counter()
     res.timings["analysis"] = t2 - t1
     res.errors.update(analysis.errors)
     if want_figures:
+        res.figures.update(meta.get("figures") or {})  # a source's own figures (video contact sheet)
         dpi = int(study.cfg.get("figures", {}).get("dpi", 110))
         for name, factory in analysis.figures().items():
             try:

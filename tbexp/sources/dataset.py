@@ -56,6 +56,8 @@ __all__ = [
     "load_entry",
     "load_calibration",
     "parse_angle_folder",
+    "scan",
+    "format_skipped",
     "VIDEO_EXTENSIONS",
     "CSV_EXTENSIONS",
     "SIDECAR_NAME",
@@ -195,6 +197,82 @@ def load_calibration(root: str | os.PathLike, case: str) -> dict:
     return cal
 
 
+def _angle_hint(name: str) -> str:
+    """A "did you mean" for folder names that look like an angle (``3.3_degrees`` → ``3.3deg``)."""
+    m = re.match(r"^\s*(-?\d+(?:[.p,]\d+)?)\s*[_ -]?\s*(?:°|d|deg|degs|degree|degrees)?\s*$", name, re.IGNORECASE)
+    return f"; did you mean {m.group(1).replace(',', '.')}deg/?" if m else ""
+
+
+def scan(root: str | os.PathLike, case: str) -> tuple[list[DatasetEntry], list[tuple[str, str]]]:
+    """The recordings of ``case`` under ``root``, and what was skipped there, with the reason.
+
+    Returns
+    -------
+    (entries, skipped)
+        ``entries`` as :func:`discover` (unsorted); ``skipped``: ``(path, reason)`` for every
+        folder and file under ``root/case`` that is not part of the layout.
+    """
+    root = os.fspath(root)
+    if not os.path.isdir(root):
+        raise DatasetError("dataset folder does not exist", path=root)
+    case_dir = os.path.join(root, case)
+    if not os.path.isdir(case_dir):
+        present = sorted(d for d in os.listdir(root) if os.path.isdir(os.path.join(root, d)))
+        raise DatasetError(f"no folder for case {case!r} (folders present: {present})", path=case_dir)
+    calibration = load_calibration(root, case)
+    entries: list[DatasetEntry] = []
+    skipped: list[tuple[str, str]] = []
+    media = VIDEO_EXTENSIONS + CSV_EXTENSIONS
+    for name in sorted(os.listdir(case_dir)):
+        folder = os.path.join(case_dir, name)
+        if not os.path.isdir(folder):
+            if name == SIDECAR_NAME or name.startswith("."):
+                continue
+            if os.path.splitext(name)[1].lower() in media:
+                skipped.append((folder, "a recording outside an angle folder: move it into <angle>deg/"))
+            continue
+        theta0 = parse_angle_folder(name)
+        if theta0 is None:
+            inner = [d for d in os.listdir(folder) if os.path.isdir(os.path.join(folder, d))
+                     and parse_angle_folder(d) is not None]
+            if inner:
+                skipped.append((folder, f"not an angle folder, but it holds angle folders ({', '.join(sorted(inner)[:3])}"
+                                        "...): one level too deep, move them up into the case folder"))
+            else:
+                skipped.append((folder, f"not an angle folder (expected <angle>deg, e.g. 3.3deg){_angle_hint(name)}"))
+            continue
+        files = []
+        for f in sorted(os.listdir(folder)):
+            fp = os.path.join(folder, f)
+            if os.path.isdir(fp):
+                deep = [g for g in os.listdir(fp) if os.path.splitext(g)[1].lower() in media]
+                if deep:
+                    skipped.append((fp, f"a folder inside an angle folder with {len(deep)} recording(s): one level "
+                                        "too deep, the recordings go directly into the angle folder"))
+                continue
+            if f.startswith("."):
+                continue
+            if os.path.splitext(f)[1].lower() in media:
+                files.append(f)
+            elif f != SIDECAR_NAME:
+                skipped.append((fp, f"not a recording (extension {os.path.splitext(f)[1] or 'none'!s}; "
+                                    f"expected {', '.join(media)})"))
+        if not files:
+            entries.append(DatasetEntry(case, theta0, None, folder, calibration))
+            continue
+        for f in sorted(files, key=_natural_key):
+            entries.append(DatasetEntry(case, theta0, os.path.splitext(f)[0], os.path.join(folder, f), calibration))
+    return entries, skipped
+
+
+def format_skipped(skipped: list[tuple[str, str]], root: str, limit: int = 12) -> str:
+    """The skipped items, one per line, relative to ``root``."""
+    lines = [f"  {os.path.relpath(p, root)}{'/' if os.path.isdir(p) else ''}: {why}" for p, why in skipped[:limit]]
+    if len(skipped) > limit:
+        lines.append(f"  ... and {len(skipped) - limit} more")
+    return "\n".join(lines)
+
+
 def discover(root: str | os.PathLike, case: str) -> list[DatasetEntry]:
     """All recordings of ``case`` under ``root``, sorted by angle then repeat.
 
@@ -209,48 +287,30 @@ def discover(root: str | os.PathLike, case: str) -> list[DatasetEntry]:
     -------
     list of DatasetEntry
         One per recording; an empty angle folder gives one entry with ``repeat=None``
-        (loading it raises, so the study records that failure and goes on).
+        (loading it raises, so the study records that failure and goes on). Folders and
+        files that are not part of the layout are skipped with a warning that lists them
+        and says why (:func:`scan`).
 
     Raises
     ------
     DatasetError
         ``root`` or ``root/case`` missing, or no angle folder with a recording (names the
-        folder); an invalid sidecar.
+        folder and lists what was skipped, and why); an invalid sidecar.
     """
+    import warnings
+
     root = os.fspath(root)
-    if not os.path.isdir(root):
-        raise DatasetError("dataset folder does not exist", path=root)
+    entries, skipped = scan(root, case)
     case_dir = os.path.join(root, case)
-    if not os.path.isdir(case_dir):
-        present = sorted(d for d in os.listdir(root) if os.path.isdir(os.path.join(root, d)))
-        raise DatasetError(f"no folder for case {case!r} (folders present: {present})", path=case_dir)
-    calibration = load_calibration(root, case)
-    entries: list[DatasetEntry] = []
-    n_files = 0
-    for name in sorted(os.listdir(case_dir)):
-        folder = os.path.join(case_dir, name)
-        if not os.path.isdir(folder):
-            continue
-        theta0 = parse_angle_folder(name)
-        if theta0 is None:
-            continue
-        files = [
-            f for f in os.listdir(folder)
-            if os.path.isfile(os.path.join(folder, f))
-            and not f.startswith(".")
-            and os.path.splitext(f)[1].lower() in VIDEO_EXTENSIONS + CSV_EXTENSIONS
-        ]
-        if not files:
-            entries.append(DatasetEntry(case, theta0, None, folder, calibration))
-            continue
-        for f in sorted(files, key=_natural_key):
-            entries.append(DatasetEntry(case, theta0, os.path.splitext(f)[0], os.path.join(folder, f), calibration))
-            n_files += 1
-    if n_files == 0:
+    if not any(e.repeat is not None for e in entries):
+        detail = f"; skipped:\n{format_skipped(skipped, root)}" if skipped else " (the folder holds none)"
         raise DatasetError(
-            f"no recordings for case {case!r}: expected <angle>deg/<repeat>.<mp4|avi|mov|csv> folders inside",
+            f"no recordings for case {case!r}: expected <angle>deg/<repeat>.<mp4|avi|mov|csv> folders inside{detail}",
             path=case_dir,
         )
+    if skipped:
+        warnings.warn(f"{case_dir}: skipped {len(skipped)} item(s) that are not part of the dataset layout:\n"
+                      f"{format_skipped(skipped, root)}", stacklevel=2)
     entries.sort(key=lambda e: (e.theta0_deg, _natural_key(e.repeat or "")))
     return entries
 

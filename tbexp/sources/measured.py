@@ -10,6 +10,8 @@ input energy and the pendulum length for the pixel → angle conversion.
 from __future__ import annotations
 
 import os
+import sys
+import warnings
 from functools import lru_cache
 from typing import Any, Mapping
 
@@ -51,13 +53,18 @@ class _DatasetSource:
         self.root = os.path.abspath(os.path.expanduser(str(root)))
         self.entries = [e for e in discover(self.root, str(self.case_cfg["name"]))
                         if self.kind is None or e.kind in (self.kind, "empty")]
-        if not self.entries:
-            raise ValueError(f"source.root: no {self.kind or ''} recordings for case "
-                             f"{self.case_cfg['name']!r} under {self.root}")
+        if not any(e.repeat is not None for e in self.entries):
+            from .dataset import format_skipped, scan
+
+            _, skipped = scan(self.root, str(self.case_cfg["name"]))
+            other = [e.path for e in discover(self.root, str(self.case_cfg["name"])) if e.kind not in (self.kind, "empty")]
+            skipped = skipped + [(p, f"not a {self.kind} recording (source={self.name})") for p in other]
+            raise ValueError(f"source.root: no {self.kind or ''} recordings for case {self.case_cfg['name']!r} under "
+                             f"{self.root}" + (f"; skipped:\n{format_skipped(skipped, self.root)}" if skipped else ""))
 
     def _overrides(self) -> dict[str, Any]:
         ov: dict[str, Any] = {"length": self.model.length}
-        for key in ("fps", "confirm_fps", "cutoff"):
+        for key in ("fps", "confirm_fps", "cutoff", "method"):
             if self.cfg.get(key) is not None:
                 ov[key] = self.cfg[key]
         ov.update(dict(self.cfg.get("options") or {}))
@@ -88,8 +95,21 @@ class _DatasetSource:
 
         rec = load_entry(self._entry(spec), **self._overrides())
         # released from rest: the first measured angle is the release angle (input energy)
+        info = dict(rec.meta.get("info") or {})
+        if self.cfg.get("sanity", True):
+            from .sanity import check_measured
+
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                report = check_measured(rec, self.model, path=spec.path,
+                                        tolerance=float(self.cfg.get("frequency_tolerance", 0.25)),
+                                        unsettled=str(self.cfg.get("unsettled", "warn")))
+            info.update(report.info())
+            for w in caught:
+                info["sanity_warning"] = str(w.message)
+                print(f"warning: {w.message}", file=sys.stderr)
         return rec.replace(meta={"model": self.model, "theta0": float(rec.theta[0]),
-                                 "theta0_nominal_deg": spec.theta0_deg, "repeat": spec.repeat})
+                                 "theta0_nominal_deg": spec.theta0_deg, "repeat": spec.repeat, "info": info})
 
 
 class VideoSource(_DatasetSource):
