@@ -178,7 +178,7 @@ def render_video(
     ball_color: tuple[float, float, float] | None = None,
     highlight: float = 0.0,
     frame_times: np.ndarray | None = None,
-    flicker: tuple[float, float] | None = None,
+    flicker: tuple[float, ...] | None = None,
     occluders: tuple[tuple[float, float, float, float, float], ...] = (),
     rotation: int = 0,
     crf: int = 23,
@@ -239,8 +239,9 @@ def render_video(
         Capture time of every frame (s, from 0): variable frame timing, written as real
         per-frame timestamps (PyAV). Default ``k / fps``.
     flicker:
-        ``(amplitude, frequency)``: the scene light is ``1 + amplitude·sin(2π f t)``
-        (averaged over the exposure), as under mains lighting (100/120 Hz).
+        ``(amplitude, frequency[, phase])``: the scene light is ``1 + amplitude·sin(2π f t + phase)``
+        (averaged over the exposure; phase 0.7 rad by default, so that 120 Hz sampled at
+        240 fps is not caught at its zeros), as under mains lighting (100/120 Hz).
     occluders:
         Static rectangles ``(x0, y0, x1, y1, level)`` in px drawn in front of the ball
         (a magnet, the barrier): partial occlusion.
@@ -372,8 +373,9 @@ def render_video(
         for ox0, oy0, ox1, oy1, level in occluders:
             out[max(0, int(oy0)) : max(0, int(oy1)), max(0, int(ox0)) : max(0, int(ox1))] = float(level)
         if flicker is not None:
-            amp, freq = flicker
-            gain = 1.0 + float(amp) * float(np.mean(np.sin(2 * np.pi * float(freq) * (tk + offsets))))
+            amp, freq, *rest = flicker
+            phase = float(rest[0]) if rest else 0.7
+            gain = 1.0 + float(amp) * float(np.mean(np.sin(2 * np.pi * float(freq) * (tk + offsets) + phase)))
             out *= np.float32(gain)
         if bank:
             nb = bank[int(rng.integers(len(bank)))]
@@ -396,7 +398,7 @@ def render_video(
             dx, up = position(tk + offsets)
             cxs = rest_x + dx
             cys = rest_y - up
-            if colour or flicker is not None or occluders:
+            if colour or highlight > 0 or flicker is not None or occluders:
                 frames_q.put((_compose(tk, cxs, cys), tk))
                 if write_error:
                     break

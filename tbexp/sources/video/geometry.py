@@ -145,12 +145,13 @@ def angles_about(x: np.ndarray, y: np.ndarray, pivot: tuple[float, float]) -> np
 
 
 def _extrema(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of the local maxima and minima of a (smooth) swing."""
-    d = np.diff(theta)
-    s = np.sign(d)
-    s[s == 0] = 1
-    turn = np.nonzero(s[1:] != s[:-1])[0] + 1
-    return turn[d[turn - 1] > 0], turn[d[turn - 1] < 0]
+    """Indices of the turning points of a swing: maxima and minima that stand out of the noise."""
+    from scipy.signal import find_peaks
+
+    th = np.asarray(theta, float)
+    noise = 1.4826 * float(np.median(np.abs(np.diff(th, 2)))) / math.sqrt(6)
+    prom = max(8.0 * noise, 0.02 * float(np.ptp(th)))
+    return find_peaks(th, prominence=prom)[0], find_peaks(-th, prominence=prom)[0]
 
 
 def _impacts(th: np.ndarray, turns: np.ndarray, sharp: float = 0.3) -> bool:
@@ -222,6 +223,8 @@ def rest_angle(
             return c, "swing symmetry"
     if mode not in ("auto", "symmetry"):
         raise ValueError(f"rest must be 'auto', 'settled', 'symmetry' or 'vertical', got {mode!r}")
+    if not centres:
+        return 0.0, "vertical (level camera; too few swings for the symmetry)"
     return 0.0, "vertical (level camera; impacts make the swing asymmetric)"
 
 
