@@ -75,11 +75,12 @@ class SanityReport:
         }
 
 
-def observed_period(t: np.ndarray, theta: np.ndarray, window: float | None = None) -> tuple[float, int]:
+def observed_period(t: np.ndarray, theta: np.ndarray, n_periods: int | None = None) -> tuple[float, int]:
     """Swing period from the upward crossings of the rest line (the record's last tenth).
 
     The hysteresis is 3 % of the swing's range plus five times the sample noise, so that
-    noise about the rest point makes no crossings.
+    noise about the rest point makes no crossings. With ``n_periods`` only the first
+    periods after the release are used (a decaying swing with impacts slows down).
 
     Examples
     --------
@@ -90,12 +91,23 @@ def observed_period(t: np.ndarray, theta: np.ndarray, window: float | None = Non
     t = np.asarray(t, float)
     th = np.asarray(theta, float)
     centre = float(np.median(th[-max(3, th.size // 10):]))
-    if window is not None:
-        keep = t - t[0] <= window
-        t, th = t[keep], th[keep]
     noise = 1.4826 * float(np.median(np.abs(np.diff(th, 2)))) / math.sqrt(6)
     h = 0.03 * float(np.nanmax(th) - np.nanmin(th)) + 5 * noise
-    return oscillation_period(t, th - centre, hysteresis=h)
+    if n_periods is None:
+        return oscillation_period(t, th - centre, hysteresis=h)
+    # the first n periods: cut the record after the (n + 1)-th upward crossing
+    x = th - centre
+    end = t.size
+    count, state = 0, 0
+    for k in range(1, x.size):
+        if x[k] < -h:
+            state = -1
+        elif x[k] > h and state == -1:
+            state, count = 1, count + 1
+            if count == n_periods + 1:
+                end = k + 1
+                break
+    return oscillation_period(t[:end], x[:end], hysteresis=h)
 
 
 def check_measured(
@@ -144,16 +156,13 @@ def check_measured(
     w0 = float(model.omega0)
     theta0 = abs(float(th[0]))
     t_nat = 2 * math.pi / w0
-    window = min(float(t[-1] - t[0]), 4 * t_nat)
-    period, n_per = observed_period(t, th, window)
-    if n_per < 1:
-        period, n_per = observed_period(t, th)
+    period, n_per = observed_period(t, th, 3)
     if n_per < 1 or theta0 <= 0:
         raise SourceError("less than one full swing in the record: cannot check its frame rate against the model",
                           path=path)
     w_obs = 2 * math.pi / period
-    sim = simulate(model, math.degrees(theta0), duration=max(window, 2.5 * t_nat), rate=max(240.0, rec.rate))
-    p_sim, n_sim = observed_period(sim.t, sim.theta, window if window >= 1.5 * t_nat else 2.5 * t_nat)
+    sim = simulate(model, math.degrees(theta0), duration=max(60.0, 10 * t_nat), settle=1.0, rate=240.0)
+    p_sim, n_sim = observed_period(sim.t, sim.theta, min(3, n_per))
     w_exp = 2 * math.pi / p_sim if n_sim >= 1 else w0
     ratio = w_obs / w_exp
     if abs(ratio - 1.0) > tolerance:

@@ -87,7 +87,9 @@ def fit_arc(
         The arm length if known (``length × scale``): used when the arc is too flat for
         a free fit.
     min_sagitta:
-        Smallest arc height (px) for which the radius is fitted freely.
+        Arc height (px) above which the radius is always fitted freely; below it, the
+        radius is fitted if the arc stands 30 times above the points' scatter (and at
+        least 1 px), else the given radius is used.
     max_residual:
         Largest RMS residual, as a fraction of the chord, for the path to count as a circle.
 
@@ -119,8 +121,14 @@ def fit_arc(
     if tilt > math.radians(50):
         raise ValueError(f"the path runs {math.degrees(tilt):.0f}° from the horizontal, not on a pendulum's arc "
                          "(a bob on a spring? a rotated clip without rotation metadata?)")
-    if sag >= min_sagitta:
+    free = None
+    if sag >= 1.0:
         cx, cy, r = fit_circle(x, y, iterations=20)
+        rms_free = float(np.sqrt(np.mean((np.hypot(x - cx, y - cy) - r) ** 2)))
+        if sag >= min(min_sagitta, 30.0 * rms_free) or radius_px is None and sag >= min_sagitta:
+            free = (cx, cy, r)
+    if free is not None:
+        cx, cy, r = free
         method = "circle fit"
     elif radius_px is not None:
         cx, cy = fit_arc_pivot(x, y, float(radius_px))

@@ -252,7 +252,16 @@ def track_auto(
                     raise TrackingError("the moving object has no contrast in the luma (a colour the camera "
                                         "records as gray as the background?)", path=path, frame=k)
                 mask = np.zeros((side, side), np.float32)
-                cv2.circle(mask, (side // 2, side // 2), int(round(mask_scale * 0.5 * det.size / f)), 1.0, -1)
+                r_bob = 0.5 * det.size / f
+                cv2.circle(mask, (side // 2, side // 2), int(round(mask_scale * r_bob)), 1.0, -1)
+                if float(template[mask > 0].std()) < max(3.0, 0.25 * float(template.std())):
+                    # a uniform bob: its inside says nothing about where it is, its outline does
+                    mask[:] = 0.0
+                    cv2.circle(mask, (side // 2, side // 2), int(math.ceil(r_bob + max(1.5 / f, 0.08 * r_bob))), 1.0, -1)
+                # saturated pixels (a specular highlight) do not follow the lighting: leave them out
+                sat = cv2.dilate((template >= 0.97 * float(luma.max())).astype(np.uint8), np.ones((3, 3), np.uint8))
+                if sat.sum() < 0.3 * mask.sum():
+                    mask[sat > 0] = 0.0
                 matcher = _Matcher(template, f, (h, w), mask if mask_scale > 0 else None)
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None else (det.x, det.y, 1.0, False)
