@@ -1,7 +1,8 @@
 """Find the bob with no hints: the one object that moves (``method="auto"``).
 
-From the first second or so of the clip (:data:`DETECT_SECONDS`), decoded as luma and
-reduced so that the longer side is at most :data:`DETECT_SIZE` px:
+From the clip's first 0.6 s (:data:`DETECT_SECONDS`; 2.5 s if nothing moved in them),
+decoded as luma, sampled (at most :data:`DETECT_FRAMES` frames) and reduced so that the
+longer side is at most :data:`DETECT_SIZE` px:
 
 1. each frame is divided by its median brightness (lighting flicker normalised);
 2. the static background is the per-pixel median over the frames (the swinging bob is
@@ -28,10 +29,14 @@ import numpy as np
 
 from ..errors import TrackingError
 
-__all__ = ["DETECT_SECONDS", "DETECT_SIZE", "Detection", "detect_bob", "normalise_brightness"]
+__all__ = ["DETECT_SECONDS", "DETECT_SECONDS_LONG", "DETECT_FRAMES", "DETECT_SIZE", "Detection", "detect_bob", "normalise_brightness"]
 
-#: Seconds of the clip's start that the background model is built from.
-DETECT_SECONDS = 1.2
+#: Seconds of the clip's start that the background model is built from (a first look).
+DETECT_SECONDS = 0.6
+#: The second, longer look when nothing was seen moving in the first.
+DETECT_SECONDS_LONG = 2.5
+#: At most this many frames of them are analysed (evenly spaced, plus the first four).
+DETECT_FRAMES = 48
 #: Longer side (px) of the reduced frames the detection works on.
 DETECT_SIZE = 480
 
@@ -186,7 +191,7 @@ def detect_bob(
         if len(cand) > 1 and energy[cand[1]] >= second_object_ratio * energy[j]:
             ys2, xs2 = np.nonzero(lab == cand[1] + 1)
             two.append((i, (x * factor, y * factor), (float(xs2.mean()) * factor, float(ys2.mean()) * factor)))
-    if len(found) < max(3, 0.2 * len(frames)):
+    if len(found) < max(3, 0.2 * len(frames)) or len({f[0] for f in found}) < 3:
         raise TrackingError(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
             f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",

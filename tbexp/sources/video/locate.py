@@ -175,7 +175,7 @@ def match_template(region: np.ndarray, template: np.ndarray, mask: np.ndarray | 
         res = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED)
     else:
         res = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED, mask=mask)
-        np.nan_to_num(res, copy=False, nan=-1.0, posinf=-1.0, neginf=-1.0)
+        cv2.patchNaNs(res, -1.0)  # a flat window has no correlation
     _, score, _, (ix, iy) = cv2.minMaxLoc(res)
     h, w = res.shape
     dx = _parabola(res[iy, ix - 1], res[iy, ix], res[iy, ix + 1]) if 0 < ix < w - 1 else 0.0

@@ -28,14 +28,14 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from .detect import DETECT_SECONDS, DETECT_SIZE, Detection, detect_bob, normalise_brightness
+from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
 from .io import VideoInfo, open_video, probe_video, read_frames, to_gray
 from .locate import match_template
 
 __all__ = ["WORK_DIAMETER", "AutoTrack", "track_auto"]
 
 #: The bob's diameter (px) at the working scale of the template match.
-WORK_DIAMETER = 30.0
+WORK_DIAMETER = 20.0
 
 
 @dataclass(frozen=True)
@@ -103,6 +103,7 @@ def _luma(frame: np.ndarray) -> np.ndarray:
 
 
 def _reduce(img: np.ndarray, f: int) -> np.ndarray:
+    """Block average by ``f`` (float32)."""
     img = np.asarray(img, np.float32)
     if f == 1:
         return img
@@ -184,7 +185,9 @@ def track_auto(
     decoder_threads:
         Decoder threads (``CAP_PROP_N_THREADS``).
     detect_seconds:
-        Seconds of the clip's start used for the background model.
+        Seconds of the clip's start used for the background model (up to
+        :data:`~.detect.DETECT_FRAMES` of them are analysed); if nothing is seen moving,
+        :data:`~.detect.DETECT_SECONDS_LONG` are tried.
     n_stills:
         Frames kept for the contact sheet.
     mask_scale:
@@ -206,18 +209,29 @@ def track_auto(
     fps = info.fps if math.isfinite(info.fps) else 30.0
     n_detect = int(min(max(48, round(detect_seconds * fps)), 1200))
     fb = max(1, int(math.ceil(max(info.width, info.height) / DETECT_SIZE)))
-    cap = open_video(path, decoder_threads, luma=True)
-    small, idx = [], []
-    try:
-        for k, frame in read_frames(cap, info, frame_count_tolerance if info.n_frames > n_detect else 10**9):
-            small.append(normalise_brightness(_reduce(_luma(frame), fb)))
-            idx.append(k)
-            if k + 1 >= n_detect:
-                break
-    finally:
-        cap.release()
-    det = detect_bob(small, idx, fb, path=path, start_px=start_px)
-    del small
+    det = None
+    for attempt in range(2):  # a short look first; a longer one if nothing was seen moving
+        step = max(1, n_detect // DETECT_FRAMES)
+        cap = open_video(path, decoder_threads, luma=True)
+        small, idx = [], []
+        try:
+            for k, frame in read_frames(cap, info, frame_count_tolerance if info.n_frames > n_detect else 10**9):
+                if k < 4 or k % step == 0:  # the first frames (where the track starts) and a sample
+                    small.append(normalise_brightness(_reduce(_luma(frame), fb)))
+                    idx.append(k)
+                if k + 1 >= n_detect:
+                    break
+        finally:
+            cap.release()
+        try:
+            det = detect_bob(small, idx, fb, path=path, start_px=start_px)
+            break
+        except TrackingError as exc:
+            if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
+                raise
+            n_detect = int(min(max(n_detect + 1, round(DETECT_SECONDS_LONG * fps)), 4000))
+        finally:
+            del small
     f = max(1, int(det.size // WORK_DIAMETER))
     side = max(7, int(round(1.15 * det.size / f)) | 1)
 
@@ -231,6 +245,7 @@ def track_auto(
     template = None
     times: list[float] = []
     lost_run = 0
+    probe = None  # a fixed sample of pixels for the frame brightness (the flicker report)
     cap = open_video(path, decoder_threads, luma=True)
     try:
         for k, frame in read_frames(cap, info, frame_count_tolerance, times=times):
@@ -280,7 +295,9 @@ def track_auto(
                             hit = glob
             frames.append(k)
             tms.append(times[-1])
-            bright.append(float(luma[::16, ::16].mean()))
+            if probe is None:
+                probe = np.random.default_rng(0).choice(luma.size, size=min(luma.size, 2048), replace=False)
+            bright.append(float(np.take(luma, probe).mean()))
             if hit is not None and hit[2] >= min_score:
                 if hist:
                     px, py, _ = _predict(hist, k)
