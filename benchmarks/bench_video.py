@@ -1,21 +1,22 @@
-"""Benchmark: decoding alone vs decoding + tracking, and parallel tracking of several videos.
+"""Benchmark: tracking (``method="auto"`` and ``"paper"``) against pure decoding of the same file.
 
-Renders a 1080p, 240 fps clip of Case 2 at 11.2° (a few seconds, mp4v) into a temporary
-folder, then measures
+For each resolution (1080p and 540p by default) a 240 fps clip of Case 2 at 11.2° is
+rendered (mp4v, the paper's white ball), then, side by side in one run and on the same
+file, the CPU time (this process) of
 
-- frames/s of ``cv2.VideoCapture.read`` alone (decoding, BGR frames);
-- frames/s of :func:`tbexp.sources.track_video` (decoding + window tracking + ball fits +
-  calibration + the differentiation chain), everything automatic;
-- their ratio (goal ≥ 0.9: tracking nearly free next to decoding);
-- the wall time of tracking ``--videos`` clips one after the other and in ``--workers``
-  parallel processes (one decoder thread each), and the speed-up.
+- ``decode BGR``: ``cv2.VideoCapture.read`` of every frame (OpenCV's default: YUV → BGR);
+- ``decode luma``: the same with ``CAP_PROP_CONVERT_RGB = 0`` (the Y plane only, what the
+  ``auto`` tracker reads);
+- ``track auto``: :func:`tbexp.sources.video.track_auto` (detection pass + tracking pass);
+- ``track paper``: :func:`tbexp.sources.video.track_point` (appendix A3's window tracker).
 
-The single-clip timings are given with one decoder thread (stable on a shared machine)
-and with OpenCV's default (FFmpeg may decode on several threads when cores are free).
+It prints the ratios ``decode BGR / track`` (the issue's "tracks at ≥ 0.9× the rate of pure
+decoding") and ``decode luma / track``. One decoder thread: stable on a shared machine.
+Best of ``--repeat`` runs (CPU time), in alternation, so that load changes hit all alike.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_video.py [--seconds 3] [--videos 4] [--workers 2] [--repeat 3]
+    .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--sizes 1080,540]
 """
 
 from __future__ import annotations
@@ -25,105 +26,66 @@ import os
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import cv2
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import tbexp  # noqa: E402
-from tbexp.sources import render_video, track_video  # noqa: E402
+from tbexp.sources import render_video  # noqa: E402
+from tbexp.sources.video import track_auto, track_point  # noqa: E402
+
+SIZES = {1080: (1920, 1080), 540: (960, 540)}
 
 
-THREADS: int | None = None  # decoder threads (None: OpenCV's default)
-
-
-def decode_only(path: str) -> int:
-    if THREADS is None:
-        cap = cv2.VideoCapture(path)
-    else:
-        cap = cv2.VideoCapture(path, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, THREADS])
+def decode(path: str, luma: bool) -> int:
+    cap = cv2.VideoCapture(path, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, 1])
+    if luma:
+        cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)
     n = 0
-    while True:
-        ok, _ = cap.read()
-        if not ok:
-            break
+    while cap.read()[0]:
         n += 1
     cap.release()
     return n
 
 
-def track(path: str) -> int:
-    return len(track_video(path, decoder_threads=THREADS).t)
-
-
-def track_1thread(path: str) -> int:
-    return len(track_video(path, decoder_threads=1).t)
-
-
-def best_of(fn, path: str, repeat: int) -> tuple[float, float, int]:
-    """Best wall time and best CPU time (this process) of ``repeat`` runs, and the frames."""
-    best, best_cpu, n = float("inf"), float("inf"), 0
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        n = fn(path)
-        best = min(best, time.perf_counter() - t0)
-        best_cpu = min(best_cpu, time.process_time() - c0)
-    return best, best_cpu, n
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seconds", type=float, default=3.0, help="clip length (s)")
-    ap.add_argument("--videos", type=int, default=4, help="clips for the parallel measurement")
-    ap.add_argument("--workers", type=int, default=2, help="parallel processes")
-    ap.add_argument("--repeat", type=int, default=3, help="best of N for the single-clip timings")
+    ap.add_argument("--seconds", type=float, default=10.0, help="clip length (s)")
+    ap.add_argument("--repeat", type=int, default=3, help="best of N (CPU time)")
+    ap.add_argument("--sizes", default="1080,540", help="frame heights to measure (1080, 540)")
     args = ap.parse_args(argv)
-    global THREADS
-
+    sim = tbexp.simulate("case2", 11.2, duration=args.seconds, rate=240.0)
+    print(f"cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
+    rows = []
     with tempfile.TemporaryDirectory(prefix="tbexp-bench-") as tmp:
-        sim = tbexp.simulate("case2", 11.2, duration=args.seconds, rate=240.0)
-        t0 = time.perf_counter()
-        clips = []
-        for i in range(args.videos):
-            path = os.path.join(tmp, f"clip{i}.mp4")
-            render_video(sim, path, scale_px_per_m=3900.0, resolution=(1920, 1080), seed=i)
-            clips.append(path)
-        t_render = time.perf_counter() - t0
-        n_frames = len(sim.t)
-        print(f"rendered {args.videos} clips of {n_frames} frames 1920x1080 @240 fps (mp4v) in {t_render:.1f} s "
-              f"({t_render / (args.videos * n_frames) * 1e3:.1f} ms/frame)")
-        print(f"cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
-
-        for threads in (1, None):
-            THREADS = threads
-            t_dec, c_dec, n = best_of(decode_only, clips[0], args.repeat)
-            t_trk, c_trk, n2 = best_of(track, clips[0], args.repeat)
-            assert n == n2 == n_frames, (n, n2, n_frames)
-            label = "1 decoder thread" if threads == 1 else "OpenCV's default decoder threads"
-            print(f"\n{label} (load average {os.getloadavg()[0]:.2f})")
-            print("| measurement            | frames/s (wall) | frames/s (CPU) | CPU ms/frame |")
-            print("|------------------------|----------------:|---------------:|-------------:|")
-            print(f"| decode only            | {n / t_dec:15.1f} | {n / c_dec:14.1f} | {1e3 * c_dec / n:12.3f} |")
-            print(f"| decode + track_video   | {n / t_trk:15.1f} | {n / c_trk:14.1f} | {1e3 * c_trk / n:12.3f} |")
-            print(f"| ratio track / decode   | {t_dec / t_trk:15.3f} | {c_dec / c_trk:14.3f} |              |")
-
-        print(f"\nload average before the parallel run {os.getloadavg()[0]:.2f} (other jobs on the machine share the cores)")
-        t0 = time.perf_counter()
-        for c in clips:
-            track_1thread(c)
-        t_seq = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            list(pool.map(track_1thread, clips))
-        t_par = time.perf_counter() - t0
-        total = args.videos * n_frames
-        print()
-        print(f"| {args.videos} clips tracked          | wall s | frames/s |")
-        print("|--------------------------|-------:|---------:|")
-        print(f"| one after the other      | {t_seq:6.2f} | {total / t_seq:8.1f} |")
-        print(f"| {args.workers} processes              | {t_par:6.2f} | {total / t_par:8.1f} |")
-        print(f"| speed-up                 | {t_seq / t_par:6.2f} |          |")
+        for hgt in (int(s) for s in args.sizes.split(",")):
+            w, h = SIZES[hgt]
+            path = os.path.join(tmp, f"clip{hgt}.mp4")
+            t0 = time.perf_counter()
+            render_video(sim, path, scale_px_per_m=3900.0 * w / 1920, resolution=(w, h), seed=1)
+            print(f"rendered {len(sim.t)} frames {w}x{h} @240 fps (mp4v) in {time.perf_counter() - t0:.0f} s")
+            fns = {
+                "decode BGR": lambda: decode(path, False),
+                "decode luma": lambda: decode(path, True),
+                "track auto": lambda: track_auto(path, decoder_threads=1).frames.size,
+                "track paper": lambda: track_point(path, decoder_threads=1).x_px.size,
+            }
+            best = {k: float("inf") for k in fns}
+            for _ in range(args.repeat):
+                for name, fn in fns.items():
+                    c0 = time.process_time()
+                    n = fn()
+                    best[name] = min(best[name], time.process_time() - c0)
+                    assert n == len(sim.t), (name, n)
+            rows.append((hgt, len(sim.t), best))
+    print(f"\nload average at the end {os.getloadavg()[0]:.2f} (CPU time, best of {args.repeat}, 1 decoder thread)\n")
+    print("| frames | measurement | CPU ms/frame | decode BGR / this | decode luma / this |")
+    print("|---|---|---:|---:|---:|")
+    for hgt, n, best in rows:
+        for name, c in best.items():
+            print(f"| {hgt}p × {n} | {name} | {1e3 * c / n:.3f} | {best['decode BGR'] / c:.3f} | "
+                  f"{best['decode luma'] / c:.3f} |")
     return 0
 
 

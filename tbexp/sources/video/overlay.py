@@ -135,9 +135,10 @@ def write_overlay(rec: Record, out: str | os.PathLike, *, codec: str = "mp4v") -
                 cv2.drawMarker(frame, (int(px), int(py)), (255, 200, 0), cv2.MARKER_CROSS, 16, 2)
             if 0 <= i < m["x_px"].size:
                 c = (int(round(m["x_px"][i] * 4)), int(round(m["y_px"][i] * 4)))
-                cv2.circle(frame, c, 24, (0, 0, 255), 1, cv2.LINE_AA, shift=2)
+                cv2.circle(frame, c, int(round(2 * m["bob_diameter_px"])), (0, 0, 255), 1, cv2.LINE_AA, shift=2)
+                cv2.drawMarker(frame, (c[0] // 4, c[1] // 4), (0, 0, 255), cv2.MARKER_CROSS, 8, 1)
                 cv2.line(frame, (int(px * 4), int(py * 4)), c, (0, 200, 255), 1, cv2.LINE_AA, shift=2)
-                cv2.putText(frame, f"frame {k}  theta {theta_f[i]:+.2f} deg  conf {conf[i]:.2f}", (8, 20),
+                cv2.putText(frame, f"frame {k}  angle from vertical {theta_f[i]:+.2f} deg  confidence {conf[i]:.2f}", (8, 20),
                             cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 255), 1, cv2.LINE_AA)
             writer.write(frame)
     finally:
