@@ -1,7 +1,10 @@
 """Data sources: records from video (tracking), csv files and a study's dataset folder.
 
-- :func:`track_video` — a :class:`~tbexp.record.Record` from a 240 fps video;
-- :func:`render_video` — a synthetic video of any record (tests, demos, virtual experiments);
+- :func:`track_video` — a :class:`~tbexp.record.Record` from a video: ``method="auto"``
+  (any ordinary recording, no hints) or ``method="paper"`` (appendix A3);
+- :func:`render_video` — a synthetic video of any record, with realism knobs (tests,
+  demos, virtual experiments);
+- :func:`check_measured` — sanity checks of a measured record against the case model;
 - :func:`read_csv_record`, :func:`write_csv_record` — time series exported by other trackers;
 - :func:`discover`, :func:`load_entry` — the ``ROOT/<case>/<angle>deg/<repeat>.<ext>`` layout.
 
@@ -24,6 +27,7 @@ _LAZY = {  # OpenCV and the readers load on first use: `import tbexp.sources.bas
     "RenderedVideo": ".render", "render_video": ".render",
     "read_csv_record": ".csvfile", "write_csv_record": ".csvfile",
     "DatasetEntry": ".dataset", "discover": ".dataset", "load_calibration": ".dataset", "load_entry": ".dataset",
+    "check_measured": ".sanity",
 }
 
 
@@ -54,4 +58,5 @@ __all__ = [
     "discover",
     "load_entry",
     "load_calibration",
+    "check_measured",
 ]
