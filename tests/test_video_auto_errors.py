@@ -117,3 +117,20 @@ def test_a_video_dataset_keeps_going_past_a_failed_clip(tmp_path):
     assert "rep03.mp4" in broken.errors["source"]
     assert ok.info["sanity_frequency_ratio"] == pytest.approx(1.0, abs=0.02)
     assert ok.info["sanity_settled"] == 1.0
+
+
+def test_a_shadow_moving_in_step_is_not_a_second_object(tmp_path):
+    base = make_background((W + 80, H + 80), "texture", seed=1)
+    frames = []
+    for k in range(240):
+        img = base[40 : 40 + H, 40 : 40 + W].copy()
+        x, y = _swing(k)
+        shadow = np.zeros_like(img)
+        cv2.circle(shadow, (int(round((x + 22) * 16)), int(round((y + 9) * 16))), 15 * 16, 1.0, -1, cv2.LINE_AA, shift=4)
+        img *= 1.0 - 0.4 * cv2.GaussianBlur(shadow, (0, 0), 3.0)  # a soft shadow on the wall, behind the bob
+        cv2.circle(img, (int(round(x * 16)), int(round(y * 16))), 12 * 16, 230.0, -1, cv2.LINE_AA, shift=4)
+        frames.append(np.clip(img, 0, 255).astype(np.uint8))
+    rec = track_video(_write(tmp_path / "shadow.avi", frames))
+    th_true = 0.12 * np.cos(2 * np.pi * np.arange(240) / FPS / 2.0)
+    # the shadow touches the bob's outline (what a uniform bob is matched by): 0.12° rms here
+    assert np.degrees(np.sqrt(np.mean((rec.theta - th_true) ** 2))) < 0.3

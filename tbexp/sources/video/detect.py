@@ -99,6 +99,19 @@ def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
     return cx, cy, r + 0.5  # the outline runs through the outer pixels' centres
 
 
+def _moves_in_step(two: list[tuple[int, tuple[float, float], tuple[float, float]]]) -> bool:
+    """The second blob keeps its place relative to the bob: its shadow on the wall, its string.
+
+    Two independent objects change their relative position as much as they move; a shadow
+    or a reflection moves in step with the bob (its offset varies by less than a third of
+    the bob's own motion).
+    """
+    p1 = np.array([t[1] for t in two])
+    p2 = np.array([t[2] for t in two])
+    motion = float(np.hypot(*p1.std(axis=0)))
+    return motion > 0 and float(np.hypot(*(p2 - p1).std(axis=0))) < motion / 3
+
+
 def detect_bob(
     frames: list[np.ndarray],
     indices: list[int],
@@ -196,7 +209,7 @@ def detect_bob(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
             f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",
             path=path, frame=indices[0])
-    if len(two) >= max(3, len(found) / 3):
+    if len(two) >= max(3, len(found) / 3) and not _moves_in_step(two):
         i, p1, p2 = two[0]
         raise TrackingError(
             f"two moving objects, near ({p1[0]:.0f}, {p1[1]:.0f}) and ({p2[0]:.0f}, {p2[1]:.0f}) px: "
