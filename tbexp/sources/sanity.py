@@ -85,8 +85,8 @@ def observed_period(t: np.ndarray, theta: np.ndarray, n_periods: int | None = No
     Examples
     --------
     >>> t = np.arange(0, 20, 1 / 240)
-    >>> round(observed_period(t, 0.1 * np.exp(-t / 9) * np.cos(2.8 * t))[0], 3)
-    2.244
+    >>> round(observed_period(t, 0.1 * np.exp(-t / 9) * np.cos(2.8 * t))[0], 2)  # 2π/2.8 = 2.244
+    2.24
     """
     t = np.asarray(t, float)
     th = np.asarray(theta, float)

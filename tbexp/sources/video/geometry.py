@@ -285,7 +285,7 @@ def scale_from_period(radius_px: float, period: float, ball_radius_m: float = 0.
     --------
     >>> L = 1.0
     >>> T = 2 * np.pi * np.sqrt(L / G)
-    >>> round(scale_from_period(1000.0, T), 6)
+    >>> round(float(scale_from_period(1000.0, T)), 6)
     1000.0
     """
     leq = G * (period / (2 * math.pi)) ** 2  # L + 2r²/(5L) = leq
