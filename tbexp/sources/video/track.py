@@ -279,7 +279,7 @@ def track_auto(
                     mask[sat > 0] = 0.0
                 matcher = _Matcher(template, f, (h, w), mask if mask_scale > 0 else None)
                 got = matcher.at(luma, det.x, det.y, 2.0)
-                hit = got if got is not None else (det.x, det.y, 1.0, False)
+                hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
                 px, py, speed = _predict(hist, k)
                 reach = 3.0 * err / f + 2.0
