@@ -1,4 +1,4 @@
-"""``tbexp render ...``: delegates to :func:`tbexp.sources.video.main` (docs/video.md)."""
+"""``tbexp render ...``: delegates to :func:`tbexp.sources.video.cli.main` (docs/video.md)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,6 @@ __all__ = ["main"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from ..sources.video import main as video_main
+    from ..sources.video.cli import main as video_main
 
     return int(video_main(["render", *(argv or [])]) or 0)

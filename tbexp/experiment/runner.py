@@ -258,6 +258,7 @@ def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool, 
         res.info["theta0_actual_deg"] = math.degrees(meta["theta0"])
     if meta.get("restitution_actual") is not None:
         res.info["restitution_actual"] = float(meta["restitution_actual"])
+    res.info.update(meta.get("info") or {})  # a source's checks (e.g. measured-record sanity)
     current["stage"] = "analysing"
     analysis = study.plan.run(rec, metrics=res.metrics, current=current)
     t2 = time.perf_counter()
