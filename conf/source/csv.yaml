@@ -1,6 +1,9 @@
 # Time series exported by other trackers: ROOT/<case>/<angle>deg/<repeat>.csv
 name: csv
 root: ???
+sanity: true             # check the swing frequency against the case model, and that the record settled
+frequency_tolerance: 0.25  # relative mismatch that fails a test ("frame rate wrong?")
+unsettled: warn          # warn | fail | ignore: a record that ends before the motion settled
 cutoff: 10.0
 order: 3
 options:

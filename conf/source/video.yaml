@@ -3,5 +3,8 @@ name: video
 root: ???
 fps: null                # override the file's frame rate (phones store playback rates)
 confirm_fps: false
+sanity: true             # check the swing frequency against the case model, and that the record settled
+frequency_tolerance: 0.25  # relative mismatch that fails a test ("frame rate wrong?")
+unsettled: warn          # warn | fail | ignore: a record that ends before the motion settled
 cutoff: 10.0
 order: 3

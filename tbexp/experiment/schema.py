@@ -96,6 +96,9 @@ class SourceConfig:
     root: Optional[str] = None  # dataset folder (case/angle/repeat layout)
     fps: Optional[float] = None  # override of the file's frame rate
     confirm_fps: bool = False
+    sanity: bool = True  # measured records: check the swing frequency against the case model, and settling
+    frequency_tolerance: float = 0.25  # relative; a larger mismatch fails the test ("frame rate wrong?")
+    unsettled: str = "warn"  # warn | fail | ignore: a record that ends before the motion settled
     # the paper's differentiation chain (appendix A3)
     cutoff: float = 10.0  # Hz, Butterworth low-pass
     order: int = 3
