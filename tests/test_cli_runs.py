@@ -55,7 +55,8 @@ def test_without_runs_dir_the_hydra_output_is_under_the_launch_directorys_runs(t
 def test_a_run_with_failed_tests_exits_3_and_keeps_them(tmp_path):
     out = tbexp(*BASE, STUCK, f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
     assert out.returncode == 3, out.stderr
-    assert "FAILED case2/0.01deg/rep01: envelope" in out.stdout
+    assert "FAILED: 1 of 1 tests, by reason:" in out.stdout and "× envelope: " in out.stdout
+    assert "case2/0.01deg/rep01" in out.stdout
     assert "tbexp: 1 test(s) failed" in out.stderr
     assert len(list((tmp_path / "runs" / "cache" / "tests").glob("*/*/result.json"))) == 1
 
@@ -98,13 +99,15 @@ def test_a_multirun_shows_an_overall_bar_over_its_jobs(tmp_path):
     assert bar and "| 0/2 " in bar[0] and "| 2/2 " in bar[-1]
 
 
-def test_a_multirun_with_a_job_that_cannot_start_exits_2_after_running_the_others(tmp_path):
+def test_a_multirun_with_a_job_that_cannot_start_exits_2_and_runs_none_of_its_jobs(tmp_path):
+    # the whole sweep is validated before its first test (docs/sweeps.md): no job of it runs
     out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[]", "progress=false", f"runs_dir={tmp_path / 'runs'}",
                 cwd=tmp_path)
     assert out.returncode == 2, out.stderr
     codes = {next(v for v in o["overrides"] if v.startswith("case.angles_deg")): o["code"]
              for o in outcomes(tmp_path / "runs" / "hydra" / "multirun")}
-    assert codes == {"case.angles_deg=[3.3]": 0, "case.angles_deg=[]": 2}
+    assert codes == {"case.angles_deg=[3.3]": 2, "case.angles_deg=[]": 2}
+    assert not (tmp_path / "runs" / "cache" / "tests").exists() or not any((tmp_path / "runs" / "cache" / "tests").rglob("*.json"))
 
 
 @pytest.mark.parametrize("launcher", [["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],

@@ -122,7 +122,7 @@ def test_failures_are_grouped_by_reason_with_counts_and_first_test_ids():
     assert failure_groups(rs) == [("qdrift: ValueError: bad", 5, ["c/5deg/rep01", "c/5deg/rep02", "c/5deg/rep03"]),
                                   ("timeout: exceeded …", 1, ["c/6deg/rep01"])]
     text = failure_summary(rs)
-    assert text.startswith("6 of 6 tests failed:") and "5 × qdrift: ValueError: bad" in text
+    assert text.startswith("FAILED: 6 of 6 tests, by reason:") and "5 × qdrift: ValueError: bad" in text
 
 
 def test_a_job_whose_tests_all_fail_reports_the_count_and_the_reasons(fixture_plugins, tmp_path, capsys):

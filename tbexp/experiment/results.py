@@ -298,7 +298,7 @@ def failure_summary(results: Iterable[TestResult], first: int = 3, max_reasons: 
     if not failed:
         return ""
     groups = failure_groups(failed, first)
-    lines = [f"{len(failed)} of {len(results)} tests failed:"]
+    lines = [f"FAILED: {len(failed)} of {len(results)} tests, by reason:"]
     for reason, n, ids in groups[:max_reasons]:
         more = f", … {n - len(ids)} more" if n > len(ids) else ""
         lines.append(f"  {n:4d} × {reason[:300]}  [{', '.join(ids)}{more}]")

@@ -22,8 +22,6 @@ from pathlib import Path
 from ..errors import ConfigError, TbexpError
 from ..model.apparatus import FRAME_RATE, LENGTH
 
-from ..errors import ConfigError
-
 VIDEO_EXT = {".mp4", ".avi", ".mov", ".mkv", ".m4v", ".mpg", ".mpeg", ".wmv"}
 
 
