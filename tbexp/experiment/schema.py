@@ -39,7 +39,7 @@ class BarrierConfig:
 class MagnetsConfig:
     """Magnet model and its parameters (fields of the other models stay null)."""
 
-    model: str = "none"  # none | dipole | inverse_cube | gaussian
+    model: str = "none"  # none | dipole | inverse_cube | gaussian | magpylib
     # dipole (SPEC section 6)
     strength: Optional[float] = None
     offset: Optional[float] = None
@@ -55,6 +55,19 @@ class MagnetsConfig:
     # gaussian: height * exp(-(theta - centre)^2 / (2 width^2))
     centre: Optional[float] = None
     width: Optional[float] = None
+    # magpylib (finite magnets; also offset, lateral, vertical, arm, stacks, ball_moment)
+    shape: Optional[str] = None
+    stack_diameter: Optional[float] = None
+    stack_height: Optional[float] = None
+    stack_count: Optional[int] = None
+    stack_polarization: Optional[float] = None
+    ball_diameter: Optional[float] = None
+    ball_height: Optional[float] = None
+    ball_polarization: Optional[float] = None
+    inertia: Optional[float] = None
+    span: Optional[float] = None
+    table_points: Optional[int] = None
+    meshing: Optional[int] = None
 
 
 @dataclass

@@ -27,6 +27,7 @@ from .forces import (
     _finite,
     _positive,
 )
+from .finite_magnets import FiniteMagnets
 
 __all__ = ["Barrier", "PendulumModel", "MAGNET_MODELS"]
 
@@ -34,6 +35,7 @@ MAGNET_MODELS = {
     "dipole": DipoleMagnets,
     "inverse_cube": InverseCubeMagnets,
     "gaussian": GaussianHill,
+    "magpylib": FiniteMagnets,
 }
 
 
@@ -391,7 +393,7 @@ def _equilibria(model: "PendulumModel", span: float, n: int) -> tuple[np.ndarray
 
 
 def magnets_from_config(cfg: dict, *, length: float):
-    """Build a magnet term from its config (``model: dipole | inverse_cube | gaussian | none``)."""
+    """Build a magnet term from its config (``model: dipole | inverse_cube | gaussian | magpylib | none``)."""
     cfg = dict(cfg)
     model = cfg.pop("model", "dipole")
     cfg = {k: v for k, v in cfg.items() if v is not None}  # the schema's fields of other models are null
