@@ -65,8 +65,13 @@ def hydra_main() -> None:
     register_schemas()
 
     @hydra.main(version_base=None, config_path=str(conf_dir()), config_name="config")
-    def _app(cfg) -> dict:
-        return run_job(cfg)
+    def _app(cfg):
+        out = run_job(cfg)
+        if cfg.get("objective"):  # a design study: the sweeper wants the objective value(s)
+            from .design.objective import objective_from_job
+
+            return objective_from_job(out, cfg)
+        return out
 
     _app()
 

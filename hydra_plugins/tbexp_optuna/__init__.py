@@ -1,0 +1,1 @@
+"""tbexp's Optuna sweeper for Hydra (``hydra/sweeper=tbexp_optuna``); see tbexp.design.sweeper."""

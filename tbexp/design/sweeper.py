@@ -1,0 +1,282 @@
+"""An Optuna sweeper for Hydra on current Optuna, with a resumable, shared RDB study.
+
+Why not ``hydra-optuna-sweeper``: its last release (1.3.0) requires ``optuna<3``, whose
+RDB storage does not work with SQLAlchemy 2 (MLflow 3's requirement): creating a SQLite
+study fails in ``get_current_version`` (checked in this project's environment). This
+sweeper keeps its config shape (``hydra/sweeper=tbexp_optuna``, ``hydra.sweeper.n_trials``,
+``hydra.sweeper.params`` with ``interval()``, ``tag(log, interval())``, ``range()``,
+``choice()``; ``direction``; ``sampler`` with ``_target_``) on Optuna 4/5.
+
+Resumption and workers. The study lives in an RDB (default ``sqlite:///<runs>/optuna.db``);
+``n_trials`` is the study's total. Each trial records its owner (host and pid of the
+sweeper). At start, a RUNNING trial whose owner is dead (same host: the pid is gone; other
+host: started more than ``stale_after`` seconds ago) is marked FAIL (tag ``tbexp.stale``)
+and its parameters are enqueued once, so a kill -9 loses no trial and the rerun runs it
+again (its tests come from the result cache). Several sweepers (processes, submitit
+jobs) may share the study: each counts the trials finished or running in the storage
+before asking for more.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import socket
+import time
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from hydra.plugins.sweeper import Sweeper
+
+log = logging.getLogger("tbexp")
+
+__all__ = ["OptunaSweeperImpl", "distribution_from_override", "stale_trials", "remaining_trials"]
+
+OWNER = "tbexp.owner"
+STALE = "tbexp.stale"
+RETRY_OF = "tbexp.retry_of"
+
+
+def distribution_from_override(override) -> Any:
+    """An Optuna distribution from a Hydra sweep override (the original plugin's grammar)."""
+    from hydra.core.override_parser.types import IntervalSweep, Transformer
+    from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
+
+    key = override.get_key_element()
+    if not override.is_sweep_override():
+        return override.get_value_element_as_str()
+    value = override.value()
+    if override.is_choice_sweep():
+        return CategoricalDistribution(list(override.sweep_iterator(transformer=Transformer.encode)))
+    if override.is_range_sweep():
+        start, stop, step = value.start, value.stop, value.step
+        if all(isinstance(x, int) for x in (start, stop, step)):
+            return IntDistribution(int(start), int(stop) - 1, step=int(step))
+        n = int(math.floor((stop - start) / step + 1e-9))
+        return FloatDistribution(float(start), float(start + (n - 1) * step), step=float(step))
+    if override.is_interval_sweep():
+        assert isinstance(value, IntervalSweep)
+        lo, hi = value.start, value.end
+        if lo is None or hi is None or not lo < hi:
+            raise ValueError(f"hydra.sweeper.params.{key}: interval needs start < end, got {lo}, {hi}")
+        is_int = "int" in value.tags or (isinstance(lo, int) and isinstance(hi, int))
+        if is_int:
+            return IntDistribution(int(lo), int(hi), log="log" in value.tags)
+        return FloatDistribution(float(lo), float(hi), log="log" in value.tags)
+    raise ValueError(f"hydra.sweeper.params.{key}: unsupported sweep {override.input_line!r}")
+
+
+def _owner() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, another user's
+        return True
+    return True
+
+
+def stale_trials(study, *, stale_after: float) -> list:
+    """RUNNING trials whose sweeper is gone (see the module docstring)."""
+    from optuna.trial import TrialState
+
+    host = socket.gethostname()
+    now = time.time()
+    out = []
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        owner = str(t.user_attrs.get(OWNER, ""))
+        h, _, pid = owner.rpartition(":")
+        if h == host and pid.isdigit():
+            if not _alive(int(pid)):
+                out.append(t)
+        elif t.datetime_start is not None and now - t.datetime_start.timestamp() > stale_after:
+            out.append(t)
+    return out
+
+
+def requeue_stale(study, *, stale_after: float) -> int:
+    """Mark dead owners' RUNNING trials FAIL and enqueue their parameters once; how many."""
+    from optuna.trial import TrialState
+
+    n = 0
+    for t in stale_trials(study, stale_after=stale_after):
+        try:
+            study._storage.set_trial_user_attr(t._trial_id, STALE, True)
+            ok = study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+        except Exception:  # another worker got there first (the trial is finished now)
+            continue
+        if ok:
+            study.enqueue_trial(dict(t.params), user_attrs={RETRY_OF: t.number})
+            n += 1
+            log.warning("optuna: trial %d of a dead sweeper (%s) requeued", t.number, t.user_attrs.get(OWNER))
+    return n
+
+
+def remaining_trials(study, n_trials: int) -> int:
+    """``n_trials`` minus the trials finished (not stale) or running in the storage."""
+    from optuna.trial import TrialState
+
+    used = 0
+    for t in study.get_trials(deepcopy=False):
+        if t.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING):
+            used += 1
+        elif t.state == TrialState.FAIL and not t.user_attrs.get(STALE):
+            used += 1
+    return n_trials - used
+
+
+class OptunaSweeperImpl(Sweeper):
+    """Hydra Sweeper (see the module docstring); instantiated by Hydra from its config."""
+
+    def __init__(self, sampler: Any = None, direction: Any = "minimize", storage: str | None = None,
+                 study_name: str | None = None, n_trials: int = 20, n_jobs: int = 1,
+                 params: Mapping[str, str] | None = None, stale_after: float = 3600.0,
+                 max_failure_rate: float = 0.0, top_k: int = 5, figures: bool = True) -> None:
+        self.sampler_cfg = sampler
+        self.direction = direction
+        self.storage = storage
+        self.study_name = study_name
+        self.n_trials = int(n_trials)
+        self.n_jobs = max(1, int(n_jobs))
+        self.params = dict(params or {})
+        self.stale_after = float(stale_after)
+        self.max_failure_rate = float(max_failure_rate)
+        self.top_k = int(top_k)
+        self.figures = bool(figures)
+        self.job_idx = 0
+        self.config = None
+        self.hydra_context = None
+        self.launcher = None
+
+    def setup(self, *, hydra_context, task_function, config) -> None:
+        from hydra.core.plugins import Plugins
+
+        self.config = config
+        self.hydra_context = hydra_context
+        self.launcher = Plugins.instance().instantiate_launcher(
+            config=config, hydra_context=hydra_context, task_function=task_function
+        )
+
+    # --- configuration --------------------------------------------------------------------
+    def _directions(self) -> list[str]:
+        d = self.direction
+        ds = [d] if isinstance(d, str) else [str(x) for x in d]
+        for x in ds:
+            if x not in ("minimize", "maximize"):
+                raise ValueError(f"hydra.sweeper.direction: 'minimize' or 'maximize' (or a list), got {x!r}")
+        return ds
+
+    def _storage_url(self) -> str:
+        if self.storage:
+            return str(self.storage)
+        from tbexp.experiment.runner import resolve_runs_dir
+
+        rd = resolve_runs_dir({"runs_dir": self.config.get("runs_dir")})
+        rd.mkdir(parents=True, exist_ok=True)
+        return f"sqlite:///{rd / 'optuna.db'}"
+
+    def _sampler(self):
+        from hydra.utils import instantiate
+
+        import optuna
+
+        if self.sampler_cfg is None or isinstance(self.sampler_cfg, optuna.samplers.BaseSampler):
+            return self.sampler_cfg  # Hydra instantiates the sweeper's config recursively
+        return instantiate(self.sampler_cfg)
+
+    def _split(self, arguments: Sequence[str]):
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        parser = OverridesParser.create()
+        lines = [f"{k}={v}" for k, v in self.params.items()] + list(arguments)
+        dists, fixed = {}, []
+        for ov in parser.parse_overrides(lines):
+            key = ov.get_key_element()
+            d = distribution_from_override(ov)
+            if isinstance(d, str):
+                dists.pop(key, None)
+                fixed = [f for f in fixed if not f.startswith(key + "=")] + [f"{key}={d}"]
+            else:
+                fixed = [f for f in fixed if not f.startswith(key + "=")]
+                dists[key] = d
+        if not dists:
+            raise ValueError("hydra.sweeper.params: no search space (interval/choice/range) given")
+        return dists, fixed
+
+    # --- the sweep -----------------------------------------------------------------------
+    def sweep(self, arguments: list[str]) -> Any:
+        import optuna
+        from optuna.storages import RDBStorage
+
+        dists, fixed = self._split(arguments)
+        directions = self._directions()
+        url = self._storage_url()
+        storage = RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 120}} if url.startswith("sqlite") else {})
+        name = self.study_name or f"tbexp-{self.config.get('study', 'optimize')}"
+        study = optuna.create_study(storage=storage, study_name=name, sampler=self._sampler(),
+                                    directions=directions, load_if_exists=True)
+        if list(study.directions) != [optuna.study.StudyDirection[d.upper()] for d in directions]:
+            raise ValueError(f"optuna study {name!r} in {url} has other directions; use another study_name")
+        requeue_stale(study, stale_after=self.stale_after)
+        print(f"optuna study {name!r} in {url}: {len(study.trials)} trial(s) stored, n_trials={self.n_trials}")
+        failures = launched = 0
+        while True:
+            left = remaining_trials(study, self.n_trials)
+            if left <= 0:
+                break
+            batch = [study.ask(fixed_distributions=dists) for _ in range(min(left, self.n_jobs))]
+            overrides = []
+            for t in batch:
+                t.set_user_attr(OWNER, _owner())
+                vals = [f"{k}={_fmt(t.params[k])}" for k in dists]
+                overrides.append(tuple(fixed + vals + [f"objective.trial={t.number}", f"objective.study={name}"]))
+            self.validate_batch_is_legal(overrides)
+            returns = self.launcher.launch(overrides, initial_job_idx=self.job_idx)
+            self.job_idx += len(returns)
+            launched += len(returns)
+            for t, ret in zip(batch, returns):
+                try:
+                    values = ret.return_value  # re-raises the job's exception
+                    vals = [float(v) for v in (values if isinstance(values, (tuple, list)) else [values])]
+                    if len(vals) != len(directions) or not all(math.isfinite(v) for v in vals):
+                        raise ValueError(f"the job returned {values!r}, expected {len(directions)} finite value(s)")
+                    study.tell(t, vals if len(vals) > 1 else vals[0])
+                except Exception as exc:
+                    failures += 1
+                    log.error("optuna trial %d failed: %s: %s", t.number, type(exc).__name__, exc)
+                    study.tell(t, state=optuna.trial.TrialState.FAIL)
+            if failures > self.max_failure_rate * max(1, launched) and failures:
+                if self.max_failure_rate < 1.0:
+                    raise RuntimeError(f"optuna: {failures} of {launched} trial(s) failed "
+                                       f"(hydra.sweeper.max_failure_rate={self.max_failure_rate})")
+        self._report(study, dists)
+        return study
+
+    def validate_batch_is_legal(self, batch) -> None:
+        for overrides in batch:
+            self.hydra_context.config_loader.load_sweep_config(master_config=self.config,
+                                                               sweep_overrides=list(overrides))
+
+    def _report(self, study, dists) -> None:
+        from .optimization import log_study, study_summary
+
+        text = study_summary(study)
+        print(text)
+        d = Path(self.config.hydra.sweep.dir)
+        if not d.is_absolute():
+            d = Path(self.config.hydra.runtime.cwd) / d
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "optimization_results.txt").write_text(text + "\n")
+        if self.figures:
+            log_study(study, self.config, sweep_dir=d, top_k=self.top_k)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
