@@ -1,6 +1,6 @@
 # @package _global_
 # Inverse design of Case 3 (point-dipole magnets) with Optuna (TPE) through Hydra:
-#   tbexp -m +experiment=optimize_case3                       (40 trials, 2 at a time, joblib)
+#   tbexp -m +experiment=optimize_case3                       (40 trials, 2 at a time, joblib: one per core)
 #   tbexp -m +experiment=optimize_case3 hydra.sweeper.n_trials=60   (resumes the same study)
 # Objective (tbexp.design.objective): the normalised product at E = 1e-2 on the sub-impact side,
 # maximised. Each trial is a noise-free simulated study over the angle grid below; trials are
@@ -40,8 +40,6 @@ hydra:
   sweep:
     dir: runs/hydra/optimize/${hydra.sweeper.study_name}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
-  launcher:
-    n_jobs: 2
   sweeper:
     direction: maximize
     study_name: optimize_case3

@@ -180,14 +180,27 @@ class OptunaSweeperImpl(Sweeper):
         rd.mkdir(parents=True, exist_ok=True)
         return f"sqlite:///{rd / 'optuna.db'}"
 
-    def _sampler(self):
-        from hydra.utils import instantiate
+    def _sampler(self, n_stored: int):
+        """The sampler; on a resumed study its seed is offset by the trials already stored.
 
+        (The same seed in a new process would replay the first session's random start-up
+        trials: duplicate designs.)
+        """
         import optuna
+        from hydra.utils import instantiate
+        from omegaconf import OmegaConf
 
-        if self.sampler_cfg is None or isinstance(self.sampler_cfg, optuna.samplers.BaseSampler):
-            return self.sampler_cfg  # Hydra instantiates the sweeper's config recursively
-        return instantiate(self.sampler_cfg)
+        raw = None
+        if self.config is not None:
+            raw = OmegaConf.select(self.config, "hydra.sweeper.sampler")
+        if raw is None:
+            if self.sampler_cfg is None or isinstance(self.sampler_cfg, optuna.samplers.BaseSampler):
+                return self.sampler_cfg
+            raw = self.sampler_cfg
+        raw = OmegaConf.to_container(raw, resolve=True) if OmegaConf.is_config(raw) else dict(raw)
+        if n_stored and raw.get("seed") is not None:
+            raw["seed"] = int(raw["seed"]) + n_stored
+        return instantiate(raw)
 
     def _split(self, arguments: Sequence[str]):
         from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -218,7 +231,11 @@ class OptunaSweeperImpl(Sweeper):
         url = self._storage_url()
         storage = RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 120}} if url.startswith("sqlite") else {})
         name = self.study_name or f"tbexp-{self.config.get('study', 'optimize')}"
-        study = optuna.create_study(storage=storage, study_name=name, sampler=self._sampler(),
+        try:
+            n_stored = len(optuna.load_study(study_name=name, storage=storage).trials)
+        except KeyError:  # a new study
+            n_stored = 0
+        study = optuna.create_study(storage=storage, study_name=name, sampler=self._sampler(n_stored),
                                     directions=directions, load_if_exists=True)
         if list(study.directions) != [optuna.study.StudyDirection[d.upper()] for d in directions]:
             raise ValueError(f"optuna study {name!r} in {url} has other directions; use another study_name")
