@@ -409,7 +409,8 @@ def reproduce(out: Path, *, repeats: int = 8, quick: bool = False, case3: str = 
 
     # Fig. 4: all three cases on shared axes
     figs["fig4_tb_energy"] = tb_energy_figure(
-        {k: {"rows": studies[k].rows, "curve": results_table(studies[k].curve)} for k in ("case1", "case2", "case3")},
+        {k: {"rows": studies[k].rows, "curve": results_table(studies[k].curve),
+             "curve_measured": results_table(studies[k].curve_measured)} for k in ("case1", "case2", "case3")},
         title=f"Fig. 4 — simulated: noise-free model (lines), {repeats} repeats per paper angle (mean ± std)",
     )
     # Fig. 3: one noisy repeat (the "experiment") per case

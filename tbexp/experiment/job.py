@@ -58,7 +58,8 @@ def case_figures(outcome: StudyOutcome) -> dict[str, Any]:
         from ..figures.tb import tb_energy_figure
 
         return tb_energy_figure(
-            {case: {"rows": outcome.rows, "curve": results_table(outcome.curve)}},
+            {case: {"rows": outcome.rows, "curve": results_table(outcome.curve),
+                    "curve_measured": results_table(outcome.curve_measured)}},
             title=f"{case}: T-B characteristics ({outcome.study.cfg['source'].get('name')}, "
             f"{outcome.study.cfg.get('repeats')} repeats)",
         )

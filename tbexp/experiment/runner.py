@@ -29,7 +29,8 @@ from ..analyzers.pipeline import AnalysisPlan
 from ..sources.base import TestSpec, make_source
 from .results import ResultStore, TestResult, aggregate
 
-__all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container"]
+__all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container", "curve_study",
+           "measured_curve_study"]
 
 
 def to_container(cfg: Any) -> dict:
@@ -249,6 +250,7 @@ class StudyOutcome:
     results: list[TestResult]
     rows: list[dict]  # per-angle statistics
     curve: list[TestResult] = field(default_factory=list)  # noise-free simulated curve
+    curve_measured: list[TestResult] = field(default_factory=list)  # the same through the measurement chain
     timings: dict[str, float] = field(default_factory=dict)
     cached: int = 0
 
@@ -325,16 +327,20 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
                                  figures_for=figures_for, workers=workers, progress=progress)
     t_tests = time.perf_counter()
     curve: list[TestResult] = []
+    curve_measured: list[TestResult] = []
     if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
         cstudy = curve_study(study)
         curve, _ = _run_specs(cstudy, curve_specs(study), store, force=bool(c.get("force")),
                               desc=f"{study.case} curve", figures_for=set(), workers=workers, progress=progress)
+        curve_measured, _ = _run_specs(measured_curve_study(study), curve_specs(study), store,
+                                       force=bool(c.get("force")), desc=f"{study.case} curve as measured",
+                                       figures_for=set(), workers=workers, progress=progress)
     t_end = time.perf_counter()
     timings = {"tests": t_tests - t_start, "curve": t_end - t_tests}
     for stage in ("load", "analysis", "figures"):
         timings[f"sum_{stage}"] = float(sum(r.timings.get(stage, 0.0) for r in results))
     return StudyOutcome(study=study, results=results, rows=aggregate(results), curve=curve, timings=timings,
-                        cached=cached)
+                        cached=cached, curve_measured=curve_measured)
 
 
 def curve_study(study: Study) -> Study:
@@ -347,6 +353,25 @@ def curve_study(study: Study) -> Study:
     scfg["noise"] = {"enabled": False, "release_angle_deg": 0.0, "restitution": 0.0, "angle_deg": 0.0}
     scfg["render"] = False
     scfg["differentiate"] = "never"
+    src = SimulatedSource(source_cfg=scfg, case_cfg=study.cfg["case"], repeats=1, seed=0)
+    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
+                 analysis_key=study.analysis_key)
+
+
+def measured_curve_study(study: Study) -> Study:
+    """The model curve "as measured": noise-free, but θ' from θ by the paper's chain (Fig. 4).
+
+    The measurements' velocity comes from the tracked angle through the differentiation and
+    the 10 Hz low-pass (appendix A3); the ideal curve uses the exact θ'. This curve takes the
+    same chain (the study's ``source.cutoff``/``order``), without scatter or camera noise, so
+    Fig. 4 compares like with like (docs/reproducing-the-paper.md, measurement-chain bias).
+    """
+    from ..sources.simulated import SimulatedSource
+
+    cs = curve_study(study)
+    own = study.cfg["source"]
+    scfg = {**cs.cfg["source"], "differentiate": "always",
+            "cutoff": float(own.get("cutoff", 10.0)), "order": int(own.get("order", 3))}
     src = SimulatedSource(source_cfg=scfg, case_cfg=study.cfg["case"], repeats=1, seed=0)
     return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
                  analysis_key=study.analysis_key)

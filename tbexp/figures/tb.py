@@ -28,7 +28,8 @@ def tb_energy_figure(
     ----------
     cases:
         ``{case: {"rows": per-angle statistics (``<metric>_mean``, ``<metric>_std``),
-        "curve": per-test rows of the noise-free curve (metrics by name)}}``.
+        "curve": per-test rows of the noise-free curve (metrics by name), optionally
+        "curve_measured": the same model through the measurement chain (dotted)}}``.
     """
     fig = new_figure(figsize=(13, 4.8))
     axes = [fig.add_subplot(1, 3, i + 1) for i in range(3)]
@@ -36,6 +37,10 @@ def tb_energy_figure(
         st = case_style(case, i)
         curve = sorted(
             [r for r in data.get("curve", []) if _num(r.get("input_energy"))], key=lambda r: float(r["input_energy"])
+        )
+        measured = sorted(
+            [r for r in data.get("curve_measured", []) if _num(r.get("input_energy"))],
+            key=lambda r: float(r["input_energy"]),
         )
         rows = [r for r in data.get("rows", []) if _num(r.get("input_energy_mean"))]
         for ax, (m, label, tag) in zip(axes, PANELS):
@@ -45,6 +50,11 @@ def tb_energy_figure(
                 y = np.array([float(r[m]) for r in curve if _num(r.get(m))])
                 ax.plot(x, y, ls=st["ls"], color=CURVE_COLOR.get(case, st["color"]), lw=1.3,
                         label=f"{st['label']}: model")
+            if measured:  # the model through the measurement chain (θ' differentiated and filtered)
+                x = np.array([float(r["input_energy"]) for r in measured if _num(r.get(m))])
+                y = np.array([float(r[m]) for r in measured if _num(r.get(m))])
+                ax.plot(x, y, ls=(0, (1, 1.5)), color=CURVE_COLOR.get(case, st["color"]), lw=1.6, alpha=0.8,
+                        label=f"{st['label']}: model as measured")
             pts = [r for r in rows if _num(r.get(f"{m}_mean"))]
             if pts:
                 ax.errorbar(
