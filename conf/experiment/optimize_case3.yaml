@@ -46,10 +46,8 @@ hydra:
     n_trials: 40
     n_jobs: 2
     sampler:
-      _target_: optuna.samplers.TPESampler
+      _target_: optuna.samplers.TPESampler   # any optuna.samplers class; its keyword arguments below
       seed: 0
-      n_startup_trials: 10
-      multivariate: true
     params:
       # physical bounds: a 1-5 cm gap; steel-on-steel restitution; C up to ~2x a 1/2-in pair
       # (C = mu0 |mb||ms| / (4 pi I) per stack); stacks 1-4 cm from the ball magnet toward the

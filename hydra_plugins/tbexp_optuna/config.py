@@ -16,7 +16,7 @@ class TbexpOptunaSweeperConf:
     study_name: Optional[str] = None  # default tbexp-<study>
     n_trials: int = 20  # the study's total (a rerun resumes up to it)
     n_jobs: int = 1  # trials launched together (the launcher runs them in parallel)
-    params: Dict[str, str] = field(default_factory=dict)  # key: interval(a, b) | tag(log, interval(a, b)) | choice() | range()
+    params: Dict[str, Optional[str]] = field(default_factory=dict)  # null drops a key; key: interval(a, b) | tag(log, interval(a, b)) | choice() | range()
     stale_after: float = 3600.0  # s: a RUNNING trial of another host older than this is requeued
     max_failure_rate: float = 0.0  # fraction of failed trials tolerated
     top_k: int = 5  # best trials whose T-B curves are logged

@@ -206,7 +206,7 @@ class OptunaSweeperImpl(Sweeper):
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
         parser = OverridesParser.create()
-        lines = [f"{k}={v}" for k, v in self.params.items()] + list(arguments)
+        lines = [f"{k}={v}" for k, v in self.params.items() if v is not None] + list(arguments)
         dists, fixed = {}, []
         for ov in parser.parse_overrides(lines):
             key = ov.get_key_element()
