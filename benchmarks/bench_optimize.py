@@ -31,18 +31,20 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--trials", type=int, default=40)
     p.add_argument("--runs", type=Path, default=None)
+    p.add_argument("--skip-optimize", action="store_true", help="reuse the study already in --runs")
     a = p.parse_args(argv)
     runs = (a.runs or Path(tempfile.mkdtemp(prefix="tbexp-bench-opt-"))).resolve()
     exe = str(Path(sys.executable).with_name("tbexp"))
     opt = yaml.safe_load((ROOT / "conf/experiment/optimize_case3.yaml").read_text())
     angles = "[" + ",".join(str(x) for x in opt["case"]["angles_deg"]) + "]"
     obj = {k: v for k, v in opt["objective"].items() if v is not None}
-    obj_override = "objective={" + ",".join(f"{k}:{v}" for k, v in obj.items()) + "}"
+    obj_override = "++objective={" + ",".join(f"{k}:{v}" for k, v in obj.items()) + "}"
 
     t0 = time.perf_counter()
-    subprocess.run([exe, "-m", "+experiment=optimize_case3", f"hydra.sweeper.n_trials={a.trials}",
-                    f"runs_dir={runs}", "progress=false"], cwd=runs, check=True,
-                   stdout=open(runs / "optimize.log", "w"), stderr=subprocess.STDOUT)
+    if not a.skip_optimize:
+        subprocess.run([exe, "-m", "+experiment=optimize_case3", f"hydra.sweeper.n_trials={a.trials}",
+                        f"runs_dir={runs}", "progress=false"], cwd=runs, check=True,
+                       stdout=open(runs / "optimize.log", "w"), stderr=subprocess.STDOUT)
     t1 = time.perf_counter()
     subprocess.run([exe, "-m", "+experiment=design", "hydra/launcher=joblib", f"case.angles_deg={angles}",
                     obj_override, f"runs_dir={runs}", "progress=false", "tracking.experiment=tbexp-design-bench"],
@@ -59,7 +61,7 @@ def main(argv=None) -> int:
     best_design = max(design, key=lambda r: r.data.metrics["objective"])
     out = {
         "trials": a.trials,
-        "optimize_wall_s": round(t1 - t0, 1),
+        "optimize_wall_s": None if a.skip_optimize else round(t1 - t0, 1),
         "design_wall_s": round(t2 - t1, 1),
         "design_points": len(design),
         "best_optuna": study.best_value,

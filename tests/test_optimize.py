@@ -36,6 +36,12 @@ def test_above_impact_product_needs_two_impacting_neighbours():
     assert product_at_energy(ROWS, 1.5e-2, impacting=True) is None
 
 
+def test_a_failed_test_between_two_angles_breaks_the_bracket():
+    failed = {"input_energy_mean": 1.0e-2, "tb_product_normalized_mean": float("nan"), "n_impacts_mean": 1}
+    assert product_at_energy(ROWS + [failed], 1.1e-2, impacting=False) is None
+    assert product_at_energy(ROWS + [failed], 9e-3, impacting=False) is None
+
+
 def test_penalties_when_the_target_is_out_of_reach():
     spec = ObjectiveSpec(kind="range", energy=1.5e-2, energy_above=1e-1)
     assert objective_values(ROWS, spec) == (0.0, 2.0)

@@ -86,21 +86,23 @@ def product_at_energy(rows: Sequence[Mapping[str, Any]], energy: float, *, impac
     """
     pts = []
     for r in rows:
-        e, p, n = r.get(ENERGY), r.get(PRODUCT), r.get(IMPACTS)
-        if e is None or p is None or n is None:
+        e, p, n = r.get(ENERGY), r.get(PRODUCT, math.nan), r.get(IMPACTS)
+        if e is None or n is None:
             continue
+        p = math.nan if p is None else p
         e, p, n = float(e), float(p), float(n)
-        if math.isfinite(e) and math.isfinite(p) and math.isfinite(n) and e > 0:
+        if math.isfinite(e) and math.isfinite(n) and e > 0:  # a failed test (no product) still separates
             pts.append((e, p, n > 0))
     pts.sort()
+    ok = math.isfinite
     for (e0, p0, i0), (e1, p1, i1) in zip(pts, pts[1:]):
-        if e0 <= energy <= e1 and i0 == impacting and i1 == impacting:
+        if e0 <= energy <= e1 and i0 == impacting and i1 == impacting and ok(p0) and ok(p1):
             if e1 == e0:
                 return p0
             w = math.log(energy / e0) / math.log(e1 / e0)
             return (1 - w) * p0 + w * p1
     for e, p, i in pts:
-        if e == energy and i == impacting:
+        if e == energy and i == impacting and ok(p):
             return p
     return None
 

@@ -155,7 +155,7 @@ class TbexpConfig:
     force: bool = False  # recompute cached tests
     timeout: Optional[float] = None  # s per test (source + analyzers); null: no limit
     progress: bool = True
-    objective: Optional[Dict[str, Any]] = None  # design objective (tbexp.design.objective); the app returns it
+    objective: Dict[str, Any] = field(default_factory=dict)  # design objective (tbexp.design.objective): the app returns it
 
 
 def register_schemas() -> None:
