@@ -47,7 +47,8 @@ def main(argv=None) -> int:
                        stdout=open(runs / "optimize.log", "w"), stderr=subprocess.STDOUT)
     t1 = time.perf_counter()
     subprocess.run([exe, "-m", "+experiment=design", "hydra/launcher=joblib", f"case.angles_deg={angles}",
-                    obj_override, f"runs_dir={runs}", "progress=false", "tracking.experiment=tbexp-design-bench"],
+                    obj_override, f"runs_dir={runs}", "progress=false", "tracking.experiment=tbexp-design-bench",
+                    "hydra.sweep.subdir=${hydra.job.num}"],
                    cwd=runs, check=True, stdout=open(runs / "design.log", "w"), stderr=subprocess.STDOUT)
     t2 = time.perf_counter()
 
