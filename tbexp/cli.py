@@ -66,12 +66,12 @@ def hydra_main() -> None:
 
     @hydra.main(version_base=None, config_path=str(conf_dir()), config_name="config")
     def _app(cfg):
-        out = run_job(cfg)
-        if cfg.get("objective"):  # a design study: the sweeper wants the objective value(s)
-            from .design.objective import objective_from_job
+        if not cfg.get("objective"):
+            return run_job(cfg)
+        from .design.objective import objective_from_job, with_target_angles
 
-            return objective_from_job(out, cfg)
-        return out
+        cfg = with_target_angles(cfg)  # a design study: tests at the target energies, too
+        return objective_from_job(run_job(cfg), cfg)  # the sweeper wants the objective value(s)
 
     _app()
 

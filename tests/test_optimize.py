@@ -42,6 +42,23 @@ def test_a_failed_test_between_two_angles_breaks_the_bracket():
     assert product_at_energy(ROWS + [failed], 9e-3, impacting=False) is None
 
 
+def test_a_test_at_the_target_energy_decides_alone():
+    at = {"input_energy_mean": 1e-2 * (1 + 1e-9), "tb_product_normalized_mean": 1.03, "n_impacts_mean": 0}
+    assert product_at_energy(ROWS + [at], 1e-2, impacting=False) == 1.03
+    hit = {**at, "n_impacts_mean": 2}
+    assert product_at_energy(ROWS + [hit], 1e-2, impacting=False) is None  # it impacts: penalty
+
+
+def test_target_angles_release_at_the_target_energies():
+    from tbexp.design.objective import target_angles
+    from tbexp.model.cases import case_model, load_case
+
+    spec = ObjectiveSpec(energy=1e-2, energy_above=3e-2)
+    model = case_model("case3")
+    for angle, e in zip(target_angles(load_case("case3"), spec), (1e-2, 3e-2)):
+        assert model.input_energy(math.radians(angle)) == pytest.approx(e, rel=1e-6)
+
+
 def test_penalties_when_the_target_is_out_of_reach():
     spec = ObjectiveSpec(kind="range", energy=1.5e-2, energy_above=1e-1)
     assert objective_values(ROWS, spec) == (0.0, 2.0)

@@ -23,8 +23,9 @@ tracking:
   log_tests: false
   experiment: tbexp-optimize
 case:
-  # brackets E = 1e-2 below the impact onset for every design in the search space, and 3e-2
-  angles_deg: [2.5, 3.0, 3.25, 3.5, 3.75, 4.0, 4.25, 4.5, 5.0, 6.0, 7.5, 9.0]
+  # the T-B curve of each trial; the app adds the release angles of objective.energy and
+  # objective.energy_above for each design (tbexp.design.objective.with_target_angles)
+  angles_deg: [2.0, 3.0, 4.5, 6.0, 9.0]
 objective:
   kind: sub_impact         # sub_impact (maximise) | above_impact (minimise) | range (both)
   energy: 1.0e-2           # J kg^-1 m^-2, the sub-impact target

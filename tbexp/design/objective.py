@@ -1,13 +1,15 @@
 """Design objectives computed from a simulated study's per-angle rows.
 
 A study (one Hydra job) gives, per release angle, the input energy E, the normalised
-product Δt·Δω/1.75 and the number of impacts. An objective reads the product at a target
-energy on one side of the impact onset:
+product Δt·Δω/1.75 and the number of impacts. The app adds to the job's grid the release
+angles of the target energies (:func:`with_target_angles`), and an objective reads the
+product of the test at the target energy, on one side of the impact onset:
 
-- ``sub_impact``: the product at ``energy`` (default 1e-2) interpolated (linear in log E)
-  between the two grid angles that bracket it, both without impacts. Maximise it.
-- ``above_impact``: the product at ``energy_above`` (default 3e-2) between two bracketing
-  angles that both impact. Minimise it.
+- ``sub_impact``: the product at ``energy`` (default 1e-2), which must not impact. Maximise it.
+- ``above_impact``: the product at ``energy_above`` (default 3e-2), which must impact. Minimise it.
+
+(Without a test at the target, e.g. rows from another study, the product is interpolated in
+log E between the two bracketing grid angles on the requested side.)
 - ``range``: both, for a two-objective study (NSGA-II): the widest tunable range.
 
 A design that has no such bracket (impacts start below the target, or the grid does not
@@ -21,7 +23,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
-__all__ = ["ObjectiveSpec", "product_at_energy", "objective_values", "objective_from_job"]
+__all__ = ["ObjectiveSpec", "product_at_energy", "objective_values", "objective_from_job", "target_angles",
+           "with_target_angles"]
 
 PRODUCT = "tb_product_normalized_mean"
 ENERGY = "input_energy_mean"
@@ -77,13 +80,55 @@ class ObjectiveSpec:
                 "range": ("maximize", "minimize")}[self.kind]
 
 
-def product_at_energy(rows: Sequence[Mapping[str, Any]], energy: float, *, impacting: bool) -> float | None:
-    """The normalised product at ``energy``, interpolated in log E between bracketing rows.
+def target_angles(case: Mapping[str, Any], spec: "ObjectiveSpec") -> list[float]:
+    """Release angles (degrees, rounded to 1e-6) whose input energies are the targets.
 
-    Both bracketing rows (neighbours in energy) must be on the requested side of the impact
-    onset (``impacting``); ``None`` when no such bracket exists. A row exactly at ``energy``
-    counts as its own bracket.
+    The app adds them to the job's grid (:func:`with_target_angles`), so the objective reads
+    the product at exactly the target energy instead of interpolating between grid angles
+    (which made it depend on where the grid falls relative to the impact onset).
     """
+    from ..model.cases import case_model
+    from ..model.landscape import release_angle_for_energy
+
+    model = case_model(dict(case))
+    out = []
+    for e in (spec.energy, spec.energy_above):
+        try:
+            out.append(round(math.degrees(release_angle_for_energy(model, e)), 6))
+        except (ValueError, RuntimeError):  # not reachable from this side: no test
+            continue
+    return out
+
+
+def with_target_angles(cfg: Any) -> Any:
+    """A copy of the job config with the objective's target angles added to ``case.angles_deg``."""
+    from omegaconf import OmegaConf
+
+    from ..experiment.runner import to_container
+
+    c = to_container(cfg) if not isinstance(cfg, dict) else cfg
+    spec = ObjectiveSpec.from_config(c.get("objective") or {})
+    extra = target_angles(c["case"], spec)
+    new = OmegaConf.create(c) if not OmegaConf.is_config(cfg) else cfg.copy()
+    OmegaConf.set_struct(new, False)
+    new.case.angles_deg = sorted({float(a) for a in list(new.case.angles_deg) + extra})
+    return new
+
+
+def product_at_energy(rows: Sequence[Mapping[str, Any]], energy: float, *, impacting: bool,
+                      rtol: float = 1e-6) -> float | None:
+    """The normalised product at ``energy``: the test at that energy, else interpolated.
+
+    A row within ``rtol`` of ``energy`` decides alone: its product if it is on the requested
+    side of the impact onset (``impacting``), else ``None``. Otherwise the product is
+    interpolated in log E between the two neighbouring rows that bracket ``energy``, both on
+    the requested side; ``None`` when no such bracket exists.
+    """
+    for r in rows:
+        e, n = r.get(ENERGY), r.get(IMPACTS)
+        if e is not None and n is not None and math.isfinite(float(e)) and abs(float(e) / energy - 1) <= rtol:
+            p = float(r.get(PRODUCT, math.nan) if r.get(PRODUCT) is not None else math.nan)
+            return p if (float(n) > 0) == impacting and math.isfinite(p) else None
     pts = []
     for r in rows:
         e, p, n = r.get(ENERGY), r.get(PRODUCT, math.nan), r.get(IMPACTS)

@@ -274,11 +274,6 @@ class OptunaSweeperImpl(Sweeper):
         self._report(study, dists)
         return study
 
-    def validate_batch_is_legal(self, batch) -> None:
-        for overrides in batch:
-            self.hydra_context.config_loader.load_sweep_config(master_config=self.config,
-                                                               sweep_overrides=list(overrides))
-
     def _report(self, study, dists) -> None:
         from .optimization import log_study, study_summary
 
