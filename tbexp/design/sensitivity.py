@@ -41,12 +41,13 @@ def evaluate(experiment: str, point: dict[str, Any], runs_dir: Path) -> float:
     from omegaconf import OmegaConf
 
     from ..experiment.runner import run_study, to_container
-    from .objective import ObjectiveSpec, objective_values
+    from .objective import ObjectiveSpec, objective_values, with_target_angles
 
     ov = [f"{k}={v!r}" if isinstance(v, float) else f"{k}={v}" for k, v in point.items()]
     cfg = _compose(experiment, ov + ["tracking.enabled=false", "progress=false", f"runs_dir={runs_dir}"])
     c = to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]))
     spec = ObjectiveSpec.from_config(c["objective"])
+    c = to_container(with_target_angles(c))  # as the app does: tests at the target energies
     out = run_study(c)
     rows = out.rows if spec.feasible(c["case"]) else []
     return objective_values(rows, spec)[0]
