@@ -411,7 +411,7 @@ def reproduce(out: Path, *, repeats: int = 8, quick: bool = False, case3: str = 
     figs["fig4_tb_energy"] = tb_energy_figure(
         {k: {"rows": studies[k].rows, "curve": results_table(studies[k].curve),
              "curve_measured": results_table(studies[k].curve_measured)} for k in ("case1", "case2", "case3")},
-        title=f"Fig. 4 — simulated: noise-free model (lines), {repeats} repeats per paper angle (mean ± std)",
+        title=f"Fig. 4 — simulated: noise-free model (lines; dotted: as measured), {repeats} repeats per paper angle (mean ± std)",
     )
     # Fig. 3: one noisy repeat (the "experiment") per case
     panels = []
