@@ -48,8 +48,9 @@ def _figures(studies, models, repeats: int) -> dict[str, Any]:
 
     figs: dict[str, Any] = {}
     figs["fig4_tb_energy"] = tb_energy_figure(
-        {k: {"rows": studies[k].rows, "curve": results_table(studies[k].curve)} for k in ("case1", "case2", "case3")},
-        title=f"Fig. 4 — simulated: noise-free model (lines), {repeats} repeats per paper angle (mean ± std)",
+        {k: {"rows": studies[k].rows, "curve": results_table(studies[k].curve),
+             "curve_measured": results_table(studies[k].curve_measured)} for k in ("case1", "case2", "case3")},
+        title=f"Fig. 4 — simulated: noise-free model (lines; dotted: as measured), {repeats} repeats per paper angle (mean ± std)",
     )
     panels = []
     for k in ("case1", "case2", "case3"):
