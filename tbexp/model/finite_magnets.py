@@ -6,7 +6,7 @@ stacks and the ball's magnet as finite, uniformly magnetised cylinders (or squar
 with their dimensions and polarisation as parameters, and computes the magnetic force and
 torque on the ball magnet with :func:`magpylib.getFT` (meshed target, exact source fields).
 
-Geometry (the dipole model's, SPEC section 6): pivot at the origin, x horizontal toward the
+Geometry (the dipole model's, docs/physics.md §5): pivot at the origin, x horizontal toward the
 release side, y up, z lateral. The ball magnet's centre is P = arm·(sin θ, −cos θ, 0), its
 axis along −y at rest (it turns with the rod for ``ball_moment="radial"``, stays vertical for
 ``"vertical"``); the stacks' centres are S = (−offset, −arm − vertical, ±lateral) (z = 0 for
