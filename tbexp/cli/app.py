@@ -206,6 +206,11 @@ def task(cfg: Any) -> Any:
         from ..experiment.job import run_job
 
         check_keys(cfg)
+        objective = bool(cfg.get("objective"))
+        if objective:  # a design study: tests at the target energies too (tbexp.design.objective)
+            from ..design.objective import with_target_angles
+
+            cfg = with_target_angles(cfg)
         result = run_job(cfg)
     except KeyboardInterrupt:
         _record({**base, "code": 130, "error": "interrupted", "failed": None})
@@ -221,6 +226,10 @@ def task(cfg: Any) -> Any:
     if failed:
         log.warning("tbexp: %d test(s) failed (exit 3; their results and reasons are kept)", failed)
     _record({**base, "code": 3 if failed else 0, "error": None, "failed": failed, "run_id": result.get("run_id")})
+    if objective:  # the sweeper wants the objective value(s)
+        from ..design.objective import objective_from_job
+
+        return objective_from_job(result, cfg)
     return result
 
 
