@@ -1,14 +1,18 @@
 """Hydra callback: prepare the MLflow store before parallel jobs, summarise after a multirun.
 
-Parallel jobs that open a new SQLite store at once race on creating its tables; so
-the launching process creates the store, the experiment and the sweep's parent run in
-``on_multirun_start``, and writes the parent id to ``<sweep dir>/tbexp_sweep.json``
-for the jobs. ``on_multirun_end`` reads the case runs back from MLflow and logs the
-comparison across cases (Fig. 4 on shared axes and its table) into the sweep run.
+Parallel jobs that open a new SQLite store at once corrupt it; so the launching process
+creates the store, the experiment and the sweep's parent run in ``on_multirun_start``, and
+writes the parent id to ``<sweep dir>/tbexp_sweep.json`` for the jobs. Each job writes its
+summary (per-angle rows, model curve, overrides) to ``tbexp_job.json`` in its Hydra folder;
+``on_multirun_end`` builds the comparison across jobs from these local files (nothing is
+downloaded back from MLflow) and logs it into the sweep run, unless an identical summary is
+already there. A sweep interrupted before its end is closed KILLED at exit.
 """
 
 from __future__ import annotations
 
+import atexit
+import hashlib
 import json
 import logging
 from pathlib import Path
@@ -16,8 +20,8 @@ from typing import Any
 
 from hydra.experimental.callback import Callback
 
-from ..tracking.mlflow_tracker import TAG_SWEEP_KEY
-from .job import SWEEP_FILE
+from .job import SWEEP_FILE, study_description
+from .joblog import JOB_FILE
 
 log = logging.getLogger("tbexp")
 
@@ -31,8 +35,6 @@ def _sweep_dir(config) -> Path:
 
 def sweep_key(config) -> str:
     """Hash of what determines a sweep: its overrides, the primary config and the code."""
-    import hashlib
-
     from omegaconf import OmegaConf
 
     from .runner import code_version
@@ -46,130 +48,153 @@ def sweep_key(config) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:32]
 
 
+def swept_keys(overrides: list[str]) -> list[str]:
+    """The keys a multirun sweeps (``case=case1,case2`` sweeps ``case``; ``x=[1,2]`` does not)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        return [o.key_or_group for o in OverridesParser.create().parse_overrides(list(overrides))
+                if o.is_sweep_override()]
+    except Exception:  # pragma: no cover - Hydra reports bad overrides itself
+        return []
+
+
 def _tracking(config):
-    """The tracker of the sweep's (base) config, or None when tracking is disabled."""
+    """The tracker of the sweep's (base) config (a NullTracker when tracking is disabled)."""
     from omegaconf import OmegaConf
 
     from ..tracking.mlflow_tracker import tracker_from_config
     from .runner import resolve_runs_dir
 
     tcfg = OmegaConf.to_container(config.tracking, resolve=True)
-    return tracker_from_config(tcfg, resolve_runs_dir({"runs_dir": config.get("runs_dir")}))
+    return tracker_from_config(tcfg, resolve_runs_dir({"runs_dir": config.get("runs_dir")}),
+                               description=study_description({"study": config.get("study", "paper")}))
 
 
 class TrackingCallback(Callback):
     def on_multirun_start(self, config, **kwargs) -> None:
         tracker = _tracking(config)  # creates the store and the experiment once, here
-        if tracker is None:
+        if not tracker.enabled:
             return
-        from ..tracking.mlflow_tracker import TAG_KIND, git_commit
+        from ..tracking._mlflow import TAG_KIND, TAG_SWEEP_KEY
 
         overrides = sorted(config.hydra.overrides.task)
         key = sweep_key(config)
-        old = [r for r in tracker.find_sweep(key) if r.info.lifecycle_stage == "active"]
-        if old and not config.get("force", False):
-            run_id = old[0].info.run_id  # a rerun of the same sweep: resume it, log nothing twice
-            tracker.reopen(run_id)
+        run_id = None if config.get("force", False) else tracker.find_sweep(key)
+        if run_id is not None:
+            tracker.reopen(run_id)  # a rerun of the same sweep: resume it, log nothing twice
         else:
             run_id = tracker.start_run(
-                f"sweep {config.get('study', '')}",
+                f"{config.get('study', '')}: {' '.join(o for o in overrides if o.split('=')[0] in swept_keys(overrides))}"
+                [:240],
                 {TAG_KIND: "sweep", TAG_SWEEP_KEY: key, "overrides": " ".join(overrides)[:4900],
-                 "git_commit": git_commit(), "seed": config.get("seed", 0)},
+                 "seed": config.get("seed", 0)},
             )
         d = _sweep_dir(config)
         d.mkdir(parents=True, exist_ok=True)
         self._sweep_file = d / SWEEP_FILE
-        self._tracker = tracker
-        self._sweep_file.write_text(json.dumps({"run_id": run_id, "uri": tracker.uri}))
+        self._tracker, self._run_id, self._closed = tracker, run_id, False
+        self._sweep_file.write_text(json.dumps({"run_id": run_id, "uri": tracker.uri, "swept": swept_keys(overrides)}))
+        atexit.register(self._close_killed)
         log.info("tbexp sweep run %s (%s)", run_id, tracker.uri)
 
+    def _close_killed(self) -> None:
+        """At exit without ``on_multirun_end`` (Ctrl-C, SIGTERM, a failing job): KILLED, not RUNNING."""
+        if not self._closed:
+            self._closed = True
+            try:
+                self._tracker.finish(self._run_id, "KILLED")
+            except Exception:  # pragma: no cover - the store is gone
+                pass
+
     def on_multirun_end(self, config, **kwargs) -> None:
-        f = getattr(self, "_sweep_file", None)
-        if f is None or not f.is_file():
+        if getattr(self, "_sweep_file", None) is None:
             return
-        info = json.loads(f.read_text())
-        tracker = self._tracker
+        tracker, run_id = self._tracker, self._run_id
         try:
-            n = summarize_sweep(tracker, info["run_id"])
-            tracker.finish(info["run_id"])
-            print(f"tbexp: sweep summary of {n} case run(s) logged to MLflow run {info['run_id']} ({tracker.uri})")
-        except Exception as exc:
+            n = summarize_sweep(tracker, run_id, _sweep_dir(config))
+            tracker.finish(run_id)
+            self._closed = True
+            print(f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})")
+        except BaseException as exc:
             log.error("tbexp: sweep summary failed: %s: %s", type(exc).__name__, exc)
-            tracker.finish(info["run_id"], "FAILED")
+            self._closed = True
+            tracker.finish(run_id, "FAILED" if isinstance(exc, Exception) else "KILLED")
             raise
 
 
-def _parse_overrides(text: str | None) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in json.loads(text or "[]"):
-        if "=" not in item:
-            continue
-        k, v = item.split("=", 1)
-        k = k.lstrip("+~")
+def read_jobs(sweep_dir: Path, sweep_run: str | None) -> list[dict[str, Any]]:
+    """The job summaries (``tbexp_job.json``) of one sweep, in job order."""
+    jobs = []
+    for f in sweep_dir.rglob(JOB_FILE):
         try:
-            out[k] = float(v)
-        except ValueError:
-            out[k] = v
-    return out
+            j = json.loads(f.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+        if sweep_run is None or j.get("sweep_run") == sweep_run:
+            jobs.append(j)
+    return sorted(jobs, key=lambda j: (j.get("num", 0), j["label"]))
 
 
-def summarize_sweep(tracker, sweep_run_id: str) -> int:
-    """Read the sweep's case runs back from MLflow and log the comparison; number of jobs.
+def sweep_tables(jobs: list[dict[str, Any]]) -> tuple[dict[str, dict], list[dict]]:
+    """``({label: {"rows", "curve"}}, comparison table)`` of the jobs of a sweep."""
+    cases: dict[str, dict] = {}
+    table: list[dict] = []
+    for j in jobs:
+        label = j["label"]
+        while label in cases:
+            label += "'"
+        cases[label] = {"rows": j["rows"], "curve": j["curve"]}
+        for r in j["rows"]:
+            table.append({"label": label, "run_id": j.get("run_id"), **j["overrides"], **r})
+    return cases, table
+
+
+def summarize_sweep(tracker, sweep_run_id: str, sweep_dir: Path) -> int:
+    """Log the comparison across the sweep's jobs (from their local summaries); the number of jobs.
 
     Logs ``comparison.csv`` (every angle of every job, with the job's overrides as columns),
     ``fig4_comparison.png`` (all jobs on shared axes, up to 8) and, when numeric parameters
-    were swept, ``landscape_<parameter>.png`` (the design-space T-B landscape).
+    were swept, ``landscape_<parameter>.png`` (the design-space T-B landscape). Nothing is
+    logged when the same summary is already on the sweep run.
     """
-    from ..figures.landscape import tb_landscape_figure
-    from ..figures.tb import tb_energy_figure
-    from ..tracking.mlflow_tracker import _csv, read_csv_text
+    from ..tracking._mlflow import TAG_SUMMARY
+    from ..tracking.base import csv_text
 
-    cases: dict[str, dict] = {}
-    table: list[dict] = []
-    jobs: list[dict] = []
-    for run in sorted(tracker.children(sweep_run_id, "case"), key=lambda r: r.info.start_time):
-        name = run.data.tags.get("case", run.info.run_name)
-        ov = _parse_overrides(run.data.tags.get("tbexp.overrides"))
-        params = {k: v for k, v in ov.items() if k != "case"}
-        label = name + ("" if not params else " " + ", ".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, float)
-                                                               else f"{k.split('.')[-1]}={v}" for k, v in params.items()))
-        while label in cases:
-            label += "'"
-        rows = read_csv_text(tracker.read_text(run.info.run_id, "angles.csv"))
-        try:
-            curve = read_csv_text(tracker.read_text(run.info.run_id, "curve.csv"))
-        except Exception:
-            curve = []
-        cases[label] = {"rows": rows, "curve": curve}
-        jobs.append(ov)
-        for r in rows:
-            table.append({"label": label, "run_id": run.info.run_id, **ov, **r})
-    if not cases:
+    jobs = read_jobs(sweep_dir, sweep_run_id)
+    if not jobs:
         return 0
-    from ..tracking.mlflow_tracker import TAG_SUMMARY
-
-    done = "|".join(sorted(r["run_id"] for r in table)) if table else ""
-    import hashlib
-
-    summary_key = hashlib.sha256(done.encode()).hexdigest()[:32]
-    sweep = tracker.client.get_run(sweep_run_id)
-    if sweep.data.tags.get(TAG_SUMMARY) == summary_key:
-        return len(cases)  # a rerun that changed nothing: the summary is already there
+    cases, table = sweep_tables(jobs)
+    summary_key = hashlib.sha256(json.dumps(table, sort_keys=True, default=str).encode()).hexdigest()[:32]
+    if tracker.get_tag(sweep_run_id, TAG_SUMMARY) == summary_key:
+        return len(jobs)  # a rerun that changed nothing: the summary is already there
+    artifacts: dict[str, Any] = {"comparison.csv": csv_text(table)}
     if len(cases) <= 8:
-        fig = tb_energy_figure(cases, title="T-B characteristics across the sweep (mean ± std of the repeats; model curves)")
-        tracker.log_figure(sweep_run_id, fig, "fig4_comparison.png")
-    tracker.log_text(sweep_run_id, _csv(table), "comparison.csv")
-    keys = sorted({k for j in jobs for k in j})
-    swept = [k for k in keys if len({j.get(k) for j in jobs}) > 1 and all(isinstance(j.get(k), float) for j in jobs)]
+        def fig4():
+            from ..figures.tb import tb_energy_figure
+
+            return tb_energy_figure(cases, title="T-B characteristics across the sweep (mean ± std of the repeats; "
+                                                 "model curves)")
+
+        artifacts["fig4_comparison.png"] = fig4
+    overrides = [j["overrides"] for j in jobs]
+    keys = sorted({k for o in overrides for k in o})
+    swept = [k for k in keys if len({o.get(k) for o in overrides}) > 1 and all(isinstance(o.get(k), float)
+                                                                              for o in overrides)]
     for k in swept:
-        others = [o for o in keys if o != k and len({j.get(o) for j in jobs}) > 1]
+        others = [o for o in keys if o != k and len({j.get(o) for j in overrides}) > 1]
         fixed = {}
         for o in others:
-            vals = sorted({j.get(o) for j in jobs}, key=lambda v: (isinstance(v, str), v))
+            vals = sorted({j.get(o) for j in overrides}, key=lambda v: (isinstance(v, str), v))
             fixed[o] = vals[len(vals) // 2]
         pts = [r for r in table if all(r.get(o) == v for o, v in fixed.items())]
         if pts:
-            tracker.log_figure(sweep_run_id, tb_landscape_figure(pts, k, fixed=fixed),
-                               f"landscape_{k.replace('.', '_')}.png")
+            def land(pts=pts, k=k, fixed=fixed):
+                from ..figures.landscape import tb_landscape_figure
+
+                return tb_landscape_figure(pts, k, fixed=fixed)
+
+            artifacts[f"landscape_{k.replace('.', '_')}.png"] = land
+    tracker.log_artifacts(sweep_run_id, artifacts)
     tracker.log(sweep_run_id, tags={TAG_SUMMARY: summary_key})
-    return len(cases)
+    return len(jobs)

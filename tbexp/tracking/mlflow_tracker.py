@@ -1,356 +1,371 @@
-"""The tracker: the only code that talks to MLflow.
+"""The MLflow tracker: the only code that talks to MLflow.
 
-Layout of a study in MLflow (one experiment per study):
+Layout of a study (one experiment per study, ``mlflow.experimentKind`` =
+``custom_model_development`` so MLflow 3 opens it as a machine-learning experiment, with a
+description in ``mlflow.note.content``); see ``docs/mlflow.md``:
 
-    sweep run (multirun only: the comparison across cases, Fig. 4 and its table)
-      └─ case run (one per Hydra job)        params: the resolved config, flattened
-           ├─ angle run (tags case, theta0_deg; <metric>_mean/_std/_n; tests.csv; figures)
-           │    └─ test run (one per test: its metrics, actual release angle, errors)
-           └─ … ; artifacts: config.yaml, fig4_<case>.png, angles.csv, tests.csv, curve.csv
+- *sweep* run (multirun only): the comparison across the jobs (``comparison.csv``,
+  ``fig4_comparison.png``, landscapes);
+- *case* run (one per Hydra job, child of the sweep run): the resolved config as params,
+  step-indexed ``fig4/*`` metrics (one step per grid angle, step = θ0 in 0.01°), the
+  dataset (``mlflow.log_input``), ``config.yaml``, ``.hydra/``, tables and ``fig4_<case>.png``;
+- *angle* runs (top level, tags ``case``, ``tbexp.case_run``): per-angle mean/std/n;
+- *series* runs (top level, one per repeat): the ``fig4/*`` metrics of that repeat over
+  the grid, grouped by case in the UI for mean and min–max bands;
+- *test* runs (children of their angle run): one per test.
 
-Logging is idempotent per job: the case run carries the job's key (a hash of everything
-that determines its results); a rerun finds a complete run with that key and reuses it,
-an incomplete one (a killed job) is deleted and logged again, so every test is present
-exactly once.
+A job's runs are written at its end in one transaction on SQLite (:mod:`.bulk`); its case
+run is opened when the work starts (true duration) and closed FINISHED / FAILED / KILLED.
+Logging is idempotent per job (the case run carries the job's key).
 """
 
 from __future__ import annotations
 
-import csv
+import getpass
 import io
-import json
 import os
-import subprocess
+import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterator, Mapping
+
+from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
+from .bulk import PreparedRun, batches, insert_runs_api, insert_runs_sqlalchemy, new_run_id, supports_bulk
+from ._mlflow import (TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_SUMMARY, TAG_SWEEP_KEY, TrackingUnavailable,
+                    cached_client, check_reachable, default_tracking_uri, flatten, git_commit, prepare_store,
+                    resolve_tracking_uri, retry)
 
 __all__ = [
+    "MlflowTracker",
+    "Tracker",
+    "tracker_from_config",
     "resolve_tracking_uri",
     "default_tracking_uri",
     "prepare_store",
     "check_reachable",
-    "Tracker",
     "flatten",
     "git_commit",
     "TrackingUnavailable",
-    "tracker_from_config",
+    "TAG_KIND", "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_SWEEP_KEY", "TAG_SUMMARY",
 ]
 
-TAG_JOB_KEY = "tbexp.job_key"
-TAG_COMPLETE = "tbexp.complete"
-TAG_KIND = "tbexp.kind"
-TAG_SWEEP_KEY = "tbexp.sweep_key"
-TAG_SUMMARY = "tbexp.summary_key"
+PARAM_MAX, TAG_MAX = 6000, 8000
 
 
-class TrackingUnavailable(RuntimeError):
-    """The tracking server or store cannot be reached or written."""
+def _ms(t: float | None) -> int:
+    return int(1000 * (time.time() if t is None else t))
 
 
-def default_tracking_uri(runs_dir: str | Path) -> str:
-    return f"sqlite:///{Path(runs_dir).resolve() / 'mlflow.db'}"
+def source_tags() -> dict[str, str]:
+    """MLflow's standard source tags: what ran, from which commit, by whom."""
+    commit = git_commit()
+    tags = {
+        "mlflow.source.name": " ".join(["tbexp", *sys.argv[1:]])[:500] if sys.argv else "tbexp",
+        "mlflow.source.type": "LOCAL",
+        "mlflow.user": _user(),
+    }
+    if commit != "unknown":
+        tags["mlflow.source.git.commit"] = commit.removesuffix("-dirty")
+        tags["tbexp.git_dirty"] = str(commit.endswith("-dirty")).lower()
+    return tags
 
 
-def resolve_tracking_uri(tracking_cfg: Mapping[str, Any] | None, runs_dir: str | Path) -> str:
-    """``MLFLOW_TRACKING_URI`` if set, else ``tracking.uri``, else ``sqlite:///<runs_dir>/mlflow.db``."""
-    env = os.environ.get("MLFLOW_TRACKING_URI")
-    if env:
-        return env
-    uri = (tracking_cfg or {}).get("uri")
-    return uri or default_tracking_uri(runs_dir)
-
-
-def _client(uri: str):
-    from mlflow.tracking import MlflowClient
-
-    return MlflowClient(tracking_uri=uri)
-
-
-_CLIENTS: dict[str, Any] = {}
-
-
-def _cached_client(uri: str):
-    """One MlflowClient per store and process (opening a SQLite store checks its schema: ~0.3 s)."""
-    if uri not in _CLIENTS:
-        _CLIENTS[uri] = _client(uri)
-    return _CLIENTS[uri]
-
-
-def check_reachable(uri: str, timeout: float = 10.0) -> None:
-    """Raise :class:`TrackingUnavailable` (fast, with the URI) if the store cannot be used."""
-    if uri.startswith("sqlite:///"):
-        path = Path(uri[len("sqlite:///"):])
-        d = path.parent
-        try:
-            d.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise TrackingUnavailable(f"MLflow store {uri}: cannot create {d}: {exc}") from None
-        if not os.access(d, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-            raise TrackingUnavailable(f"MLflow store {uri}: {d} is not writable")
-        return
-    if uri.startswith(("http://", "https://")):
-        import urllib.error
-        import urllib.request
-
-        try:
-            with urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=timeout) as resp:
-                if resp.status != 200:
-                    raise TrackingUnavailable(f"MLflow server {uri} answered {resp.status} on /health")
-        except (urllib.error.URLError, OSError) as exc:
-            raise TrackingUnavailable(
-                f"MLflow server {uri} is unreachable ({exc}); start it or unset MLFLOW_TRACKING_URI / tracking.uri"
-            ) from None
-
-
-def prepare_store(uri: str, experiment: str, runs_dir: str | Path | None = None, client=None) -> str:
-    """Create the store (tables) and the experiment once, before any job starts; its id."""
-    check_reachable(uri)
-    client = client or _client(uri)
-    exp = client.get_experiment_by_name(experiment)
-    if exp is not None:
-        if exp.lifecycle_stage == "deleted":
-            client.restore_experiment(exp.experiment_id)
-        return exp.experiment_id
-    loc = None
-    if uri.startswith("sqlite:///"):
-        # artifacts next to the store: MLflow's default (./mlruns of the working dir) scatters them
-        root = Path(runs_dir) if runs_dir is not None else Path(uri[len("sqlite:///"):]).parent
-        loc = (root.resolve() / "mlartifacts" / experiment).as_uri()
+def _user() -> str:
     try:
-        return client.create_experiment(experiment, artifact_location=loc)
-    except Exception:  # created by a concurrent job in between
-        exp = client.get_experiment_by_name(experiment)
-        if exp is None:
-            raise
-        return exp.experiment_id
+        return getpass.getuser()
+    except Exception:  # pragma: no cover - no passwd entry in a container
+        return os.environ.get("USER", "unknown")
 
 
-def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
-    """Nested config → ``{"case.barrier.restitution": "0.6", …}`` (MLflow params)."""
-    out: dict[str, str] = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(flatten(v, key + "."))
-        else:
-            s = json.dumps(v) if isinstance(v, (list, tuple)) else str(v)
-            out[key] = s[:6000]
-    return out
-
-
-def git_commit(path: str | Path | None = None) -> str:
-    here = Path(path or Path(__file__).resolve().parents[2])
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
-        if out.returncode == 0:
-            commit = out.stdout.strip()
-            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                                   capture_output=True, text=True, timeout=5).stdout.strip()
-            return commit + ("-dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return "unknown"
-
-
-def _csv(rows: Sequence[Mapping[str, Any]]) -> str:
-    if not rows:
-        return ""
-    cols: list[str] = []
-    for r in rows:
-        for k in r:
-            if k not in cols:
-                cols.append(k)
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=cols)
-    w.writeheader()
-    for r in rows:
-        w.writerow(r)
+def to_png(content: Any, dpi: int = 110) -> bytes:
+    """PNG bytes of a Figure (or of what a factory returns); bytes pass through."""
+    if callable(content) and not hasattr(content, "savefig"):
+        content = content()
+    if isinstance(content, (bytes, bytearray)):
+        return bytes(content)
+    buf = io.BytesIO()
+    content.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
 
 
-def _retry(fn, *args, attempts: int = 8, **kwargs):
-    """Retry a store write on SQLite's 'database is locked' (parallel jobs)."""
-    delay = 0.05
-    for i in range(attempts):
-        try:
-            return fn(*args, **kwargs)
-        except Exception as exc:  # mlflow wraps sqlalchemy errors
-            msg = str(exc).lower()
-            if i == attempts - 1 or not ("locked" in msg or "busy" in msg):
-                raise
-            time.sleep(delay)
-            delay = min(2.0, delay * 2)
+def write_artifacts(directory: Path, artifacts: Mapping[str, Artifact], dpi: int = 110) -> None:
+    """Write artifacts into ``directory`` (text as UTF-8, figures as PNG)."""
+    for name, content in artifacts.items():
+        p = directory / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if callable(content) and not hasattr(content, "savefig"):
+            content = content()
+        if isinstance(content, str):
+            p.write_text(content)
+        else:
+            p.write_bytes(to_png(content, dpi))
 
 
-class Tracker:
-    """Logs jobs (cases), angles and tests to one MLflow experiment."""
+class _Handle:
+    def __init__(self, tracker: "MlflowTracker", run_id: str):
+        self.tracker, self.run_id = tracker, run_id
 
-    def __init__(self, uri: str, experiment: str, runs_dir: str | Path | None = None, *, batch_size: int = 900):
-        from mlflow.entities import Metric, Param, RunTag
+    def log(self, metrics=None, params=None, tags=None) -> None:
+        self.tracker.log(self.run_id, metrics=metrics, params=params, tags=tags)
 
-        self._Metric, self._Param, self._RunTag = Metric, Param, RunTag
+    def log_artifacts(self, artifacts: Mapping[str, Artifact]) -> None:
+        self.tracker.log_artifacts(self.run_id, artifacts)
+
+
+class MlflowTracker:
+    """Logs runs to one MLflow experiment (a SQLite store or a tracking server)."""
+
+    enabled = True
+
+    def __init__(self, uri: str, experiment: str, runs_dir: str | Path | None = None, *, batch_size: int = 900,
+                 description: str | None = None, system_metrics: bool = False, dpi: int = 110):
         os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
         if uri.startswith(("http://", "https://")):
             # fail in seconds, not minutes, when a server goes away mid-sweep (results stay cached)
             os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "2")
             os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "30")
         self.uri = uri
-        self.client = _cached_client(uri)
-        self.experiment_id = prepare_store(uri, experiment, runs_dir, self.client)
+        self.client = cached_client(uri)
+        self.experiment_id = prepare_store(uri, experiment, runs_dir, self.client, description=description)
         self.batch_size = max(1, min(1000, int(batch_size)))
+        self.system_metrics = bool(system_metrics)
+        self.dpi = dpi
+        self.store_calls = 0  # writes issued by log_job (reported by benchmarks)
 
-    # --- primitives ------------------------------------------------------------------------
-    def start_run(self, name: str, tags: Mapping[str, Any], parent: str | None = None) -> str:
-        t = {k: str(v) for k, v in tags.items()}
+    # --- runs opened and closed around work ----------------------------------------------------
+    @contextmanager
+    def run(self, name: str, tags: Mapping[str, Any] | None = None, *, parent: str | None = None,
+            start_time: float | None = None, run_id: str | None = None) -> Iterator[_Handle]:
+        """Open (or reopen ``run_id``) a run; close it FINISHED / FAILED / KILLED on exit."""
+        if run_id is None:
+            run_id = self.start_run(name, tags or {}, parent, start_time=start_time)
+        else:
+            retry(self.client.update_run, run_id, status="RUNNING")
+        monitor = self._monitor(run_id)
+        exc: BaseException | None = None
+        try:
+            yield _Handle(self, run_id)
+        except BaseException as e:
+            exc = e
+            raise
+        finally:
+            if monitor is not None:
+                try:
+                    monitor.finish()
+                except Exception:  # pragma: no cover
+                    pass
+            self._close(run_id, exc)
+
+    def _close(self, run_id: str, exc: BaseException | None) -> None:
+        status = run_status(exc)
+        try:
+            if exc is not None:
+                retry(self.client.set_tag, run_id, "tbexp.error", f"{type(exc).__name__}: {exc}"[:TAG_MAX])
+            retry(self.client.set_terminated, run_id, status)
+        except Exception as e:  # the store is gone: never hide the original error
+            if exc is None:
+                raise
+            print(f"tbexp: could not mark MLflow run {run_id} {status}: {type(e).__name__}: {e}", file=sys.stderr)
+
+    def _monitor(self, run_id: str):
+        if not self.system_metrics:
+            return None
+        try:
+            from mlflow.system_metrics.system_metrics_monitor import SystemMetricsMonitor
+
+            m = SystemMetricsMonitor(run_id, sampling_interval=2, samples_before_logging=1, tracking_uri=self.uri)
+            m.start()
+            return m
+        except Exception as exc:  # psutil missing: say so once, go on
+            print(f"tbexp: system metrics unavailable ({type(exc).__name__}: {exc}); pip install psutil",
+                  file=sys.stderr)
+            return None
+
+    # --- primitives ----------------------------------------------------------------------------
+    def start_run(self, name: str, tags: Mapping[str, Any], parent: str | None = None, *,
+                  start_time: float | None = None) -> str:
+        t = {**source_tags(), **{k: str(v)[:TAG_MAX] for k, v in tags.items()}}
         if parent:
             t["mlflow.parentRunId"] = parent
-        run = _retry(self.client.create_run, self.experiment_id, tags=t, run_name=name)
+        run = retry(self.client.create_run, self.experiment_id, start_time=_ms(start_time), tags=t, run_name=name)
         return run.info.run_id
 
-    def log(self, run_id: str, metrics: Mapping[str, float] | None = None, params: Mapping[str, str] | None = None,
+    def log(self, run_id: str, metrics: Mapping[str, float] | None = None, params: Mapping[str, Any] | None = None,
             tags: Mapping[str, Any] | None = None) -> None:
-        ts = int(time.time() * 1000)
-        ms = [self._Metric(k, float(v), ts, 0) for k, v in (metrics or {}).items()]
-        ps = [self._Param(k, str(v)) for k, v in (params or {}).items()]
-        tg = [self._RunTag(k, str(v)) for k, v in (tags or {}).items()]
-        while ms or ps or tg:
-            bp, ps = ps[:100], ps[100:]
-            bt, tg = tg[:100], tg[100:]
-            room = self.batch_size - len(bp) - len(bt)
-            bm, ms = ms[:room], ms[room:]
-            _retry(self.client.log_batch, run_id, metrics=bm, params=bp, tags=bt)
+        pr = PreparedRun(run_id, "", {k: str(v)[:TAG_MAX] for k, v in (tags or {}).items()},
+                         {k: str(v)[:PARAM_MAX] for k, v in (params or {}).items()},
+                         [(k, float(v), _ms(None), 0) for k, v in (metrics or {}).items()], "", 0, 0)
+        for bm, bp, bt in batches(pr):
+            retry(self.client.log_batch, run_id, metrics=bm, params=bp, tags=bt)
 
     def log_text(self, run_id: str, text: str, name: str) -> None:
-        _retry(self.client.log_text, run_id, text, name)
+        retry(self.client.log_text, run_id, text, name)
 
     def log_png(self, run_id: str, png: bytes, name: str, artifact_path: str | None = None) -> None:
-        with tempfile.TemporaryDirectory() as tmp:
-            p = Path(tmp) / name
-            p.write_bytes(png)
-            _retry(self.client.log_artifact, run_id, str(p), artifact_path)
+        self.log_artifacts(run_id, {f"{artifact_path}/{name}" if artifact_path else name: png})
 
-    def log_figure(self, run_id: str, fig, name: str, dpi: int = 110, artifact_path: str | None = None) -> None:
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
-        self.log_png(run_id, buf.getvalue(), name, artifact_path)
+    def log_figure(self, run_id: str, fig, name: str, dpi: int | None = None, artifact_path: str | None = None) -> None:
+        self.log_png(run_id, to_png(fig, dpi or self.dpi), name, artifact_path)
+
+    def log_artifacts(self, run_id: str, artifacts: Mapping[str, Artifact]) -> None:
+        """Every artifact of a run in one upload (a temporary folder)."""
+        if not artifacts:
+            return
+        with tempfile.TemporaryDirectory() as tmp:
+            write_artifacts(Path(tmp), artifacts, self.dpi)
+            retry(self.client.log_artifacts, run_id, tmp)
 
     def finish(self, run_id: str, status: str = "FINISHED") -> None:
-        _retry(self.client.set_terminated, run_id, status)
+        retry(self.client.set_terminated, run_id, status)
 
-    # --- jobs ---------------------------------------------------------------------------------
-    def find_job(self, job_key: str) -> list:
-        return self.client.search_runs(
-            [self.experiment_id], filter_string=f"tags.`{TAG_JOB_KEY}` = '{job_key}'", max_results=100
-        )
+    set_run_status = finish
 
-    def find_sweep(self, sweep_key: str) -> list:
-        return self.client.search_runs(
-            [self.experiment_id], filter_string=f"tags.`{TAG_SWEEP_KEY}` = '{sweep_key}'", max_results=10,
-            order_by=["attributes.start_time DESC"],
-        )
+    def get_tag(self, run_id: str, key: str) -> str | None:
+        return self.client.get_run(run_id).data.tags.get(key)
 
-    def reopen(self, run_id: str) -> None:
-        """Mark a finished run as running again (a resumed sweep)."""
-        _retry(self.client.update_run, run_id, status="RUNNING")
+    # --- jobs ----------------------------------------------------------------------------------
+    def _search(self, flt: str, max_results: int = 1000, order_by=None) -> list:
+        return self.client.search_runs([self.experiment_id], filter_string=flt, max_results=max_results,
+                                       order_by=order_by)
 
-    def delete_tree(self, run_id: str) -> None:
-        """Delete a run and all its descendants."""
-        kids = self.client.search_runs(
-            [self.experiment_id], filter_string=f"tags.`mlflow.parentRunId` = '{run_id}'", max_results=5000
-        )
-        for k in kids:
-            self.delete_tree(k.info.run_id)
-        _retry(self.client.delete_run, run_id)
-
-    def log_job(self, outcome, *, config_yaml: str, parent: str | None = None, figures: Mapping[str, Any] | None = None,
-                log_tests: bool = True, force: bool = False, extra_tags: Mapping[str, Any] | None = None) -> str:
-        """Log one case (a Hydra job) with its angles and tests; returns the case run id."""
-        study = outcome.study
-        key = study.job_key
-        for old in self.find_job(key):
+    def find_job(self, job_key: str, parent: str | None, *, force: bool = False) -> str | None:
+        """A complete job with this key under ``parent`` (reused); incomplete remains are deleted."""
+        for old in self._search(f"tags.`{TAG_JOB_KEY}` = '{job_key}'", 100):
             complete = old.data.tags.get(TAG_COMPLETE) == "true"
             same_parent = old.data.tags.get("mlflow.parentRunId") == parent
             if complete and not force and same_parent:
-                return old.info.run_id  # already logged exactly once: reuse
+                return old.info.run_id
             if not complete or same_parent:  # a killed job's remains, or the run being replaced
-                self.delete_tree(old.info.run_id)
-        c = study.cfg
-        tags = {
-            TAG_KIND: "case",
-            TAG_JOB_KEY: key,
-            "case": study.case,
-            "source": c["source"].get("name", "simulated"),
-            "seed": c.get("seed", 0),
-            "git_commit": git_commit(),
-            "tbexp.code_version": study.analysis_key.get("code", ""),
-            **(extra_tags or {}),
-        }
-        run_id = self.start_run(study.case, tags, parent)
-        self.log(run_id, params=flatten({k: v for k, v in c.items() if k not in ("hydra",)}))
-        self.log_text(run_id, config_yaml, "config.yaml")
-        summary = {
-            "tests": len(outcome.results),
-            "tests_failed": len(outcome.failed),
-            "tests_cached": outcome.cached,
-        }
-        self.log(run_id, metrics=summary)
-        by_angle: dict[float, list] = {}
-        for r in outcome.results:
-            by_angle.setdefault(r.theta0_deg, []).append(r)
-        from ..experiment.results import results_table
+                self.delete_job(old)
+        return None
 
-        for row in outcome.rows:
-            ang = row["theta0_deg"]
-            tests = sorted(by_angle.get(ang, []), key=lambda r: r.repeat)
-            arun = self.start_run(
-                f"{study.case} {ang:g}°", {TAG_KIND: "angle", "case": study.case, "theta0_deg": f"{ang:g}"}, run_id
-            )
-            metrics = {k: v for k, v in row.items() if isinstance(v, (int, float)) and k not in ("theta0_deg",)
-                       and v == v}
-            self.log(arun, metrics=metrics, params={"theta0_deg": ang, "case": study.case})
-            self.log_text(arun, _csv(results_table(tests)), "tests.csv")
-            for r in tests:
-                for fname, png in r.figures.items():
-                    self.log_png(arun, png, f"{fname}_{study.case}_{ang:g}deg.png")
-            if log_tests:
-                for r in tests:
-                    trun = self.start_run(
-                        f"{study.case} {ang:g}° #{r.repeat + 1}",
-                        {TAG_KIND: "test", "case": study.case, "theta0_deg": f"{ang:g}", "repeat": r.repeat + 1,
-                         "ok": str(r.ok).lower(), "tbexp.test_key": r.key,
-                         **({"error": "; ".join(f"{k}: {v}" for k, v in r.errors.items())[:4900]} if r.errors else {})},
-                        arun,
-                    )
-                    info = {k: v for k, v in r.info.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
-                    self.log(trun, metrics={**r.metrics, **info})
-                    self.finish(trun, "FINISHED" if r.ok else "FAILED")
-            self.finish(arun)
-        self.log_text(run_id, _csv(outcome.rows), "angles.csv")
-        self.log_text(run_id, _csv(results_table(outcome.results)), "tests.csv")
-        if outcome.curve:
-            self.log_text(run_id, _csv(results_table(outcome.curve)), "curve.csv")
-        for name, fig in (figures or {}).items():
-            self.log_figure(run_id, fig() if callable(fig) else fig, name)
-        self.log(run_id, tags={TAG_COMPLETE: "true"})
-        self.finish(run_id)
-        return run_id
+    def delete_job(self, root) -> None:
+        """Delete a job's runs: its root and every run tagged with it (or below it)."""
+        rid = root.info.run_id
+        for r in self._search(f"tags.`tbexp.case_run` = '{rid}'", 50000):
+            self.delete_tree(r.info.run_id)
+        self.delete_tree(rid)
 
-    # --- reading back ------------------------------------------------------------------------
+    def find_sweep(self, sweep_key: str) -> str | None:
+        runs = [r for r in self._search(f"tags.`{TAG_SWEEP_KEY}` = '{sweep_key}'", 10,
+                                        ["attributes.start_time DESC"]) if r.info.lifecycle_stage == "active"]
+        return runs[0].info.run_id if runs else None
+
+    def reopen(self, run_id: str) -> None:
+        retry(self.client.update_run, run_id, status="RUNNING")
+
+    def delete_tree(self, run_id: str) -> None:
+        """Delete a run and all its descendants."""
+        for k in self._search(f"tags.`mlflow.parentRunId` = '{run_id}'", 50000):
+            self.delete_tree(k.info.run_id)
+        retry(self.client.delete_run, run_id)
+
     def children(self, run_id: str, kind: str | None = None) -> list:
         flt = f"tags.`mlflow.parentRunId` = '{run_id}'"
         if kind:
             flt += f" and tags.`{TAG_KIND}` = '{kind}'"
-        return self.client.search_runs([self.experiment_id], filter_string=flt, max_results=50000)
+        return self._search(flt, 50000)
 
+    def log_job(self, job: JobLog, *, parent: str | None = None, force: bool = False,
+                root_run_id: str | None = None) -> str:
+        """Write every run of ``job`` (few store calls); the root's run id.
+
+        With ``root_run_id`` the root already exists (opened with :meth:`run` when the work
+        started): its params, metrics and tags are added and its children written; the
+        caller's context closes it. Without, a complete job with the same key under the same
+        parent is reused and nothing is written.
+        """
+        if root_run_id is None:
+            found = self.find_job(job.job_key, parent, force=force)
+            if found:
+                return found
+        now = time.time()
+        ids = {r.key: new_run_id() for r in job.runs}
+        if root_run_id is not None:
+            ids[job.root.key] = root_run_id
+        src = source_tags()
+        prepared = []
+        for r in job.runs:
+            p = r.parent
+            parent_id = ids.get(p) if p is not None else parent
+            tags = {**src, **{k: str(v)[:TAG_MAX] for k, v in r.tags.items()}}
+            tags = {k: v.replace("{case_run}", ids[job.root.key]) for k, v in tags.items()}
+            if parent_id:
+                tags["mlflow.parentRunId"] = parent_id
+            end = _ms(r.end_time if r.end_time is not None else now)
+            metrics = [(k, float(v), end, 0) for k, v in r.metrics.items()]
+            metrics += [(k, float(v), end, int(s)) for k, pts in r.series.items() for s, v in pts]
+            pr = PreparedRun(ids[r.key], r.name, tags, {k: str(v)[:PARAM_MAX] for k, v in r.params.items()},
+                             metrics, r.status, _ms(r.start_time if r.start_time is not None else now), end,
+                             user=src["mlflow.user"])
+            prepared.append(pr)
+        root = prepared[0]
+        if root_run_id is not None:
+            root.tags.pop("mlflow.parentRunId", None)
+            root.tags.pop("mlflow.runName", None)
+            for bm, bp, bt in batches(root):
+                retry(self.client.log_batch, root_run_id, metrics=bm, params=bp, tags=bt)
+                self.store_calls += 1
+            prepared = prepared[1:]
+        store = self.client._tracking_client.store
+        if prepared and supports_bulk(store):
+            loc = self.client.get_experiment(self.experiment_id).artifact_location
+            retry(insert_runs_sqlalchemy, store, self.experiment_id, loc, prepared)
+            self.store_calls += 1
+        elif prepared:
+            real = insert_runs_api(self.client, self.experiment_id, prepared, retry=retry)
+            ids = {k: real.get(v, v) for k, v in ids.items()}
+            self.store_calls += 3 * len(prepared)
+        for r in job.runs:
+            if r.artifacts:
+                self.log_artifacts(ids[r.key], r.artifacts)
+                self.store_calls += 1
+            if r.datasets:
+                self.log_datasets(ids[r.key], r.datasets)
+                self.store_calls += 1
+        rid = ids[job.root.key]
+        retry(self.client.set_tag, rid, TAG_COMPLETE, "true")
+        self.store_calls += 1
+        return rid
+
+    def log_datasets(self, run_id: str, datasets: list[DatasetLog]) -> None:
+        import json
+
+        from mlflow.entities import Dataset, DatasetInput, InputTag
+
+        ins = [DatasetInput(Dataset(name=d.name, digest=d.digest[:36], source_type=d.source_type,
+                                    source=json.dumps({"uri": d.source}), schema=json.dumps(dict(d.schema)),
+                                    profile=json.dumps(dict(d.profile))),
+                            tags=[InputTag("mlflow.data.context", d.context)]) for d in datasets]
+        retry(self.client.log_inputs, run_id, datasets=ins)
+
+    # --- reading back ----------------------------------------------------------------------------
     def read_text(self, run_id: str, name: str) -> str:
         with tempfile.TemporaryDirectory() as tmp:
             return Path(self.client.download_artifacts(run_id, name, tmp)).read_text()
 
 
+#: The historical name: ``Tracker(uri, experiment, runs_dir)`` is the MLflow tracker.
+Tracker = MlflowTracker
+
+
+def tracker_from_config(tracking_cfg: Mapping[str, Any], runs_dir: str | Path, *, description: str | None = None
+                        ) -> "MlflowTracker | NullTracker":
+    """The tracker a ``tracking`` config asks for (a :class:`NullTracker` when disabled)."""
+    if not tracking_cfg.get("enabled", True):
+        return NullTracker()
+    uri = resolve_tracking_uri(tracking_cfg, runs_dir)
+    return MlflowTracker(uri, tracking_cfg.get("experiment", "tbexp"), runs_dir,
+                         batch_size=tracking_cfg.get("batch_size", 900), description=description,
+                         system_metrics=bool(tracking_cfg.get("system_metrics", False)))
+
+
 def read_csv_text(text: str) -> list[dict[str, Any]]:
     """Rows of a CSV artifact with numbers parsed."""
+    import csv
+
     rows = []
     for r in csv.DictReader(io.StringIO(text)):
         out: dict[str, Any] = {}
@@ -361,13 +376,4 @@ def read_csv_text(text: str) -> list[dict[str, Any]]:
                 out[k] = v
         rows.append(out)
     return rows
-
-
-def tracker_from_config(tracking_cfg: Mapping[str, Any], runs_dir: str | Path) -> "Tracker | None":
-    """The tracker a ``tracking`` config asks for (``None`` when tracking is disabled)."""
-    if not tracking_cfg.get("enabled", True):
-        return None
-    uri = resolve_tracking_uri(tracking_cfg, runs_dir)
-    return Tracker(uri, tracking_cfg.get("experiment", "tbexp"), runs_dir,
-                   batch_size=tracking_cfg.get("batch_size", 900))
 

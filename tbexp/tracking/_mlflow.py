@@ -1,0 +1,157 @@
+"""MLflow store helpers: the URI, one client per store, the experiment (kind and description)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import time
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Mapping
+
+__all__ = ["TrackingUnavailable", "default_tracking_uri", "resolve_tracking_uri", "cached_client",
+           "check_reachable", "prepare_store", "flatten", "git_commit", "retry", "EXPERIMENT_KIND",
+           "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_KIND", "TAG_SWEEP_KEY", "TAG_SUMMARY"]
+
+TAG_JOB_KEY = "tbexp.job_key"
+TAG_COMPLETE = "tbexp.complete"
+TAG_KIND = "tbexp.kind"
+TAG_SWEEP_KEY = "tbexp.sweep_key"
+TAG_SUMMARY = "tbexp.summary_key"
+
+#: MLflow 3's experiment kind for model development (the UI's "Machine learning" mode); without
+#: the tag an experiment opens in the GenAI view. From mlflow/server/js (ExperimentKind enum).
+EXPERIMENT_KIND = "custom_model_development"
+
+
+class TrackingUnavailable(RuntimeError):
+    """The tracking server or store cannot be reached or written."""
+
+
+def default_tracking_uri(runs_dir: str | Path) -> str:
+    return f"sqlite:///{Path(runs_dir).resolve() / 'mlflow.db'}"
+
+
+def resolve_tracking_uri(tracking_cfg: Mapping[str, Any] | None, runs_dir: str | Path) -> str:
+    """``MLFLOW_TRACKING_URI`` if set, else ``tracking.uri``, else ``sqlite:///<runs_dir>/mlflow.db``."""
+    env = os.environ.get("MLFLOW_TRACKING_URI")
+    if env:
+        return env
+    uri = (tracking_cfg or {}).get("uri")
+    return uri or default_tracking_uri(runs_dir)
+
+
+_CLIENTS: dict[str, Any] = {}
+
+
+def cached_client(uri: str):
+    """One MlflowClient per store and process (opening a SQLite store checks its schema: ~0.3 s)."""
+    if uri not in _CLIENTS:
+        from mlflow.tracking import MlflowClient
+
+        _CLIENTS[uri] = MlflowClient(tracking_uri=uri)
+    return _CLIENTS[uri]
+
+
+def check_reachable(uri: str, timeout: float = 10.0) -> None:
+    """Raise :class:`TrackingUnavailable` (fast, with the URI) if the store cannot be used."""
+    if uri.startswith("sqlite:///"):
+        path = Path(uri[len("sqlite:///"):])
+        d = path.parent
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise TrackingUnavailable(f"MLflow store {uri}: cannot create {d}: {exc}") from exc
+        if not os.access(d, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+            raise TrackingUnavailable(f"MLflow store {uri}: {d} is not writable")
+        return
+    if uri.startswith(("http://", "https://")):
+        import urllib.error
+        import urllib.request
+
+        try:
+            with urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=timeout) as resp:
+                if resp.status != 200:
+                    raise TrackingUnavailable(f"MLflow server {uri} answered {resp.status} on /health")
+        except (urllib.error.URLError, OSError) as exc:
+            raise TrackingUnavailable(
+                f"MLflow server {uri} is unreachable ({exc}); start it or unset MLFLOW_TRACKING_URI / tracking.uri"
+            ) from exc
+
+
+def prepare_store(uri: str, experiment: str, runs_dir: str | Path | None = None, client=None, *,
+                  description: str | None = None) -> str:
+    """Create the store (tables) and the experiment once, before any job starts; its id.
+
+    The experiment gets ``mlflow.experimentKind`` (opens in MLflow 3's machine-learning view)
+    and, when given and none is set yet, the description ``mlflow.note.content``.
+    """
+    check_reachable(uri)
+    client = client or cached_client(uri)
+    exp = client.get_experiment_by_name(experiment)
+    if exp is None:
+        loc = None
+        if uri.startswith("sqlite:///"):
+            # artifacts next to the store: MLflow's default (./mlruns of the working dir) scatters them
+            root = Path(runs_dir) if runs_dir is not None else Path(uri[len("sqlite:///"):]).parent
+            loc = (root.resolve() / "mlartifacts" / experiment).as_uri()
+        tags = {"mlflow.experimentKind": EXPERIMENT_KIND}
+        if description:
+            tags["mlflow.note.content"] = description
+        try:
+            return client.create_experiment(experiment, artifact_location=loc, tags=tags)
+        except Exception:  # created by a concurrent job in between
+            exp = client.get_experiment_by_name(experiment)
+            if exp is None:
+                raise
+    if exp.lifecycle_stage == "deleted":
+        client.restore_experiment(exp.experiment_id)
+    if exp.tags.get("mlflow.experimentKind") != EXPERIMENT_KIND:
+        client.set_experiment_tag(exp.experiment_id, "mlflow.experimentKind", EXPERIMENT_KIND)
+    if description and not exp.tags.get("mlflow.note.content"):
+        client.set_experiment_tag(exp.experiment_id, "mlflow.note.content", description)
+    return exp.experiment_id
+
+
+def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """Nested config → ``{"case.barrier.restitution": "0.6", …}`` (MLflow params)."""
+    out: dict[str, str] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten(v, key + "."))
+        else:
+            s = json.dumps(v) if isinstance(v, (list, tuple)) else str(v)
+            out[key] = s[:6000]
+    return out
+
+
+@lru_cache(maxsize=8)
+def git_commit(path: str | Path | None = None) -> str:
+    """The checkout's commit (``-dirty`` when tracked files changed), or ``unknown``."""
+    here = Path(path or Path(__file__).resolve().parents[2])
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
+        if out.returncode == 0:
+            commit = out.stdout.strip()
+            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+                                   capture_output=True, text=True, timeout=5).stdout.strip()
+            return commit + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return "unknown"
+
+
+def retry(fn, *args, attempts: int = 8, **kwargs):
+    """Retry a store write on SQLite's 'database is locked' (parallel jobs)."""
+    delay = 0.05
+    for i in range(attempts):
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:  # mlflow wraps sqlalchemy errors
+            msg = str(exc).lower()
+            if i == attempts - 1 or not ("locked" in msg or "busy" in msg):
+                raise
+            time.sleep(delay)
+            delay = min(2.0, delay * 2)

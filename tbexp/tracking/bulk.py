@@ -1,0 +1,158 @@
+"""Writing many MLflow runs at the cost of a few store calls.
+
+A job has one case run, one run per angle, one per test and one per repeat series
+(≈ 100 runs for a Case 3 job). Through the public API each run costs ``create_run`` +
+``log_batch`` + ``set_terminated`` (three transactions, three fsyncs on SQLite, three
+HTTP round trips on a server).
+
+- :func:`insert_runs_sqlalchemy` writes every run of a job, its tags, params and metrics
+  (history and latest values) in **one transaction** of MLflow's own SQLAlchemy store,
+  using the store's ORM models — what ``create_run``/``log_batch``/``update_run_info``
+  write, without a commit per call. Either the whole job is written or nothing.
+- :func:`insert_runs_api` is the general path (a tracking server, another store): the
+  same runs through the public client, ``log_batch`` chunks per run, in a few threads.
+
+Both take :class:`PreparedRun` objects whose ids were assigned up front, so children can
+name their parent before it exists in the store.
+"""
+
+from __future__ import annotations
+
+import uuid
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+__all__ = ["PreparedRun", "batches", "new_run_id", "supports_bulk", "insert_runs_sqlalchemy", "insert_runs_api"]
+
+MAX_PARAMS, MAX_TAGS, MAX_ENTRIES = 100, 100, 1000  # MLflow's log_batch limits
+
+
+def new_run_id() -> str:
+    return uuid.uuid4().hex
+
+
+@dataclass
+class PreparedRun:
+    """A run ready to write: every value a string (tags/params) or float (metrics)."""
+
+    run_id: str
+    name: str
+    tags: dict[str, str]
+    params: dict[str, str]
+    metrics: list[tuple[str, float, int, int]]  # key, value, timestamp (ms), step
+    status: str
+    start_time: int  # ms
+    end_time: int  # ms
+    user: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def supports_bulk(store: Any) -> bool:
+    """Whether ``store`` is MLflow's SQLAlchemy store (the one-transaction path)."""
+    try:
+        from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+    except ImportError:  # pragma: no cover
+        return False
+    return isinstance(store, SqlAlchemyStore)
+
+
+def insert_runs_sqlalchemy(store: Any, experiment_id: str, artifact_root: str, runs: Sequence[PreparedRun]) -> None:
+    """Insert ``runs`` (new ids) into an MLflow SQLAlchemy store in one transaction."""
+    from mlflow.entities import LifecycleStage, SourceType
+    from mlflow.store.tracking.dbmodels.models import SqlMetric, SqlParam, SqlRun, SqlTag
+    from mlflow.utils.mlflow_tags import MLFLOW_RUN_NAME
+    from mlflow.utils.validation import _validate_metric, _validate_param, _validate_tag
+
+    with store.ManagedSessionMaker(read_only=False) as session:
+        for r in runs:
+            tags = dict(r.tags)
+            tags[MLFLOW_RUN_NAME] = r.name
+            for k, v in tags.items():
+                _validate_tag(k, v)
+            for k, v in r.params.items():
+                _validate_param(k, v)
+            run = SqlRun(
+                name=r.name,
+                artifact_uri=f"{artifact_root.rstrip('/')}/{r.run_id}/artifacts",
+                run_uuid=r.run_id,
+                experiment_id=int(experiment_id),
+                source_type=SourceType.to_string(SourceType.LOCAL),
+                source_name=tags.get("mlflow.source.name", ""),
+                entry_point_name="",
+                user_id=r.user,
+                status=r.status,
+                start_time=r.start_time,
+                end_time=r.end_time,
+                deleted_time=None,
+                source_version=tags.get("mlflow.source.git.commit", "")[:50],
+                lifecycle_stage=LifecycleStage.ACTIVE,
+            )
+            run.tags = [SqlTag(key=k, value=v) for k, v in tags.items()]
+            run.params = [SqlParam(key=k, value=v) for k, v in r.params.items()]
+            session.add(run)
+            metrics = []
+            seen = set()
+            for key, value, ts, step in r.metrics:
+                _validate_metric(key, value, ts, step)
+                if (key, ts, step, value) in seen:
+                    continue
+                seen.add((key, ts, step, value))
+                is_nan, val = store.sanitize_metric_value(float(value))
+                metrics.append(SqlMetric(run_uuid=r.run_id, key=key, value=val, timestamp=ts, step=step,
+                                         is_nan=is_nan))
+            if metrics:
+                session.add_all(metrics)
+                session.flush()
+                store._update_latest_metrics_if_necessary(metrics, session)
+
+
+def batches(r: PreparedRun):
+    """``log_batch`` chunks (metrics, params, tags) of a run within MLflow's limits."""
+    from mlflow.entities import Metric, Param, RunTag
+
+    ms = [Metric(k, float(v), ts, st) for k, v, ts, st in r.metrics]
+    ps = [Param(k, v) for k, v in r.params.items()]
+    tg = [RunTag(k, v) for k, v in r.tags.items() if k != "mlflow.parentRunId"]
+    while ms or ps or tg:
+        bp, ps = ps[:MAX_PARAMS], ps[MAX_PARAMS:]
+        bt, tg = tg[:MAX_TAGS], tg[MAX_TAGS:]
+        room = MAX_ENTRIES - len(bp) - len(bt)
+        bm, ms = ms[:room], ms[room:]
+        yield bm, bp, bt
+
+
+def insert_runs_api(client: Any, experiment_id: str, runs: Sequence[PreparedRun], *, threads: int = 4,
+                    retry=lambda fn, *a, **k: fn(*a, **k)) -> dict[str, str]:
+    """Create ``runs`` through the public client; returns ``{prepared id: real run id}``.
+
+    Parents are created before their children (the order of ``runs``); runs of the same
+    depth are written concurrently by ``threads`` threads.
+    """
+    ids: dict[str, str] = {}
+
+    def depth(r: PreparedRun, by_id: dict[str, PreparedRun]) -> int:
+        d, p = 0, r.tags.get("mlflow.parentRunId")
+        while p in by_id:
+            d, p = d + 1, by_id[p].tags.get("mlflow.parentRunId")
+        return d
+
+    by_id = {r.run_id: r for r in runs}
+    levels: dict[int, list[PreparedRun]] = {}
+    for r in runs:
+        levels.setdefault(depth(r, by_id), []).append(r)
+
+    def one(r: PreparedRun) -> None:
+        parent = r.tags.get("mlflow.parentRunId")
+        tags = {"mlflow.parentRunId": ids.get(parent, parent)} if parent else {}
+        run = retry(client.create_run, experiment_id, start_time=r.start_time, tags=tags, run_name=r.name)
+        rid = run.info.run_id
+        ids[r.run_id] = rid
+        for bm, bp, bt in batches(r):
+            retry(client.log_batch, rid, metrics=bm, params=bp, tags=bt)
+        retry(client.set_terminated, rid, r.status, end_time=r.end_time)
+
+    with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+        for d in sorted(levels):
+            list(pool.map(one, levels[d]))
+    return ids
