@@ -70,7 +70,7 @@ def _runs(client, exp_name, kind):
 
 
 def test_a_sweep_logs_over_http_to_a_real_tracking_server(mlflow_server, tmp_path):
-    _tbexp(["case=case2", "case.angles_deg=[1.0,8.6]", *SMALL, f"runs_dir={tmp_path / 'runs'}",
+    _tbexp(["case=case2", "case.angles_deg=[1.0,8.6]", *SMALL, "figures.per_angle=true", f"runs_dir={tmp_path / 'runs'}",
             "tracking.experiment=http-test", f"hydra.run.dir={tmp_path / 'h'}"],
            tmp_path, {"MLFLOW_TRACKING_URI": mlflow_server})
     client = MlflowClient(tracking_uri=mlflow_server)

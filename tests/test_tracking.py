@@ -1,9 +1,151 @@
-"""The tracker keeps artifacts next to its SQLite store, never in the working directory."""
+"""The tracking layer: plain data in, MLflow runs out, in a few store transactions, never left RUNNING."""
 
+import ast
 import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
+import pytest
+import sqlalchemy.orm
+
+from tbexp.tracking import JobLog, NullTracker, RunLog
+from tbexp.tracking.bulk import insert_runs_api
 from tbexp.tracking.identification import log_identification
-from tbexp.tracking.mlflow_tracker import Tracker
+from tbexp.tracking.mlflow_tracker import MlflowTracker, Tracker
+
+
+def _store(tmp_path, name="s"):
+    return f"sqlite:///{tmp_path / name / 'mlflow.db'}"
+
+
+def _job(n_tests=6):
+    root = RunLog("case", "case2 restitution=0.5", tags={"tbexp.kind": "case", "case": "case2"},
+                  params={"case.barrier.restitution": "0.5"}, metrics={"tests": n_tests},
+                  series={"fig4/bandwidth": [(330, 0.25), (860, 0.53)]}, start_time=1000.0, end_time=1012.5,
+                  artifacts={"angles.csv": "a,b\n1,2\n"})
+    runs = [root]
+    for i in range(n_tests):
+        runs.append(RunLog(f"t{i}", f"test {i}", parent="case", tags={"tbexp.kind": "test", "repeat": i + 1},
+                           metrics={"bandwidth": 0.1 * i, "nan_metric": float("nan")}, start_time=1000.0,
+                           end_time=1000.5 + i, status="FAILED" if i == 0 else "FINISHED"))
+    return JobLog("key-1", runs)
+
+
+def _snapshot(tr, exp_id):
+    out = {}
+    for r in tr.client.search_runs([exp_id], max_results=1000):
+        tags = {k: v for k, v in sorted(r.data.tags.items()) if k not in ("mlflow.parentRunId",) and not k.startswith("mlflow.source")}
+        hist = {k: sorted((m.step, m.value) for m in tr.client.get_metric_history(r.info.run_id, k)) for k in r.data.metrics}
+        parent = r.data.tags.get("mlflow.parentRunId")
+        out[r.info.run_name] = (tags, dict(sorted(r.data.params.items())), dict(sorted(r.data.metrics.items())), hist, r.info.status, r.info.start_time,
+                                r.info.end_time, parent is not None)
+    return out
+
+
+def test_the_one_transaction_sqlite_path_writes_what_the_public_api_writes(tmp_path):
+    bulk = MlflowTracker(_store(tmp_path, "bulk"), "e")
+    bulk.log_job(_job())
+    api = MlflowTracker(_store(tmp_path, "api"), "e")
+    from tbexp.tracking import mlflow_tracker
+
+    orig = mlflow_tracker.supports_bulk
+    mlflow_tracker.supports_bulk = lambda store: False
+    try:
+        api.log_job(_job())
+    finally:
+        mlflow_tracker.supports_bulk = orig
+    a, b = _snapshot(bulk, bulk.experiment_id), _snapshot(api, api.experiment_id)
+    assert a.keys() == b.keys() and len(a) == 7
+    for name in a:
+        assert repr(a[name]) == repr(b[name]), name  # repr: NaN equals NaN
+    assert a["test 0"][4] == "FAILED" and a["case2 restitution=0.5"][3]["fig4/bandwidth"] == [(330, 0.25), (860, 0.53)]
+    assert a["case2 restitution=0.5"][5] == 1_000_000 and a["case2 restitution=0.5"][6] == 1_012_500
+
+
+def test_a_job_of_many_runs_costs_a_few_store_transactions(tmp_path, monkeypatch):
+    tr = MlflowTracker(_store(tmp_path), "e")
+    commits = []
+    orig = sqlalchemy.orm.Session.commit
+    monkeypatch.setattr(sqlalchemy.orm.Session, "commit", lambda self, *a, **k: (commits.append(1), orig(self, *a, **k))[1])
+    tr.log_job(_job(n_tests=80))
+    assert len(tr.client.search_runs([tr.experiment_id], max_results=1000)) == 81
+    assert len(commits) <= 12  # one for the runs, the rest: the root's artifacts, the complete tag, reads
+
+
+def test_a_complete_job_is_found_and_not_logged_twice(tmp_path):
+    tr = MlflowTracker(_store(tmp_path), "e")
+    first = tr.log_job(_job())
+    assert tr.log_job(_job()) == first
+    assert len(tr.client.search_runs([tr.experiment_id])) == 7
+
+
+@pytest.mark.parametrize("exc, status", [(None, "FINISHED"), (ValueError("bad"), "FAILED"),
+                                         (KeyboardInterrupt(), "KILLED")])
+def test_a_run_context_closes_the_run_with_the_status_of_what_happened(tmp_path, exc, status):
+    tr = MlflowTracker(_store(tmp_path), "e")
+    with pytest.raises(type(exc)) if exc else _nothing():
+        with tr.run("r", {"k": "v"}) as run:
+            rid = run.run_id
+            if exc:
+                raise exc
+    got = tr.client.get_run(rid)
+    assert got.info.status == status
+    if status == "FAILED":
+        assert got.data.tags["tbexp.error"] == "ValueError: bad"
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+
+def test_sigterm_inside_a_run_closes_it_killed(tmp_path):
+    uri = _store(tmp_path)
+    code = textwrap.dedent(f"""
+        import os, signal, sys, time
+        from tbexp.tracking.base import sigterm_as_interrupt
+        from tbexp.tracking.mlflow_tracker import MlflowTracker
+        tr = MlflowTracker({uri!r}, "e")
+        with sigterm_as_interrupt():
+            with tr.run("r", {{}}) as run:
+                print(run.run_id, flush=True)
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(60)
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode != 0 and "KeyboardInterrupt" in out.stderr
+    rid = out.stdout.split()[0]
+    assert MlflowTracker(uri, "e").client.get_run(rid).info.status == "KILLED"
+
+
+def test_the_null_tracker_accepts_every_call_and_logs_nothing():
+    tr = NullTracker()
+    with tr.run("r", {"a": 1}) as run:
+        run.log(metrics={"x": 1.0})
+        run.log_artifacts({"a.txt": "x"})
+    assert tr.log_job(_job()) is None and tr.find_job("k", None) is None and not tr.enabled
+
+
+def test_an_experiment_opens_in_the_machine_learning_view_with_a_description(tmp_path):
+    tr = MlflowTracker(_store(tmp_path), "e", description="what this study is")
+    exp = tr.client.get_experiment(tr.experiment_id)
+    assert exp.tags["mlflow.experimentKind"] == "custom_model_development"
+    assert exp.tags["mlflow.note.content"] == "what this study is"
+
+
+def test_the_tracking_package_imports_nothing_of_the_experiment_layer():
+    root = Path(__file__).resolve().parents[1] / "tbexp" / "tracking"
+    for f in root.glob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                mod = ("." * node.level) + (node.module or "")
+                assert "experiment" not in mod, f"{f.name} imports {mod}"
 
 
 def test_artifacts_live_next_to_the_sqlite_store_not_in_the_working_directory(tmp_path, monkeypatch):

@@ -122,7 +122,7 @@ class TrackingConfig:
 @dataclass
 class FiguresConfig:
     enabled: bool = True
-    per_angle: bool = True  # Fig. 3 style figures of the first repeat of each angle
+    per_angle: bool = False  # Fig. 3 style figures of the first repeat of each angle (figures.per_angle=true)
     curve_points: int = 24  # noise-free simulated curve in Fig. 4
     dpi: int = 110
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .style import new_figure
+from .style import fast_figure
 
 
 def wavelet_figure(record, spectrum, ridge=None, *, db: bool = False, floor_db: float = -60.0):
     """θ' above its normalised wavelet spectrum (0–1, or dB), with the fundamental ridge (Fig. 3)."""
-    fig = new_figure(figsize=(8, 5.2))
-    gs = fig.add_gridspec(2, 2, height_ratios=(1, 2.2), width_ratios=(40, 1))
+    fig = fast_figure((8, 5.2), left=0.09, right=0.9, bottom=0.1, top=0.93)
+    gs = fig.add_gridspec(2, 2, height_ratios=(1, 2.2), width_ratios=(40, 1), wspace=0.05, hspace=0.25)
     ax0 = fig.add_subplot(gs[0, 0])
     ax1 = fig.add_subplot(gs[1, 0], sharex=ax0)
     cax = fig.add_subplot(gs[1, 1])
@@ -41,7 +41,7 @@ def wavelet_figure(record, spectrum, ridge=None, *, db: bool = False, floor_db: 
 
 def decay_rate_figure(decay, *, title: str = ""):
     """Instantaneous decay rates −d/dt ln⟨·⟩² of θ' and its harmonics, storage time marked (ED Figs 2, 4)."""
-    fig = new_figure(figsize=(8, 3.6))
+    fig = fast_figure((8, 3.6), left=0.09, bottom=0.14, top=0.9)
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(decay.t, decay.rate, color="k", lw=1.3, label="full signal")
     colors = ("tab:red", "tab:blue", "tab:green", "tab:purple")

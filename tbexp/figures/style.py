@@ -29,3 +29,18 @@ def new_figure(*args, **kwargs):
 
     kwargs.setdefault("layout", "constrained")
     return Figure(*args, **kwargs)
+
+
+def fast_figure(figsize, *, left: float = 0.09, right: float = 0.98, bottom: float = 0.14, top: float = 0.9,
+                **kwargs):
+    """A per-test figure with fixed margins: no layout engine.
+
+    Constrained layout measures every text twice and costs about half of a ``savefig`` of
+    a one-panel figure; per-test figures are drawn by the hundred, so they use fixed margins
+    (in figure fractions) instead.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, **kwargs)
+    fig.subplots_adjust(left=left, right=right, bottom=bottom, top=top)
+    return fig

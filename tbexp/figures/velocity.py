@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .style import new_figure
+from .style import fast_figure
 
 
 def velocity_envelope_figure(record, env, *, title: str | None = None, tmax: float | None = None):
@@ -19,7 +19,7 @@ def velocity_envelope_figure(record, env, *, title: str | None = None, tmax: flo
     tmax:
         Right edge of the time axis (default: where the envelope ends, plus 10 %).
     """
-    fig = new_figure(figsize=(8, 3.4))
+    fig = fast_figure((8, 3.4), left=0.085, bottom=0.15, top=0.9)
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(record.t, record.omega, color="0.15", lw=0.6, label="θ'")
     ax.plot(env.t, env.values, color="tab:blue", lw=1.6, label="envelope ⟨θ'⟩")

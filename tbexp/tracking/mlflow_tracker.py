@@ -302,6 +302,7 @@ class MlflowTracker:
                              user=src["mlflow.user"])
             prepared.append(pr)
         root = prepared[0]
+        root.tags[TAG_JOB_KEY] = job.job_key
         if root_run_id is not None:
             root.tags.pop("mlflow.parentRunId", None)
             root.tags.pop("mlflow.runName", None)
