@@ -1,20 +1,26 @@
-"""Benchmark: the paper's full study (3 cases x grid x 8 repeats) serial vs parallel, and a cached rerun.
+"""Benchmark: the paper's study (3 cases × grid × 8 repeats) fresh and cached, serial, joblib and workers=2.
 
-    .venv/bin/python benchmarks/bench_sweeps.py [--quick]
+    .venv/bin/python benchmarks/bench_sweeps.py [--quick] [--only serial,joblib,workers]
 
-Each configuration runs `tbexp -m case=case1,case2,case3` from scratch in a fresh runs folder
-(new SQLite store), measured as wall time of the whole command (start-up included):
+Every configuration runs `tbexp -m case=case1,case2,case3` in a fresh runs folder (new SQLite
+store, with MLflow and figures), measured as wall time of the whole command (start-up
+included), then the same command again (every test from the cache, every MLflow run found
+complete: nothing is logged twice):
 
 - serial: one job after the other, tests one by one;
 - joblib: Hydra's joblib launcher, 2 jobs at a time (hydra/launcher=joblib n_jobs=2);
-- workers: one job at a time, its tests in a pool of 2 processes (workers=2);
-- rerun: the serial command again on the finished store: every test from the cache, every
-  MLflow run found complete and reused (nothing logged twice).
+- workers=2: one job at a time, its tests in a pool of 2 processes (the paper study's target).
+
+Ratios are against the fresh run of the same configuration, measured in the same run of this
+script. The shares of logging and figures come from the jobs' own timings (``logging``,
+``case_figures``, ``sum_figures``: summed over the jobs) over the fresh run's wall time.
+Last, the MLflow store transactions and store calls of one Case 2 job are counted in-process.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
@@ -26,6 +32,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TBEXP = [sys.executable, "-m", "tbexp.cli"]
+CONFIGS = {
+    "serial": [],
+    "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
+    "workers": ["workers=2"],
+}
 
 
 def run(args: list[str], runs: Path, cwd: Path) -> tuple[float, str]:
@@ -41,6 +52,7 @@ def run(args: list[str], runs: Path, cwd: Path) -> tuple[float, str]:
 
 
 def split(stdout: str) -> dict[str, float]:
+    """The jobs' own timings, summed over the jobs."""
     tot: dict[str, float] = {}
     for line in stdout.splitlines():
         if line.startswith("timings (s):"):
@@ -49,37 +61,77 @@ def split(stdout: str) -> dict[str, float]:
     return tot
 
 
+COUNT = r'''
+import collections, sys, tempfile
+from pathlib import Path
+import sqlalchemy.orm
+counts = collections.Counter()
+orig = sqlalchemy.orm.Session.commit
+def commit(self, *a, **k):
+    counts["transactions"] += 1
+    return orig(self, *a, **k)
+sqlalchemy.orm.Session.commit = commit
+from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+WRITES = ("create_run", "log_batch", "update_run_info", "set_tag", "log_inputs", "delete_run")
+for name in WRITES:
+    f = getattr(SqlAlchemyStore, name)
+    def wrap(*a, __f=f, **k):
+        counts["store writes"] += 1
+        return __f(*a, **k)
+    setattr(SqlAlchemyStore, name, wrap)
+sys.path.insert(0, sys.argv[1])
+from helpers import compose_cfg
+from tbexp.experiment.job import run_job
+cfg = compose_cfg(["case=case2", "progress=false", "tracking.experiment=count"], runs_dir=Path(tempfile.mkdtemp()))
+run_job(cfg)
+import json
+print("COUNTS", json.dumps(dict(counts)))
+'''
+
+
+def store_calls() -> dict[str, int]:
+    """Store transactions and write calls of one Case 2 job (80 tests), counted in-process."""
+    out = subprocess.run([sys.executable, "-c", COUNT, str(ROOT / "tests")], capture_output=True, text=True,
+                         cwd=tempfile.gettempdir())
+    if out.returncode != 0:
+        raise RuntimeError(out.stderr[-3000:])
+    line = [x for x in out.stdout.splitlines() if x.startswith("COUNTS")][-1]
+    return json.loads(line[len("COUNTS "):])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="2 repeats instead of 8")
+    ap.add_argument("--only", default="serial,joblib,workers", help="comma-separated configurations")
     a = ap.parse_args()
     base = ["-m", "case=case1,case2,case3"] + (["repeats=2"] if a.quick else [])
     tmp = Path(tempfile.mkdtemp(prefix="tbexp-bench-"))
     rows = []
     try:
-        configs = [
-            ("serial", base),
-            ("joblib (2 jobs)", base + ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]),
-            ("workers=2 (in-job pool)", base + ["workers=2"]),
-        ]
-        serial_runs = None
-        for name, args in configs:
-            runs = tmp / name.split()[0].replace("=", "")
-            dt, out = run(args + [f"hydra.sweep.dir={runs}/sweep"], runs, tmp)
-            rows.append((name, dt, split(out)))
-            if name == "serial":
-                serial_runs = runs
-        dt, out = run(base + [f"hydra.sweep.dir={serial_runs}/sweep"], serial_runs, tmp)
-        rows.append(("rerun, all cached", dt, split(out)))
         dt0, _ = run(["--help"], tmp / "none", tmp)
-        ref = rows[0][1]
-        print(f"\nthe paper's study: 3 cases, {'2' if a.quick else '8'} repeats per angle (256 tests with 8)\n")
-        print(f"{'configuration':26s} {'wall (s)':>9s} {'vs serial':>10s} {'tests':>8s} {'curve':>7s} {'logging':>8s}")
-        for name, dt, t in rows:
-            print(f"{name:26s} {dt:9.2f} {dt / ref:9.2f}x {t.get('tests', 0):8.2f} {t.get('curve', 0):7.2f} "
-                  f"{t.get('logging', 0):8.2f}")
-        print(f"{'start-up (tbexp --help)':26s} {dt0:9.2f} {dt0 / ref:9.2f}x")
-        print("\n(tests/curve/logging: summed over the three jobs from their own timings; in parallel runs they overlap)")
+        for name in a.only.split(","):
+            runs = tmp / name
+            args = base + CONFIGS[name] + [f"hydra.sweep.dir={runs}/sweep"]
+            fresh, out = run(args, runs, tmp)
+            t = split(out)
+            cached, _ = run(args, runs, tmp)
+            rows.append((name, fresh, cached, t))
+        calls = store_calls()
+        n = 2 if a.quick else 8
+        print(f"\nthe paper's study: 3 cases, {n} repeats per angle ({30 * n} tests), MLflow (SQLite) and figures on\n")
+        print(f"{'configuration':12s} {'fresh (s)':>9s} {'cached (s)':>10s} {'cached/fresh':>12s} "
+              f"{'tests':>7s} {'logging':>8s} {'figures':>8s} {'log+fig share':>13s}")
+        for name, fresh, cached, t in rows:
+            figs = t.get("case_figures", 0.0) + t.get("sum_figures", 0.0)
+            share = (t.get("logging", 0.0) + figs) / fresh
+            print(f"{name:12s} {fresh:9.2f} {cached:10.2f} {cached / fresh:11.3f}x {t.get('tests', 0):7.2f} "
+                  f"{t.get('logging', 0):8.2f} {figs:8.2f} {100 * share:12.1f}%")
+        print(f"{'start-up':12s} {dt0:9.2f}   (tbexp --help)")
+        print(f"\none Case 2 job (80 tests, 91 runs): {calls.get('transactions', 0)} store transactions, "
+              f"{calls.get('store writes', 0)} store write calls")
+        print("(tests/logging/figures: summed over the three jobs from their own timings; in parallel runs they "
+              "overlap. Targets: log+fig share <= 20 %, cached/fresh <= 0.05 serial and <= 0.10 joblib, "
+              "workers=2 fresh <= 15 s)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -80,10 +80,10 @@ class TrackingCallback(Callback):
 
         overrides = sorted(config.hydra.overrides.task)
         key = sweep_key(config)
+        # a rerun of the same sweep resumes its run (its jobs are found and reused: nothing is logged
+        # twice); it is closed again at the end only if something changed
         run_id = None if config.get("force", False) else tracker.find_sweep(key)
-        if run_id is not None:
-            tracker.reopen(run_id)  # a rerun of the same sweep: resume it, log nothing twice
-        else:
+        if run_id is None:
             run_id = tracker.start_run(
                 f"{config.get('study', '')}: {' '.join(o for o in overrides if o.split('=')[0] in swept_keys(overrides))}"
                 [:240],
@@ -113,7 +113,8 @@ class TrackingCallback(Callback):
         tracker, run_id = self._tracker, self._run_id
         try:
             n = summarize_sweep(tracker, run_id, _sweep_dir(config))
-            tracker.finish(run_id)
+            if tracker.get_status(run_id) != "FINISHED":
+                tracker.finish(run_id)
             self._closed = True
             print(f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})")
         except BaseException as exc:

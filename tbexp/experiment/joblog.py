@@ -127,12 +127,12 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
     ov = parse_overrides(overrides)
     swept = {k: (f"{v:g}" if isinstance(v, float) else str(v)) for k, v in _swept(ov).items()}
     label = label_of(case, ov, name_keys)
-    common_tags = {"case": case, "tbexp.case_run": "{case_run}", **({"tbexp.sweep_run": sweep_run} if sweep_run else {})}
+    common_tags = {"case": case, "job": label, "tbexp.case_run": "{case_run}", **({"tbexp.sweep_run": sweep_run} if sweep_run else {})}
     common_params = {"case": case, "source": c["source"].get("name", "simulated"), **swept}
     compute = {r.key: sum(r.timings.values()) for r in outcome.results}
 
     root = RunLog(key="case", name=label, start_time=started, end_time=ended)
-    root.tags = {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": case, "source": common_params["source"],
+    root.tags = {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": case, "job": label, "source": common_params["source"],
                  "seed": c.get("seed", 0), "tbexp.code_version": study.analysis_key.get("code", ""),
                  "tbexp.overrides": json.dumps(list(overrides)), **(extra_tags or {})}
     root.tags.pop(TAG_COMPLETE, None)

@@ -62,8 +62,8 @@ class DatasetLog:
 class RunLog:
     """One run: identity, what it carries and how it ended.
 
-    ``parent`` is the ``key`` of another run in the same :class:`JobLog` (or ``None`` for
-    the job's root, which goes under the job's parent run). ``series`` holds step-indexed
+    ``parent`` is the ``key`` of another run in the same :class:`JobLog`; ``None`` puts the
+    job's root under the job's parent run (a sweep) and any other run at the top level. ``series`` holds step-indexed
     metrics (``{name: [(step, value), …]}``); ``metrics`` single values (step 0).
     Times are seconds since the epoch.
     """
@@ -128,6 +128,8 @@ class Tracker(Protocol):
 
     def get_tag(self, run_id: str, key: str) -> str | None: ...
 
+    def get_status(self, run_id: str) -> str: ...
+
     def set_run_status(self, run_id: str, status: str) -> None: ...
 
 
@@ -162,6 +164,9 @@ class NullTracker:
 
     def get_tag(self, run_id, key):
         return None
+
+    def get_status(self, run_id):
+        return "FINISHED"
 
     def set_run_status(self, run_id, status):
         pass

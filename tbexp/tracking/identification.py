@@ -64,12 +64,11 @@ def log_identification(
     str
         The run id.
     """
-    from .mlflow_tracker import Tracker
+    from .mlflow_tracker import MlflowTracker
 
-    tracker = Tracker(tracking_uri, experiment)
-    rid = tracker.start_run(run_name or "identification", {"tbexp.kind": "identification", **dict(tags or {})})
-    status = "FAILED"
-    try:
+    tracker = MlflowTracker(tracking_uri, experiment)
+    with tracker.run(run_name or "identification", {"tbexp.kind": "identification", **dict(tags or {})}) as run:
+        rid = run.run_id
         p = {
             "fitted": ",".join(ident.names),
             "stiffness": ident.stiffness,
@@ -106,17 +105,15 @@ def log_identification(
                 restitution_fit_r2=restitution_fit.r2,
             )
         metrics = {k: float(v) for k, v in metrics.items() if _finite(v)}
-        tracker.log(rid, metrics=metrics, params=p)
+        run.log(metrics=metrics, params=p)
         summary: dict[str, Any] = dict(metrics)
         summary["names"] = list(ident.names)
         summary["correlation"] = [[float(x) for x in row] for row in ident.correlation]
         summary["covariance"] = [[float(x) for x in row] for row in ident.covariance]
-        tracker.log_text(rid, json.dumps(summary, indent=2), "identification.json")
+        artifacts: dict[str, Any] = {"identification.json": json.dumps(summary, indent=2)}
         if case_yaml is not None:
-            tracker.log_text(rid, case_yaml, "case.yaml")
+            artifacts["case.yaml"] = case_yaml
         for name, fig in (figures or {}).items():
-            tracker.log_figure(rid, fig, f"{name}.png", artifact_path="figures")
-        status = "FINISHED"
-    finally:
-        tracker.finish(rid, status)
+            artifacts[f"figures/{name}.png"] = fig
+        run.log_artifacts(artifacts)
     return rid

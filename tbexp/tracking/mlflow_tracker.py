@@ -32,8 +32,9 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping
 
 from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
+from .probe import SqliteProbe
 from .bulk import PreparedRun, batches, insert_runs_api, insert_runs_sqlalchemy, new_run_id, supports_bulk
-from ._mlflow import (TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_SUMMARY, TAG_SWEEP_KEY, TrackingUnavailable,
+from ._mlflow import (EXPERIMENT_KIND, TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_SUMMARY, TAG_SWEEP_KEY, TrackingUnavailable,
                     cached_client, check_reachable, default_tracking_uri, flatten, git_commit, prepare_store,
                     resolve_tracking_uri, retry)
 
@@ -62,7 +63,8 @@ def source_tags() -> dict[str, str]:
     """MLflow's standard source tags: what ran, from which commit, by whom."""
     commit = git_commit()
     tags = {
-        "mlflow.source.name": " ".join(["tbexp", *sys.argv[1:]])[:500] if sys.argv else "tbexp",
+        "mlflow.source.name": "tbexp",
+        "tbexp.command": " ".join(["tbexp", *sys.argv[1:]])[:4000],
         "mlflow.source.type": "LOCAL",
         "mlflow.user": _user(),
     }
@@ -127,12 +129,39 @@ class MlflowTracker:
             os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "2")
             os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "30")
         self.uri = uri
-        self.client = cached_client(uri)
-        self.experiment_id = prepare_store(uri, experiment, runs_dir, self.client, description=description)
+        self._name, self._runs_dir, self._description = experiment, runs_dir, description
+        self._client = None
+        self._experiment_id: str | None = None
         self.batch_size = max(1, min(1000, int(batch_size)))
         self.system_metrics = bool(system_metrics)
         self.dpi = dpi
+        check_reachable(uri)
+        self.probe = SqliteProbe(uri) if uri.startswith("sqlite:///") else None
+        found = self.probe.experiment(experiment) if self.probe else None
+        if found and found[1].get("mlflow.experimentKind") == EXPERIMENT_KIND and (
+                not description or found[1].get("mlflow.note.content")):
+            self._experiment_id = found[0]  # ready: MLflow is imported only when something is written
+        else:
+            self._connect()
         self.store_calls = 0  # writes issued by log_job (reported by benchmarks)
+
+    def _connect(self):
+        if self._client is None:
+            self._client = cached_client(self.uri)
+            self._experiment_id = prepare_store(self.uri, self._name, self._runs_dir, self._client,
+                                                description=self._description)
+        return self._client
+
+    @property
+    def client(self):
+        """The MlflowClient (created, and MLflow imported, on first use)."""
+        return self._connect()
+
+    @property
+    def experiment_id(self) -> str:
+        if self._experiment_id is None:
+            self._connect()
+        return self._experiment_id
 
     # --- runs opened and closed around work ----------------------------------------------------
     @contextmanager
@@ -223,7 +252,14 @@ class MlflowTracker:
     set_run_status = finish
 
     def get_tag(self, run_id: str, key: str) -> str | None:
+        got = self.probe.run(run_id) if self.probe else None
+        if got is not None:
+            return got[1].get(key)
         return self.client.get_run(run_id).data.tags.get(key)
+
+    def get_status(self, run_id: str) -> str:
+        got = self.probe.run(run_id) if self.probe else None
+        return got[0] if got is not None else self.client.get_run(run_id).info.status
 
     # --- jobs ----------------------------------------------------------------------------------
     def _search(self, flt: str, max_results: int = 1000, order_by=None) -> list:
@@ -232,6 +268,10 @@ class MlflowTracker:
 
     def find_job(self, job_key: str, parent: str | None, *, force: bool = False) -> str | None:
         """A complete job with this key under ``parent`` (reused); incomplete remains are deleted."""
+        if self.probe and not force:
+            rid = self.probe.complete_job(self.experiment_id, job_key, parent)
+            if rid:
+                return rid
         for old in self._search(f"tags.`{TAG_JOB_KEY}` = '{job_key}'", 100):
             complete = old.data.tags.get(TAG_COMPLETE) == "true"
             same_parent = old.data.tags.get("mlflow.parentRunId") == parent
@@ -249,6 +289,10 @@ class MlflowTracker:
         self.delete_tree(rid)
 
     def find_sweep(self, sweep_key: str) -> str | None:
+        if self.probe:
+            rid = self.probe.sweep(self.experiment_id, sweep_key)
+            if rid:
+                return rid
         runs = [r for r in self._search(f"tags.`{TAG_SWEEP_KEY}` = '{sweep_key}'", 10,
                                         ["attributes.start_time DESC"]) if r.info.lifecycle_stage == "active"]
         return runs[0].info.run_id if runs else None
@@ -288,8 +332,8 @@ class MlflowTracker:
         src = source_tags()
         prepared = []
         for r in job.runs:
-            p = r.parent
-            parent_id = ids.get(p) if p is not None else parent
+            # the root goes under the job's parent; other runs without a parent are top level (flat)
+            parent_id = ids[r.parent] if r.parent is not None else (parent if r is job.root else None)
             tags = {**src, **{k: str(v)[:TAG_MAX] for k, v in r.tags.items()}}
             tags = {k: v.replace("{case_run}", ids[job.root.key]) for k, v in tags.items()}
             if parent_id:

@@ -1,0 +1,53 @@
+"""Fig. 4 in the MLflow UI, in a real browser: a small study, `mlflow ui` on 127.0.0.1, headless Chromium."""
+
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+
+pytestmark = [pytest.mark.slow, pytest.mark.integration]
+
+
+@pytest.fixture(scope="module")
+def ui(tmp_path_factory):
+    import mlflow_screenshots as m
+
+    if not Path(m.CHROMIUM).exists():
+        pytest.skip("needs Debian's chromium (apt-get install -y chromium)")
+    pytest.importorskip("playwright.sync_api")
+    d = tmp_path_factory.mktemp("ui")
+    runs = d / "runs"
+    experiment = m.make_study(runs)
+    port = m.free_port()
+    url = f"http://127.0.0.1:{port}"
+    log = d / "mlflow-ui.log"
+    proc = m.start_ui(f"sqlite:///{runs / 'mlflow.db'}", port, log)
+    try:
+        m.wait_ready(url, proc, log, budget=600)
+        yield m, url, experiment, d
+    finally:
+        m.stop(proc)
+
+
+def test_every_case_run_and_series_run_carries_its_fig4_series_over_the_grid(ui):
+    m, url, experiment, _ = ui
+    check = m.rest_check(url, experiment)
+    names = set(check["cases"])
+    assert {"case1", "case2", "case3", "case2 restitution=0.5", "case2 restitution=0.7"} <= names
+    for name, entry in check["cases"].items():
+        assert entry["case:fig4/tb_product_normalized"] == [5], name  # one point per grid angle
+        assert entry["series:fig4/tb_product_normalized"] == [5, 5, 5], name  # three repeats
+
+
+def test_the_chart_view_draws_the_three_cases_grouped_with_bands(ui):
+    m, url, experiment, d = ui
+    check = m.rest_check(url, experiment)
+    shots = d / "shots"
+    dom = m.screenshots(url, check["experiment_id"], shots, d / "profile")
+    assert (shots / "mlflow_runs_table.png").stat().st_size > 10_000
+    assert (shots / "mlflow_fig4_chart.png").stat().st_size > 10_000
+    assert dom["groups"] >= 3  # case1, case2, case3 as run groups in the chart
+    assert dom["traces"] >= 3  # plotted traces in the product chart
