@@ -1,6 +1,5 @@
 """Fig. 4 in the MLflow UI, in a real browser: a small study, `mlflow ui` on 127.0.0.1, headless Chromium."""
 
-import shutil
 import sys
 from pathlib import Path
 
@@ -49,5 +48,5 @@ def test_the_chart_view_draws_the_three_cases_grouped_with_bands(ui):
     dom = m.screenshots(url, check["experiment_id"], shots, d / "profile")
     assert (shots / "mlflow_runs_table.png").stat().st_size > 10_000
     assert (shots / "mlflow_fig4_chart.png").stat().st_size > 10_000
-    assert dom["groups"] >= 3  # case1, case2, case3 as run groups in the chart
-    assert dom["traces"] >= 3  # plotted traces in the product chart
+    assert dom["groups"] >= 5  # case1, case2, case3 and case2 at restitution 0.5, 0.7 as run groups
+    assert dom["charts"] >= 5 and dom["traces"] >= 5 * 5  # the fig4 charts, one line (+ band) per group

@@ -2,7 +2,6 @@
 
 import ast
 import os
-import signal
 import subprocess
 import sys
 import textwrap
@@ -12,7 +11,6 @@ import pytest
 import sqlalchemy.orm
 
 from tbexp.tracking import JobLog, NullTracker, RunLog
-from tbexp.tracking.bulk import insert_runs_api
 from tbexp.tracking.identification import log_identification
 from tbexp.tracking.mlflow_tracker import MlflowTracker, Tracker
 

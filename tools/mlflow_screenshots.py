@@ -139,7 +139,7 @@ def _open(ctx, url: str, flt: str, wait_text: str):
     """A new page on the experiment's runs, in the UI's model-training mode, with a search filter."""
     page = ctx.new_page()
     page.set_default_timeout(180_000)
-    page.goto(f"{url}/runs", wait_until="networkidle")
+    page.goto(f"{url}/runs", wait_until="domcontentloaded", timeout=600_000)
     mode = page.get_by_text("Model training", exact=True)
     mode.wait_for(timeout=600_000)
     mode.click()
@@ -162,28 +162,57 @@ def _group_by(page, key: str) -> None:
     page.keyboard.press("Escape")
 
 
-def _chart_view(page) -> None:
-    """Click the middle one of the three view toggles (table | chart | artifacts)."""
-    rows: dict[int, list] = {}
-    for el in page.locator("button").all():
+def _beside(page, anchor, left: bool) -> list:
+    """Visible buttons on the anchor's row, left (or right) of it, sorted by x."""
+    a = anchor.bounding_box()
+    cy = a["y"] + a["height"] / 2
+    out = []
+    for el in page.locator("button, label, [role=radio]").all():
         bb = el.bounding_box() if el.is_visible() else None
-        if bb and not el.inner_text().strip():
-            rows.setdefault(round(bb["y"]), []).append((bb["x"], el))
-    trio = next(sorted(v, key=lambda t: t[0]) for v in rows.values() if len(v) >= 3)
-    trio[1][1].click()
+        if not bb or abs(bb["y"] + bb["height"] / 2 - cy) > 15:
+            continue
+        if (left and bb["x"] + bb["width"] <= a["x"] + 2) or (not left and bb["x"] >= a["x"] + a["width"] - 2):
+            out.append((bb["x"], el))
+    return [el for _, el in sorted(out, key=lambda t: t[0])]
+
+
+def _chart_view(page) -> None:
+    """The middle one of the three view toggles left of the search box (table | chart | artifacts)."""
+    _beside(page, page.locator("input[placeholder*='metrics.']").first, left=True)[1].click()
     page.wait_for_selector("text=fig4/tb_product_normalized", timeout=600_000)
 
 
 def _x_axis_metric(page, metric: str) -> None:
-    """Global chart settings (the gear next to 'Search metric charts') → X-axis → Metric → ``metric``."""
-    box = page.get_by_placeholder("Search metric charts").bounding_box()
-    gear = [el for el in page.locator("button").all() if el.is_visible() and el.bounding_box()
-            and abs(el.bounding_box()["y"] + el.bounding_box()["height"] / 2 - box["y"] - box["height"] / 2) < 15
-            and el.bounding_box()["x"] > box["x"] + box["width"] - 5]
-    gear[0].click()
-    page.get_by_text("Metric", exact=True).first.hover()
-    page.get_by_role("menuitemcheckbox", name=metric).first.click()
+    """Global chart settings (the gear right of 'Search metric charts') → X-axis → Metric → ``metric``."""
+    _beside(page, page.get_by_placeholder("Search metric charts"), left=False)[0].click()
+    trigger = page.locator("[role=menuitem]", has_text="Metric").first
+    trigger.click()
+    item = page.locator("[role=menuitemcheckbox]", has_text=metric).first
+    try:
+        item.wait_for(state="visible", timeout=20_000)
+    except Exception:
+        trigger.hover()
+        trigger.press("ArrowRight")
+    try:
+        item.click(timeout=15_000)
+    except Exception:  # the click closed the menu before Playwright saw it settle
+        pass
     page.keyboard.press("Escape")
+    # the x axes now read the metric's name (Plotly axis titles)
+    page.wait_for_function(f"document.querySelectorAll('.js-plotly-plot .xtitle').length > 0 && "
+                           f"[...document.querySelectorAll('.js-plotly-plot .xtitle')]"
+                           f".every(e => e.textContent.includes('{metric}'))", timeout=120_000)
+
+
+def _try_x_axis(page, metric: str) -> str:
+    """Set the x axis to ``metric``; ``"step"`` (θ0 in 0.01°) when the settings menu cannot be driven."""
+    try:
+        _x_axis_metric(page, metric)
+        return metric
+    except Exception as exc:
+        print(f"x axis left at step (θ0 in 0.01°): {type(exc).__name__}: {str(exc)[:200]}", file=sys.stderr)
+        page.keyboard.press("Escape")
+        return "step"
 
 
 def _count(page) -> dict:
@@ -222,14 +251,14 @@ def screenshots(url: str, experiment_id: str, out: Path, user_data: Path) -> dic
             page = _open(ctx, base, "tags.`tbexp.kind` = 'series'", "repeat 1")
             _group_by(page, "job")
             _chart_view(page)
-            _x_axis_metric(page, "fig4/input_energy")
+            found["x_axis"] = _try_x_axis(page, "fig4/input_energy")
             page.wait_for_timeout(8000)
             page.screenshot(path=str(out / "mlflow_fig4_chart.png"))
             found.update(_count(page))
             page = _open(ctx, base, "tags.`tbexp.kind` = 'series' and tags.case = 'case2'", "repeat 1")
             _group_by(page, "job")
             _chart_view(page)
-            _x_axis_metric(page, "fig4/input_energy")
+            _try_x_axis(page, "fig4/input_energy")
             page.wait_for_timeout(8000)
             page.screenshot(path=str(out / "mlflow_restitution_chart.png"))
             found["restitution"] = _count(page)

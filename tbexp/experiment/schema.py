@@ -117,6 +117,7 @@ class TrackingConfig:
     experiment: str = "tbexp"
     log_tests: bool = True  # a child run per test
     batch_size: int = 900
+    system_metrics: bool = False  # MLflow system metrics (CPU, memory) on the case runs; needs psutil
 
 
 @dataclass
