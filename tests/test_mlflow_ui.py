@@ -47,6 +47,6 @@ def test_the_chart_view_draws_the_three_cases_grouped_with_bands(ui):
     shots = d / "shots"
     dom = m.screenshots(url, check["experiment_id"], shots, d / "profile")
     assert (shots / "mlflow_runs_table.png").stat().st_size > 10_000
-    assert (shots / "mlflow_fig4_chart.png").stat().st_size > 10_000
+    assert (shots / "mlflow_fig4_chart.png").stat().st_size > 10_000  # x axis: fig4/input_energy or step
     assert dom["groups"] >= 5  # case1, case2, case3 and case2 at restitution 0.5, 0.7 as run groups
     assert dom["charts"] >= 5 and dom["traces"] >= 5 * 5  # the fig4 charts, one line (+ band) per group

@@ -255,13 +255,16 @@ def screenshots(url: str, experiment_id: str, out: Path, user_data: Path) -> dic
             page.wait_for_timeout(8000)
             page.screenshot(path=str(out / "mlflow_fig4_chart.png"))
             found.update(_count(page))
-            page = _open(ctx, base, "tags.`tbexp.kind` = 'series' and tags.case = 'case2'", "repeat 1")
-            _group_by(page, "job")
-            _chart_view(page)
-            _try_x_axis(page, "fig4/input_energy")
-            page.wait_for_timeout(8000)
-            page.screenshot(path=str(out / "mlflow_restitution_chart.png"))
-            found["restitution"] = _count(page)
+            try:  # Case 2 alone: restitution 0.5, 0.6, 0.7 (the same groups are in the chart above)
+                page = _open(ctx, base, "tags.`tbexp.kind` = 'series' and tags.case = 'case2'", "repeat 1")
+                _group_by(page, "job")
+                _chart_view(page)
+                _try_x_axis(page, "fig4/input_energy")
+                page.wait_for_timeout(8000)
+                page.screenshot(path=str(out / "mlflow_restitution_chart.png"))
+                found["restitution"] = _count(page)
+            except Exception as exc:
+                found["restitution"] = f"not captured: {type(exc).__name__}"
         except Exception:
             if page is not None:
                 page.screenshot(path=str(out / "mlflow_failure.png"))
