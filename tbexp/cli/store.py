@@ -1,4 +1,4 @@
-"""``tbexp store check|rebuild``: inspect or rebuild the MLflow store (:mod:`tbexp.tracking.store`)."""
+"""``tbexp store check|rebuild``: inspect or rebuild the MLflow store (:mod:`tbexp.experiment.store_cmd`)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,6 @@ __all__ = ["main"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from ..tracking.store import main as store_main
+    from ..experiment.store_cmd import main as store_main
 
     return int(store_main(list(argv or [])) or 0)

@@ -181,7 +181,7 @@ def objective_from_job(result: Mapping[str, Any], cfg: Any) -> float | tuple[flo
         from ..tracking.mlflow_tracker import tracker_from_config
 
         tracker = tracker_from_config(c.get("tracking", {}), resolve_runs_dir(c))
-        if tracker is not None:
+        if tracker.enabled:
             names = ["objective"] + [f"objective_{i}" for i in range(1, len(values))]
             tags = {"tbexp.objective": spec.kind}
             if ocfg.get("trial") is not None:

@@ -89,13 +89,10 @@ def study_figures(study) -> dict[str, Any]:
     return figs
 
 
-def _sweep_run(sweep_dir: Path) -> str | None:
-    from ..experiment.job import SWEEP_FILE
+def _sweep_run(runs_dir: Path, uri: str, sweep_dir: Path) -> str | None:
+    from ..tracking.store import read_sweep_state
 
-    f = sweep_dir / SWEEP_FILE
-    if f.is_file():
-        return json.loads(f.read_text()).get("run_id")
-    return None
+    return read_sweep_state(runs_dir, uri, sweep_dir)
 
 
 def log_study(study, config, *, sweep_dir: Path, top_k: int = 5) -> None:
@@ -104,11 +101,15 @@ def log_study(study, config, *, sweep_dir: Path, top_k: int = 5) -> None:
     from omegaconf import OmegaConf
 
     from ..experiment.runner import resolve_runs_dir
-    from ..tracking.mlflow_tracker import _csv, read_csv_text, tracker_from_config
+    from ..tracking.base import csv_text as _csv
+    from ..tracking.mlflow_tracker import read_csv_text, tracker_from_config
 
-    run_id = _sweep_run(sweep_dir)
     tcfg = OmegaConf.to_container(config.tracking, resolve=True)
-    tracker = tracker_from_config(tcfg, resolve_runs_dir({"runs_dir": config.get("runs_dir")})) if run_id else None
+    runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
+    tracker = tracker_from_config(tcfg, runs_dir)
+    run_id = _sweep_run(runs_dir, tracker.uri, sweep_dir) if tracker.enabled else None
+    if run_id is None:
+        tracker = None
     figs = study_figures(study)
     best = best_trials(study, top_k)
     rows = []

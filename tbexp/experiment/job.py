@@ -11,74 +11,80 @@ from typing import Any
 
 from ..errors import TrackingError
 from ..progress import stage
+from .hydra_context import hydra_job_dir, hydra_job_num, job_overrides, multirun, sweep_dir
 from .runner import StudyOutcome, prepare, run_study, to_container
+
+__all__ = ["run_job", "summary_text", "case_figures", "study_description", "sweep_info", "sweep_parent",
+           "job_overrides"]
 
 log = logging.getLogger("tbexp")
 
+
+def sweep_info(runs_dir: str | Path, uri: str) -> dict:
+    """What the multirun callback recorded for this job's store (sweep run id, swept keys); ``{}`` outside a sweep."""
+    try:
+        d = sweep_dir()
+        if d is None:
+            return {}
+        from ..tracking.store import read_sweep_info
+
+        return read_sweep_info(runs_dir, uri, d)
+    except Exception:  # pragma: no cover - never block a job on this
+        return {}
+
+
 def sweep_parent(runs_dir: str | Path, uri: str) -> str | None:
     """The sweep run id of this job's multirun on the store ``uri`` (never one of another store)."""
+    return sweep_info(runs_dir, uri).get("run_id")
+
+
+def normalization(c: dict) -> float:
+    """The configured normalisation of the product (``analyzers.params.tb_product.normalization``)."""
+    from ..model.apparatus import NORMALIZATION
+
+    params = (c.get("analyzers", {}).get("params") or {}).get("tb_product") or {}
     try:
-        from hydra.core.hydra_config import HydraConfig
-
-        if not HydraConfig.initialized():
-            return None
-        hc = HydraConfig.get()
-        if str(hc.mode) != "RunMode.MULTIRUN":
-            return None
-        d = Path(hc.sweep.dir)
-        if not d.is_absolute():
-            d = Path(hc.runtime.cwd) / d
-        from ..tracking.store import read_sweep_state
-
-        return read_sweep_state(runs_dir, uri, d)
-    except Exception:  # pragma: no cover - never block a job on this
-        return None
+        return float(params.get("normalization", NORMALIZATION))
+    except (TypeError, ValueError):
+        return NORMALIZATION
 
 
-def _multirun() -> bool:
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        return HydraConfig.initialized() and str(HydraConfig.get().mode) == "RunMode.MULTIRUN"
-    except Exception:  # pragma: no cover
-        return False
-
-
-def job_overrides() -> list[str]:
-    """This job's command-line overrides (its coordinates in a sweep)."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        if HydraConfig.initialized():
-            return [str(o) for o in HydraConfig.get().overrides.task]
-    except Exception:  # pragma: no cover
-        pass
-    return []
-
-
-def case_figures(outcome: StudyOutcome) -> dict[str, Any]:
-    """Figure factories of the case run (built only when the run is logged)."""
+def case_figures(outcome: StudyOutcome, dpi: int = 110) -> dict[str, bytes]:
+    """The case run's figures as PNG bytes (Fig. 4 of this case, the model curve ideal and as measured)."""
+    from ..figures.tb import tb_energy_figure
+    from ..tracking.mlflow_tracker import to_png
     from .results import results_table
 
     case = outcome.study.case
+    fig = tb_energy_figure(
+        {case: {"rows": outcome.rows, "curve": results_table(outcome.curve),
+                "curve_measured": results_table(outcome.curve_measured)}},
+        title=f"{case}: T-B characteristics ({outcome.study.cfg['source'].get('name')}, "
+        f"{outcome.study.cfg.get('repeats')} repeats)", normalization=normalization(outcome.study.cfg),
+    )
+    return {f"fig4_{case}.png": to_png(fig, dpi)}
 
-    def fig4():
-        from ..figures.tb import tb_energy_figure
 
-        return tb_energy_figure(
-            {case: {"rows": outcome.rows, "curve": results_table(outcome.curve),
-                    "curve_measured": results_table(outcome.curve_measured)}},
-            title=f"{case}: T-B characteristics ({outcome.study.cfg['source'].get('name')}, "
-            f"{outcome.study.cfg.get('repeats')} repeats)",
-        )
-
-    return {f"fig4_{case}.png": fig4}
+def study_description(c: dict) -> str:
+    """The experiment's description (``mlflow.note.content``): what a study's runs are and how to compare them."""
+    return (
+        f"tbexp study **{c.get('study', 'paper')}**: the time-bandwidth product Δt·Δω of a pendulum with a "
+        "barrier and magnets (Cases 1–3), over a grid of release angles θ0, repeated tests per angle.\n\n"
+        "Runs (tag `tbexp.kind`): `sweep` (a multirun: comparison.csv, fig4_comparison.png), `case` (one per "
+        "Hydra job; Fig. 4 as step metrics `fig4/*`, step = θ0 in 0.01°), `angle` (per-angle mean/std/n; params "
+        "case, θ0, input energy and the swept overrides), `series` (one per repeat over the grid: group by case "
+        "for mean and min–max bands), `test` (one per test, under its angle run).\n\n"
+        "Fig. 4 in the Chart view: filter `tags.`tbexp.kind` = 'series'`, group by `case`, x axis = metric "
+        "`fig4/input_energy`. See docs/mlflow.md."
+    )
 
 
 def summary_text(outcome: StudyOutcome) -> str:
+    """The job's table (θ0, input energy, Δω, Δt, normalised product, n, with units) and its failures by reason."""
+    norm = normalization(outcome.study.cfg)
     lines = [
         f"{outcome.study.case}: {len(outcome.results)} tests ({outcome.cached} cached, {len(outcome.failed)} failed)",
-        f"{'θ0 (°)':>7} {'E_in':>9} {'Δω (rad/s)':>17} {'Δt (s)':>15} {'ΔtΔω/1.75':>15} {'n':>3}",
+        f"{'θ0 (°)':>7} {'E_in (J/kg/m²)':>14} {'Δω (rad/s)':>17} {'Δt (s)':>15} {f'ΔtΔω/{norm:g}':>15} {'n':>3}",
     ]
     for r in outcome.rows:
         def ms(m, fmt):
@@ -87,7 +93,7 @@ def summary_text(outcome: StudyOutcome) -> str:
             return f"{format(r[f'{m}_mean'], fmt)}±{format(r[f'{m}_std'], fmt)}"
 
         lines.append(
-            f"{r['theta0_deg']:7.2f} {r.get('input_energy_mean', float('nan')):9.2e} {ms('bandwidth', '.4f'):>17} "
+            f"{r['theta0_deg']:7.2f} {r.get('input_energy_mean', float('nan')):14.2e} {ms('bandwidth', '.4f'):>17} "
             f"{ms('storage_time', '.2f'):>15} {ms('tb_product_normalized', '.3f'):>15} {r.get('tb_product_normalized_n', 0):3d}"
         )
     if outcome.failed:
@@ -98,7 +104,7 @@ def summary_text(outcome: StudyOutcome) -> str:
 
 
 def run_job(cfg: Any) -> dict:
-    """The body of the ``tbexp`` Hydra app.
+    """The body of the ``tbexp`` Hydra app: validate, run, log (one bulk write), summarise.
 
     Returns the job's outcome: ``tests``, ``failed`` (0 only when every test succeeded),
     ``failures`` (reason, count, first test ids), ``run_id``, ``rows``, ``timings``, ``cfg``.
@@ -107,9 +113,10 @@ def run_job(cfg: Any) -> dict:
     from .locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt
     from .validate import SWEEP_INVALID_ENV
 
-    if os.environ.get(SWEEP_INVALID_ENV) and _multirun():  # set by the multirun callback: a job is invalid
+    if os.environ.get(SWEEP_INVALID_ENV) and multirun():  # set by the multirun callback: a job is invalid
         raise ConfigError(os.environ[SWEEP_INVALID_ENV])
     t0 = time.perf_counter()
+    started = time.time()
     show = bool(cfg.get("progress", True))
     if in_worker_process():
         die_with_parent()  # a joblib/loky worker: never compute and log on after the launcher died
@@ -118,48 +125,74 @@ def run_job(cfg: Any) -> dict:
     with stage("prepare", "validating the job", enabled=show):
         study = prepare(cfg)  # validation and store checks: nothing runs before this passes
     c = study.cfg
-    from ..tracking.mlflow_tracker import resolve_tracking_uri, tracker_from_config
+    from ..tracking.mlflow_tracker import resolve_tracking_uri
 
     tcfg = c.get("tracking", {})
     store_id = resolve_tracking_uri(tcfg, study.runs_dir) if tcfg.get("enabled", True) else "no-tracking"
     with job_lock(study.runs_dir, store_id, study.job_key, wait=float(c.get("lock_wait") or 0.0),
                   label=f"{study.case} ({study.job_key[:12]})"):
-        return _run_locked(cfg, study, t0, tcfg, store_id, tracker_from_config, show)
+        return _run_locked(cfg, study, t0, started, tcfg, store_id, show)
 
 
-def _run_locked(cfg: Any, study, t0: float, tcfg: dict, store_id: str, tracker_from_config, show: bool) -> dict:
+def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id: str, show: bool) -> dict:
     from omegaconf import OmegaConf
 
+    from ..tracking.mlflow_tracker import tracker_from_config
+    from .joblog import JOB_FILE, job_log, job_summary, label_of, parse_overrides
     from .locks import job_lock
     from .results import failure_groups
 
     c = study.cfg
     with stage("store", "opening the MLflow store", enabled=show), \
             job_lock(study.runs_dir, store_id, "store-init", wait=600.0, label="MLflow store creation"):
-        # processes that open a new SQLite store at once race on creating its tables: one at a time
-        tracker = tracker_from_config(tcfg, study.runs_dir)  # unreachable store: an error before any test
+        # processes that open a new SQLite store at once race on creating its tables: one at a time;
+        # an unreachable store is an error before any test
+        tracker = tracker_from_config(tcfg, study.runs_dir, description=study_description(c))
+    sweep = sweep_info(study.runs_dir, tracker.uri) if tracker.enabled else {}
+    parent, name_keys = sweep.get("run_id"), sweep.get("swept")
+    overrides = job_overrides()
+    force = bool(c.get("force"))
+    run_id = tracker.find_job(study.job_key, parent, force=force) if tracker.enabled else None
+    reused = run_id is not None
+    fig_on = bool(c.get("figures", {}).get("enabled", True))
+    dpi = int(c.get("figures", {}).get("dpi", 110))
     t_prep = time.perf_counter()
-    outcome = run_study(cfg, study=study)
-    t_run = time.perf_counter()
-    figs = case_figures(outcome) if c.get("figures", {}).get("enabled", True) else {}
-    t_fig = time.perf_counter()
-    run_id = None
-    if tracker is not None:
-        yaml_text = OmegaConf.to_yaml(cfg) if OmegaConf.is_config(cfg) else OmegaConf.to_yaml(OmegaConf.create(c))
-        try:
-            with stage("logging", f"logging {study.case} to MLflow", enabled=show):
-                run_id = tracker.log_job(outcome, config_yaml=yaml_text, parent=sweep_parent(study.runs_dir, tracker.uri), figures=figs,
-                                         log_tests=bool(tcfg.get("log_tests", True)), force=bool(c.get("force")),
-                                         extra_tags={"tbexp.overrides": json.dumps(job_overrides()),
-                                                     **study.plan.tags()},
-                                         extra_params=study.plan.params_flat())
-        except Exception as exc:
-            raise TrackingError(
-                f"MLflow logging to {tracker.uri} failed ({type(exc).__name__}: {str(exc)[:500]}); "
-                f"every test is kept in {study.runs_dir / 'cache'}: rerun the same command to log them "
-                "without recomputing"
-            ) from exc
+    marks: dict[str, float] = {}
+    if reused or not tracker.enabled:
+        outcome = run_study(cfg, study=study)
+        marks["run"] = marks["fig"] = time.perf_counter()
+    else:
+        from ..tracking._mlflow import TAG_JOB_KEY, TAG_KIND
+
+        name = label_of(study.case, parse_overrides(overrides), name_keys)
+        with tracker.run(name, {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": study.case},
+                         parent=parent, start_time=started) as run:  # closed KILLED/FAILED on an interrupt/error
+            outcome = run_study(cfg, study=study)
+            marks["run"] = time.perf_counter()
+            figs = case_figures(outcome, dpi) if fig_on else {}
+            marks["fig"] = time.perf_counter()
+            yaml_text = OmegaConf.to_yaml(cfg) if OmegaConf.is_config(cfg) else OmegaConf.to_yaml(OmegaConf.create(c))
+            hd = hydra_job_dir()
+            try:
+                with stage("logging", f"logging {study.case} to MLflow", enabled=show):
+                    jl = job_log(outcome, overrides=overrides, config_yaml=yaml_text, started=started,
+                                 ended=time.time(), figures=figs, hydra_dir=hd / ".hydra" if hd else None,
+                                 log_tests=bool(tcfg.get("log_tests", True)), sweep_run=parent,
+                                 extra_tags=study.plan.tags(), extra_params=study.plan.params_flat(),
+                                 name_keys=name_keys)
+                    run_id = tracker.log_job(jl, parent=parent, root_run_id=run.run_id)
+            except Exception as exc:
+                raise TrackingError(
+                    f"MLflow logging to {tracker.uri} failed ({type(exc).__name__}: {str(exc)[:500]}); "
+                    f"every test is kept in {study.runs_dir / 'cache'}: rerun the same command to log them "
+                    "without recomputing"
+                ) from exc
     t_log = time.perf_counter()
+    hd = hydra_job_dir()
+    if hd is not None and parent is not None:
+        summary = job_summary(outcome, overrides=overrides, run_id=run_id, sweep_run=parent, name_keys=name_keys)
+        summary["num"] = hydra_job_num()
+        (hd / JOB_FILE).write_text(json.dumps(summary, default=str))
     timings = {
         "prepare": t_prep - t0,
         "tests": outcome.timings.get("tests", 0.0),
@@ -167,14 +200,14 @@ def _run_locked(cfg: Any, study, t0: float, tcfg: dict, store_id: str, tracker_f
         "sum_load": outcome.timings.get("sum_load", 0.0),
         "sum_analysis": outcome.timings.get("sum_analysis", 0.0),
         "sum_figures": outcome.timings.get("sum_figures", 0.0),
-        "case_figures": t_fig - t_run,
-        "logging": t_log - t_fig,
+        "case_figures": marks["fig"] - marks["run"],
+        "logging": t_log - marks["fig"],
         "total": t_log - t0,
     }
     log.info(summary_text(outcome))
     log.info("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     if run_id:
-        log.info(f"MLflow run {run_id} in {tracker.uri}")
+        log.info(f"MLflow run {run_id} in {tracker.uri}" + (" (already logged: reused)" if reused else ""))
     return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "tests": len(outcome.results),
             "failed": len(outcome.failed), "failures": failure_groups(outcome.results),
             "cfg": to_container(cfg) if not isinstance(cfg, dict) else cfg}

@@ -135,12 +135,13 @@ class TrackingConfig:
     experiment: str = "tbexp"
     log_tests: bool = True  # a child run per test
     batch_size: int = 900
+    system_metrics: bool = False  # MLflow system metrics (CPU, memory) on the case runs; needs psutil
 
 
 @dataclass
 class FiguresConfig:
     enabled: bool = True
-    per_angle: bool = True  # Fig. 3 style figures of the first repeat of each angle
+    per_angle: bool = False  # Fig. 3 style figures of the first repeat of each angle (figures.per_angle=true)
     curve_points: int = 24  # noise-free simulated curve in Fig. 4
     dpi: int = 110
 

@@ -1,4 +1,4 @@
-"""The stores of a study, checked before anything uses them; ``tbexp store check|rebuild``.
+"""The stores of a study, checked before anything uses them (``tbexp store``: :mod:`tbexp.experiment.store_cmd`).
 
 A study writes two stores under ``runs_dir``: the result cache (``cache/``, the truth:
 every completed test) and the MLflow store (``mlflow.db`` + ``mlartifacts/``, a view of
@@ -25,7 +25,6 @@ True
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import os
@@ -37,7 +36,7 @@ from typing import Any, Mapping
 from ..errors import StoreError
 
 __all__ = ["preflight", "check_writable_dir", "check_sqlite_store", "sqlite_path", "sweep_state_file",
-           "write_sweep_state", "read_sweep_state", "main", "SWEEP_ENV"]
+           "write_sweep_state", "read_sweep_state", "read_sweep_info", "SWEEP_ENV"]
 
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 _MLFLOW_TABLES = {"experiments", "runs", "alembic_version"}
@@ -139,125 +138,41 @@ def sweep_state_file(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> P
     return Path(runs_dir) / "sweeps" / _h(uri) / f"{_h(str(Path(sweep_dir).resolve()))}.json"
 
 
-def write_sweep_state(runs_dir: str | Path, uri: str, sweep_dir: str | Path, run_id: str) -> Path:
-    """Record the sweep run for the jobs (a file under ``runs_dir`` and the environment)."""
+def write_sweep_state(runs_dir: str | Path, uri: str, sweep_dir: str | Path, run_id: str,
+                      extra: dict | None = None) -> Path:
+    """Record the sweep run (and ``extra``, e.g. the swept keys) for the jobs: a file under ``runs_dir`` and the environment."""
     f = sweep_state_file(runs_dir, uri, sweep_dir)
     f.parent.mkdir(parents=True, exist_ok=True)
-    state = {"run_id": run_id, "uri": uri, "sweep_dir": str(Path(sweep_dir).resolve()), "pid": os.getpid()}
+    state = {**(extra or {}), "run_id": run_id, "uri": uri, "sweep_dir": str(Path(sweep_dir).resolve()),
+             "pid": os.getpid()}
     tmp = f.with_suffix(f".tmp-{os.getpid()}")
     tmp.write_text(json.dumps(state))
     os.replace(tmp, f)
-    os.environ[SWEEP_ENV] = json.dumps({"uri": uri, "run_id": run_id})
+    os.environ[SWEEP_ENV] = json.dumps({**(extra or {}), "uri": uri, "run_id": run_id})
     return f
 
 
-def read_sweep_state(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> str | None:
-    """The sweep run id for a job logging to ``uri``, or ``None``; never one of another store."""
+def read_sweep_info(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> dict:
+    """What the multirun callback recorded for a job logging to ``uri`` (``run_id``, ``swept``…); ``{}`` if none.
+
+    Never the state of another store.
+    """
     env = os.environ.get(SWEEP_ENV)
     if env:
         try:
             st = json.loads(env)
             if st.get("uri") == uri:
-                return st.get("run_id")
+                return st
         except ValueError:
             pass
     f = sweep_state_file(runs_dir, uri, sweep_dir)
     if f.is_file():
         st = json.loads(f.read_text())
         if st.get("uri") == uri:
-            return st.get("run_id")
-    return None
+            return st
+    return {}
 
 
-# --- tbexp store check | rebuild ------------------------------------------------------------------
-def _check(runs: Path, uri: str | None) -> int:
-    from ..experiment.results import ResultStore
-    from .mlflow_tracker import default_tracking_uri
-
-    uri = uri or default_tracking_uri(runs)
-    status = 0
-    db = sqlite_path(uri)
-    if db is not None:
-        try:
-            check_sqlite_store(db, runs / "cache")
-            print(f"MLflow store {db}: " + ("ok" if db.exists() else "absent (a new store will be created)"))
-        except StoreError as exc:
-            print(str(exc))
-            status = 2
-    else:
-        print(f"MLflow store {uri}: not a local SQLite file; not checked")
-    store = ResultStore(runs / "cache" / "tests")
-    keys = store.keys()
-    bad = [(k, why) for k in keys if (why := store.verify(k)) is not None]
-    print(f"result cache {store.root}: {len(keys)} tests, {len(bad)} damaged"
-          + (" (they are recomputed by the next run)" if bad else ""))
-    for k, why in bad[:10]:
-        print(f"  damaged {store.root / k[:2] / k}: {why}")
-    print(f"jobs recorded for `tbexp store rebuild`: {len(store.jobs())} ({store.jobs_dir})")
-    return status
-
-
-def _rebuild(runs: Path, uri: str | None, experiment: str | None) -> int:
-    from ..experiment.job import case_figures
-    from ..experiment.results import ResultStore, aggregate
-    from ..experiment.runner import StudyOutcome, prepare
-    from .mlflow_tracker import Tracker, default_tracking_uri
-
-    uri = uri or default_tracking_uri(runs)
-    db = sqlite_path(uri)
-    if db is not None and db.exists():
-        aside = db.with_name(f"{db.name}.{time.strftime('%Y%m%dT%H%M%S')}.bak")
-        os.replace(db, aside)
-        print(f"moved the old store aside: {aside}")
-    store = ResultStore(runs / "cache" / "tests")
-    jobs = store.jobs()
-    if not jobs:
-        print(f"no jobs recorded in {store.jobs_dir}: nothing to relog")
-        return 2
-    done = skipped = 0
-    trackers: dict[str, Tracker] = {}
-    for job_key, man in sorted(jobs.items(), key=lambda kv: kv[1].get("written", 0)):
-        cfg = dict(man["cfg"])
-        cfg["runs_dir"] = str(runs)
-        study = prepare(cfg, preflight=False)
-        results = [store.get(k) for k in man["tests"]]
-        curve = [store.get(k) for k in man.get("curve", [])]
-        missing = sum(r is None for r in results + curve)
-        if missing:
-            print(f"job {study.case} ({job_key[:12]}): {missing} of its tests are not (or no longer) in the cache: "
-                  "skipped; rerun its command to recompute them")
-            skipped += 1
-            continue
-        exp = experiment or cfg.get("tracking", {}).get("experiment", "tbexp")
-        tracker = trackers.get(exp) or trackers.setdefault(exp, Tracker(uri, exp, runs))
-        outcome = StudyOutcome(study=study, results=results, rows=aggregate(results), curve=curve,
-                               cached=len(results))
-        figs = case_figures(outcome) if cfg.get("figures", {}).get("enabled", True) else {}
-        run_id = tracker.log_job(outcome, config_yaml=man.get("config_yaml", json.dumps(cfg, indent=1)),
-                                 figures=figs, log_tests=bool(cfg.get("tracking", {}).get("log_tests", True)),
-                                 extra_tags={"tbexp.rebuilt": "true",
-                                             "tbexp.overrides": json.dumps(man.get("overrides", []))})
-        print(f"job {study.case} ({job_key[:12]}): {len(results)} tests relogged as run {run_id} in {uri}")
-        done += 1
-    print(f"{done} job(s) relogged, {skipped} skipped")
-    return 0 if not skipped else 3
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``tbexp store check|rebuild [--runs-dir DIR] [--uri URI]``."""
-    p = argparse.ArgumentParser(prog="tbexp store", description="check the stores of a study, or rebuild its "
-                                "MLflow store from the result cache")
-    sub = p.add_subparsers(dest="cmd", required=True)
-    for name, text in (("check", "check the MLflow store and every cached result"),
-                       ("rebuild", "move the MLflow store aside and relog every cached job into a fresh one")):
-        sp = sub.add_parser(name, help=text, description=text)
-        sp.add_argument("--runs-dir", default="runs", help="the study's runs folder (default: ./runs)")
-        sp.add_argument("--uri", default=None, help="tracking URI (default: sqlite:///<runs-dir>/mlflow.db)")
-        if name == "rebuild":
-            sp.add_argument("--experiment", default=None, help="log every job to this experiment "
-                            "(default: each job's tracking.experiment)")
-    a = p.parse_args(argv)
-    runs = Path(a.runs_dir).expanduser().resolve()
-    if a.cmd == "check":
-        return _check(runs, a.uri)
-    return _rebuild(runs, a.uri, a.experiment)
+def read_sweep_state(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> str | None:
+    """The sweep run id for a job logging to ``uri``, or ``None``; never one of another store."""
+    return read_sweep_info(runs_dir, uri, sweep_dir).get("run_id")

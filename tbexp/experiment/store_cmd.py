@@ -1,0 +1,119 @@
+"""``tbexp store check|rebuild``: the stores of a study checked, or its MLflow store rebuilt from the result cache.
+
+The checks themselves are in :mod:`tbexp.tracking.store`; rebuilding relogs every job
+recorded in the result cache (``cache/jobs/``) through the tracker, so it lives here,
+above both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+from ..errors import StoreError
+from ..tracking.store import check_sqlite_store, sqlite_path
+
+__all__ = ["main"]
+
+
+# --- tbexp store check | rebuild ------------------------------------------------------------------
+def _check(runs: Path, uri: str | None) -> int:
+    from ..tracking.mlflow_tracker import default_tracking_uri
+    from .results import ResultStore
+
+    uri = uri or default_tracking_uri(runs)
+    status = 0
+    db = sqlite_path(uri)
+    if db is not None:
+        try:
+            check_sqlite_store(db, runs / "cache")
+            print(f"MLflow store {db}: " + ("ok" if db.exists() else "absent (a new store will be created)"))
+        except StoreError as exc:
+            print(str(exc))
+            status = 2
+    else:
+        print(f"MLflow store {uri}: not a local SQLite file; not checked")
+    store = ResultStore(runs / "cache" / "tests")
+    keys = store.keys()
+    bad = [(k, why) for k in keys if (why := store.verify(k)) is not None]
+    print(f"result cache {store.root}: {len(keys)} tests, {len(bad)} damaged"
+          + (" (they are recomputed by the next run)" if bad else ""))
+    for k, why in bad[:10]:
+        print(f"  damaged {store.root / k[:2] / k}: {why}")
+    print(f"jobs recorded for `tbexp store rebuild`: {len(store.jobs())} ({store.jobs_dir})")
+    return status
+
+
+def _rebuild(runs: Path, uri: str | None, experiment: str | None) -> int:
+    from ..tracking.mlflow_tracker import MlflowTracker, default_tracking_uri
+    from .job import case_figures, study_description
+    from .joblog import job_log
+    from .results import ResultStore, aggregate
+    from .runner import StudyOutcome, prepare
+
+    uri = uri or default_tracking_uri(runs)
+    db = sqlite_path(uri)
+    if db is not None and db.exists():
+        aside = db.with_name(f"{db.name}.{time.strftime('%Y%m%dT%H%M%S')}.bak")
+        os.replace(db, aside)
+        print(f"moved the old store aside: {aside}")
+    store = ResultStore(runs / "cache" / "tests")
+    jobs = store.jobs()
+    if not jobs:
+        print(f"no jobs recorded in {store.jobs_dir}: nothing to relog")
+        return 2
+    done = skipped = 0
+    trackers: dict[str, MlflowTracker] = {}
+    for job_key, man in sorted(jobs.items(), key=lambda kv: kv[1].get("written", 0)):
+        cfg = dict(man["cfg"])
+        cfg["runs_dir"] = str(runs)
+        study = prepare(cfg, preflight=False)
+        results = [store.get(k) for k in man["tests"]]
+        curve = [store.get(k) for k in man.get("curve", [])]
+        missing = sum(r is None for r in results + curve)
+        if missing:
+            print(f"job {study.case} ({job_key[:12]}): {missing} of its tests are not (or no longer) in the cache: "
+                  "skipped; rerun its command to recompute them")
+            skipped += 1
+            continue
+        exp = experiment or cfg.get("tracking", {}).get("experiment", "tbexp")
+        tracker = trackers.get(exp) or trackers.setdefault(
+            exp, MlflowTracker(uri, exp, runs, description=study_description(cfg)))
+        curve_measured = [r for r in (store.get(k) for k in man.get("curve_measured", [])) if r is not None]
+        outcome = StudyOutcome(study=study, results=results, rows=aggregate(results), curve=curve,
+                               curve_measured=curve_measured, cached=len(results))
+        figs = case_figures(outcome) if cfg.get("figures", {}).get("enabled", True) else {}
+        now = time.time()
+        jl = job_log(outcome, overrides=man.get("overrides", []),
+                     config_yaml=man.get("config_yaml", json.dumps(cfg, indent=1)), started=man.get("written", now),
+                     ended=man.get("written", now), figures=figs,
+                     log_tests=bool(cfg.get("tracking", {}).get("log_tests", True)),
+                     extra_tags={"tbexp.rebuilt": "true"})
+        run_id = tracker.log_job(jl, force=True)
+        print(f"job {study.case} ({job_key[:12]}): {len(results)} tests relogged as run {run_id} in {uri}")
+        done += 1
+    print(f"{done} job(s) relogged, {skipped} skipped")
+    return 0 if not skipped else 3
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``tbexp store check|rebuild [--runs-dir DIR] [--uri URI]``."""
+    p = argparse.ArgumentParser(prog="tbexp store", description="check the stores of a study, or rebuild its "
+                                "MLflow store from the result cache")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    for name, text in (("check", "check the MLflow store and every cached result"),
+                       ("rebuild", "move the MLflow store aside and relog every cached job into a fresh one")):
+        sp = sub.add_parser(name, help=text, description=text)
+        sp.add_argument("--runs-dir", default="runs", help="the study's runs folder (default: ./runs)")
+        sp.add_argument("--uri", default=None, help="tracking URI (default: sqlite:///<runs-dir>/mlflow.db)")
+        if name == "rebuild":
+            sp.add_argument("--experiment", default=None, help="log every job to this experiment "
+                            "(default: each job's tracking.experiment)")
+    a = p.parse_args(argv)
+    runs = Path(a.runs_dir).expanduser().resolve()
+    if a.cmd == "check":
+        return _check(runs, a.uri)
+    return _rebuild(runs, a.uri, a.experiment)
