@@ -29,6 +29,7 @@ import numpy as np
 from ..analyzers.pipeline import AnalysisPlan
 from ..sources.base import TestSpec, make_source
 from .fingerprint import figure_code_version, plugin_versions
+from .hydra_context import job_overrides
 from .results import ResultStore, TestResult, aggregate
 
 __all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container", "curve_study",
@@ -389,17 +390,6 @@ def _kill_pool(pool: ProcessPoolExecutor) -> None:
             pass
 
 
-def _job_overrides() -> list[str]:
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        if HydraConfig.initialized():
-            return [str(o) for o in HydraConfig.get().overrides.task]
-    except Exception:  # pragma: no cover
-        pass
-    return []
-
-
 def curve_specs(study: Study) -> list[TestSpec]:
     """Angles of the dense noise-free curve: geometric over the grid's energy range."""
     n = int(study.cfg.get("figures", {}).get("curve_points", 24))
@@ -442,7 +432,7 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
                                        figures_for=set(), workers=workers, progress=progress)
     store.put_job(study.job_key, {"cfg": c, "tests": [r.key for r in results], "curve": [r.key for r in curve],
                                   "curve_measured": [r.key for r in curve_measured],
-                                  "overrides": _job_overrides(), "written": time.time()})
+                                  "overrides": job_overrides(), "written": time.time()})
     t_end = time.perf_counter()
     timings = {"tests": t_tests - t_start, "curve": t_end - t_tests}
     for stage in ("load", "analysis", "figures"):
