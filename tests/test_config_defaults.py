@@ -102,12 +102,10 @@ def test_simulated_source_schema_matches_yaml(key):
     assert _field_default(schema.SourceConfig, key) == SOURCE_YAML[key]
 
 
-@pytest.mark.xfail(strict=True, reason="tbexp/experiment/schema.py:89 duration 120.0 vs conf/source/simulated.yaml 300")
 def test_simulated_duration_schema_matches_yaml():
     assert _field_default(schema.SourceConfig, "duration") == SOURCE_YAML["duration"]
 
 
-@pytest.mark.xfail(strict=True, reason="tbexp/experiment/schema.py:90 settle None vs conf/source/simulated.yaml 5.0")
 def test_simulated_settle_schema_matches_yaml():
     assert _field_default(schema.SourceConfig, "settle") == SOURCE_YAML["settle"]
 
@@ -124,8 +122,6 @@ def test_simulated_rate_is_the_camera_rate():
 # --- tracking ---------------------------------------------------------------------------
 
 
-@pytest.mark.xfail(strict=True, reason="tbexp/experiment/schema.py:126 experiment 'tbexp' vs conf/tracking/mlflow.yaml "
-                                       "'tbexp-${study}'")
 def test_tracking_experiment_schema_matches_yaml():
     assert _field_default(schema.TrackingConfig, "experiment") == _yaml("tracking", "mlflow.yaml")["experiment"]
 
@@ -194,21 +190,14 @@ def test_length_literal_is_written_once_in_the_files_of_this_part():
     assert [h.split(":")[0] for h in hits] == ["tbexp/model/apparatus.py"]
 
 
-@pytest.mark.xfail(strict=True, reason="1.168 still a literal in tbexp/model/pendulum.py:99,144,200,208, "
-                                       "tbexp/sources/render.py:100, csvfile.py:65, video.py:500,695: use "
-                                       "tbexp.model.apparatus.LENGTH")
 def test_length_literal_is_written_once():
     assert [h.split(":")[0] for h in _literals(LENGTH)] == ["tbexp/model/apparatus.py"]
 
 
-@pytest.mark.xfail(strict=True, reason="0.0508 still a literal in tbexp/sources/render.py:127, video.py:510,697: "
-                                       "use tbexp.model.apparatus.BALL_DIAMETER")
 def test_ball_diameter_literal_is_written_once():
     assert [h.split(":")[0] for h in _literals(BALL_DIAMETER)] == ["tbexp/model/apparatus.py"]
 
 
-@pytest.mark.xfail(strict=True, reason="1.1986 still a literal in tbexp/model/forces.py:148: "
-                                       "use tbexp.model.apparatus.MAGNET_ARM")
 def test_magnet_arm_literal_is_written_once():
     assert [h.split(":")[0] for h in _literals(MAGNET_ARM)] == ["tbexp/model/apparatus.py"]
 
@@ -218,8 +207,6 @@ def test_dipole_arm_of_the_shipped_cases_is_the_apparatus(case):
     assert load_case(case)["magnets"]["arm"] == MAGNET_ARM
 
 
-@pytest.mark.xfail(strict=True, reason="1.75 still a literal in tbexp/analyzers/builtin.py:81 and "
-                                       "tbexp/figures/tb.py:22: use tbexp.signal.PAPER_NORMALIZATION")
 def test_normalisation_literal_is_written_once():
     assert [h.split(":")[0] for h in _literals(PAPER_NORMALIZATION)] == ["tbexp/signal/product.py"]
 

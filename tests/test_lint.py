@@ -39,10 +39,6 @@ def test_ruff_finds_nothing_in_this_parts_modules():
     assert rc == 0, out
 
 
-@pytest.mark.xfail(strict=True, reason="findings in other parts' modules: experiment/job.py:76,78 B023; "
-                                       "figures/tb.py:41 B905; model/exact.py:168 B023; model/general.py:102 "
-                                       "B023; model/landscape.py:223 B905; signal/decay.py:51,239 B905; "
-                                       "sources/render.py:281 B905; sources/video.py:420 B007")
 def test_ruff_finds_nothing():
     rc, out = _ruff("tbexp")
     assert rc == 0, out

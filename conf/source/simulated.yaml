@@ -4,7 +4,7 @@ name: simulated
 duration: 300.0          # s, the longest record
 settle: 5.0              # s: a record ends this long after the pendulum comes to rest (as the videos)
 rate: 240.0              # Hz, the camera's frame rate
-solver: auto             # auto | exact | general
+solver: auto             # auto | exact | fast | dop853 (general = dop853)
 noise:
   enabled: true
   release_angle_deg: 0.05   # rms scatter of the release angle

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..signal.product import PAPER_NORMALIZATION
 from .base import AnalyzerError, AnalyzerResult, FigureRequest, Metric, analyzer
 
 __all__ = ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
@@ -78,7 +79,7 @@ def storage_time(record, upstream, params):
 
 @dataclass(frozen=True)
 class ProductParams:
-    normalization: float = 1.75  # the paper's factor
+    normalization: float = PAPER_NORMALIZATION  # the paper's factor
 
     def __post_init__(self):
         if not self.normalization > 0:

@@ -159,14 +159,14 @@ class AnalysisPlan:
     def versions(self) -> dict[str, str]:
         """Analyzer key -> ``version@module`` (part of the cache key)."""
         out = {}
-        for k, e in zip(self.names, self.entries):
+        for k, e in zip(self.names, self.entries, strict=False):
             out[k] = f"{e.analyzer.version}@{e.value.split(':')[0]}"
         return out
 
     def tags(self) -> dict[str, str]:
         """MLflow tags: each analyzer's version and every installed plugin distribution's version."""
         out = {f"tbexp.analyzer.{k.replace(':', '.')}": f"{e.analyzer.version} ({e.dist} {e.dist_version})"
-               for k, e in zip(self.names, self.entries)}
+               for k, e in zip(self.names, self.entries, strict=False)}
         reg = self.registry
         for e in (reg.entries if reg is not None else self.entries):
             if not e.builtin:
@@ -195,7 +195,7 @@ class AnalysisPlan:
         tracebacks: dict[str, str] = {}
         view = read_only_record(record)
         all_deps = self.deps or tuple({d: d for d in an.requires} for an in self.analyzers)
-        for key, an, deps in zip(self.names, self.analyzers, all_deps):
+        for key, an, deps in zip(self.names, self.analyzers, all_deps, strict=False):
             failed = [d for d, k in deps.items() if k not in results]
             if failed:
                 errors[key] = f"skipped: required analyzer(s) {failed} failed"

@@ -16,7 +16,6 @@ isolates the differentiation from the filter.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from dataclasses import dataclass
 from typing import Any

@@ -140,7 +140,7 @@ def product_at_energy(rows: Sequence[Mapping[str, Any]], energy: float, *, impac
             pts.append((e, p, n > 0))
     pts.sort()
     ok = math.isfinite
-    for (e0, p0, i0), (e1, p1, i1) in zip(pts, pts[1:]):
+    for (e0, p0, i0), (e1, p1, i1) in zip(pts, pts[1:], strict=False):
         if e0 <= energy <= e1 and i0 == impacting and i1 == impacting and ok(p0) and ok(p1):
             if e1 == e0:
                 return p0
@@ -188,6 +188,6 @@ def objective_from_job(result: Mapping[str, Any], cfg: Any) -> float | tuple[flo
                 tags["optuna.trial"] = str(ocfg["trial"])
             if ocfg.get("study") is not None:
                 tags["optuna.study"] = str(ocfg["study"])
-            tracker.log(run_id, metrics=dict(zip(names, values)), tags=tags)
-    print("objective: " + ", ".join(f"{d} {v:.6g}" for d, v in zip(spec.directions, values)))
+            tracker.log(run_id, metrics=dict(zip(names, values, strict=False)), tags=tags)
+    print("objective: " + ", ".join(f"{d} {v:.6g}" for d, v in zip(spec.directions, values, strict=False)))
     return values[0] if len(values) == 1 else tuple(values)

@@ -9,7 +9,6 @@ study the sweeper logs into the sweep run: ``optuna_trials.csv`` (every trial),
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Any

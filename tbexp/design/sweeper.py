@@ -256,7 +256,7 @@ class OptunaSweeperImpl(Sweeper):
             returns = self.launcher.launch(overrides, initial_job_idx=self.job_idx)
             self.job_idx += len(returns)
             launched += len(returns)
-            for t, ret in zip(batch, returns):
+            for t, ret in zip(batch, returns, strict=False):
                 try:
                     values = ret.return_value  # re-raises the job's exception
                     vals = [float(v) for v in (values if isinstance(values, (tuple, list)) else [values])]

@@ -47,7 +47,7 @@ def plugin_versions(plan: Any) -> dict[str, str]:
     """Per analyzer: its version, its distribution and version and, for plugins, the content
     hash of their whole top-level package (every file: helper modules and data included)."""
     out = {}
-    for key, entry in zip(plan.names, plan.entries):
+    for key, entry in zip(plan.names, plan.entries, strict=False):
         an = entry.analyzer
         ver = f"{an.version}@{entry.dist}=={entry.dist_version}"
         if not entry.builtin:

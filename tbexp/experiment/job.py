@@ -40,7 +40,7 @@ def sweep_parent(runs_dir: str | Path, uri: str) -> str | None:
 
 def normalization(c: dict) -> float:
     """The configured normalisation of the product (``analyzers.params.tb_product.normalization``)."""
-    from ..model.apparatus import NORMALIZATION
+    from ..signal.product import PAPER_NORMALIZATION as NORMALIZATION
 
     params = (c.get("analyzers", {}).get("params") or {}).get("tb_product") or {}
     try:
@@ -87,7 +87,7 @@ def summary_text(outcome: StudyOutcome) -> str:
         f"{'θ0 (°)':>7} {'E_in (J/kg/m²)':>14} {'Δω (rad/s)':>17} {'Δt (s)':>15} {f'ΔtΔω/{norm:g}':>15} {'n':>3}",
     ]
     for r in outcome.rows:
-        def ms(m, fmt):
+        def ms(m, fmt, r=r):
             if f"{m}_mean" not in r:
                 return "-"
             return f"{format(r[f'{m}_mean'], fmt)}±{format(r[f'{m}_std'], fmt)}"

@@ -88,7 +88,7 @@ def _dataset(study, results) -> DatasetLog:
     digest = hashlib.sha256(json.dumps(fps, sort_keys=True, default=str).encode()).hexdigest()
     cfg = study.cfg["source"]
     name = cfg.get("name", "simulated")
-    files = {str(r.info.get("path")): fp.get("file") for r, fp in zip(results, fps) if r.info.get("path")}
+    files = {str(r.info.get("path")): fp.get("file") for r, fp in zip(results, fps, strict=False) if r.info.get("path")}
     if files:
         root = str(cfg.get("root") or Path(next(iter(files))).parent)
         return DatasetLog(name=f"{name} {study.case}", digest=digest, source_type="local", source=root,

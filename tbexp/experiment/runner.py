@@ -24,7 +24,6 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
 
-import numpy as np
 
 from ..analyzers.pipeline import AnalysisPlan
 from ..sources.base import TestSpec, make_source
@@ -32,8 +31,7 @@ from .fingerprint import figure_code_version, plugin_versions
 from .hydra_context import job_overrides
 from .results import ResultStore, TestResult, aggregate
 
-__all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container", "curve_study",
-           "measured_curve_study"]
+__all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container"]
 
 
 def to_container(cfg: Any) -> dict:
@@ -390,15 +388,6 @@ def _kill_pool(pool: ProcessPoolExecutor) -> None:
             pass
 
 
-def curve_specs(study: Study) -> list[TestSpec]:
-    """Angles of the dense noise-free curve: geometric over the grid's energy range."""
-    n = int(study.cfg.get("figures", {}).get("curve_points", 24))
-    angs = [float(a) for a in study.cfg["case"]["angles_deg"]]
-    lo, hi = 0.8 * min(angs), 1.05 * max(angs)
-    grid = np.geomspace(lo, hi, n) if n > 1 else np.array([hi])
-    return [TestSpec(case=study.case, theta0_deg=float(round(a, 6)), repeat=0, extra={"curve": True}) for a in grid]
-
-
 def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
     """Run one case: every test (cached ones reused), the per-angle statistics and the curve."""
     t_start = time.perf_counter()
@@ -421,6 +410,8 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
     results, cached = _run_specs(study, specs, store, force=bool(c.get("force")), desc=study.case,
                                  figures_for=figures_for, workers=workers, progress=progress)
     t_tests = time.perf_counter()
+    from .curves import curve_specs, curve_study, measured_curve_study
+
     curve: list[TestResult] = []
     curve_measured: list[TestResult] = []
     if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
@@ -439,37 +430,3 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
         timings[f"sum_{stage}"] = float(sum(r.timings.get(stage, 0.0) for r in results))
     return StudyOutcome(study=study, results=results, rows=aggregate(results), curve=curve, timings=timings,
                         cached=cached, curve_measured=curve_measured)
-
-
-def curve_study(study: Study) -> Study:
-    """The same job with a noise-free simulated source (the model curve of Fig. 4)."""
-    from ..sources.simulated import SimulatedSource
-
-    scfg = dict(study.cfg["source"])
-    if scfg.get("name") != "simulated":
-        scfg = {"name": "simulated", "duration": 300.0, "settle": 5.0, "rate": 240.0, "solver": "auto"}
-    scfg["noise"] = {"enabled": False, "release_angle_deg": 0.0, "restitution": 0.0, "angle_deg": 0.0}
-    scfg["render"] = False
-    scfg["differentiate"] = "never"
-    src = SimulatedSource(source_cfg=scfg, case_cfg=study.cfg["case"], repeats=1, seed=0)
-    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
-                 analysis_key=study.analysis_key)
-
-
-def measured_curve_study(study: Study) -> Study:
-    """The model curve "as measured": noise-free, but θ' from θ by the paper's chain (Fig. 4).
-
-    The measurements' velocity comes from the tracked angle through the differentiation and
-    the 10 Hz low-pass (appendix A3); the ideal curve uses the exact θ'. This curve takes the
-    same chain (the study's ``source.cutoff``/``order``), without scatter or camera noise, so
-    Fig. 4 compares like with like (docs/reproducing-the-paper.md, measurement-chain bias).
-    """
-    from ..sources.simulated import SimulatedSource
-
-    cs = curve_study(study)
-    own = study.cfg["source"]
-    scfg = {**cs.cfg["source"], "differentiate": "always",
-            "cutoff": float(own.get("cutoff", 10.0)), "order": int(own.get("order", 3))}
-    src = SimulatedSource(source_cfg=scfg, case_cfg=study.cfg["case"], repeats=1, seed=0)
-    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
-                 analysis_key=study.analysis_key)

@@ -98,10 +98,10 @@ class NoiseConfig:
 class SourceConfig:
     name: str = "simulated"  # simulated | video | csv
     # simulated
-    duration: float = 120.0  # s; with settle set, the longest record
-    settle: Optional[float] = None  # s after the pendulum comes to rest (null: fixed duration)
+    duration: float = 300.0  # s; with settle set, the longest record
+    settle: Optional[float] = 5.0  # s after the pendulum comes to rest (null: fixed duration)
     rate: float = 240.0  # Hz
-    solver: str = "auto"  # auto | exact | general
+    solver: str = "auto"  # auto | exact | fast | dop853 (general = dop853)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     differentiate: str = "auto"  # auto (when angle noise > 0) | always | never
     render: bool = False  # simulated: route each repeat through render -> track
@@ -132,7 +132,7 @@ class AnalyzersConfig:
 class TrackingConfig:
     enabled: bool = True
     uri: Optional[str] = None  # default: sqlite:///<runs_dir>/mlflow.db; MLFLOW_TRACKING_URI overrides
-    experiment: str = "tbexp"
+    experiment: str = "tbexp-${study}"  # one experiment per study
     log_tests: bool = True  # a child run per test
     batch_size: int = 900
     system_metrics: bool = False  # MLflow system metrics (CPU, memory) on the case runs; needs psutil

@@ -7,6 +7,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .style import CURVE_COLOR, case_style, new_figure
+from ..signal.product import PAPER_NORMALIZATION
 
 PANELS = (
     ("bandwidth", "bandwidth Δω (rad/s)", "(a)"),
@@ -19,7 +20,7 @@ def tb_energy_figure(
     cases: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]],
     *,
     title: str | None = None,
-    normalization: float = 1.75,
+    normalization: float = PAPER_NORMALIZATION,
 ):
     """Three panels against input energy (log axis): mean ± std error bars per angle and the
     dense noise-free simulated curve, with the unity line on the product panel (paper Fig. 4).
@@ -43,7 +44,7 @@ def tb_energy_figure(
             key=lambda r: float(r["input_energy"]),
         )
         rows = [r for r in data.get("rows", []) if _num(r.get("input_energy_mean"))]
-        for ax, (m, label, tag) in zip(axes, PANELS):
+        for ax, (m, label, tag) in zip(axes, PANELS, strict=False):
             label = label.replace("1.75", f"{normalization:g}")
             if curve:
                 x = np.array([float(r["input_energy"]) for r in curve if _num(r.get(m))])

@@ -178,7 +178,7 @@ def _push(ev, n_ev, kind, t, th, vb, va):
 
 
 @jit
-def solve(ts, t_stop, th0, v0, lam, mu, mu_stick, has_bar, thc, side, rest, chatter,
+def solve(ts, t_stop, th0, v0, lam, mu, mu_stick, has_bar, thc, side, rest, chatter,  # noqa: C901 - one compiled event loop (numba compiles it whole)
           stiff, w02, tab, lo, h_tab, safe_lo, safe_hi, rtol, atol, max_events,
           A, B, C, E3, E5, D,
           theta, omega, visc_s, fric_s, imp_s, sgn_s):

@@ -178,7 +178,7 @@ def solve_exact(
             assert bar is not None and thc is not None
             target = thc - centre
 
-            def g(tau):
+            def g(tau, A=A, B=B, target=target):
                 return math.exp(-a * tau) * (A * math.cos(wd * tau) + B * math.sin(wd * tau)) - target
 
             from scipy import optimize

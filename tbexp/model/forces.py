@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from .apparatus import MAGNET_ARM
 
 __all__ = [
     "LinearStiffness",
@@ -145,7 +146,7 @@ class DipoleMagnets:
     offset: float = 0.024
     lateral: float = 0.0381
     vertical: float = 0.0
-    arm: float = 1.1986
+    arm: float = MAGNET_ARM
     stacks: int = 2
     ball_moment: str = "vertical"
 

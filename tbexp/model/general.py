@@ -107,7 +107,7 @@ def solve_general(
 
         f_s = mu * s
 
-        def rhs(_t, y):
+        def rhs(_t, y, f_s=f_s):
             th_, v_ = y.tolist()[:2]
             return [v_, torque(th_) - lam * v_ - f_s, lam * v_ * v_]
 

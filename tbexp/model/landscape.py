@@ -220,7 +220,7 @@ def _half_time(model: PendulumModel, eq: float, end: float, energy: float, v0: f
     for n in (48, 96):
         x, w = np.polynomial.legendre.leggauss(n)
         phi = 0.25 * math.pi * (x + 1.0)
-        vals.append(0.25 * math.pi * float(sum(wi * g(pi) for wi, pi in zip(w, phi))))
+        vals.append(0.25 * math.pi * float(sum(wi * g(pi) for wi, pi in zip(w, phi, strict=False))))
     if abs(vals[1] - vals[0]) <= 1e-6 * abs(vals[1]):  # round-off in E − ΔV limits this at tiny E
         return vals[1]
     val, _ = integrate.quad(g, 0.0, math.pi / 2, limit=400, epsabs=0.0, epsrel=1e-9)

@@ -15,6 +15,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .apparatus import LENGTH
 from .forces import (
     CoulombFriction,
     DipoleMagnets,
@@ -97,7 +98,7 @@ class PendulumModel:
     stiffness: LinearStiffness | PendulumStiffness
     viscous: ViscousDamping
     friction: CoulombFriction
-    length: float = 1.168
+    length: float = LENGTH
     barrier: Barrier | None = None
     magnets: tuple = field(default_factory=tuple)
     name: str = "custom"
@@ -142,7 +143,7 @@ class PendulumModel:
         omega0: float = 2.8247,
         viscous: float = 0.0056,
         friction: float = 0.0056,
-        length: float = 1.168,
+        length: float = LENGTH,
         stiffness: str = "linear",
         clearance: float | None = None,
         restitution: float = 0.6,
@@ -199,7 +200,7 @@ class PendulumModel:
         mag_cfg = cfg.get("magnets")
         magnets: tuple = ()
         if mag_cfg:
-            magnets = (magnets_from_config(dict(mag_cfg), length=float(cfg.get("length", 1.168))),)
+            magnets = (magnets_from_config(dict(mag_cfg), length=float(cfg.get("length", LENGTH))),)
             if magnets == (None,):
                 magnets = ()
         enabled = barrier.get("enabled", bool(barrier))
@@ -207,7 +208,7 @@ class PendulumModel:
             omega0=cfg.get("omega0", 2.8247),
             viscous=cfg.get("viscous", 0.0056),
             friction=cfg.get("friction", 0.0056),
-            length=cfg.get("length", 1.168),
+            length=cfg.get("length", LENGTH),
             stiffness=cfg.get("stiffness", "linear"),
             clearance=barrier.get("clearance") if enabled else None,
             restitution=barrier.get("restitution", 0.6),

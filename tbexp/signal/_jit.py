@@ -31,12 +31,12 @@ def jit(fn: Callable[..., Any]) -> Any:
         return numba.njit(cache=True)(fn)
     except RuntimeError:  # "cannot cache function …: no locator available"
         pass
-    previous = getattr(config, "CACHE_DIR")
+    previous = config.CACHE_DIR
     try:
         path = fallback_cache_dir()
         os.makedirs(path, exist_ok=True)
-        setattr(config, "CACHE_DIR", path)
+        config.CACHE_DIR = path
         return numba.njit(cache=True)(fn)
     except (RuntimeError, OSError):
-        setattr(config, "CACHE_DIR", previous)
+        config.CACHE_DIR = previous
         return numba.njit(cache=False)(fn)

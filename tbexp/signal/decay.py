@@ -49,7 +49,7 @@ __all__ = [
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """[start, stop) index pairs of the True stretches of ``mask``."""
     d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0], strict=False))
 
 
 def instantaneous_decay_rate(
@@ -260,7 +260,7 @@ def component_envelopes(
     """
     env = envelope_fn or _default_envelope()
     out = []
-    for order, c in zip(orders, components):
+    for order, c in zip(orders, components, strict=False):
         h = min_height * float(np.max(np.abs(c))) / full_peak
         try:
             out.append(env(t, c, min_separation=min_separation / order, min_height=h))

@@ -23,6 +23,7 @@ import numpy as np
 from ..record import Record
 from ..signal.differentiate import velocity_acceleration
 from .errors import CsvError
+from ..model.apparatus import LENGTH
 
 __all__ = ["read_csv_record", "write_csv_record", "ANGLE_COLUMN_NAMES", "POSITION_COLUMN_NAMES"]
 
@@ -62,7 +63,7 @@ def read_csv_record(
     angle_column: str | None = None,
     x_column: str | None = None,
     scale: float | None = None,
-    length: float = 1.168,
+    length: float = LENGTH,
     angle_unit: str = "rad",
     cutoff: float = 10.0,
     time_scale: float = 1.0,

@@ -32,6 +32,7 @@ import numpy as np
 from ..record import Record
 from .scene import BALLS, make_background
 from .video_writer import FrameWriter, jittered_times
+from ..model.apparatus import BALL_DIAMETER, LENGTH
 
 __all__ = ["RenderedVideo", "render_video", "make_background", "jittered_times", "BALLS", "DEFAULT_SCALE_PX_PER_M"]
 
@@ -74,7 +75,7 @@ class RenderedVideo:
     y_px: np.ndarray
 
 
-def _record_length(record: Record, default: float = 1.168) -> float:
+def _record_length(record: Record, default: float = LENGTH) -> float:
     params = record.meta.get("params") if isinstance(record.meta, dict) else None
     for source in (params, record.meta):
         try:
@@ -91,7 +92,7 @@ def _record_length(record: Record, default: float = 1.168) -> float:
     return default
 
 
-def render_video(
+def render_video(  # noqa: C901 - one loop over frames with every realism knob
     record: Record,
     path: str | os.PathLike,
     *,
@@ -101,7 +102,7 @@ def render_video(
     duration: float | None = None,
     length: float | None = None,
     rest_px: tuple[float, float] | None = None,
-    ball_diameter: float = 0.0508,
+    ball_diameter: float = BALL_DIAMETER,
     point_diameter: float = 0.006,
     ball_level: float = 235.0,
     point_level: float = 25.0,
@@ -285,7 +286,7 @@ def render_video(
             yy = np.arange(y0, y1, dtype=np.float32)[:, None]
             pb = base[y0:y1, x0:x1]
             acc = np.zeros(pb.shape, np.float32)
-            for cx, cy in zip(cxs, cys):
+            for cx, cy in zip(cxs, cys, strict=False):
                 d2 = (xx - np.float32(cx)) ** 2 + (yy - np.float32(cy)) ** 2
                 d = np.sqrt(d2)
                 cov_b = np.clip(np.float32(R_ball + 0.5) - d, 0.0, 1.0)
@@ -357,7 +358,7 @@ def render_video(
                 xx = np.arange(x0, x1, dtype=np.float32)[None, :]
                 yy = np.arange(y0, y1, dtype=np.float32)[:, None]
                 acc = np.zeros_like(patch_bg)
-                for cx, cy in zip(cxs, cys):
+                for cx, cy in zip(cxs, cys, strict=False):
                     d2 = (xx - np.float32(cx)) ** 2 + (yy - np.float32(cy)) ** 2
                     d = np.sqrt(d2)
                     cov_b = np.clip(np.float32(R_ball + 0.5) - d, 0.0, 1.0)

@@ -10,6 +10,8 @@ noise off every repeat equals the noise-free simulation.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import math
 import zlib
 from typing import Any, Mapping
@@ -31,35 +33,51 @@ def repeat_rng(seed: int, case: str, theta0_deg: float, repeat: int) -> np.rando
     return np.random.default_rng(np.random.SeedSequence(key))
 
 
+
+@lru_cache(maxsize=1)
+def _shipped_text() -> str:
+    from ..model.cases import conf_dir
+
+    return (conf_dir() / "source" / "simulated.yaml").read_text()
+
+
+def shipped_defaults() -> dict[str, Any]:
+    """The simulated source's defaults: ``conf/source/simulated.yaml`` (a fresh dict)."""
+    import yaml
+
+    return yaml.safe_load(_shipped_text())
+
 class SimulatedSource:
     """Tests simulated with :func:`tbexp.simulate` plus realistic scatter and noise."""
 
     name = "simulated"
 
     def __init__(self, *, source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], repeats: int, seed: int):
-        self.cfg = dict(source_cfg)
+        defaults = shipped_defaults()  # conf/source/simulated.yaml: the one place of these defaults
+        self.cfg = {**defaults, **dict(source_cfg)}
+        self.cfg["noise"] = {**defaults.get("noise", {}), **dict(self.cfg.get("noise") or {})}
         self.case_cfg = dict(case_cfg)
         self.repeats = int(repeats)
         self.seed = int(seed)
         self.model = case_model(self.case_cfg)  # validates the physical parameters now
-        noise = dict(self.cfg.get("noise") or {})
-        self.noise_on = bool(noise.get("enabled", True))
-        self.sigma_release = float(noise.get("release_angle_deg", 0.05)) if self.noise_on else 0.0
-        self.sigma_r = float(noise.get("restitution", 0.02)) if self.noise_on else 0.0
-        self.sigma_angle = float(noise.get("angle_deg", 0.005)) if self.noise_on else 0.0
+        noise = self.cfg["noise"]
+        self.noise_on = bool(noise["enabled"])
+        self.sigma_release = float(noise["release_angle_deg"]) if self.noise_on else 0.0
+        self.sigma_r = float(noise["restitution"]) if self.noise_on else 0.0
+        self.sigma_angle = float(noise["angle_deg"]) if self.noise_on else 0.0
         for k, v in (("release_angle_deg", self.sigma_release), ("restitution", self.sigma_r), ("angle_deg", self.sigma_angle)):
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"source.noise.{k}: must be a non-negative rms, got {v!r}")
-        diff = self.cfg.get("differentiate", "auto")
+        diff = self.cfg["differentiate"]
         if diff not in ("auto", "always", "never"):
             raise ValueError(f"source.differentiate: 'auto', 'always' or 'never', got {diff!r}")
         self.differentiate = diff == "always" or (diff == "auto" and self.sigma_angle > 0)
-        self.duration = float(self.cfg.get("duration", 120.0))
-        settle = self.cfg.get("settle")
+        self.duration = float(self.cfg["duration"])
+        settle = self.cfg["settle"]
         self.settle = None if settle is None else float(settle)
-        self.rate = float(self.cfg.get("rate", 240.0))
-        self.solver = str(self.cfg.get("solver", "auto"))
-        self.render = bool(self.cfg.get("render", False))
+        self.rate = float(self.cfg["rate"])
+        self.solver = str(self.cfg["solver"])
+        self.render = bool(self.cfg["render"])
         if self.repeats < 1:
             raise ValueError(f"repeats: must be at least 1, got {self.repeats}")
         for ang in self.case_cfg["angles_deg"]:

@@ -29,7 +29,6 @@ import hashlib
 import json
 import os
 import sqlite3
-import time
 from pathlib import Path
 from typing import Any, Mapping
 

@@ -15,6 +15,7 @@ import sys
 from typing import Sequence
 
 import numpy as np
+from ...model.apparatus import BALL_DIAMETER, LENGTH
 
 __all__ = ["main"]
 
@@ -82,8 +83,8 @@ def _track(args) -> None:
     opts = dict(method=args.method, fps=args.fps, confirm_fps=args.confirm_fps, scale_px_per_m=args.scale,
                 rest_px=args.rest, pivot_px=args.pivot, start_px=args.start, cutoff=args.cutoff, mirror=args.mirror)
     if args.method == "paper":
-        opts.update(window=args.window, sigma=args.sigma, length=args.length or 1.168,
-                    ball_diameter=args.ball_diameter or 0.0508, rest=args.rest_mode if args.rest_mode != "symmetry" else "auto")
+        opts.update(window=args.window, sigma=args.sigma, length=args.length or LENGTH,
+                    ball_diameter=args.ball_diameter or BALL_DIAMETER, rest=args.rest_mode if args.rest_mode != "symmetry" else "auto")
     else:
         opts.update(length=args.length, ball_diameter=args.ball_diameter,
                     rest=args.rest_mode if args.rest_mode != "arc" else "auto", figures=bool(args.sheet))

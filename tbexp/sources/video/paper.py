@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...model.apparatus import BALL_DIAMETER, LENGTH
 from ...record import Record
 from ...signal.differentiate import velocity_acceleration
 from ..calibration import (
@@ -194,7 +195,7 @@ def track_point(
             loc = None
             moved = False
             cx, cy = pred
-            for attempt in range(3):
+            for _attempt in range(3):
                 x0 = int(round(cx)) - half
                 y0 = int(round(cy)) - half
                 if x0 - m < 0 or y0 - m < 0 or x0 + window + m > fw or y0 + window + m > fh:
@@ -256,7 +257,7 @@ def track_point(
 def track_video_paper(
     path: str | os.PathLike,
     *,
-    length: float | None = 1.168,
+    length: float | None = LENGTH,
     scale_px_per_m: float | None = None,
     rest_px: tuple[float, float] | None = None,
     pivot_px: tuple[float, float] | None = None,
@@ -266,7 +267,7 @@ def track_video_paper(
     window: int = 60,
     sigma: float = 2.0,
     start_px: tuple[float, float] | None = None,
-    ball_diameter: float = 0.0508,
+    ball_diameter: float = BALL_DIAMETER,
     cutoff: float = 10.0,
     method: str = "centroid",
     settle_seconds: float = 1.0,
@@ -328,7 +329,7 @@ def track_video_paper(
         mismatch (:class:`FrameRateError`), calibration impossible (:class:`CalibrationError`).
     """
     path = os.fspath(path)
-    length = 1.168 if length is None else float(length)
+    length = LENGTH if length is None else float(length)
     info = probe_video(path)
     rate = resolve_fps(info, fps, confirm_fps)
     trk = track_point(

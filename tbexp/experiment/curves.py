@@ -1,0 +1,50 @@
+"""The model curves of Fig. 4: the noise-free simulation over the grid's energy range, ideal and as measured."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..sources.base import TestSpec, make_source
+from ..sources.simulated import shipped_defaults
+from .runner import Study
+
+__all__ = ["curve_specs", "curve_study", "measured_curve_study"]
+
+
+def curve_specs(study: Study) -> list[TestSpec]:
+    """Angles of the dense noise-free curve: geometric over the grid's energy range."""
+    n = int(study.cfg.get("figures", {}).get("curve_points", 24))
+    angs = [float(a) for a in study.cfg["case"]["angles_deg"]]
+    lo, hi = 0.8 * min(angs), 1.05 * max(angs)
+    grid = np.geomspace(lo, hi, n) if n > 1 else np.array([hi])
+    return [TestSpec(case=study.case, theta0_deg=float(round(a, 6)), repeat=0, extra={"curve": True}) for a in grid]
+
+
+def curve_study(study: Study) -> Study:
+    """The same job with a noise-free simulated source (the model curve of Fig. 4)."""
+    scfg = dict(study.cfg["source"])
+    if scfg.get("name") != "simulated":  # a measured study: the model curve from the shipped simulated source
+        scfg = shipped_defaults()
+    scfg["noise"] = {"enabled": False, "release_angle_deg": 0.0, "restitution": 0.0, "angle_deg": 0.0}
+    scfg["render"] = False
+    scfg["differentiate"] = "never"
+    src = make_source(scfg, study.cfg["case"], repeats=1, seed=0)
+    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
+                 analysis_key=study.analysis_key)
+
+
+def measured_curve_study(study: Study) -> Study:
+    """The model curve "as measured": noise-free, but θ' from θ by the paper's chain (Fig. 4).
+
+    The measurements' velocity comes from the tracked angle through the differentiation and
+    the 10 Hz low-pass (appendix A3); the ideal curve uses the exact θ'. This curve takes the
+    same chain (the study's ``source.cutoff``/``order``), without scatter or camera noise, so
+    Fig. 4 compares like with like (docs/reproducing-the-paper.md, measurement-chain bias).
+    """
+    cs = curve_study(study)
+    own = study.cfg["source"]
+    scfg = {**cs.cfg["source"], "differentiate": "always",
+            "cutoff": float(own.get("cutoff", 10.0)), "order": int(own.get("order", 3))}
+    src = make_source(scfg, study.cfg["case"], repeats=1, seed=0)
+    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
+                 analysis_key=study.analysis_key)
