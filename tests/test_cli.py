@@ -84,7 +84,7 @@ def test_simulate_unknown_case_is_one_line_naming_the_nearest_case_and_exits_2(t
     assert out.returncode == 2
     assert error_lines(out.stderr) == [
         "tbexp: error: case 'case4': no such case (did you mean case3?); known: case1, case2, case3, "
-        "case3_gaussian, case3_hill_in_front, case3_inverse_cube"
+        "case3_gaussian, case3_hill_in_front, case3_inverse_cube, case3_magpylib"
     ]
 
 

@@ -125,12 +125,15 @@ def test_failures_are_grouped_by_reason_with_counts_and_first_test_ids():
     assert text.startswith("FAILED: 6 of 6 tests, by reason:") and "5 × qdrift: ValueError: bad" in text
 
 
-def test_a_job_whose_tests_all_fail_reports_the_count_and_the_reasons(fixture_plugins, tmp_path, capsys):
+def test_a_job_whose_tests_all_fail_reports_the_count_and_the_reasons(fixture_plugins, tmp_path, caplog):
+    import logging
+
     from tbexp.experiment.job import run_job
 
-    out = run_job(compose_cfg(FAST + ["analyzers.run=[always_fails]"], runs_dir=tmp_path))
+    with caplog.at_level(logging.INFO, logger="tbexp"):
+        out = run_job(compose_cfg(FAST + ["analyzers.run=[always_fails]"], runs_dir=tmp_path))
     assert out["failed"] == 2
-    assert "2 × always_fails: RuntimeError: this analyzer always fails" in capsys.readouterr().out
+    assert "2 × always_fails: RuntimeError: this analyzer always fails" in caplog.text
 
 
 def test_mlflow_gets_the_plugin_versions_its_parameters_and_the_traceback_of_each_failed_test(

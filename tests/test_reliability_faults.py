@@ -92,7 +92,7 @@ def test_the_disk_filling_up_during_mlflow_logging_keeps_every_result_and_a_reru
         out = _run(cmd, tmp_path, _env())
         assert out.returncode != 0
         assert f"MLflow logging to {uri} failed" in out.stderr and f"every test is kept in {runs / 'cache'}" in out.stderr
-        assert _cached(runs) == 16 + 2
+        assert _cached(runs) == 16 + 2 + 2  # the tests, the model curve and the curve as measured
         subprocess.run(["mount", "-o", "remount,size=64m", str(small)], check=True)  # space freed
         out = _run(cmd, tmp_path, _env())
         assert out.returncode == 0, out.stderr[-3000:]

@@ -84,12 +84,12 @@ def test_kill_9_in_the_middle_of_a_sweep_then_a_rerun_logs_every_test_exactly_on
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
-        wait_until(lambda: _cached(runs) >= 8 + 2 + 3 or proc.poll() is not None)  # case2 (+ curve), case3 under way
+        wait_until(lambda: _cached(runs) >= 8 + 4 + 3 or proc.poll() is not None)  # case2 (+ curves), case3 under way
         assert proc.poll() is None, "the sweep finished before it could be killed"
     finally:
         kill_group(proc)
     done_before = _cached(runs)
-    assert done_before < 8 + 2 + 8 + 2  # it really was interrupted
+    assert done_before < 8 + 4 + 8 + 4  # it really was interrupted
     out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
     assert out.returncode == 0, out.stderr[-3000:]
     tests, angles = _test_runs(runs, "resume")
@@ -143,7 +143,7 @@ def test_mlflow_server_lost_mid_sweep_keeps_every_result_and_a_rerun_logs_them(t
         kill_group(job)
     assert job.returncode != 0
     assert "kept in" in err and str(runs / "cache") in err  # says where the results are
-    assert _cached(runs) == 8 + 2
+    assert _cached(runs) == 8 + 2 + 2  # the tests, the model curve and the curve as measured
     with start_mlflow_server(tmp_path, port):
         out = subprocess.run(cmd, cwd=tmp_path, env=_env(MLFLOW_TRACKING_URI=url), capture_output=True, text=True,
                              timeout=READY_BUDGET)

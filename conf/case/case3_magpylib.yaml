@@ -8,19 +8,14 @@
 # Landscape (tbexp.model.landscape): equilibrium +1.061 deg, 0.620 Hz, no hill in front of the
 # block (the near field is ~15 % weaker than the dipoles'), critical energy 9.37e-3.
 # See docs/case3-magnets.md.
+defaults:
+  - _base
+  - _self_
+
 name: case3_magpylib
 description: "Case 3: impacts plus repulsive magnets (finite cylinders, magpylib)"
-stiffness: linear
-omega0: 2.8247
-viscous: 0.0056
-friction: 0.0056
-length: 1.168
 barrier:
   enabled: true
-  clearance: 0.03
-  restitution: 0.6
-  side: -1
-  chatter_velocity: 1.0e-6
 magnets:
   model: magpylib
   shape: cylinder            # cylinder | cuboid

@@ -230,23 +230,29 @@ def _check_source(ck: _Checker) -> None:
 
 
 def _check_analyzers(ck: _Checker) -> None:
-    from ..analyzers import available_analyzers
+    from ..analyzers.registry import registry
+    from ..errors import ConfigError
 
-    table = available_analyzers()
+    reg = registry()
+    disable = ck.get("analyzers.disable") or ()
+    table = reg.table()
     run = ck.get("analyzers.run")
     if not run or isinstance(run, (str, bytes)):
         ck.errors.append(f"analyzers.run = {run!r}: a non-empty list of analyzer names; installed: {sorted(table)}")
     else:
         for i, n in enumerate(run):
-            if n not in table:
-                ck.errors.append(f"analyzers.run.{i} = {n!r}: no such analyzer{suggest(str(n), table)}; "
-                                 f"installed: {sorted(table)}")
+            try:  # the registry says why: unknown (did you mean), disabled, or failed to import
+                reg.resolve(str(n), disable)
+            except ConfigError as exc:
+                hint = suggest(str(n), table) if "unknown analyzer" in str(exc) else ""
+                ck.errors.append(f"analyzers.run.{i}: {exc}{hint}")
     params = ck.get("analyzers.params") or {}
     if not isinstance(params, Mapping):
         ck.errors.append(f"analyzers.params = {params!r}: a mapping analyzer name → parameters")
         return
+    known = set(table) | {e.qualified for e in reg.entries} | set(reg.failed)
     for n, p in params.items():
-        if n not in table:
+        if n not in known:
             ck.errors.append(f"analyzers.params.{n}: no such analyzer{suggest(str(n), table)}; installed: {sorted(table)}")
         elif p is not None and not isinstance(p, Mapping):
             ck.errors.append(f"analyzers.params.{n} = {p!r}: a mapping parameter → value")
