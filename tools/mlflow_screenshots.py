@@ -12,7 +12,7 @@
    step per grid angle) on its case run and on its per-repeat series runs;
 4. drives headless Chromium (Debian's ``chromium``, through Playwright with
    ``executable_path``) to the experiment and saves screenshots of the runs table and
-   of the chart view (series runs grouped by case, x axis = ``fig4/input_energy``), and
+   of the chart view (series runs grouped by case, x axis = Step = input energy in µJ kg⁻¹ m⁻²), and
    checks from the page's DOM that the charts drew their traces.
 
 Needs ``pip install playwright`` (no browser download: it drives /usr/bin/chromium).
@@ -132,6 +132,9 @@ def rest_check(url: str, experiment: str) -> dict:
                 n = len(hist.get("metrics", []))
                 assert n >= 2, f"{kind} run {name!r}: {key} has {n} points"
                 entry.setdefault(f"{kind}:{key}", []).append(n)
+                if key == "fig4/input_energy":  # the step is the (mean) input energy in µJ kg⁻¹ m⁻²
+                    worst = max(abs(int(m["step"]) / (1e6 * float(m["value"])) - 1.0) for m in hist["metrics"])
+                    entry.setdefault(f"{kind}:step_vs_energy", []).append(worst)
     return out
 
 
@@ -182,39 +185,6 @@ def _chart_view(page) -> None:
     page.wait_for_selector("text=fig4/tb_product_normalized", timeout=600_000)
 
 
-def _x_axis_metric(page, metric: str) -> None:
-    """Global chart settings (the gear right of 'Search metric charts') → X-axis → Metric → ``metric``."""
-    _beside(page, page.get_by_placeholder("Search metric charts"), left=False)[0].click()
-    trigger = page.locator("[role=menuitem]", has_text="Metric").first
-    trigger.click()
-    item = page.locator("[role=menuitemcheckbox]", has_text=metric).first
-    try:
-        item.wait_for(state="visible", timeout=20_000)
-    except Exception:
-        trigger.hover()
-        trigger.press("ArrowRight")
-    try:
-        item.click(timeout=15_000)
-    except Exception:  # the click closed the menu before Playwright saw it settle
-        pass
-    page.keyboard.press("Escape")
-    # the x axes now read the metric's name (Plotly axis titles)
-    page.wait_for_function(f"document.querySelectorAll('.js-plotly-plot .xtitle').length > 0 && "
-                           f"[...document.querySelectorAll('.js-plotly-plot .xtitle')]"
-                           f".every(e => e.textContent.includes('{metric}'))", timeout=120_000)
-
-
-def _try_x_axis(page, metric: str) -> str:
-    """Set the x axis to ``metric``; ``"step"`` (θ0 in 0.01°) when the settings menu cannot be driven."""
-    try:
-        _x_axis_metric(page, metric)
-        return metric
-    except Exception as exc:
-        print(f"x axis left at step (θ0 in 0.01°): {type(exc).__name__}: {str(exc)[:200]}", file=sys.stderr)
-        page.keyboard.press("Escape")
-        return "step"
-
-
 def _count(page) -> dict:
     return {
         "groups": page.locator("text=/^Group: /").count(),
@@ -251,7 +221,7 @@ def screenshots(url: str, experiment_id: str, out: Path, user_data: Path) -> dic
             page = _open(ctx, base, "tags.`tbexp.kind` = 'series'", "repeat 1")
             _group_by(page, "job")
             _chart_view(page)
-            found["x_axis"] = _try_x_axis(page, "fig4/input_energy")
+            found["x_axis"] = "step = input energy (µJ kg⁻¹ m⁻²)"  # the fig4/* steps are the energies
             page.wait_for_timeout(8000)
             page.screenshot(path=str(out / "mlflow_fig4_chart.png"))
             found.update(_count(page))
@@ -259,7 +229,6 @@ def screenshots(url: str, experiment_id: str, out: Path, user_data: Path) -> dic
                 page = _open(ctx, base, "tags.`tbexp.kind` = 'series' and tags.case = 'case2'", "repeat 1")
                 _group_by(page, "job")
                 _chart_view(page)
-                _try_x_axis(page, "fig4/input_energy")
                 page.wait_for_timeout(8000)
                 page.screenshot(path=str(out / "mlflow_restitution_chart.png"))
                 found["restitution"] = _count(page)

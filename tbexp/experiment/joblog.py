@@ -4,8 +4,10 @@ The runs a user compares carry everything that distinguishes them:
 
 - the *case* run: the resolved config (params), the job's swept overrides in its name,
   and Fig. 4 as step-indexed metrics ``fig4/<metric>`` (means) and ``fig4/<metric>_std``,
-  one step per grid angle with **step = θ0 in units of 0.01°** (8.6° is step 860), so
-  MLflow's line charts overlay the cases (x axis: step, or the metric ``fig4/input_energy``);
+  one step per grid angle with **step = the angle's mean input energy in µJ kg⁻¹ m⁻²**
+  (1.0e-2 J kg⁻¹ m⁻² is step 10000), so MLflow's line charts draw Fig. 4 itself: the cases
+  overlaid against input energy (set the x axis to log, as the paper's); the angle is the
+  metric ``fig4/theta0_deg`` at the same steps;
 - one *series* run per repeat: the same ``fig4/*`` metrics of that repeat over the grid;
   grouped by ``case`` (or a swept param) MLflow draws their mean with a min–max band;
 - one *angle* run per angle: ``<metric>_mean/_std/_n``, params case, θ0, input energy and
@@ -26,15 +28,32 @@ from typing import Any, Mapping, Sequence
 
 from ..tracking.base import DatasetLog, JobLog, RunLog, csv_text
 
-__all__ = ["FIG4_METRICS", "theta_step", "job_log", "job_summary", "label_of", "parse_overrides", "JOB_FILE"]
+__all__ = ["FIG4_METRICS", "energy_step", "theta_step", "job_log", "job_summary", "label_of", "parse_overrides", "JOB_FILE"]
 
 FIG4_METRICS = ("bandwidth", "storage_time", "tb_product_normalized", "tb_product", "input_energy")
 JOB_FILE = "tbexp_job.json"
 
 
 def theta_step(theta0_deg: float) -> int:
-    """The MLflow step of a grid angle: θ0 in units of 0.01° (8.6° → 860)."""
+    """θ0 in units of 0.01° (8.6° → 860): the step of an angle whose input energy is unknown."""
     return int(round(100.0 * float(theta0_deg)))
+
+
+def energy_step(input_energy: float) -> int:
+    """The MLflow step of a grid angle: its input energy in µJ kg⁻¹ m⁻² (1.0e-2 → 10000), at least 1.
+
+    Examples
+    --------
+    >>> energy_step(1.0e-2), energy_step(4.3e-4)
+    (10000, 430)
+    """
+    return max(1, int(round(1e6 * float(input_energy))))
+
+
+def _angle_steps(rows) -> dict[float, int]:
+    """θ0 → step: the angle's mean input energy (µJ kg⁻¹ m⁻²), or θ0 in 0.01° if it has none."""
+    return {float(r["theta0_deg"]): (energy_step(r["input_energy_mean"]) if _finite(r.get("input_energy_mean"))
+                                     else theta_step(r["theta0_deg"])) for r in rows}
 
 
 def _finite(v: Any) -> bool:
@@ -140,12 +159,14 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
                    **{k: str(v) for k, v in (extra_params or {}).items()}}  # e.g. resolved analyzer parameters
     root.metrics = {"tests": len(outcome.results), "tests_failed": len(outcome.failed),
                     "tests_cached": outcome.cached}
+    steps = _angle_steps(outcome.rows)
     for m in FIG4_METRICS:
         for stat, suffix in (("mean", ""), ("std", "_std")):
-            pts = [(theta_step(r["theta0_deg"]), r[f"{m}_{stat}"]) for r in outcome.rows if _finite(r.get(f"{m}_{stat}"))]
+            pts = [(steps[float(r["theta0_deg"])], r[f"{m}_{stat}"]) for r in outcome.rows
+                   if _finite(r.get(f"{m}_{stat}"))]
             if pts:
                 root.series[f"fig4/{m}{suffix}"] = pts
-    root.series["fig4/theta0_deg"] = [(theta_step(r["theta0_deg"]), float(r["theta0_deg"])) for r in outcome.rows]
+    root.series["fig4/theta0_deg"] = [(steps[float(r["theta0_deg"])], float(r["theta0_deg"])) for r in outcome.rows]
     root.artifacts = {"config.yaml": config_yaml, "angles.csv": csv_text(outcome.rows),
                       "tests.csv": csv_text(results_table(outcome.results))}
     if outcome.curve:
@@ -201,9 +222,9 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
                    end_time=started + sum(compute.get(t.key, 0.0) for t in tests))
         s.tags = {TAG_KIND: "series", "repeat": k + 1, **common_tags}
         s.params = {**common_params, "repeat": k + 1}
-        for m in FIG4_METRICS:
-            pts = [(theta_step(t.theta0_deg), t.metrics[m]) for t in sorted(tests, key=lambda t: t.theta0_deg)
-                   if _finite(t.metrics.get(m))]
+        for m in FIG4_METRICS:  # at the angle's mean energy: the repeats of one angle share a step (bands)
+            pts = [(steps.get(float(t.theta0_deg), theta_step(t.theta0_deg)), t.metrics[m])
+                   for t in sorted(tests, key=lambda t: t.theta0_deg) if _finite(t.metrics.get(m))]
             if pts:
                 s.series[f"fig4/{m}"] = pts
         runs.append(s)

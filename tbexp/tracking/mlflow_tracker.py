@@ -7,7 +7,7 @@ description in ``mlflow.note.content``); see ``docs/mlflow.md``:
 - *sweep* run (multirun only): the comparison across the jobs (``comparison.csv``,
   ``fig4_comparison.png``, landscapes);
 - *case* run (one per Hydra job, child of the sweep run): the resolved config as params,
-  step-indexed ``fig4/*`` metrics (one step per grid angle, step = θ0 in 0.01°), the
+  step-indexed ``fig4/*`` metrics (one step per grid angle, step = input energy in µJ kg⁻¹ m⁻²), the
   dataset (``mlflow.log_input``), ``config.yaml``, ``.hydra/``, tables and ``fig4_<case>.png``;
 - *angle* runs (top level, tags ``case``, ``tbexp.case_run``): per-angle mean/std/n;
 - *series* runs (top level, one per repeat): the ``fig4/*`` metrics of that repeat over
