@@ -99,6 +99,29 @@ def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
     return cx, cy, r + 0.5  # the outline runs through the outer pixels' centres
 
 
+def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fraction: float = 0.3) -> np.ndarray:
+    """The bob itself within a moving blob: its part of strong contrast, without a fainter shadow.
+
+    A shadow on the wall next to the bob moves with it and merges into its blob; it differs
+    from the background by less than the bob does. The core is the connected part of the
+    blob whose difference exceeds ``level`` times the blob's 95th percentile and that holds
+    the most motion energy; it replaces the blob if it covers at least ``min_fraction`` of it
+    (a bob with a dark rim and a bright inside keeps its whole blob).
+    """
+    vals = diff[blob]
+    if vals.size < 8:
+        return blob
+    strong = (blob & (diff > level * float(np.percentile(vals, 95)))).astype(np.uint8)
+    n, lab = cv2.connectedComponents(strong, connectivity=8)
+    if n < 2:
+        return blob
+    energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
+    core = lab == int(np.argmax(energy)) + 1
+    core = cv2.morphologyEx(core.astype(np.uint8), cv2.MORPH_CLOSE,
+                            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))).astype(bool) & blob
+    return core if core.sum() >= min_fraction * blob.sum() else blob
+
+
 def _moves_in_step(two: list[tuple[int, tuple[float, float], tuple[float, float]]]) -> bool:
     """The second blob keeps its place relative to the bob: its shadow on the wall, its string.
 
@@ -195,12 +218,13 @@ def detect_bob(
                 cents.append(np.hypot(xs.mean() * factor - start_px[0], ys.mean() * factor - start_px[1]))
             cand = [cand[int(np.argmin(cents))]] + [c for c in cand if c != cand[int(np.argmin(cents))]]
         j = cand[0]
-        ys, xs = np.nonzero(lab == j + 1)
+        blob = _bob_core(lab == j + 1, d)
+        ys, xs = np.nonzero(blob)
         w = d[ys, xs]
         x, y = float((xs * w).sum() / w.sum()), float((ys * w).sum() / w.sum())
-        found.append((i, x, y, float(energy[j]), float(area[j]), len(cand)))
-        blobs[i] = (lab == j + 1).astype(np.uint8)
-        areas.append(float(area[j]))
+        found.append((i, x, y, float(energy[j]), float(blob.sum()), len(cand)))
+        blobs[i] = blob.astype(np.uint8)
+        areas.append(float(blob.sum()))
         if len(cand) > 1 and energy[cand[1]] >= second_object_ratio * energy[j]:
             ys2, xs2 = np.nonzero(lab == cand[1] + 1)
             two.append((i, (x * factor, y * factor), (float(xs2.mean()) * factor, float(ys2.mean()) * factor)))

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["PointLocation", "smooth_window", "locate_point", "Match", "match_template"]
+__all__ = ["PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre"]
 
 
 @dataclass(frozen=True)
@@ -175,10 +175,139 @@ def match_template(region: np.ndarray, template: np.ndarray, mask: np.ndarray | 
         res = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED)
     else:
         res = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED, mask=mask)
-        cv2.patchNaNs(res, -1.0)  # a flat window has no correlation
+        res[~np.isfinite(res)] = -1.0  # a flat window has no correlation
     _, score, _, (ix, iy) = cv2.minMaxLoc(res)
     h, w = res.shape
     dx = _parabola(res[iy, ix - 1], res[iy, ix], res[iy, ix + 1]) if 0 < ix < w - 1 else 0.0
     dy = _parabola(res[iy - 1, ix], res[iy, ix], res[iy + 1, ix]) if 0 < iy < h - 1 else 0.0
     border = ix == 0 or iy == 0 or ix == w - 1 or iy == h - 1
     return Match(ix + dx + 0.5 * (tw - 1), iy + dy + 0.5 * (th - 1), float(score), bool(border and (w > 1 or h > 1)))
+
+
+@dataclass(frozen=True)
+class BlobCentre:
+    """The bob's centre from its silhouette (:func:`silhouette_centre`).
+
+    Attributes
+    ----------
+    x, y:
+        Centroid of the silhouette (px, window coordinates).
+    area:
+        Its area (px, soft weights).
+    clipped:
+        ``(left, right, top, bottom)``: the silhouette reaches that side of the window.
+    half_extent:
+        Half its longest chord along x and along y (px).
+    """
+
+    x: float
+    y: float
+    area: float
+    clipped: tuple[bool, bool, bool, bool]
+    half_extent: tuple[float, float]
+
+
+def _chord(wts: np.ndarray, axis: int) -> float:
+    """The silhouette's longest chord along ``axis`` (px): the mean of its three longest lines of mass."""
+    m = np.sort(wts.sum(axis=axis))
+    return float(m[-3:].mean()) if m.size >= 3 else float(m[-1])
+
+
+def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5,
+                      cut: tuple[bool, bool, bool, bool] = (False, False, False, False),
+                      half_extent: tuple[float, float] | None = None) -> BlobCentre | None:
+    """Centroid of the bob's filled silhouette in a window around it (motion blur, highlight, string, shadow).
+
+    The window's bright level is its 80th percentile (the wall around the bob), the bob's
+    level its 3rd percentile; a pixel's weight is its darkness between the two, clipped to
+    0…1. The silhouette is the part darker than half-way that contains the window's centre
+    region, opened by an ``open_px`` disc (a thin string attached to the bob is cut off)
+    and with its holes filled (a highlight is part of the bob). A shadow fainter than
+    half-way, a string and a highlight so do not move the centroid; a motion-blurred bob
+    (smeared along its path, symmetrically about its mid-exposure place) is found at that
+    place, which a round template cannot tell along the smear.
+
+    Parameters
+    ----------
+    window:
+        Luma around the bob (float32), the bob roughly centred.
+    dark:
+        The bob is darker than its surroundings (else brighter).
+    open_px:
+        Diameter of the opening (px); 0 for none.
+    cut:
+        ``(left, right, top, bottom)``: the window's sides where the image ends. A bob
+        reaching past such a side is partly unseen; across it, the centre lies half the
+        bob's extent (``half_extent``) in from the far end of its longest chord across the
+        side, so it is not pulled into the image.
+    half_extent:
+        ``(x, y)``: half the whole silhouette's longest chord along x and along y (px; its
+        :attr:`BlobCentre.half_extent` in frames where it was in view; a bob smeared along
+        the side keeps its extent across it). Without it a cut silhouette gives its plain
+        centroid.
+
+    Returns
+    -------
+    BlobCentre or None
+        ``None`` if the window has no contrast or no silhouette at its centre.
+
+    Examples
+    --------
+    >>> yy, xx = np.mgrid[0:61, 0:61]
+    >>> img = np.where((xx - 31.5) ** 2 + (yy - 28.0) ** 2 <= 144, 60.0, 220.0).astype(np.float32)
+    >>> img[17:40, 30] = 20.0  # a string through the bob and beyond
+    >>> c = silhouette_centre(img)
+    >>> round(c.x, 1), round(c.y, 1)
+    (31.5, 28.0)
+    >>> whole = silhouette_centre(img).half_extent
+    >>> c = silhouette_centre(img[:36], cut=(False, False, False, True), half_extent=whole)  # cut by the image's end
+    >>> round(c.x, 1), round(c.y, 1)
+    (31.5, 28.0)
+    """
+    win = np.asarray(window, np.float32)
+    if not dark:
+        win = -win
+    flat = np.sort(win.ravel())
+    hi = float(flat[int(0.8 * (flat.size - 1))])
+    lo = float(flat[int(0.03 * (flat.size - 1))])
+    if not hi - lo > 4.0:
+        return None
+    soft = np.clip((hi - win) / (hi - lo), 0.0, 1.0)
+    core = (soft > 0.5).astype(np.uint8)
+    if open_px > 1:
+        core = cv2.morphologyEx(core, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px)))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
+    if n < 2:
+        return None
+    h, w = win.shape
+    cy, cx = h // 2, w // 2
+    # the component nearest to the window's centre
+    dist = [np.min(np.hypot(*(np.nonzero(lab == j)[::-1] - np.array([[cx], [cy]])))) for j in range(1, n)]
+    j = int(np.argmin(dist)) + 1
+    blob = (lab == j).astype(np.uint8)
+    # fill holes: everything not reachable from the border through non-blob pixels
+    flood = np.pad(1 - blob, 1, constant_values=1)
+    cv2.floodFill(flood, None, (0, 0), 2)
+    filled = (flood[1:-1, 1:-1] != 2).astype(np.uint8)
+    ring = cv2.dilate(filled, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))) > 0
+    # the outline's partial pixels count by their darkness; pixels darker than half-way outside
+    # the silhouette (a string cut off by the opening) do not count
+    wts = np.where(filled > 0, 1.0, np.where(ring & (soft <= 0.5), soft, 0.0))
+    ys, xs = np.nonzero(wts)
+    ww = wts[ys, xs]
+    s = float(ww.sum())
+    clipped = (bool(filled[:, 0].any()), bool(filled[:, -1].any()), bool(filled[0].any()), bool(filled[-1].any()))
+    x, y = float((xs * ww).sum() / s), float((ys * ww).sum() / s)
+    full = np.zeros_like(win, dtype=np.float64)
+    full[ys, xs] = ww
+    extent = (0.5 * _chord(full, 1), 0.5 * _chord(full, 0))
+    if half_extent is not None:
+        if cut[0] and clipped[0] and not clipped[1]:
+            x = -0.5 + 2 * extent[0] - half_extent[0]
+        elif cut[1] and clipped[1] and not clipped[0]:
+            x = w - 0.5 - 2 * extent[0] + half_extent[0]
+        if cut[2] and clipped[2] and not clipped[3]:
+            y = -0.5 + 2 * extent[1] - half_extent[1]
+        elif cut[3] and clipped[3] and not clipped[2]:
+            y = h - 0.5 - 2 * extent[1] + half_extent[1]
+    return BlobCentre(x, y, s, clipped, extent)

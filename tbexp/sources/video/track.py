@@ -30,12 +30,14 @@ import numpy as np
 from ..errors import TrackingError
 from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
 from .io import VideoInfo, open_video, probe_video, read_frames, to_gray
-from .locate import match_template
+from .locate import match_template, silhouette_centre
 
-__all__ = ["WORK_DIAMETER", "AutoTrack", "track_auto"]
+__all__ = ["WORK_DIAMETER", "BLUR_STEP", "AutoTrack", "track_auto"]
 
 #: The bob's diameter (px) at the working scale of the template match.
 WORK_DIAMETER = 20.0
+#: Step of the motion-blur length (fraction of the frame-to-frame motion) tried frame to frame.
+BLUR_STEP = 0.125
 
 
 @dataclass(frozen=True)
@@ -121,8 +123,44 @@ class _Matcher:
         self.h, self.w = shape
         self.half = 0.5 * (template.shape[0] - 1)
 
-    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float):
+    def smeared(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """The template (and mask) smeared along ``(vx, vy)`` working px: the bob's motion blur.
+
+        The average of the template shifted over ``−v/2 … +v/2`` (one shift per working px):
+        symmetric about the centre, so a blurred bob is matched at its mid-exposure place.
+        """
+        length = math.hypot(vx, vy)
+        if length < 0.75:
+            return self.t, self.mask
+        n = int(math.ceil(length)) + 1
+        acc = np.zeros_like(self.t)
+        macc = None if self.mask is None else np.zeros_like(self.mask)
+        hw = self.t.shape[::-1]
+        for s in np.linspace(-0.5, 0.5, n):
+            a = np.float32([[1, 0, s * vx], [0, 1, s * vy]])
+            acc += cv2.warpAffine(self.t, a, hw, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            if macc is not None:
+                macc = np.maximum(macc, cv2.warpAffine(self.mask, a, hw, flags=cv2.INTER_LINEAR))
+        return acc / np.float32(n), macc
+
+    def at_smeared(self, luma: np.ndarray, cx: float, cy: float, reach: float, vx: float, vy: float,
+                   fractions: tuple[float, ...]):
+        """Best of :meth:`at` over motion-blur lengths ``fraction × v`` (v in full-resolution px/frame).
+
+        Returns the match and the fraction that gave it.
+        """
+        best, best_frac = None, 0.0
+        for fr in fractions:
+            t, m = self.smeared(fr * vx / self.f, fr * vy / self.f)
+            got = self.at(luma, cx, cy, reach, template=t, mask=m)
+            if got is not None and (best is None or got[2] > best[2]):
+                best, best_frac = got, fr
+        return best, best_frac
+
+    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
         """Best match with the template centre within ``reach`` working px of (cx, cy)."""
+        template = self.t if template is None else template
+        mask = self.mask if template is self.t else mask
         f = self.f
         r = (self.half + reach + 1.0) * f
         x0, x1 = int(math.floor((cx - r) / f)) * f, int(math.ceil((cx + r) / f)) * f
@@ -137,10 +175,39 @@ class _Matcher:
             cap = self.t.shape[0] - 1
             roi = cv2.copyMakeBorder(roi, min(pt, cap), min(pb, cap), min(pl, cap), min(pr, cap), cv2.BORDER_REPLICATE)
             pl, pt = min(pl, cap), min(pt, cap)
-        m = match_template(roi, self.t, self.mask)
+        m = match_template(roi, template, mask)
         if m is None:
             return None
         return (cx0 / f - pl + m.x) * f + 0.5 * (f - 1), (cy0 / f - pt + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
+
+
+def _refine(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool, extent: tuple[float, float] | None):
+    """The template match moved to the bob's silhouette centre (:func:`~.locate.silhouette_centre`).
+
+    Returns ``(x, y, score, on_border, half_extent)``; ``half_extent`` is the silhouette's
+    (:attr:`~.locate.BlobCentre.half_extent`) when it lies wholly in the frame (else
+    ``None``). A bob cut by the frame's edge is centred from its far outline and
+    ``extent`` (the whole silhouette's, from recent frames); a silhouette that is not the bob's size (merged with a dark object, or lost)
+    leaves the match as it was.
+    """
+    x, y = hit[0], hit[1]
+    h, w = luma.shape
+    half = 0.8 * size + 0.5 * speed + 3.0
+    x0, x1 = max(0, int(math.floor(x - half))), min(w, int(math.ceil(x + half)) + 1)
+    y0, y1 = max(0, int(math.floor(y - half))), min(h, int(math.ceil(y + half)) + 1)
+    if x1 - x0 < 5 or y1 - y0 < 5:
+        return (*hit[:4], None)
+    cut = (x0 == 0, x1 == w, y0 == 0, y1 == h)
+    c = silhouette_centre(luma[y0:y1, x0:x1], dark=dark, cut=cut, half_extent=extent)
+    expect = 0.25 * math.pi * size * size
+    if c is None or not 0.4 * expect <= c.area <= 2.5 * expect + size * speed:
+        return (*hit[:4], None)
+    if any(cl and not cu for cl, cu in zip(c.clipped, cut)):
+        return (*hit[:4], None)  # the silhouette runs out of the window: not the bob alone
+    whole = None if any(c.clipped) else c.half_extent
+    if any(c.clipped) and extent is None:
+        return (*hit[:4], None)
+    return (x0 + c.x, y0 + c.y, hit[2], hit[3], whole)
 
 
 def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
@@ -166,6 +233,7 @@ def track_auto(
     detect_seconds: float = DETECT_SECONDS,
     n_stills: int = 4,
     mask_scale: float = 0.9,
+    refine: bool = True,
 ) -> AutoTrack:
     """Detect the swinging bob and follow it through the clip (no hints needed).
 
@@ -193,6 +261,11 @@ def track_auto(
     mask_scale:
         Diameter of the template's circular mask, relative to the bob's (0: no mask, the
         whole square template).
+    refine:
+        Move each match to the centroid of the bob's silhouette
+        (:func:`~.locate.silhouette_centre`): not biased by motion blur, a string, a
+        fainter shadow or a highlight; across the frame's edge, where the bob is cut, the
+        match is kept.
 
     Returns
     -------
@@ -245,6 +318,10 @@ def track_auto(
     template = None
     times: list[float] = []
     lost_run = 0
+    blur_frac = 0.0  # the motion blur's length, as a fraction of the frame-to-frame motion
+    speed = 0.0
+    extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
+    dark = True
     probe = None  # a fixed sample of pixels for the frame brightness (the flicker report)
     cap = open_video(path, decoder_threads, luma=True)
     try:
@@ -269,21 +346,33 @@ def track_auto(
                 mask = np.zeros((side, side), np.float32)
                 r_bob = 0.5 * det.size / f
                 cv2.circle(mask, (side // 2, side // 2), int(round(mask_scale * r_bob)), 1.0, -1)
-                if float(template[mask > 0].std()) < max(3.0, 0.25 * float(template.std())):
-                    # a uniform bob: its inside says nothing about where it is, its outline does
-                    mask[:] = 0.0
-                    cv2.circle(mask, (side // 2, side // 2), int(math.ceil(r_bob + max(1.5 / f, 0.08 * r_bob))), 1.0, -1)
                 # saturated pixels (a specular highlight) do not follow the lighting: leave them out
                 sat = cv2.dilate((template >= 0.97 * float(luma.max())).astype(np.uint8), np.ones((3, 3), np.uint8))
                 if sat.sum() < 0.3 * mask.sum():
                     mask[sat > 0] = 0.0
+                if float(template[mask > 0].std()) < max(3.0, 0.25 * float(template.std())):
+                    # a uniform bob: its inside says nothing about where it is, its outline does
+                    mask[:] = 0.0
+                    cv2.circle(mask, (side // 2, side // 2), int(math.ceil(r_bob + max(1.5 / f, 0.08 * r_bob))), 1.0, -1)
+                    if sat.sum() < 0.3 * mask.sum():
+                        mask[sat > 0] = 0.0
                 matcher = _Matcher(template, f, (h, w), mask if mask_scale > 0 else None)
+                inner = np.zeros((side, side), np.uint8)
+                cv2.circle(inner, (side // 2, side // 2), max(1, int(0.6 * r_bob)), 1, -1)
+                dark = float(np.median(template[inner > 0])) < float(np.median(np.concatenate(
+                    [template[0], template[-1], template[:, 0], template[:, -1]])))
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
                 px, py, speed = _predict(hist, k)
                 reach = 3.0 * err / f + 2.0
-                hit = matcher.at(luma, px, py, reach)
+                if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * f:
+                    # motion blur: match the template smeared along the motion (lengths near the last one)
+                    vx, vy = px - hist[-1][1], py - hist[-1][2]
+                    fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
+                    hit, blur_frac = matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
+                else:
+                    hit = matcher.at(luma, px, py, reach)
                 if hit is None or hit[2] < min_score or hit[3]:
                     research.append(k)
                     wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
@@ -298,6 +387,13 @@ def track_auto(
             if probe is None:
                 probe = np.random.default_rng(0).choice(luma.size, size=min(luma.size, 2048), replace=False)
             bright.append(float(np.take(luma, probe).mean()))
+            if hit is not None and hit[2] >= min_score and refine:
+                v_now = speed if hist else 0.0
+                hit = _refine(luma, hit, det.size, v_now, dark,
+                              tuple(np.median(np.asarray(extents), axis=0)) if extents else None)
+                if hit[4] is not None:
+                    extents.append(hit[4])
+                    del extents[:-15]
             if hit is not None and hit[2] >= min_score:
                 if hist:
                     px, py, _ = _predict(hist, k)
