@@ -274,21 +274,20 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
         return None
     soft = np.clip((hi - win) / (hi - lo), 0.0, 1.0)
     core = (soft > 0.5).astype(np.uint8)
+    # fill holes (a highlight, also one near the outline): all not reachable from the border
+    flood = np.pad(1 - core, 1, constant_values=1)
+    cv2.floodFill(flood, None, (0, 0), 2)
+    core = (flood[1:-1, 1:-1] != 2).astype(np.uint8)
     if open_px > 1:
         core = cv2.morphologyEx(core, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px)))
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
+    n, lab = cv2.connectedComponents(core, connectivity=8)
     if n < 2:
         return None
     h, w = win.shape
     cy, cx = h // 2, w // 2
     # the component nearest to the window's centre
     dist = [np.min(np.hypot(*(np.nonzero(lab == j)[::-1] - np.array([[cx], [cy]])))) for j in range(1, n)]
-    j = int(np.argmin(dist)) + 1
-    blob = (lab == j).astype(np.uint8)
-    # fill holes: everything not reachable from the border through non-blob pixels
-    flood = np.pad(1 - blob, 1, constant_values=1)
-    cv2.floodFill(flood, None, (0, 0), 2)
-    filled = (flood[1:-1, 1:-1] != 2).astype(np.uint8)
+    filled = (lab == int(np.argmin(dist)) + 1).astype(np.uint8)
     ring = cv2.dilate(filled, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))) > 0
     # the outline's partial pixels count by their darkness; pixels darker than half-way outside
     # the silhouette (a string cut off by the opening) do not count

@@ -68,6 +68,10 @@ class AutoTrack:
         Frames where the search had to be widened (re-detection).
     stills:
         A few full frames (luma) kept for the contact sheet: frame → image.
+    localisation:
+        ``"silhouette"`` (each match moved to the bob's silhouette centre) or
+        ``"template"`` (the template match itself): of the two, the track with the
+        smaller frame-to-frame jitter (:func:`_jitter`).
     """
 
     info: VideoInfo
@@ -82,6 +86,7 @@ class AutoTrack:
     template: np.ndarray
     research: np.ndarray
     stills: dict = field(default_factory=dict)
+    localisation: str = "template"
 
     @property
     def gaps(self) -> list[tuple[int, int]]:
@@ -210,6 +215,19 @@ def _refine(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool,
     return (x0 + c.x, y0 + c.y, hit[2], hit[3], whole)
 
 
+def _jitter(x: np.ndarray, y: np.ndarray) -> float:
+    """Frame-to-frame noise of a track (px): the median absolute third difference, over √20.
+
+    A smooth swing has small third differences; a localisation that jumps (a template
+    sliding along a smeared bob) has large ones.
+    """
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 8:
+        return float("inf")
+    d = np.hypot(np.diff(x[ok], 3), np.diff(y[ok], 3))
+    return float(np.median(d)) / math.sqrt(20.0)
+
+
 def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
     """Constant-acceleration extrapolation to frame ``k``; also the speed (px/frame)."""
     if len(hist) >= 3 and hist[-1][0] - hist[-3][0] == 2 and k - hist[-1][0] == 1:
@@ -311,6 +329,7 @@ def track_auto(
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
     keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
     frames, xs, ys, sc, tms, bright, research = [], [], [], [], [], [], []
+    xr, yr = [], []  # the template match before the silhouette refinement
     stills: dict[int, np.ndarray] = {}
     hist: list[tuple[int, float, float]] = []
     err = 0.0
@@ -387,6 +406,7 @@ def track_auto(
             if probe is None:
                 probe = np.random.default_rng(0).choice(luma.size, size=min(luma.size, 2048), replace=False)
             bright.append(float(np.take(luma, probe).mean()))
+            raw = hit
             if hit is not None and hit[2] >= min_score and refine:
                 v_now = speed if hist else 0.0
                 hit = _refine(luma, hit, det.size, v_now, dark,
@@ -403,17 +423,24 @@ def track_auto(
                 del hist[:-3]
                 xs.append(hit[0])
                 ys.append(hit[1])
+                xr.append(raw[0])
+                yr.append(raw[1])
                 lost_run = 0
             else:
                 xs.append(np.nan)
                 ys.append(np.nan)
+                xr.append(np.nan)
+                yr.append(np.nan)
                 lost_run += 1
             sc.append(0.0 if hit is None else max(0.0, float(hit[2])))
             if k in keep:
                 stills[k] = luma.copy()
     finally:
         cap.release()
-    x = np.asarray(xs)
+    x, y = np.asarray(xs), np.asarray(ys)
+    localisation = "silhouette" if refine else "template"
+    if refine and _jitter(np.asarray(xr), np.asarray(yr)) < _jitter(x, y):
+        x, y, localisation = np.asarray(xr), np.asarray(yr), "template"
     n_ok = int(np.isfinite(x).sum())
     if n_ok < 0.8 * x.size:
         first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
@@ -421,7 +448,7 @@ def track_auto(
             f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
             f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
     return AutoTrack(
-        info=info, frames=np.asarray(frames), x_px=x, y_px=np.asarray(ys), score=np.asarray(sc),
+        info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
-        template=template, research=np.asarray(research, int), stills=stills,
+        template=template, research=np.asarray(research, int), stills=stills, localisation=localisation,
     )
