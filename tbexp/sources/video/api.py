@@ -23,19 +23,23 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 
 import numpy as np
 
 from ...record import Record
 from ...signal.differentiate import velocity_acceleration
 from ..errors import CalibrationError, VideoError
-from .geometry import angles_about, fit_arc, oscillation_period, rest_angle, scale_from_period
+from .geometry import ArcFit, angles_about, fit_arc, oscillation_period, rest_angle, scale_from_period
 from .io import frame_timing, resolve_fps
 from .track import AutoTrack, track_auto
 
 __all__ = ["METHODS", "track_video", "record_from_track"]
 
 METHODS = ("auto", "paper")
+#: Relative arm error per px of localisation bias (1 / sagitta) above which a free circle
+#: fit warns that the arc is too short for the arm to be well determined (sagitta < 5 px).
+SHORT_ARC_BIAS = 0.2
 _PAPER_LOCATE = ("centroid", "quadratic")
 
 
@@ -44,6 +48,16 @@ def _fill_gaps(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     if ok.all():
         return v
     return np.interp(t, t[ok], v[ok])
+
+
+def short_arc_message(arc: ArcFit, path: str) -> str | None:
+    """The warning for a free circle fit to an arc too short to fix the arm (``None`` if it is not)."""
+    if arc.method != "circle fit" or arc.radius_bias_per_px <= SHORT_ARC_BIAS:
+        return None
+    return (f"{path}: the arc is short (sagitta {arc.sagitta:.1f} px): a localisation bias of 0.5 px between the "
+            f"bottom and the ends of the swing changes the arm ({arc.radius:.0f} ± {arc.radius_sigma:.0f} px) and the "
+            f"angle's scale by {50 * arc.radius_bias_per_px:.0f} %; give pivot_px, or the length with "
+            "scale_px_per_m or ball_diameter")
 
 
 def record_from_track(
@@ -86,9 +100,14 @@ def record_from_track(
             pivot = (float(pivot_px[0]), float(pivot_px[1]))
             arm = float(np.median(np.hypot(x - pivot[0], y - pivot[1])))
             arc_method, arc_rms, sagitta = "given pivot", float("nan"), float("nan")
+            arm_sigma, arm_bias = 0.0, 0.0
         else:
             arc = fit_arc(x, y, radius_px=known_r)
             pivot, arm, arc_method, arc_rms, sagitta = arc.pivot, arc.radius, arc.method, arc.rms_residual, arc.sagitta
+            arm_sigma, arm_bias = arc.radius_sigma, arc.radius_bias_per_px
+            msg = short_arc_message(arc, path)
+            if msg:
+                warnings.warn(msg, stacklevel=2)
     except ValueError as exc:
         raise CalibrationError(str(exc), path=path, frame=last) from None
 
@@ -148,6 +167,8 @@ def record_from_track(
         "arc_method": arc_method,
         "arc_rms_px": arc_rms,
         "arc_sagitta_px": sagitta,
+        "arm_sigma_px": float(arm_sigma),
+        "arm_rel_error_per_px_bias": float(arm_bias),
         "background_changed_fraction": trk.detection.changed_fraction,
         "working_factor": int(trk.factor),
     }

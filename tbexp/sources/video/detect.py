@@ -105,8 +105,9 @@ def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fracti
     A shadow on the wall next to the bob moves with it and merges into its blob; it differs
     from the background by less than the bob does. The core is the connected part of the
     blob whose difference exceeds ``level`` times the blob's 95th percentile and that holds
-    the most motion energy; it replaces the blob if it covers at least ``min_fraction`` of it
-    (a bob with a dark rim and a bright inside keeps its whole blob).
+    the most motion energy, its holes filled; it replaces the blob if the blob's part outside
+    it is a quarter of the blob or more and the core covers at least ``min_fraction`` of it
+    (a bob with a dark rim and a bright inside, or faint reflections, keeps its whole blob).
     """
     vals = diff[blob]
     if vals.size < 8:
@@ -117,9 +118,16 @@ def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fracti
         return blob
     energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
     core = lab == int(np.argmax(energy)) + 1
-    core = cv2.morphologyEx(core.astype(np.uint8), cv2.MORPH_CLOSE,
-                            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))).astype(bool) & blob
-    return core if core.sum() >= min_fraction * blob.sum() else blob
+    core = cv2.morphologyEx(core.astype(np.uint8), cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+    flood = np.pad(1 - core, 1, constant_values=1)
+    cv2.floodFill(flood, None, (0, 0), 2)
+    core = flood[1:-1, 1:-1] != 2  # holes filled: a bright middle or a highlight is part of the bob
+    outside = int((blob & ~core).sum())
+    # a faint part inside the bob's outline (a steel ball's reflections) is the bob; a faint
+    # part beside it, a quarter of the blob or more, is its shadow
+    if outside < 0.25 * blob.sum() or core.sum() < min_fraction * blob.sum():
+        return blob
+    return core & blob
 
 
 def _moves_in_step(two: list[tuple[int, tuple[float, float], tuple[float, float]]]) -> bool:
@@ -194,6 +202,7 @@ def detect_bob(
     blobs: dict[int, np.ndarray] = {}
     two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
     areas = []
+    core_areas = []  # the bob without a shadow beside it
     for i, m in enumerate(masks):
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, open_k)
         if not m.any():
@@ -222,9 +231,10 @@ def detect_bob(
         ys, xs = np.nonzero(blob)
         w = d[ys, xs]
         x, y = float((xs * w).sum() / w.sum()), float((ys * w).sum() / w.sum())
-        found.append((i, x, y, float(energy[j]), float(blob.sum()), len(cand)))
+        found.append((i, x, y, float(energy[j]), float(area[j]), len(cand)))
         blobs[i] = blob.astype(np.uint8)
-        areas.append(float(blob.sum()))
+        areas.append(float(area[j]))
+        core_areas.append(float(blob.sum()))
         if len(cand) > 1 and energy[cand[1]] >= second_object_ratio * energy[j]:
             ys2, xs2 = np.nonzero(lab == cand[1] + 1)
             two.append((i, (x * factor, y * factor), (float(xs2.mean()) * factor, float(ys2.mean()) * factor)))
@@ -241,7 +251,7 @@ def detect_bob(
             path=path, frame=indices[i])
     # the bob's size: its blob at its largest (the bob clear of where it was in the median)
     a_ref = float(np.percentile(areas, 90))
-    size = 2.0 * np.sqrt(a_ref / np.pi) * factor
+    size = 2.0 * np.sqrt(float(np.percentile(core_areas, 90)) / np.pi) * factor
     first = found[0]
     # the track starts at the first frame where the bob is seen whole
     for f in found:

@@ -47,6 +47,14 @@ class ArcFit:
     method:
         ``"circle fit"`` (pivot and radius from the path) or ``"known radius"`` (only the
         pivot fitted, the radius given: a flat arc).
+    radius_sigma:
+        Standard error of the fitted radius (px) from the points' scatter about the circle
+        (0 for a known radius). Random scatter only: see :attr:`radius_bias_per_px`.
+    radius_bias_per_px:
+        Relative error of the radius per px of systematic error of the arc's height (a bob
+        located 1 px too high at the bottom of the swing than at its ends):
+        ``1 / sagitta``. A short arc (small sagitta) makes the arm, and with it the angle's
+        scale, sensitive to any localisation bias.
     """
 
     pivot: tuple[float, float]
@@ -54,6 +62,8 @@ class ArcFit:
     rms_residual: float
     sagitta: float
     method: str
+    radius_sigma: float = 0.0
+    radius_bias_per_px: float = 0.0
 
 
 def _sagitta(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
@@ -144,7 +154,22 @@ def fit_arc(
                          f"({100 * rms / chord:.1f} % of the swing; a bob on a spring? a camera that moved?)")
     if not cy < float(np.min(y)):
         raise ValueError(f"the fitted pivot ({cx:.0f}, {cy:.0f}) px is not above the bob: not a hanging pendulum")
-    return ArcFit((float(cx), float(cy)), float(r), rms, float(sag), method)
+    sigma = _radius_sigma(x, y, cx, cy, r) if method == "circle fit" else 0.0
+    return ArcFit((float(cx), float(cy)), float(r), rms, float(sag), method, sigma, 1.0 / max(float(sag), 1e-9))
+
+
+def _radius_sigma(x: np.ndarray, y: np.ndarray, cx: float, cy: float, r: float) -> float:
+    """Standard error of a circle fit's radius: (JᵀJ)⁻¹ of the geometric residuals, times their variance."""
+    dx, dy = x - cx, y - cy
+    d = np.hypot(dx, dy)
+    jac = np.column_stack([-dx / d, -dy / d, -np.ones_like(d)])
+    res = d - r
+    dof = max(x.size - 3, 1)
+    try:
+        cov = np.linalg.inv(jac.T @ jac) * float(res @ res) / dof
+    except np.linalg.LinAlgError:
+        return float("inf")
+    return float(math.sqrt(max(cov[2, 2], 0.0)))
 
 
 def angles_about(x: np.ndarray, y: np.ndarray, pivot: tuple[float, float]) -> np.ndarray:

@@ -36,6 +36,10 @@ __all__ = ["WORK_DIAMETER", "BLUR_STEP", "AutoTrack", "track_auto"]
 
 #: The bob's diameter (px) at the working scale of the template match.
 WORK_DIAMETER = 20.0
+#: The silhouette track replaces the template track only if its jitter is below this
+#: fraction of the template's (a template sliding along a smeared bob jitters by px; on a
+#: textured background the silhouette picks up texture and the template is the better one).
+SILHOUETTE_JITTER_RATIO = 0.75
 #: Step of the motion-blur length (fraction of the frame-to-frame motion) tried frame to frame.
 BLUR_STEP = 0.125
 
@@ -70,8 +74,8 @@ class AutoTrack:
         A few full frames (luma) kept for the contact sheet: frame → image.
     localisation:
         ``"silhouette"`` (each match moved to the bob's silhouette centre) or
-        ``"template"`` (the template match itself): of the two, the track with the
-        smaller frame-to-frame jitter (:func:`_jitter`).
+        ``"template"`` (the template match itself): the silhouette if its frame-to-frame
+        jitter (:func:`_jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's.
     """
 
     info: VideoInfo
@@ -216,7 +220,7 @@ def _refine(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool,
 
 
 def _jitter(x: np.ndarray, y: np.ndarray) -> float:
-    """Frame-to-frame noise of a track (px): the median absolute third difference, over √20.
+    """Frame-to-frame noise of a track (px): the mean absolute third difference, over √20.
 
     A smooth swing has small third differences; a localisation that jumps (a template
     sliding along a smeared bob) has large ones.
@@ -225,7 +229,7 @@ def _jitter(x: np.ndarray, y: np.ndarray) -> float:
     if ok.sum() < 8:
         return float("inf")
     d = np.hypot(np.diff(x[ok], 3), np.diff(y[ok], 3))
-    return float(np.median(d)) / math.sqrt(20.0)
+    return float(np.mean(d)) / math.sqrt(20.0)
 
 
 def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
@@ -439,7 +443,10 @@ def track_auto(
         cap.release()
     x, y = np.asarray(xs), np.asarray(ys)
     localisation = "silhouette" if refine else "template"
-    if refine and _jitter(np.asarray(xr), np.asarray(yr)) < _jitter(x, y):
+    j_sil, j_tpl = _jitter(x, y), _jitter(np.asarray(xr), np.asarray(yr))
+    if os.environ.get("TBEXP_DEBUG_LOCALISATION"):
+        print(f"jitter silhouette {j_sil:.4f} template {j_tpl:.4f} px")
+    if refine and not j_sil < SILHOUETTE_JITTER_RATIO * j_tpl:
         x, y, localisation = np.asarray(xr), np.asarray(yr), "template"
     n_ok = int(np.isfinite(x).sum())
     if n_ok < 0.8 * x.size:
