@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
+from .locate import fill_holes
 
 __all__ = ["DETECT_SECONDS", "DETECT_SECONDS_LONG", "DETECT_FRAMES", "DETECT_SIZE", "Detection", "detect_bob", "normalise_brightness"]
 
@@ -119,9 +120,7 @@ def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fracti
     energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
     core = lab == int(np.argmax(energy)) + 1
     core = cv2.morphologyEx(core.astype(np.uint8), cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
-    flood = np.pad(1 - core, 1, constant_values=1)
-    cv2.floodFill(flood, None, (0, 0), 2)
-    core = flood[1:-1, 1:-1] != 2  # holes filled: a bright middle or a highlight is part of the bob
+    core = fill_holes(core) > 0  # a bright middle or a highlight is part of the bob
     outside = int((blob & ~core).sum())
     # a faint part inside the bob's outline (a steel ball's reflections) is the bob; a faint
     # part beside it, a quarter of the blob or more, is its shadow

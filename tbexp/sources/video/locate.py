@@ -10,12 +10,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-__all__ = ["PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre"]
+__all__ = ["PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre", "refine_to_silhouette", "jitter", "fill_holes"]
 
 
 @dataclass(frozen=True)
@@ -184,6 +185,13 @@ def match_template(region: np.ndarray, template: np.ndarray, mask: np.ndarray | 
     return Match(ix + dx + 0.5 * (tw - 1), iy + dy + 0.5 * (th - 1), float(score), bool(border and (w > 1 or h > 1)))
 
 
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """``mask`` (uint8) with its holes filled: all that is not reachable from the border outside it."""
+    flood = np.pad(1 - (np.asarray(mask) > 0).astype(np.uint8), 1, constant_values=1)
+    cv2.floodFill(flood, None, (0, 0), 2)
+    return (flood[1:-1, 1:-1] != 2).astype(np.uint8)
+
+
 @dataclass(frozen=True)
 class BlobCentre:
     """The bob's centre from its silhouette (:func:`silhouette_centre`).
@@ -273,11 +281,8 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
     if not hi - lo > 4.0:
         return None
     soft = np.clip((hi - win) / (hi - lo), 0.0, 1.0)
-    core = (soft > 0.5).astype(np.uint8)
-    # fill holes (a highlight, also one near the outline): all not reachable from the border
-    flood = np.pad(1 - core, 1, constant_values=1)
-    cv2.floodFill(flood, None, (0, 0), 2)
-    core = (flood[1:-1, 1:-1] != 2).astype(np.uint8)
+    # holes filled (a highlight, also one near the outline)
+    core = fill_holes(soft > 0.5)
     if open_px > 1:
         core = cv2.morphologyEx(core, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px)))
     n, lab = cv2.connectedComponents(core, connectivity=8)
@@ -310,3 +315,45 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
         elif cut[3] and clipped[3] and not clipped[2]:
             y = h - 0.5 - 2 * extent[1] + half_extent[1]
     return BlobCentre(x, y, s, clipped, extent)
+
+
+def refine_to_silhouette(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool, extent: tuple[float, float] | None):
+    """The template match moved to the bob's silhouette centre (:func:`~.locate.silhouette_centre`).
+
+    Returns ``(x, y, score, on_border, half_extent)``; ``half_extent`` is the silhouette's
+    (:attr:`~.locate.BlobCentre.half_extent`) when it lies wholly in the frame (else
+    ``None``). A bob cut by the frame's edge is centred from its far outline and
+    ``extent`` (the whole silhouette's, from recent frames); a silhouette that is not the bob's size (merged with a dark object, or lost)
+    leaves the match as it was.
+    """
+    x, y = hit[0], hit[1]
+    h, w = luma.shape
+    half = 0.8 * size + 0.5 * speed + 3.0
+    x0, x1 = max(0, int(math.floor(x - half))), min(w, int(math.ceil(x + half)) + 1)
+    y0, y1 = max(0, int(math.floor(y - half))), min(h, int(math.ceil(y + half)) + 1)
+    if x1 - x0 < 5 or y1 - y0 < 5:
+        return (*hit[:4], None)
+    cut = (x0 == 0, x1 == w, y0 == 0, y1 == h)
+    c = silhouette_centre(luma[y0:y1, x0:x1], dark=dark, cut=cut, half_extent=extent)
+    expect = 0.25 * math.pi * size * size
+    if c is None or not 0.4 * expect <= c.area <= 2.5 * expect + size * speed:
+        return (*hit[:4], None)
+    if any(cl and not cu for cl, cu in zip(c.clipped, cut, strict=True)):
+        return (*hit[:4], None)  # the silhouette runs out of the window: not the bob alone
+    whole = None if any(c.clipped) else c.half_extent
+    if any(c.clipped) and extent is None:
+        return (*hit[:4], None)
+    return (x0 + c.x, y0 + c.y, hit[2], hit[3], whole)
+
+
+def jitter(x: np.ndarray, y: np.ndarray) -> float:
+    """Frame-to-frame noise of a track (px): the mean absolute third difference, over √20.
+
+    A smooth swing has small third differences; a localisation that jumps (a template
+    sliding along a smeared bob) has large ones.
+    """
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 8:
+        return float("inf")
+    d = np.hypot(np.diff(x[ok], 3), np.diff(y[ok], 3))
+    return float(np.mean(d)) / math.sqrt(20.0)

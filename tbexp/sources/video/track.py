@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import TrackingError
 from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
 from .io import VideoInfo, open_video, probe_video, read_frames, to_gray
-from .locate import match_template, silhouette_centre
+from .locate import jitter, match_template, refine_to_silhouette
 
 __all__ = ["WORK_DIAMETER", "BLUR_STEP", "AutoTrack", "track_auto"]
 
@@ -75,7 +75,7 @@ class AutoTrack:
     localisation:
         ``"silhouette"`` (each match moved to the bob's silhouette centre) or
         ``"template"`` (the template match itself): the silhouette if its frame-to-frame
-        jitter (:func:`_jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's.
+        jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's.
     """
 
     info: VideoInfo
@@ -190,46 +190,41 @@ class _Matcher:
         return (cx0 / f - pl + m.x) * f + 0.5 * (f - 1), (cy0 / f - pt + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
 
 
-def _refine(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool, extent: tuple[float, float] | None):
-    """The template match moved to the bob's silhouette centre (:func:`~.locate.silhouette_centre`).
+def _match_near(matcher: _Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
+                blur_frac: float) -> tuple[tuple | None, float]:
+    """The match near the prediction; a moving bob's also smeared by its motion blur (lengths near the last one)."""
+    px, py, speed = pred
+    if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * matcher.f:
+        vx, vy = px - hist[-1][1], py - hist[-1][2]
+        fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
+        return matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
+    return matcher.at(luma, px, py, reach), blur_frac
 
-    Returns ``(x, y, score, on_border, half_extent)``; ``half_extent`` is the silhouette's
-    (:attr:`~.locate.BlobCentre.half_extent`) when it lies wholly in the frame (else
-    ``None``). A bob cut by the frame's edge is centred from its far outline and
-    ``extent`` (the whole silhouette's, from recent frames); a silhouette that is not the bob's size (merged with a dark object, or lost)
-    leaves the match as it was.
+
+def _refined(luma: np.ndarray, hit: tuple | None, size: float, speed: float, dark: bool, extents: list,
+             min_score: float | bool) -> tuple | None:
+    """:func:`~.locate.refine_to_silhouette` with the bob's extent from (and kept in) ``extents``, the recent frames.
+
+    A match below ``min_score`` (``False``: no refinement) is returned as it is.
     """
-    x, y = hit[0], hit[1]
-    h, w = luma.shape
-    half = 0.8 * size + 0.5 * speed + 3.0
-    x0, x1 = max(0, int(math.floor(x - half))), min(w, int(math.ceil(x + half)) + 1)
-    y0, y1 = max(0, int(math.floor(y - half))), min(h, int(math.ceil(y + half)) + 1)
-    if x1 - x0 < 5 or y1 - y0 < 5:
-        return (*hit[:4], None)
-    cut = (x0 == 0, x1 == w, y0 == 0, y1 == h)
-    c = silhouette_centre(luma[y0:y1, x0:x1], dark=dark, cut=cut, half_extent=extent)
-    expect = 0.25 * math.pi * size * size
-    if c is None or not 0.4 * expect <= c.area <= 2.5 * expect + size * speed:
-        return (*hit[:4], None)
-    if any(cl and not cu for cl, cu in zip(c.clipped, cut)):
-        return (*hit[:4], None)  # the silhouette runs out of the window: not the bob alone
-    whole = None if any(c.clipped) else c.half_extent
-    if any(c.clipped) and extent is None:
-        return (*hit[:4], None)
-    return (x0 + c.x, y0 + c.y, hit[2], hit[3], whole)
+    if hit is None or min_score is False or hit[2] < min_score:
+        return hit
+    ext = tuple(np.median(np.asarray(extents), axis=0)) if extents else None
+    got = refine_to_silhouette(luma, hit, size, speed, dark, ext)
+    if got[4] is not None:
+        extents.append(got[4])
+        del extents[:-15]
+    return got
 
 
-def _jitter(x: np.ndarray, y: np.ndarray) -> float:
-    """Frame-to-frame noise of a track (px): the mean absolute third difference, over √20.
-
-    A smooth swing has small third differences; a localisation that jumps (a template
-    sliding along a smeared bob) has large ones.
-    """
-    ok = np.isfinite(x) & np.isfinite(y)
-    if ok.sum() < 8:
-        return float("inf")
-    d = np.hypot(np.diff(x[ok], 3), np.diff(y[ok], 3))
-    return float(np.mean(d)) / math.sqrt(20.0)
+def _choose_localisation(xs: np.ndarray, ys: np.ndarray, xt: np.ndarray, yt: np.ndarray):
+    """The silhouette track ``(xs, ys)`` if it jitters clearly less than the template track ``(xt, yt)``."""
+    j_sil, j_tpl = jitter(xs, ys), jitter(xt, yt)
+    if os.environ.get("TBEXP_DEBUG_LOCALISATION"):
+        print(f"jitter silhouette {j_sil:.4f} template {j_tpl:.4f} px")
+    if j_sil < SILHOUETTE_JITTER_RATIO * j_tpl:
+        return xs, ys, "silhouette"
+    return xt, yt, "template"
 
 
 def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
@@ -389,13 +384,7 @@ def track_auto(
             else:
                 px, py, speed = _predict(hist, k)
                 reach = 3.0 * err / f + 2.0
-                if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * f:
-                    # motion blur: match the template smeared along the motion (lengths near the last one)
-                    vx, vy = px - hist[-1][1], py - hist[-1][2]
-                    fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
-                    hit, blur_frac = matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
-                else:
-                    hit = matcher.at(luma, px, py, reach)
+                hit, blur_frac = _match_near(matcher, luma, hist, (px, py, speed), reach, blur_frac)
                 if hit is None or hit[2] < min_score or hit[3]:
                     research.append(k)
                     wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
@@ -411,13 +400,7 @@ def track_auto(
                 probe = np.random.default_rng(0).choice(luma.size, size=min(luma.size, 2048), replace=False)
             bright.append(float(np.take(luma, probe).mean()))
             raw = hit
-            if hit is not None and hit[2] >= min_score and refine:
-                v_now = speed if hist else 0.0
-                hit = _refine(luma, hit, det.size, v_now, dark,
-                              tuple(np.median(np.asarray(extents), axis=0)) if extents else None)
-                if hit[4] is not None:
-                    extents.append(hit[4])
-                    del extents[:-15]
+            hit = _refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, refine and min_score)
             if hit is not None and hit[2] >= min_score:
                 if hist:
                     px, py, _ = _predict(hist, k)
@@ -441,13 +424,9 @@ def track_auto(
                 stills[k] = luma.copy()
     finally:
         cap.release()
-    x, y = np.asarray(xs), np.asarray(ys)
-    localisation = "silhouette" if refine else "template"
-    j_sil, j_tpl = _jitter(x, y), _jitter(np.asarray(xr), np.asarray(yr))
-    if os.environ.get("TBEXP_DEBUG_LOCALISATION"):
-        print(f"jitter silhouette {j_sil:.4f} template {j_tpl:.4f} px")
-    if refine and not j_sil < SILHOUETTE_JITTER_RATIO * j_tpl:
-        x, y, localisation = np.asarray(xr), np.asarray(yr), "template"
+    x, y, localisation = np.asarray(xs), np.asarray(ys), "template"
+    if refine:
+        x, y, localisation = _choose_localisation(x, y, np.asarray(xr), np.asarray(yr))
     n_ok = int(np.isfinite(x).sum())
     if n_ok < 0.8 * x.size:
         first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
