@@ -30,12 +30,18 @@ import numpy as np
 from ..errors import TrackingError
 from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
 from .io import VideoInfo, open_video, probe_video, read_frames, to_gray
-from .locate import match_template
+from .locate import jitter, match_template, refine_to_silhouette
 
-__all__ = ["WORK_DIAMETER", "AutoTrack", "track_auto"]
+__all__ = ["WORK_DIAMETER", "BLUR_STEP", "AutoTrack", "track_auto"]
 
 #: The bob's diameter (px) at the working scale of the template match.
 WORK_DIAMETER = 20.0
+#: The silhouette track replaces the template track only if its jitter is below this
+#: fraction of the template's (a template sliding along a smeared bob jitters by px; on a
+#: textured background the silhouette picks up texture and the template is the better one).
+SILHOUETTE_JITTER_RATIO = 0.75
+#: Step of the motion-blur length (fraction of the frame-to-frame motion) tried frame to frame.
+BLUR_STEP = 0.125
 
 
 @dataclass(frozen=True)
@@ -66,6 +72,10 @@ class AutoTrack:
         Frames where the search had to be widened (re-detection).
     stills:
         A few full frames (luma) kept for the contact sheet: frame → image.
+    localisation:
+        ``"silhouette"`` (each match moved to the bob's silhouette centre) or
+        ``"template"`` (the template match itself): the silhouette if its frame-to-frame
+        jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's.
     """
 
     info: VideoInfo
@@ -80,6 +90,7 @@ class AutoTrack:
     template: np.ndarray
     research: np.ndarray
     stills: dict = field(default_factory=dict)
+    localisation: str = "template"
 
     @property
     def gaps(self) -> list[tuple[int, int]]:
@@ -121,8 +132,44 @@ class _Matcher:
         self.h, self.w = shape
         self.half = 0.5 * (template.shape[0] - 1)
 
-    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float):
+    def smeared(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """The template (and mask) smeared along ``(vx, vy)`` working px: the bob's motion blur.
+
+        The average of the template shifted over ``−v/2 … +v/2`` (one shift per working px):
+        symmetric about the centre, so a blurred bob is matched at its mid-exposure place.
+        """
+        length = math.hypot(vx, vy)
+        if length < 0.75:
+            return self.t, self.mask
+        n = int(math.ceil(length)) + 1
+        acc = np.zeros_like(self.t)
+        macc = None if self.mask is None else np.zeros_like(self.mask)
+        hw = self.t.shape[::-1]
+        for s in np.linspace(-0.5, 0.5, n):
+            a = np.float32([[1, 0, s * vx], [0, 1, s * vy]])
+            acc += cv2.warpAffine(self.t, a, hw, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            if macc is not None:
+                macc = np.maximum(macc, cv2.warpAffine(self.mask, a, hw, flags=cv2.INTER_LINEAR))
+        return acc / np.float32(n), macc
+
+    def at_smeared(self, luma: np.ndarray, cx: float, cy: float, reach: float, vx: float, vy: float,
+                   fractions: tuple[float, ...]):
+        """Best of :meth:`at` over motion-blur lengths ``fraction × v`` (v in full-resolution px/frame).
+
+        Returns the match and the fraction that gave it.
+        """
+        best, best_frac = None, 0.0
+        for fr in fractions:
+            t, m = self.smeared(fr * vx / self.f, fr * vy / self.f)
+            got = self.at(luma, cx, cy, reach, template=t, mask=m)
+            if got is not None and (best is None or got[2] > best[2]):
+                best, best_frac = got, fr
+        return best, best_frac
+
+    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
         """Best match with the template centre within ``reach`` working px of (cx, cy)."""
+        template = self.t if template is None else template
+        mask = self.mask if template is self.t else mask
         f = self.f
         r = (self.half + reach + 1.0) * f
         x0, x1 = int(math.floor((cx - r) / f)) * f, int(math.ceil((cx + r) / f)) * f
@@ -137,10 +184,47 @@ class _Matcher:
             cap = self.t.shape[0] - 1
             roi = cv2.copyMakeBorder(roi, min(pt, cap), min(pb, cap), min(pl, cap), min(pr, cap), cv2.BORDER_REPLICATE)
             pl, pt = min(pl, cap), min(pt, cap)
-        m = match_template(roi, self.t, self.mask)
+        m = match_template(roi, template, mask)
         if m is None:
             return None
         return (cx0 / f - pl + m.x) * f + 0.5 * (f - 1), (cy0 / f - pt + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
+
+
+def _match_near(matcher: _Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
+                blur_frac: float) -> tuple[tuple | None, float]:
+    """The match near the prediction; a moving bob's also smeared by its motion blur (lengths near the last one)."""
+    px, py, speed = pred
+    if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * matcher.f:
+        vx, vy = px - hist[-1][1], py - hist[-1][2]
+        fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
+        return matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
+    return matcher.at(luma, px, py, reach), blur_frac
+
+
+def _refined(luma: np.ndarray, hit: tuple | None, size: float, speed: float, dark: bool, extents: list,
+             min_score: float | bool) -> tuple | None:
+    """:func:`~.locate.refine_to_silhouette` with the bob's extent from (and kept in) ``extents``, the recent frames.
+
+    A match below ``min_score`` (``False``: no refinement) is returned as it is.
+    """
+    if hit is None or min_score is False or hit[2] < min_score:
+        return hit
+    ext = tuple(np.median(np.asarray(extents), axis=0)) if extents else None
+    got = refine_to_silhouette(luma, hit, size, speed, dark, ext)
+    if got[4] is not None:
+        extents.append(got[4])
+        del extents[:-15]
+    return got
+
+
+def _choose_localisation(xs: np.ndarray, ys: np.ndarray, xt: np.ndarray, yt: np.ndarray):
+    """The silhouette track ``(xs, ys)`` if it jitters clearly less than the template track ``(xt, yt)``."""
+    j_sil, j_tpl = jitter(xs, ys), jitter(xt, yt)
+    if os.environ.get("TBEXP_DEBUG_LOCALISATION"):
+        print(f"jitter silhouette {j_sil:.4f} template {j_tpl:.4f} px")
+    if j_sil < SILHOUETTE_JITTER_RATIO * j_tpl:
+        return xs, ys, "silhouette"
+    return xt, yt, "template"
 
 
 def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
@@ -166,6 +250,7 @@ def track_auto(
     detect_seconds: float = DETECT_SECONDS,
     n_stills: int = 4,
     mask_scale: float = 0.9,
+    refine: bool = True,
 ) -> AutoTrack:
     """Detect the swinging bob and follow it through the clip (no hints needed).
 
@@ -193,6 +278,11 @@ def track_auto(
     mask_scale:
         Diameter of the template's circular mask, relative to the bob's (0: no mask, the
         whole square template).
+    refine:
+        Move each match to the centroid of the bob's silhouette
+        (:func:`~.locate.silhouette_centre`): not biased by motion blur, a string, a
+        fainter shadow or a highlight; across the frame's edge, where the bob is cut, the
+        match is kept.
 
     Returns
     -------
@@ -238,6 +328,7 @@ def track_auto(
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
     keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
     frames, xs, ys, sc, tms, bright, research = [], [], [], [], [], [], []
+    xr, yr = [], []  # the template match before the silhouette refinement
     stills: dict[int, np.ndarray] = {}
     hist: list[tuple[int, float, float]] = []
     err = 0.0
@@ -245,6 +336,10 @@ def track_auto(
     template = None
     times: list[float] = []
     lost_run = 0
+    blur_frac = 0.0  # the motion blur's length, as a fraction of the frame-to-frame motion
+    speed = 0.0
+    extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
+    dark = True
     probe = None  # a fixed sample of pixels for the frame brightness (the flicker report)
     cap = open_video(path, decoder_threads, luma=True)
     try:
@@ -269,21 +364,27 @@ def track_auto(
                 mask = np.zeros((side, side), np.float32)
                 r_bob = 0.5 * det.size / f
                 cv2.circle(mask, (side // 2, side // 2), int(round(mask_scale * r_bob)), 1.0, -1)
-                if float(template[mask > 0].std()) < max(3.0, 0.25 * float(template.std())):
-                    # a uniform bob: its inside says nothing about where it is, its outline does
-                    mask[:] = 0.0
-                    cv2.circle(mask, (side // 2, side // 2), int(math.ceil(r_bob + max(1.5 / f, 0.08 * r_bob))), 1.0, -1)
                 # saturated pixels (a specular highlight) do not follow the lighting: leave them out
                 sat = cv2.dilate((template >= 0.97 * float(luma.max())).astype(np.uint8), np.ones((3, 3), np.uint8))
                 if sat.sum() < 0.3 * mask.sum():
                     mask[sat > 0] = 0.0
+                if float(template[mask > 0].std()) < max(3.0, 0.25 * float(template.std())):
+                    # a uniform bob: its inside says nothing about where it is, its outline does
+                    mask[:] = 0.0
+                    cv2.circle(mask, (side // 2, side // 2), int(math.ceil(r_bob + max(1.5 / f, 0.08 * r_bob))), 1.0, -1)
+                    if sat.sum() < 0.3 * mask.sum():
+                        mask[sat > 0] = 0.0
                 matcher = _Matcher(template, f, (h, w), mask if mask_scale > 0 else None)
+                inner = np.zeros((side, side), np.uint8)
+                cv2.circle(inner, (side // 2, side // 2), max(1, int(0.6 * r_bob)), 1, -1)
+                dark = float(np.median(template[inner > 0])) < float(np.median(np.concatenate(
+                    [template[0], template[-1], template[:, 0], template[:, -1]])))
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
                 px, py, speed = _predict(hist, k)
                 reach = 3.0 * err / f + 2.0
-                hit = matcher.at(luma, px, py, reach)
+                hit, blur_frac = _match_near(matcher, luma, hist, (px, py, speed), reach, blur_frac)
                 if hit is None or hit[2] < min_score or hit[3]:
                     research.append(k)
                     wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
@@ -298,6 +399,8 @@ def track_auto(
             if probe is None:
                 probe = np.random.default_rng(0).choice(luma.size, size=min(luma.size, 2048), replace=False)
             bright.append(float(np.take(luma, probe).mean()))
+            raw = hit
+            hit = _refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, refine and min_score)
             if hit is not None and hit[2] >= min_score:
                 if hist:
                     px, py, _ = _predict(hist, k)
@@ -307,17 +410,23 @@ def track_auto(
                 del hist[:-3]
                 xs.append(hit[0])
                 ys.append(hit[1])
+                xr.append(raw[0])
+                yr.append(raw[1])
                 lost_run = 0
             else:
                 xs.append(np.nan)
                 ys.append(np.nan)
+                xr.append(np.nan)
+                yr.append(np.nan)
                 lost_run += 1
             sc.append(0.0 if hit is None else max(0.0, float(hit[2])))
             if k in keep:
                 stills[k] = luma.copy()
     finally:
         cap.release()
-    x = np.asarray(xs)
+    x, y, localisation = np.asarray(xs), np.asarray(ys), "template"
+    if refine:
+        x, y, localisation = _choose_localisation(x, y, np.asarray(xr), np.asarray(yr))
     n_ok = int(np.isfinite(x).sum())
     if n_ok < 0.8 * x.size:
         first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
@@ -325,7 +434,7 @@ def track_auto(
             f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
             f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
     return AutoTrack(
-        info=info, frames=np.asarray(frames), x_px=x, y_px=np.asarray(ys), score=np.asarray(sc),
+        info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
-        template=template, research=np.asarray(research, int), stills=stills,
+        template=template, research=np.asarray(research, int), stills=stills, localisation=localisation,
     )
