@@ -31,12 +31,12 @@ def jit(fn: Callable[..., Any]) -> Any:
         return numba.njit(cache=True)(fn)
     except RuntimeError:  # "cannot cache function …: no locator available"
         pass
-    previous = config.CACHE_DIR
+    previous = getattr(config, "CACHE_DIR")  # noqa: B009 - numba.config is dynamic (mypy)
     try:
         path = fallback_cache_dir()
         os.makedirs(path, exist_ok=True)
-        config.CACHE_DIR = path
+        setattr(config, "CACHE_DIR", path)  # noqa: B010
         return numba.njit(cache=True)(fn)
     except (RuntimeError, OSError):
-        config.CACHE_DIR = previous
+        setattr(config, "CACHE_DIR", previous)  # noqa: B010
         return numba.njit(cache=False)(fn)
