@@ -42,6 +42,26 @@ def sample_times(duration: float, rate: float) -> np.ndarray:
     return np.arange(n) / rate
 
 
+def _impact(bar, t: float, th: float, v_minus: float, imp: float, events: list) -> tuple[float, float, bool]:
+    """Apply one barrier impact (eq. 6) at ``(t, th)`` arriving with ``v_minus``.
+
+    Appends the ``impact`` event, and the ``contact`` event when the rebound is below
+    ``bar.chatter_velocity`` (impact accumulation resolved: the ball stays on the barrier
+    with zero velocity), to ``events``. Returns ``(v, imp, contact)``: the velocity after
+    the impact, the impact work per unit inertia ``imp`` plus what this impact dissipated,
+    and whether the ball is now in contact. Shared by :func:`solve_exact` and
+    :func:`tbexp.model.general.solve_general`.
+    """
+    v_plus = -bar.restitution * v_minus
+    imp += 0.5 * (v_minus * v_minus - v_plus * v_plus)
+    events.append(Event("impact", t, th, v_minus, v_plus))
+    if abs(v_plus) < bar.chatter_velocity:
+        imp += 0.5 * v_plus * v_plus
+        events.append(Event("contact", t, th, v_plus, 0.0))
+        return 0.0, imp, True
+    return v_plus, imp, False
+
+
 def _viscous_work_scalar(lam, C, D, a, wd, tau):
     """λ ∫_0^τ v(s)² ds for v = e^{−as}(C cos ω_d s + D sin ω_d s) (math only, for the event loop)."""
     if lam == 0.0:
@@ -196,19 +216,10 @@ def solve_exact(
             fric += mu * abs(thc - th)
             t = t + tau_hit
             th = thc
-            v_plus = -bar.restitution * v_minus
-            imp += 0.5 * (v_minus * v_minus - v_plus * v_plus)
-            events.append(Event("impact", t, th, v_minus, v_plus))
-            if abs(v_plus) < bar.chatter_velocity:
-                # impact accumulation resolved: the ball stays on the barrier with zero velocity
-                imp += 0.5 * v_plus * v_plus
-                events.append(Event("contact", t, th, v_plus, 0.0))
-                v = 0.0
-                if -w02 * th * side > 0:  # forces push it into the barrier: rests there
-                    push_rest(t, th)
-                    break
-            else:
-                v = v_plus
+            v, imp, contact = _impact(bar, t, th, v_minus, imp, events)
+            if contact and -w02 * th * side > 0:  # forces push it into the barrier: rests there
+                push_rest(t, th)
+                break
         else:
             visc += _viscous_work_scalar(lam, C, D, a, wd, tau_end)
             fric += mu * abs(th_end - th)

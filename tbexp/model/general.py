@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ..record import Energies, Event
-from .exact import sample_times
+from .exact import _impact, sample_times
 from .pendulum import PendulumModel
 from .solution import Solution
 
@@ -191,16 +191,7 @@ def solve_general(
             assert bar is not None and thc is not None
             fric += mu * abs(thc - th)
             th = thc
-            v_minus = v_new
-            v_plus = -bar.restitution * v_minus
-            imp += 0.5 * (v_minus * v_minus - v_plus * v_plus)
-            events.append(Event("impact", t, th, v_minus, v_plus))
-            if abs(v_plus) < bar.chatter_velocity:
-                imp += 0.5 * v_plus * v_plus
-                events.append(Event("contact", t, th, v_plus, 0.0))
-                v = 0.0
-            else:
-                v = v_plus
+            v, imp, _ = _impact(bar, t, th, v_new, imp, events)
         n_events += 1
         if n_events > max_events:
             raise RuntimeError(
