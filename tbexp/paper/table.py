@@ -49,25 +49,28 @@ def comparison_table(res: Mapping[str, Any]) -> list[dict[str, Any]]:
             return "–"
         return f"{format(row[f'{m}_mean'], fmt)} ± {format(row.get(f'{m}_std', 0.0) or 0.0, fmt)}"
 
-    g2a = g2["theta0_deg"] if g2 else math.nan
-    g3a = g3["theta0_deg"] if g3 else math.nan
-    g2e = f" ({g2a:.1f}°, E = {g2.get('input_energy_mean', math.nan):.3g})" if g2 else ""
-    g3e = f" ({g3a:.1f}°, E = {g3.get('input_energy_mean', math.nan):.3g})" if g3 else ""
+    def grid_at(row):
+        if not row:
+            return ""
+        return f" ({row['theta0_deg']:.1f}°, E = {row.get('input_energy_mean', math.nan):.3g})"
+
+    def case_rows(n, c, g, storage_time, mean_decay_rate, product):
+        """The storage time, decay rate and product rows of Case ``n``."""
+        at = grid_at(g)
+        return [
+            {"quantity": f"Case {n} storage time Δt (s)", "paper": storage_time, "tbexp": f"{c.storage_time:.2f}",
+             "repeats": ms(g, "storage_time", ".2f") + at, "energy": f"{c.energy:.3g} ({c.theta0_deg:.2f}°)"},
+            {"quantity": f"Case {n} mean decay rate after Δt (1/s)", "paper": mean_decay_rate,
+             "tbexp": f"{c.mean_decay_rate:.3f}", "repeats": "–", "energy": f"{c.energy:.3g}"},
+            {"quantity": f"Case {n} normalised product", "paper": product, "tbexp": f"{c.tb_product_normalized:.3f}",
+             "repeats": ms(g, "tb_product_normalized", ".3f") + at, "energy": f"{c.energy:.3g}"},
+        ]
+
     rows = [
         {"quantity": "Case 2 bandwidth Δω (rad/s)", "paper": "0.22", "tbexp": f"{c2.bandwidth:.3f}",
-         "repeats": ms(g2, "bandwidth", ".3f") + g2e, "energy": f"{c2.energy:.3g} ({c2.theta0_deg:.2f}°)"},
-        {"quantity": "Case 2 storage time Δt (s)", "paper": "2.4", "tbexp": f"{c2.storage_time:.2f}",
-         "repeats": ms(g2, "storage_time", ".2f") + g2e, "energy": f"{c2.energy:.3g} ({c2.theta0_deg:.2f}°)"},
-        {"quantity": "Case 2 mean decay rate after Δt (1/s)", "paper": "0.24", "tbexp": f"{c2.mean_decay_rate:.3f}",
-         "repeats": "–", "energy": f"{c2.energy:.3g}"},
-        {"quantity": "Case 2 normalised product", "paper": "< 1", "tbexp": f"{c2.tb_product_normalized:.3f}",
-         "repeats": ms(g2, "tb_product_normalized", ".3f") + g2e, "energy": f"{c2.energy:.3g}"},
-        {"quantity": "Case 3 storage time Δt (s)", "paper": "15.6", "tbexp": f"{c3.storage_time:.2f}",
-         "repeats": ms(g3, "storage_time", ".2f") + g3e, "energy": f"{c3.energy:.3g} ({c3.theta0_deg:.2f}°)"},
-        {"quantity": "Case 3 mean decay rate after Δt (1/s)", "paper": "0.18", "tbexp": f"{c3.mean_decay_rate:.3f}",
-         "repeats": "–", "energy": f"{c3.energy:.3g}"},
-        {"quantity": "Case 3 normalised product", "paper": "> 1", "tbexp": f"{c3.tb_product_normalized:.3f}",
-         "repeats": ms(g3, "tb_product_normalized", ".3f") + g3e, "energy": f"{c3.energy:.3g}"},
+         "repeats": ms(g2, "bandwidth", ".3f") + grid_at(g2), "energy": f"{c2.energy:.3g} ({c2.theta0_deg:.2f}°)"},
+        *case_rows(2, c2, g2, "2.4", "0.24", "< 1"),
+        *case_rows(3, c3, g3, "15.6", "0.18", "> 1"),
         {"quantity": "Case 3 2nd harmonic: most negative decay rate (1/s)", "paper": "< 0 early",
          "tbexp": f"{c3.second_harmonic_min_rate:.3f}", "repeats": "–", "energy": f"{c3.energy:.3g}"},
         {"quantity": "normalisation of Δt·Δω", "paper": "1.75",
