@@ -32,7 +32,7 @@ from scipy import optimize
 
 from ..model.pendulum import PendulumModel
 from .guess import InitialGuess, initial_guess
-from .response import _inv_normal, _uniform, model_response
+from .response import _covariance, _jacobian, _uniform, _window, model_response
 
 __all__ = ["Identification", "identify"]
 
@@ -242,12 +242,7 @@ def identify(
     if not fit_offset:
         fixed["offset"] = 0.0
 
-    t0w, t1w = guess.window
-    i0 = int(np.searchsorted(t, t0w - 1e-12))
-    i1 = int(np.searchsorted(t, t1w + 1e-12))
-    n_model = i1  # simulate from the release to the window end
-    tt = t[:n_model]
-    yy = y[i0:i1]
+    i0, i1, tt, yy = _window(t, y, guess.window)  # simulate from the release to the window end
     if len(yy) <= len(names) + 2:
         raise ValueError(f"fit window {guess.window} holds too few samples ({len(yy)})")
 
@@ -273,19 +268,10 @@ def identify(
     scale = np.array([max(abs(v), s) for v, s in zip(x0, _scales(names, guess), strict=True)])
     h = rel_step * scale
 
+    nonnegative = [k in ("viscous", "friction") for k in names]
+
     def jac(x):
-        J = np.empty((len(yy), len(x)))
-        for j in range(len(x)):
-            xp = x.copy()
-            xm = x.copy()
-            xp[j] += h[j]
-            xm[j] -= h[j]
-            if names[j] in ("viscous", "friction") and xm[j] < 0:
-                xm[j] = x[j]
-                J[:, j] = (resid(xp) - resid(xm)) / h[j]
-            else:
-                J[:, j] = (resid(xp) - resid(xm)) / (2 * h[j])
-        return J
+        return _jacobian(resid, x, h, len(yy), nonnegative)
 
     lo = np.array([0.0 if k in ("omega0", "viscous", "friction") else -np.inf for k in names])
     hi = np.full(len(names), np.inf)
@@ -307,11 +293,8 @@ def identify(
     x = sol.x
     r = sol.fun
     J = jac(x)
-    n, p = J.shape
-    ss = float(r @ r)
-    s2 = ss / max(n - p, 1)
-    cov = s2 * _inv_normal(J)
-    sd = np.sqrt(np.clip(np.diag(cov), 0, None))
+    n = J.shape[0]
+    ss, cov, sd = _covariance(J, r)
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd, sd)
     corr = np.where(np.isfinite(corr), corr, 0.0)

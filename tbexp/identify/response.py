@@ -74,6 +74,18 @@ def _uniform(record) -> tuple[np.ndarray, np.ndarray]:
     return t - t[0], y
 
 
+def _window(t: np.ndarray, y: np.ndarray, window: tuple[float, float]) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """The fit window ``(t_start, t_end)`` of a uniform record: ``(i0, i1, tt, yy)``.
+
+    ``tt`` runs from the release to the window end (the model is simulated over it) and
+    ``yy`` holds the measured samples inside the window, ``y[i0:i1]`` (at ``tt[i0:]``). The ends are
+    widened by 1e-12 s so that a sample exactly on an end is inside.
+    """
+    i0 = int(np.searchsorted(t, window[0] - 1e-12))
+    i1 = int(np.searchsorted(t, window[1] + 1e-12))
+    return i0, i1, t[:i1], y[i0:i1]
+
+
 def release_angle(t: np.ndarray, theta: np.ndarray, omega0: float, offset: float = 0.0, *, fraction: float = 0.1) -> float:
     """Release angle (rad, about the offset) from the first part of a swing.
 
@@ -118,6 +130,36 @@ def _inv_normal(J: np.ndarray) -> np.ndarray:
     tol = s.max() * max(J.shape) * np.finfo(float).eps if s.size else 0.0
     inv = np.where(s > tol, 1.0 / np.where(s > tol, s, 1.0) ** 2, 0.0)
     return (vt.T * inv) @ vt
+
+
+def _jacobian(resid, x: np.ndarray, h: np.ndarray, m: int, nonnegative=None) -> np.ndarray:
+    """Central finite-difference Jacobian (m × len(x)) of ``resid`` at ``x``, steps ``h``.
+
+    Where ``nonnegative[j]`` is true and the backward step would go below zero, the
+    column is a forward difference instead (a damping coefficient at its bound).
+    """
+    J = np.empty((m, len(x)))
+    for j in range(len(x)):
+        xp = x.copy()
+        xm = x.copy()
+        xp[j] += h[j]
+        xm[j] -= h[j]
+        if nonnegative is not None and nonnegative[j] and xm[j] < 0:
+            xm[j] = x[j]
+            J[:, j] = (resid(xp) - resid(xm)) / h[j]
+        else:
+            J[:, j] = (resid(xp) - resid(xm)) / (2 * h[j])
+    return J
+
+
+def _covariance(J: np.ndarray, r: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Least-squares ``(ss, cov, sd)`` at the optimum: the residual sum of squares, the
+    parameter covariance s² (JᵀJ)⁻¹ with s² = ss / (n − p), and the standard deviations."""
+    n, p = J.shape
+    ss = float(r @ r)
+    cov = ss / max(n - p, 1) * _inv_normal(J)
+    sd = np.sqrt(np.clip(np.diag(cov), 0, None))
+    return ss, cov, sd
 
 
 def noisy_simulation(case: Any, theta0_deg: float, *, duration: float, noise_deg: float, seed: int,

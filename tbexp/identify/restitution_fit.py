@@ -10,7 +10,7 @@ import numpy as np
 from scipy import optimize
 
 from ..model.apparatus import BARRIER_SIDE, LENGTH
-from .response import _inv_normal, _params_of, _uniform, model_response, release_angle
+from .response import _covariance, _jacobian, _params_of, _uniform, _window, model_response, release_angle
 from .restitution import restitution_from_impacts
 
 __all__ = ["RestitutionFit", "fit_restitution"]
@@ -103,10 +103,7 @@ def fit_restitution(
     if window is None:
         t1 = min(float(t[-1]), est.impacts[-1].time + 3 * 2 * math.pi / p["omega0"])
         window = (0.0, t1)
-    i0 = int(np.searchsorted(t, window[0] - 1e-12))
-    i1 = int(np.searchsorted(t, window[1] + 1e-12))
-    tt = t[:i1]
-    yy = y[i0:i1]
+    i0, i1, tt, yy = _window(t, y, window)
     th0 = release_angle(t, y, p["omega0"], p["offset"])
     names = ["restitution", "barrier_angle", "theta0"] if fit_barrier else ["restitution", "theta0"]
 
@@ -137,13 +134,7 @@ def fit_restitution(
     h = rel_step * np.array([1.0, abs(thc0), abs(th0)])[: len(names)] if fit_barrier else rel_step * np.array([1.0, abs(th0)])
 
     def jac(x):
-        J = np.empty((len(yy), len(x)))
-        for j in range(len(x)):
-            xp, xm = x.copy(), x.copy()
-            xp[j] += h[j]
-            xm[j] -= h[j]
-            J[:, j] = (resid(xp) - resid(xm)) / (2 * h[j])
-        return J
+        return _jacobian(resid, x, h, len(yy))
 
     lo = np.array([0.0 if k == "restitution" else -np.inf for k in names])
     hi = np.array([1.0 if k == "restitution" else np.inf for k in names])
@@ -159,10 +150,8 @@ def fit_restitution(
         sol = optimize.least_squares(resid, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale=np.abs(x0) + 1e-3, max_nfev=100)
     J = jac(sol.x)
     r = sol.fun
-    n, npar = J.shape
-    ss = float(r @ r)
-    cov = ss / max(n - npar, 1) * _inv_normal(J)
-    sd = np.sqrt(np.clip(np.diag(cov), 0, None))
+    n = J.shape[0]
+    ss, cov, sd = _covariance(J, r)
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = np.where(np.outer(sd, sd) > 0, cov / np.outer(sd, sd), 0.0)
     np.fill_diagonal(corr, 1.0)
