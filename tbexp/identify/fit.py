@@ -32,7 +32,7 @@ from scipy import optimize
 
 from ..model.pendulum import PendulumModel
 from .guess import InitialGuess, initial_guess
-from .response import _covariance, _jacobian, _uniform, _window, model_response
+from .response import _covariance, _jacobian, _response_of, _uniform, _window
 
 __all__ = ["Identification", "identify"]
 
@@ -253,16 +253,7 @@ def identify(
 
     def resid(x):
         p = unpack(x)
-        th = model_response(
-            tt,
-            omega0=p["omega0"],
-            viscous=p["viscous"],
-            friction=p["friction"],
-            theta0=p["theta0"],
-            offset=p["offset"],
-            stiffness=model,
-        )
-        return th[i0:] - yy
+        return _response_of(tt, p, stiffness=model)[i0:] - yy
 
     x0 = np.array([start[k] for k in names], float)
     scale = np.array([max(abs(v), s) for v, s in zip(x0, _scales(names, guess), strict=True)])

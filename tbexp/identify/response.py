@@ -101,6 +101,17 @@ def release_angle(t: np.ndarray, theta: np.ndarray, omega0: float, offset: float
     return float(np.dot(np.asarray(theta)[m] - offset, c) / np.dot(c, c))
 
 
+_RESPONSE_KEYS = ("omega0", "viscous", "friction", "theta0", "offset", "stiffness")
+
+
+def _response_of(t: np.ndarray, p: dict[str, Any], **changes: Any) -> np.ndarray:
+    """:func:`model_response` of the parameters ``p`` (the keys of eq. 5 it holds), with
+    ``changes`` taking precedence (the fitted θ0, the stiffness, the barrier)."""
+    kw = {k: p[k] for k in _RESPONSE_KEYS if k in p}
+    kw.update(changes)
+    return model_response(t, **kw)
+
+
 def _params_of(params) -> dict[str, Any]:
     if hasattr(params, "stiffness") and hasattr(params, "offset") and hasattr(params, "omega0"):  # Identification
         return dict(

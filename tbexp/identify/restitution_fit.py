@@ -10,7 +10,7 @@ import numpy as np
 from scipy import optimize
 
 from ..model.apparatus import BARRIER_SIDE, LENGTH
-from .response import _covariance, _jacobian, _params_of, _uniform, _window, model_response, release_angle
+from .response import _covariance, _jacobian, _params_of, _response_of, _uniform, _window, release_angle
 from .restitution import restitution_from_impacts
 
 __all__ = ["RestitutionFit", "fit_restitution"]
@@ -115,14 +115,10 @@ def fit_restitution(
     def resid(x):
         d = unpack(x)
         thc = d["barrier_angle"]
-        th = model_response(
+        th = _response_of(
             tt,
-            omega0=p["omega0"],
-            viscous=p["viscous"],
-            friction=p["friction"],
+            p,
             theta0=d["theta0"],
-            offset=p["offset"],
-            stiffness=p["stiffness"],
             clearance=length * math.sin(abs(thc)),
             restitution=min(max(d["restitution"], 0.0), 1.0),
             barrier_side=side,

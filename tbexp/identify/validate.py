@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .response import _params_of, _uniform, model_response, release_angle
+from .response import _params_of, _response_of, _uniform, release_angle
 
 __all__ = ["Validation", "validate"]
 
@@ -66,15 +66,7 @@ def validate(params, record, *, theta0: float | None = None) -> Validation:
     p = _params_of(params)
     t, y = _uniform(record)
     th0 = float(theta0) if theta0 is not None else release_angle(t, y, p["omega0"], p["offset"])
-    th = model_response(
-        t,
-        omega0=p["omega0"],
-        viscous=p["viscous"],
-        friction=p["friction"],
-        theta0=th0,
-        offset=p["offset"],
-        stiffness=p["stiffness"],
-    )
+    th = _response_of(t, p, theta0=th0)
     res = y - th
     ss = float(res @ res)
     sstot = float(np.sum((y - y.mean()) ** 2))
