@@ -68,7 +68,8 @@ def test_wheel_ships_the_configs_and_the_version(installed):
 def test_wheel_simulate_prints_the_case2_metrics(installed):
     proc = _run(installed, "simulate", "case2", "11.2")
     assert proc.returncode == 0, proc.stderr[-3000:]
-    metrics = dict(line.split() for line in proc.stdout.splitlines() if line.strip())
+    rows = [line.split() for line in proc.stdout.splitlines()[1:] if line.strip()]  # name value unit
+    metrics = {r[0]: r[1] for r in rows}
     assert int(metrics["n_impacts"]) == 5  # the same number as the checkout's (regression pin)
     assert float(metrics["tb_product_normalized"]) == pytest.approx(0.4204, abs=2e-3)
 

@@ -38,8 +38,9 @@ def _case_runs(runs: Path, experiment="plugins"):
     exp = client.get_experiment_by_name(experiment)
     cases = client.search_runs([exp.experiment_id], filter_string="tags.`tbexp.kind` = 'case'",
                                order_by=["attributes.start_time ASC"])
-    angles = {c.info.run_id: client.search_runs(
-        [exp.experiment_id], filter_string=f"tags.`mlflow.parentRunId` = '{c.info.run_id}'")[0] for c in cases}
+    angles = {c.info.run_id: client.search_runs(  # angle runs are flat, linked to their case run by a tag
+        [exp.experiment_id], filter_string=f"tags.`tbexp.kind` = 'angle' and tags.`tbexp.case_run` = '{c.info.run_id}'")[0]
+        for c in cases}
     return cases, angles
 
 

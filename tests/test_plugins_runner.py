@@ -166,7 +166,7 @@ def test_cached_figures_drawn_by_other_figure_code_are_redrawn(tmp_path, monkeyp
     # issue 13: the figure code is part of what a cached figure depends on
     from tbexp.experiment import runner
 
-    ov = [o for o in FAST if o != "figures.enabled=false"] + ["figures.curve_points=0"]
+    ov = [o for o in FAST if o != "figures.enabled=false"] + ["figures.curve_points=0", "figures.per_angle=true"]
     first = run_study(compose_cfg(ov, runs_dir=tmp_path))
     assert first.results[0].figures and first.results[0].info["figure_code"] == runner.figure_code_version()
     assert run_study(compose_cfg(ov, runs_dir=tmp_path)).cached == 2

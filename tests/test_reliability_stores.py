@@ -180,7 +180,7 @@ def test_a_damaged_cache_entry_is_recomputed_not_trusted(tmp_path):
 
 
 def test_a_damaged_figure_is_recomputed(tmp_path):
-    ov = SMALL + ["tracking.enabled=false", "case=case2", "case.angles_deg=[8.6]", "figures.curve_points=0"]
+    ov = SMALL + ["tracking.enabled=false", "case=case2", "case.angles_deg=[8.6]", "figures.curve_points=0", "figures.per_angle=true"]
     run_study(compose_cfg(ov, runs_dir=tmp_path))
     pngs = sorted((tmp_path / "cache" / "tests").glob("*/*/figure-*.png"))
     assert pngs
