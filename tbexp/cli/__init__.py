@@ -97,10 +97,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             startup = Status("starting (importing, composing the config)", after=2.0)
             startup.start()
+        from ..experiment.locks import RECEIVED, interrupts_as_keyboard_interrupt
+
+        interrupts_as_keyboard_interrupt()
         try:
             from .app import run_app
 
-            return run_app(args, debug=debug, startup=startup)
+            code = run_app(args, debug=debug, startup=startup)
+            # a Ctrl-C/SIGTERM whose KeyboardInterrupt something swallowed still ends as interrupted
+            return 130 if RECEIVED and code in (0, 3) else code
         finally:
             if startup is not None:
                 startup.stop()

@@ -39,7 +39,8 @@ from typing import Iterator
 
 from ..errors import StoreError
 
-__all__ = ["job_lock", "lock_file", "lock_holder", "die_with_parent", "sigterm_as_interrupt", "in_worker_process"]
+__all__ = ["job_lock", "lock_file", "lock_holder", "die_with_parent", "sigterm_as_interrupt", "interrupts_as_keyboard_interrupt",
+           "in_worker_process", "RECEIVED"]
 
 log = logging.getLogger("tbexp")
 
@@ -137,8 +138,23 @@ def die_with_parent(parent: int | None = None, sig: int = signal.SIGKILL, poll: 
     threading.Thread(target=watch, name="tbexp-parent-watchdog", daemon=True).start()
 
 
+#: the signals received by this process (SIGINT, SIGTERM): an interrupt is never lost, even
+#: when the KeyboardInterrupt it raises is swallowed (a ``__del__``, a library's broad except)
+RECEIVED: list[int] = []
+
+
 def _raise_interrupt(signum, frame):
+    RECEIVED.append(signum)
     raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+
+def interrupts_as_keyboard_interrupt() -> None:
+    """In the main thread: SIGINT and SIGTERM raise KeyboardInterrupt and are remembered in :data:`RECEIVED`."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGINT) in (signal.default_int_handler, _raise_interrupt):
+        signal.signal(signal.SIGINT, _raise_interrupt)
+    sigterm_as_interrupt()
 
 
 def sigterm_as_interrupt() -> None:
