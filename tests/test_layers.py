@@ -86,9 +86,7 @@ def test_a_lazy_upward_import_is_found(tmp_path, monkeypatch):
     assert _violations("tbexp.signal", ALLOWED["tbexp.signal"]) == ["tbexp/signal/bad.py:2 imports tbexp.experiment"]
 
 
-# The tracking part is removing this arrow (Tracker.log_job read the runner's results); until
-# that lands it may still fail here.
-@pytest.mark.xfail(strict=False, reason="tbexp/tracking/mlflow_tracker.py:302 imports tbexp.experiment.results")
+# tracking takes plain rows, tables and figures (tbexp.tracking.base): it never reads the runner's results
 def test_tracking_does_not_import_experiment():
     bad = []
     for path in _files("tbexp.tracking"):

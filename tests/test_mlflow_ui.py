@@ -40,7 +40,8 @@ def test_every_case_run_and_series_run_carries_its_fig4_series_over_the_grid(ui)
         assert entry["case:fig4/tb_product_normalized"] == [5], name  # one point per grid angle
         assert entry["series:fig4/tb_product_normalized"] == [5, 5, 5], name  # three repeats
         assert max(entry["case:step_vs_energy"]) < 2e-3, name  # the x axis (step) is the input energy
-        assert max(entry["series:step_vs_energy"]) < 0.05, name  # a repeat's energy, at its angle's mean
+        # a repeat's energy at its angle's mean energy: the 0.05° release scatter moves it by ~6 % at 1.7°
+        assert max(entry["series:step_vs_energy"]) < 0.15, name
 
 
 def test_the_chart_view_draws_the_three_cases_grouped_with_bands(ui):
