@@ -13,18 +13,12 @@ from mlflow.tracking import MlflowClient
 
 from conftest import READY_BUDGET, alive, descendants, free_port, kill_group, start_mlflow_server, wait_until
 
+from helpers import cached_count, subprocess_env
+
 pytestmark = pytest.mark.integration
 
 
-def _env(**extra):
-    env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)
-    env.update(extra)
-    return env
-
-
-def _cached(runs: Path) -> int:
-    return len(list((runs / "cache" / "tests").glob("*/*/result.json")))
+_env, _cached = subprocess_env, cached_count
 
 
 def _store(uri: str, experiment: str):

@@ -1,7 +1,6 @@
 """Sweeps that resume and survive faults: kill -9, hanging plugins, MLflow going away, bad disks."""
 
 import json
-import os
 import subprocess
 import sys
 from collections import Counter
@@ -12,7 +11,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from conftest import READY_BUDGET, free_port, kill_group, start_mlflow_server, wait_until
-from helpers import SMALL, compose_cfg
+from helpers import SMALL, compose_cfg, cached_count, subprocess_env
 from tbexp.analyzers import AnalysisPlan, available_analyzers, load_analyzers
 from tbexp.errors import StoreError
 from tbexp.experiment.runner import prepare, run_study
@@ -20,15 +19,7 @@ from tbexp.experiment.runner import prepare, run_study
 FAST = SMALL + ["tracking.enabled=false", "figures.enabled=false"]
 
 
-def _env(**extra):
-    env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)
-    env.update(extra)
-    return env
-
-
-def _cached(runs: Path) -> int:
-    return len(list((runs / "cache" / "tests").glob("*/*/result.json")))
+_env, _cached = subprocess_env, cached_count
 
 
 @pytest.mark.timeout(READY_BUDGET)  # without the per-test timeout the plugin hangs for ever
