@@ -6,6 +6,7 @@ group, exactly as a third-party plugin would be.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 from ..signal.product import PAPER_NORMALIZATION
@@ -106,10 +107,17 @@ def input_energy(record, upstream, params):
     meta = record.meta
     if "input_energy" in meta and meta.get("source") == "simulated":
         return AnalyzerResult(metrics={"input_energy": float(meta["input_energy"])})
-    model = meta.get("model")
+    model = getattr(record, "model", None) or meta.get("model")
     if model is None:
-        raise AnalyzerError("input_energy: the record carries no model (meta['model']) to evaluate the potential")
-    theta0 = meta.get("theta0")
+        # A measured record (a video, a CSV) analysed on its own: the T-B product needs no
+        # potential, so the rest of the analysis goes on; the energy axis needs the case.
+        warnings.warn("input_energy: the record carries no model of the apparatus, so it has no input energy; "
+                      "run it with case=<case> (or give the record a model) for the energy",
+                      stacklevel=2)
+        return AnalyzerResult(metrics={}, info={"input_energy": "no model"})
+    theta0 = getattr(record, "theta0", None)
+    if theta0 is None:
+        theta0 = meta.get("theta0")
     if theta0 is None:
         theta0 = float(record.theta[0])  # released from rest: the first measured angle
     return AnalyzerResult(metrics={"input_energy": float(model.input_energy(theta0))})

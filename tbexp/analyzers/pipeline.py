@@ -229,7 +229,9 @@ def analyze(
     params: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> dict[str, float]:
     """The metrics of a record: at least ``bandwidth`` (rad/s), ``storage_time`` (s),
-    ``tb_product``, ``tb_product_normalized`` and ``input_energy`` (J kg⁻¹ m⁻²).
+    ``tb_product``, ``tb_product_normalized`` and, when the record carries a model of the
+    apparatus (every simulated record, a measured one run with a case), ``input_energy``
+    (J kg⁻¹ m⁻²).
 
     Parameters
     ----------
