@@ -130,6 +130,26 @@ class Record:
                     f"Record.{name} has {len(getattr(self, name))} samples, t has {n}"
                 )
 
+    def __repr__(self) -> str:
+        """A one-line summary: the arrays and the free-form ``meta`` are too long to print."""
+        n = len(self.t)
+        span = f"{float(self.t[-1] - self.t[0]):.6g} s" if n > 1 else "0 s"
+        rate = f", {self.rate:.6g} Hz" if n > 1 else ""
+        parts = [f"{n} samples{rate}, {span}"]
+        if self.source is not None:
+            parts.append(f"source={self.source!r}")
+        if self.theta0 is not None:
+            parts.append(f"theta0={self.theta0:.6g} rad")
+        if self.input_energy is not None:
+            parts.append(f"input_energy={self.input_energy:.6g}")
+        if self.events:
+            parts.append(f"{len(self.events)} events")
+        if self.model is not None:
+            parts.append(f"model={type(self.model).__name__}")
+        if self.meta:
+            parts.append(f"meta keys {sorted(map(str, self.meta))}")
+        return f"Record({', '.join(parts)})"
+
     @property
     def rate(self) -> float:
         """Sampling rate (Hz)."""
