@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
+from .camera import camera_motion
 from .locate import fill_holes
 
 __all__ = ["DETECT_SECONDS", "DETECT_SECONDS_LONG", "DETECT_FRAMES", "DETECT_SIZE", "Detection", "detect_bob", "normalise_brightness"]
@@ -40,6 +41,11 @@ DETECT_SECONDS_LONG = 2.5
 DETECT_FRAMES = 48
 #: Longer side (px) of the reduced frames the detection works on.
 DETECT_SIZE = 480
+#: The background may drift this far (px, full resolution) during the detection's look
+#: before the camera counts as moving (a phone on a table, auto-exposure), or this
+#: fraction of the frame's width if that is more.
+CAMERA_SHIFT_PX = 4.0
+CAMERA_SHIFT_FRACTION = 0.005
 
 
 @dataclass(frozen=True)
@@ -142,6 +148,22 @@ def _moves_in_step(two: list[tuple[int, tuple[float, float], tuple[float, float]
     return motion > 0 and float(np.hypot(*(p2 - p1).std(axis=0))) < motion / 3
 
 
+def _check_camera(frames, found, areas, factor, indices, path) -> None:
+    """Raise if the background moves: the camera pans, drifts or is held in the hand."""
+    bob: list[tuple[float, float] | None] = [None] * len(frames)
+    for f in found:
+        bob[f[0]] = (f[1], f[2])
+    radius = 1.5 * float(np.sqrt(max(areas) / np.pi)) + 4.0 if areas else 0.0
+    radius = min(radius, 0.15 * min(frames[0].shape))
+    cam = camera_motion(frames, bob, radius)
+    if cam.shift * factor > max(CAMERA_SHIFT_PX, CAMERA_SHIFT_FRACTION * frames[0].shape[1] * factor):
+        raise TrackingError(
+            f"the camera moves: the background shifts by about ({cam.dx * factor:+.0f}, {cam.dy * factor:+.0f}) px "
+            f"between frames {indices[0]} and {indices[cam.position]} (its corners, followed by optical flow): "
+            "fix the camera (a tripod) or stabilise the clip first",
+            path=path, frame=indices[cam.position])
+
+
 def detect_bob(
     frames: list[np.ndarray],
     indices: list[int],
@@ -237,6 +259,7 @@ def detect_bob(
         if len(cand) > 1 and energy[cand[1]] >= second_object_ratio * energy[j]:
             ys2, xs2 = np.nonzero(lab == cand[1] + 1)
             two.append((i, (x * factor, y * factor), (float(xs2.mean()) * factor, float(ys2.mean()) * factor)))
+    _check_camera(frames, found, areas, factor, indices, path)
     if len(found) < max(3, 0.2 * len(frames)) or len({f[0] for f in found}) < 3:
         raise TrackingError(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
