@@ -43,7 +43,7 @@ class CameraMotion:
     n_features: int
 
 
-_LK = dict(winSize=(21, 21), maxLevel=3, minEigThreshold=1e-3,
+_LK = dict(winSize=(15, 15), maxLevel=2, minEigThreshold=1e-3,
            criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01))
 
 
@@ -65,8 +65,8 @@ def camera_motion(
     bob: Sequence[tuple[float, float] | None] | None = None,
     radius: float = 0.0,
     *,
-    n_checks: int = 12,
-    max_features: int = 300,
+    n_checks: int = 6,
+    max_features: int = 100,
     min_features: int = 12,
 ) -> CameraMotion:
     """Measure how far the background moves from the first frame over the frames given.
