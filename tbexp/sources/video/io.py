@@ -89,8 +89,25 @@ def open_video(path: str, threads: int | None = None, *, luma: bool = False) -> 
         cap.release()
         raise VideoError("not a video OpenCV can open (unknown container or codec, or a damaged file)", path=path)
     if luma:
+        _quiet_raw_plane_warning()
         cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)
     return cap
+
+
+def _quiet_raw_plane_warning() -> None:
+    """Keep OpenCV's FFmpeg backend from warning that the raw Y plane is "treated as 8UC1".
+
+    That plane is what ``luma=True`` asks for, but the backend says so once per process on
+    stderr ("Unknown/unsupported picture format: yuv420p"), which reads like a fault. Its
+    log level is lowered from the default (warnings) to errors, unless the user chose a
+    level with ``OPENCV_LOG_LEVEL``.
+    """
+    if os.environ.get("OPENCV_LOG_LEVEL"):
+        return
+    from cv2.utils import logging as cv_logging
+
+    if cv_logging.getLogLevel() == cv_logging.LOG_LEVEL_WARNING:
+        cv_logging.setLogLevel(cv_logging.LOG_LEVEL_ERROR)
 
 
 def probe_video(path: str | os.PathLike) -> VideoInfo:
