@@ -128,11 +128,11 @@ def test_plus_on_a_misspelt_key_is_an_error_naming_the_nearest_valid_key(tmp_pat
 
 
 def test_a_new_key_in_a_free_form_mapping_points_to_plus(tmp_path):
-    out = tbexp("source.options.x=1", cwd=tmp_path)
+    out = tbexp("source.options.render.x=1", cwd=tmp_path)
     assert out.returncode == 2
     assert error_lines(out.stderr) == [
-        "tbexp: error: source.options.x: not in the config (source.options is a free-form mapping); "
-        "To append to your config use +source.options.x=1"
+        "tbexp: error: source.options.render.x: not in the config (source.options.render is a free-form mapping); "
+        "To append to your config use +source.options.render.x=1"
     ]
 
 

@@ -92,31 +92,70 @@ def test_a_case_missing_its_grid_names_the_key(tmp_path, monkeypatch):
         cases._read_case.cache_clear()
 
 
-# --- the simulated source ---------------------------------------------------------------
+# --- the sources: one node each, generated from its params dataclass ---------------------
 
-SOURCE_YAML = _yaml("source", "simulated.yaml")
-
-
-@pytest.mark.parametrize("key", ["rate", "solver", "differentiate", "render", "cutoff", "order"])
-def test_simulated_source_schema_matches_yaml(key):
-    assert _field_default(schema.SourceConfig, key) == SOURCE_YAML[key]
+SOURCES = ("simulated", "csv", "video")
 
 
-def test_simulated_duration_schema_matches_yaml():
-    assert _field_default(schema.SourceConfig, "duration") == SOURCE_YAML["duration"]
+def _source_yaml(name: str) -> dict:
+    own = _yaml("source", f"{name}.yaml")
+    assert own.pop("defaults") == [f"{name}_schema", "_self_"], f"conf/source/{name}.yaml must extend its schema"
+    return own
 
 
-def test_simulated_settle_schema_matches_yaml():
-    assert _field_default(schema.SourceConfig, "settle") == SOURCE_YAML["settle"]
+def _node_defaults(name: str) -> dict:
+    from tbexp.sources.registry import config_node
+
+    return OmegaConf.to_container(OmegaConf.structured(config_node(name)))
 
 
-def test_simulated_noise_schema_matches_yaml():
-    noise = schema.NoiseConfig()
-    assert dataclasses.asdict(noise) == SOURCE_YAML["noise"]
+@pytest.mark.parametrize("name", SOURCES)
+def test_source_yaml_states_exactly_the_schema_defaults(name):
+    assert _source_yaml(name) == _node_defaults(name)
+
+
+@pytest.mark.parametrize("name", SOURCES)
+def test_source_schema_node_is_the_params_dataclass(name):
+    from tbexp.sources.registry import get_source
+
+    params = get_source(name).params
+    node = _node_defaults(name)
+    assert node.pop("name") == name
+    assert list(node) == [f.name for f in dataclasses.fields(params)]
+    for f in dataclasses.fields(params):
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            assert node[f.name] == "???", f.name  # required: the YAML says ??? too
+        else:
+            value = _field_default(params, f.name)
+            assert node[f.name] == (dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value), f.name
+
+
+@pytest.mark.parametrize("name", SOURCES)
+def test_composed_source_is_the_yaml(name, tmp_path):
+    ov = [f"source={name}"] + ([f"source.root={tmp_path}"] if name != "simulated" else [])
+    composed = OmegaConf.to_container(compose_cfg(ov, runs_dir=tmp_path).source)
+    want = _source_yaml(name)
+    if name != "simulated":
+        want["root"] = str(tmp_path)
+    assert composed == want
+
+
+def test_simulated_defaults_in_code_are_the_params():
+    from tbexp.sources.params import SimulatedParams
+    from tbexp.sources.simulated import shipped_defaults
+
+    assert shipped_defaults() == {"name": "simulated", **dataclasses.asdict(SimulatedParams())}
 
 
 def test_simulated_rate_is_the_camera_rate():
-    assert SOURCE_YAML["rate"] == FRAME_RATE
+    assert _source_yaml("simulated")["rate"] == FRAME_RATE
+
+
+def test_the_schema_has_no_catch_all_source_node():
+    import typing
+
+    assert typing.get_type_hints(schema.TbexpConfig)["source"] is typing.Any  # each source brings its own
+    assert not hasattr(schema, "SourceConfig")
 
 
 # --- tracking ---------------------------------------------------------------------------

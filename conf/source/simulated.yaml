@@ -1,5 +1,9 @@
 # Simulated tests: the exact event-driven solver (Cases 1, 2) or the general one (Case 3),
 # with realistic repeat-to-repeat variation from the seed.
+defaults:
+  - simulated_schema   # the schema: tbexp.sources.params.SimulatedParams (every key checked)
+  - _self_
+
 name: simulated
 duration: 300.0          # s, the longest record
 settle: 5.0              # s: a record ends this long after the pendulum comes to rest (as the videos)
@@ -14,3 +18,6 @@ differentiate: auto      # theta' from the noisy angle (10 Hz Butterworth) when 
 render: false            # true: route each repeat through render -> track (virtual experiment)
 cutoff: 10.0
 order: 3
+options:                 # with render: true, keywords of render_video and track_video (+source.options.render.subframes=3)
+  render: {}
+  track: {}

@@ -43,6 +43,10 @@ def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list
             continue
         sub = _node_schema(hints[key])
         value = cfg[key]
+        if prefix == "" and key == "source":  # the selected source's own node (tbexp.sources.registry)
+            from ..sources.registry import schema_of
+
+            sub = schema_of(value)
         if sub is not None and isinstance(value, Mapping):
             out.extend(unknown_keys(value, sub, f"{prefix}{key}."))
     return out

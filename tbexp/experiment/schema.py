@@ -3,6 +3,10 @@
 Hydra merges the config files into these dataclasses (the primary config extends
 ``tbexp_schema``), so a misspelt key, a wrong type or a missing value is reported
 with its full key path (``case.barrier.restitutio``) before any test runs.
+
+The ``source`` node has no class here: each installed source (built-in or plugin) has its
+own node, generated from the source's params dataclass and stored as
+``source/<name>_schema`` (:func:`tbexp.sources.registry.register_source_schemas`).
 """
 
 from __future__ import annotations
@@ -16,8 +20,6 @@ __all__ = [
     "BarrierConfig",
     "MagnetsConfig",
     "CaseConfig",
-    "NoiseConfig",
-    "SourceConfig",
     "AnalyzersConfig",
     "TrackingConfig",
     "FiguresConfig",
@@ -85,40 +87,6 @@ class CaseConfig:
 
 
 @dataclass
-class NoiseConfig:
-    """Repeat-to-repeat variation of simulated tests (all rms)."""
-
-    enabled: bool = True
-    release_angle_deg: float = 0.05
-    restitution: float = 0.02
-    angle_deg: float = 0.005  # measurement noise on theta, as camera tracking
-
-
-@dataclass
-class SourceConfig:
-    name: str = "simulated"  # simulated | video | csv
-    # simulated
-    duration: float = 300.0  # s; with settle set, the longest record
-    settle: Optional[float] = 5.0  # s after the pendulum comes to rest (null: fixed duration)
-    rate: float = 240.0  # Hz
-    solver: str = "auto"  # auto | exact | fast | dop853 (general = dop853)
-    noise: NoiseConfig = field(default_factory=NoiseConfig)
-    differentiate: str = "auto"  # auto (when angle noise > 0) | always | never
-    render: bool = False  # simulated: route each repeat through render -> track
-    # measured (video, csv)
-    root: Optional[str] = None  # dataset folder (case/angle/repeat layout)
-    fps: Optional[float] = None  # override of the file's frame rate
-    confirm_fps: bool = False
-    sanity: bool = True  # measured records: check the swing frequency against the case model, and settling
-    frequency_tolerance: float = 0.25  # relative; a larger mismatch fails the test ("frame rate wrong?")
-    unsettled: str = "warn"  # warn | fail | ignore: a record that ends before the motion settled
-    # the paper's differentiation chain (appendix A3)
-    cutoff: float = 10.0  # Hz, Butterworth low-pass
-    order: int = 3
-    options: Dict[str, Any] = field(default_factory=dict)  # extra source-specific keys
-
-
-@dataclass
 class AnalyzersConfig:
     run: List[str] = field(
         default_factory=lambda: ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
@@ -149,7 +117,9 @@ class FiguresConfig:
 @dataclass
 class TbexpConfig:
     case: CaseConfig = MISSING
-    source: SourceConfig = MISSING
+    # one node per source, generated from its params dataclass (source/<name>_schema, see
+    # tbexp.sources.registry); conf/source/<name>.yaml extends it; `source=<name>` selects it
+    source: Any = MISSING
     analyzers: AnalyzersConfig = MISSING
     tracking: TrackingConfig = MISSING
     figures: FiguresConfig = field(default_factory=FiguresConfig)
@@ -177,3 +147,7 @@ def register_schemas() -> None:
     node = OmegaConf.structured(TbexpConfig)
     node.analyzers = AnalyzersConfig(params=installed_params())  # every installed analyzer's defaults
     cs.store(name="tbexp_schema", node=node)
+    from ..model.cases import conf_dir
+    from ..sources.registry import register_source_schemas
+
+    register_source_schemas(cs, shipped={p.stem for p in (conf_dir() / "source").glob("*.yaml")})

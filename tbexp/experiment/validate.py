@@ -58,7 +58,7 @@ def _fields(cls) -> dict[str, Any]:
 def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list[str]:
     """Keys of ``cfg`` that the structured-config ``schema`` does not know, with suggestions.
 
-    Free-form mappings (``source.options``, ``analyzers.params``) are not descended into.
+    Free-form mappings (``analyzers.params``) are not descended into.
     """
     out = []
     hints = get_type_hints(schema)
@@ -70,6 +70,10 @@ def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list
             out.append(f"{prefix}{k}: unknown key{suggest(k, known)}")
             continue
         t = hints.get(k)
+        if prefix == "" and k == "source":  # the selected source's own node (tbexp.sources.registry)
+            from ..sources.registry import schema_of
+
+            t = schema_of(v)
         if dataclasses.is_dataclass(t) and isinstance(v, Mapping):
             out.extend(unknown_keys(v, t, f"{prefix}{k}."))
         elif get_origin(t) is not None and any(dataclasses.is_dataclass(a) for a in get_args(t)):
@@ -195,22 +199,24 @@ def _check_case(ck: _Checker) -> None:
 
 
 def _check_source(ck: _Checker) -> None:
-    from importlib.metadata import entry_points
+    from ..sources.registry import build_params, registry
 
-    from ..sources.base import SOURCE_GROUP
-
-    names = sorted({ep.name for ep in entry_points(group=SOURCE_GROUP)})
-    name = ck.choice("source.name", names, default="simulated")
+    reg = registry()
+    name = ck.choice("source.name", sorted(set(reg.entries) | set(reg.failed)), default="simulated")
+    n_before = len(ck.errors)
     duration = ck.number("source.duration", lo=0, lo_open=True, hi=1e6, unit="s", default=120.0)
     ck.number("source.settle", lo=0, hi=1e6, unit="s", nullable=True)
     rate = ck.number("source.rate", lo=0, lo_open=True, hi=1e6, unit="Hz", default=240.0)
-    ck.choice("source.solver", ("auto", "exact", "general"), default="auto")
-    ck.choice("source.differentiate", ("auto", "always", "never"), default="auto")
     for k, unit in (("release_angle_deg", "°"), ("restitution", ""), ("angle_deg", "°")):
         ck.number(f"source.noise.{k}", lo=0, unit=unit, default=0.0)
     cutoff = ck.number("source.cutoff", lo=0, lo_open=True, unit="Hz", default=10.0)
     ck.number("source.order", lo=1, hi=10, integer=True, default=3)
     fps = ck.number("source.fps", lo=0, lo_open=True, hi=1e5, unit="Hz", nullable=True)
+    if name is not None and len(ck.errors) == n_before and not any(e.startswith("source.") for e in ck.errors):
+        try:  # the source's own schema (its params dataclass): keys, types, choices; plugins too
+            build_params(reg.get(name).name, ck.get("source"))
+        except ConfigError as exc:
+            ck.errors.append(str(exc))
     if name == "simulated":
         if duration and rate and duration * rate > _MAX_SAMPLES:
             ck.errors.append(f"source.duration × source.rate = {duration * rate:.3g} samples per record: "

@@ -10,20 +10,21 @@ study seed, and provides
 - ``fingerprint(spec) -> dict``: everything that determines the record (for the
   cache key): the resolved parameters and seed, or the input file's content hash.
 
-Sources are discovered through the ``tbexp.sources`` entry-point group.
+Sources are discovered through the ``tbexp.sources`` entry-point group
+(:mod:`tbexp.sources.registry`); a source class names its parameter dataclass in
+``params``, which is its config schema (``source/<name>_schema``).
 """
 
 from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
-from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, Mapping, Protocol
 
-__all__ = ["TestSpec", "Source", "SOURCE_GROUP", "make_source", "file_digest"]
+from .registry import GROUP as SOURCE_GROUP
 
-SOURCE_GROUP = "tbexp.sources"
+__all__ = ["TestSpec", "Source", "SOURCE_GROUP", "make_source", "file_digest"]
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class TestSpec:
 
 class Source(Protocol):
     name: str
+    params: type  # the parameter dataclass: the config schema of source=<name>
 
     def tests(self) -> list[TestSpec]: ...
 
@@ -66,12 +68,11 @@ def file_digest(path: str | Path, chunk: int = 1 << 20) -> str:
 
 
 def make_source(source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], *, repeats: int, seed: int) -> Source:
-    """Instantiate the source named ``source_cfg['name']`` from the ``tbexp.sources`` group."""
-    name = source_cfg.get("name", "simulated")
-    table = {}
-    for ep in entry_points(group=SOURCE_GROUP):
-        table.setdefault(ep.name, ep)
-    if name not in table:
-        raise ValueError(f"source.name: unknown source {name!r}; installed: {sorted(table)}")
-    cls = table[name].load()
-    return cls(source_cfg=dict(source_cfg), case_cfg=dict(case_cfg), repeats=int(repeats), seed=int(seed))
+    """Build the source named ``source_cfg['name']`` through the ``tbexp.sources`` registry.
+
+    See :func:`tbexp.sources.registry.make_source` (the config is validated against the
+    source's params dataclass first).
+    """
+    from .registry import make_source as _make
+
+    return _make(source_cfg, case_cfg, repeats=repeats, seed=seed)

@@ -9,6 +9,7 @@ input energy and the pendulum length for the pixel → angle conversion.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import warnings
@@ -18,6 +19,8 @@ from typing import Any, Mapping
 from ..model.cases import case_model
 from ..record import Record
 from .base import TestSpec, file_digest
+from .params import CsvParams, MeasuredParams, VideoParams
+from .registry import build_params
 
 __all__ = ["VideoSource", "CsvSource"]
 
@@ -40,14 +43,16 @@ def _content_key(path: str) -> str:
 class _DatasetSource:
     name = "dataset"
     kind: str | None = None  # restrict to "video" or "csv" files (None: both)
+    params = MeasuredParams
 
     def __init__(self, *, source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], repeats: int, seed: int):
         from .dataset import discover
 
-        self.cfg = dict(source_cfg)
+        self.settings = build_params(type(self).params, source_cfg)  # errors name source.<key>
+        self.cfg = {"name": self.name, **dataclasses.asdict(self.settings)}
         self.case_cfg = dict(case_cfg)
         self.model = case_model(self.case_cfg)
-        root = self.cfg.get("root")
+        root = self.settings.root
         if not root:
             raise ValueError(f"source.root: the folder of the recordings is required for source={self.name}")
         self.root = os.path.abspath(os.path.expanduser(str(root)))
@@ -64,10 +69,10 @@ class _DatasetSource:
 
     def _overrides(self) -> dict[str, Any]:
         ov: dict[str, Any] = {"length": self.model.length}
-        for key in ("fps", "confirm_fps", "cutoff", "method"):
+        for key in ("fps", "confirm_fps", "cutoff"):
             if self.cfg.get(key) is not None:
                 ov[key] = self.cfg[key]
-        ov.update(dict(self.cfg.get("options") or {}))
+        ov.update(self.settings.calibration)
         return ov
 
     def tests(self) -> list[TestSpec]:
@@ -96,14 +101,14 @@ class _DatasetSource:
         rec = load_entry(self._entry(spec), **self._overrides())
         # released from rest: the first measured angle is the release angle (input energy)
         info = dict(rec.meta.get("info") or {})
-        if self.cfg.get("sanity", True):
+        if self.settings.sanity:
             from .sanity import check_measured
 
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 report = check_measured(rec, self.model, path=spec.path,
-                                        tolerance=float(self.cfg.get("frequency_tolerance", 0.25)),
-                                        unsettled=str(self.cfg.get("unsettled", "warn")))
+                                        tolerance=self.settings.frequency_tolerance,
+                                        unsettled=self.settings.unsettled)
             info.update(report.info())
             for w in caught:
                 info["sanity_warning"] = str(w.message)
@@ -117,6 +122,7 @@ class VideoSource(_DatasetSource):
 
     name = "video"
     kind = None
+    params = VideoParams
 
 
 class CsvSource(_DatasetSource):
@@ -124,3 +130,4 @@ class CsvSource(_DatasetSource):
 
     name = "csv"
     kind = "csv"
+    params = CsvParams

@@ -10,8 +10,7 @@ noise off every repeat equals the noise-free simulation.
 
 from __future__ import annotations
 
-from functools import lru_cache
-
+import dataclasses
 import math
 import zlib
 from typing import Any, Mapping
@@ -23,8 +22,10 @@ from ..model.simulate import simulate
 from ..record import Record
 from ..signal.differentiate import velocity_acceleration
 from .base import TestSpec
+from .params import SimulatedParams
+from .registry import build_params
 
-__all__ = ["SimulatedSource", "repeat_rng"]
+__all__ = ["SimulatedSource", "SimulatedParams", "repeat_rng", "shipped_defaults"]
 
 
 def repeat_rng(seed: int, case: str, theta0_deg: float, repeat: int) -> np.random.Generator:
@@ -33,51 +34,35 @@ def repeat_rng(seed: int, case: str, theta0_deg: float, repeat: int) -> np.rando
     return np.random.default_rng(np.random.SeedSequence(key))
 
 
-
-@lru_cache(maxsize=1)
-def _shipped_text() -> str:
-    from ..model.cases import conf_dir
-
-    return (conf_dir() / "source" / "simulated.yaml").read_text()
-
-
 def shipped_defaults() -> dict[str, Any]:
-    """The simulated source's defaults: ``conf/source/simulated.yaml`` (a fresh dict)."""
-    import yaml
+    """The simulated source's defaults (a fresh dict): :class:`~tbexp.sources.params.SimulatedParams`."""
+    return {"name": "simulated", **dataclasses.asdict(SimulatedParams())}
 
-    return yaml.safe_load(_shipped_text())
 
 class SimulatedSource:
     """Tests simulated with :func:`tbexp.simulate` plus realistic scatter and noise."""
 
     name = "simulated"
+    params = SimulatedParams
 
     def __init__(self, *, source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], repeats: int, seed: int):
-        defaults = shipped_defaults()  # conf/source/simulated.yaml: the one place of these defaults
-        self.cfg = {**defaults, **dict(source_cfg)}
-        self.cfg["noise"] = {**defaults.get("noise", {}), **dict(self.cfg.get("noise") or {})}
+        p = build_params(SimulatedParams, source_cfg)  # unknown keys, types and choices: errors naming source.<key>
+        self.settings = p
+        self.cfg = {"name": self.name, **dataclasses.asdict(p)}  # resolved: the cache key's source part
         self.case_cfg = dict(case_cfg)
         self.repeats = int(repeats)
         self.seed = int(seed)
         self.model = case_model(self.case_cfg)  # validates the physical parameters now
-        noise = self.cfg["noise"]
-        self.noise_on = bool(noise["enabled"])
-        self.sigma_release = float(noise["release_angle_deg"]) if self.noise_on else 0.0
-        self.sigma_r = float(noise["restitution"]) if self.noise_on else 0.0
-        self.sigma_angle = float(noise["angle_deg"]) if self.noise_on else 0.0
-        for k, v in (("release_angle_deg", self.sigma_release), ("restitution", self.sigma_r), ("angle_deg", self.sigma_angle)):
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"source.noise.{k}: must be a non-negative rms, got {v!r}")
-        diff = self.cfg["differentiate"]
-        if diff not in ("auto", "always", "never"):
-            raise ValueError(f"source.differentiate: 'auto', 'always' or 'never', got {diff!r}")
-        self.differentiate = diff == "always" or (diff == "auto" and self.sigma_angle > 0)
-        self.duration = float(self.cfg["duration"])
-        settle = self.cfg["settle"]
-        self.settle = None if settle is None else float(settle)
-        self.rate = float(self.cfg["rate"])
-        self.solver = str(self.cfg["solver"])
-        self.render = bool(self.cfg["render"])
+        self.noise_on = bool(p.noise.enabled)
+        self.sigma_release = p.noise.release_angle_deg if self.noise_on else 0.0
+        self.sigma_r = p.noise.restitution if self.noise_on else 0.0
+        self.sigma_angle = p.noise.angle_deg if self.noise_on else 0.0
+        self.differentiate = p.differentiate == "always" or (p.differentiate == "auto" and self.sigma_angle > 0)
+        self.duration = p.duration
+        self.settle = p.settle
+        self.rate = p.rate
+        self.solver = p.solver
+        self.render = p.render
         if self.repeats < 1:
             raise ValueError(f"repeats: must be at least 1, got {self.repeats}")
         for ang in self.case_cfg["angles_deg"]:
@@ -131,7 +116,7 @@ class SimulatedSource:
             theta = theta + math.radians(self.sigma_angle) * d["rng"].standard_normal(theta.shape)
         if self.differentiate:  # then the paper's chain, as for a video (appendix A3)
             omega, alpha = velocity_acceleration(
-                rec.t, theta, cutoff=float(self.cfg.get("cutoff", 10.0)), order=int(self.cfg.get("order", 3))
+                rec.t, theta, cutoff=self.settings.cutoff, order=self.settings.order
             )
         return rec.replace(theta=theta, omega=omega, alpha=alpha, meta=meta)
 
@@ -143,12 +128,11 @@ class SimulatedSource:
         from .render import render_video
         from .video import track_video
 
-        opts = dict(self.cfg.get("options") or {})
-        render_opts = dict(opts.get("render", {}))
+        render_opts = dict(self.settings.options.render)
         with tempfile.TemporaryDirectory(prefix="tbexp-render-") as tmp:
             path = os.path.join(tmp, f"{spec.case}_{spec.theta0_deg:g}_{spec.repeat}.mp4")
             render_video(rec, path, **render_opts)
-            tracked = track_video(path, length=self.model.length, **dict(opts.get("track", {})))
+            tracked = track_video(path, length=self.model.length, **dict(self.settings.options.track))
         return tracked.replace(
             events=rec.events,
             meta={**meta, "source": "simulated+video", "model": self.model, "theta0": rec.theta0,
