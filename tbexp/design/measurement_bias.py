@@ -51,12 +51,12 @@ class StepResult:
 def _source(case: str, release: float, restitution: float, camera: float, velocity: str, *, repeats: int, seed: int,
             duration: float, settle: float | None):
     from ..model.cases import load_case
-    from ..sources.simulated import SimulatedSource
+    from ..sources.base import make_source
 
-    cfg = {"name": "simulated", "duration": duration, "settle": settle, "rate": 240.0, "solver": "auto",
+    cfg = {"name": "simulated", "duration": duration, "settle": settle,  # the rest: SimulatedParams' defaults
            "noise": {"enabled": True, "release_angle_deg": release, "restitution": restitution, "angle_deg": camera},
-           "differentiate": "always" if velocity == "chain" else "never", "cutoff": 10.0, "order": 3}
-    return SimulatedSource(source_cfg=cfg, case_cfg=load_case(case), repeats=repeats, seed=seed)
+           "differentiate": "always" if velocity == "chain" else "never"}
+    return make_source(cfg, load_case(case), repeats=repeats, seed=seed)
 
 
 def chain_step(case: str, theta0_deg: float, step: tuple[float, float, float, str], *, repeats: int = 8, seed: int = 0,

@@ -6,13 +6,16 @@
   demos, virtual experiments);
 - :func:`check_measured` — sanity checks of a measured record against the case model;
 - :func:`read_csv_record`, :func:`write_csv_record` — time series exported by other trackers;
-- :func:`discover`, :func:`load_entry` — the ``ROOT/<case>/<angle>deg/<repeat>.<ext>`` layout.
+- :func:`discover`, :func:`load_entry` — the ``ROOT/<case>/<angle>deg/<repeat>.<ext>`` layout;
+- :func:`get_source`, :func:`build_params` — the installed sources (``tbexp.sources`` entry
+  points, :mod:`tbexp.sources.registry`) and their parameters, validated from a config.
 
 Every bad input raises a :class:`SourceError` (a ``ValueError``) naming the file and frame.
 """
 
 from __future__ import annotations
 
+from . import errors as _errors
 from .errors import (
     CalibrationError,
     CsvError,
@@ -22,12 +25,14 @@ from .errors import (
     TrackingError,
     VideoError,
 )
+
 _LAZY = {  # OpenCV and the readers load on first use: `import tbexp.sources.base` stays light
     "probe_video": ".video", "track_point": ".video", "track_video": ".video",
     "RenderedVideo": ".render", "render_video": ".render",
     "read_csv_record": ".csvfile", "write_csv_record": ".csvfile",
     "DatasetEntry": ".dataset", "discover": ".dataset", "load_calibration": ".dataset", "load_entry": ".dataset",
     "check_measured": ".sanity",
+    "get_source": ".registry", "build_params": ".registry",
 }
 
 
@@ -40,13 +45,7 @@ def __getattr__(name):
 
 
 __all__ = [
-    "SourceError",
-    "VideoError",
-    "TrackingError",
-    "FrameRateError",
-    "CalibrationError",
-    "CsvError",
-    "DatasetError",
+    *_errors.__all__,
     "track_video",
     "track_point",
     "probe_video",
@@ -59,4 +58,6 @@ __all__ = [
     "load_entry",
     "load_calibration",
     "check_measured",
+    "get_source",
+    "build_params",
 ]

@@ -1,6 +1,7 @@
 """Errors raised by the data sources (video, csv, dataset).
 
-Every bad input is a :class:`SourceError`, a subclass of :class:`ValueError` that carries
+Every bad input is a :class:`SourceError`, a subclass of :class:`tbexp.errors.SourceError`
+(a :class:`ValueError`) that carries
 the file (``path``) and, where it applies, the frame number (``frame``), so a study runner
 can catch it per test, record it and go on.
 """
@@ -8,6 +9,8 @@ can catch it per test, record it and go on.
 from __future__ import annotations
 
 import os
+
+from ..errors import SourceError as _SourceError
 
 __all__ = [
     "SourceError",
@@ -20,7 +23,7 @@ __all__ = [
 ]
 
 
-class SourceError(ValueError):
+class SourceError(_SourceError):
     """A source could not turn a file into a record.
 
     Parameters

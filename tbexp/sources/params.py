@@ -54,7 +54,7 @@ def check_keys_of(name: str, mapping: Dict[str, Any], allowed: Iterable[str]) ->
     for key in mapping:
         if key not in known:
             close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
-            hint = f" (did you mean {name}.{close[0]}?)" if close else f"; known: {', '.join(known)}"
+            hint = f" (did you mean {close[0]!r}?)" if close else f"; known: {', '.join(known)}"
             raise ValueError(f"{name}.{key}: unknown key{hint}")
 
 
