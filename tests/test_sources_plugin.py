@@ -5,6 +5,7 @@ installed distribution (``tests/fixtures/plugin_sources.py``)."""
 from __future__ import annotations
 
 import importlib
+import math
 import subprocess
 import sys
 import warnings
@@ -99,3 +100,26 @@ def test_the_command_line_refuses_a_wrong_type_for_a_plugin_source_key_with_exit
     assert out.returncode == 2, out.stderr
     lines = [ln for ln in out.stderr.splitlines() if ln.strip() and not ln.endswith("…")]
     assert lines == ["tbexp: error: source.decay_rate: Value 'abc' of type 'str' could not be converted to Float"]
+
+
+def test_the_source_plugin_guide_example_runs_as_written(monkeypatch):
+    import re
+    import types
+
+    from tbexp.sources.base import TestSpec
+    from tbexp.sources.registry import build_params as build
+
+    text = (TESTS.parent / "docs" / "plugins.md").read_text()
+    (block,) = re.findall(r"```py\n(# src/tbexp_damped/__init__.py.*?)```", text, re.S)
+    module = types.ModuleType("tbexp_damped")
+    monkeypatch.setitem(sys.modules, "tbexp_damped", module)
+    exec(compile(block, "docs/plugins.md", "exec"), module.__dict__)
+    cfg = {"name": "damped", **__import__("dataclasses").asdict(build(module.DampedParams, {"decay_rate": 0.1}))}
+    src = module.DampedSource(source_cfg=cfg, case_cfg={"name": "c", "angles_deg": [6.0]}, repeats=2, seed=0)
+    assert len(src.tests()) == 2
+    rec = src.load(TestSpec(case="c", theta0_deg=6.0, repeat=0))
+    i = int(round(10.0 * 100.0))  # t = 10 s: the amplitude has fallen by exp(-0.1 × 10)
+    assert rec.t[i] == pytest.approx(10.0)
+    assert rec.theta[i] == pytest.approx(math.radians(6.0) * math.exp(-1.0) * math.cos(40.0), rel=1e-12)
+    with pytest.raises(ConfigError, match=r"^source\.shape: shape must be 'cos' or 'sin', got 'square'$"):
+        build(module.DampedParams, {"shape": "square"})

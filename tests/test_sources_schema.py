@@ -158,3 +158,12 @@ def test_the_lookup_check_finds_a_direct_construction(tmp_path):
     f.write_text("from tbexp.sources.simulated import SimulatedSource\nSimulatedSource(source_cfg={})\n"
                  "entry_points(group='tbexp.sources')\n")
     assert _source_lookups(f) == ["2 builds SimulatedSource", "3 reads the source entry points"]
+
+
+@pytest.mark.parametrize("name", ["tbexp.sources.registry", "tbexp.sources.params"])
+def test_examples_of_the_source_schema_modules_run(name):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0

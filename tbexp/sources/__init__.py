@@ -16,15 +16,13 @@ Every bad input raises a :class:`SourceError` (a ``ValueError``) naming the file
 from __future__ import annotations
 
 from . import errors as _errors
-from .errors import (
-    CalibrationError,
-    CsvError,
-    DatasetError,
-    FrameRateError,
-    SourceError,
-    TrackingError,
-    VideoError,
-)
+from .errors import CalibrationError as CalibrationError  # re-exported: the names of errors.__all__
+from .errors import CsvError as CsvError
+from .errors import DatasetError as DatasetError
+from .errors import FrameRateError as FrameRateError
+from .errors import SourceError as SourceError
+from .errors import TrackingError as TrackingError
+from .errors import VideoError as VideoError
 
 _LAZY = {  # OpenCV and the readers load on first use: `import tbexp.sources.base` stays light
     "probe_video": ".video", "track_point": ".video", "track_video": ".video",

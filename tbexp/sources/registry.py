@@ -111,17 +111,15 @@ def discover(eps=None, *, warn: bool = True) -> SourceRegistry:
     return reg
 
 
-@lru_cache(maxsize=1)
-def _cached() -> SourceRegistry:
-    return discover()
+_INSTALLED: list[SourceRegistry] = []  # the registry of this process, once discovered
 
 
 def registry(refresh: bool = False) -> SourceRegistry:
     """The installed sources (discovered once per process; ``refresh=True`` rescans)."""
-    if refresh:
-        _cached.cache_clear()
+    if refresh or not _INSTALLED:
         _twin.cache_clear()
-    return _cached()
+        _INSTALLED[:] = [discover()]
+    return _INSTALLED[0]
 
 
 def get_source(name: str) -> Any:
