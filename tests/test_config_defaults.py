@@ -99,7 +99,7 @@ SOURCES = ("simulated", "csv", "video")
 
 def _source_yaml(name: str) -> dict:
     own = _yaml("source", f"{name}.yaml")
-    assert own.pop("defaults") == [f"{name}_schema", "_self_"], f"conf/source/{name}.yaml must extend its schema"
+    assert own.pop("defaults") == [{"/schema/source@_here_": name}, "_self_"], f"conf/source/{name}.yaml must extend its schema"
     return own
 
 

@@ -1,6 +1,6 @@
 # Time series exported by other trackers: ROOT/<case>/<angle>deg/<repeat>.csv
 defaults:
-  - csv_schema         # the schema: tbexp.sources.params.CsvParams (every key checked)
+  - /schema/source@_here_: csv   # the schema: tbexp.sources.params.CsvParams (every key checked)
   - _self_
 
 name: csv

@@ -1,7 +1,7 @@
 # Simulated tests: the exact event-driven solver (Cases 1, 2) or the general one (Case 3),
 # with realistic repeat-to-repeat variation from the seed.
 defaults:
-  - simulated_schema   # the schema: tbexp.sources.params.SimulatedParams (every key checked)
+  - /schema/source@_here_: simulated   # the schema: tbexp.sources.params.SimulatedParams (every key checked)
   - _self_
 
 name: simulated

@@ -1,6 +1,6 @@
 # Real recordings: ROOT/<case>/<angle>deg/<repeat>.<mp4|mov|avi>, calibration in ROOT/tbexp.yaml
 defaults:
-  - video_schema       # the schema: tbexp.sources.params.VideoParams (every key checked)
+  - /schema/source@_here_: video   # the schema: tbexp.sources.params.VideoParams (every key checked)
   - _self_
 
 name: video

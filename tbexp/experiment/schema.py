@@ -6,7 +6,7 @@ with its full key path (``case.barrier.restitutio``) before any test runs.
 
 The ``source`` node has no class here: each installed source (built-in or plugin) has its
 own node, generated from the source's params dataclass and stored as
-``source/<name>_schema`` (:func:`tbexp.sources.registry.register_source_schemas`).
+``schema/source/<name>`` (:func:`tbexp.sources.registry.register_source_schemas`).
 """
 
 from __future__ import annotations
@@ -117,7 +117,7 @@ class FiguresConfig:
 @dataclass
 class TbexpConfig:
     case: CaseConfig = MISSING
-    # one node per source, generated from its params dataclass (source/<name>_schema, see
+    # one node per source, generated from its params dataclass (schema/source/<name>, see
     # tbexp.sources.registry); conf/source/<name>.yaml extends it; `source=<name>` selects it
     source: Any = MISSING
     analyzers: AnalyzersConfig = MISSING

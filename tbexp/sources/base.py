@@ -12,7 +12,7 @@ study seed, and provides
 
 Sources are discovered through the ``tbexp.sources`` entry-point group
 (:mod:`tbexp.sources.registry`); a source class names its parameter dataclass in
-``params``, which is its config schema (``source/<name>_schema``).
+``params``, which is its config schema (``schema/source/<name>``).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The parameters of the built-in sources: one dataclass per source, the one place of their defaults.
 
 Each source class names its parameter dataclass in its ``params`` attribute, as an analyzer
-does. The structured-config node ``source/<name>_schema`` is generated from it
+does. The structured-config node ``schema/source/<name>`` is generated from it
 (:func:`tbexp.sources.registry.config_node`), ``conf/source/<name>.yaml`` extends that node,
 and :func:`tbexp.sources.registry.build_params` turns a config mapping into an instance, so a
 misspelt key or a wrong type is an error naming ``source.<key>`` before any test runs.

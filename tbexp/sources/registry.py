@@ -4,7 +4,7 @@ Built-in sources register through the same group as third-party ones (``pyprojec
 A source class names its parameter dataclass in ``params`` (as an analyzer does); from it
 
 - :func:`config_node` generates the structured-config node stored as
-  ``source/<name>_schema`` (and as ``source/<name>`` for a source that ships no YAML), so
+  ``schema/source/<name>`` (and as ``source/<name>`` for a source that ships no YAML), so
   Hydra refuses ``source.duraton=30`` or ``source.duration=abc`` while composing;
 - :func:`build_params` turns any mapping (a composed config, a dict given to
   :func:`~tbexp.experiment.runner.prepare`) into an instance, with one-line errors naming
@@ -270,12 +270,15 @@ def make_source(source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], *, r
 
 
 def register_source_schemas(cs: Any, shipped: set[str] | frozenset = frozenset()) -> None:
-    """Store ``source/<name>_schema`` for every installed source (and ``source/<name>`` when
-    ``conf/source/<name>.yaml`` is not among ``shipped``: ``source=<name>`` then works as is)."""
+    """Store ``schema/source/<name>`` for every installed source (and ``source/<name>`` when
+    ``conf/source/<name>.yaml`` is not among ``shipped``: ``source=<name>`` then works as is).
+
+    A shipped ``conf/source/<name>.yaml`` extends its node: ``defaults: [/schema/source@_here_: <name>, _self_]``.
+    """
     from omegaconf import OmegaConf
 
     for name in sorted(registry().entries):
         node = OmegaConf.structured(config_node(name))
-        cs.store(group="source", name=f"{name}_schema", node=node)
+        cs.store(group="schema/source", name=name, node=node)
         if name not in shipped:
             cs.store(group="source", name=name, node=node)
