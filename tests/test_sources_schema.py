@@ -167,3 +167,24 @@ def test_examples_of_the_source_schema_modules_run(name):
 
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_a_source_whose_params_the_config_cannot_hold_is_skipped_with_a_warning():
+    import dataclasses as dc
+
+    @dc.dataclass(frozen=True)
+    class Odd:
+        window: object = dc.field(default_factory=object)  # no config type
+
+    class OddSource:
+        name, params = "odd", Odd
+
+    class EP:
+        name, value, dist = "odd", "somewhere:OddSource", None
+
+        def load(self):
+            return OddSource
+
+    with pytest.warns(RuntimeWarning, match=r"skipping source plugin 'odd'"):
+        reg = discover([EP()])
+    assert "odd" not in reg.entries and "odd" in reg.failed

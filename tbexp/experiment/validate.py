@@ -204,14 +204,19 @@ def _check_source(ck: _Checker) -> None:
     reg = registry()
     name = ck.choice("source.name", sorted(set(reg.entries) | set(reg.failed)), default="simulated")
     n_before = len(ck.errors)
-    duration = ck.number("source.duration", lo=0, lo_open=True, hi=1e6, unit="s", default=120.0)
-    ck.number("source.settle", lo=0, hi=1e6, unit="s", nullable=True)
-    rate = ck.number("source.rate", lo=0, lo_open=True, hi=1e6, unit="Hz", default=240.0)
+    present = ck.get("source") or {}
+
+    def number(key: str, **kw: Any) -> float | None:  # the ranges of the built-in sources' keys, where present
+        return ck.number(f"source.{key}", **kw) if key.split(".")[0] in present else None
+
+    duration = number("duration", lo=0, lo_open=True, hi=1e6, unit="s")
+    number("settle", lo=0, hi=1e6, unit="s", nullable=True)
+    rate = number("rate", lo=0, lo_open=True, hi=1e6, unit="Hz")
     for k, unit in (("release_angle_deg", "°"), ("restitution", ""), ("angle_deg", "°")):
-        ck.number(f"source.noise.{k}", lo=0, unit=unit, default=0.0)
-    cutoff = ck.number("source.cutoff", lo=0, lo_open=True, unit="Hz", default=10.0)
-    ck.number("source.order", lo=1, hi=10, integer=True, default=3)
-    fps = ck.number("source.fps", lo=0, lo_open=True, hi=1e5, unit="Hz", nullable=True)
+        number(f"noise.{k}", lo=0, unit=unit, nullable=True)
+    cutoff = number("cutoff", lo=0, lo_open=True, unit="Hz")
+    number("order", lo=1, hi=10, integer=True)
+    fps = number("fps", lo=0, lo_open=True, hi=1e5, unit="Hz", nullable=True)
     if name is not None and len(ck.errors) == n_before and not any(e.startswith("source.") for e in ck.errors):
         try:  # the source's own schema (its params dataclass): keys, types, choices; plugins too
             build_params(reg.get(name).name, ck.get("source"))

@@ -93,14 +93,19 @@ def discover(eps=None, *, warn: bool = True) -> SourceRegistry:
     """Load every source class of the entry-point group (or of ``eps``) into a registry."""
     from importlib.metadata import entry_points
 
+    from omegaconf import OmegaConf
+
     reg = SourceRegistry()
     for ep in entry_points(group=GROUP) if eps is None else eps:
         if ep.name in reg.entries:  # the same distribution seen twice on sys.path, or a clash: first wins
+            if warn and reg.entries[ep.name].value != ep.value:
+                warnings.warn(f"tbexp: two sources are named {ep.name!r}: {reg.entries[ep.name].value} (used) "
+                              f"and {ep.value} (ignored)", RuntimeWarning, stacklevel=2)
             continue
         dist = getattr(getattr(ep, "dist", None), "name", None) or ""
         try:
             cls = ep.load()
-            params_class(cls)
+            OmegaConf.structured(_twin(params_class(cls), ep.name))  # a config node can be made of its params
         except Exception as exc:  # a broken plugin must not stop the others
             reg.failed[ep.name] = f"{type(exc).__name__}: {exc}"
             if warn:
