@@ -194,3 +194,57 @@ def test_gap_rule_running_median_matches_numpy_median():
             gaps[int(rng.integers(1, gaps.size))] *= rng.uniform(2.0, 8.0)
         expected = next((k for k in range(1, gaps.size) if gaps[k] > 4.0 * float(np.median(gaps[:k]))), None)
         assert _first_gap(gaps, 4.0) == expected
+
+
+def test_akima_coefficients_are_scipys():
+    from scipy.interpolate import Akima1DInterpolator
+
+    from tbexp.signal.envelope import _akima
+
+    rng = np.random.default_rng(3)
+    x = np.cumsum(rng.uniform(0.3, 1.0, 40))
+    y = np.exp(-0.05 * x) * (1 + 0.05 * rng.normal(size=40))
+    y[10:13] = y[10]  # flat stretch: the Akima weights are undefined there
+    ours, ref = _akima(x, y), Akima1DInterpolator(x, y, extrapolate=True)
+    np.testing.assert_array_equal(ours.c, ref.c)
+    s = np.linspace(x[0] - 2, x[-1] + 2, 1001)
+    np.testing.assert_array_equal(ours(s), ref(s))
+
+
+def test_quadratic_roots_agree_with_numpy():
+    from tbexp.signal.envelope import _quadratic_roots
+
+    rng = np.random.default_rng(4)
+    for a, b, c in [*(rng.normal(size=3) * 10.0 ** rng.uniform(-3, 3, 3) for _ in range(500)),
+                    (0.0, 2.0, 1.0), (1.0, 0.0, 0.0), (1.0, -2.0, 1.0), (1e-8, 1.0, -1.0)]:
+        key = lambda z: (round(z.real, 9), z.imag)  # noqa: E731
+        ours = sorted(_quadratic_roots(a, b, c), key=key)
+        ref = sorted((complex(r) for r in np.roots([a, b, c])), key=key)
+        assert len(ours) == len(ref)
+        for p, q in zip(ours, ref, strict=True):
+            assert abs(p - q) <= 1e-12 * (1 + abs(q))
+
+
+def test_right_zero_of_the_last_cubic_agrees_with_the_companion_roots():
+    from tbexp.signal.envelope import _decreasing_zero
+
+    def reference(c, s):  # every real root from the companion matrix, then the rule
+        real = lambda p: [r.real for r in map(complex, np.roots(p)) if abs(r.imag) <= 1e-9 * (1 + abs(r)) and r.real > s]  # noqa: E731
+        zeros, turns = real(c), real(c[:3] * np.array([3.0, 2.0, 1.0]))
+        if zeros and np.polyval(c[:3] * np.array([3.0, 2.0, 1.0]), s) < 0 and not any(u < min(zeros) for u in turns):
+            return min(zeros)
+        return None
+
+    rng = np.random.default_rng(5)
+    accepted = 0
+    for _ in range(3000):
+        c = rng.normal(size=4) * 10.0 ** rng.uniform(-3, 1, 4)
+        s = rng.uniform(0.0, 2.0)
+        c[3] += max(0.0, -np.polyval(c, s)) + abs(rng.normal())  # positive at s, like a maximum
+        ref, ours = reference(c, s), _decreasing_zero(tuple(c), s)
+        assert (ref is None) == (ours is None)
+        if ref is not None:
+            accepted += 1
+            assert ours == pytest.approx(ref, rel=1e-9, abs=1e-12)
+            assert abs(np.polyval(c, ours)) <= 1e-12 * np.abs(c).sum() * (1 + ours) ** 3
+    assert accepted > 500

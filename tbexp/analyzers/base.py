@@ -207,7 +207,10 @@ def analyzer(
 
 def declared_metrics(an: Any) -> tuple[Metric, ...]:
     """The analyzer's metric declarations (empty when it declares none)."""
-    return tuple(_metric(m) for m in (getattr(an, "metrics", None) or ()))
+    ms = getattr(an, "metrics", None) or ()
+    if isinstance(ms, tuple) and all(isinstance(m, Metric) for m in ms):
+        return ms  # already declarations (every FunctionAnalyzer): checked once per metric, keep it cheap
+    return tuple(_metric(m) for m in ms)
 
 
 def metric_declared(an: Any, name: str) -> bool:

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import AnalyzerError, AnalyzerResult, declared_metrics, metric_declared
+from .base import AnalyzerError, AnalyzerResult, declared_metrics
 
 __all__ = ["read_only_record", "freeze_result", "check_result", "describe_failure", "location", "ResultError"]
 
@@ -100,7 +100,7 @@ def check_result(key: str, an: Any, res: Any) -> None:
         if not math.isfinite(float(v)):
             raise ResultError(f"analyzer {key!r} returned a non-finite value ({float(v)}) for metric {m!r}")
     decl = declared_metrics(an)
-    undeclared = sorted(m for m in res.metrics if not metric_declared(an, m))
+    undeclared = sorted(m for m in res.metrics if decl and not any(d.matches(m) for d in decl))
     if undeclared:
         raise ResultError(
             f"analyzer {key!r} returned undeclared metric(s) {undeclared}; declared: {[d.name for d in decl]}"

@@ -254,5 +254,20 @@ def analyze(
     >>> abs(m["tb_product"] - m["bandwidth"] * m["storage_time"]) < 1e-12
     True
     """
-    plan = AnalysisPlan.build(analyzers, params)
+    plan = _default_plan() if analyzers is None and not params else AnalysisPlan.build(analyzers, params)
     return plan.run(record, raise_errors=True).metrics
+
+
+_DEFAULT_PLAN: list[AnalysisPlan] = []  # the default plan of the current registry (at most one)
+
+
+def _default_plan() -> AnalysisPlan:
+    """``AnalysisPlan.build()`` of the installed analyzers, built once per registry.
+
+    Building resolves, orders and validates: a pure function of the registry, which
+    ``registry(refresh=True)`` replaces (the plan is then built again).
+    """
+    reg = registry()
+    if not _DEFAULT_PLAN or _DEFAULT_PLAN[0].registry is not reg:
+        _DEFAULT_PLAN[:] = [AnalysisPlan.build(table=reg)]
+    return _DEFAULT_PLAN[0]

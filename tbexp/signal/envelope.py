@@ -110,10 +110,96 @@ def _first_gap(gaps: np.ndarray, factor: float) -> int | None:
     return None
 
 
-def _real_roots_after(poly: np.polynomial.Polynomial, s: float) -> list[float]:
-    """The real roots of ``poly`` greater than ``s`` (imaginary part ≤ 1e-9 relative)."""
-    roots = [complex(r) for r in poly.roots()]
-    return [r.real for r in roots if abs(r.imag) <= 1e-9 * (1 + abs(r)) and r.real > s]
+def _decreasing_zero(c: tuple[float, float, float, float], s: float) -> float | None:
+    """The first zero after ``s`` of the cubic ``c`` (highest power first, positive at
+    ``s``), if the cubic keeps decreasing from ``s`` until it; else None.
+
+    Decreasing at ``s`` and up to its first turning point u after ``s`` (the derivative's
+    roots, in closed form), the cubic has its first zero before u exactly when it is ≤ 0
+    at u; without a turning point it decreases to −∞. The zero is then found by Newton's
+    method inside the bracket (bisection where a step would leave it).
+    """
+    a, b, cc, d = c
+
+    def f(x: float) -> float:
+        return ((a * x + b) * x + cc) * x + d
+
+    def df(x: float) -> float:
+        return (3.0 * a * x + 2.0 * b) * x + cc
+
+    if not df(s) < 0 or not f(s) > 0:
+        return None
+    turns = [r.real for r in _quadratic_roots(3.0 * a, 2.0 * b, cc)
+             if abs(r.imag) <= 1e-9 * (1 + abs(r)) and r.real > s]
+    if turns:
+        hi = min(turns)
+        if f(hi) > 0:
+            return None  # it turns upward before reaching zero
+    else:
+        step = max(1.0, abs(s))
+        hi = s + step
+        while f(hi) > 0:  # decreasing without a turn: it reaches −∞
+            step *= 2.0
+            hi = s + step
+    lo, x = s, hi
+    for _ in range(200):
+        fx = f(x)
+        if fx == 0.0:
+            return x
+        if fx > 0:
+            lo = x
+        else:
+            hi = x
+        slope = df(x)
+        nxt = x - fx / slope if slope < 0 else 0.5 * (lo + hi)
+        if not lo < nxt < hi:
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - x) <= 1e-15 * (1.0 + abs(x)):
+            return nxt
+        x = nxt
+    return x
+
+
+def _quadratic_roots(a: float, b: float, c: float) -> list[complex]:
+    """The roots of a x² + b x + c (``np.roots``'s: leading zeros dropped), without cancellation."""
+    if a == 0.0:
+        return [] if b == 0.0 else [complex(-c / b)]
+    disc = b * b - 4.0 * a * c
+    if disc < 0.0:
+        re, im = -b / (2.0 * a), math.sqrt(-disc) / (2.0 * abs(a))
+        return [complex(re, im), complex(re, -im)]
+    q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
+    if q == 0.0:  # b = c = 0: a double root at zero
+        return [0j, 0j]
+    return [complex(q / a), complex(c / q)]
+
+
+def _akima(x: np.ndarray, y: np.ndarray):
+    """``scipy.interpolate.Akima1DInterpolator(x, y, extrapolate=True)`` for 1-D ``y``, ≥ 3 points.
+
+    The same slopes and Hermite coefficients, operation for operation, handed to
+    ``PPoly.construct_fast``: scipy's constructor validates its input twice on the way,
+    a fixed cost that dominated the envelope of a short record.
+    """
+    from scipy.interpolate import PPoly
+
+    dx = np.diff(x)
+    m = np.empty(x.size + 3)
+    m[2:-2] = np.diff(y) / dx
+    m[1] = 2.0 * m[2] - m[3]
+    m[0] = 2.0 * m[1] - m[2]
+    m[-2] = 2.0 * m[-3] - m[-4]
+    m[-1] = 2.0 * m[-2] - m[-3]
+    t = 0.5 * (m[3:] + m[:-3])  # the slope where the Akima weights are undefined
+    dm = np.abs(np.diff(m))
+    f1, f2 = dm[2:], dm[:-2]
+    f12 = f1 + f2
+    ind = np.nonzero(f12 > 1e-9 * np.max(f12))[0]
+    t[ind] = m[ind + 1] + (f2[ind] / f12[ind]) * (m[ind + 2] - m[ind + 1])
+    slope = np.diff(y) / dx
+    tt = (t[:-1] + t[1:] - 2 * slope) / dx
+    c = np.stack((tt / dx, (slope - t[:-1]) / dx - tt, t[:-1], y[:-1]))
+    return PPoly.construct_fast(c, x, extrapolate=True)
 
 
 def velocity_maxima(
@@ -158,11 +244,22 @@ def velocity_maxima(
     ----------
     Paper appendix A3; docs/physics.md §3.
     """
+    t, omega, dt = _check_input(t, omega)
+    return _maxima(t, omega, dt, min_separation, min_height, refine)
+
+
+def _check_input(t, omega) -> tuple[np.ndarray, np.ndarray, float]:
     t = np.asarray(t, dtype=float)
-    speed = np.abs(np.asarray(omega, dtype=float))
-    if speed.shape != t.shape:
-        raise ValueError(f"omega has shape {speed.shape}, t has {t.shape}")
-    dt = check_grid(t)
+    omega = np.asarray(omega, dtype=float)
+    if omega.shape != t.shape:
+        raise ValueError(f"omega has shape {omega.shape}, t has {t.shape}")
+    return t, omega, check_grid(t)
+
+
+def _maxima(t: np.ndarray, omega: np.ndarray, dt: float, min_separation: float, min_height: float,
+            refine: bool) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`velocity_maxima` on a checked grid of step ``dt``."""
+    speed = np.abs(omega)
     distance = max(1, math.ceil(min_separation / dt - 1e-9))
     from scipy.signal import find_peaks  # lazy: scipy.signal is slow to import
 
@@ -253,14 +350,8 @@ def envelope(
     """
     if left not in _LEFT_RULES:
         raise ValueError(f"left must be one of {_LEFT_RULES}, got {left!r}")
-    t = np.asarray(t, dtype=float)
-    omega = np.asarray(omega, dtype=float)
-    if omega.shape != t.shape:
-        raise ValueError(f"omega has shape {omega.shape}, t has {t.shape}")
-    dt = check_grid(t)
-    tp, vp = velocity_maxima(
-        t, omega, min_separation=min_separation, min_height=min_height, refine=refine
-    )
+    t, omega, dt = _check_input(t, omega)
+    tp, vp = _maxima(t, omega, dt, min_separation, min_height, refine)
     need = max(3, int(min_maxima))
     n_ignored = 0
     if max_gap is not None and tp.size > 2:
@@ -274,9 +365,7 @@ def envelope(
             f"{min_separation} s apart), {need} required; the record has {t.size} samples "
             f"over {t[-1] - t[0]:.3f} s (too short or too quiet?)"
         )
-    from scipy.interpolate import Akima1DInterpolator
-
-    spline = Akima1DInterpolator(tp, vp, extrapolate=True)
+    spline = _akima(tp, vp)
     t0 = float(t[0])
 
     # --- right edge: first zero of the last cubic, if it keeps decreasing until then ----
@@ -286,14 +375,9 @@ def envelope(
     s_last = last - xk
     t_end = None
     right = "spline"
-    cubic = np.polynomial.Polynomial(c[::-1])
-    slope = cubic.deriv()
-    zeros = _real_roots_after(cubic, s_last)
-    turns = _real_roots_after(slope, s_last)
-    if zeros:
-        z = min(zeros)
-        if slope(s_last) < 0 and not any(tt < z for tt in turns):
-            t_end = xk + z
+    z = _decreasing_zero((float(c[0]), float(c[1]), float(c[2]), float(c[3])), s_last)
+    if z is not None:
+        t_end = xk + z
     if t_end is None:
         right = "linear"
         k = len(tp) - 1
