@@ -24,15 +24,15 @@ class Event:
 
     Attributes
     ----------
-    kind:
+    kind : str
         ``"impact"`` (barrier hit: ``omega_before`` → ``omega_after = -r omega_before``),
         ``"velocity_zero"`` (turning point, the pendulum moves on),
         ``"stick"`` (a velocity zero inside the friction band: the pendulum rests for good),
         ``"contact"`` (impact accumulation ended: the pendulum stays on the barrier and
         is released or rests there).
-    time, theta:
+    time, theta : float
         When and where (s, rad).
-    omega_before, omega_after:
+    omega_before, omega_after : float
         Angular velocity just before and just after the event (rad/s).
     """
 
@@ -49,6 +49,23 @@ class Energies:
 
     ``initial = kinetic + potential + viscous + friction + impact`` holds at every
     sample for the simulator's records (the energy balance).
+
+    Attributes
+    ----------
+    kinetic : numpy.ndarray
+        ½ θ'² (J kg⁻¹ m⁻²).
+    potential : numpy.ndarray
+        V(θ) above the rest position, stiffness and magnets (J kg⁻¹ m⁻²).
+    viscous, friction, impact : numpy.ndarray
+        Energy dissipated so far by viscous damping, Coulomb friction and the barrier's
+        impacts (J kg⁻¹ m⁻², non-decreasing).
+
+    Examples
+    --------
+    >>> import tbexp
+    >>> e = tbexp.simulate("case2", 11.2, duration=20.0).energies
+    >>> bool(abs(e.total[-1] - e.total[0]) < 1e-6 * e.total[0])
+    True
     """
 
     kinetic: np.ndarray
@@ -67,29 +84,30 @@ class Energies:
 class Record:
     """One free-response test: time series, exact events, energies and metadata.
 
+    The four typed fields (``theta0``, ``input_energy``, ``source``, ``model``) default to
+    ``None`` and are filled from ``meta`` (same key) when not given, so a source that
+    still writes ``meta["theta0"]`` keeps working.
+
     Attributes
     ----------
-    t, theta, omega, alpha:
+    t, theta, omega, alpha : numpy.ndarray
         Time (s), angle (rad), angular velocity (rad/s), angular acceleration (rad/s²)
         on a uniform grid.
-    events:
+    events : tuple of Event
         Exact events (simulation) or detected ones (measurement), in time order.
-    energies:
+    energies : Energies or None
         Energy bookkeeping (simulation only), else ``None``.
-    meta:
+    meta : Mapping[str, Any]
         Free-form provenance (model parameters, rate, case, file, seed…).
-    theta0:
+    theta0 : float or None
         Release angle (rad) when known (simulation; measured: the first sample).
-    input_energy:
+    input_energy : float or None
         Input energy per unit inertia (J kg⁻¹ m⁻²) when the source knows it exactly.
-    source:
+    source : str or None
         What made the record (``"simulated"``, ``"video"``, ``"csv"``, ``"simulated+noise"``…).
-    model:
+    model : PendulumModel or None
         The :class:`~tbexp.model.pendulum.PendulumModel` behind the record, when there is one
         (the ``input_energy`` analyzer evaluates its potential).
-
-    The four typed fields default to ``None`` and are filled from ``meta`` (same key) when
-    not given, so a source that still writes ``meta["theta0"]`` keeps working.
 
     Examples
     --------

@@ -1,4 +1,6 @@
-"""The Examples sections of tbexp.signal and tbexp.model run as doctests."""
+"""The Examples sections of the public API run as doctests: tbexp.signal, tbexp.model,
+tbexp.identify, tbexp.record and ``tbexp.analyze`` (tests/test_docstrings.py checks that
+every public signal and model function has one)."""
 
 from __future__ import annotations
 
@@ -8,15 +10,22 @@ import pkgutil
 
 import pytest
 
+import tbexp.identify
 import tbexp.model
 import tbexp.signal
 
+SKIP = {"tbexp.identify.cli", "tbexp.identify.figures"}  # command line and matplotlib: no examples
+
 
 def _modules():
-    for pkg in (tbexp.signal, tbexp.model):
+    yield "tbexp.record"
+    yield "tbexp.analyzers.pipeline"
+    for pkg in (tbexp.signal, tbexp.model, tbexp.identify):
         yield pkg.__name__
         for info in pkgutil.iter_modules(pkg.__path__):
-            yield f"{pkg.__name__}.{info.name}"
+            name = f"{pkg.__name__}.{info.name}"
+            if name not in SKIP:
+                yield name
 
 
 @pytest.mark.parametrize("name", sorted(_modules()))
@@ -24,15 +33,3 @@ def test_examples_in_docstrings_run(name):
     module = importlib.import_module(name)
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE, verbose=False)
     assert result.failed == 0, f"{result.failed} of {result.attempted} doctest examples failed in {name}"
-
-
-def test_public_functions_have_examples():
-    import inspect
-
-    missing = []
-    for pkg in (tbexp.signal,):
-        for name in pkg.__all__:
-            obj = getattr(pkg, name)
-            if inspect.isfunction(obj) and "Examples\n" not in (obj.__doc__ or ""):
-                missing.append(name)
-    assert missing == []

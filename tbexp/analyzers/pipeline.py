@@ -233,16 +233,16 @@ def analyze(
 
     Parameters
     ----------
-    record:
+    record : Record
         A :class:`tbexp.Record`.
-    analyzers:
+    analyzers : sequence of str or None
         Names of the analyzers to run (default: the T-B set); their dependencies are added.
-    params:
+    params : mapping of str to mapping, or None
         Parameters by analyzer name, e.g. ``{"envelope": {"left": "hold"}}``.
 
     Returns
     -------
-    dict
+    dict of str to float
         Metric name -> value, as stored and logged: the built-in analyzers' metrics under
         their flat names (``bandwidth``, the alias of ``bandwidth.bandwidth``), every other
         analyzer's as ``<analyzer>.<metric>``.

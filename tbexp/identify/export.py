@@ -24,6 +24,26 @@ def case_config(
     ``barrier`` (optional) overrides the barrier block (``enabled``, ``clearance``,
     ``restitution``, ``side``, ``chatter_velocity``); by default it is the shipped base's,
     disabled (Case 1). ``length`` defaults to the base's, ``angles_deg`` to the Case 1 grid.
+
+    Parameters
+    ----------
+    ident : Identification
+        The identified ω0, λ, μ and the stiffness model.
+    name : str
+        The case name.
+    description : str or None
+        Its description; default: says it was identified.
+    length : float or None
+        L (m); default: the shipped base's.
+    barrier : mapping of str to Any, or None
+        Overrides of the barrier block.
+    angles_deg : sequence of float or None
+        Release angles (degrees); default: Case 1's.
+
+    Returns
+    -------
+    dict of str to Any
+        The case config (loadable by :func:`tbexp.model.case_model`).
     """
     from ..model.cases import base_case, load_case
 
@@ -50,6 +70,18 @@ def case_yaml(ident: Identification, **kwargs: Any) -> str:
 
     The text is ``yaml.safe_dump`` of the mapping (no file I/O): a complete case that also
     loads without the shipped ``_base.yaml``.
+
+    Parameters
+    ----------
+    ident : Identification
+        As :func:`case_config`.
+    **kwargs : Any
+        The keywords of :func:`case_config`.
+
+    Returns
+    -------
+    str
+        The YAML text.
     """
     import yaml
 

@@ -43,37 +43,41 @@ class Identification:
 
     Attributes
     ----------
-    omega0, viscous, friction:
+    omega0, viscous, friction : float
         ω0 (rad/s), λ (1/s), μ (rad/s²).
-    offset:
+    offset : float
         Constant angle offset of the measurement (rad; 0 and not fitted unless ``fit_offset``).
-    theta0:
+    theta0 : float
         Release angle about the offset (rad).
-    omega0_std, viscous_std, friction_std, offset_std, theta0_std:
+    omega0_std, viscous_std, friction_std, offset_std, theta0_std : float
         Standard uncertainties from the Jacobian at the solution, cov = s² (JᵀJ)⁻¹ with
         s² = SS_res / (n − p). They assume white, uncorrelated residuals (see
         ``residual_autocorr``); 0 for a parameter that was held fixed.
-    names:
+    names : tuple of str
         The fitted parameters, in the order of ``covariance`` and ``correlation``.
-    covariance, correlation:
+    covariance, correlation : numpy.ndarray
         p × p matrices of the fitted parameters.
-    r2:
+    r2 : float
         Coefficient of determination of θ(t) in the fit window, 1 − SS_res/SS_tot.
-    residual_rms:
+    residual_rms : float
         rms of the residual θ_measured − θ_model (rad).
-    n:
+    n : int
         Number of samples in the fit.
-    window:
+    window : tuple of (float, float)
         (t_start, t_end) of the fit (s).
-    residual_autocorr:
+    residual_autocorr : float
         Lag-1 autocorrelation of the residuals (≈ 0 for white noise; near 1 means model
         error dominates and the uncertainties are too small).
-    initial:
+    initial : InitialGuess
         The :class:`InitialGuess` used.
-    stiffness:
+    stiffness : str
         ``"linear"`` (eq. 5) or ``"sin"``.
-    nfev, success, message:
-        From :func:`scipy.optimize.least_squares`.
+    nfev : int
+        Residual evaluations of :func:`scipy.optimize.least_squares`.
+    success : bool
+        Its convergence flag.
+    message : str
+        Its reason for stopping.
     """
 
     omega0: float
@@ -173,29 +177,29 @@ def identify(
 
     Parameters
     ----------
-    record:
+    record : Record
         A :class:`tbexp.record.Record` (or anything with uniform ``t`` and ``theta``),
         starting at the release from rest.
-    theta0:
+    theta0 : float or None
         Release angle (rad) about the offset; ``None`` (default): fitted, starting from the
         first samples.
-    fit_offset:
+    fit_offset : bool
         Also fit a constant angle offset of the measurement (rest point not exactly at 0).
-    model:
+    model : str
         ``"linear"`` (eq. 5, exact solver, fast) or ``"sin"`` (ω0² sin θ, event-driven
         DOP853; orders of magnitude slower).
-    window:
+    window : tuple of (float, float) or None
         (t_start, t_end) of the fit (s). Default: from the release until the half-swing
         amplitude falls below max(4 μ/ω0², 10 noise levels), so the friction sticking
         (where the response is not smooth in the parameters: the number of swings before
         sticking is an integer) lies outside the fit.
-    rel_step:
+    rel_step : float
         Relative step of the central finite differences of the Jacobian. The exact solver
         is accurate to machine precision, so 1e-6 keeps round-off (~1e-10) and truncation
         (~1e-12) far below the noise; the window keeps the steps away from the stick event.
-    max_nfev:
+    max_nfev : int
         Limit of model evaluations of :func:`scipy.optimize.least_squares`.
-    initial:
+    initial : mapping of str to float or None
         Override of any initial guess by name (``omega0``, ``viscous``, ``friction``,
         ``theta0``, ``offset``).
 

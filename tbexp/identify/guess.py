@@ -19,22 +19,22 @@ class InitialGuess:
 
     Attributes
     ----------
-    omega0:
+    omega0 : float
         From the spectrum peak of θ(t) with sub-bin (parabolic, log-magnitude) refinement (rad/s).
-    viscous, friction:
+    viscous, friction : float
         λ (1/s) and μ (rad/s²) from the half-swing amplitude recursion
         A_{k+1} = A_k e^{−λπ/(2ω)} − (μ/ω0²)(1 + e^{−λπ/(2ω)}) (exact for eq. 5).
-    offset, theta0:
+    offset, theta0 : float
         Angle offset of the measurement (rad) and release angle about it (rad).
-    decay_shape:
+    decay_shape : str
         ``"exponential"`` (viscous-dominated), ``"linear"`` (friction-dominated) or ``"mixed"``.
-    viscous_share:
+    viscous_share : float
         Fraction of the amplitude loss per half swing due to λ at the mean amplitude.
-    noise:
+    noise : float
         Estimated rms measurement noise of θ (rad), from third differences (robust, MAD).
-    n_swings:
+    n_swings : int
         Number of half-swing amplitudes used.
-    window:
+    window : tuple of (float, float)
         (t_start, t_end) of the fit window (s), ending before the friction sticking.
     """
 
@@ -96,6 +96,24 @@ def initial_guess(
     stop_factor: float = 4.0,
 ) -> InitialGuess:
     """Automatic starting point for :func:`identify` (see :class:`InitialGuess`).
+
+    Parameters
+    ----------
+    record : Record
+        A measured free response (θ on a uniform grid), released from rest.
+    theta0 : float or None
+        Release angle (rad); default: the first sample.
+    fit_offset : bool
+        Whether the angle offset (the rest position) is a fitted parameter.
+    window : tuple of (float, float) or None
+        (t_start, t_end) of the fit (s); default: until the half-swing amplitude falls
+        below ``stop_factor`` times the friction dead band μ/ω0² (or 10 noise levels).
+    stop_factor : float
+        See ``window``.
+
+    Returns
+    -------
+    InitialGuess
 
     Raises
     ------

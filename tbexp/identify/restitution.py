@@ -48,15 +48,15 @@ class Impact:
 
     Attributes
     ----------
-    time:
+    time : float
         Impact time (s), from the extrapolated smooth motion on both sides.
-    theta:
+    theta : float
         Angle of the impact (rad): the barrier angle seen by this impact.
-    omega_before, omega_after:
+    omega_before, omega_after : float
         θ'⁻ and θ'⁺ (rad/s) extrapolated to the impact.
-    restitution, restitution_std:
+    restitution, restitution_std : float
         r = −θ'⁺/θ'⁻ and its standard uncertainty from the side fits.
-    spike:
+    spike : float
         Peak impulsive acceleration θ'' + ω0²θ of the detection (rad/s²).
     """
 
@@ -75,19 +75,19 @@ class Restitution:
 
     Attributes
     ----------
-    impacts:
+    impacts : tuple of Impact
         The per-impact estimates, in time order.
-    mean, std:
+    mean, std : float
         Plain mean and spread (sample standard deviation) of r over the impacts.
-    weighted, weighted_std:
+    weighted, weighted_std : float
         Inverse-variance weighted mean of r and its standard error (grazing impacts with
         small θ'⁻ weigh little).
-    barrier_angle, barrier_angle_std:
+    barrier_angle, barrier_angle_std : float
         Barrier angle θc (rad; given, or the mean of the impact angles) and the spread of
         the impact angles.
-    omega0:
+    omega0 : float
         Frequency of the side fits (rad/s).
-    noise:
+    noise : float
         Estimated rms noise of θ (rad).
     """
 
@@ -204,26 +204,31 @@ def restitution_from_impacts(
 
     Parameters
     ----------
-    record:
+    record : Record
         Measured record (uniform ``t``, ``theta``); no exact events are used.
-    barrier_angle:
+    barrier_angle : float or None
         Barrier angle θc (rad, signed). Default: estimated as the mean angle where the two
         sides' smooth motions meet; then the velocities are taken where each side reaches it.
-    params:
+    params : Identification, PendulumModel, mapping or None
         Identified parameters (:class:`~tbexp.identify.fit.Identification`, model or mapping)
         for ω0 and the offset; default: ω0 from the spectrum of the motion after the last
         impact.
-    side:
+    side : int
         −1 (block on the negative side) or +1.
-    guard:
+    guard : float
         Half-width (s) around the impact excluded from the side fits (tracking blur, and the
         exact kink location being unknown to ±1 sample).
-    window:
+    window : float
         Length (s) of the raw-θ span fitted on each side (clipped to the half swing).
-    cutoff:
+    cutoff : float
         Butterworth cut-off (Hz) of the detection signal (appendix A3).
-    threshold:
+    threshold : float or None
         Detection spike height (rad/s²); see :func:`detect_impacts`.
+
+    Returns
+    -------
+    Restitution
+        r of every impact, their mean, spread and weighted mean, and the barrier angle.
 
     Raises
     ------

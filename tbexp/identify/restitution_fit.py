@@ -22,18 +22,24 @@ class RestitutionFit:
 
     Attributes
     ----------
-    restitution, restitution_std:
+    restitution, restitution_std : float
         r and its standard uncertainty, cov = s² (JᵀJ)⁻¹.
-    barrier_angle, barrier_angle_std:
+    barrier_angle, barrier_angle_std : float
         θc (rad, signed) and its uncertainty (0 when held fixed).
-    clearance:
+    clearance : float
         δ = L sin|θc| (m) for the case config.
-    theta0:
+    theta0 : float
         Fitted release angle (rad).
-    names, correlation:
-        Fitted parameters and their correlation matrix.
-    r2, residual_rms, n, window:
-        Fit quality on θ(t) and the fitted span (s).
+    names : tuple of str
+        The fitted parameters.
+    correlation : numpy.ndarray
+        Their correlation matrix.
+    r2, residual_rms : float
+        Fit quality on θ(t): R² and the RMS residual (rad).
+    n : int
+        Samples fitted.
+    window : tuple of (float, float)
+        The fitted span (s).
     """
 
     restitution: float
@@ -69,23 +75,27 @@ def fit_restitution(
 
     Parameters
     ----------
-    record:
+    record : Record
         Measured Case 2 record.
-    params:
+    params : Identification, PendulumModel or mapping
         Identified Case 1 parameters (:class:`Identification`, model or mapping).
-    restitution, barrier_angle:
+    restitution, barrier_angle : float or None
         Starting values; default from :func:`restitution_from_impacts`.
-    fit_barrier:
+    fit_barrier : bool
         Fit θc too (else held at ``barrier_angle``).
-    length:
+    length : float
         L (m) converting θc to the clearance δ = L sin|θc| of the model.
-    side:
+    side : int
         Barrier side.
-    window:
+    window : tuple of (float, float) or None
         (t_start, t_end) of the fit (s); default from the release to three periods after
         the last detected impact.
-    rel_step:
+    rel_step : float
         Relative central finite-difference step of the Jacobian.
+
+    Returns
+    -------
+    RestitutionFit
 
     References
     ----------

@@ -18,16 +18,16 @@ class Validation:
 
     Attributes
     ----------
-    r2:
+    r2 : float
         Coefficient of determination of θ(t) over the whole record, 1 − SS_res/SS_tot
         (the paper's figure of merit: 0.9967 on its 15° test).
-    residual_rms:
+    residual_rms : float
         rms of θ_measured − θ_model (rad).
-    n:
+    n : int
         Number of samples.
-    theta0:
+    theta0 : float
         Release angle used for the prediction (rad, about the offset).
-    t, theta_measured, theta_model:
+    t, theta_measured, theta_model : numpy.ndarray
         The compared series (s, rad; the model includes the offset).
     """
 
@@ -45,12 +45,12 @@ def validate(params, record, *, theta0: float | None = None) -> Validation:
 
     Parameters
     ----------
-    params:
+    params : Identification, PendulumModel or mapping
         An :class:`Identification`, a :class:`PendulumModel`, or a mapping with ``omega0``,
         ``viscous``, ``friction`` (and optionally ``offset``).
-    record:
+    record : Record
         The validation record (a different test: the paper uses 15° after identifying on 6°).
-    theta0:
+    theta0 : float or None
         Release angle (rad, about the offset). Default: from the first tenth of a period of
         the record (:func:`release_angle`); no other parameter is adjusted.
 

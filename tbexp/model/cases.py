@@ -14,7 +14,10 @@ import os
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .pendulum import PendulumModel
 
 __all__ = ["conf_dir", "load_case", "base_case", "case_model", "case_names", "CASE_NAMES"]
 
@@ -158,8 +161,32 @@ def base_case() -> dict[str, Any]:
     return copy.deepcopy({str(k): v for k, v in cfg.items() if v != "???"})
 
 
-def case_model(case: Any):
-    """A :class:`~tbexp.model.pendulum.PendulumModel` from a case name, mapping or model."""
+def case_model(case: Any) -> PendulumModel:
+    """A :class:`~tbexp.model.pendulum.PendulumModel` from a case name, mapping or model.
+
+    Parameters
+    ----------
+    case : str, mapping or PendulumModel
+        A shipped case's name (``"case1"`` … ``"case3"``, see :func:`load_case`), a case
+        config (a dict or an OmegaConf node with the keys of ``conf/case/*.yaml``), or a
+        model (returned as it is).
+
+    Returns
+    -------
+    PendulumModel
+
+    Raises
+    ------
+    TypeError
+        Anything else.
+
+    Examples
+    --------
+    >>> from tbexp.model import case_model
+    >>> m = case_model("case2")
+    >>> m.name, m.barrier is not None, m.is_linear
+    ('case2', True, True)
+    """
     from .pendulum import PendulumModel
 
     if isinstance(case, PendulumModel):

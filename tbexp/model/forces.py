@@ -53,13 +53,24 @@ def _non_negative(name: str, value: float) -> float:
 
 
 @dataclass(frozen=True)
-class LinearStiffness:
-    """Linear restoring term ω0² θ (the paper's model, eq. 5)."""
+class _Restoring:
+    """A restoring term with natural frequency ``omega0``, validated."""
 
     omega0: float
 
     def __post_init__(self) -> None:
         _positive("omega0", self.omega0)
+
+
+@dataclass(frozen=True)
+class LinearStiffness(_Restoring):
+    """Linear restoring term ω0² θ (the paper's model, eq. 5).
+
+    Parameters
+    ----------
+    omega0 : float
+        Natural angular frequency ω0 (rad/s, > 0).
+    """
 
     def potential(self, theta):
         return 0.5 * self.omega0**2 * np.square(theta)
@@ -73,13 +84,14 @@ class LinearStiffness:
 
 
 @dataclass(frozen=True)
-class PendulumStiffness:
-    """Full pendulum restoring term ω0² sin θ."""
+class PendulumStiffness(_Restoring):
+    """Full pendulum restoring term ω0² sin θ.
 
-    omega0: float
-
-    def __post_init__(self) -> None:
-        _positive("omega0", self.omega0)
+    Parameters
+    ----------
+    omega0 : float
+        Small-angle natural angular frequency ω0 = √(g/L_eff) (rad/s, > 0).
+    """
 
     def potential(self, theta):
         # 1 - cos θ = 2 sin²(θ/2), accurate for small angles
@@ -94,7 +106,13 @@ class PendulumStiffness:
 
 @dataclass(frozen=True)
 class ViscousDamping:
-    """Viscous term λ θ' (1/s)."""
+    """Viscous term λ θ' (1/s).
+
+    Parameters
+    ----------
+    coefficient : float
+        λ (1/s, ≥ 0).
+    """
 
     coefficient: float
 
@@ -104,7 +122,13 @@ class ViscousDamping:
 
 @dataclass(frozen=True)
 class CoulombFriction:
-    """Coulomb friction μ sgn(θ') (rad/s²); sticks when the static torque is within ±μ."""
+    """Coulomb friction μ sgn(θ') (rad/s²); sticks when the static torque is within ±μ.
+
+    Parameters
+    ----------
+    coefficient : float
+        μ (rad/s², ≥ 0).
+    """
 
     coefficient: float
 
@@ -246,6 +270,17 @@ class InverseCubeMagnets:
     """Dipole-like repulsive potential in the ball's horizontal position (docs/physics.md §1).
 
     V_m(x) = strength / ((x − position)² + height²)^(3/2),  x = length · sin θ.
+
+    Parameters
+    ----------
+    strength : float
+        Strength (m³ rad²/s², the potential's scale times height³).
+    position : float
+        Horizontal position of the fixed magnets (m).
+    height : float
+        Their distance from the ball's path (m, > 0).
+    length : float
+        Pivot-to-ball distance (m, > 0).
     """
 
     strength: float
@@ -278,7 +313,17 @@ class InverseCubeMagnets:
 
 @dataclass(frozen=True)
 class GaussianHill:
-    """A Gaussian potential hill in θ: V(θ) = height · exp(−(θ − centre)² / (2 width²))."""
+    """A Gaussian potential hill in θ: V(θ) = height · exp(−(θ − centre)² / (2 width²)).
+
+    Parameters
+    ----------
+    height : float
+        Height of the hill (rad²/s², per unit inertia).
+    centre : float
+        Its centre (rad).
+    width : float
+        Its standard deviation (rad, > 0).
+    """
 
     height: float
     centre: float

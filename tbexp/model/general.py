@@ -40,11 +40,29 @@ def solve_general(
     rtol: float = 1e-11,
     atol: float = 1e-13,
     max_events: int = 100_000,
-):
+) -> Solution:
     """Solve the non-smooth model with arbitrary conservative force terms.
 
-    Parameters and returns as :func:`tbexp.model.exact.solve_exact`; ``rtol`` and ``atol``
-    are DOP853's tolerances.
+    The reference path: scipy's DOP853 between events, each event located by
+    ``solve_ivp``'s root finding on the dense output.
+
+    Parameters
+    ----------
+    model : PendulumModel
+        Any model (linear or sin stiffness, any magnets).
+    theta0, omega_init : float
+        Release angle (rad, away from the barrier) and initial angular velocity (rad/s).
+    duration, rate : float
+        As :func:`tbexp.model.exact.solve_exact` (s, Hz).
+    rtol, atol : float
+        DOP853's relative and absolute tolerances.
+    max_events : int
+        At most this many events (else a RuntimeError).
+
+    Returns
+    -------
+    Solution
+        As :func:`tbexp.model.exact.solve_exact`, with ``solver="dop853"``.
 
     Examples
     --------

@@ -93,6 +93,32 @@ class PendulumModel:
     Build it from names with :meth:`from_params` (``omega0``, ``viscous`` λ, ``friction`` μ,
     ``length`` L, ``stiffness`` ``"linear"``/``"sin"``, ``clearance`` δ, ``restitution`` r,
     ``magnets``), or from a case config with :meth:`from_config`.
+
+    Parameters
+    ----------
+    stiffness : LinearStiffness or PendulumStiffness
+        The restoring term (ω0² θ or ω0² sin θ).
+    viscous : ViscousDamping
+        λ θ' (λ < 2 ω0: underdamped).
+    friction : CoulombFriction
+        μ sgn(θ').
+    length : float
+        L, pivot-to-ball distance (m); the barrier's clearance is measured along it.
+    barrier : Barrier or None
+        The one-sided rigid barrier (eq. 6), or none.
+    magnets : tuple
+        Extra conservative terms with ``potential(theta)`` and ``torque(theta)``
+        (:class:`DipoleMagnets`, :class:`InverseCubeMagnets`, :class:`GaussianHill`,
+        :class:`~tbexp.model.finite_magnets.FiniteMagnets`).
+    name : str
+        A label (the case name).
+
+    Examples
+    --------
+    >>> from tbexp.model import PendulumModel
+    >>> m = PendulumModel.from_params(omega0=2.9, viscous=0.02, friction=0.0)
+    >>> m.is_linear, m.barrier is None
+    (True, True)
     """
 
     stiffness: LinearStiffness | PendulumStiffness

@@ -341,7 +341,7 @@ def harmonic_decay(
 
     Parameters
     ----------
-    separation:
+    separation : HarmonicSeparation
         A :class:`tbexp.signal.harmonics.HarmonicSeparation`.
     smoothing, floor : float
         See :func:`instantaneous_decay_rate`.

@@ -214,16 +214,16 @@ def track_video(path: str | os.PathLike, *, method: str = "auto", **options) -> 
 
     Parameters
     ----------
-    path:
+    path : str or os.PathLike
         Video file (mp4, mov, mkv, avi…; H.264, HEVC, MPEG-4, MJPEG: what OpenCV's FFmpeg decodes).
-    method:
+    method : str
         ``"auto"`` (default): any ordinary recording, no hints (see the module docstring
         and docs/video.md). ``"paper"``: paper appendix A3 exactly (white ball with a
         black point, 60×60 window, σ = 2 px, darkness centroid); its options are those of
         :func:`~tbexp.sources.video.paper.track_video_paper`. ``"centroid"`` and
         ``"quadratic"`` (the paper's sub-pixel methods, the old meaning of ``method``)
         select ``"paper"`` with that sub-pixel method.
-    **options:
+    **options : dict
         ``method="auto"``: ``length`` (m), ``scale_px_per_m``, ``ball_diameter`` (m),
         ``rest_px``, ``pivot_px``, ``rest`` (``auto|settled|symmetry|vertical``), ``fps`` and
         ``confirm_fps``, ``start_px`` (a hint), ``cutoff`` (Hz), ``mirror``,
