@@ -33,7 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .forces import DipoleMagnets, _finite, _positive
+from .forces import DipoleMagnets, _choice, _finite, _integer, _positive
 
 __all__ = ["FiniteMagnets", "MU0", "magnet_volume"]
 
@@ -95,26 +95,20 @@ class FiniteMagnets:
     meshing: int = 64
 
     def __post_init__(self) -> None:
-        if self.shape not in ("cylinder", "cuboid"):
-            raise ValueError(f"magnets.shape must be 'cylinder' or 'cuboid', got {self.shape!r}")
+        _choice("magnets.shape", self.shape, ("cylinder", "cuboid"))
         for name in ("stack_diameter", "stack_height", "ball_diameter", "ball_height", "inertia", "arm"):
             _positive(f"magnets.{name}", getattr(self, name))
         for name in ("stack_polarization", "ball_polarization", "offset", "vertical"):
             _finite(f"magnets.{name}", getattr(self, name))
         if _finite("magnets.lateral", self.lateral) < 0:
             raise ValueError(f"magnets.lateral must be non-negative, got {self.lateral!r}")
-        if int(self.stack_count) != self.stack_count or self.stack_count < 1:
-            raise ValueError(f"magnets.stack_count must be a positive integer, got {self.stack_count!r}")
-        if self.stacks not in (1, 2):
-            raise ValueError(f"magnets.stacks must be 1 or 2, got {self.stacks!r}")
-        if self.ball_moment not in ("vertical", "radial"):
-            raise ValueError(f"magnets.ball_moment must be 'vertical' or 'radial', got {self.ball_moment!r}")
+        _integer("magnets.stack_count", self.stack_count)
+        _choice("magnets.stacks", self.stacks, (1, 2))
+        _choice("magnets.ball_moment", self.ball_moment, ("vertical", "radial"))
         if not 0 < _finite("magnets.span", self.span) < math.pi / 2:
             raise ValueError(f"magnets.span must lie in (0, pi/2) rad, got {self.span!r}")
-        if int(self.table_points) != self.table_points or self.table_points < 16:
-            raise ValueError(f"magnets.table_points must be an integer >= 16, got {self.table_points!r}")
-        if int(self.meshing) != self.meshing or self.meshing < 1:
-            raise ValueError(f"magnets.meshing must be a positive integer, got {self.meshing!r}")
+        _integer("magnets.table_points", self.table_points, 16)
+        _integer("magnets.meshing", self.meshing)
         # the ball magnet must clear the stacks everywhere on its arc
         reach = 0.5 * (self.stack_diameter + self.ball_diameter) * (math.sqrt(2) if self.shape == "cuboid" else 1.0)
         vreach = 0.5 * (self.stack_count * self.stack_height + self.ball_height)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from .apparatus import MAGNET_ARM
@@ -50,6 +51,21 @@ def _non_negative(name: str, value: float) -> float:
     if value < 0:
         raise ValueError(f"{name} must be non-negative, got {value!r}")
     return value
+
+
+def _choice(name: str, value: Any, options: tuple) -> Any:
+    """``value`` if it is one of ``options``, else a ValueError naming them."""
+    if value not in options:
+        raise ValueError(f"{name} must be {' or '.join(repr(o) for o in options)}, got {value!r}")
+    return value
+
+
+def _integer(name: str, value: Any, minimum: int = 1) -> int:
+    """``value`` as an int if it is an integer ≥ ``minimum``, else a ValueError."""
+    if int(value) != value or value < minimum:
+        what = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return int(value)
 
 
 @dataclass(frozen=True)
@@ -180,12 +196,8 @@ class DipoleMagnets:
         _non_negative("magnets.lateral", self.lateral)
         _finite("magnets.vertical", self.vertical)
         _positive("magnets.arm", self.arm)
-        if self.stacks not in (1, 2):
-            raise ValueError(f"magnets.stacks must be 1 or 2, got {self.stacks!r}")
-        if self.ball_moment not in ("vertical", "radial"):
-            raise ValueError(
-                f"magnets.ball_moment must be 'vertical' or 'radial', got {self.ball_moment!r}"
-            )
+        _choice("magnets.stacks", self.stacks, (1, 2))
+        _choice("magnets.ball_moment", self.ball_moment, ("vertical", "radial"))
         if self.stacks == 1 and self.lateral == 0 and self.vertical == 0:
             raise ValueError("magnets: one stack with lateral = vertical = 0 is singular at its position")
 

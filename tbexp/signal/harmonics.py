@@ -192,11 +192,12 @@ def harmonic_ridge(spectrum: WaveletSpectrum, fundamental: Ridge, order: int) ->
     Returns
     -------
     Ridge
+        The ridge of harmonic ``order`` (its ``order`` field).
 
     Examples
     --------
     >>> import numpy as np
-    >>> from tbexp.signal import wavelet_spectrum
+    >>> from tbexp.signal import fundamental_ridge, wavelet_spectrum
     >>> t = np.arange(0.0, 20.0, 1 / 60)
     >>> ws = wavelet_spectrum(t, np.cos(2 * np.pi * 0.5 * t) + 0.3 * np.cos(2 * np.pi * 1.5 * t), fmin=0.2, fmax=4.0)
     >>> third = harmonic_ridge(ws, fundamental_ridge(ws), 3)
