@@ -218,6 +218,13 @@ def identify(
     ----------
     Paper eq. (5) and appendix A4 (λ = 0.0056 1/s, ω0 = 2.8247 rad/s, μ = 0.0056 rad/s²
     from the 6° test).
+
+    Examples
+    --------
+    >>> import tbexp
+    >>> fit = identify(tbexp.simulate("case1", 10.0, duration=60.0))  # Case 1: the values above
+    >>> round(fit.omega0, 4), round(fit.viscous, 4), round(fit.friction, 4)
+    (2.8247, 0.0056, 0.0056)
     """
     if model not in ("linear", "sin"):
         raise ValueError(f"model must be 'linear' or 'sin', got {model!r}")

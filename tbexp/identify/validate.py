@@ -62,6 +62,14 @@ def validate(params, record, *, theta0: float | None = None) -> Validation:
     References
     ----------
     Paper appendix A4 and Extended Data Fig. 6 (R² = 0.9967 on the 15° test).
+
+    Examples
+    --------
+    >>> import tbexp
+    >>> from tbexp.model import case_model
+    >>> v = validate(case_model("case1"), tbexp.simulate("case1", 6.0, duration=60.0))
+    >>> bool(v.r2 > 0.999999)
+    True
     """
     p = _params_of(params)
     t, y = _uniform(record)
