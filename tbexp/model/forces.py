@@ -357,3 +357,8 @@ class GaussianHill:
     def torque_scalar(self, theta: float) -> float:
         u = (theta - self.centre) / self.width
         return self.height * u / self.width * math.exp(-0.5 * u * u)
+
+
+#: The point-like magnet terms by their ``magnets.model`` name (the finite magnets, which
+#: need magpylib, are added in :mod:`tbexp.model.pendulum`).
+MAGNET_TERMS = {"dipole": DipoleMagnets, "inverse_cube": InverseCubeMagnets, "gaussian": GaussianHill}

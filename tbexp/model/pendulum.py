@@ -17,9 +17,8 @@ import numpy as np
 
 from .apparatus import LENGTH
 from .forces import (
+    MAGNET_TERMS,
     CoulombFriction,
-    DipoleMagnets,
-    GaussianHill,
     InverseCubeMagnets,
     LinearStiffness,
     PendulumStiffness,
@@ -31,12 +30,7 @@ from .finite_magnets import FiniteMagnets
 
 __all__ = ["Barrier", "PendulumModel", "MAGNET_MODELS"]
 
-MAGNET_MODELS = {
-    "dipole": DipoleMagnets,
-    "inverse_cube": InverseCubeMagnets,
-    "gaussian": GaussianHill,
-    "magpylib": FiniteMagnets,
-}
+MAGNET_MODELS = {**MAGNET_TERMS, "magpylib": FiniteMagnets}
 
 
 @dataclass(frozen=True)
@@ -108,7 +102,7 @@ class PendulumModel:
         The one-sided rigid barrier (eq. 6), or none.
     magnets : tuple
         Extra conservative terms with ``potential(theta)`` and ``torque(theta)``
-        (:class:`DipoleMagnets`, :class:`InverseCubeMagnets`, :class:`GaussianHill`,
+        (:class:`~tbexp.model.forces.DipoleMagnets`, :class:`InverseCubeMagnets`, :class:`~tbexp.model.forces.GaussianHill`,
         :class:`~tbexp.model.finite_magnets.FiniteMagnets`).
     name : str
         A label (the case name).
