@@ -205,3 +205,24 @@ def test_case_yaml_round_trip_loads_as_model(ident6):
     assert model.mu == ident6.friction
     assert model.barrier is None
     assert cfg == {**tbexp.model.cases.load_case("case1"), **{k: cfg[k] for k in ("name", "description", "omega0", "viscous", "friction")}}
+
+
+def _run(code: str) -> str:
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=True)
+    return out.stdout.strip()
+
+
+def test_tbexp_identify_identifies_after_its_lazy_lookup_imported_the_subpackage():
+    # the first lookup imports the subpackage, which rebinds tbexp.identify to it
+    code = ("import tbexp; rec = tbexp.simulate('case1', 10.0, duration=40.0); tbexp.identify;"
+            "print(round(tbexp.identify(rec).omega0, 4), tbexp.identify.case_yaml is not None)")
+    assert _run(code) == "2.8247 True"
+
+
+def test_tbexp_identify_identifies_after_its_subpackage_was_imported_first():
+    code = ("import tbexp.identify, tbexp; rec = tbexp.simulate('case1', 10.0, duration=40.0);"
+            "print(round(tbexp.identify(rec).omega0, 4))")
+    assert _run(code) == "2.8247"

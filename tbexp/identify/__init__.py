@@ -11,6 +11,9 @@ Modules: ``fit`` (the least squares), ``guess`` (its starting point), ``validate
 model's θ(t) and shared helpers), ``figures``, ``cli``.
 """
 
+import sys
+import types
+
 from .export import case_config, case_yaml
 from .fit import Identification, identify
 from .guess import InitialGuess, initial_guess
@@ -33,3 +36,18 @@ __all__ = [
     "restitution_from_impacts",
     "validate",
 ]
+
+
+class _Package(types.ModuleType):
+    """This package, callable as :func:`identify`.
+
+    ``tbexp.identify`` is the function (``tbexp.identify(record)``), but importing this
+    subpackage binds the name ``identify`` of ``tbexp`` to the subpackage itself; calling
+    it still identifies.
+    """
+
+    def __call__(self, *args, **kwargs):
+        return identify(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _Package
