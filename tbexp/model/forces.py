@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from .apparatus import MAGNET_ARM
@@ -52,14 +53,40 @@ def _non_negative(name: str, value: float) -> float:
     return value
 
 
+def _choice(name: str, value: Any, options: tuple) -> Any:
+    """``value`` if it is one of ``options``, else a ValueError naming them."""
+    if value not in options:
+        raise ValueError(f"{name} must be {' or '.join(repr(o) for o in options)}, got {value!r}")
+    return value
+
+
+def _integer(name: str, value: Any, minimum: int = 1) -> int:
+    """``value`` as an int if it is an integer ≥ ``minimum``, else a ValueError."""
+    if int(value) != value or value < minimum:
+        what = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return int(value)
+
+
 @dataclass(frozen=True)
-class LinearStiffness:
-    """Linear restoring term ω0² θ (the paper's model, eq. 5)."""
+class _Restoring:
+    """A restoring term with natural frequency ``omega0``, validated."""
 
     omega0: float
 
     def __post_init__(self) -> None:
         _positive("omega0", self.omega0)
+
+
+@dataclass(frozen=True)
+class LinearStiffness(_Restoring):
+    """Linear restoring term ω0² θ (the paper's model, eq. 5).
+
+    Parameters
+    ----------
+    omega0 : float
+        Natural angular frequency ω0 (rad/s, > 0).
+    """
 
     def potential(self, theta):
         return 0.5 * self.omega0**2 * np.square(theta)
@@ -73,13 +100,14 @@ class LinearStiffness:
 
 
 @dataclass(frozen=True)
-class PendulumStiffness:
-    """Full pendulum restoring term ω0² sin θ."""
+class PendulumStiffness(_Restoring):
+    """Full pendulum restoring term ω0² sin θ.
 
-    omega0: float
-
-    def __post_init__(self) -> None:
-        _positive("omega0", self.omega0)
+    Parameters
+    ----------
+    omega0 : float
+        Small-angle natural angular frequency ω0 = √(g/L_eff) (rad/s, > 0).
+    """
 
     def potential(self, theta):
         # 1 - cos θ = 2 sin²(θ/2), accurate for small angles
@@ -94,7 +122,13 @@ class PendulumStiffness:
 
 @dataclass(frozen=True)
 class ViscousDamping:
-    """Viscous term λ θ' (1/s)."""
+    """Viscous term λ θ' (1/s).
+
+    Parameters
+    ----------
+    coefficient : float
+        λ (1/s, ≥ 0).
+    """
 
     coefficient: float
 
@@ -104,7 +138,13 @@ class ViscousDamping:
 
 @dataclass(frozen=True)
 class CoulombFriction:
-    """Coulomb friction μ sgn(θ') (rad/s²); sticks when the static torque is within ±μ."""
+    """Coulomb friction μ sgn(θ') (rad/s²); sticks when the static torque is within ±μ.
+
+    Parameters
+    ----------
+    coefficient : float
+        μ (rad/s², ≥ 0).
+    """
 
     coefficient: float
 
@@ -156,12 +196,8 @@ class DipoleMagnets:
         _non_negative("magnets.lateral", self.lateral)
         _finite("magnets.vertical", self.vertical)
         _positive("magnets.arm", self.arm)
-        if self.stacks not in (1, 2):
-            raise ValueError(f"magnets.stacks must be 1 or 2, got {self.stacks!r}")
-        if self.ball_moment not in ("vertical", "radial"):
-            raise ValueError(
-                f"magnets.ball_moment must be 'vertical' or 'radial', got {self.ball_moment!r}"
-            )
+        _choice("magnets.stacks", self.stacks, (1, 2))
+        _choice("magnets.ball_moment", self.ball_moment, ("vertical", "radial"))
         if self.stacks == 1 and self.lateral == 0 and self.vertical == 0:
             raise ValueError("magnets: one stack with lateral = vertical = 0 is singular at its position")
 
@@ -246,6 +282,17 @@ class InverseCubeMagnets:
     """Dipole-like repulsive potential in the ball's horizontal position (docs/physics.md §1).
 
     V_m(x) = strength / ((x − position)² + height²)^(3/2),  x = length · sin θ.
+
+    Parameters
+    ----------
+    strength : float
+        Strength (m³ rad²/s², the potential's scale times height³).
+    position : float
+        Horizontal position of the fixed magnets (m).
+    height : float
+        Their distance from the ball's path (m, > 0).
+    length : float
+        Pivot-to-ball distance (m, > 0).
     """
 
     strength: float
@@ -278,7 +325,17 @@ class InverseCubeMagnets:
 
 @dataclass(frozen=True)
 class GaussianHill:
-    """A Gaussian potential hill in θ: V(θ) = height · exp(−(θ − centre)² / (2 width²))."""
+    """A Gaussian potential hill in θ: V(θ) = height · exp(−(θ − centre)² / (2 width²)).
+
+    Parameters
+    ----------
+    height : float
+        Height of the hill (rad²/s², per unit inertia).
+    centre : float
+        Its centre (rad).
+    width : float
+        Its standard deviation (rad, > 0).
+    """
 
     height: float
     centre: float
@@ -300,3 +357,8 @@ class GaussianHill:
     def torque_scalar(self, theta: float) -> float:
         u = (theta - self.centre) / self.width
         return self.height * u / self.width * math.exp(-0.5 * u * u)
+
+
+#: The point-like magnet terms by their ``magnets.model`` name (the finite magnets, which
+#: need magpylib, are added in :mod:`tbexp.model.pendulum`).
+MAGNET_TERMS = {"dipole": DipoleMagnets, "inverse_cube": InverseCubeMagnets, "gaussian": GaussianHill}

@@ -17,9 +17,8 @@ import numpy as np
 
 from .apparatus import LENGTH
 from .forces import (
+    MAGNET_TERMS,
     CoulombFriction,
-    DipoleMagnets,
-    GaussianHill,
     InverseCubeMagnets,
     LinearStiffness,
     PendulumStiffness,
@@ -31,12 +30,7 @@ from .finite_magnets import FiniteMagnets
 
 __all__ = ["Barrier", "PendulumModel", "MAGNET_MODELS"]
 
-MAGNET_MODELS = {
-    "dipole": DipoleMagnets,
-    "inverse_cube": InverseCubeMagnets,
-    "gaussian": GaussianHill,
-    "magpylib": FiniteMagnets,
-}
+MAGNET_MODELS = {**MAGNET_TERMS, "magpylib": FiniteMagnets}
 
 
 @dataclass(frozen=True)
@@ -93,6 +87,32 @@ class PendulumModel:
     Build it from names with :meth:`from_params` (``omega0``, ``viscous`` λ, ``friction`` μ,
     ``length`` L, ``stiffness`` ``"linear"``/``"sin"``, ``clearance`` δ, ``restitution`` r,
     ``magnets``), or from a case config with :meth:`from_config`.
+
+    Parameters
+    ----------
+    stiffness : LinearStiffness or PendulumStiffness
+        The restoring term (ω0² θ or ω0² sin θ).
+    viscous : ViscousDamping
+        λ θ' (λ < 2 ω0: underdamped).
+    friction : CoulombFriction
+        μ sgn(θ').
+    length : float
+        L, pivot-to-ball distance (m); the barrier's clearance is measured along it.
+    barrier : Barrier or None
+        The one-sided rigid barrier (eq. 6), or none.
+    magnets : tuple
+        Extra conservative terms with ``potential(theta)`` and ``torque(theta)``
+        (:class:`~tbexp.model.forces.DipoleMagnets`, :class:`InverseCubeMagnets`, :class:`~tbexp.model.forces.GaussianHill`,
+        :class:`~tbexp.model.finite_magnets.FiniteMagnets`).
+    name : str
+        A label (the case name).
+
+    Examples
+    --------
+    >>> from tbexp.model import PendulumModel
+    >>> m = PendulumModel.from_params(omega0=2.9, viscous=0.02, friction=0.0)
+    >>> m.is_linear, m.barrier is None
+    (True, True)
     """
 
     stiffness: LinearStiffness | PendulumStiffness
