@@ -1,41 +1,61 @@
 """Benchmark: tracking (``method="auto"`` and ``"paper"``) against pure decoding of the same file.
 
-For each resolution (1080p and 540p by default) a 240 fps clip of Case 2 at 11.2° is
-rendered (mp4v, the paper's white ball), then, side by side in one run and on the same
-file, the CPU time (this process) of
+Clips (rendered, or drawn, into a temporary folder at the start):
 
-- ``decode BGR``: ``cv2.VideoCapture.read`` of every frame (OpenCV's default: YUV → BGR);
+- ``white 1080p`` / ``white 540p``: 240 fps, Case 2 at 11.2°, the paper's white ball with its
+  black point in front of the textured background, sensor noise (σ = 2 levels), lens blur
+  (0.8 px) and motion blur (half the frame interval), mp4v;
+- ``steel 540p``: the same with the steel ball (specular highlight, no point);
+- ``phone 352p``: the independent hard clip of ``tests/test_video_realistic.py`` (640×352,
+  30 fps, red ball on a string with its shadow, vignetting, clutter, flicker, noise, the
+  ball dipping out of the frame at the bottom), drawn with plain OpenCV.
+
+Side by side in one run and on the same file, the CPU time (this process, all its threads:
+``time.process_time``) of
+
+- ``decode``: the plain ``cv2.VideoCapture.read`` loop over every frame (OpenCV's default
+  YUV → BGR), what a user pays to look at the clip at all: **the baseline**;
 - ``decode luma``: the same with ``CAP_PROP_CONVERT_RGB = 0`` (the Y plane only, what the
   ``auto`` tracker reads);
 - ``track auto``: :func:`tbexp.sources.video.track_auto` (detection pass + tracking pass);
-- ``track paper``: :func:`tbexp.sources.video.track_point` (appendix A3's window tracker).
+- ``track paper``: :func:`tbexp.sources.video.track_point` (appendix A3's window tracker;
+  white ball only, it needs the black point).
 
-It prints the ratios ``decode BGR / track`` (the issue's "tracks at ≥ 0.9× the rate of pure
-decoding") and ``decode luma / track``. One decoder thread: stable on a shared machine.
-Best of ``--repeat`` runs (CPU time), in alternation, so that load changes hit all alike.
+The ratio ``decode / track`` is the issue's "tracks at ≥ 0.9× the rate of pure decoding"
+(machine-independent: both are measured on the same file in the same run). One decoder
+thread (stable on a shared machine). Median of ``--repeat`` runs, in alternation, so that
+load changes hit all alike.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--sizes 1080,540]
+    .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--clips white1080,white540,steel540,phone]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 import tempfile
 import time
 
 import cv2
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+sys.path.insert(0, ROOT)
 
 import tbexp  # noqa: E402
 from tbexp.sources import render_video  # noqa: E402
+from tbexp.sources.render import BALLS  # noqa: E402
 from tbexp.sources.video import track_auto, track_point  # noqa: E402
 
-SIZES = {1080: (1920, 1080), 540: (960, 540)}
+CLIPS = {  # name: (label, size, ball)
+    "white1080": ("white 1080p", (1920, 1080), "white"),
+    "white540": ("white 540p", (960, 540), "white"),
+    "steel540": ("steel 540p", (960, 540), "steel"),
+    "phone": ("phone 352p", (640, 352), None),
+}
 
 
 def decode(path: str, luma: bool) -> int:
@@ -49,43 +69,53 @@ def decode(path: str, luma: bool) -> int:
     return n
 
 
+def make_clip(name: str, tmp: str, seconds: float) -> tuple[str, int]:
+    """Write the clip; return its path and frame count."""
+    label, (w, h), ball = CLIPS[name]
+    path = os.path.join(tmp, f"{name}.mp4")
+    if ball is None:
+        sys.path.insert(0, os.path.join(ROOT, "tests"))
+        from test_video_realistic import draw_clip
+
+        return path, len(draw_clip(path, seconds=seconds))
+    sim = tbexp.simulate("case2", 11.2, duration=seconds, rate=240.0)
+    out = render_video(sim, path, scale_px_per_m=3900.0 * w / 1920, resolution=(w, h), seed=1, **BALLS[ball])
+    return path, out.n_frames
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="clip length (s)")
-    ap.add_argument("--repeat", type=int, default=3, help="best of N (CPU time)")
-    ap.add_argument("--sizes", default="1080,540", help="frame heights to measure (1080, 540)")
+    ap.add_argument("--repeat", type=int, default=3, help="median of N (CPU time)")
+    ap.add_argument("--clips", default=",".join(CLIPS), help="clips to measure: " + ", ".join(CLIPS))
     args = ap.parse_args(argv)
-    sim = tbexp.simulate("case2", 11.2, duration=args.seconds, rate=240.0)
     print(f"cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
     rows = []
     with tempfile.TemporaryDirectory(prefix="tbexp-bench-") as tmp:
-        for hgt in (int(s) for s in args.sizes.split(",")):
-            w, h = SIZES[hgt]
-            path = os.path.join(tmp, f"clip{hgt}.mp4")
+        for name in args.clips.split(","):
             t0 = time.perf_counter()
-            render_video(sim, path, scale_px_per_m=3900.0 * w / 1920, resolution=(w, h), seed=1)
-            print(f"rendered {len(sim.t)} frames {w}x{h} @240 fps (mp4v) in {time.perf_counter() - t0:.0f} s")
+            path, n_frames = make_clip(name, tmp, args.seconds)
+            print(f"{CLIPS[name][0]}: {n_frames} frames written in {time.perf_counter() - t0:.0f} s", flush=True)
             fns = {
-                "decode BGR": lambda: decode(path, False),
-                "decode luma": lambda: decode(path, True),
-                "track auto": lambda: track_auto(path, decoder_threads=1).frames.size,
-                "track paper": lambda: track_point(path, decoder_threads=1).x_px.size,
+                "decode": lambda p=path: decode(p, False),
+                "decode luma": lambda p=path: decode(p, True),
+                "track auto": lambda p=path: track_auto(p, decoder_threads=1).frames.size,
             }
-            best = {k: float("inf") for k in fns}
+            if CLIPS[name][2] == "white":
+                fns["track paper"] = lambda p=path: track_point(p, decoder_threads=1).x_px.size
+            times: dict[str, list[float]] = {k: [] for k in fns}
             for _ in range(args.repeat):
-                for name, fn in fns.items():
+                for key, fn in fns.items():
                     c0 = time.process_time()
-                    n = fn()
-                    best[name] = min(best[name], time.process_time() - c0)
-                    assert n == len(sim.t), (name, n)
-            rows.append((hgt, len(sim.t), best))
-    print(f"\nload average at the end {os.getloadavg()[0]:.2f} (CPU time, best of {args.repeat}, 1 decoder thread)\n")
-    print("| frames | measurement | CPU ms/frame | decode BGR / this | decode luma / this |")
-    print("|---|---|---:|---:|---:|")
-    for hgt, n, best in rows:
-        for name, c in best.items():
-            print(f"| {hgt}p × {n} | {name} | {1e3 * c / n:.3f} | {best['decode BGR'] / c:.3f} | "
-                  f"{best['decode luma'] / c:.3f} |")
+                    fn()
+                    times[key].append(time.process_time() - c0)
+            rows.append((CLIPS[name][0], n_frames, {k: statistics.median(v) for k, v in times.items()}))
+    print(f"\nload average at the end {os.getloadavg()[0]:.2f} (CPU time, median of {args.repeat}, 1 decoder thread)\n")
+    print("| clip | frames | measurement | CPU ms/frame | decode / this |")
+    print("|---|---:|---|---:|---:|")
+    for label, n, med in rows:
+        for key, c in med.items():
+            print(f"| {label} | {n} | {key} | {1e3 * c / n:.3f} | {med['decode'] / c:.3f} |")
     return 0
 
 

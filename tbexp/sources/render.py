@@ -269,6 +269,19 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
             except BaseException as exc:  # pragma: no cover - reported below
                 write_error.append(exc)
 
+    def _box(cxs: np.ndarray, cys: np.ndarray):
+        """The ball's bounding box over the exposure (clipped to the frame) and its pixel coordinates."""
+        x0, x1 = max(0, int(math.floor(cxs.min())) - margin), min(w, int(math.ceil(cxs.max())) + margin + 1)
+        y0, y1 = max(0, int(math.floor(cys.min())) - margin), min(h, int(math.ceil(cys.max())) + margin + 1)
+        return x0, x1, y0, y1, np.arange(x0, x1, dtype=np.float32)[None, :], np.arange(y0, y1, dtype=np.float32)[:, None]
+
+    def _cover(xx: np.ndarray, yy: np.ndarray, cx: float, cy: float):
+        """Squared distance to the ball's centre, and the pixels' coverage by the ball and by its point (or ``None``)."""
+        d2 = (xx - np.float32(cx)) ** 2 + (yy - np.float32(cy)) ** 2
+        d = np.sqrt(d2)
+        cov_p = np.clip(np.float32(r_point + 0.5) - d, 0.0, 1.0) if r_point > 0 else None
+        return d2, np.clip(np.float32(R_ball + 0.5) - d, 0.0, 1.0), cov_p
+
     hl_sigma = 0.12 * R_ball
     hl_off = (-0.3 * R_ball, -0.35 * R_ball)
 
@@ -277,20 +290,12 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
         base = bg3 if colour else bg
         out = frame3 if colour else frame
         np.copyto(out, base)
-        x0 = max(0, int(math.floor(cxs.min())) - margin)
-        x1 = min(w, int(math.ceil(cxs.max())) + margin + 1)
-        y0 = max(0, int(math.floor(cys.min())) - margin)
-        y1 = min(h, int(math.ceil(cys.max())) + margin + 1)
+        x0, x1, y0, y1, xx, yy = _box(cxs, cys)
         if x1 > x0 and y1 > y0:
-            xx = np.arange(x0, x1, dtype=np.float32)[None, :]
-            yy = np.arange(y0, y1, dtype=np.float32)[:, None]
             pb = base[y0:y1, x0:x1]
             acc = np.zeros(pb.shape, np.float32)
             for cx, cy in zip(cxs, cys, strict=False):
-                d2 = (xx - np.float32(cx)) ** 2 + (yy - np.float32(cy)) ** 2
-                d = np.sqrt(d2)
-                cov_b = np.clip(np.float32(R_ball + 0.5) - d, 0.0, 1.0)
-                cov_p = np.clip(np.float32(r_point + 0.5) - d, 0.0, 1.0) if r_point > 0 else None
+                d2, cov_b, cov_p = _cover(xx, yy, cx, cy)
                 shade = 1.0 - np.float32(shading * inv_r2) * d2
                 spot = None
                 if highlight > 0:
@@ -349,22 +354,15 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
                 cv2.add(bg, nb[oy : oy + h, ox : ox + w], frame)
             else:
                 np.copyto(frame, bg)
-            x0 = max(0, int(math.floor(cxs.min())) - margin)
-            x1 = min(w, int(math.ceil(cxs.max())) + margin + 1)
-            y0 = max(0, int(math.floor(cys.min())) - margin)
-            y1 = min(h, int(math.ceil(cys.max())) + margin + 1)
+            x0, x1, y0, y1, xx, yy = _box(cxs, cys)
             if x1 > x0 and y1 > y0:
                 patch_bg = bg[y0:y1, x0:x1]
-                xx = np.arange(x0, x1, dtype=np.float32)[None, :]
-                yy = np.arange(y0, y1, dtype=np.float32)[:, None]
                 acc = np.zeros_like(patch_bg)
                 for cx, cy in zip(cxs, cys, strict=False):
-                    d2 = (xx - np.float32(cx)) ** 2 + (yy - np.float32(cy)) ** 2
-                    d = np.sqrt(d2)
-                    cov_b = np.clip(np.float32(R_ball + 0.5) - d, 0.0, 1.0)
-                    cov_p = np.clip(np.float32(r_point + 0.5) - d, 0.0, 1.0)
+                    d2, cov_b, cov_p = _cover(xx, yy, cx, cy)
                     inner = np.float32(ball_level) * (1.0 - np.float32(shading * inv_r2) * d2)
-                    inner += cov_p * (np.float32(point_level) - inner)
+                    if cov_p is not None:
+                        inner += cov_p * (np.float32(point_level) - inner)
                     acc += cov_b * (inner - patch_bg)
                 acc *= np.float32(1.0 / len(cxs))
                 acc += patch_bg

@@ -10,8 +10,8 @@ Two methods (see docs/video.md):
   the darkness centroid of the black point on the white ball.
 
 Modules: :mod:`.io` (opening, probing, timestamps, rotation, luma), :mod:`.locate`
-(sub-pixel localisation), :mod:`.detect` (the moving bob), :mod:`.track` (the tracking
-loop and predictor), :mod:`.geometry` (circle fit, pivot, θ, rest, scale, period),
+(sub-pixel localisation), :mod:`.detect` (the moving bob), :mod:`.match` (the template match), :mod:`.track`
+(the tracking loop and predictor), :mod:`.geometry` (circle fit, pivot, θ, rest, scale, period),
 :mod:`.paper` (appendix A3), :mod:`.api` (:func:`track_video`), :mod:`.overlay` (contact
 sheet, overlay video), :mod:`.cli` (``tbexp track``, ``tbexp render``).
 

@@ -40,6 +40,10 @@ DETECT_SECONDS_LONG = 2.5
 DETECT_FRAMES = 48
 #: Longer side (px) of the reduced frames the detection works on.
 DETECT_SIZE = 480
+#: At most this many of them make the median background.
+BACKGROUND_FRAMES = 24
+
+_DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 
 
 @dataclass(frozen=True)
@@ -142,6 +146,54 @@ def _moves_in_step(two: list[tuple[int, tuple[float, float], tuple[float, float]
     return motion > 0 and float(np.hypot(*(p2 - p1).std(axis=0))) < motion / 3
 
 
+def _moving_blobs(m: np.ndarray, d: np.ndarray, start_px, factor: int, min_size_px: float):
+    """The bob's blob in one frame's motion mask ``m`` (difference ``d``), on the moving pixels' bounding box.
+
+    Returns ``((x, y, energy, area, n_candidates, second), blob)`` (``x, y`` the
+    difference-weighted centre in reduced px; ``second``: ``(energy, x, y)`` of the next
+    strongest blob or ``None``; ``blob``: the bob's pixels, uint8, full frame) or ``None``.
+    """
+    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _DISC3)
+    bx, by, bw, bh = cv2.boundingRect(m)
+    if bw == 0 or bh == 0:
+        return None
+    _, _, stats, _ = cv2.connectedComponentsWithStats(m[by : by + bh, bx : bx + bw], connectivity=8)
+    a_max = float(stats[1:, cv2.CC_STAT_AREA].max())
+    r_merge = int(max(2, round(0.35 * np.sqrt(a_max))))
+    # the bounding box, widened by the merging radius: all the dilation can reach
+    x0, y0 = max(0, bx - r_merge), max(0, by - r_merge)
+    x1, y1 = min(m.shape[1], bx + bw + r_merge), min(m.shape[0], by + bh + r_merge)
+    mc, dc = m[y0:y1, x0:x1], d[y0:y1, x0:x1]
+    dil = cv2.dilate(mc, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
+    n, lab = cv2.connectedComponents(dil, connectivity=8)
+    lab = lab * mc  # the groups, restricted to the moving pixels themselves
+    energy = np.bincount(lab.ravel(), weights=dc.ravel(), minlength=n)[1:]
+    area = np.bincount(lab.ravel(), minlength=n)[1:].astype(float)
+    order = np.argsort(energy)[::-1]
+    cand = [j for j in order if area[j] >= 0.25 * np.pi * min_size_px**2]
+    if not cand:
+        return None
+    if start_px is not None:
+        cents = []
+        for j in cand:
+            ys, xs = np.nonzero(lab == j + 1)
+            cents.append(np.hypot((xs.mean() + x0) * factor - start_px[0], (ys.mean() + y0) * factor - start_px[1]))
+        near = cand[int(np.argmin(cents))]
+        cand = [near] + [c for c in cand if c != near]
+    j = cand[0]
+    blob = _bob_core(lab == j + 1, dc)
+    ys, xs = np.nonzero(blob)
+    w = dc[ys, xs]
+    x, y = float((xs * w).sum() / w.sum()) + x0, float((ys * w).sum() / w.sum()) + y0
+    second = None
+    if len(cand) > 1:
+        ys2, xs2 = np.nonzero(lab == cand[1] + 1)
+        second = (float(energy[cand[1]]), float(xs2.mean()) + x0, float(ys2.mean()) + y0)
+    full = np.zeros(m.shape, np.uint8)
+    full[y0:y1, x0:x1] = blob
+    return (x, y, float(energy[j]), float(area[j]), len(cand), second), full
+
+
 def detect_bob(
     frames: list[np.ndarray],
     indices: list[int],
@@ -182,12 +234,12 @@ def detect_bob(
         No moving object; two moving objects; the camera moves.
     """
     stack = np.stack(frames)
-    step = max(1, len(frames) // 64)
+    step = max(1, len(frames) // BACKGROUND_FRAMES)
     bg = np.median(stack[::step], axis=0).astype(np.float32)
     diffs = np.abs(stack - bg[None])
-    noise = 1.4826 * float(np.median(diffs[::step, ::2, ::2]))
+    noise = 1.4826 * float(np.median(diffs[::step, ::3, ::3]))
     thr = max(6.0 * noise, 6.0)
-    masks = (diffs > thr).astype(np.uint8)
+    masks = (diffs > thr).view(np.uint8)
     changed = masks.reshape(len(frames), -1).mean(axis=1)
     changed_med = float(np.median(changed))
     if changed_med > 0.25:
@@ -196,47 +248,22 @@ def detect_bob(
             f"the whole picture moves ({100 * changed_med:.0f} % of the frame changes against the "
             "background): is the camera moving? fix the camera (a tripod) or stabilise the clip first",
             path=path, frame=indices[k])
-    open_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
     found: list[tuple[int, float, float, float, float, int]] = []  # (i, x, y, energy, area, n_strong)
     blobs: dict[int, np.ndarray] = {}
     two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
     areas = []
     core_areas = []  # the bob without a shadow beside it
     for i, m in enumerate(masks):
-        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, open_k)
-        if not m.any():
+        got = _moving_blobs(m, diffs[i], start_px, factor, min_size_px)
+        if got is None:
             continue
-        n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
-        a_max = float(stats[1:, cv2.CC_STAT_AREA].max())
-        r_merge = int(max(2, round(0.35 * np.sqrt(a_max))))
-        dil = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
-        n, lab = cv2.connectedComponents(dil, connectivity=8)
-        lab = lab * m  # the groups, restricted to the moving pixels themselves
-        d = diffs[i]
-        energy = np.bincount(lab.ravel(), weights=d.ravel(), minlength=n)[1:]
-        area = np.bincount(lab.ravel(), minlength=n)[1:].astype(float)
-        order = np.argsort(energy)[::-1]
-        cand = [j for j in order if area[j] >= 0.25 * np.pi * min_size_px**2]
-        if not cand:
-            continue
-        if start_px is not None:
-            cents = []
-            for j in cand:
-                ys, xs = np.nonzero(lab == j + 1)
-                cents.append(np.hypot(xs.mean() * factor - start_px[0], ys.mean() * factor - start_px[1]))
-            cand = [cand[int(np.argmin(cents))]] + [c for c in cand if c != cand[int(np.argmin(cents))]]
-        j = cand[0]
-        blob = _bob_core(lab == j + 1, d)
-        ys, xs = np.nonzero(blob)
-        w = d[ys, xs]
-        x, y = float((xs * w).sum() / w.sum()), float((ys * w).sum() / w.sum())
-        found.append((i, x, y, float(energy[j]), float(area[j]), len(cand)))
-        blobs[i] = blob.astype(np.uint8)
-        areas.append(float(area[j]))
+        (x, y, energy, area, n_cand, second), blob = got
+        found.append((i, x, y, energy, area, n_cand))
+        blobs[i] = blob
+        areas.append(area)
         core_areas.append(float(blob.sum()))
-        if len(cand) > 1 and energy[cand[1]] >= second_object_ratio * energy[j]:
-            ys2, xs2 = np.nonzero(lab == cand[1] + 1)
-            two.append((i, (x * factor, y * factor), (float(xs2.mean()) * factor, float(ys2.mean()) * factor)))
+        if second is not None and second[0] >= second_object_ratio * energy:
+            two.append((i, (x * factor, y * factor), (second[1] * factor, second[2] * factor)))
     if len(found) < max(3, 0.2 * len(frames)) or len({f[0] for f in found}) < 3:
         raise TrackingError(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "

@@ -16,7 +16,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre", "refine_to_silhouette", "jitter", "fill_holes"]
+__all__ = ["SILHOUETTE_DIAMETER", "PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre", "silhouette_near", "refine_to_silhouette", "jitter", "fill_holes"]
+
+#: The bob's diameter (px) in the reduced window where its silhouette is measured.
+SILHOUETTE_DIAMETER = 48.0
 
 
 @dataclass(frozen=True)
@@ -187,9 +190,10 @@ def match_template(region: np.ndarray, template: np.ndarray, mask: np.ndarray | 
 
 def fill_holes(mask: np.ndarray) -> np.ndarray:
     """``mask`` (uint8) with its holes filled: all that is not reachable from the border outside it."""
-    flood = np.pad(1 - (np.asarray(mask) > 0).astype(np.uint8), 1, constant_values=1)
+    outside = (np.asarray(mask) == 0).view(np.uint8)
+    flood = cv2.copyMakeBorder(outside, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=1)
     cv2.floodFill(flood, None, (0, 0), 2)
-    return (flood[1:-1, 1:-1] != 2).astype(np.uint8)
+    return (flood[1:-1, 1:-1] != 2).view(np.uint8)
 
 
 @dataclass(frozen=True)
@@ -215,15 +219,20 @@ class BlobCentre:
     half_extent: tuple[float, float]
 
 
-def _chord(wts: np.ndarray, axis: int) -> float:
-    """The silhouette's longest chord along ``axis`` (px): the mean of its three longest lines of mass."""
-    m = np.sort(wts.sum(axis=axis))
-    return float(m[-3:].mean()) if m.size >= 3 else float(m[-1])
+_DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+_SQUARE3 = np.ones((3, 3), np.uint8)
+
+
+def _longest(mass: np.ndarray) -> float:
+    """The silhouette's longest chord (px) from its lines of mass: the mean of the three longest."""
+    if mass.size < 3:
+        return float(mass.max())
+    return float(np.sort(mass)[-3:].sum()) / 3.0
 
 
 def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5,
                       cut: tuple[bool, bool, bool, bool] = (False, False, False, False),
-                      half_extent: tuple[float, float] | None = None) -> BlobCentre | None:
+                      half_extent: tuple[float, float] | None = None, ring_px: int = 5) -> BlobCentre | None:
     """Centroid of the bob's filled silhouette in a window around it (motion blur, highlight, string, shadow).
 
     The window's bright level is its 80th percentile (the wall around the bob), the bob's
@@ -275,12 +284,13 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
     win = np.asarray(window, np.float32)
     if not dark:
         win = -win
-    flat = np.sort(win.ravel())
-    hi = float(flat[int(0.8 * (flat.size - 1))])
-    lo = float(flat[int(0.03 * (flat.size - 1))])
+    flat = (win[::2, ::2] if win.size > 2500 else win).ravel()  # the levels from a quarter of a large window
+    k_lo, k_hi = int(0.03 * (flat.size - 1)), int(0.8 * (flat.size - 1))
+    part = np.partition(flat, (k_lo, k_hi))
+    hi, lo = float(part[k_hi]), float(part[k_lo])
     if not hi - lo > 4.0:
         return None
-    soft = np.clip((hi - win) / (hi - lo), 0.0, 1.0)
+    soft = np.clip((hi - win) * np.float32(1.0 / (hi - lo)), 0.0, 1.0)
     # holes filled (a highlight, also one near the outline)
     core = fill_holes(soft > 0.5)
     if open_px > 1:
@@ -290,21 +300,23 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
         return None
     h, w = win.shape
     cy, cx = h // 2, w // 2
-    # the component nearest to the window's centre
-    dist = [np.min(np.hypot(*(np.nonzero(lab == j)[::-1] - np.array([[cx], [cy]])))) for j in range(1, n)]
-    filled = (lab == int(np.argmin(dist)) + 1).astype(np.uint8)
-    ring = cv2.dilate(filled, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))) > 0
+    # the component nearest to the window's centre: that of the silhouette pixel nearest to it
+    j = int(lab[cy, cx])
+    if j == 0:
+        ys, xs = np.nonzero(lab)
+        i = int(np.argmin((xs - cx) ** 2 + (ys - cy) ** 2))
+        j = int(lab[ys[i], xs[i]])
+    filled = (lab == j).astype(np.uint8)
+    ring = cv2.dilate(filled, _DISC5 if ring_px >= 5 else _SQUARE3) > 0
     # the outline's partial pixels count by their darkness; pixels darker than half-way outside
     # the silhouette (a string cut off by the opening) do not count
-    wts = np.where(filled > 0, 1.0, np.where(ring & (soft <= 0.5), soft, 0.0))
-    ys, xs = np.nonzero(wts)
-    ww = wts[ys, xs]
-    s = float(ww.sum())
+    inner = cv2.erode(filled, _SQUARE3, borderType=cv2.BORDER_REPLICATE) > 0
+    full = np.where(inner, np.float32(1.0), np.where(ring & ((soft <= 0.5) | (filled > 0)), soft, np.float32(0.0)))
+    s = float(full.sum())
     clipped = (bool(filled[:, 0].any()), bool(filled[:, -1].any()), bool(filled[0].any()), bool(filled[-1].any()))
-    x, y = float((xs * ww).sum() / s), float((ys * ww).sum() / s)
-    full = np.zeros_like(win, dtype=np.float64)
-    full[ys, xs] = ww
-    extent = (0.5 * _chord(full, 1), 0.5 * _chord(full, 0))
+    col, row = full.sum(axis=0, dtype=np.float64), full.sum(axis=1, dtype=np.float64)
+    x, y = float(col @ np.arange(w)) / s, float(row @ np.arange(h)) / s
+    extent = (0.5 * _longest(row), 0.5 * _longest(col))
     if half_extent is not None:
         if cut[0] and clipped[0] and not clipped[1]:
             x = -0.5 + 2 * extent[0] - half_extent[0]
@@ -317,33 +329,60 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
     return BlobCentre(x, y, s, clipped, extent)
 
 
-def refine_to_silhouette(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool, extent: tuple[float, float] | None):
-    """The template match moved to the bob's silhouette centre (:func:`~.locate.silhouette_centre`).
+def _span(c: float, half: float, n: int, g: int) -> tuple[int, int]:
+    """``[lo, hi)`` around ``c`` within ``0…n``, its length a multiple of ``g`` (the frame's edge kept)."""
+    lo, hi = max(0, int(math.floor(c - half))), min(n, int(math.ceil(c + half)) + 1)
+    extra = (hi - lo) % g
+    return (lo + extra, hi) if hi == n else (lo, hi - extra)
 
-    Returns ``(x, y, score, on_border, half_extent)``; ``half_extent`` is the silhouette's
-    (:attr:`~.locate.BlobCentre.half_extent`) when it lies wholly in the frame (else
-    ``None``). A bob cut by the frame's edge is centred from its far outline and
-    ``extent`` (the whole silhouette's, from recent frames); a silhouette that is not the bob's size (merged with a dark object, or lost)
-    leaves the match as it was.
+
+def silhouette_near(luma: np.ndarray, x: float, y: float, size: float, speed: float, dark: bool,
+                    extent: tuple[float, float] | None) -> tuple[float, float, tuple[float, float] | None] | None:
+    """The bob's silhouette centre (:func:`silhouette_centre`) in a window around ``(x, y)`` of a frame.
+
+    The window (the bob's size, plus its motion ``speed`` px/frame) is reduced (block
+    average) so that the bob is about :data:`SILHOUETTE_DIAMETER` px across: the cost per
+    frame does not grow with the resolution. A bob cut by the frame's edge is centred from
+    its far outline and ``extent`` (the whole silhouette's half extents, px, from recent
+    frames). Returns ``(x, y, half_extent)`` (``half_extent`` in px, ``None`` if the
+    silhouette is cut), or ``None`` if the silhouette is not the bob's size (merged with a
+    dark object, or lost) or runs out of the window.
     """
-    x, y = hit[0], hit[1]
     h, w = luma.shape
-    half = 0.8 * size + 0.5 * speed + 3.0
-    x0, x1 = max(0, int(math.floor(x - half))), min(w, int(math.ceil(x + half)) + 1)
-    y0, y1 = max(0, int(math.floor(y - half))), min(h, int(math.ceil(y + half)) + 1)
-    if x1 - x0 < 5 or y1 - y0 < 5:
-        return (*hit[:4], None)
+    g = max(1, int(size // SILHOUETTE_DIAMETER))
+    half = 0.8 * size + 0.5 * speed + 3.0 * g
+    x0, x1 = _span(x, half, w, g)
+    y0, y1 = _span(y, half, h, g)
+    if x1 - x0 < 5 * g or y1 - y0 < 5 * g:
+        return None
     cut = (x0 == 0, x1 == w, y0 == 0, y1 == h)
-    c = silhouette_centre(luma[y0:y1, x0:x1], dark=dark, cut=cut, half_extent=extent)
+    win = luma[y0:y1, x0:x1]
+    if g > 1:
+        win = cv2.resize(win, ((x1 - x0) // g, (y1 - y0) // g), interpolation=cv2.INTER_AREA)
+    c = silhouette_centre(win.astype(np.float32), dark=dark, cut=cut,
+                          half_extent=None if extent is None else (extent[0] / g, extent[1] / g),
+                          ring_px=5 if g == 1 else 3)
     expect = 0.25 * math.pi * size * size
-    if c is None or not 0.4 * expect <= c.area <= 2.5 * expect + size * speed:
-        return (*hit[:4], None)
+    if c is None or not 0.4 * expect <= c.area * g * g <= 2.5 * expect + size * speed:
+        return None
     if any(cl and not cu for cl, cu in zip(c.clipped, cut, strict=True)):
-        return (*hit[:4], None)  # the silhouette runs out of the window: not the bob alone
-    whole = None if any(c.clipped) else c.half_extent
+        return None  # the silhouette runs out of the window: not the bob alone
     if any(c.clipped) and extent is None:
+        return None
+    whole = None if any(c.clipped) else (c.half_extent[0] * g, c.half_extent[1] * g)
+    return x0 + g * c.x + 0.5 * (g - 1), y0 + g * c.y + 0.5 * (g - 1), whole
+
+
+def refine_to_silhouette(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool, extent: tuple[float, float] | None):
+    """The template match ``hit = (x, y, score, on_border)`` moved to the bob's silhouette centre (:func:`silhouette_near`).
+
+    Returns ``(x, y, score, on_border, half_extent)``; where no silhouette of the bob's
+    size is found, the match as it was and ``half_extent = None``.
+    """
+    got = silhouette_near(luma, hit[0], hit[1], size, speed, dark, extent)
+    if got is None:
         return (*hit[:4], None)
-    return (x0 + c.x, y0 + c.y, hit[2], hit[3], whole)
+    return (got[0], got[1], hit[2], hit[3], got[2])
 
 
 def jitter(x: np.ndarray, y: np.ndarray) -> float:

@@ -1,4 +1,4 @@
-"""``method="auto"``: follow the bob through the clip, in one decoding pass.
+"""``method="auto"``: follow the bob through the clip.
 
 1. **detection** (:mod:`.detect`): the first :data:`~.detect.DETECT_SECONDS` are decoded as
    luma, reduced, and the moving bob found against the median background;
@@ -9,9 +9,16 @@
    constant-acceleration predictor (the last three positions) says where the bob will be;
    the search region is the template plus three times the recent prediction error, so it
    grows with the motion and at any frame rate (24–960 fps). The template is matched by
-   normalised cross-correlation (:func:`~.locate.match_template`, sub-pixel peak); the
-   peak value is the frame's confidence;
-3. **re-detection**: when the confidence falls below ``min_score`` (occlusion, an impact
+   normalised cross-correlation (:mod:`.match`, sub-pixel peak); the peak value is the
+   frame's confidence. Each match is then moved to the centre of the bob's silhouette
+   (:func:`~.locate.silhouette_near`, on a reduced window of the bob's size);
+3. **one localisation for the rest**: after :data:`WARMUP_FRAMES` frames the frame-to-frame
+   jitter of both tracks (template, silhouette) says which one is better; if one is
+   clearly better, only it is computed from then on. With the silhouette, a frame is
+   located by its silhouette near the prediction, confirmed by the template's correlation
+   at that place (:meth:`~.match.Matcher.score_at`, no search); the search runs only where
+   that fails;
+4. **re-detection**: when the confidence falls below ``min_score`` (occlusion, an impact
    that the predictor did not foresee) the region is widened to the predicted motion, then
    to the whole frame; frames where the bob is still not found are gaps, interpolated
    later and reported. The bob is never declared gone while it is in the frame: the region
@@ -30,9 +37,10 @@ import numpy as np
 from ..errors import TrackingError
 from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
 from .io import VideoInfo, open_video, probe_video, read_frames, to_gray
-from .locate import jitter, match_template, refine_to_silhouette
+from .locate import jitter, refine_to_silhouette, silhouette_near
+from .match import Matcher, match_near, reduce_block
 
-__all__ = ["WORK_DIAMETER", "BLUR_STEP", "AutoTrack", "track_auto"]
+__all__ = ["WORK_DIAMETER", "AutoTrack", "track_auto"]
 
 #: The bob's diameter (px) at the working scale of the template match.
 WORK_DIAMETER = 20.0
@@ -40,8 +48,14 @@ WORK_DIAMETER = 20.0
 #: fraction of the template's (a template sliding along a smeared bob jitters by px; on a
 #: textured background the silhouette picks up texture and the template is the better one).
 SILHOUETTE_JITTER_RATIO = 0.75
-#: Step of the motion-blur length (fraction of the frame-to-frame motion) tried frame to frame.
-BLUR_STEP = 0.125
+#: Frames tracked both ways (template and silhouette) before the better one is chosen for the rest.
+WARMUP_FRAMES = 120
+#: The warm-up chooses the silhouette if its jitter is below this fraction of the template's, the
+#: template if it jitters more than the silhouette; otherwise both are kept to the end.
+EARLY_RATIO = 0.5
+#: A silhouette found near the prediction is taken without a template search if the template
+#: placed on it correlates at least this well (and at least ``min_score``).
+FAST_SCORE = 0.5
 
 
 @dataclass(frozen=True)
@@ -113,92 +127,55 @@ def _luma(frame: np.ndarray) -> np.ndarray:
     return frame if frame.ndim == 2 else to_gray(frame)
 
 
-def _reduce(img: np.ndarray, f: int) -> np.ndarray:
-    """Block average by ``f`` (float32)."""
-    img = np.asarray(img, np.float32)
-    if f == 1:
-        return img
-    h, w = img.shape
-    return cv2.resize(img[: h - h % f, : w - w % f], (w // f, h // f), interpolation=cv2.INTER_AREA)
+def _median(v: list[float]) -> float:
+    s, n = sorted(v), len(v)
+    return s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
 
 
-class _Matcher:
-    """Template match around a point of a full-resolution luma frame, at the working scale."""
+def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], err: float,
+            blur_frac: float, scores: tuple[float, float]) -> tuple[tuple | None, float, bool]:
+    """The template search near the prediction; widened to the predicted motion, then to the whole frame, if the bob is not found.
 
-    def __init__(self, template: np.ndarray, f: int, shape: tuple[int, int], mask: np.ndarray | None = None):
-        self.t = template
-        self.mask = mask
-        self.f = f
-        self.h, self.w = shape
-        self.half = 0.5 * (template.shape[0] - 1)
-
-    def smeared(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None]:
-        """The template (and mask) smeared along ``(vx, vy)`` working px: the bob's motion blur.
-
-        The average of the template shifted over ``−v/2 … +v/2`` (one shift per working px):
-        symmetric about the centre, so a blurred bob is matched at its mid-exposure place.
-        """
-        length = math.hypot(vx, vy)
-        if length < 0.75:
-            return self.t, self.mask
-        n = int(math.ceil(length)) + 1
-        acc = np.zeros_like(self.t)
-        macc = None if self.mask is None else np.zeros_like(self.mask)
-        hw = self.t.shape[::-1]
-        for s in np.linspace(-0.5, 0.5, n):
-            a = np.float32([[1, 0, s * vx], [0, 1, s * vy]])
-            acc += cv2.warpAffine(self.t, a, hw, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            if macc is not None:
-                macc = np.maximum(macc, cv2.warpAffine(self.mask, a, hw, flags=cv2.INTER_LINEAR))
-        return acc / np.float32(n), macc
-
-    def at_smeared(self, luma: np.ndarray, cx: float, cy: float, reach: float, vx: float, vy: float,
-                   fractions: tuple[float, ...]):
-        """Best of :meth:`at` over motion-blur lengths ``fraction × v`` (v in full-resolution px/frame).
-
-        Returns the match and the fraction that gave it.
-        """
-        best, best_frac = None, 0.0
-        for fr in fractions:
-            t, m = self.smeared(fr * vx / self.f, fr * vy / self.f)
-            got = self.at(luma, cx, cy, reach, template=t, mask=m)
-            if got is not None and (best is None or got[2] > best[2]):
-                best, best_frac = got, fr
-        return best, best_frac
-
-    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
-        """Best match with the template centre within ``reach`` working px of (cx, cy)."""
-        template = self.t if template is None else template
-        mask = self.mask if template is self.t else mask
-        f = self.f
-        r = (self.half + reach + 1.0) * f
-        x0, x1 = int(math.floor((cx - r) / f)) * f, int(math.ceil((cx + r) / f)) * f
-        y0, y1 = int(math.floor((cy - r) / f)) * f, int(math.ceil((cy + r) / f)) * f
-        wf, hf = self.w - self.w % f, self.h - self.h % f
-        cx0, cx1, cy0, cy1 = max(0, x0), min(wf, x1), max(0, y0), min(hf, y1)
-        if cx1 - cx0 < f or cy1 - cy0 < f:
-            return None
-        roi = _reduce(luma[cy0:cy1, cx0:cx1], f)
-        pl, pr, pt, pb = (cx0 - x0) // f, (x1 - cx1) // f, (cy0 - y0) // f, (y1 - cy1) // f
-        if pl or pr or pt or pb:  # the region reaches past the frame: pad (a bob half in view is still found)
-            cap = self.t.shape[0] - 1
-            roi = cv2.copyMakeBorder(roi, min(pt, cap), min(pb, cap), min(pl, cap), min(pr, cap), cv2.BORDER_REPLICATE)
-            pl, pt = min(pl, cap), min(pt, cap)
-        m = match_template(roi, template, mask)
-        if m is None:
-            return None
-        return (cx0 / f - pl + m.x) * f + 0.5 * (f - 1), (cy0 / f - pt + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
-
-
-def _match_near(matcher: _Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
-                blur_frac: float) -> tuple[tuple | None, float]:
-    """The match near the prediction; a moving bob's also smeared by its motion blur (lengths near the last one)."""
+    Returns the match, the motion blur's length and whether the search was widened.
+    """
+    min_score, redetect_score = scores
+    f, side = matcher.f, matcher.t.shape[0]
     px, py, speed = pred
-    if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * matcher.f:
-        vx, vy = px - hist[-1][1], py - hist[-1][2]
-        fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
-        return matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
-    return matcher.at(luma, px, py, reach), blur_frac
+    hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac)
+    widened = hit is None or hit[2] < min_score or hit[3]
+    if widened:
+        wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
+        if wide is not None and (hit is None or wide[2] > hit[2]):
+            hit = wide
+        if hit is None or hit[2] < min_score:
+            glob = matcher.at(luma, 0.5 * luma.shape[1], 0.5 * luma.shape[0], 0.5 * max(luma.shape) / f)
+            if glob is not None and glob[2] >= redetect_score and (hit is None or glob[2] > hit[2]):
+                hit = glob
+    return hit, blur_frac, widened
+
+
+def _silhouette_first(matcher: Matcher, luma: np.ndarray, pred: tuple[float, float, float], size: float, dark: bool,
+                      extents: list, min_score: float) -> tuple | None:
+    """The bob's silhouette centre near the prediction, confirmed by the template's correlation there (no search).
+
+    ``None`` (the caller searches) if there is no silhouette of the bob's size, or the
+    template placed on it correlates below ``max(min_score, FAST_SCORE)``.
+    """
+    got = silhouette_near(luma, pred[0], pred[1], size, pred[2], dark, _extent(extents))
+    if got is None:
+        return None
+    score = matcher.score_at(luma, got[0], got[1])
+    if score is None or score < max(min_score, FAST_SCORE):
+        return None
+    if got[2] is not None:
+        extents.append(got[2])
+        del extents[:-15]
+    return got[0], got[1], score, False
+
+
+def _extent(extents: list) -> tuple[float, float] | None:
+    """The median of the recent silhouettes' half extents."""
+    return (_median([e[0] for e in extents]), _median([e[1] for e in extents])) if extents else None
 
 
 def _refined(luma: np.ndarray, hit: tuple | None, size: float, speed: float, dark: bool, extents: list,
@@ -209,8 +186,7 @@ def _refined(luma: np.ndarray, hit: tuple | None, size: float, speed: float, dar
     """
     if hit is None or min_score is False or hit[2] < min_score:
         return hit
-    ext = tuple(np.median(np.asarray(extents), axis=0)) if extents else None
-    got = refine_to_silhouette(luma, hit, size, speed, dark, ext)
+    got = refine_to_silhouette(luma, hit, size, speed, dark, _extent(extents))
     if got[4] is not None:
         extents.append(got[4])
         del extents[:-15]
@@ -227,6 +203,16 @@ def _choose_localisation(xs: np.ndarray, ys: np.ndarray, xt: np.ndarray, yt: np.
     return xt, yt, "template"
 
 
+def _early_localisation(xs: np.ndarray, ys: np.ndarray, xt: np.ndarray, yt: np.ndarray) -> str:
+    """After the warm-up: ``"silhouette"`` or ``"template"`` if one jitters clearly less, else ``"both"`` (decide at the end)."""
+    j_sil, j_tpl = jitter(xs, ys), jitter(xt, yt)
+    if os.environ.get("TBEXP_DEBUG_LOCALISATION"):
+        print(f"warm-up jitter silhouette {j_sil:.4f} template {j_tpl:.4f} px")
+    if j_sil < EARLY_RATIO * j_tpl:
+        return "silhouette"
+    return "template" if j_sil > j_tpl else "both"
+
+
 def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
     """Constant-acceleration extrapolation to frame ``k``; also the speed (px/frame)."""
     if len(hist) >= 3 and hist[-1][0] - hist[-3][0] == 2 and k - hist[-1][0] == 1:
@@ -237,6 +223,42 @@ def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float
         vx, vy = (x1 - x2) / (k1 - k2), (y1 - y2) / (k1 - k2)
         return x1 + vx * (k - k1), y1 + vy * (k - k1), math.hypot(vx, vy)
     return hist[-1][1], hist[-1][2], 0.0
+
+
+def _start(luma: np.ndarray, det: Detection, f: int, side: int, mask_scale: float, path: str,
+           k: int) -> tuple[Matcher, bool]:
+    """The bob's template (and its mask) cut from the frame of its detection; whether the bob is darker than its surroundings."""
+    h, w = luma.shape
+    half = 0.5 * (side - 1)
+    cx = int(round(det.x / f - 0.5 * (f - 1) / f))
+    cy = int(round(det.y / f - 0.5 * (f - 1) / f))
+    red = reduce_block(luma, f)
+    x0, y0 = int(cx - half), int(cy - half)
+    pad = max(0, -x0, -y0, x0 + side - red.shape[1], y0 + side - red.shape[0])
+    if pad:
+        red = cv2.copyMakeBorder(red, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+    template = np.ascontiguousarray(red[y0 + pad : y0 + pad + side, x0 + pad : x0 + pad + side])
+    if float(template.std()) < 1.0:
+        raise TrackingError("the moving object has no contrast in the luma (a colour the camera "
+                            "records as gray as the background?)", path=path, frame=k)
+    mask = np.zeros((side, side), np.float32)
+    r_bob = 0.5 * det.size / f
+    cv2.circle(mask, (side // 2, side // 2), int(round(mask_scale * r_bob)), 1.0, -1)
+    # saturated pixels (a specular highlight) do not follow the lighting: leave them out
+    sat = cv2.dilate((template >= 0.97 * float(luma.max())).astype(np.uint8), np.ones((3, 3), np.uint8))
+    if sat.sum() < 0.3 * mask.sum():
+        mask[sat > 0] = 0.0
+    if float(template[mask > 0].std()) < max(3.0, 0.25 * float(template.std())):
+        # a uniform bob: its inside says nothing about where it is, its outline does
+        mask[:] = 0.0
+        cv2.circle(mask, (side // 2, side // 2), int(math.ceil(r_bob + max(1.5 / f, 0.08 * r_bob))), 1.0, -1)
+        if sat.sum() < 0.3 * mask.sum():
+            mask[sat > 0] = 0.0
+    inner = np.zeros((side, side), np.uint8)
+    cv2.circle(inner, (side // 2, side // 2), max(1, int(0.6 * r_bob)), 1, -1)
+    dark = float(np.median(template[inner > 0])) < float(np.median(np.concatenate(
+        [template[0], template[-1], template[:, 0], template[:, -1]])))
+    return Matcher(template, f, (h, w), mask if mask_scale > 0 else None), dark
 
 
 def track_auto(
@@ -307,7 +329,7 @@ def track_auto(
         try:
             for k, frame in read_frames(cap, info, frame_count_tolerance if info.n_frames > n_detect else 10**9):
                 if k < 4 or k % step == 0:  # the first frames (where the track starts) and a sample
-                    small.append(normalise_brightness(_reduce(_luma(frame), fb)))
+                    small.append(normalise_brightness(reduce_block(_luma(frame), fb)))
                     idx.append(k)
                 if k + 1 >= n_detect:
                     break
@@ -336,6 +358,9 @@ def track_auto(
     template = None
     times: list[float] = []
     lost_run = 0
+    fast = False  # the frame was located by its silhouette alone (no template search)
+    # "both": template and silhouette in every frame until the warm-up tells which is the better
+    mode = "both" if refine else "template"
     blur_frac = 0.0  # the motion blur's length, as a fraction of the frame-to-frame motion
     speed = 0.0
     extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
@@ -348,59 +373,29 @@ def track_auto(
                 continue
             luma = _luma(frame)
             if matcher is None:
-                h, w = luma.shape
-                half = 0.5 * (side - 1)
-                cx = int(round(det.x / f - 0.5 * (f - 1) / f))
-                cy = int(round(det.y / f - 0.5 * (f - 1) / f))
-                red = _reduce(luma, f)
-                x0, y0 = int(cx - half), int(cy - half)
-                pad = max(0, -x0, -y0, x0 + side - red.shape[1], y0 + side - red.shape[0])
-                if pad:
-                    red = cv2.copyMakeBorder(red, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
-                template = np.ascontiguousarray(red[y0 + pad : y0 + pad + side, x0 + pad : x0 + pad + side])
-                if float(template.std()) < 1.0:
-                    raise TrackingError("the moving object has no contrast in the luma (a colour the camera "
-                                        "records as gray as the background?)", path=path, frame=k)
-                mask = np.zeros((side, side), np.float32)
-                r_bob = 0.5 * det.size / f
-                cv2.circle(mask, (side // 2, side // 2), int(round(mask_scale * r_bob)), 1.0, -1)
-                # saturated pixels (a specular highlight) do not follow the lighting: leave them out
-                sat = cv2.dilate((template >= 0.97 * float(luma.max())).astype(np.uint8), np.ones((3, 3), np.uint8))
-                if sat.sum() < 0.3 * mask.sum():
-                    mask[sat > 0] = 0.0
-                if float(template[mask > 0].std()) < max(3.0, 0.25 * float(template.std())):
-                    # a uniform bob: its inside says nothing about where it is, its outline does
-                    mask[:] = 0.0
-                    cv2.circle(mask, (side // 2, side // 2), int(math.ceil(r_bob + max(1.5 / f, 0.08 * r_bob))), 1.0, -1)
-                    if sat.sum() < 0.3 * mask.sum():
-                        mask[sat > 0] = 0.0
-                matcher = _Matcher(template, f, (h, w), mask if mask_scale > 0 else None)
-                inner = np.zeros((side, side), np.uint8)
-                cv2.circle(inner, (side // 2, side // 2), max(1, int(0.6 * r_bob)), 1, -1)
-                dark = float(np.median(template[inner > 0])) < float(np.median(np.concatenate(
-                    [template[0], template[-1], template[:, 0], template[:, -1]])))
+                matcher, dark = _start(luma, det, f, side, mask_scale, path, k)
+                template = matcher.t
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
-                px, py, speed = _predict(hist, k)
-                reach = 3.0 * err / f + 2.0
-                hit, blur_frac = _match_near(matcher, luma, hist, (px, py, speed), reach, blur_frac)
-                if hit is None or hit[2] < min_score or hit[3]:
-                    research.append(k)
-                    wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
-                    if wide is not None and (hit is None or wide[2] > hit[2]):
-                        hit = wide
-                    if hit is None or hit[2] < min_score:
-                        glob = matcher.at(luma, 0.5 * luma.shape[1], 0.5 * luma.shape[0], 0.5 * max(luma.shape) / f)
-                        if glob is not None and glob[2] >= redetect_score and (hit is None or glob[2] > hit[2]):
-                            hit = glob
+                pred = _predict(hist, k)
+                speed = pred[2]
+                hit = None
+                if mode == "silhouette" and hist and hist[-1][0] == k - 1:
+                    hit = _silhouette_first(matcher, luma, pred, det.size, dark, extents, min_score)
+                fast = hit is not None
+                if not fast:
+                    hit, blur_frac, widened = _search(matcher, luma, hist, pred, err, blur_frac, (min_score, redetect_score))
+                    if widened:
+                        research.append(k)
             frames.append(k)
             tms.append(times[-1])
             if probe is None:
                 probe = np.random.default_rng(0).choice(luma.size, size=min(luma.size, 2048), replace=False)
-            bright.append(float(np.take(luma, probe).mean()))
-            raw = hit
-            hit = _refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, refine and min_score)
+            bright.append(float(np.take(luma, probe).sum(dtype=np.float64)) / probe.size)
+            raw = (np.nan, np.nan) if fast else hit
+            if not fast and mode != "template":
+                hit = _refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, min_score)
             if hit is not None and hit[2] >= min_score:
                 if hist:
                     px, py, _ = _predict(hist, k)
@@ -422,11 +417,15 @@ def track_auto(
             sc.append(0.0 if hit is None else max(0.0, float(hit[2])))
             if k in keep:
                 stills[k] = luma.copy()
+            if mode == "both" and len(frames) == WARMUP_FRAMES:
+                mode = _early_localisation(np.asarray(xs), np.asarray(ys), np.asarray(xr), np.asarray(yr))
     finally:
         cap.release()
-    x, y, localisation = np.asarray(xs), np.asarray(ys), "template"
-    if refine:
-        x, y, localisation = _choose_localisation(x, y, np.asarray(xr), np.asarray(yr))
+    if mode == "both":
+        x, y, localisation = _choose_localisation(np.asarray(xs), np.asarray(ys), np.asarray(xr), np.asarray(yr))
+    else:
+        x, y = (np.asarray(xs), np.asarray(ys)) if mode == "silhouette" else (np.asarray(xr), np.asarray(yr))
+        localisation = mode
     n_ok = int(np.isfinite(x).sum())
     if n_ok < 0.8 * x.size:
         first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])

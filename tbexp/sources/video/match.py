@@ -1,0 +1,140 @@
+"""The template match of ``method="auto"`` (:mod:`.track`): around a predicted point, at a working scale.
+
+The bob's template is matched on a block-averaged copy of a small region of the
+full-resolution luma frame (:func:`reduce_block`), by masked normalised cross-correlation
+(:func:`~.locate.match_template`); a moving bob's template is smeared along its motion
+(its motion blur, :meth:`Matcher.smeared`). :meth:`Matcher.score_at` is the same
+correlation at one place only: it confirms a silhouette found near the prediction without
+a search.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from .locate import match_template
+
+__all__ = ["BLUR_STEP", "Matcher", "match_near", "reduce_block"]
+
+#: Step of the motion-blur length (fraction of the frame-to-frame motion) tried frame to frame.
+BLUR_STEP = 0.125
+
+
+def reduce_block(img: np.ndarray, f: int) -> np.ndarray:
+    """Block average by ``f`` (float32)."""
+    img = np.asarray(img, np.float32)
+    if f == 1:
+        return img
+    h, w = img.shape
+    return cv2.resize(img[: h - h % f, : w - w % f], (w // f, h // f), interpolation=cv2.INTER_AREA)
+
+
+class Matcher:
+    """Template match around a point of a full-resolution luma frame, at the working scale."""
+
+    def __init__(self, template: np.ndarray, f: int, shape: tuple[int, int], mask: np.ndarray | None = None):
+        self.t = template
+        self.mask = mask
+        self.f = f
+        self.h, self.w = shape
+        self.half = 0.5 * (template.shape[0] - 1)
+        # the masked correlation's template terms (OpenCV's TM_CCOEFF_NORMED with a mask), for :meth:`score_at`
+        m = np.ones_like(template) if mask is None else mask
+        m2 = m * m
+        self._sm, self._sm2 = float(m.sum()), float(m2.sum())
+        tc = template - np.float32(float((m * template).sum()) / self._sm)
+        a = m2 * tc
+        self._a, self._m, self._m2 = a.ravel(), m.ravel(), m2.ravel()
+        self._sa, self._var_t = float(a.sum()), float((a * tc).sum())
+
+    def score_at(self, luma: np.ndarray, cx: float, cy: float) -> float | None:
+        """The masked correlation of the template placed at the working pixel nearest to (cx, cy) (full-resolution px).
+
+        ``None`` if the template would reach past the frame.
+        """
+        f, side = self.f, self.t.shape[0]
+        ix = int(round((cx - 0.5 * (f - 1)) / f - self.half))
+        iy = int(round((cy - 0.5 * (f - 1)) / f - self.half))
+        if ix < 0 or iy < 0 or (ix + side) * f > self.w or (iy + side) * f > self.h:
+            return None
+        patch = np.asarray(luma[iy * f : (iy + side) * f, ix * f : (ix + side) * f], np.float32)
+        if f > 1:
+            patch = cv2.resize(patch, (side, side), interpolation=cv2.INTER_AREA)
+        v = patch.ravel()
+        v = v - np.float32(v[:: 7].mean())
+        mean = float(v @ self._m) / self._sm
+        var_i = float((v * v) @ self._m2) - 2.0 * mean * float(v @ self._m2) + mean * mean * self._sm2
+        if not var_i > 1e-6 * self._sm2 or not self._var_t > 0:
+            return -1.0
+        return (float(v @ self._a) - mean * self._sa) / math.sqrt(var_i * self._var_t)
+
+    def smeared(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """The template (and mask) smeared along ``(vx, vy)`` working px: the bob's motion blur.
+
+        The average of the template shifted over ``−v/2 … +v/2`` (one shift per working px):
+        symmetric about the centre, so a blurred bob is matched at its mid-exposure place.
+        """
+        length = math.hypot(vx, vy)
+        if length < 0.75:
+            return self.t, self.mask
+        n = int(math.ceil(length)) + 1
+        acc = np.zeros_like(self.t)
+        macc = None if self.mask is None else np.zeros_like(self.mask)
+        hw = self.t.shape[::-1]
+        for s in np.linspace(-0.5, 0.5, n):
+            a = np.float32([[1, 0, s * vx], [0, 1, s * vy]])
+            acc += cv2.warpAffine(self.t, a, hw, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            if macc is not None:
+                macc = np.maximum(macc, cv2.warpAffine(self.mask, a, hw, flags=cv2.INTER_LINEAR))
+        return acc / np.float32(n), macc
+
+    def at_smeared(self, luma: np.ndarray, cx: float, cy: float, reach: float, vx: float, vy: float,
+                   fractions: tuple[float, ...]):
+        """Best of :meth:`at` over motion-blur lengths ``fraction × v`` (v in full-resolution px/frame).
+
+        Returns the match and the fraction that gave it.
+        """
+        best, best_frac = None, 0.0
+        for fr in fractions:
+            t, m = self.smeared(fr * vx / self.f, fr * vy / self.f)
+            got = self.at(luma, cx, cy, reach, template=t, mask=m)
+            if got is not None and (best is None or got[2] > best[2]):
+                best, best_frac = got, fr
+        return best, best_frac
+
+    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
+        """Best match with the template centre within ``reach`` working px of (cx, cy)."""
+        template = self.t if template is None else template
+        mask = self.mask if template is self.t else mask
+        f = self.f
+        r = (self.half + reach + 1.0) * f
+        x0, x1 = int(math.floor((cx - r) / f)) * f, int(math.ceil((cx + r) / f)) * f
+        y0, y1 = int(math.floor((cy - r) / f)) * f, int(math.ceil((cy + r) / f)) * f
+        wf, hf = self.w - self.w % f, self.h - self.h % f
+        cx0, cx1, cy0, cy1 = max(0, x0), min(wf, x1), max(0, y0), min(hf, y1)
+        if cx1 - cx0 < f or cy1 - cy0 < f:
+            return None
+        roi = reduce_block(luma[cy0:cy1, cx0:cx1], f)
+        pl, pr, pt, pb = (cx0 - x0) // f, (x1 - cx1) // f, (cy0 - y0) // f, (y1 - cy1) // f
+        if pl or pr or pt or pb:  # the region reaches past the frame: pad (a bob half in view is still found)
+            cap = self.t.shape[0] - 1
+            roi = cv2.copyMakeBorder(roi, min(pt, cap), min(pb, cap), min(pl, cap), min(pr, cap), cv2.BORDER_REPLICATE)
+            pl, pt = min(pl, cap), min(pt, cap)
+        m = match_template(roi, template, mask)
+        if m is None:
+            return None
+        return (cx0 / f - pl + m.x) * f + 0.5 * (f - 1), (cy0 / f - pt + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
+
+
+def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
+                blur_frac: float) -> tuple[tuple | None, float]:
+    """The match near the prediction; a moving bob's also smeared by its motion blur (lengths near the last one)."""
+    px, py, speed = pred
+    if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * matcher.f:
+        vx, vy = px - hist[-1][1], py - hist[-1][2]
+        fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
+        return matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
+    return matcher.at(luma, px, py, reach), blur_frac
