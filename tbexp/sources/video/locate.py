@@ -227,7 +227,8 @@ def _longest(mass: np.ndarray) -> float:
     """The silhouette's longest chord (px) from its lines of mass: the mean of the three longest."""
     if mass.size < 3:
         return float(mass.max())
-    return float(np.sort(mass)[-3:].sum()) / 3.0
+    m = np.sort(mass)
+    return (float(m[-1]) + float(m[-2]) + float(m[-3])) / 3.0
 
 
 def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5,
@@ -282,40 +283,45 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
     (31.5, 28.0)
     """
     win = np.asarray(window, np.float32)
-    if not dark:
-        win = -win
-    flat = (win[::2, ::2] if win.size > 2500 else win).ravel()  # the levels from a quarter of a large window
+    flat = (win[::3, ::3] if win.size > 2500 else win).ravel()  # the levels from a ninth of a large window
     k_lo, k_hi = int(0.03 * (flat.size - 1)), int(0.8 * (flat.size - 1))
-    part = np.partition(flat, (k_lo, k_hi))
+    if not dark:  # a bright bob: the same with the levels mirrored
+        k_lo, k_hi = flat.size - 1 - k_lo, flat.size - 1 - k_hi
+    part = np.partition(flat, (min(k_lo, k_hi), max(k_lo, k_hi)))
     hi, lo = float(part[k_hi]), float(part[k_lo])
-    if not hi - lo > 4.0:
+    if not abs(hi - lo) > 4.0:
         return None
-    soft = np.clip((hi - win) * np.float32(1.0 / (hi - lo)), 0.0, 1.0)
+    soft = (hi - win) * np.float32(1.0 / (hi - lo))
+    np.clip(soft, 0.0, 1.0, out=soft)
+    dark_px = soft > 0.5
     # holes filled (a highlight, also one near the outline)
-    core = fill_holes(soft > 0.5)
+    core = fill_holes(dark_px)
     if open_px > 1:
-        core = cv2.morphologyEx(core, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px)))
-    n, lab = cv2.connectedComponents(core, connectivity=8)
-    if n < 2:
-        return None
+        disc = _DISC5 if open_px == 5 else cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px))
+        core = cv2.morphologyEx(core, cv2.MORPH_OPEN, disc)
     h, w = win.shape
     cy, cx = h // 2, w // 2
     # the component nearest to the window's centre: that of the silhouette pixel nearest to it
-    j = int(lab[cy, cx])
-    if j == 0:
-        ys, xs = np.nonzero(lab)
+    if not core[cy, cx]:
+        ys, xs = np.nonzero(core)
+        if not ys.size:
+            return None
         i = int(np.argmin((xs - cx) ** 2 + (ys - cy) ** 2))
-        j = int(lab[ys[i], xs[i]])
-    filled = (lab == j).astype(np.uint8)
-    ring = cv2.dilate(filled, _DISC5 if ring_px >= 5 else _SQUARE3) > 0
+        cy, cx = int(ys[i]), int(xs[i])
+    flood = np.zeros((h + 2, w + 2), np.uint8)
+    cv2.floodFill(core, flood, (cx, cy), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
+    filled = flood[1:-1, 1:-1]
+    inside = filled.view(bool)
+    ring = cv2.dilate(filled, _DISC5 if ring_px >= 5 else _SQUARE3).view(bool)
     # the outline's partial pixels count by their darkness; pixels darker than half-way outside
-    # the silhouette (a string cut off by the opening) do not count
-    inner = cv2.erode(filled, _SQUARE3, borderType=cv2.BORDER_REPLICATE) > 0
-    full = np.where(inner, np.float32(1.0), np.where(ring & ((soft <= 0.5) | (filled > 0)), soft, np.float32(0.0)))
-    s = float(full.sum())
-    clipped = (bool(filled[:, 0].any()), bool(filled[:, -1].any()), bool(filled[0].any()), bool(filled[-1].any()))
-    col, row = full.sum(axis=0, dtype=np.float64), full.sum(axis=1, dtype=np.float64)
-    x, y = float(col @ np.arange(w)) / s, float(row @ np.arange(h)) / s
+    # the silhouette (a string cut off by the opening) do not count; the inside counts whole
+    full = soft * (ring & ~(dark_px & ~inside))
+    np.maximum(full, cv2.erode(filled, _SQUARE3, borderType=cv2.BORDER_REPLICATE), out=full)
+    bx, by, bw, bh = cv2.boundingRect(filled)
+    clipped = (bx == 0, bx + bw == w, by == 0, by + bh == h)
+    col, row = full.sum(axis=0), full.sum(axis=1)
+    s = float(col.sum())
+    x, y = float(col @ np.arange(w, dtype=np.float32)) / s, float(row @ np.arange(h, dtype=np.float32)) / s
     extent = (0.5 * _longest(row), 0.5 * _longest(col))
     if half_extent is not None:
         if cut[0] and clipped[0] and not clipped[1]:

@@ -64,7 +64,7 @@ class Matcher:
         if f > 1:
             patch = cv2.resize(patch, (side, side), interpolation=cv2.INTER_AREA)
         v = patch.ravel()
-        v = v - np.float32(v[:: 7].mean())
+        v = v - v[v.size // 2]  # any offset: the correlation does not see it; this one keeps the sums small
         mean = float(v @ self._m) / self._sm
         var_i = float((v * v) @ self._m2) - 2.0 * mean * float(v @ self._m2) + mean * mean * self._sm2
         if not var_i > 1e-6 * self._sm2 or not self._var_t > 0:
