@@ -41,7 +41,7 @@ DETECT_FRAMES = 48
 #: Longer side (px) of the reduced frames the detection works on.
 DETECT_SIZE = 480
 #: At most this many of them make the median background.
-BACKGROUND_FRAMES = 24
+BACKGROUND_FRAMES = 16
 
 _DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 

@@ -133,16 +133,19 @@ def to_gray(frame: np.ndarray) -> np.ndarray:
 
 
 def read_frames(cap: cv2.VideoCapture, info: VideoInfo, tolerance: int = 0, *, times: list | None = None,
-                start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
+                start: int = 0, reuse: bool = False) -> Iterator[tuple[int, np.ndarray]]:
     """Yield ``(index, frame)``; append each frame's time (ms) to ``times`` if given.
 
+    ``reuse=True`` decodes every frame into the same array (no allocation per frame): a
+    frame is then valid only until the next one is read.
     At the end the count is checked against the header: fewer frames than announced
     (beyond ``tolerance``) is a truncated file, a :class:`VideoError` naming the frame.
     """
     k = start
+    frame = None
     while True:
         try:
-            ok, frame = cap.read()
+            ok, frame = cap.read(frame if reuse else None)
         except cv2.error as exc:  # pragma: no cover - decoder crash
             raise VideoError(f"decoding failed: {exc}", path=info.path, frame=k) from exc
         if not ok or frame is None:

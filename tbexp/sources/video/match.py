@@ -60,10 +60,10 @@ class Matcher:
         iy = int(round((cy - 0.5 * (f - 1)) / f - self.half))
         if ix < 0 or iy < 0 or (ix + side) * f > self.w or (iy + side) * f > self.h:
             return None
-        patch = np.asarray(luma[iy * f : (iy + side) * f, ix * f : (ix + side) * f], np.float32)
+        patch = luma[iy * f : (iy + side) * f, ix * f : (ix + side) * f]
         if f > 1:
             patch = cv2.resize(patch, (side, side), interpolation=cv2.INTER_AREA)
-        v = patch.ravel()
+        v = patch.ravel().astype(np.float32)
         v = v - v[v.size // 2]  # any offset: the correlation does not see it; this one keeps the sums small
         mean = float(v @ self._m) / self._sm
         var_i = float((v * v) @ self._m2) - 2.0 * mean * float(v @ self._m2) + mean * mean * self._sm2

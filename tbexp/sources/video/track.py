@@ -368,7 +368,7 @@ def track_auto(
     probe = None  # a fixed sample of pixels for the frame brightness (the flicker report)
     cap = open_video(path, decoder_threads, luma=True)
     try:
-        for k, frame in read_frames(cap, info, frame_count_tolerance, times=times):
+        for k, frame in read_frames(cap, info, frame_count_tolerance, times=times, reuse=True):
             if k < det.frame:
                 continue
             luma = _luma(frame)
