@@ -163,6 +163,45 @@ def injected_overrides(args: Sequence[str]) -> list[str]:
     return out
 
 
+#: Hydra's flags that take a value (``--info`` takes one of its choices if it follows).
+_VALUE_FLAGS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
+                "--config-dir", "-cd", "--experimental-rerun"}
+_INFO_CHOICES = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
+
+
+def hydra_argv(args: Sequence[str], injected: Sequence[str]) -> list[str]:
+    """The command line for Hydra: its flags first, then the user's overrides, then ``injected``.
+
+    Hydra reads the overrides as one run of positional arguments, so overrides split by a
+    flag (``tbexp case=case2 --cfg job``, as Hydra's docs write it, plus the overrides tbexp
+    adds) would be refused as "unrecognized arguments".
+
+    Examples
+    --------
+    >>> hydra_argv(["case=case2", "--cfg", "job", "repeats=1"], ["hydra.job.name=tbexp"])
+    ['--cfg', 'job', 'case=case2', 'repeats=1', 'hydra.job.name=tbexp']
+    """
+    flags: list[str] = []
+    overrides: list[str] = []
+    it = iter(range(len(args)))
+    for i in it:
+        a = args[i]
+        if a == "--":
+            overrides.extend(args[i + 1:])
+            break
+        if not a.startswith("-"):
+            overrides.append(a)
+            continue
+        flags.append(a)
+        if "=" in a:
+            continue
+        nxt = args[i + 1] if i + 1 < len(args) else None
+        if nxt is not None and (a in _VALUE_FLAGS or a in ("--info", "-i") and nxt in _INFO_CHOICES):
+            flags.append(nxt)
+            next(it, None)
+    return [*flags, *overrides, *injected]
+
+
 # --- the job ----------------------------------------------------------------------------------
 def _job_dir() -> Path | None:
     try:
@@ -365,7 +404,7 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None) -> i
         os.environ[DEBUG_ENV] = "1"
     else:
         os.environ.pop(DEBUG_ENV, None)
-    sys.argv = [saved_argv[0] if saved_argv else "tbexp", *args, *injected_overrides(args)]
+    sys.argv = [saved_argv[0] if saved_argv else "tbexp", *hydra_argv(args, injected_overrides(args))]
     _OUTCOMES.clear()
     _SWEEP.clear()
     try:
