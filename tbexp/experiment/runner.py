@@ -12,12 +12,10 @@ import hashlib
 import io
 import json
 import math
-import os
 import re
 import signal
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -29,6 +27,7 @@ from ..analyzers.pipeline import AnalysisPlan
 from ..sources.base import TestSpec, make_source
 from .fingerprint import figure_code_version, plugin_versions
 from .hydra_context import job_overrides
+from .pool import JobPool
 from .results import ResultStore, TestResult, aggregate
 
 __all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container"]
@@ -279,24 +278,6 @@ def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool, 
     res.timings["figures"] = time.perf_counter() - t2
 
 
-_WORKER: dict[str, Any] = {}
-
-
-def _worker_init(cfg: dict, parent: int) -> None:
-    import warnings
-
-    from .locks import die_with_parent
-
-    die_with_parent(parent)  # no orphan computes on after its job was killed
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent tears down
-    warnings.filterwarnings("ignore", message="tbexp: ", category=RuntimeWarning)  # the parent warned once
-    _WORKER["study"] = prepare(cfg, preflight=False)
-
-
-def _worker_run(spec: TestSpec, want_figures: bool) -> TestResult:
-    return execute_test(_WORKER["study"], spec, want_figures=want_figures)
-
-
 @dataclass
 class StudyOutcome:
     study: Study
@@ -330,7 +311,7 @@ def reusable(hit: TestResult, study: Study, *, want_figures: bool) -> bool:
 
 
 def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force: bool, desc: str,
-               figures_for: set[int], workers: int, progress: bool) -> tuple[list[TestResult], int]:
+               figures_for: set[int], pool: JobPool | None, batch: str, progress: bool) -> tuple[list[TestResult], int]:
     from tqdm.auto import tqdm
 
     out: list[TestResult | None] = [None] * len(specs)
@@ -344,48 +325,36 @@ def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force
         else:
             todo.append(i)
     bar = tqdm(total=len(specs), initial=cached, desc=desc, unit="test", disable=not progress, leave=True)
+
+    def here(i: int) -> None:
+        r = execute_test(study, specs[i], want_figures=i in figures_for)
+        store.put(r)  # kept the moment it completes, whatever happens next
+        out[i] = r
+        bar.update(1)
+
     try:
-        if workers > 1 and len(todo) > 1:
+        if pool is not None and pool.wants_warm_up() and len(todo) > 2:
+            here(todo.pop(0))  # the workers are forked with what this test imported and compiled
+        if pool is not None and len(todo) > 1:
             from concurrent.futures import as_completed
 
-            pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(study.cfg, os.getpid()))
             try:
-                futs = {pool.submit(_worker_run, specs[i], i in figures_for): i for i in todo}
+                futs = {pool.submit(batch, specs[i], i in figures_for): i for i in todo}
                 for fut in as_completed(futs):
                     i = futs[fut]
                     r = fut.result()
-                    store.put(r)  # kept the moment it completes, whatever happens next
+                    store.put(r)
                     out[i] = r
                     bar.update(1)
             except BaseException:
-                _kill_pool(pool)  # Ctrl-C, SIGTERM, a full disk: stop the workers now, not after their tests
+                pool.kill()  # Ctrl-C, SIGTERM, a full disk: stop the workers now, not after their tests
                 raise
-            finally:
-                pool.shutdown(wait=True, cancel_futures=True)
         else:
             for i in todo:
-                r = execute_test(study, specs[i], want_figures=i in figures_for)
-                store.put(r)
-                out[i] = r
-                bar.update(1)
+                here(i)
     finally:
         bar.close()
     return [r for r in out if r is not None], cached
-
-
-def _kill_pool(pool: ProcessPoolExecutor) -> None:
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        try:
-            p.kill()
-        except (OSError, ValueError, AttributeError):
-            pass
-    for p in procs:
-        try:
-            p.join(timeout=600)
-        except (OSError, ValueError, AttributeError, AssertionError):
-            pass
 
 
 def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
@@ -407,20 +376,26 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
     figures_for = set(first.values()) if fig_on else set()
     workers = max(1, int(c.get("workers", 1)))
     progress = bool(c.get("progress", True))
-    results, cached = _run_specs(study, specs, store, force=bool(c.get("force")), desc=study.case,
-                                 figures_for=figures_for, workers=workers, progress=progress)
-    t_tests = time.perf_counter()
-    from .curves import curve_specs, curve_study, measured_curve_study
+    pool = JobPool(c, workers) if workers > 1 else None  # one pool for the tests and both curves
+    try:
+        results, cached = _run_specs(study, specs, store, force=bool(c.get("force")), desc=study.case,
+                                     figures_for=figures_for, pool=pool, batch="tests", progress=progress)
+        t_tests = time.perf_counter()
+        from .curves import curve_specs, curve_study, measured_curve_study
 
-    curve: list[TestResult] = []
-    curve_measured: list[TestResult] = []
-    if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
-        cstudy = curve_study(study)
-        curve, _ = _run_specs(cstudy, curve_specs(study), store, force=bool(c.get("force")),
-                              desc=f"{study.case} curve", figures_for=set(), workers=workers, progress=progress)
-        curve_measured, _ = _run_specs(measured_curve_study(study), curve_specs(study), store,
-                                       force=bool(c.get("force")), desc=f"{study.case} curve as measured",
-                                       figures_for=set(), workers=workers, progress=progress)
+        curve: list[TestResult] = []
+        curve_measured: list[TestResult] = []
+        if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
+            curve, _ = _run_specs(curve_study(study), curve_specs(study), store, force=bool(c.get("force")),
+                                  desc=f"{study.case} curve", figures_for=set(), pool=pool, batch="curve",
+                                  progress=progress)
+            curve_measured, _ = _run_specs(measured_curve_study(study), curve_specs(study), store,
+                                           force=bool(c.get("force")), desc=f"{study.case} curve as measured",
+                                           figures_for=set(), pool=pool, batch="curve_measured",
+                                           progress=progress)
+    finally:
+        if pool is not None:
+            pool.close()
     store.put_job(study.job_key, {"cfg": c, "tests": [r.key for r in results], "curve": [r.key for r in curve],
                                   "curve_measured": [r.key for r in curve_measured],
                                   "overrides": job_overrides(), "written": time.time()})

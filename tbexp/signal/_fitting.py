@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
 __all__ = ["noise_level", "turning_points", "spectral_peak", "lowpass"]
 
@@ -77,6 +76,8 @@ def turning_points(t: np.ndarray, theta: np.ndarray, *, min_prominence: float) -
     k = max(1, int(round(0.04 / dt)) | 1)
     ys = np.convolve(y, np.ones(k) / k, mode="same") if k > 1 else y
     dist = max(1, int(round(0.2 / dt)))
+    from scipy import signal  # on first use: importing scipy.signal costs about a second
+
     out_t, out_v = [], []
     for sgn in (1.0, -1.0):
         idx, _ = signal.find_peaks(sgn * ys, prominence=min_prominence, distance=dist)
@@ -170,5 +171,7 @@ def lowpass(y: np.ndarray, dt: float, cutoff: float = 10.0, order: int = 3) -> n
     >>> bool(np.max(np.abs(y[240:-240] - np.sin(2 * np.pi * 0.5 * t[240:-240]))) < 1e-3)
     True
     """
+    from scipy import signal
+
     sos = signal.butter(order, cutoff, btype="low", fs=1.0 / dt, output="sos")
     return signal.sosfiltfilt(sos, y)

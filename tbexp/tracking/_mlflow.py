@@ -48,9 +48,16 @@ _CLIENTS: dict[str, Any] = {}
 
 
 def cached_client(uri: str):
-    """One MlflowClient per store and process (opening a SQLite store checks its schema: ~0.3 s)."""
+    """One MlflowClient per store and process (a new SQLite store is seeded by :func:`~tbexp.tracking.template.seed_store`)."""
     if uri not in _CLIENTS:
         from mlflow.tracking import MlflowClient
+
+        if uri.startswith("sqlite:///"):  # a new store: a copy of an empty one (MLflow's migrations take seconds)
+            from .template import seed_store
+
+            db = Path(uri[len("sqlite:///"):])
+            if db.parent.is_dir():
+                seed_store(db)
 
         _CLIENTS[uri] = MlflowClient(tracking_uri=uri)
     return _CLIENTS[uri]
