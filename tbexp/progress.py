@@ -31,13 +31,35 @@ from typing import Callable, Iterator
 __all__ = ["stage", "Status", "FileCountBar"]
 
 
-class Status(threading.Thread):
+class _Background(threading.Thread):
+    """A daemon thread that refreshes something every ``interval`` s until :meth:`stop`."""
+
+    #: s to wait for the thread's last refresh when stopped
+    join_timeout = 2.0
+
+    def __init__(self, interval: float):
+        super().__init__(daemon=True)
+        self.interval = interval
+        self.done = threading.Event()
+
+    def stop(self) -> None:
+        """End the thread (after its last refresh); idempotent."""
+        self.done.set()
+        if self.is_alive():
+            self.join(timeout=self.join_timeout)
+        else:
+            self._not_running()
+
+    def _not_running(self) -> None:
+        """What :meth:`stop` does when the thread never ran or has ended."""
+
+
+class Status(_Background):
     """A status line ``tbexp: DESC … elapsed`` shown after ``after`` s, refreshed until :meth:`stop`."""
 
     def __init__(self, desc: str, after: float, interval: float = 0.5):
-        super().__init__(daemon=True)
-        self.desc, self.after, self.interval = desc, after, interval
-        self.done = threading.Event()
+        super().__init__(interval)
+        self.desc, self.after = desc, after
         self.started = time.time()
 
     def run(self) -> None:
@@ -57,11 +79,6 @@ class Status(threading.Thread):
                 bar.refresh()
         finally:
             bar.close()
-
-    def stop(self) -> None:
-        self.done.set()
-        if self.is_alive():
-            self.join(timeout=2.0)
 
 
 @contextmanager
@@ -96,7 +113,7 @@ def stage(name: str, desc: str, *, enabled: bool = True, after: float = 2.0) -> 
             status.stop()
 
 
-class FileCountBar(threading.Thread):
+class FileCountBar(_Background):
     """An overall bar over jobs that each leave a file when done (any launcher, any process).
 
     Parameters
@@ -113,10 +130,9 @@ class FileCountBar(threading.Thread):
 
     def __init__(self, root: Path, pattern: str, total: int | None, *, accept: Callable[[Path], bool] | None = None,
                  desc: str = "jobs", interval: float = 1.0, enabled: bool = True):
-        super().__init__(daemon=True)
+        super().__init__(interval)
         self.root, self.pattern, self.total, self.accept = Path(root), pattern, total, accept
-        self.desc, self.interval, self.enabled = desc, interval, enabled
-        self.done = threading.Event()
+        self.desc, self.enabled = desc, enabled
         self.count = 0
 
     def _count(self) -> int:
@@ -142,10 +158,8 @@ class FileCountBar(threading.Thread):
         finally:
             bar.close()
 
-    def stop(self) -> None:
-        self.done.set()
-        if self.is_alive():
-            self.join(timeout=10.0)
-        else:
-            self.count = self._count()
+    join_timeout = 10.0
+
+    def _not_running(self) -> None:
+        self.count = self._count()
 

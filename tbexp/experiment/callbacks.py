@@ -37,7 +37,13 @@ def _sweep_dir(config) -> Path:
 
 
 def sweep_key(config) -> str:
-    """Hash of what determines a sweep: its overrides, the primary config and the code."""
+    """Hash of what determines a sweep: its overrides, the primary config and the code.
+
+    Parameters
+    ----------
+    config : omegaconf.DictConfig
+        The multirun's primary config (with its ``hydra`` node).
+    """
     from omegaconf import OmegaConf
 
     from .runner import code_version
@@ -52,7 +58,13 @@ def sweep_key(config) -> str:
 
 
 def swept_keys(overrides: list[str]) -> list[str]:
-    """The keys a multirun sweeps (``case=case1,case2`` sweeps ``case``; ``x=[1,2]`` does not)."""
+    """The keys a multirun sweeps (``case=case1,case2`` sweeps ``case``; ``x=[1,2]`` does not).
+
+    Parameters
+    ----------
+    overrides : list of str
+        The multirun's task overrides.
+    """
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     try:
@@ -147,7 +159,15 @@ class TrackingCallback(Callback):
 
 
 def read_jobs(sweep_dir: Path, sweep_run: str | None) -> list[dict[str, Any]]:
-    """The job summaries (``tbexp_job.json``) of one sweep, in job order."""
+    """The job summaries (``tbexp_job.json``) of one sweep, in job order.
+
+    Parameters
+    ----------
+    sweep_dir : pathlib.Path
+        The Hydra sweep folder.
+    sweep_run : str or None
+        Keep only the jobs of this sweep run (``None``: every job).
+    """
     jobs = []
     for f in sweep_dir.rglob(JOB_FILE):
         try:
@@ -160,7 +180,13 @@ def read_jobs(sweep_dir: Path, sweep_run: str | None) -> list[dict[str, Any]]:
 
 
 def sweep_tables(jobs: list[dict[str, Any]]) -> tuple[dict[str, dict], list[dict]]:
-    """``({label: {"rows", "curve"}}, comparison table)`` of the jobs of a sweep."""
+    """``({label: {"rows", "curve"}}, comparison table)`` of the jobs of a sweep.
+
+    Parameters
+    ----------
+    jobs : list of dict
+        The job summaries (:func:`read_jobs`).
+    """
     cases: dict[str, dict] = {}
     table: list[dict] = []
     for j in jobs:
@@ -180,6 +206,15 @@ def summarize_sweep(tracker, sweep_run_id: str, sweep_dir: Path) -> int:
     ``fig4_comparison.png`` (all jobs on shared axes, up to 8) and, when numeric parameters
     were swept, ``landscape_<parameter>.png`` (the design-space T-B landscape). Nothing is
     logged when the same summary is already on the sweep run.
+
+    Parameters
+    ----------
+    tracker : tbexp.tracking.base.Tracker
+        The sweep's tracker.
+    sweep_run_id : str
+        The sweep run.
+    sweep_dir : pathlib.Path
+        The Hydra sweep folder.
     """
     from ..tracking._mlflow import TAG_SUMMARY
     from ..tracking.base import csv_text

@@ -12,7 +12,18 @@ __all__ = ["curve_specs", "curve_study", "measured_curve_study"]
 
 
 def curve_specs(study: Study) -> list[TestSpec]:
-    """Angles of the dense noise-free curve: geometric over the grid's energy range."""
+    """Angles of the dense noise-free curve: geometric over the grid's energy range.
+
+    Parameters
+    ----------
+    study : Study
+        The job.
+
+    Returns
+    -------
+    list of TestSpec
+        ``figures.curve_points`` angles from 0.8× the smallest to 1.05× the largest grid angle.
+    """
     n = int(study.cfg.get("figures", {}).get("curve_points", 24))
     angs = [float(a) for a in study.cfg["case"]["angles_deg"]]
     lo, hi = 0.8 * min(angs), 1.05 * max(angs)
@@ -21,7 +32,13 @@ def curve_specs(study: Study) -> list[TestSpec]:
 
 
 def curve_study(study: Study) -> Study:
-    """The same job with a noise-free simulated source (the model curve of Fig. 4)."""
+    """The same job with a noise-free simulated source (the model curve of Fig. 4).
+
+    Parameters
+    ----------
+    study : Study
+        The job.
+    """
     scfg = dict(study.cfg["source"])
     if scfg.get("name") != "simulated":  # a measured study: the model curve from the shipped simulated source
         scfg = shipped_defaults()
@@ -40,6 +57,11 @@ def measured_curve_study(study: Study) -> Study:
     the 10 Hz low-pass (appendix A3); the ideal curve uses the exact θ'. This curve takes the
     same chain (the study's ``source.cutoff``/``order``), without scatter or camera noise, so
     Fig. 4 compares like with like (docs/reproducing-the-paper.md, measurement-chain bias).
+
+    Parameters
+    ----------
+    study : Study
+        The job.
     """
     cs = curve_study(study)
     own = study.cfg["source"]

@@ -13,6 +13,13 @@ __all__ = ["plugin_versions", "figure_code_version", "tree_hash"]
 
 
 def tree_hash(paths: set[Path]) -> str:
+    """A 16-hex-digit SHA-256 of the files below ``paths`` (names and contents; no bytecode).
+
+    Parameters
+    ----------
+    paths : set of pathlib.Path
+        Files and folders (every file below a folder counts).
+    """
     h = hashlib.sha256()
     for base in sorted(paths):
         files = sorted(f for f in base.rglob("*") if f.is_file() and "__pycache__" not in f.parts
@@ -45,7 +52,18 @@ def _package_roots(modules: set[str]) -> set[Path]:
 
 def plugin_versions(plan: Any) -> dict[str, str]:
     """Per analyzer: its version, its distribution and version and, for plugins, the content
-    hash of their whole top-level package (every file: helper modules and data included)."""
+    hash of their whole top-level package (every file: helper modules and data included).
+
+    Parameters
+    ----------
+    plan : tbexp.analyzers.pipeline.AnalysisPlan
+        The analyzers that run.
+
+    Returns
+    -------
+    dict of str to str
+        ``{analyzer name: "<version>@<dist>==<dist version>[:<package hash>]"}``.
+    """
     out = {}
     for key, entry in zip(plan.names, plan.entries, strict=False):
         an = entry.analyzer

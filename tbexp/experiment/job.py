@@ -21,7 +21,15 @@ log = logging.getLogger("tbexp")
 
 
 def sweep_info(runs_dir: str | Path, uri: str) -> dict:
-    """What the multirun callback recorded for this job's store (sweep run id, swept keys); ``{}`` outside a sweep."""
+    """What the multirun callback recorded for this job's store (sweep run id, swept keys); ``{}`` outside a sweep.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    uri : str
+        The job's tracking store.
+    """
     try:
         d = sweep_dir()
         if d is None:
@@ -34,12 +42,26 @@ def sweep_info(runs_dir: str | Path, uri: str) -> dict:
 
 
 def sweep_parent(runs_dir: str | Path, uri: str) -> str | None:
-    """The sweep run id of this job's multirun on the store ``uri`` (never one of another store)."""
+    """The sweep run id of this job's multirun on the store ``uri`` (never one of another store).
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    uri : str
+        The job's tracking store.
+    """
     return sweep_info(runs_dir, uri).get("run_id")
 
 
 def normalization(c: dict) -> float:
-    """The configured normalisation of the product (``analyzers.params.tb_product.normalization``)."""
+    """The configured normalisation of the product (``analyzers.params.tb_product.normalization``).
+
+    Parameters
+    ----------
+    c : dict
+        The resolved config.
+    """
     from ..signal.product import PAPER_NORMALIZATION as NORMALIZATION
 
     params = (c.get("analyzers", {}).get("params") or {}).get("tb_product") or {}
@@ -50,7 +72,15 @@ def normalization(c: dict) -> float:
 
 
 def case_figures(outcome: StudyOutcome, dpi: int = 110) -> dict[str, bytes]:
-    """The case run's figures as PNG bytes (Fig. 4 of this case, the model curve ideal and as measured)."""
+    """The case run's figures as PNG bytes (Fig. 4 of this case, the model curve ideal and as measured).
+
+    Parameters
+    ----------
+    outcome : tbexp.experiment.runner.StudyOutcome
+        The finished job.
+    dpi : int
+        Resolution of the PNGs.
+    """
     from ..figures.tb import tb_energy_figure
     from ..tracking.mlflow_tracker import to_png
     from .results import results_table
@@ -66,7 +96,13 @@ def case_figures(outcome: StudyOutcome, dpi: int = 110) -> dict[str, bytes]:
 
 
 def study_description(c: dict) -> str:
-    """The experiment's description (``mlflow.note.content``): what a study's runs are and how to compare them."""
+    """The experiment's description (``mlflow.note.content``): what a study's runs are and how to compare them.
+
+    Parameters
+    ----------
+    c : dict
+        The resolved config (``study`` names the study).
+    """
     return (
         f"tbexp study **{c.get('study', 'paper')}**: the time-bandwidth product Δt·Δω of a pendulum with a "
         "barrier and magnets (Cases 1–3), over a grid of release angles θ0, repeated tests per angle.\n\n"
@@ -80,7 +116,13 @@ def study_description(c: dict) -> str:
 
 
 def summary_text(outcome: StudyOutcome) -> str:
-    """The job's table (θ0, input energy, Δω, Δt, normalised product, n, with units) and its failures by reason."""
+    """The job's table (θ0, input energy, Δω, Δt, normalised product, n, with units) and its failures by reason.
+
+    Parameters
+    ----------
+    outcome : tbexp.experiment.runner.StudyOutcome
+        The finished job.
+    """
     norm = normalization(outcome.study.cfg)
     lines = [
         f"{outcome.study.case}: {len(outcome.results)} tests ({outcome.cached} cached, {len(outcome.failed)} failed)",
@@ -108,6 +150,11 @@ def run_job(cfg: Any) -> dict:
 
     Returns the job's outcome: ``tests``, ``failed`` (0 only when every test succeeded),
     ``failures`` (reason, count, first test ids), ``run_id``, ``rows``, ``timings``, ``cfg``.
+
+    Parameters
+    ----------
+    cfg : omegaconf.DictConfig or dict
+        The composed config of the job.
     """
     from ..errors import ConfigError
     from .locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt

@@ -35,12 +35,23 @@ JOB_FILE = "tbexp_job.json"
 
 
 def theta_step(theta0_deg: float) -> int:
-    """θ0 in units of 0.01° (8.6° → 860): the step of an angle whose input energy is unknown."""
+    """θ0 in units of 0.01° (8.6° → 860): the step of an angle whose input energy is unknown.
+
+    Parameters
+    ----------
+    theta0_deg : float
+        The release angle (degrees).
+    """
     return int(round(100.0 * float(theta0_deg)))
 
 
 def energy_step(input_energy: float) -> int:
     """The MLflow step of a grid angle: its input energy in µJ kg⁻¹ m⁻² (1.0e-2 → 10000), at least 1.
+
+    Parameters
+    ----------
+    input_energy : float
+        The angle's input energy (J kg⁻¹ m⁻²).
 
     Examples
     --------
@@ -61,7 +72,14 @@ def _finite(v: Any) -> bool:
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
-    """``["case=case2", "case.barrier.restitution=0.5"]`` → ``{"case": "case2", "case.barrier.restitution": 0.5}``."""
+    """``["case=case2", "case.barrier.restitution=0.5"]`` → ``{"case": "case2", "case.barrier.restitution": 0.5}``.
+
+    Parameters
+    ----------
+    items : sequence of str
+        Hydra overrides ``key=value`` (``+``/``~`` prefixes dropped); numbers become floats,
+        anything else stays a string; items without ``=`` are skipped.
+    """
     out: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
@@ -87,8 +105,15 @@ def _swept(overrides: Mapping[str, Any]) -> dict[str, Any]:
 def label_of(case: str, overrides: Mapping[str, Any], keys: Sequence[str] | None = None) -> str:
     """A run name: the case and its swept values (``case2 restitution=0.5``).
 
-    ``keys``: the keys a multirun sweeps (only those are named); ``None`` outside a sweep
-    (every distinguishing override is named).
+    Parameters
+    ----------
+    case : str
+        The case's name.
+    overrides : mapping of str to Any
+        The job's overrides (:func:`parse_overrides`).
+    keys : sequence of str, optional
+        The keys a multirun sweeps (only those are named); ``None`` outside a sweep (every
+        distinguishing override is named).
     """
     sw = _swept(overrides)
     if keys is not None:
@@ -136,7 +161,36 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
             figures: Mapping[str, Any] | None = None, hydra_dir: Path | None = None, log_tests: bool = True,
             sweep_run: str | None = None, extra_tags: Mapping[str, Any] | None = None,
             extra_params: Mapping[str, Any] | None = None, name_keys: Sequence[str] | None = None) -> JobLog:
-    """The runs of a finished job as plain data (see the module docstring for the layout)."""
+    """The runs of a finished job as plain data (see the module docstring for the layout).
+
+    Parameters
+    ----------
+    outcome : tbexp.experiment.runner.StudyOutcome
+        The finished job.
+    overrides : sequence of str
+        The job's Hydra overrides.
+    config_yaml : str
+        The job's composed config (``config.yaml``).
+    started, ended : float
+        Wall-clock start and end of the job (Unix time, s).
+    figures : mapping of str to bytes or callable, optional
+        The case run's figures (PNG bytes, or factories returning them).
+    hydra_dir : pathlib.Path, optional
+        The job's ``.hydra`` folder, logged as artifacts.
+    log_tests : bool
+        Whether to write one run per test.
+    sweep_run : str, optional
+        The multirun's sweep run id.
+    extra_tags, extra_params : mapping of str to Any, optional
+        Added to the case run (the analysis plan's tags and parameters).
+    name_keys : sequence of str, optional
+        The swept keys that name the runs (:func:`label_of`).
+
+    Returns
+    -------
+    tbexp.tracking.base.JobLog
+        The case run first, then angle, series and test runs.
+    """
     from ..tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, flatten
     from .results import results_table
 
@@ -233,7 +287,27 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
 
 def job_summary(outcome, *, overrides: Sequence[str], run_id: str | None, sweep_run: str | None,
                 name_keys: Sequence[str] | None = None) -> dict:
-    """What the sweep summary needs of a job (written locally as ``tbexp_job.json``)."""
+    """What the sweep summary needs of a job (written locally as ``tbexp_job.json``).
+
+    Parameters
+    ----------
+    outcome : tbexp.experiment.runner.StudyOutcome
+        The finished job.
+    overrides : sequence of str
+        The job's Hydra overrides.
+    run_id : str, optional
+        The case run's id.
+    sweep_run : str, optional
+        The multirun's sweep run id.
+    name_keys : sequence of str, optional
+        The swept keys that name the job (:func:`label_of`).
+
+    Returns
+    -------
+    dict
+        ``case``, ``label``, ``overrides``, ``run_id``, ``sweep_run``, ``job_key``, the
+        per-angle ``rows`` and the model ``curve``.
+    """
     from .results import results_table
 
     ov = parse_overrides(overrides)

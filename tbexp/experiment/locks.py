@@ -48,12 +48,28 @@ _PR_SET_PDEATHSIG = 1
 
 
 def lock_file(runs_dir: str | Path, store: str, job_key: str) -> Path:
-    """``<runs_dir>/locks/<store hash>/<job key>.lock``."""
+    """``<runs_dir>/locks/<store hash>/<job key>.lock``.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    store : str
+        The tracking store's URI (or ``no-tracking``).
+    job_key : str
+        The job's key (:attr:`~tbexp.experiment.runner.Study.job_key`).
+    """
     return Path(runs_dir) / "locks" / hashlib.sha256(store.encode()).hexdigest()[:16] / f"{job_key}.lock"
 
 
 def lock_holder(path: str | Path) -> dict:
-    """What the lock file says about its holder (``{}`` when empty or unreadable)."""
+    """What the lock file says about its holder (``{}`` when empty or unreadable).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The lock file.
+    """
     try:
         return json.loads(Path(path).read_text() or "{}")
     except (OSError, ValueError):
@@ -64,6 +80,19 @@ def lock_holder(path: str | Path) -> dict:
 def job_lock(runs_dir: str | Path, store: str, job_key: str, *, wait: float = 0.0,
              label: str = "") -> Iterator[Path]:
     """Hold the lock of one job on one store for the body; wait up to ``wait`` s for a live holder.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    store : str
+        The tracking store's URI (or ``no-tracking``).
+    job_key : str
+        The job's key, or a name for another critical section (``store-init``).
+    wait : float
+        Seconds to wait for a live holder (0: refuse at once).
+    label : str
+        What the error message calls the job.
 
     Raises
     ------
@@ -117,8 +146,16 @@ def in_worker_process() -> bool:
 def die_with_parent(parent: int | None = None, sig: int = signal.SIGKILL, poll: float = 0.5) -> None:
     """Make this process die when its parent does (PR_SET_PDEATHSIG, plus a watchdog thread).
 
-    ``parent`` is the PID the caller expects as parent (default: the current one); if it
-    has already gone, this process dies at once.
+    If the expected parent has already gone, this process dies at once.
+
+    Parameters
+    ----------
+    parent : int, optional
+        The PID the caller expects as parent (default: the current parent).
+    sig : int
+        The signal this process gets when the parent dies.
+    poll : float
+        Seconds between the watchdog's checks.
     """
     parent = os.getppid() if parent is None else int(parent)
     try:

@@ -21,7 +21,7 @@ import signal
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
 
-__all__ = ["JobPool", "BATCHES"]
+__all__ = ["JobPool", "BATCHES", "run_batch"]
 
 #: the batches of one job, each a :class:`~tbexp.experiment.runner.Study` derived from its config
 BATCHES = ("tests", "curve", "curve_measured")
@@ -151,3 +151,85 @@ class JobPool:
         pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def run_batch(study: Any, specs: list, store: Any, *, force: bool, desc: str,
+               figures_for: set[int], pool: JobPool | None, batch: str, progress: bool) -> tuple[list, int]:
+    """Run ``specs`` (cached ones reused), in this process or in ``pool``; results in ``specs`` order.
+
+    Each result is put in ``store`` the moment it completes. With a pool not started yet
+    (``fork``), the first pending test runs here first (:meth:`JobPool.wants_warm_up`).
+
+    Parameters
+    ----------
+    study : Study
+        The batch's study.
+    specs : list of TestSpec
+        The tests.
+    store : ResultStore
+        The result cache.
+    force : bool
+        Recompute cached tests.
+    desc : str
+        The progress bar's label.
+    figures_for : set of int
+        Indices of the tests whose figures are wanted.
+    pool : JobPool or None
+        The job's worker pool (``None``: every test in this process).
+    batch : str
+        Which of :data:`BATCHES` ``study`` is (how a worker rebuilds it).
+    progress : bool
+        Show the progress bar.
+
+    Returns
+    -------
+    results : list of TestResult
+        In ``specs`` order.
+    cached : int
+        How many came from the cache.
+    """
+    from tqdm.auto import tqdm
+
+    from .runner import execute_test, reusable
+
+    out: list[Any] = [None] * len(specs)
+    todo = []
+    cached = 0
+    for i, spec in enumerate(specs):
+        hit = None if force else store.get(study.test_key(spec))
+        if hit is not None and reusable(hit, study, want_figures=i in figures_for):
+            out[i] = hit
+            cached += 1
+        else:
+            todo.append(i)
+    bar = tqdm(total=len(specs), initial=cached, desc=desc, unit="test", disable=not progress, leave=True)
+
+    def here(i: int) -> None:
+        r = execute_test(study, specs[i], want_figures=i in figures_for)
+        store.put(r)  # kept the moment it completes, whatever happens next
+        out[i] = r
+        bar.update(1)
+
+    try:
+        if pool is not None and pool.wants_warm_up() and len(todo) > 2:
+            here(todo.pop(0))  # the workers are forked with what this test imported and compiled
+        if pool is not None and len(todo) > 1:
+            from concurrent.futures import as_completed
+
+            try:
+                futs = {pool.submit(batch, specs[i], i in figures_for): i for i in todo}
+                for fut in as_completed(futs):
+                    i = futs[fut]
+                    r = fut.result()
+                    store.put(r)
+                    out[i] = r
+                    bar.update(1)
+            except BaseException:
+                pool.kill()  # Ctrl-C, SIGTERM, a full disk: stop the workers now, not after their tests
+                raise
+        else:
+            for i in todo:
+                here(i)
+    finally:
+        bar.close()
+    return [r for r in out if r is not None], cached

@@ -85,7 +85,13 @@ class ResultStore:
         return sorted(p.parent.name for p in self.root.glob("*/*/result.json"))
 
     def get(self, key: str) -> TestResult | None:
-        """The verified result of ``key``; ``None`` when absent or damaged (then recompute)."""
+        """The verified result of ``key``; ``None`` when absent or damaged (then recompute).
+
+        Parameters
+        ----------
+        key : str
+            The test's key.
+        """
         d = self._dir(key)
         f = d / "result.json"
         if not f.is_file():
@@ -117,7 +123,13 @@ class ResultStore:
         return TestResult(**payload, figures=figs)
 
     def verify(self, key: str) -> str | None:
-        """``None`` if the entry of ``key`` is whole, else what is wrong with it."""
+        """``None`` if the entry of ``key`` is whole, else what is wrong with it.
+
+        Parameters
+        ----------
+        key : str
+            The test's key.
+        """
         d = self._dir(key)
         try:
             self._read(key, d, d / "result.json")
@@ -126,7 +138,13 @@ class ResultStore:
         return None
 
     def put(self, result: TestResult) -> None:
-        """Persist one result atomically (the JSON last: a result is complete or absent)."""
+        """Persist one result atomically (the JSON last: a result is complete or absent).
+
+        Parameters
+        ----------
+        result : TestResult
+            The completed (or failed) test, with its figures.
+        """
         d = self._dir(result.key)
         try:
             d.mkdir(parents=True, exist_ok=True)
@@ -144,7 +162,15 @@ class ResultStore:
             ) from None
 
     def put_job(self, job_key: str, manifest: Mapping[str, Any]) -> None:
-        """Record which tests make up a job (what ``tbexp store rebuild`` relogs)."""
+        """Record which tests make up a job (what ``tbexp store rebuild`` relogs).
+
+        Parameters
+        ----------
+        job_key : str
+            The job's key.
+        manifest : mapping of str to Any
+            The job's config and the keys of its tests and curves.
+        """
         try:
             self.jobs_dir.mkdir(parents=True, exist_ok=True)
             body = json.loads(json.dumps(dict(manifest), default=_json_default))
@@ -218,6 +244,13 @@ def aggregate(results: Iterable[TestResult], required: Iterable[str] | None = No
     ``"timeout"`` always count). ``<metric>_n`` is the number of values actually aggregated;
     ``tests_ok`` and ``tests_failed`` count whole tests.
 
+    Parameters
+    ----------
+    results : iterable of TestResult
+        The tests (any cases and angles).
+    required : iterable of str, optional
+        The analyzers/stages whose success admits a test (default: all of them).
+
     Returns
     -------
     list of dict
@@ -273,6 +306,13 @@ def failure_groups(results: Iterable[TestResult], first: int = 3) -> list[tuple[
 
     A skipped analyzer (its dependency failed) is not a reason of its own.
 
+    Parameters
+    ----------
+    results : iterable of TestResult
+        The tests; the successful ones are ignored.
+    first : int
+        How many test ids to keep per reason.
+
     Examples
     --------
     >>> rs = [TestResult("c", 5.0, i, f"k{i}", errors={"qdrift": "ValueError: x (at /p/q.py:3 in f)"})
@@ -292,7 +332,17 @@ def failure_groups(results: Iterable[TestResult], first: int = 3) -> list[tuple[
 
 
 def failure_summary(results: Iterable[TestResult], first: int = 3, max_reasons: int = 10) -> str:
-    """Printable summary of the failed tests: one line per reason with its count and first ids."""
+    """Printable summary of the failed tests: one line per reason with its count and first ids.
+
+    Parameters
+    ----------
+    results : iterable of TestResult
+        The tests; the successful ones are ignored.
+    first : int
+        How many test ids to show per reason.
+    max_reasons : int
+        How many reasons to show (the rest is counted in one line).
+    """
     results = list(results)
     failed = [r for r in results if not r.ok]
     if not failed:
@@ -308,7 +358,13 @@ def failure_summary(results: Iterable[TestResult], first: int = 3, max_reasons: 
 
 
 def results_table(results: Iterable[TestResult]) -> list[Mapping[str, Any]]:
-    """Flat rows, one per test: identity, ok, metrics and the first error."""
+    """Flat rows, one per test: identity, ok, metrics and the first error.
+
+    Parameters
+    ----------
+    results : iterable of TestResult
+        The tests.
+    """
     rows = []
     for r in sorted(results, key=lambda r: (r.case, r.theta0_deg, r.repeat)):
         row = {"case": r.case, "theta0_deg": r.theta0_deg, "repeat": r.repeat + 1, "ok": r.ok}

@@ -27,14 +27,20 @@ from ..analyzers.pipeline import AnalysisPlan
 from ..sources.base import TestSpec, make_source
 from .fingerprint import figure_code_version, plugin_versions
 from .hydra_context import job_overrides
-from .pool import JobPool
+from .pool import JobPool, run_batch
 from .results import ResultStore, TestResult, aggregate
 
 __all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container"]
 
 
 def to_container(cfg: Any) -> dict:
-    """A plain, resolved dict from a DictConfig or mapping."""
+    """A plain, resolved dict from a DictConfig or mapping.
+
+    Parameters
+    ----------
+    cfg : omegaconf.DictConfig or mapping
+        The config; interpolations are resolved, ``???`` values raise.
+    """
     try:
         from omegaconf import OmegaConf
 
@@ -86,6 +92,13 @@ class Study:
         return self.cfg.get("timeout", DEFAULT_TIMEOUT)
 
     def test_key(self, spec: TestSpec) -> str:
+        """The cache key of one test: its source fingerprint and the analysis.
+
+        Parameters
+        ----------
+        spec : TestSpec
+            The test.
+        """
         return _hash({"source": self.source.fingerprint(spec), "analysis": self.analysis_key})
 
     @property
@@ -97,7 +110,13 @@ class Study:
 
 
 def resolve_runs_dir(cfg: Mapping[str, Any]) -> Path:
-    """The absolute ``runs/`` folder: ``runs_dir`` if set, else ``<launch dir>/runs``."""
+    """The absolute ``runs/`` folder: ``runs_dir`` if set, else ``<launch dir>/runs``.
+
+    Parameters
+    ----------
+    cfg : mapping of str to Any
+        The config (its ``runs_dir``).
+    """
     rd = cfg.get("runs_dir")
     if rd:
         return Path(rd).expanduser().resolve()
@@ -119,6 +138,13 @@ def prepare(cfg: Any, *, preflight: bool = True) -> Study:
     names that become paths), the case model and source, the analysis plan and, with
     ``preflight``, the stores (:func:`~tbexp.tracking.store.preflight`: ``runs_dir`` writable,
     ``mlflow.db`` an MLflow SQLite store).
+
+    Parameters
+    ----------
+    cfg : omegaconf.DictConfig or mapping
+        The composed config of one job.
+    preflight : bool
+        Whether to check the stores too (off in worker processes and in sweep validation).
 
     Raises
     ------
@@ -180,7 +206,13 @@ class TestTimeout(BaseException):
 
 @contextmanager
 def deadline(seconds: float | None):
-    """Raise :class:`TestTimeout` in this (main) thread after ``seconds`` (SIGALRM)."""
+    """Raise :class:`TestTimeout` in this (main) thread after ``seconds`` (SIGALRM).
+
+    Parameters
+    ----------
+    seconds : float or None
+        The limit (``None`` or 0: none; outside the main thread: none).
+    """
     if not seconds or threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -203,6 +235,15 @@ def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestRes
     A timeout is recorded under ``errors["timeout"]`` naming the analyzer (or the loading)
     that was running; ``info["timeout_s"]`` keeps the limit, so a rerun with another limit
     retries the failed tests. Tracebacks of failures go to ``TestResult.tracebacks``.
+
+    Parameters
+    ----------
+    study : Study
+        The job.
+    spec : TestSpec
+        The test.
+    want_figures : bool
+        Whether to draw the test's figures.
     """
     res = TestResult(case=spec.case, theta0_deg=spec.theta0_deg, repeat=spec.repeat, key=study.test_key(spec))
     if spec.path:
@@ -299,6 +340,15 @@ def reusable(hit: TestResult, study: Study, *, want_figures: bool) -> bool:
     A failed test is retried when ``retry_failed`` is set, or when the timeout changed and it
     failed past loading (a timeout or an analyzer exception); a successful test whose figures
     are wanted is redone when it has none or they were drawn by other figure code.
+
+    Parameters
+    ----------
+    hit : TestResult
+        The cached result.
+    study : Study
+        The job.
+    want_figures : bool
+        Whether the test's figures are wanted.
     """
     if not hit.ok:
         if study.cfg.get("retry_failed"):
@@ -310,55 +360,21 @@ def reusable(hit: TestResult, study: Study, *, want_figures: bool) -> bool:
     return True
 
 
-def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force: bool, desc: str,
-               figures_for: set[int], pool: JobPool | None, batch: str, progress: bool) -> tuple[list[TestResult], int]:
-    from tqdm.auto import tqdm
-
-    out: list[TestResult | None] = [None] * len(specs)
-    todo = []
-    cached = 0
-    for i, spec in enumerate(specs):
-        hit = None if force else store.get(study.test_key(spec))
-        if hit is not None and reusable(hit, study, want_figures=i in figures_for):
-            out[i] = hit
-            cached += 1
-        else:
-            todo.append(i)
-    bar = tqdm(total=len(specs), initial=cached, desc=desc, unit="test", disable=not progress, leave=True)
-
-    def here(i: int) -> None:
-        r = execute_test(study, specs[i], want_figures=i in figures_for)
-        store.put(r)  # kept the moment it completes, whatever happens next
-        out[i] = r
-        bar.update(1)
-
-    try:
-        if pool is not None and pool.wants_warm_up() and len(todo) > 2:
-            here(todo.pop(0))  # the workers are forked with what this test imported and compiled
-        if pool is not None and len(todo) > 1:
-            from concurrent.futures import as_completed
-
-            try:
-                futs = {pool.submit(batch, specs[i], i in figures_for): i for i in todo}
-                for fut in as_completed(futs):
-                    i = futs[fut]
-                    r = fut.result()
-                    store.put(r)
-                    out[i] = r
-                    bar.update(1)
-            except BaseException:
-                pool.kill()  # Ctrl-C, SIGTERM, a full disk: stop the workers now, not after their tests
-                raise
-        else:
-            for i in todo:
-                here(i)
-    finally:
-        bar.close()
-    return [r for r in out if r is not None], cached
-
-
 def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
-    """Run one case: every test (cached ones reused), the per-angle statistics and the curve."""
+    """Run one case: every test (cached ones reused), the per-angle statistics and the curve.
+
+    Parameters
+    ----------
+    cfg : omegaconf.DictConfig or mapping
+        The composed config of one job.
+    study : Study, optional
+        The job already prepared from ``cfg`` (:func:`prepare`).
+
+    Returns
+    -------
+    StudyOutcome
+        The tests (in grid order), the per-angle rows, the model curves and the timings.
+    """
     t_start = time.perf_counter()
     study = study or prepare(cfg)
     c = study.cfg
@@ -378,7 +394,7 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
     progress = bool(c.get("progress", True))
     pool = JobPool(c, workers) if workers > 1 else None  # one pool for the tests and both curves
     try:
-        results, cached = _run_specs(study, specs, store, force=bool(c.get("force")), desc=study.case,
+        results, cached = run_batch(study, specs, store, force=bool(c.get("force")), desc=study.case,
                                      figures_for=figures_for, pool=pool, batch="tests", progress=progress)
         t_tests = time.perf_counter()
         from .curves import curve_specs, curve_study, measured_curve_study
@@ -386,10 +402,10 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
         curve: list[TestResult] = []
         curve_measured: list[TestResult] = []
         if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
-            curve, _ = _run_specs(curve_study(study), curve_specs(study), store, force=bool(c.get("force")),
+            curve, _ = run_batch(curve_study(study), curve_specs(study), store, force=bool(c.get("force")),
                                   desc=f"{study.case} curve", figures_for=set(), pool=pool, batch="curve",
                                   progress=progress)
-            curve_measured, _ = _run_specs(measured_curve_study(study), curve_specs(study), store,
+            curve_measured, _ = run_batch(measured_curve_study(study), curve_specs(study), store,
                                            force=bool(c.get("force")), desc=f"{study.case} curve as measured",
                                            figures_for=set(), pool=pool, batch="curve_measured",
                                            progress=progress)

@@ -100,7 +100,18 @@ def _rebuild(runs: Path, uri: str | None, experiment: str | None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``tbexp store check|rebuild [--runs-dir DIR] [--uri URI]``."""
+    """``tbexp store check|rebuild [--runs-dir DIR] [--uri URI]``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``store`` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code (0 ok, 2 a store could not be used).
+    """
     p = argparse.ArgumentParser(prog="tbexp store", description="check the stores of a study, or rebuild its "
                                 "MLflow store from the result cache")
     sub = p.add_subparsers(dest="cmd", required=True)

@@ -38,13 +38,29 @@ _MAX_SAMPLES = 5e7  # samples per record (duration × rate): beyond this a recor
 
 
 def suggest(key: str, candidates: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for the closest candidate, or ``''``."""
+    """`` (did you mean 'x'?)`` for the closest candidate, or ``''``.
+
+    Parameters
+    ----------
+    key : str
+        The unknown name.
+    candidates : iterable of str
+        The known names.
+    """
     close = difflib.get_close_matches(str(key), sorted(set(candidates)), n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def check_name(path: str, value: Any) -> str | None:
-    """The problem with a name that becomes part of a file path, or ``None`` if it is safe."""
+    """The problem with a name that becomes part of a file path, or ``None`` if it is safe.
+
+    Parameters
+    ----------
+    path : str
+        The config key the name comes from (for the message).
+    value : Any
+        The name.
+    """
     s = str(value)
     if not NAME_PATTERN.fullmatch(s) or ".." in s:
         return f"{path} = {s!r}: {_NAME_RULE}"
@@ -59,6 +75,15 @@ def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list
     """Keys of ``cfg`` that the structured-config ``schema`` does not know, with suggestions.
 
     Free-form mappings (``source.options``, ``analyzers.params``) are not descended into.
+
+    Parameters
+    ----------
+    cfg : mapping of str to Any
+        The resolved config (or one of its sections).
+    schema : type
+        The structured-config dataclass of ``cfg``.
+    prefix : str
+        The key path of ``cfg`` (for the messages).
     """
     out = []
     hints = get_type_hints(schema)
@@ -326,6 +351,13 @@ def validate_sweep(config: Any, limit: int = 64) -> None:
     when they start) and runs :func:`~tbexp.experiment.runner.prepare` on it without touching
     any store. Other sweepers (Optuna) choose their jobs as they go: nothing to check ahead.
 
+    Parameters
+    ----------
+    config : omegaconf.DictConfig
+        The multirun's primary config (with its ``hydra`` node).
+    limit : int
+        The most jobs composed ahead.
+
     Raises
     ------
     ConfigError
@@ -345,6 +377,7 @@ def validate_sweep(config: Any, limit: int = 64) -> None:
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     loader = gh.config_loader()
+    compose_once(loader, limit)
     params = OmegaConf.select(config, "hydra.sweeper.params") or {}
     args = [f"{k}={v}" for k, v in params.items()] + list(config.hydra.overrides.task)
     batches = BasicSweeper.split_arguments(OverridesParser.create(config_loader=loader).parse_overrides(args), None)
@@ -361,3 +394,41 @@ def validate_sweep(config: Any, limit: int = 64) -> None:
             continue
     if problems:
         raise ConfigError("\n".join(problems))
+
+
+def compose_once(loader: Any, limit: int = 64) -> None:
+    """Make Hydra compose each job's config of a multirun once instead of three times.
+
+    A basic-sweeper multirun composes every job's config in :func:`validate_sweep`, again
+    when the sweeper checks its batch (``validate_batch_is_legal``) and again when the
+    launcher runs the job: 0.3–0.5 s each on a loaded 2-core machine, most of a cached
+    rerun's wall time. The composition depends only on the primary config and the job's
+    overrides, so ``loader.load_sweep_config`` is memoised on those (up to ``limit``
+    configs), returning a deep copy each time (the launcher writes into it).
+
+    Parameters
+    ----------
+    loader : hydra.core.config_loader.ConfigLoader
+        The loader of this Hydra run (``GlobalHydra.instance().config_loader()``).
+    limit : int
+        The most compositions kept.
+    """
+    import copy
+
+    if getattr(loader, "_tbexp_compose_once", False):
+        return
+    compose = loader.load_sweep_config
+    memo: dict[tuple, tuple[Any, Any]] = {}
+
+    def load_sweep_config(master_config: Any, sweep_overrides: list[str]) -> Any:
+        key = (id(master_config), tuple(sweep_overrides))
+        hit = memo.get(key)
+        if hit is None or hit[0] is not master_config:
+            cfg = compose(master_config, sweep_overrides)
+            if len(memo) < limit:
+                memo[key] = (master_config, cfg)
+            return copy.deepcopy(cfg)
+        return copy.deepcopy(hit[1])
+
+    loader.load_sweep_config = load_sweep_config
+    loader._tbexp_compose_once = True

@@ -32,11 +32,26 @@ class TrackingUnavailable(StoreError, RuntimeError):
 
 
 def default_tracking_uri(runs_dir: str | Path) -> str:
+    """``sqlite:///<runs_dir>/mlflow.db`` with ``runs_dir`` made absolute.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    """
     return f"sqlite:///{Path(runs_dir).resolve() / 'mlflow.db'}"
 
 
 def resolve_tracking_uri(tracking_cfg: Mapping[str, Any] | None, runs_dir: str | Path) -> str:
-    """``MLFLOW_TRACKING_URI`` if set, else ``tracking.uri``, else ``sqlite:///<runs_dir>/mlflow.db``."""
+    """``MLFLOW_TRACKING_URI`` if set, else ``tracking.uri``, else ``sqlite:///<runs_dir>/mlflow.db``.
+
+    Parameters
+    ----------
+    tracking_cfg : mapping of str to Any, optional
+        The ``tracking`` config section.
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    """
     env = os.environ.get("MLFLOW_TRACKING_URI")
     if env:
         return env
@@ -48,7 +63,18 @@ _CLIENTS: dict[str, Any] = {}
 
 
 def cached_client(uri: str):
-    """One MlflowClient per store and process (a new SQLite store is seeded by :func:`~tbexp.tracking.template.seed_store`)."""
+    """One MlflowClient per store and process (a new SQLite store is seeded by :func:`~tbexp.tracking.template.seed_store`).
+
+    Parameters
+    ----------
+    uri : str
+        The tracking store.
+
+    Returns
+    -------
+    mlflow.tracking.MlflowClient
+        The client of ``uri`` (created, and MLflow imported, on the first call).
+    """
     if uri not in _CLIENTS:
         from mlflow.tracking import MlflowClient
 
@@ -64,7 +90,16 @@ def cached_client(uri: str):
 
 
 def check_reachable(uri: str, timeout: float = 10.0) -> None:
-    """Raise :class:`TrackingUnavailable` (fast, with the URI) if the store cannot be used."""
+    """Raise :class:`TrackingUnavailable` (fast, with the URI) if the store cannot be used.
+
+    Parameters
+    ----------
+    uri : str
+        The tracking store (``sqlite:///…``: its folder must be writable; ``http(s)://…``: the
+        server's ``/health`` must answer).
+    timeout : float
+        Seconds to wait for a server.
+    """
     if uri.startswith("sqlite:///"):
         path = Path(uri[len("sqlite:///"):])
         d = path.parent
@@ -95,6 +130,19 @@ def prepare_store(uri: str, experiment: str, runs_dir: str | Path | None = None,
 
     The experiment gets ``mlflow.experimentKind`` (opens in MLflow 3's machine-learning view)
     and, when given and none is set yet, the description ``mlflow.note.content``.
+
+    Parameters
+    ----------
+    uri : str
+        The tracking store.
+    experiment : str
+        The experiment's name.
+    runs_dir : str or pathlib.Path, optional
+        Where a new SQLite store's artifacts go (``<runs_dir>/mlartifacts/<experiment>``).
+    client : mlflow.tracking.MlflowClient, optional
+        The client to use (default: :func:`cached_client`).
+    description : str, optional
+        The experiment's description.
     """
     check_reachable(uri)
     client = client or cached_client(uri)
@@ -124,7 +172,15 @@ def prepare_store(uri: str, experiment: str, runs_dir: str | Path | None = None,
 
 
 def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
-    """Nested config → ``{"case.barrier.restitution": "0.6", …}`` (MLflow params)."""
+    """Nested config → ``{"case.barrier.restitution": "0.6", …}`` (MLflow params).
+
+    Parameters
+    ----------
+    d : mapping of str to Any
+        The nested config.
+    prefix : str
+        Prepended to every key.
+    """
     out: dict[str, str] = {}
     for k, v in d.items():
         key = f"{prefix}{k}"
@@ -138,7 +194,13 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
 
 @lru_cache(maxsize=8)
 def git_commit(path: str | Path | None = None) -> str:
-    """The checkout's commit (``-dirty`` when tracked files changed), or ``unknown``."""
+    """The checkout's commit (``-dirty`` when tracked files changed), or ``unknown``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A folder of the checkout (default: tbexp's own).
+    """
     here = Path(path or Path(__file__).resolve().parents[2])
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
@@ -153,7 +215,22 @@ def git_commit(path: str | Path | None = None) -> str:
 
 
 def retry(fn, *args, attempts: int = 8, **kwargs):
-    """Retry a store write on SQLite's 'database is locked' (parallel jobs)."""
+    """Retry a store write on SQLite's 'database is locked' (parallel jobs).
+
+    Parameters
+    ----------
+    fn : callable
+        The store call.
+    *args, **kwargs
+        Its arguments.
+    attempts : int
+        The most tries; the delay doubles from 0.05 s up to 2 s.
+
+    Returns
+    -------
+    Any
+        What ``fn`` returns.
+    """
     delay = 0.05
     for i in range(attempts):
         try:

@@ -99,12 +99,32 @@ class JobLog:
 
 
 class RunHandle(Protocol):
+    """An open run: what the body of :meth:`Tracker.run` may log into it."""
+
     run_id: str | None
 
     def log(self, metrics: Mapping[str, float] | None = None, params: Mapping[str, Any] | None = None,
-            tags: Mapping[str, Any] | None = None) -> None: ...
+            tags: Mapping[str, Any] | None = None) -> None:
+        """Add metrics, params and tags to the run.
 
-    def log_artifacts(self, artifacts: Mapping[str, Artifact]) -> None: ...
+        Parameters
+        ----------
+        metrics : mapping of str to float, optional
+            Metric values (step 0).
+        params : mapping of str to Any, optional
+            Params (stringified, cut to MLflow's length limit).
+        tags : mapping of str to Any, optional
+            Tags (stringified).
+        """
+
+    def log_artifacts(self, artifacts: Mapping[str, Artifact]) -> None:
+        """Upload files to the run.
+
+        Parameters
+        ----------
+        artifacts : mapping of str to Artifact
+            ``{path in the run: text, PNG bytes, a Figure or a factory of one}``.
+        """
 
 
 class Tracker(Protocol):
@@ -115,22 +135,90 @@ class Tracker(Protocol):
 
     def run(self, name: str, tags: Mapping[str, Any] | None = None, *, parent: str | None = None,
             start_time: float | None = None, run_id: str | None = None) -> Any:
-        """A context manager yielding a :class:`RunHandle`; closes the run with its status."""
+        """A context manager yielding a :class:`RunHandle`; closes the run with its status.
+
+        Parameters
+        ----------
+        name : str
+            The run's name.
+        tags : mapping of str to Any, optional
+            Its tags.
+        parent : str, optional
+            The parent run's id.
+        start_time : float, optional
+            Unix time the work started (default: now).
+        run_id : str, optional
+            Reopen this run instead of creating one.
+        """
 
     def find_job(self, job_key: str, parent: str | None, *, force: bool = False) -> str | None:
-        """The run id of a complete job with this key under ``parent`` (``None``: log it)."""
+        """The run id of a complete job with this key under ``parent`` (``None``: log it).
+
+        Parameters
+        ----------
+        job_key : str
+            The job's key.
+        parent : str or None
+            The sweep run the job belongs to (``None``: top level).
+        force : bool
+            Never reuse: delete a logged job with this key and return ``None``.
+        """
 
     def log_job(self, job: JobLog, *, parent: str | None = None, force: bool = False,
                 root_run_id: str | None = None) -> str | None:
-        """Log every run of a job in bulk; the root's run id."""
+        """Log every run of a job in bulk; the root's run id.
 
-    def find_sweep(self, sweep_key: str) -> str | None: ...
+        Parameters
+        ----------
+        job : JobLog
+            The job's runs, root first.
+        parent : str, optional
+            The sweep run the root goes under.
+        force : bool
+            Replace a logged job with the same key.
+        root_run_id : str, optional
+            The root run, already opened by :meth:`run`.
+        """
 
-    def get_tag(self, run_id: str, key: str) -> str | None: ...
+    def find_sweep(self, sweep_key: str) -> str | None:
+        """The active sweep run with this key, if any.
 
-    def get_status(self, run_id: str) -> str: ...
+        Parameters
+        ----------
+        sweep_key : str
+            The sweep's key (:func:`tbexp.experiment.callbacks.sweep_key`).
+        """
 
-    def set_run_status(self, run_id: str, status: str) -> None: ...
+    def get_tag(self, run_id: str, key: str) -> str | None:
+        """A tag of a run (``None`` when unset).
+
+        Parameters
+        ----------
+        run_id : str
+            The run.
+        key : str
+            The tag.
+        """
+
+    def get_status(self, run_id: str) -> str:
+        """The run's status (``RUNNING``, ``FINISHED``, ``FAILED``, ``KILLED``).
+
+        Parameters
+        ----------
+        run_id : str
+            The run.
+        """
+
+    def set_run_status(self, run_id: str, status: str) -> None:
+        """End a run with ``status``.
+
+        Parameters
+        ----------
+        run_id : str
+            The run.
+        status : str
+            ``FINISHED``, ``FAILED`` or ``KILLED``.
+        """
 
 
 class _NullHandle:
@@ -173,7 +261,18 @@ class NullTracker:
 
 
 def run_status(exc: BaseException | None) -> str:
-    """The MLflow status a run ends with after ``exc`` (``None``: success)."""
+    """The MLflow status a run ends with after ``exc`` (``None``: success).
+
+    Parameters
+    ----------
+    exc : BaseException or None
+        How the run's work ended.
+
+    Returns
+    -------
+    str
+        ``FINISHED`` (``None``), ``KILLED`` (an interrupt) or ``FAILED``.
+    """
     if exc is None:
         return "FINISHED"
     if isinstance(exc, (KeyboardInterrupt, SystemExit)):
@@ -204,7 +303,13 @@ def sigterm_as_interrupt() -> Iterator[None]:
 
 
 def csv_text(rows: Sequence[Mapping[str, Any]]) -> str:
-    """Rows (dicts) as CSV text, columns in order of first appearance ("" for no rows)."""
+    """Rows (dicts) as CSV text, columns in order of first appearance ("" for no rows).
+
+    Parameters
+    ----------
+    rows : sequence of mapping of str to Any
+        The rows.
+    """
     import csv
     import io
 

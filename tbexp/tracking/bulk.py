@@ -49,7 +49,13 @@ class PreparedRun:
 
 
 def supports_bulk(store: Any) -> bool:
-    """Whether ``store`` is MLflow's SQLAlchemy store (the one-transaction path)."""
+    """Whether ``store`` is MLflow's SQLAlchemy store (the one-transaction path).
+
+    Parameters
+    ----------
+    store : Any
+        The client's tracking store.
+    """
     try:
         from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
     except ImportError:  # pragma: no cover
@@ -58,7 +64,19 @@ def supports_bulk(store: Any) -> bool:
 
 
 def insert_runs_sqlalchemy(store: Any, experiment_id: str, artifact_root: str, runs: Sequence[PreparedRun]) -> None:
-    """Insert ``runs`` (new ids) into an MLflow SQLAlchemy store in one transaction."""
+    """Insert ``runs`` (new ids) into an MLflow SQLAlchemy store in one transaction.
+
+    Parameters
+    ----------
+    store : mlflow.store.tracking.sqlalchemy_store.SqlAlchemyStore
+        The store.
+    experiment_id : str
+        The experiment of every run.
+    artifact_root : str
+        The experiment's artifact location (each run's is ``<root>/<run id>/artifacts``).
+    runs : sequence of PreparedRun
+        The runs, parents before children.
+    """
     from mlflow.entities import LifecycleStage, SourceType
     from mlflow.store.tracking.dbmodels.models import SqlMetric, SqlParam, SqlRun, SqlTag
     from mlflow.utils.mlflow_tags import MLFLOW_RUN_NAME
@@ -108,7 +126,18 @@ def insert_runs_sqlalchemy(store: Any, experiment_id: str, artifact_root: str, r
 
 
 def batches(r: PreparedRun):
-    """``log_batch`` chunks (metrics, params, tags) of a run within MLflow's limits."""
+    """``log_batch`` chunks (metrics, params, tags) of a run within MLflow's limits.
+
+    Parameters
+    ----------
+    r : PreparedRun
+        The run.
+
+    Yields
+    ------
+    tuple of list
+        ``(metrics, params, tags)`` as MLflow entities, each chunk within ``log_batch``'s limits.
+    """
     from mlflow.entities import Metric, Param, RunTag
 
     ms = [Metric(k, float(v), ts, st) for k, v, ts, st in r.metrics]
@@ -128,6 +157,19 @@ def insert_runs_api(client: Any, experiment_id: str, runs: Sequence[PreparedRun]
 
     Parents are created before their children (the order of ``runs``); runs of the same
     depth are written concurrently by ``threads`` threads.
+
+    Parameters
+    ----------
+    client : mlflow.tracking.MlflowClient
+        The client of the store.
+    experiment_id : str
+        The experiment of every run.
+    runs : sequence of PreparedRun
+        The runs, parents before children.
+    threads : int
+        Concurrent writers per depth.
+    retry : callable
+        Wraps every store call (:func:`tbexp.tracking._mlflow.retry`).
     """
     ids: dict[str, str] = {}
 

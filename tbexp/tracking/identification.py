@@ -26,6 +26,20 @@ def _finite(x: Any) -> bool:
         return False
 
 
+#: metric name -> attribute of a :class:`~tbexp.identify.Restitution` estimate
+_RESTITUTION = {"restitution_mean": "mean", "restitution_spread": "std", "restitution_weighted": "weighted",
+                "restitution_weighted_std": "weighted_std", "barrier_angle": "barrier_angle",
+                "barrier_angle_spread": "barrier_angle_std"}
+#: metric name -> attribute of a :class:`~tbexp.identify.RestitutionFit`
+_RESTITUTION_FIT = {"restitution_fit": "restitution", "restitution_fit_std": "restitution_std",
+                    "barrier_angle_fit": "barrier_angle", "barrier_angle_fit_std": "barrier_angle_std",
+                    "restitution_fit_r2": "r2"}
+
+
+def _named(obj: Any, names: Mapping[str, str]) -> dict[str, Any]:
+    return {metric: getattr(obj, attr) for metric, attr in names.items()}
+
+
 def log_identification(
     ident,
     *,
@@ -44,20 +58,28 @@ def log_identification(
 
     Parameters
     ----------
-    ident:
-        :class:`~tbexp.identify.fit.Identification`.
-    tracking_uri:
+    ident : tbexp.identify.fit.Identification
+        The fit.
+    tracking_uri : str
         MLflow tracking URI (e.g. ``sqlite:///path/mlflow.db`` or ``http://127.0.0.1:5000``).
-    experiment, run_name:
-        Where to log.
-    validation, restitution, restitution_fit:
-        Optional :class:`Validation`, :class:`Restitution`, :class:`RestitutionFit`.
-    figures:
-        ``{name: matplotlib Figure}``, saved as ``figures/<name>.png``.
-    case_yaml:
+    experiment : str
+        The experiment to log into.
+    run_name : str, optional
+        The run's name (default ``identification``).
+    validation : tbexp.identify.Validation, optional
+        The fit checked on another record (``validation_*`` metrics).
+    restitution : tbexp.identify.Restitution, optional
+        The restitution estimated from the impacts (``restitution_*``, ``barrier_angle*``).
+    restitution_fit : tbexp.identify.RestitutionFit, optional
+        The restitution fitted on the whole record (``restitution_fit*``, ``barrier_angle_fit*``).
+    figures : mapping of str to matplotlib.figure.Figure, optional
+        ``{name: figure}``, saved as ``figures/<name>.png``.
+    case_yaml : str, optional
         Text of the written case config, logged as ``case.yaml``.
-    params, tags:
-        Extra params (e.g. the source) and tags.
+    params : mapping of str to Any, optional
+        Extra params (e.g. the source).
+    tags : mapping of str to str, optional
+        Extra tags.
 
     Returns
     -------
@@ -87,23 +109,9 @@ def log_identification(
             metrics["validation_residual_rms"] = float(validation.residual_rms)
             metrics["validation_theta0"] = float(validation.theta0)
         if restitution is not None:
-            metrics.update(
-                restitution_mean=restitution.mean,
-                restitution_spread=restitution.std,
-                restitution_weighted=restitution.weighted,
-                restitution_weighted_std=restitution.weighted_std,
-                restitution_n_impacts=float(len(restitution.impacts)),
-                barrier_angle=restitution.barrier_angle,
-                barrier_angle_spread=restitution.barrier_angle_std,
-            )
+            metrics.update(_named(restitution, _RESTITUTION), restitution_n_impacts=float(len(restitution.impacts)))
         if restitution_fit is not None:
-            metrics.update(
-                restitution_fit=restitution_fit.restitution,
-                restitution_fit_std=restitution_fit.restitution_std,
-                barrier_angle_fit=restitution_fit.barrier_angle,
-                barrier_angle_fit_std=restitution_fit.barrier_angle_std,
-                restitution_fit_r2=restitution_fit.r2,
-            )
+            metrics.update(_named(restitution_fit, _RESTITUTION_FIT))
         metrics = {k: float(v) for k, v in metrics.items() if _finite(v)}
         run.log(metrics=metrics, params=p)
         summary: dict[str, Any] = dict(metrics)

@@ -22,7 +22,6 @@ Logging is idempotent per job (the case run carries the job's key).
 from __future__ import annotations
 
 import getpass
-import io
 import os
 import sys
 import tempfile
@@ -31,6 +30,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping
 
+from .artifacts import read_csv_text, to_png, write_artifacts
 from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
 from .probe import SqliteProbe
 from .bulk import PreparedRun, batches, insert_runs_api, insert_runs_sqlalchemy, new_run_id, supports_bulk
@@ -42,6 +42,9 @@ __all__ = [
     "MlflowTracker",
     "Tracker",
     "tracker_from_config",
+    "to_png",
+    "write_artifacts",
+    "read_csv_text",
     "resolve_tracking_uri",
     "default_tracking_uri",
     "prepare_store",
@@ -79,30 +82,6 @@ def _user() -> str:
         return getpass.getuser()
     except Exception:  # pragma: no cover - no passwd entry in a container
         return os.environ.get("USER", "unknown")
-
-
-def to_png(content: Any, dpi: int = 110) -> bytes:
-    """PNG bytes of a Figure (or of what a factory returns); bytes pass through."""
-    if callable(content) and not hasattr(content, "savefig"):
-        content = content()
-    if isinstance(content, (bytes, bytearray)):
-        return bytes(content)
-    buf = io.BytesIO()
-    content.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
-
-
-def write_artifacts(directory: Path, artifacts: Mapping[str, Artifact], dpi: int = 110) -> None:
-    """Write artifacts into ``directory`` (text as UTF-8, figures as PNG)."""
-    for name, content in artifacts.items():
-        p = directory / name
-        p.parent.mkdir(parents=True, exist_ok=True)
-        if callable(content) and not hasattr(content, "savefig"):
-            content = content()
-        if isinstance(content, str):
-            p.write_text(content)
-        else:
-            p.write_bytes(to_png(content, dpi))
 
 
 class _Handle:
@@ -398,27 +377,21 @@ Tracker = MlflowTracker
 
 def tracker_from_config(tracking_cfg: Mapping[str, Any], runs_dir: str | Path, *, description: str | None = None
                         ) -> "MlflowTracker | NullTracker":
-    """The tracker a ``tracking`` config asks for (a :class:`NullTracker` when disabled)."""
+    """The tracker a ``tracking`` config asks for (a :class:`NullTracker` when disabled).
+
+    Parameters
+    ----------
+    tracking_cfg : mapping of str to Any
+        The ``tracking`` config section (``enabled``, ``uri``, ``experiment``, ``batch_size``,
+        ``system_metrics``).
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder (the default SQLite store).
+    description : str, optional
+        The experiment's description.
+    """
     if not tracking_cfg.get("enabled", True):
         return NullTracker()
     uri = resolve_tracking_uri(tracking_cfg, runs_dir)
     return MlflowTracker(uri, tracking_cfg.get("experiment", "tbexp"), runs_dir,
                          batch_size=tracking_cfg.get("batch_size", 900), description=description,
                          system_metrics=bool(tracking_cfg.get("system_metrics", False)))
-
-
-def read_csv_text(text: str) -> list[dict[str, Any]]:
-    """Rows of a CSV artifact with numbers parsed."""
-    import csv
-
-    rows = []
-    for r in csv.DictReader(io.StringIO(text)):
-        out: dict[str, Any] = {}
-        for k, v in r.items():
-            try:
-                out[k] = float(v)
-            except (TypeError, ValueError):
-                out[k] = v
-        rows.append(out)
-    return rows
-

@@ -36,7 +36,13 @@ class SqliteProbe:
             return None
 
     def experiment(self, name: str) -> tuple[str, dict[str, str]] | None:
-        """``(experiment_id, tags)`` of an active experiment, or ``None`` (absent or unknown)."""
+        """``(experiment_id, tags)`` of an active experiment, or ``None`` (absent or unknown).
+
+        Parameters
+        ----------
+        name : str
+            The experiment's name.
+        """
         rows = self._query("SELECT experiment_id FROM experiments WHERE name = ? AND lifecycle_stage = 'active'",
                            (name,))
         if not rows:
@@ -46,7 +52,17 @@ class SqliteProbe:
         return (eid, dict(tags)) if tags is not None else None
 
     def complete_job(self, experiment_id: str, job_key: str, parent: str | None) -> str | None:
-        """The run id of an active, complete case run with this job key under ``parent``."""
+        """The run id of an active, complete case run with this job key under ``parent``.
+
+        Parameters
+        ----------
+        experiment_id : str
+            The experiment.
+        job_key : str
+            The job's key.
+        parent : str or None
+            The sweep run the job must be under (``None``: top level).
+        """
         rows = self._query(
             "SELECT r.run_uuid, p.value FROM runs r "
             "JOIN tags k ON k.run_uuid = r.run_uuid AND k.key = 'tbexp.job_key' AND k.value = ? "
@@ -60,7 +76,15 @@ class SqliteProbe:
         return None
 
     def sweep(self, experiment_id: str, sweep_key: str) -> str | None:
-        """The newest active sweep run with this key."""
+        """The newest active sweep run with this key.
+
+        Parameters
+        ----------
+        experiment_id : str
+            The experiment.
+        sweep_key : str
+            The sweep's key.
+        """
         rows = self._query(
             "SELECT r.run_uuid FROM runs r JOIN tags k ON k.run_uuid = r.run_uuid AND k.key = 'tbexp.sweep_key' "
             "AND k.value = ? WHERE r.experiment_id = ? AND r.lifecycle_stage = 'active' ORDER BY r.start_time DESC",
@@ -68,7 +92,13 @@ class SqliteProbe:
         return rows[0][0] if rows else None
 
     def run(self, run_id: str) -> tuple[str, dict[str, str]] | None:
-        """``(status, tags)`` of a run, or ``None``."""
+        """``(status, tags)`` of a run, or ``None``.
+
+        Parameters
+        ----------
+        run_id : str
+            The run.
+        """
         st = self._query("SELECT status FROM runs WHERE run_uuid = ?", (run_id,))
         tags = self._query("SELECT key, value FROM tags WHERE run_uuid = ?", (run_id,))
         if not st or tags is None:

@@ -43,12 +43,26 @@ SWEEP_ENV = "TBEXP_SWEEP_RUN"  # {"uri", "run_id"} of the current multirun, inhe
 
 
 def sqlite_path(uri: str) -> Path | None:
-    """The file of a ``sqlite:///`` URI, ``None`` for any other store."""
+    """The file of a ``sqlite:///`` URI, ``None`` for any other store.
+
+    Parameters
+    ----------
+    uri : str
+        The tracking store.
+    """
     return Path(uri[len("sqlite:///"):]) if uri.startswith("sqlite:///") else None
 
 
 def check_writable_dir(path: str | Path, what: str) -> None:
-    """Create ``path`` if needed and write a probe file in it; :class:`StoreError` naming it if not."""
+    """Create ``path`` if needed and write a probe file in it; :class:`StoreError` naming it if not.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    what : str
+        What the message calls it (``runs_dir``, ``the result cache``).
+    """
     p = Path(path)
     try:
         p.mkdir(parents=True, exist_ok=True)
@@ -71,6 +85,13 @@ def _recover_hint(db: Path, cache: Path | None) -> str:
 
 def check_sqlite_store(db: str | Path, cache: str | Path | None = None) -> None:
     """Refuse a 0-byte, foreign or damaged MLflow SQLite file (a missing file is a new store).
+
+    Parameters
+    ----------
+    db : str or pathlib.Path
+        The ``mlflow.db`` file.
+    cache : str or pathlib.Path, optional
+        The result cache, named in the message as intact.
 
     Raises
     ------
@@ -113,7 +134,20 @@ def check_sqlite_store(db: str | Path, cache: str | Path | None = None) -> None:
 
 
 def preflight(runs_dir: str | Path, tracking_cfg: Mapping[str, Any] | None) -> None:
-    """Check every store of a job before any test and before any MLflow client is built."""
+    """Check every store of a job before any test and before any MLflow client is built.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    tracking_cfg : mapping of str to Any, optional
+        The ``tracking`` config section.
+
+    Raises
+    ------
+    StoreError
+        When ``runs_dir`` or the cache is not writable, or ``mlflow.db`` is not an MLflow store.
+    """
     from .mlflow_tracker import resolve_tracking_uri
 
     runs = Path(runs_dir)
@@ -133,13 +167,42 @@ def _h(s: str) -> str:
 
 
 def sweep_state_file(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> Path:
-    """``<runs_dir>/sweeps/<store hash>/<sweep folder hash>.json``: one file per store and sweep."""
+    """``<runs_dir>/sweeps/<store hash>/<sweep folder hash>.json``: one file per store and sweep.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    uri : str
+        The tracking store.
+    sweep_dir : str or pathlib.Path
+        The Hydra sweep folder.
+    """
     return Path(runs_dir) / "sweeps" / _h(uri) / f"{_h(str(Path(sweep_dir).resolve()))}.json"
 
 
 def write_sweep_state(runs_dir: str | Path, uri: str, sweep_dir: str | Path, run_id: str,
                       extra: dict | None = None) -> Path:
-    """Record the sweep run (and ``extra``, e.g. the swept keys) for the jobs: a file under ``runs_dir`` and the environment."""
+    """Record the sweep run (and ``extra``, e.g. the swept keys) for the jobs: a file under ``runs_dir`` and the environment.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    uri : str
+        The tracking store.
+    sweep_dir : str or pathlib.Path
+        The Hydra sweep folder.
+    run_id : str
+        The sweep run.
+    extra : dict, optional
+        More to record (``{"swept": [...]}``).
+
+    Returns
+    -------
+    pathlib.Path
+        The state file.
+    """
     f = sweep_state_file(runs_dir, uri, sweep_dir)
     f.parent.mkdir(parents=True, exist_ok=True)
     state = {**(extra or {}), "run_id": run_id, "uri": uri, "sweep_dir": str(Path(sweep_dir).resolve()),
@@ -155,6 +218,15 @@ def read_sweep_info(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> di
     """What the multirun callback recorded for a job logging to ``uri`` (``run_id``, ``swept``…); ``{}`` if none.
 
     Never the state of another store.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    uri : str
+        The job's tracking store.
+    sweep_dir : str or pathlib.Path
+        The Hydra sweep folder.
     """
     env = os.environ.get(SWEEP_ENV)
     if env:
@@ -173,5 +245,15 @@ def read_sweep_info(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> di
 
 
 def read_sweep_state(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> str | None:
-    """The sweep run id for a job logging to ``uri``, or ``None``; never one of another store."""
+    """The sweep run id for a job logging to ``uri``, or ``None``; never one of another store.
+
+    Parameters
+    ----------
+    runs_dir : str or pathlib.Path
+        The study's ``runs/`` folder.
+    uri : str
+        The job's tracking store.
+    sweep_dir : str or pathlib.Path
+        The Hydra sweep folder.
+    """
     return read_sweep_info(runs_dir, uri, sweep_dir).get("run_id")

@@ -12,12 +12,9 @@ MLflow made, tbexp lets MLflow create the store as before.
 
 Examples
 --------
->>> import tempfile, pathlib
->>> from tbexp.tracking.template import seed_store
->>> db = pathlib.Path(tempfile.mkdtemp()) / "mlflow.db"
->>> seed_store(db, template_dir=pathlib.Path(tempfile.mkdtemp()))  # makes the template once
-True
->>> db.stat().st_size > 0
+>>> import pathlib
+>>> from tbexp.tracking.template import template_path
+>>> template_path(pathlib.Path("/cache")).name.startswith("mlflow-")
 True
 """
 
