@@ -1,6 +1,6 @@
 """Benchmark: the paper's study (3 cases × grid × 8 repeats) fresh and cached, serial, joblib and workers=2.
 
-    .venv/bin/python benchmarks/bench_sweeps.py [--quick] [--only serial,joblib,workers]
+    .venv/bin/python benchmarks/bench_sweeps.py [--quick] [--only serial,joblib,workers] [--repeat N]
 
 Every configuration runs `tbexp -m case=case1,case2,case3` in a fresh runs folder (new SQLite
 store, with MLflow and figures), measured as wall time of the whole command (start-up
@@ -12,7 +12,10 @@ complete: nothing is logged twice):
 - workers=2: one job at a time, its tests in a pool of 2 processes (the paper study's target).
 
 Ratios are against the fresh run of the same configuration, measured in the same run of this
-script. The shares of logging and figures come from the jobs' own timings (``logging``,
+script; with ``--repeat N`` every configuration is measured N times (each in a new runs folder)
+and the medians are printed, with the load average before and after (the machine is shared).
+A new SQLite store is a copy of an empty one MLflow made once per MLflow version
+(:mod:`tbexp.tracking.template`); the script says whether that template existed before. The shares of logging and figures come from the jobs' own timings (``logging``,
 ``case_figures``, ``sum_figures``: summed over the jobs) over the fresh run's wall time.
 Last, the MLflow store transactions and store calls of one Case 2 job are counted in-process.
 """
@@ -24,6 +27,7 @@ import json
 import os
 import re
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -103,28 +107,45 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="2 repeats instead of 8")
     ap.add_argument("--only", default="serial,joblib,workers", help="comma-separated configurations")
+    ap.add_argument("--repeat", type=int, default=1, help="measure each configuration N times; print medians")
     a = ap.parse_args()
     base = ["-m", "case=case1,case2,case3"] + (["repeats=2"] if a.quick else [])
     tmp = Path(tempfile.mkdtemp(prefix="tbexp-bench-"))
     rows = []
+    from tbexp.tracking.template import template_path
+
+    tpl = template_path()
+    had_template = bool(tpl and tpl.exists())
+    load0 = os.getloadavg()
     try:
         dt0, _ = run(["--help"], tmp / "none", tmp)
         for name in a.only.split(","):
-            runs = tmp / name
-            args = base + CONFIGS[name] + [f"hydra.sweep.dir={runs}/sweep"]
-            fresh, out = run(args, runs, tmp)
-            t = split(out)
-            cached, _ = run(args, runs, tmp)
-            rows.append((name, fresh, cached, t))
+            fresh_s, cached_s, ts = [], [], []
+            for k in range(max(1, a.repeat)):
+                runs = tmp / f"{name}-{k}"
+                args = base + CONFIGS[name] + [f"hydra.sweep.dir={runs}/sweep"]
+                fresh, out = run(args, runs, tmp)
+                cached, _ = run(args, runs, tmp)
+                fresh_s.append(fresh)
+                cached_s.append(cached)
+                ts.append(split(out))
+                shutil.rmtree(runs, ignore_errors=True)
+            keys = {k for t in ts for k in t}
+            t = {k: statistics.median(x.get(k, 0.0) for x in ts) for k in keys}
+            rows.append((name, statistics.median(fresh_s), statistics.median(cached_s), t,
+                         statistics.median(c / f for c, f in zip(cached_s, fresh_s, strict=True))))
         calls = store_calls()
         n = 2 if a.quick else 8
-        print(f"\nthe paper's study: 3 cases, {n} repeats per angle ({30 * n} tests), MLflow (SQLite) and figures on\n")
+        load1 = os.getloadavg()
+        print(f"\nthe paper's study: 3 cases, {n} repeats per angle ({30 * n} tests), MLflow (SQLite) and figures on; "
+              f"median of {max(1, a.repeat)}; load average {load0[0]:.1f} before, {load1[0]:.1f} after "
+              f"({os.cpu_count()} cores); MLflow store template {'present' if had_template else 'made in this run'}\n")
         print(f"{'configuration':12s} {'fresh (s)':>9s} {'cached (s)':>10s} {'cached/fresh':>12s} "
               f"{'tests':>7s} {'logging':>8s} {'figures':>8s} {'log+fig share':>13s}")
-        for name, fresh, cached, t in rows:
+        for name, fresh, cached, t, ratio in rows:
             figs = t.get("case_figures", 0.0) + t.get("sum_figures", 0.0)
             share = (t.get("logging", 0.0) + figs) / fresh
-            print(f"{name:12s} {fresh:9.2f} {cached:10.2f} {cached / fresh:11.3f}x {t.get('tests', 0):7.2f} "
+            print(f"{name:12s} {fresh:9.2f} {cached:10.2f} {ratio:11.3f}x {t.get('tests', 0):7.2f} "
                   f"{t.get('logging', 0):8.2f} {figs:8.2f} {100 * share:12.1f}%")
         print(f"{'start-up':12s} {dt0:9.2f}   (tbexp --help)")
         print(f"\none Case 2 job (80 tests, 91 runs): {calls.get('transactions', 0)} store transactions, "

@@ -99,7 +99,8 @@ def test_pool_workers_die_with_their_parent(tmp_path):
     """)
     proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
     try:
-        wait_until(lambda: _cached(tmp_path / "runs") >= 1 or proc.poll() is not None)
+        # the first test runs in the parent (the workers are forked warm), the next ones in the pool
+        wait_until(lambda: _cached(tmp_path / "runs") >= 2 or proc.poll() is not None)
         workers = descendants(proc.pid)
         assert proc.poll() is None and len(workers) >= 2
         os.kill(proc.pid, signal.SIGKILL)  # only the parent
