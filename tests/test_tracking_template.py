@@ -30,10 +30,13 @@ def test_a_seeded_store_is_what_mlflow_makes_with_its_default_experiment_here(tm
     assert template_path(tpl_dir).is_file()
 
     def schema(db):
+        # MLflow's own migrations order a table's constraints differently from one run to the next:
+        # compare each CREATE statement as the set of its lines
         con = sqlite3.connect(db)
         try:
-            return (sorted(con.execute("SELECT type, name, sql FROM sqlite_master")),
-                    con.execute("SELECT version_num FROM alembic_version").fetchall())
+            objects = sorted((t, n, tuple(sorted(line.strip().rstrip(",") for line in (sql or "").splitlines())))
+                             for t, n, sql in con.execute("SELECT type, name, sql FROM sqlite_master"))
+            return objects, con.execute("SELECT version_num FROM alembic_version").fetchall()
         finally:
             con.close()
 
