@@ -95,16 +95,6 @@ def case_figures(outcome: StudyOutcome, dpi: int = 110) -> dict[str, bytes]:
     return {f"fig4_{case}.png": to_png(fig, dpi)}
 
 
-def _figures(outcome: StudyOutcome, dpi: int) -> dict[str, Any]:
-    """The case run's figures; with ``workers > 1`` drawn in a child while the runs are written."""
-    if int(outcome.study.cfg.get("workers", 1) or 1) <= 1:
-        return case_figures(outcome, dpi)
-    from .pool import in_child
-
-    wait = in_child(case_figures, outcome, dpi)
-    return {name: (lambda name=name: wait()[name]) for name in (f"fig4_{outcome.study.case}.png",)}
-
-
 def study_description(c: dict) -> str:
     """The experiment's description (``mlflow.note.content``): what a study's runs are and how to compare them.
 
@@ -226,7 +216,7 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
                          parent=parent, start_time=started) as run:  # closed KILLED/FAILED on an interrupt/error
             outcome = run_study(cfg, study=study)
             marks["run"] = time.perf_counter()
-            figs = _figures(outcome, dpi) if fig_on else {}
+            figs = case_figures(outcome, dpi) if fig_on else {}
             marks["fig"] = time.perf_counter()
             yaml_text = OmegaConf.to_yaml(cfg) if OmegaConf.is_config(cfg) else OmegaConf.to_yaml(OmegaConf.create(c))
             hd = hydra_job_dir()

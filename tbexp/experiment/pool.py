@@ -19,65 +19,14 @@ import multiprocessing
 import os
 import signal
 from concurrent.futures import Future, ProcessPoolExecutor
-from typing import Any, Callable
+from typing import Any
 
-__all__ = ["JobPool", "BATCHES", "run_batch", "in_child"]
+__all__ = ["JobPool", "BATCHES", "run_batch"]
 
 #: the batches of one job, each a :class:`~tbexp.experiment.runner.Study` derived from its config
 BATCHES = ("tests", "curve", "curve_measured")
 
 _WORKER: dict[str, Any] = {}
-
-
-def _child_init(parent: int) -> None:
-    from .locks import die_with_parent
-
-    die_with_parent(parent)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-
-
-def _call_pending() -> Any:
-    fn, args = _WORKER.pop("call")
-    return fn(*args)
-
-
-def in_child(fn: Callable[..., Any], *args: Any) -> Callable[[], Any]:
-    """Call ``fn(*args)`` in a forked child process while this one goes on; a function waiting for the result.
-
-    The child inherits ``args`` as they are (nothing is pickled on the way in; the result
-    is, on the way back). Without the ``fork`` start method the call happens here, now.
-    Used to draw a job's Fig. 4 while its runs are written to the store.
-
-    Parameters
-    ----------
-    fn : callable
-        What to call.
-    *args
-        Its arguments.
-
-    Returns
-    -------
-    callable
-        ``wait()``: the result of ``fn(*args)`` (its exception re-raised).
-
-    Examples
-    --------
-    >>> wait = in_child(sum, [1, 2, 3])
-    >>> wait()
-    6
-    """
-    if multiprocessing.get_start_method() != "fork":
-        result = fn(*args)
-        return lambda: result
-    _WORKER["call"] = (fn, args)
-    ex = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
-                             initializer=_child_init, initargs=(os.getpid(),))
-    try:
-        fut = ex.submit(_call_pending)  # forks here (the fork context starts its workers at once)
-    finally:
-        _WORKER.pop("call", None)
-        ex.shutdown(wait=False)  # the child exits after its one call
-    return fut.result
 
 
 def _worker_init(cfg: dict, parent: int) -> None:
