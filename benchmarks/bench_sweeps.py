@@ -93,6 +93,31 @@ print("COUNTS", json.dumps(dict(counts)))
 '''
 
 
+STORE = r'''
+import json, sys, tempfile, time
+from pathlib import Path
+from mlflow.tracking import MlflowClient
+from tbexp.tracking.template import seed_store
+d = Path(tempfile.mkdtemp())
+t0 = time.perf_counter()
+MlflowClient(tracking_uri=f"sqlite:///{d / 'a.db'}").search_experiments()  # MLflow's migrations
+t1 = time.perf_counter()
+seed_store(d / "b.db")  # the template (made above if missing: then this is a copy of it)
+MlflowClient(tracking_uri=f"sqlite:///{d / 'b.db'}").search_experiments()
+t2 = time.perf_counter()
+print("STORE", json.dumps({"mlflow": t1 - t0, "template": t2 - t1}))
+'''
+
+
+def store_creation() -> dict[str, float]:
+    """Wall time of a new SQLite store made by MLflow and copied from tbexp's template (MLflow imported)."""
+    out = subprocess.run([sys.executable, "-c", STORE], capture_output=True, text=True, cwd=tempfile.gettempdir())
+    if out.returncode != 0:
+        raise RuntimeError(out.stderr[-3000:])
+    line = [x for x in out.stdout.splitlines() if x.startswith("STORE")][-1]
+    return json.loads(line[len("STORE "):])
+
+
 def store_calls() -> dict[str, int]:
     """Store transactions and write calls of one Case 2 job (80 tests), counted in-process."""
     out = subprocess.run([sys.executable, "-c", COUNT, str(ROOT / "tests")], capture_output=True, text=True,
@@ -135,6 +160,7 @@ def main() -> None:
             rows.append((name, statistics.median(fresh_s), statistics.median(cached_s), t,
                          statistics.median(c / f for c, f in zip(cached_s, fresh_s, strict=True))))
         calls = store_calls()
+        new_store = store_creation()
         n = 2 if a.quick else 8
         load1 = os.getloadavg()
         print(f"\nthe paper's study: 3 cases, {n} repeats per angle ({30 * n} tests), MLflow (SQLite) and figures on; "
@@ -148,6 +174,8 @@ def main() -> None:
             print(f"{name:12s} {fresh:9.2f} {cached:10.2f} {ratio:11.3f}x {t.get('tests', 0):7.2f} "
                   f"{t.get('logging', 0):8.2f} {figs:8.2f} {100 * share:12.1f}%")
         print(f"{'start-up':12s} {dt0:9.2f}   (tbexp --help)")
+        print(f"new SQLite store: {new_store['mlflow']:.2f} s by MLflow's migrations, "
+              f"{new_store['template']:.2f} s copied from the template")
         print(f"\none Case 2 job (80 tests, 91 runs): {calls.get('transactions', 0)} store transactions, "
               f"{calls.get('store writes', 0)} store write calls")
         print("(tests/logging/figures: summed over the three jobs from their own timings; in parallel runs they "

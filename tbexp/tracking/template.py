@@ -1,7 +1,7 @@
 """A new SQLite MLflow store in a tenth of a second: a copy of an empty one MLflow made.
 
-MLflow creates a SQLite store by running every Alembic migration of its schema: 6–9 s on
-the project's 2-core machine, a third of the paper study's wall time. The result depends
+MLflow creates a SQLite store by running every Alembic migration of its schema: seconds
+(``benchmarks/bench_sweeps.py`` prints both times; docs/performance.md). The result depends
 only on the MLflow version, so tbexp lets MLflow create one empty store per version, keeps
 it in the user's cache (``$XDG_CACHE_HOME/tbexp`` or ``~/.cache/tbexp``:
 ``mlflow-<version>-empty.db``) and copies it for every new store. The copy is then exactly
