@@ -12,12 +12,10 @@ import hashlib
 import io
 import json
 import math
-import os
 import re
 import signal
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -29,13 +27,20 @@ from ..analyzers.pipeline import AnalysisPlan
 from ..sources.base import TestSpec, make_source
 from .fingerprint import figure_code_version, plugin_versions
 from .hydra_context import job_overrides
+from .pool import JobPool, run_batch
 from .results import ResultStore, TestResult, aggregate
 
 __all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container"]
 
 
 def to_container(cfg: Any) -> dict:
-    """A plain, resolved dict from a DictConfig or mapping."""
+    """A plain, resolved dict from a DictConfig or mapping.
+
+    Parameters
+    ----------
+    cfg : omegaconf.DictConfig or mapping
+        The config; interpolations are resolved, ``???`` values raise.
+    """
     try:
         from omegaconf import OmegaConf
 
@@ -87,6 +92,13 @@ class Study:
         return self.cfg.get("timeout", DEFAULT_TIMEOUT)
 
     def test_key(self, spec: TestSpec) -> str:
+        """The cache key of one test: its source fingerprint and the analysis.
+
+        Parameters
+        ----------
+        spec : TestSpec
+            The test.
+        """
         return _hash({"source": self.source.fingerprint(spec), "analysis": self.analysis_key})
 
     @property
@@ -98,7 +110,13 @@ class Study:
 
 
 def resolve_runs_dir(cfg: Mapping[str, Any]) -> Path:
-    """The absolute ``runs/`` folder: ``runs_dir`` if set, else ``<launch dir>/runs``."""
+    """The absolute ``runs/`` folder: ``runs_dir`` if set, else ``<launch dir>/runs``.
+
+    Parameters
+    ----------
+    cfg : mapping of str to Any
+        The config (its ``runs_dir``).
+    """
     rd = cfg.get("runs_dir")
     if rd:
         return Path(rd).expanduser().resolve()
@@ -120,6 +138,13 @@ def prepare(cfg: Any, *, preflight: bool = True) -> Study:
     names that become paths), the case model and source, the analysis plan and, with
     ``preflight``, the stores (:func:`~tbexp.tracking.store.preflight`: ``runs_dir`` writable,
     ``mlflow.db`` an MLflow SQLite store).
+
+    Parameters
+    ----------
+    cfg : omegaconf.DictConfig or mapping
+        The composed config of one job.
+    preflight : bool
+        Whether to check the stores too (off in worker processes and in sweep validation).
 
     Raises
     ------
@@ -181,7 +206,13 @@ class TestTimeout(BaseException):
 
 @contextmanager
 def deadline(seconds: float | None):
-    """Raise :class:`TestTimeout` in this (main) thread after ``seconds`` (SIGALRM)."""
+    """Raise :class:`TestTimeout` in this (main) thread after ``seconds`` (SIGALRM).
+
+    Parameters
+    ----------
+    seconds : float or None
+        The limit (``None`` or 0: none; outside the main thread: none).
+    """
     if not seconds or threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -204,6 +235,15 @@ def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestRes
     A timeout is recorded under ``errors["timeout"]`` naming the analyzer (or the loading)
     that was running; ``info["timeout_s"]`` keeps the limit, so a rerun with another limit
     retries the failed tests. Tracebacks of failures go to ``TestResult.tracebacks``.
+
+    Parameters
+    ----------
+    study : Study
+        The job.
+    spec : TestSpec
+        The test.
+    want_figures : bool
+        Whether to draw the test's figures.
     """
     res = TestResult(case=spec.case, theta0_deg=spec.theta0_deg, repeat=spec.repeat, key=study.test_key(spec))
     if spec.path:
@@ -279,24 +319,6 @@ def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool, 
     res.timings["figures"] = time.perf_counter() - t2
 
 
-_WORKER: dict[str, Any] = {}
-
-
-def _worker_init(cfg: dict, parent: int) -> None:
-    import warnings
-
-    from .locks import die_with_parent
-
-    die_with_parent(parent)  # no orphan computes on after its job was killed
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent tears down
-    warnings.filterwarnings("ignore", message="tbexp: ", category=RuntimeWarning)  # the parent warned once
-    _WORKER["study"] = prepare(cfg, preflight=False)
-
-
-def _worker_run(spec: TestSpec, want_figures: bool) -> TestResult:
-    return execute_test(_WORKER["study"], spec, want_figures=want_figures)
-
-
 @dataclass
 class StudyOutcome:
     study: Study
@@ -318,6 +340,15 @@ def reusable(hit: TestResult, study: Study, *, want_figures: bool) -> bool:
     A failed test is retried when ``retry_failed`` is set, or when the timeout changed and it
     failed past loading (a timeout or an analyzer exception); a successful test whose figures
     are wanted is redone when it has none or they were drawn by other figure code.
+
+    Parameters
+    ----------
+    hit : TestResult
+        The cached result.
+    study : Study
+        The job.
+    want_figures : bool
+        Whether the test's figures are wanted.
     """
     if not hit.ok:
         if study.cfg.get("retry_failed"):
@@ -329,67 +360,21 @@ def reusable(hit: TestResult, study: Study, *, want_figures: bool) -> bool:
     return True
 
 
-def _run_specs(study: Study, specs: list[TestSpec], store: ResultStore, *, force: bool, desc: str,
-               figures_for: set[int], workers: int, progress: bool) -> tuple[list[TestResult], int]:
-    from tqdm.auto import tqdm
-
-    out: list[TestResult | None] = [None] * len(specs)
-    todo = []
-    cached = 0
-    for i, spec in enumerate(specs):
-        hit = None if force else store.get(study.test_key(spec))
-        if hit is not None and reusable(hit, study, want_figures=i in figures_for):
-            out[i] = hit
-            cached += 1
-        else:
-            todo.append(i)
-    bar = tqdm(total=len(specs), initial=cached, desc=desc, unit="test", disable=not progress, leave=True)
-    try:
-        if workers > 1 and len(todo) > 1:
-            from concurrent.futures import as_completed
-
-            pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(study.cfg, os.getpid()))
-            try:
-                futs = {pool.submit(_worker_run, specs[i], i in figures_for): i for i in todo}
-                for fut in as_completed(futs):
-                    i = futs[fut]
-                    r = fut.result()
-                    store.put(r)  # kept the moment it completes, whatever happens next
-                    out[i] = r
-                    bar.update(1)
-            except BaseException:
-                _kill_pool(pool)  # Ctrl-C, SIGTERM, a full disk: stop the workers now, not after their tests
-                raise
-            finally:
-                pool.shutdown(wait=True, cancel_futures=True)
-        else:
-            for i in todo:
-                r = execute_test(study, specs[i], want_figures=i in figures_for)
-                store.put(r)
-                out[i] = r
-                bar.update(1)
-    finally:
-        bar.close()
-    return [r for r in out if r is not None], cached
-
-
-def _kill_pool(pool: ProcessPoolExecutor) -> None:
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        try:
-            p.kill()
-        except (OSError, ValueError, AttributeError):
-            pass
-    for p in procs:
-        try:
-            p.join(timeout=600)
-        except (OSError, ValueError, AttributeError, AssertionError):
-            pass
-
-
 def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
-    """Run one case: every test (cached ones reused), the per-angle statistics and the curve."""
+    """Run one case: every test (cached ones reused), the per-angle statistics and the curve.
+
+    Parameters
+    ----------
+    cfg : omegaconf.DictConfig or mapping
+        The composed config of one job.
+    study : Study, optional
+        The job already prepared from ``cfg`` (:func:`prepare`).
+
+    Returns
+    -------
+    StudyOutcome
+        The tests (in grid order), the per-angle rows, the model curves and the timings.
+    """
     t_start = time.perf_counter()
     study = study or prepare(cfg)
     c = study.cfg
@@ -407,20 +392,26 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
     figures_for = set(first.values()) if fig_on else set()
     workers = max(1, int(c.get("workers", 1)))
     progress = bool(c.get("progress", True))
-    results, cached = _run_specs(study, specs, store, force=bool(c.get("force")), desc=study.case,
-                                 figures_for=figures_for, workers=workers, progress=progress)
-    t_tests = time.perf_counter()
-    from .curves import curve_specs, curve_study, measured_curve_study
+    pool = JobPool(c, workers) if workers > 1 else None  # one pool for the tests and both curves
+    try:
+        results, cached = run_batch(study, specs, store, force=bool(c.get("force")), desc=study.case,
+                                     figures_for=figures_for, pool=pool, batch="tests", progress=progress)
+        t_tests = time.perf_counter()
+        from .curves import curve_specs, curve_study, measured_curve_study
 
-    curve: list[TestResult] = []
-    curve_measured: list[TestResult] = []
-    if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
-        cstudy = curve_study(study)
-        curve, _ = _run_specs(cstudy, curve_specs(study), store, force=bool(c.get("force")),
-                              desc=f"{study.case} curve", figures_for=set(), workers=workers, progress=progress)
-        curve_measured, _ = _run_specs(measured_curve_study(study), curve_specs(study), store,
-                                       force=bool(c.get("force")), desc=f"{study.case} curve as measured",
-                                       figures_for=set(), workers=workers, progress=progress)
+        curve: list[TestResult] = []
+        curve_measured: list[TestResult] = []
+        if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
+            curve, _ = run_batch(curve_study(study), curve_specs(study), store, force=bool(c.get("force")),
+                                  desc=f"{study.case} curve", figures_for=set(), pool=pool, batch="curve",
+                                  progress=progress)
+            curve_measured, _ = run_batch(measured_curve_study(study), curve_specs(study), store,
+                                           force=bool(c.get("force")), desc=f"{study.case} curve as measured",
+                                           figures_for=set(), pool=pool, batch="curve_measured",
+                                           progress=progress)
+    finally:
+        if pool is not None:
+            pool.close()
     store.put_job(study.job_key, {"cfg": c, "tests": [r.key for r in results], "curve": [r.key for r in curve],
                                   "curve_measured": [r.key for r in curve_measured],
                                   "overrides": job_overrides(), "written": time.time()})
