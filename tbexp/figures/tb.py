@@ -6,7 +6,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .style import CURVE_COLOR, case_style, new_figure
+from .style import CURVE_COLOR, case_style
 from ..signal.product import PAPER_NORMALIZATION
 
 PANELS = (
@@ -32,7 +32,9 @@ def tb_energy_figure(
         "curve": per-test rows of the noise-free curve (metrics by name), optionally
         "curve_measured": the same model through the measurement chain (dotted)}}``.
     """
-    fig = new_figure(figsize=(13, 4.8))
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(13, 4.8))
     axes = [fig.add_subplot(1, 3, i + 1) for i in range(3)]
     for i, (case, data) in enumerate(cases.items()):
         st = case_style(case, i)
@@ -73,11 +75,27 @@ def tb_energy_figure(
     axes[2].axhline(1.0, color="0.4", lw=0.8, ls=":", label="classical limit")
     # one legend below the panels: inside panel (c) it covers the data
     handles, labels = axes[2].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(4, max(1, len(labels))), fontsize=8,
-               frameon=False)
+    ncol = min(4, max(1, len(labels)))
+    _fixed_layout(fig, legend_rows=-(-len(labels) // ncol), title=bool(title))
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.02 / fig.get_figheight()), ncol=ncol,
+               fontsize=8, frameon=False)
     if title:
-        fig.suptitle(title, fontsize=11)
+        fig.suptitle(title, fontsize=11, y=1 - 0.08 / fig.get_figheight(), va="top")
     return fig
+
+
+def _fixed_layout(fig, *, legend_rows: int, title: bool) -> None:
+    """Margins in inches for the panels, their labels, the legend rows below and the title.
+
+    A layout engine measures every text twice and took about 40 % of drawing this figure;
+    the three panels' decorations are the same every time, so fixed margins do.
+    """
+    panels_in, legend_in = 3.3, 0.1 + 0.19 * legend_rows
+    bottom_in = 0.56 + legend_in  # tick labels and the x label, then the legend
+    top_in = 0.5 if title else 0.3  # the panel tags (a)-(c), and the title above them
+    height = panels_in + bottom_in + top_in
+    fig.set_size_inches(13, height)
+    fig.subplots_adjust(left=0.055, right=0.99, bottom=bottom_in / height, top=1 - top_in / height, wspace=0.22)
 
 
 def _num(v: Any) -> bool:
