@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ._silhouette import moments, soft_levels
+
 __all__ = ["SILHOUETTE_DIAMETER", "PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre", "silhouette_near", "refine_to_silhouette", "jitter", "fill_holes"]
 
 #: The bob's diameter (px) in the reduced window where its silhouette is measured.
@@ -223,14 +225,6 @@ _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 _SQUARE3 = np.ones((3, 3), np.uint8)
 
 
-def _longest(mass: np.ndarray) -> float:
-    """The silhouette's longest chord (px) from its lines of mass: the mean of the three longest."""
-    if mass.size < 3:
-        return float(mass.max())
-    m = np.sort(mass)
-    return (float(m[-1]) + float(m[-2]) + float(m[-3])) / 3.0
-
-
 def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5,
                       cut: tuple[bool, bool, bool, bool] = (False, False, False, False),
                       half_extent: tuple[float, float] | None = None, ring_px: int = 5) -> BlobCentre | None:
@@ -282,47 +276,40 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
     >>> round(c.x, 1), round(c.y, 1)
     (31.5, 28.0)
     """
-    win = np.asarray(window, np.float32)
-    flat = (win[::3, ::3] if win.size > 2500 else win).ravel()  # the levels from a ninth of a large window
-    k_lo, k_hi = int(0.03 * (flat.size - 1)), int(0.8 * (flat.size - 1))
-    if not dark:  # a bright bob: the same with the levels mirrored
-        k_lo, k_hi = flat.size - 1 - k_lo, flat.size - 1 - k_hi
-    part = np.partition(flat, (min(k_lo, k_hi), max(k_lo, k_hi)))
-    hi, lo = float(part[k_hi]), float(part[k_lo])
-    if not abs(hi - lo) > 4.0:
+    win = np.ascontiguousarray(window, np.float32)
+    h, w = win.shape
+    ok, hi, scale, outside, (y0, y1, x0, x1) = soft_levels(win, dark)
+    if not ok or y1 < 0:
         return None
-    soft = (hi - win) * np.float32(1.0 / (hi - lo))
-    np.clip(soft, 0.0, 1.0, out=soft)
-    dark_px = soft > 0.5
-    # holes filled (a highlight, also one near the outline)
-    core = fill_holes(dark_px)
+    # all the rest in the darker pixels' bounding box, grown by the opening and the ring (zeros
+    # outside it): the same result on fewer pixels
+    m = max(open_px // 2, 2) + 1
+    y0, y1, x0, x1 = max(0, y0 - m), min(h, y1 + m + 1), max(0, x0 - m), min(w, x1 + m + 1)
+    outside = np.ascontiguousarray(outside[y0 : y1 + 2, x0 : x1 + 2])
+    # holes filled (a highlight, also one near the outline): all not reached from the border
+    cv2.floodFill(outside, None, (0, 0), 2)
+    core = (outside[1:-1, 1:-1] != 2).view(np.uint8)
     if open_px > 1:
         disc = _DISC5 if open_px == 5 else cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px))
         core = cv2.morphologyEx(core, cv2.MORPH_OPEN, disc)
-    h, w = win.shape
-    cy, cx = h // 2, w // 2
+    cy, cx = h // 2 - y0, w // 2 - x0
     # the component nearest to the window's centre: that of the silhouette pixel nearest to it
-    if not core[cy, cx]:
+    if not (0 <= cy < y1 - y0 and 0 <= cx < x1 - x0 and core[cy, cx]):
         ys, xs = np.nonzero(core)
         if not ys.size:
             return None
         i = int(np.argmin((xs - cx) ** 2 + (ys - cy) ** 2))
         cy, cx = int(ys[i]), int(xs[i])
-    flood = np.zeros((h + 2, w + 2), np.uint8)
+    flood = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.uint8)
     cv2.floodFill(core, flood, (cx, cy), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
     filled = flood[1:-1, 1:-1]
-    inside = filled.view(bool)
-    ring = cv2.dilate(filled, _DISC5 if ring_px >= 5 else _SQUARE3).view(bool)
-    # the outline's partial pixels count by their darkness; pixels darker than half-way outside
-    # the silhouette (a string cut off by the opening) do not count; the inside counts whole
-    full = soft * (ring & ~(dark_px & ~inside))
-    np.maximum(full, cv2.erode(filled, _SQUARE3, borderType=cv2.BORDER_REPLICATE), out=full)
-    bx, by, bw, bh = cv2.boundingRect(filled)
-    clipped = (bx == 0, bx + bw == w, by == 0, by + bh == h)
-    col, row = full.sum(axis=0), full.sum(axis=1)
-    s = float(col.sum())
-    x, y = float(col @ np.arange(w, dtype=np.float32)) / s, float(row @ np.arange(h, dtype=np.float32)) / s
-    extent = (0.5 * _longest(row), 0.5 * _longest(col))
+    ring = cv2.dilate(filled, _DISC5 if ring_px >= 5 else _SQUARE3)
+    inner = cv2.erode(filled, _SQUARE3, borderType=cv2.BORDER_REPLICATE)
+    x, y, s, bx0, bx1, by0, by1, ex, ey = moments(win, y0, x0, hi, scale, outside, filled, ring, inner,
+                                                  cv2.boundingRect(ring))
+    x, y = x + x0, y + y0
+    clipped = (bx0 + x0 == 0, bx1 + x0 == w - 1, by0 + y0 == 0, by1 + y0 == h - 1)
+    extent = (float(ex), float(ey))
     if half_extent is not None:
         if cut[0] and clipped[0] and not clipped[1]:
             x = -0.5 + 2 * extent[0] - half_extent[0]
