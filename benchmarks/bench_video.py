@@ -24,11 +24,14 @@ Side by side in one run and on the same file, the CPU time (this process, all it
 The ratio ``decode / track`` is the issue's "tracks at ≥ 0.9× the rate of pure decoding"
 (machine-independent: both are measured on the same file in the same run). One decoder
 thread (stable on a shared machine). Median of ``--repeat`` runs, in alternation, so that
-load changes hit all alike.
+load changes hit all alike, after one untimed run of each: the numba kernels of the
+silhouette centre and the one-place correlation are compiled (first use on a machine,
+seconds) or loaded from numba's cache (every later process, ~0.15 s CPU) before the
+timing, which so measures the per-frame cost (``--cold`` reports that once-per-process load).
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--clips white1080,white540,steel540,phone]
+    .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--clips white1080,white540,steel540,phone] [--cold]
 """
 
 from __future__ import annotations
@@ -69,6 +72,21 @@ def decode(path: str, luma: bool) -> int:
     return n
 
 
+def cold_start() -> float:
+    """CPU time (s) of the first silhouette-centre and one-place-correlation calls of this process."""
+    import numpy as np
+
+    from tbexp.sources.video.locate import silhouette_centre
+    from tbexp.sources.video.match import Matcher
+
+    yy, xx = np.mgrid[0:61, 0:61]
+    img = np.where((xx - 31.5) ** 2 + (yy - 28.0) ** 2 <= 144, 60.0, 220.0).astype(np.float32)
+    c0 = time.process_time()
+    silhouette_centre(img)
+    Matcher(img[:15, :15].copy(), 1, img.shape).score_at(img.astype(np.uint8), 30.0, 30.0)
+    return time.process_time() - c0
+
+
 def make_clip(name: str, tmp: str, seconds: float) -> tuple[str, int]:
     """Write the clip; return its path and frame count."""
     label, (w, h), ball = CLIPS[name]
@@ -88,7 +106,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=10.0, help="clip length (s)")
     ap.add_argument("--repeat", type=int, default=3, help="median of N (CPU time)")
     ap.add_argument("--clips", default=",".join(CLIPS), help="clips to measure: " + ", ".join(CLIPS))
+    ap.add_argument("--cold", action="store_true", help="also report the first silhouette call's CPU time (numba cache load)")
     args = ap.parse_args(argv)
+    if args.cold:
+        print(f"numba kernels loaded (or compiled) in {cold_start():.3f} s CPU")
     print(f"cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
     rows = []
     with tempfile.TemporaryDirectory(prefix="tbexp-bench-") as tmp:
@@ -103,6 +124,8 @@ def main(argv=None) -> int:
             }
             if CLIPS[name][2] == "white":
                 fns["track paper"] = lambda p=path: track_point(p, decoder_threads=1).x_px.size
+            for fn in fns.values():  # warm-up, untimed: the file in the OS cache, numba's kernels loaded
+                fn()
             times: dict[str, list[float]] = {k: [] for k in fns}
             for _ in range(args.repeat):
                 for key, fn in fns.items():

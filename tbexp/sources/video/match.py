@@ -15,6 +15,7 @@ import math
 import cv2
 import numpy as np
 
+from ...signal._jit import jit
 from .locate import match_template
 
 __all__ = ["BLUR_STEP", "Matcher", "match_near", "reduce_block"]
@@ -30,6 +31,29 @@ def reduce_block(img: np.ndarray, f: int) -> np.ndarray:
         return img
     h, w = img.shape
     return cv2.resize(img[: h - h % f, : w - w % f], (w // f, h // f), interpolation=cv2.INTER_AREA)
+
+
+def _masked_correlation(patch, a, m, m2, sm, sm2, sa, var_t):
+    """OpenCV's masked ``TM_CCOEFF_NORMED`` at one place, from the template terms of :class:`Matcher` (float64 sums)."""
+    off = np.float64(patch[patch.shape[0] // 2, patch.shape[1] // 2])  # any offset: the correlation does not see it; this one keeps the sums small
+    s_m = s_m2 = s_vm2 = s_a = 0.0
+    k = 0
+    for y in range(patch.shape[0]):
+        for x in range(patch.shape[1]):
+            v = np.float64(patch[y, x]) - off
+            s_m += v * m[k]
+            s_vm2 += v * m2[k]
+            s_m2 += v * v * m2[k]
+            s_a += v * a[k]
+            k += 1
+    mean = s_m / sm
+    var_i = s_m2 - 2.0 * mean * s_vm2 + mean * mean * sm2
+    if not var_i > 1e-6 * sm2 or not var_t > 0:
+        return -1.0
+    return (s_a - mean * sa) / np.sqrt(var_i * var_t)
+
+
+masked_correlation = jit(_masked_correlation)
 
 
 class Matcher:
@@ -63,13 +87,7 @@ class Matcher:
         patch = luma[iy * f : (iy + side) * f, ix * f : (ix + side) * f]
         if f > 1:
             patch = cv2.resize(patch, (side, side), interpolation=cv2.INTER_AREA)
-        v = patch.ravel().astype(np.float32)
-        v = v - v[v.size // 2]  # any offset: the correlation does not see it; this one keeps the sums small
-        mean = float(v @ self._m) / self._sm
-        var_i = float((v * v) @ self._m2) - 2.0 * mean * float(v @ self._m2) + mean * mean * self._sm2
-        if not var_i > 1e-6 * self._sm2 or not self._var_t > 0:
-            return -1.0
-        return (float(v @ self._a) - mean * self._sa) / math.sqrt(var_i * self._var_t)
+        return float(masked_correlation(patch, self._a, self._m, self._m2, self._sm, self._sm2, self._sa, self._var_t))
 
     def smeared(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None]:
         """The template (and mask) smeared along ``(vx, vy)`` working px: the bob's motion blur.
