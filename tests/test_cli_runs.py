@@ -122,8 +122,10 @@ def test_a_parallel_multirun_exit_code_counts_the_jobs_of_every_worker(launcher,
 def test_ctrl_c_exits_130_and_keeps_the_completed_tests(tmp_path):
     env = dict(os.environ)
     env.pop("MLFLOW_TRACKING_URI", None)
-    cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=40", "case.angles_deg=[3.3]", "tracking=none",
-           "figures.enabled=false", f"runs_dir={tmp_path / 'runs'}"]
+    # 400 tests of 600 s records: several seconds of work after the first result, so the signal
+    # lands mid-run even on an idle machine (40 tests of 120 s all finished within 0.4 s of it)
+    cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=400", "case.angles_deg=[3.3]", "tracking=none",
+           "source.duration=600", "figures.enabled=false", f"runs_dir={tmp_path / 'runs'}"]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)
     try:
@@ -140,7 +142,7 @@ def test_ctrl_c_exits_130_and_keeps_the_completed_tests(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, err
     assert "tbexp: interrupted" in err and "Traceback" not in err
-    assert len(list(cache.glob("*/*/result.json"))) >= 1
+    assert 1 <= len(list(cache.glob("*/*/result.json"))) < 400  # completed tests kept, the rest not run
 
 
 @pytest.mark.parametrize("args", [["--help"], ["--cfg", "job"], ["simulate", "--help"]])

@@ -36,8 +36,12 @@ def _run(cmd, cwd, env):
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 def test_a_signal_mid_sweep_then_a_rerun_logs_every_test_once_and_leaves_no_run_running(sig, tmp_path):
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case2,case3", "case.angles_deg=[3.3,6.9]", "repeats=3",
-           "source.duration=60", "figures.curve_points=2", "progress=false", "workers=2", f"runs_dir={runs}",
+    # 2 cases x 2 angles x 30 repeats of 600 s records: seconds of work after the third result,
+    # so the signal lands mid-sweep (12 tests of 60 s were all done within milliseconds of it)
+    repeats = 30
+    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case2,case3", "case.angles_deg=[3.3,6.9]",
+           f"repeats={repeats}", "source.duration=600", "figures.curve_points=2", "progress=false", "workers=2",
+           f"runs_dir={runs}",
            "tracking.experiment=signalled", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)
@@ -51,14 +55,14 @@ def test_a_signal_mid_sweep_then_a_rerun_logs_every_test_once_and_leaves_no_run_
         assert "KeyboardInterrupt" in err or "nterrupt" in err
         wait_until(lambda: not any(alive(p) for p in pool))  # the pool was torn down, no worker left
         kept = _cached(runs)
-        assert kept >= 3  # completed tests were kept
+        assert 3 <= kept < 2 * 2 * repeats  # completed tests were kept, the sweep did not finish
         out = _run(cmd, tmp_path, _env())
         assert out.returncode == 0, out.stderr[-3000:]
     finally:
         kill_group(proc)
     kind, every = _store(f"sqlite:///{runs / 'mlflow.db'}", "signalled")
     ident = Counter((r.data.tags["case"], r.data.tags["theta0_deg"], r.data.tags["repeat"]) for r in kind("test"))
-    assert len(ident) == 12 and set(ident.values()) == {1}
+    assert len(ident) == 2 * 2 * repeats and set(ident.values()) == {1}
     assert len(kind("case")) == 2 and len(kind("sweep")) == 1
     assert not [r for r in every if r.info.status == "RUNNING"]
 
