@@ -47,6 +47,18 @@ def _stat(pid: int) -> list[str] | None:
     return stat[stat.rindex(")") + 2:].split()
 
 
+def default_sigint() -> None:
+    """``preexec_fn`` for a child that is sent SIGINT: Ctrl-C's default disposition.
+
+    A shell starts background jobs (``make test &``, a CI runner's ``cmd &``) with SIGINT
+    ignored, and a child inherits that; Python then leaves it ignored, as Unix programs do,
+    so a test that sends SIGINT must give its child the default back.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def alive(pid: int) -> bool:
     """True while ``pid`` runs (a zombie is dead)."""
     st = _stat(pid)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import default_sigint
 from test_cli import error_lines, tbexp
 
 BASE = ["case=case2", "repeats=1", "tracking=none", "figures.enabled=false"]
@@ -127,7 +128,7 @@ def test_ctrl_c_exits_130_and_keeps_the_completed_tests(tmp_path):
     cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=400", "case.angles_deg=[3.3]", "tracking=none",
            "source.duration=600", "figures.enabled=false", f"runs_dir={tmp_path / 'runs'}"]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=default_sigint)
     try:
         cache = tmp_path / "runs" / "cache" / "tests"
         deadline = time.monotonic() + 600

@@ -11,7 +11,16 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from conftest import READY_BUDGET, alive, descendants, free_port, kill_group, start_mlflow_server, wait_until
+from conftest import (
+    READY_BUDGET,
+    alive,
+    default_sigint,
+    descendants,
+    free_port,
+    kill_group,
+    start_mlflow_server,
+    wait_until,
+)
 
 from helpers import cached_count, subprocess_env
 
@@ -44,7 +53,7 @@ def test_a_signal_mid_sweep_then_a_rerun_logs_every_test_once_and_leaves_no_run_
            f"runs_dir={runs}",
            "tracking.experiment=signalled", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=default_sigint)
     try:
         wait_until(lambda: _cached(runs) >= 3 or proc.poll() is not None)
         assert proc.poll() is None, "the sweep finished before the signal"
