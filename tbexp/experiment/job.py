@@ -46,10 +46,8 @@ def sweep_parent(runs_dir: str | Path, uri: str) -> str | None:
 
     Parameters
     ----------
-    runs_dir : str or pathlib.Path
-        The study's ``runs/`` folder.
-    uri : str
-        The job's tracking store.
+    runs_dir, uri : str or pathlib.Path, str
+        As in :func:`sweep_info`.
     """
     return sweep_info(runs_dir, uri).get("run_id")
 

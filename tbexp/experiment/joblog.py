@@ -291,10 +291,8 @@ def job_summary(outcome, *, overrides: Sequence[str], run_id: str | None, sweep_
 
     Parameters
     ----------
-    outcome : tbexp.experiment.runner.StudyOutcome
-        The finished job.
-    overrides : sequence of str
-        The job's Hydra overrides.
+    outcome, overrides : tbexp.experiment.runner.StudyOutcome, sequence of str
+        As in :func:`job_log`.
     run_id : str, optional
         The case run's id.
     sweep_run : str, optional

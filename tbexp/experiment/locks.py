@@ -83,10 +83,8 @@ def job_lock(runs_dir: str | Path, store: str, job_key: str, *, wait: float = 0.
 
     Parameters
     ----------
-    runs_dir : str or pathlib.Path
-        The study's ``runs/`` folder.
-    store : str
-        The tracking store's URI (or ``no-tracking``).
+    runs_dir, store : str or pathlib.Path, str
+        As in :func:`lock_file`.
     job_key : str
         The job's key, or a name for another critical section (``store-init``).
     wait : float

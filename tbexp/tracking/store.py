@@ -187,12 +187,8 @@ def write_sweep_state(runs_dir: str | Path, uri: str, sweep_dir: str | Path, run
 
     Parameters
     ----------
-    runs_dir : str or pathlib.Path
-        The study's ``runs/`` folder.
-    uri : str
-        The tracking store.
-    sweep_dir : str or pathlib.Path
-        The Hydra sweep folder.
+    runs_dir, uri, sweep_dir : str or pathlib.Path, str, str or pathlib.Path
+        As in :func:`sweep_state_file`.
     run_id : str
         The sweep run.
     extra : dict, optional
@@ -221,12 +217,8 @@ def read_sweep_info(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> di
 
     Parameters
     ----------
-    runs_dir : str or pathlib.Path
-        The study's ``runs/`` folder.
-    uri : str
-        The job's tracking store.
-    sweep_dir : str or pathlib.Path
-        The Hydra sweep folder.
+    runs_dir, uri, sweep_dir : str or pathlib.Path, str, str or pathlib.Path
+        As in :func:`sweep_state_file` (``uri``: the job's store).
     """
     env = os.environ.get(SWEEP_ENV)
     if env:
@@ -249,11 +241,7 @@ def read_sweep_state(runs_dir: str | Path, uri: str, sweep_dir: str | Path) -> s
 
     Parameters
     ----------
-    runs_dir : str or pathlib.Path
-        The study's ``runs/`` folder.
-    uri : str
-        The job's tracking store.
-    sweep_dir : str or pathlib.Path
-        The Hydra sweep folder.
+    runs_dir, uri, sweep_dir : str or pathlib.Path, str, str or pathlib.Path
+        As in :func:`read_sweep_info`.
     """
     return read_sweep_info(runs_dir, uri, sweep_dir).get("run_id")
