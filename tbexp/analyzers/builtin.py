@@ -104,10 +104,9 @@ def tb_product(record, upstream, params):
           metrics=[Metric("input_energy", "J kg⁻¹ m⁻²", "potential energy at release above rest, per unit inertia")])
 def input_energy(record, upstream, params):
     """Input energy per unit inertia (J kg⁻¹ m⁻²): the potential at release above rest."""
-    meta = record.meta
-    if "input_energy" in meta and meta.get("source") == "simulated":
-        return AnalyzerResult(metrics={"input_energy": float(meta["input_energy"])})
-    model = getattr(record, "model", None) or meta.get("model")
+    if record.input_energy is not None and record.source == "simulated":
+        return AnalyzerResult(metrics={"input_energy": float(record.input_energy)})
+    model = record.model
     if model is None:
         # A measured record (a video, a CSV) analysed on its own: the T-B product needs no
         # potential, so the rest of the analysis goes on; the energy axis needs the case.
@@ -115,11 +114,8 @@ def input_energy(record, upstream, params):
                       "run it with case=<case> (or give the record a model) for the energy",
                       stacklevel=2)
         return AnalyzerResult(metrics={}, info={"input_energy": "no model"})
-    theta0 = getattr(record, "theta0", None)
-    if theta0 is None:
-        theta0 = meta.get("theta0")
-    if theta0 is None:
-        theta0 = float(record.theta[0])  # released from rest: the first measured angle
+    # released from rest: without a recorded release angle, the first measured one
+    theta0 = record.theta0 if record.theta0 is not None else float(record.theta[0])
     return AnalyzerResult(metrics={"input_energy": float(model.input_energy(theta0))})
 
 
