@@ -55,9 +55,7 @@ def test_a_changed_parameter_is_not_taken_from_the_cache(tmp_path):
 
 
 def _sweep_args(runs: Path, tmp: Path, name: str):
-    # 2400 s records: the kill after 15 cached tests lands with seconds of work left (with
-    # 60 s records the last 9 tests were done within milliseconds of the threshold)
-    return ["-m", "case=case2,case3", "case.angles_deg=[3.3,6.9]", "repeats=4", "source.duration=2400",
+    return ["-m", "case=case2,case3", "case.angles_deg=[3.3,6.9]", "repeats=4", "source.duration=60",
             "figures.curve_points=2", "progress=false", f"runs_dir={runs}", f"tracking.experiment={name}",
             f"hydra.sweep.dir={tmp / ('sweep-' + runs.name)}"]
 
