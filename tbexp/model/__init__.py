@@ -14,7 +14,7 @@ from .cases import case_model, load_case
 from .exact import solve_exact
 from .general import solve_general
 from .fast import solve_fast
-from .solution import Solution
+from .solution import Solution, SolverOptions
 from .simulate import simulate
 
 __all__ = [
@@ -27,6 +27,7 @@ __all__ = [
     "PendulumModel",
     "PendulumStiffness",
     "Solution",
+    "SolverOptions",
     "ViscousDamping",
     "case_model",
     "load_case",

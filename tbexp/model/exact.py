@@ -15,31 +15,17 @@ impact loss ½(θ'⁻² − θ'⁺²).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from ..record import Energies, Event
 from .pendulum import PendulumModel
-from .solution import Solution
+from .solution import Solution, SolverOptions, sample_times
 
 __all__ = ["solve_exact", "sample_times"]
 
 _EPS = np.finfo(float).eps
-
-
-def sample_times(duration: float, rate: float) -> np.ndarray:
-    """The uniform sample grid t_k = k / rate, k = 0 … ⌊duration · rate⌋ (never past ``duration``).
-
-    A tolerance of 1e-9 samples absorbs rounding in ``duration · rate`` (120 s at 240 Hz
-    gives 28 801 samples).
-
-    Examples
-    --------
-    >>> sample_times(120.0, 240.0).size
-    28801
-    """
-    n = int(math.floor(duration * rate + 1e-9)) + 1
-    return np.arange(n) / rate
 
 
 def _impact(bar, t: float, th: float, v_minus: float, imp: float, events: list) -> tuple[float, float, bool]:
@@ -77,15 +63,7 @@ def _viscous_work_scalar(lam, C, D, a, wd, tau):
     return lam * (0.5 * (C * C + D * D) * i0 + 0.5 * (C * C - D * D) * ic + C * D * is_)
 
 
-def solve_exact(
-    model: PendulumModel,
-    theta0: float,
-    *,
-    duration: float = 120.0,
-    rate: float = 240.0,
-    omega_init: float = 0.0,
-    max_events: int = 100_000,
-):
+def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution:
     """Solve eq. (5) with a one-sided barrier (eq. 6) exactly.
 
     Parameters
@@ -94,12 +72,10 @@ def solve_exact(
         A model whose smooth part is linear (``model.is_linear``).
     theta0 : float
         Release angle (rad), on the side away from the barrier.
-    duration, rate : float
-        Record length (s) and sampling rate (Hz); samples at t = k / rate, k = 0 … duration·rate.
-    omega_init : float
-        Initial angular velocity (rad/s); 0 for a release from rest.
-    max_events : int
-        Guard against runaway event sequences: a clear RuntimeError beyond it.
+    **options : Any
+        ``duration``, ``rate``, ``omega_init``, ``max_events``: the fields of
+        :class:`~tbexp.model.solution.SolverOptions` but the tolerances (default: 120 s at
+        240 Hz, from rest).
 
     Returns
     -------
@@ -115,6 +91,7 @@ def solve_exact(
     >>> sol.solver, [e.kind for e in sol.events][:2]
     ('exact', ['velocity_zero', 'velocity_zero'])
     """
+    opts = SolverOptions.of("solve_exact", options, tolerances=False)
     if not model.is_linear:
         raise ValueError("solve_exact needs a linear smooth part (linear stiffness, no magnets)")
     w0 = model.omega0
@@ -127,8 +104,7 @@ def solve_exact(
     bar = model.barrier
     thc = None if bar is None else bar.angle
     side = 0 if bar is None else bar.side
-    ts = sample_times(duration, rate)
-    t_stop = max(float(duration), float(ts[-1]))  # the record's end
+    ts, t_stop = opts.times()
     mu_stick = mu * (1.0 + 4.0 * _EPS)  # |ω0² θ| ≤ μ, robust to the rounding of θ = ±μ/ω0²
 
     # segments: start time, centre θ_s, A, B, C, D, moving(0/1), start angle, dissipation at start
@@ -138,7 +114,7 @@ def solve_exact(
 
     t = 0.0
     th = float(theta0)
-    v = float(omega_init)
+    v = float(opts.omega_init)
     fric = imp = visc = 0.0
 
     def push_rest(t_, th_):
@@ -228,9 +204,9 @@ def solve_exact(
             v = 0.0
             events.append(Event("velocity_zero", t, th))
         n_events += 1
-        if n_events > max_events:
+        if n_events > opts.max_events:
             raise RuntimeError(
-                f"exact solver: more than max_events={max_events} events before t = {t:.6g} s "
+                f"exact solver: more than max_events={opts.max_events} events before t = {t:.6g} s "
                 f"(θ0 = {math.degrees(theta0):.4g}°); raise max_events or check the parameters"
             )
         if t >= t_stop:
@@ -272,7 +248,7 @@ def solve_exact(
         # rotated by per-segment constants in ε_j, so no per-sample transcendental is needed.
         k = k_move
         m_max = int(cnt.max())
-        dt = 1.0 / rate
+        dt = 1.0 / opts.rate
         tm = np.arange(m_max) * dt
         em = np.exp(-a * tm)
         Ec, Es = em * np.cos(wd * tm), em * np.sin(wd * tm)

@@ -33,10 +33,9 @@ from typing import Any
 import numpy as np
 
 from ..record import Energies, Event
-from .exact import sample_times
 from .forces import LinearStiffness
 from .pendulum import PendulumModel
-from .solution import Solution
+from .solution import Solution, SolverOptions
 
 __all__ = ["solve_fast", "torque_table"]
 
@@ -154,18 +153,7 @@ def _reachable(model: PendulumModel, theta0: float, omega_init: float) -> tuple[
     return min(lo, theta0), max(hi, theta0)
 
 
-def solve_fast(
-    model: PendulumModel,
-    theta0: float,
-    *,
-    duration: float = 120.0,
-    rate: float = 240.0,
-    omega_init: float = 0.0,
-    rtol: float = 1e-11,
-    atol: float = 1e-13,
-    max_events: int = 100_000,
-    table_tol: float = 1e-12,
-) -> Solution:
+def solve_fast(model: PendulumModel, theta0: float, *, table_tol: float = 1e-12, **options: Any) -> Solution:
     """Solve the non-smooth model with arbitrary conservative force terms, compiled.
 
     Parameters
@@ -175,16 +163,11 @@ def solve_fast(
         ``torque(theta)``).
     theta0 : float
         Release angle (rad), on the side away from the barrier.
-    duration, rate : float
-        Record length (s) and sampling rate (Hz).
-    omega_init : float
-        Initial angular velocity (rad/s).
-    rtol, atol : float
-        DOP853's tolerances (those of :func:`tbexp.model.general.solve_general`).
-    max_events : int
-        Guard against runaway event sequences: a clear RuntimeError beyond it.
     table_tol : float
         Tabulation tolerance of the extra torque terms (rad/s², see :func:`torque_table`).
+    **options : Any
+        The options of :func:`tbexp.model.general.solve_general`, with the same defaults
+        (:class:`~tbexp.model.solution.SolverOptions`).
 
     Returns
     -------
@@ -203,17 +186,17 @@ def solve_fast(
     >>> bool(abs(e[-1] - e[0]) <= 1e-7 * e[0])
     True
     """
+    opts = SolverOptions.of("solve_fast", options)
     from . import _fast_kernel as kern
 
-    ts = sample_times(duration, rate)
+    ts, t_stop = opts.times()
     n = ts.size
-    t_stop = max(float(duration), float(ts[-1]))
     bar = model.barrier
     has_bar = bar is not None
     thc = bar.angle if bar is not None else 0.0
     side = float(bar.side) if bar is not None else 0.0
     stiff = 0 if isinstance(model.stiffness, LinearStiffness) else 1
-    lo, hi = _reachable(model, float(theta0), float(omega_init))
+    lo, hi = _reachable(model, float(theta0), float(opts.omega_init))
     A, B, C, E3, E5, D = _coefficients()
     info: dict[str, Any] = {}
     for attempt in range(4):
@@ -230,19 +213,19 @@ def solve_fast(
         theta, omega = np.empty(n), np.empty(n)
         visc_s, fric_s, imp_s, sgn_s = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         ev, status, steps, t_end = kern.solve(
-            ts, t_stop, float(theta0), float(omega_init), model.damping, model.mu,
+            ts, t_stop, float(theta0), float(opts.omega_init), model.damping, model.mu,
             model.mu * (1.0 + 4.0 * np.finfo(float).eps), has_bar, thc, side,
             bar.restitution if bar is not None else 0.0, bar.chatter_velocity if bar is not None else 0.0,
             stiff, model.omega0**2, tab, t_lo, h_tab,
             safe_lo if model.magnets else -math.inf, safe_hi if model.magnets else math.inf,
-            float(rtol), float(atol), int(max_events), A, B, C, E3, E5, D,
+            float(opts.rtol), float(opts.atol), int(opts.max_events), A, B, C, E3, E5, D,
             theta, omega, visc_s, fric_s, imp_s, sgn_s,
         )
         if status != 2:
             break
     if status == 1:
         raise RuntimeError(
-            f"fast solver: more than max_events={max_events} events before t = {t_end:.6g} s "
+            f"fast solver: more than max_events={opts.max_events} events before t = {t_end:.6g} s "
             f"(θ0 = {math.degrees(theta0):.4g}°): impact accumulation or a runaway; "
             "raise max_events or barrier.chatter_velocity"
         )

@@ -33,7 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .forces import DipoleMagnets, _choice, _finite, _integer, _positive
+from .forces import DipoleMagnets, _check_fields, _choice, _finite, _integer
 
 __all__ = ["FiniteMagnets", "MU0", "magnet_volume"]
 
@@ -96,12 +96,10 @@ class FiniteMagnets:
 
     def __post_init__(self) -> None:
         _choice("magnets.shape", self.shape, ("cylinder", "cuboid"))
-        for name in ("stack_diameter", "stack_height", "ball_diameter", "ball_height", "inertia", "arm"):
-            _positive(f"magnets.{name}", getattr(self, name))
-        for name in ("stack_polarization", "ball_polarization", "offset", "vertical"):
-            _finite(f"magnets.{name}", getattr(self, name))
-        if _finite("magnets.lateral", self.lateral) < 0:
-            raise ValueError(f"magnets.lateral must be non-negative, got {self.lateral!r}")
+        _check_fields(self, "magnets.",
+                      positive=("stack_diameter", "stack_height", "ball_diameter", "ball_height", "inertia", "arm"),
+                      finite=("stack_polarization", "ball_polarization", "offset", "vertical"),
+                      non_negative=("lateral",))
         _integer("magnets.stack_count", self.stack_count)
         _choice("magnets.stacks", self.stacks, (1, 2))
         _choice("magnets.ball_moment", self.ball_moment, ("vertical", "radial"))

@@ -68,6 +68,18 @@ def _integer(name: str, value: Any, minimum: int = 1) -> int:
     return int(value)
 
 
+_CHECKS = {"finite": _finite, "positive": _positive, "non_negative": _non_negative}
+
+
+def _check_fields(obj: Any, prefix: str = "", **kinds: tuple[str, ...]) -> None:
+    """Check fields of ``obj`` by kind (``finite``, ``positive``, ``non_negative``): a ValueError
+    naming ``prefix + field`` for the first that fails, e.g.
+    ``_check_fields(self, "magnets.", finite=("strength",), positive=("height", "length"))``."""
+    for kind, names in kinds.items():
+        for name in names:
+            _CHECKS[kind](prefix + name, getattr(obj, name))
+
+
 @dataclass(frozen=True)
 class _Restoring:
     """A restoring term with natural frequency ``omega0``, validated."""
@@ -191,11 +203,8 @@ class DipoleMagnets:
     ball_moment: str = "vertical"
 
     def __post_init__(self) -> None:
-        _finite("magnets.strength", self.strength)
-        _finite("magnets.offset", self.offset)
-        _non_negative("magnets.lateral", self.lateral)
-        _finite("magnets.vertical", self.vertical)
-        _positive("magnets.arm", self.arm)
+        _check_fields(self, "magnets.", finite=("strength", "offset", "vertical"), non_negative=("lateral",),
+                      positive=("arm",))
         _choice("magnets.stacks", self.stacks, (1, 2))
         _choice("magnets.ball_moment", self.ball_moment, ("vertical", "radial"))
         if self.stacks == 1 and self.lateral == 0 and self.vertical == 0:
@@ -301,10 +310,7 @@ class InverseCubeMagnets:
     length: float
 
     def __post_init__(self) -> None:
-        _finite("magnets.strength", self.strength)
-        _finite("magnets.position", self.position)
-        _positive("magnets.height", self.height)
-        _positive("magnets.length", self.length)
+        _check_fields(self, "magnets.", finite=("strength", "position"), positive=("height", "length"))
 
     def potential(self, theta):
         x = self.length * np.sin(theta)
@@ -342,9 +348,7 @@ class GaussianHill:
     width: float
 
     def __post_init__(self) -> None:
-        _finite("magnets.height", self.height)
-        _finite("magnets.centre", self.centre)
-        _positive("magnets.width", self.width)
+        _check_fields(self, "magnets.", finite=("height", "centre"), positive=("width",))
 
     def potential(self, theta):
         u = (np.asarray(theta) - self.centre) / self.width

@@ -19,28 +19,19 @@ balance is an independent check of the integration.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from ..record import Energies, Event
-from .exact import _impact, sample_times
+from .exact import _impact
 from .pendulum import PendulumModel
-from .solution import Solution
+from .solution import Solution, SolverOptions
 
 __all__ = ["solve_general"]
 
 
-def solve_general(
-    model: PendulumModel,
-    theta0: float,
-    *,
-    duration: float = 120.0,
-    rate: float = 240.0,
-    omega_init: float = 0.0,
-    rtol: float = 1e-11,
-    atol: float = 1e-13,
-    max_events: int = 100_000,
-) -> Solution:
+def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Solution:
     """Solve the non-smooth model with arbitrary conservative force terms.
 
     The reference path: scipy's DOP853 between events, each event located by
@@ -50,14 +41,11 @@ def solve_general(
     ----------
     model : PendulumModel
         Any model (linear or sin stiffness, any magnets).
-    theta0, omega_init : float
-        Release angle (rad, away from the barrier) and initial angular velocity (rad/s).
-    duration, rate : float
-        As :func:`tbexp.model.exact.solve_exact` (s, Hz).
-    rtol, atol : float
-        DOP853's relative and absolute tolerances.
-    max_events : int
-        At most this many events (else a RuntimeError).
+    theta0 : float
+        Release angle (rad, away from the barrier).
+    **options : Any
+        Any field of :class:`~tbexp.model.solution.SolverOptions`: ``duration``, ``rate``,
+        ``omega_init``, ``max_events`` and DOP853's ``rtol``, ``atol`` (default 1e-11, 1e-13).
 
     Returns
     -------
@@ -72,6 +60,7 @@ def solve_general(
     >>> sol.solver, sol.events[0].kind
     ('dop853', 'impact')
     """
+    opts = SolverOptions.of("solve_general", options)
     from scipy.integrate import solve_ivp  # lazy: keep `import tbexp` light
 
     lam = model.damping
@@ -82,9 +71,8 @@ def solve_general(
     torque = model.torque_function()
     mu_stick = mu * (1.0 + 4.0 * np.finfo(float).eps)
 
-    ts = sample_times(duration, rate)
+    ts, t_stop = opts.times()
     n = ts.size
-    t_stop = max(float(duration), float(ts[-1]))  # the record's end
     theta = np.empty(n)
     omega = np.empty(n)
     visc_s = np.empty(n)
@@ -96,7 +84,7 @@ def solve_general(
     events: list[Event] = []
     t = 0.0
     th = float(theta0)
-    v = float(omega_init)
+    v = float(opts.omega_init)
     fric = imp = visc = 0.0
     n_events = 0
 
@@ -150,8 +138,8 @@ def solve_general(
             (t, t_stop),
             (th, v, 0.0),
             method="DOP853",
-            rtol=rtol,
-            atol=atol,
+            rtol=opts.rtol,
+            atol=opts.atol,
             dense_output=True,
             events=evs,
         )
@@ -211,9 +199,9 @@ def solve_general(
             th = thc
             v, imp, _ = _impact(bar, t, th, v_new, imp, events)
         n_events += 1
-        if n_events > max_events:
+        if n_events > opts.max_events:
             raise RuntimeError(
-                f"general solver: more than max_events={max_events} events before t = {t:.6g} s "
+                f"general solver: more than max_events={opts.max_events} events before t = {t:.6g} s "
                 f"(θ0 = {math.degrees(theta0):.4g}°): impact accumulation or a runaway; "
                 "raise max_events or barrier.chatter_velocity"
             )

@@ -23,7 +23,9 @@ from .forces import (
     LinearStiffness,
     PendulumStiffness,
     ViscousDamping,
+    _check_fields,
     _finite,
+    _non_negative,
     _positive,
 )
 from .finite_magnets import FiniteMagnets
@@ -31,6 +33,16 @@ from .finite_magnets import FiniteMagnets
 __all__ = ["Barrier", "PendulumModel", "MAGNET_MODELS"]
 
 MAGNET_MODELS = {**MAGNET_TERMS, "magpylib": FiniteMagnets}
+
+
+def _check_impact_law(restitution: float, side: int, chatter_velocity: float, side_name: str) -> None:
+    """The checks of a barrier's impact law (eq. 6), named as the caller names the side."""
+    r = _finite("restitution", restitution)
+    if not 0.0 <= r <= 1.0:
+        raise ValueError(f"restitution must lie in [0, 1], got {r!r}")
+    if side not in (-1, 1):
+        raise ValueError(f"{side_name} must be -1 or +1, got {side!r}")
+    _non_negative("chatter_velocity", chatter_velocity)
 
 
 @dataclass(frozen=True)
@@ -59,20 +71,12 @@ class Barrier:
     chatter_velocity: float = 1e-6
 
     def __post_init__(self) -> None:
-        _positive("clearance", self.clearance)
-        _positive("length", self.length)
-        r = _finite("restitution", self.restitution)
-        if not 0.0 <= r <= 1.0:
-            raise ValueError(f"restitution must lie in [0, 1], got {r!r}")
-        if self.side not in (-1, 1):
-            raise ValueError(f"barrier side must be -1 or +1, got {self.side!r}")
+        _check_fields(self, positive=("clearance", "length"))
+        _check_impact_law(self.restitution, self.side, self.chatter_velocity, "barrier side")
         if self.clearance >= self.length:
             raise ValueError(
                 f"clearance ({self.clearance} m) must be smaller than the length ({self.length} m)"
             )
-        c = _finite("chatter_velocity", self.chatter_velocity)
-        if c < 0:
-            raise ValueError(f"chatter_velocity must be non-negative, got {c!r}")
 
     @property
     def angle(self) -> float:
@@ -182,13 +186,7 @@ class PendulumModel:
             raise ValueError(f"stiffness must be 'linear' or 'sin', got {stiffness!r}")
         # the barrier's parameters are validated even when there is no barrier (clearance=None),
         # so a bad override never passes silently
-        r = _finite("restitution", restitution)
-        if not 0.0 <= r <= 1.0:
-            raise ValueError(f"restitution must lie in [0, 1], got {r!r}")
-        if barrier_side not in (-1, 1):
-            raise ValueError(f"barrier_side must be -1 or +1, got {barrier_side!r}")
-        if _finite("chatter_velocity", chatter_velocity) < 0:
-            raise ValueError(f"chatter_velocity must be non-negative, got {chatter_velocity!r}")
+        _check_impact_law(restitution, barrier_side, chatter_velocity, "barrier_side")
         barrier = None
         if clearance is not None:
             barrier = Barrier(

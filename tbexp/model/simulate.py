@@ -9,6 +9,7 @@ from ..record import Record
 from .cases import case_model
 from .exact import solve_exact
 from .general import solve_general
+from .solution import SolverOptions
 
 SOLVERS = ("auto", "exact", "fast", "dop853", "general")
 
@@ -71,10 +72,7 @@ def simulate(
     model = case_model(case)
     if overrides:
         model = model.with_params(**overrides)
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be positive and finite, got {duration!r}")
-    if not (math.isfinite(rate) and rate > 0):
-        raise ValueError(f"rate must be positive and finite, got {rate!r}")
+    SolverOptions(duration=duration, rate=rate, **solver_opts)  # checked before the release angle
     theta0 = math.radians(float(theta0_deg))
     model.check_release(theta0)
     if solver not in SOLVERS:

@@ -1,15 +1,107 @@
-"""What a solver returns: a small frozen dataclass instead of a bare tuple."""
+"""What a solver takes and returns: the options every solver shares, and its solution."""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any, Iterator, Mapping
 
 import numpy as np
 
 from ..record import Energies, Event
+from .forces import _check_fields, _integer
 
-__all__ = ["Solution"]
+__all__ = ["Solution", "SolverOptions", "sample_times"]
+
+
+def sample_times(duration: float, rate: float) -> np.ndarray:
+    """The uniform sample grid t_k = k / rate, k = 0 … ⌊duration · rate⌋ (never past ``duration``).
+
+    A tolerance of 1e-9 samples absorbs rounding in ``duration · rate`` (120 s at 240 Hz
+    gives 28 801 samples).
+
+    Examples
+    --------
+    >>> sample_times(120.0, 240.0).size
+    28801
+    """
+    n = int(math.floor(duration * rate + 1e-9)) + 1
+    return np.arange(n) / rate
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """The keyword options of every solver (:func:`~tbexp.model.exact.solve_exact`,
+    :func:`~tbexp.model.general.solve_general`, :func:`~tbexp.model.fast.solve_fast`), validated.
+
+    Attributes
+    ----------
+    duration, rate : float
+        Record length (s) and sampling rate (Hz); samples at t = k / rate, k = 0 … duration·rate
+        (:func:`sample_times`).
+    omega_init : float
+        Initial angular velocity (rad/s); 0 for a release from rest.
+    max_events : int
+        Guard against runaway event sequences: a clear RuntimeError beyond it.
+    rtol, atol : float
+        DOP853's relative and absolute tolerances (the integrating solvers only; the exact
+        solver has none and does not take them).
+
+    Examples
+    --------
+    >>> opts = SolverOptions(duration=10.0)
+    >>> opts.rate, opts.times()[0].size
+    (240.0, 2401)
+    >>> SolverOptions.of("solve_exact", {"rtol": 1e-9}, tolerances=False)
+    Traceback (most recent call last):
+    ...
+    TypeError: solve_exact() got an unexpected keyword argument 'rtol'
+    """
+
+    duration: float = 120.0
+    rate: float = 240.0
+    omega_init: float = 0.0
+    max_events: int = 100_000
+    rtol: float = 1e-11
+    atol: float = 1e-13
+
+    def __post_init__(self) -> None:
+        _check_fields(self, positive=("duration", "rate", "rtol", "atol"), finite=("omega_init",))
+        _integer("max_events", self.max_events)
+
+    @classmethod
+    def of(cls, solver: str, options: Mapping[str, Any], *, tolerances: bool = True) -> SolverOptions:
+        """The options a solver was called with (``**options``), checked as its keywords.
+
+        Parameters
+        ----------
+        solver : str
+            The solver's name, for the error (as Python names a function in a TypeError).
+        options : Mapping[str, Any]
+            The keyword arguments, a subset of the fields; the others keep their defaults.
+        tolerances : bool
+            Whether ``rtol`` and ``atol`` are accepted.
+
+        Returns
+        -------
+        SolverOptions
+        """
+        allowed = {f.name for f in dataclasses.fields(cls)} - (set() if tolerances else {"rtol", "atol"})
+        for key in options:
+            if key not in allowed:
+                raise TypeError(f"{solver}() got an unexpected keyword argument {key!r}")
+        return cls(**options)
+
+    def times(self) -> tuple[np.ndarray, float]:
+        """The sample grid and the record's end (its last sample or ``duration``, the later).
+
+        Returns
+        -------
+        tuple[numpy.ndarray, float]
+        """
+        ts = sample_times(self.duration, self.rate)
+        return ts, max(float(self.duration), float(ts[-1]))
 
 
 @dataclass(frozen=True, eq=False)
