@@ -7,7 +7,7 @@ import math
 import pytest
 
 import tbexp
-from tbexp.model import PendulumModel, case_model
+from tbexp.model import PendulumModel, SolverOptions, case_model, solve_exact, solve_general
 
 NAN, INF = float("nan"), float("inf")
 
@@ -118,3 +118,33 @@ def test_clearance_none_removes_the_barrier():
 def test_unknown_case_name_raises():
     with pytest.raises(ValueError, match="case4"):
         tbexp.simulate("case4", 5.0)
+
+
+@pytest.mark.parametrize("solve", [solve_exact, solve_general])
+@pytest.mark.parametrize("kw", [{"duration": -1.0}, {"rate": NAN}, {"omega_init": INF}, {"max_events": 0}])
+def test_bad_solver_option_raises_naming_it(solve, kw):
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        solve(case_model("case2"), 0.2, **kw)
+
+
+@pytest.mark.parametrize("kw", [{"rtol": 0.0}, {"atol": -1e-13}])
+def test_bad_tolerance_raises_naming_it(kw):
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        solve_general(case_model("case2"), 0.2, **kw)
+
+
+@pytest.mark.parametrize("solve, kw", [(solve_exact, {"rtol": 1e-9}), (solve_general, {"duraton": 5.0}),
+                                       (solve_general, {"table_tol": 1e-9})])
+def test_unknown_solver_keyword_raises_naming_the_solver_and_keyword(solve, kw):
+    with pytest.raises(TypeError, match=rf"^{solve.__name__}\(\) got an unexpected keyword argument '{next(iter(kw))}'$"):
+        solve(case_model("case2"), 0.2, **kw)
+
+
+def test_solver_options_default_to_two_minutes_at_240_hz_from_rest():
+    opts = SolverOptions()
+    t, t_stop = opts.times()
+    assert (opts.duration, opts.rate, opts.omega_init, opts.max_events) == (120.0, 240.0, 0.0, 100_000)
+    assert (opts.rtol, opts.atol) == (1e-11, 1e-13)
+    assert t.size == 28_801 and t_stop == 120.0 and t[1] == 1 / 240.0
+    sol = solve_exact(case_model("case1"), 0.2)
+    assert sol.t.size == 28_801 and sol.omega[0] == 0.0

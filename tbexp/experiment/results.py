@@ -92,19 +92,26 @@ class ResultStore:
         key : str
             The test's key.
         """
-        d = self._dir(key)
-        f = d / "result.json"
+        f = self._dir(key) / "result.json"
         if not f.is_file():
             return None
-        try:
-            return self._read(key, d, f)
-        except (OSError, ValueError, TypeError, KeyError) as exc:
+        found = self._load(key)
+        if isinstance(found, str):
             self.damaged.append(key)
-            log.warning("tbexp: cached result %s is damaged (%s): recomputing it", f, exc)
+            log.warning("tbexp: cached result %s is damaged (%s): recomputing it", f, found)
             return None
+        return found
 
-    def _read(self, key: str, d: Path, f: Path) -> TestResult:
-        doc = json.loads(f.read_text())
+    def _load(self, key: str) -> TestResult | str:
+        """The entry of ``key``, read and checked, or what is wrong with it."""
+        try:
+            return self._read(key)
+        except (OSError, ValueError, TypeError, KeyError) as exc:
+            return f"{type(exc).__name__}: {exc}"
+
+    def _read(self, key: str) -> TestResult:
+        d = self._dir(key)
+        doc = json.loads((d / "result.json").read_text())
         if not isinstance(doc, dict) or doc.get("format") != FORMAT:
             raise ValueError("not a checksummed entry (an older tbexp or a foreign file)")
         payload = doc["result"]
@@ -123,19 +130,9 @@ class ResultStore:
         return TestResult(**payload, figures=figs)
 
     def verify(self, key: str) -> str | None:
-        """``None`` if the entry of ``key`` is whole, else what is wrong with it.
-
-        Parameters
-        ----------
-        key : str
-            The test's key.
-        """
-        d = self._dir(key)
-        try:
-            self._read(key, d, d / "result.json")
-        except (OSError, ValueError, TypeError, KeyError) as exc:
-            return f"{type(exc).__name__}: {exc}"
-        return None
+        """``None`` if the entry of ``key`` (as in :meth:`get`) is whole, else what is wrong with it."""
+        found = self._load(key)
+        return found if isinstance(found, str) else None
 
     def put(self, result: TestResult) -> None:
         """Persist one result atomically (the JSON last: a result is complete or absent).
