@@ -333,10 +333,8 @@ def failure_summary(results: Iterable[TestResult], first: int = 3, max_reasons: 
 
     Parameters
     ----------
-    results : iterable of TestResult
-        The tests; the successful ones are ignored.
-    first : int
-        How many test ids to show per reason.
+    results, first : iterable of TestResult, int
+        As in :func:`failure_groups`.
     max_reasons : int
         How many reasons to show (the rest is counted in one line).
     """

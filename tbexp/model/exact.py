@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..record import Energies, Event
+from ..record import Event
 from .pendulum import PendulumModel
 from .solution import Solution, SolverOptions, sample_times
 
@@ -314,20 +314,11 @@ def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution
         visc_s[k_move:] = seg_visc[-1]
         fric_s[k_move:] = seg_fric[-1]
         imp_s[k_move:] = seg_imp[-1]
-    kinetic = np.zeros(n)
     potential = np.empty(n)
     if k_move > 0:
-        np.multiply(omega[:k_move], omega[:k_move], out=kinetic[:k_move])
-        kinetic[:k_move] *= 0.5
         np.multiply(theta[:k_move], theta[:k_move], out=potential[:k_move])
         potential[:k_move] *= 0.5 * w02
     if k_move < n:
         potential[k_move:] = 0.5 * w02 * seg_c[-1] * seg_c[-1]
-    energies = Energies(
-        kinetic=kinetic,
-        potential=potential,
-        viscous=visc_s,
-        friction=fric_s,
-        impact=imp_s,
-    )
-    return Solution(ts, theta, omega, alpha, tuple(events), energies, solver="exact")
+    return Solution.from_motion(ts, theta, omega, alpha, events, potential=potential,
+                                dissipated=(visc_s, fric_s, imp_s), solver="exact")

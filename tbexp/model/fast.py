@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ..record import Energies, Event
+from ..record import Event
 from .forces import LinearStiffness
 from .pendulum import PendulumModel
 from .solution import Solution, SolverOptions
@@ -241,11 +241,5 @@ def solve_fast(model: PendulumModel, theta0: float, *, table_tol: float = 1e-12,
     alpha, potential = np.empty(n), np.empty(n)
     kern.sample_terms(theta, omega, sgn_s, model.damping, model.mu, stiff, model.omega0**2, tab, ptab,
                       t_lo, h_tab, v_lo, alpha, potential)
-    energies = Energies(
-        kinetic=0.5 * omega * omega,
-        potential=potential,
-        viscous=visc_s,
-        friction=fric_s,
-        impact=imp_s,
-    )
-    return Solution(ts, theta, omega, alpha, events, energies, solver="fast", info=info)
+    return Solution.from_motion(ts, theta, omega, alpha, events, potential=potential,
+                                dissipated=(visc_s, fric_s, imp_s), solver="fast", info=info)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..record import Energies, Event
+from ..record import Event
 from .exact import _impact
 from .pendulum import PendulumModel
 from .solution import Solution, SolverOptions
@@ -210,11 +210,5 @@ def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Soluti
 
     tq = model.static_torque(theta)
     alpha = np.where(sgn_s != 0, -lam * omega + tq - mu * sgn_s, 0.0)
-    energies = Energies(
-        kinetic=0.5 * omega * omega,
-        potential=np.asarray(model.potential(theta), dtype=float),
-        viscous=visc_s,
-        friction=fric_s,
-        impact=imp_s,
-    )
-    return Solution(ts, theta, omega, alpha, tuple(events), energies, solver="dop853")
+    return Solution.from_motion(ts, theta, omega, alpha, events, potential=np.asarray(model.potential(theta), dtype=float),
+                                dissipated=(visc_s, fric_s, imp_s), solver="dop853")

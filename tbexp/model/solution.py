@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterable, Iterator, Mapping
 
 import numpy as np
 
@@ -148,6 +148,46 @@ class Solution:
     energies: Energies
     solver: str = ""
     info: Mapping[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_motion(
+        cls,
+        t: np.ndarray,
+        theta: np.ndarray,
+        omega: np.ndarray,
+        alpha: np.ndarray,
+        events: Iterable[Event],
+        *,
+        potential: np.ndarray,
+        dissipated: tuple[np.ndarray, np.ndarray, np.ndarray],
+        solver: str,
+        info: Mapping[str, Any] | None = None,
+    ) -> Solution:
+        """A solver's samples with their energy bookkeeping (the kinetic energy ½θ'² from ``omega``).
+
+        Parameters
+        ----------
+        t, theta, omega, alpha : numpy.ndarray
+            As the attributes.
+        events : iterable of Event
+            The events, in time order.
+        potential : numpy.ndarray
+            V(θ) at the samples.
+        dissipated : tuple of numpy.ndarray
+            The viscous, friction and impact dissipation so far at the samples.
+        solver : str
+            Which solver made it.
+        info : Mapping[str, Any] or None
+            Solver diagnostics.
+
+        Returns
+        -------
+        Solution
+        """
+        viscous, friction, impact = dissipated
+        energies = Energies(kinetic=0.5 * omega * omega, potential=potential, viscous=viscous, friction=friction,
+                            impact=impact)
+        return cls(t, theta, omega, alpha, tuple(events), energies, solver=solver, info=dict(info or {}))
 
     def _tuple(self) -> tuple[Any, ...]:
         return (self.t, self.theta, self.omega, self.alpha, self.events, self.energies)
