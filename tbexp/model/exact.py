@@ -91,7 +91,7 @@ def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution
     >>> sol.solver, [e.kind for e in sol.events][:2]
     ('exact', ['velocity_zero', 'velocity_zero'])
     """
-    opts = SolverOptions.of("solve_exact", options, tolerances=False)
+    opts = SolverOptions.from_keywords("solve_exact", options, tolerances=False)
     if not model.is_linear:
         raise ValueError("solve_exact needs a linear smooth part (linear stiffness, no magnets)")
     w0 = model.omega0

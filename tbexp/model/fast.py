@@ -186,7 +186,7 @@ def solve_fast(model: PendulumModel, theta0: float, *, table_tol: float = 1e-12,
     >>> bool(abs(e[-1] - e[0]) <= 1e-7 * e[0])
     True
     """
-    opts = SolverOptions.of("solve_fast", options)
+    opts = SolverOptions.from_keywords("solve_fast", options)
     from . import _fast_kernel as kern
 
     ts, t_stop = opts.times()

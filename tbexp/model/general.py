@@ -60,7 +60,7 @@ def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Soluti
     >>> sol.solver, sol.events[0].kind
     ('dop853', 'impact')
     """
-    opts = SolverOptions.of("solve_general", options)
+    opts = SolverOptions.from_keywords("solve_general", options)
     from scipy.integrate import solve_ivp  # lazy: keep `import tbexp` light
 
     lam = model.damping

@@ -32,8 +32,11 @@ def sample_times(duration: float, rate: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """The keyword options of every solver (:func:`~tbexp.model.exact.solve_exact`,
-    :func:`~tbexp.model.general.solve_general`, :func:`~tbexp.model.fast.solve_fast`), validated.
+    """The keyword options every solver takes, with their defaults, validated.
+
+    :func:`~tbexp.model.exact.solve_exact`, :func:`~tbexp.model.general.solve_general` and
+    :func:`~tbexp.model.fast.solve_fast` take these fields as keyword arguments
+    (``**options``) and read them through :meth:`from_keywords`.
 
     Attributes
     ----------
@@ -53,7 +56,7 @@ class SolverOptions:
     >>> opts = SolverOptions(duration=10.0)
     >>> opts.rate, opts.times()[0].size
     (240.0, 2401)
-    >>> SolverOptions.of("solve_exact", {"rtol": 1e-9}, tolerances=False)
+    >>> SolverOptions.from_keywords("solve_exact", {"rtol": 1e-9}, tolerances=False)
     Traceback (most recent call last):
     ...
     TypeError: solve_exact() got an unexpected keyword argument 'rtol'
@@ -71,7 +74,7 @@ class SolverOptions:
         _integer("max_events", self.max_events)
 
     @classmethod
-    def of(cls, solver: str, options: Mapping[str, Any], *, tolerances: bool = True) -> SolverOptions:
+    def from_keywords(cls, solver: str, options: Mapping[str, Any], *, tolerances: bool = True) -> SolverOptions:
         """The options a solver was called with (``**options``), checked as its keywords.
 
         Parameters
