@@ -148,3 +148,19 @@ def test_solver_options_default_to_two_minutes_at_240_hz_from_rest():
     assert t.size == 28_801 and t_stop == 120.0 and t[1] == 1 / 240.0
     sol = solve_exact(case_model("case1"), 0.2)
     assert sol.t.size == 28_801 and sol.omega[0] == 0.0
+
+
+def test_solver_signatures_show_the_solver_options_as_keywords():
+    import inspect
+
+    from tbexp.model.exact import solve_exact
+    from tbexp.model.fast import solve_fast
+    from tbexp.model.general import solve_general
+    from tbexp.model.solution import SolverOptions
+
+    for solver, tolerances in ((solve_exact, False), (solve_general, True), (solve_fast, True)):
+        params = inspect.signature(solver).parameters
+        assert params["duration"].default == SolverOptions().duration
+        assert params["rate"].kind is inspect.Parameter.KEYWORD_ONLY
+        assert ("rtol" in params) is tolerances
+        assert not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..record import Event
 from .pendulum import PendulumModel
-from .solution import Solution, SolverOptions, sample_times
+from .solution import Solution, SolverOptions, solver_keywords, sample_times
 
 __all__ = ["solve_exact", "sample_times"]
 
@@ -63,6 +63,7 @@ def _viscous_work_scalar(lam, C, D, a, wd, tau):
     return lam * (0.5 * (C * C + D * D) * i0 + 0.5 * (C * C - D * D) * ic + C * D * is_)
 
 
+@solver_keywords(tolerances=False)
 def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution:
     """Solve eq. (5) with a one-sided barrier (eq. 6) exactly.
 
@@ -72,7 +73,7 @@ def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution
         A model whose smooth part is linear (``model.is_linear``).
     theta0 : float
         Release angle (rad), on the side away from the barrier.
-    **options : Any
+    duration, rate, omega_init, max_events : float, float, float, int
         ``duration``, ``rate``, ``omega_init``, ``max_events``: the fields of
         :class:`~tbexp.model.solution.SolverOptions` but the tolerances (default: 120 s at
         240 Hz, from rest).

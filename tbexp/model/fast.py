@@ -35,7 +35,7 @@ import numpy as np
 from ..record import Event
 from .forces import LinearStiffness
 from .pendulum import PendulumModel
-from .solution import Solution, SolverOptions
+from .solution import Solution, SolverOptions, solver_keywords
 
 __all__ = ["solve_fast", "torque_table"]
 
@@ -153,6 +153,7 @@ def _reachable(model: PendulumModel, theta0: float, omega_init: float) -> tuple[
     return min(lo, theta0), max(hi, theta0)
 
 
+@solver_keywords()
 def solve_fast(model: PendulumModel, theta0: float, *, table_tol: float = 1e-12, **options: Any) -> Solution:
     """Solve the non-smooth model with arbitrary conservative force terms, compiled.
 
@@ -165,7 +166,7 @@ def solve_fast(model: PendulumModel, theta0: float, *, table_tol: float = 1e-12,
         Release angle (rad), on the side away from the barrier.
     table_tol : float
         Tabulation tolerance of the extra torque terms (rad/s², see :func:`torque_table`).
-    **options : Any
+    duration, rate, omega_init, max_events, rtol, atol : float, float, float, int, float, float
         The options of :func:`tbexp.model.general.solve_general`, with the same defaults
         (:class:`~tbexp.model.solution.SolverOptions`).
 

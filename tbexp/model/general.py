@@ -26,11 +26,12 @@ import numpy as np
 from ..record import Event
 from .exact import _impact
 from .pendulum import PendulumModel
-from .solution import Solution, SolverOptions
+from .solution import Solution, SolverOptions, solver_keywords
 
 __all__ = ["solve_general"]
 
 
+@solver_keywords()
 def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Solution:
     """Solve the non-smooth model with arbitrary conservative force terms.
 
@@ -43,7 +44,7 @@ def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Soluti
         Any model (linear or sin stiffness, any magnets).
     theta0 : float
         Release angle (rad, away from the barrier).
-    **options : Any
+    duration, rate, omega_init, max_events, rtol, atol : float, float, float, int, float, float
         Any field of :class:`~tbexp.model.solution.SolverOptions`: ``duration``, ``rate``,
         ``omega_init``, ``max_events`` and DOP853's ``rtol``, ``atol`` (default 1e-11, 1e-13).
 

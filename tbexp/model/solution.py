@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any, Callable, Iterable, Iterator, Mapping, TypeVar
 
 import numpy as np
 
 from ..record import Energies, Event
 from .forces import _check_fields, _integer
 
-__all__ = ["Solution", "SolverOptions", "sample_times"]
+__all__ = ["Solution", "SolverOptions", "sample_times", "solver_keywords"]
+
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 
 def sample_times(duration: float, rate: float) -> np.ndarray:
@@ -203,3 +206,44 @@ class Solution:
 
     def __len__(self) -> int:
         return 6
+
+
+def solver_keywords(*, tolerances: bool = True) -> Callable[[_F], _F]:
+    """Show a solver's ``**options`` as the :class:`SolverOptions` keywords they stand for.
+
+    The solvers read their options through :meth:`SolverOptions.from_keywords`, so they are
+    written once; this decorator gives ``help()``, ``inspect.signature`` and editors the
+    keyword-only parameters with their defaults, as if each solver spelled them out.
+
+    Parameters
+    ----------
+    tolerances : bool, default True
+        Whether ``rtol`` and ``atol`` are among them (not for the exact solver).
+
+    Returns
+    -------
+    Callable
+        The decorator; it sets the function's ``__signature__`` and returns it unchanged.
+
+    Examples
+    --------
+    >>> @solver_keywords(tolerances=False)
+    ... def solve(model, theta0, **options):
+    ...     return SolverOptions.from_keywords("solve", options, tolerances=False)
+    >>> list(inspect.signature(solve).parameters)
+    ['model', 'theta0', 'duration', 'rate', 'omega_init', 'max_events']
+    >>> inspect.signature(solve).parameters["rate"].default
+    240.0
+    """
+
+    def decorate(func: _F) -> _F:
+        sig = inspect.signature(func)
+        params = [p for p in sig.parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
+        for f in dataclasses.fields(SolverOptions):
+            if tolerances or f.name not in ("rtol", "atol"):
+                params.append(inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default,
+                                                annotation=f.type))
+        func.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+        return func
+
+    return decorate
