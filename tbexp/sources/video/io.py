@@ -33,6 +33,8 @@ __all__ = [
     "open_video",
     "probe_video",
     "read_frames",
+    "KEEP_BYTES",
+    "FramePass",
     "to_gray",
     "frame_timing",
     "resolve_fps",
@@ -40,6 +42,8 @@ __all__ = [
 
 #: Relative tolerance between a given frame rate and the file's before it is a mismatch.
 FPS_TOLERANCE = 1e-3
+#: Decoded frames a :class:`FramePass` keeps for a second look (bytes): 0.6 s of 1080p luma at 240 fps.
+KEEP_BYTES = 384 * 2**20
 
 
 @dataclass(frozen=True)
@@ -179,6 +183,119 @@ def read_frames(cap: cv2.VideoCapture, info: VideoInfo, tolerance: int = 0, *, t
             path=info.path,
             frame=k,
         )
+
+
+class FramePass:
+    """One decoding pass over a clip, luma only, whose first frames can be looked at twice.
+
+    ``method="auto"`` first looks at the clip's start to find the bob, then tracks it from
+    there. Instead of decoding the start twice, the frames of the first look are kept
+    (up to ``keep_bytes``; beyond that :meth:`frames` decodes the clip again from the start)
+    and :meth:`frames` replays them before it decodes the rest.
+
+    Parameters
+    ----------
+    path:
+        Video file.
+    info:
+        Its header (:func:`probe_video`).
+    threads:
+        Decoder threads (``CAP_PROP_N_THREADS``).
+    tolerance:
+        Frames the decoder may deliver fewer than the header announces (checked at the end
+        of :meth:`frames`).
+    keep_bytes:
+        At most this many bytes of decoded frames are kept.
+
+    Examples
+    --------
+    >>> fp = FramePass("clip.mp4", probe_video("clip.mp4"))  # doctest: +SKIP
+    >>> first = [fp.frame(k) for k in range(10)]  # doctest: +SKIP
+    >>> n = sum(1 for _ in fp.frames(0))  # doctest: +SKIP
+    """
+
+    def __init__(self, path: str, info: VideoInfo, threads: int | None = None, tolerance: int = 0, *,
+                 keep_bytes: int = KEEP_BYTES):
+        self.path, self.info, self.threads, self.tolerance = path, info, threads, tolerance
+        self._keep_bytes = keep_bytes
+        self._cap: cv2.VideoCapture | None = None
+        self._restart()
+
+    def _restart(self) -> None:
+        """Decode from the clip's start."""
+        self.close()
+        self.times: list[float] = []
+        self._cap = open_video(self.path, self.threads, luma=True)
+        self._kept: list[np.ndarray | None] = []
+        self._room = self._keep_bytes
+        self._overflow = False
+        self._n = 0
+        self._last: np.ndarray | None = None
+
+    def _decode(self, reuse: bool) -> np.ndarray | None:
+        """The next frame (``None`` at the end of the clip)."""
+        if self._cap is None:
+            return None
+        try:
+            ok, frame = self._cap.read(self._last if reuse else None)
+        except cv2.error as exc:  # pragma: no cover - decoder crash
+            raise VideoError(f"decoding failed: {exc}", path=self.path, frame=self._n) from exc
+        if not ok or frame is None:
+            self.close()
+            if self._n == 0:
+                raise VideoError("no frame could be decoded (not a video, or an unsupported codec)", path=self.path, frame=0)
+            return None
+        self.times.append(self._cap.get(cv2.CAP_PROP_POS_MSEC))
+        self._n += 1
+        self._last = frame
+        return frame
+
+    def frame(self, k: int) -> np.ndarray | None:
+        """Frame ``k`` of the first look (decoded up to it and kept); ``None`` past the clip's end."""
+        if self._overflow and k < self._n - 1:
+            self._restart()  # not kept: decode again
+        while self._n <= k:
+            frame = self._decode(reuse=self._overflow)
+            if frame is None:
+                return None
+            if not self._overflow:
+                self._room -= frame.nbytes
+                self._overflow = self._room < 0
+                if not self._overflow:
+                    self._kept.append(frame)
+                else:
+                    self._kept.clear()
+        return self._kept[k] if not self._overflow else self._last if k == self._n - 1 else None
+
+    def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
+        """Yield ``(index, frame)`` from frame ``start`` to the end: the kept frames, then the rest decoded.
+
+        A frame decoded here is valid only until the next one. At the end the count is checked
+        against the header (:func:`read_frames`). Frame ``k``'s time (ms) is ``times[k]``.
+        """
+        if self._overflow and start < self._n:
+            self._restart()  # the first look's frames were not all kept: decode again from the start
+        for k in range(start, len(self._kept)):
+            frame, self._kept[k] = self._kept[k], None  # replayed once: its memory is returned
+            yield k, frame
+        self._last = None
+        while self._n < start and self._decode(reuse=True) is not None:
+            pass
+        while True:
+            frame = self._decode(reuse=True)
+            if frame is None:
+                break
+            yield self._n - 1, frame
+        n, want = self._n, self.info.n_frames
+        if want > 0 and n < want - self.tolerance:
+            raise VideoError(f"truncated video: decoding stopped after {n} of the {want} frames the header announces",
+                             path=self.path, frame=n)
+
+    def close(self) -> None:
+        """Release the decoder."""
+        if self._cap is not None:
+            self._cap.release()
+            self._cap = None
 
 
 def resolve_fps(info: VideoInfo, fps: float | None, confirm_fps: bool) -> float:

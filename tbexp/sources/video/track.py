@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import TrackingError
 from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
-from .io import VideoInfo, open_video, probe_video, read_frames, to_gray
+from .io import FramePass, VideoInfo, probe_video, to_gray
 from .locate import jitter, refine_to_silhouette, silhouette_near
 from .match import Matcher, match_near, reduce_block
 
@@ -51,7 +51,8 @@ SILHOUETTE_JITTER_RATIO = 0.75
 #: Frames tracked both ways (template and silhouette) before the better one is chosen for the rest.
 WARMUP_FRAMES = 120
 #: The warm-up chooses the silhouette if its jitter is below this fraction of the template's, the
-#: template if it jitters more than the silhouette; otherwise both are kept to the end.
+#: template if the final choice (:data:`SILHOUETTE_JITTER_RATIO`) would already choose it; in
+#: between both are kept to the end.
 EARLY_RATIO = 0.5
 #: A silhouette found near the prediction is taken without a template search if the template
 #: placed on it correlates at least this well (and at least ``min_score``).
@@ -210,7 +211,7 @@ def _early_localisation(xs: np.ndarray, ys: np.ndarray, xt: np.ndarray, yt: np.n
         print(f"warm-up jitter silhouette {j_sil:.4f} template {j_tpl:.4f} px")
     if j_sil < EARLY_RATIO * j_tpl:
         return "silhouette"
-    return "template" if j_sil > j_tpl else "both"
+    return "template" if j_sil >= SILHOUETTE_JITTER_RATIO * j_tpl else "both"
 
 
 def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
@@ -259,6 +260,33 @@ def _start(luma: np.ndarray, det: Detection, f: int, side: int, mask_scale: floa
     dark = float(np.median(template[inner > 0])) < float(np.median(np.concatenate(
         [template[0], template[-1], template[:, 0], template[:, -1]])))
     return Matcher(template, f, (h, w), mask if mask_scale > 0 else None), dark
+
+
+def _look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px) -> Detection:
+    """The detection look (:func:`~.detect.detect_bob`) at the clip's first ``n_detect`` frames, kept in ``fp``.
+
+    If nothing was seen moving in them, a longer look (:data:`~.detect.DETECT_SECONDS_LONG`).
+    """
+    fps = info.fps if math.isfinite(info.fps) else 30.0
+    for attempt in range(2):  # a short look first; a longer one if nothing was seen moving
+        step = max(1, n_detect // DETECT_FRAMES)
+        small, idx = [], []
+        for k in range(n_detect):
+            frame = fp.frame(k)
+            if frame is None:
+                break
+            if k < 4 or k % step == 0:  # the first frames (where the track starts) and a sample
+                small.append(normalise_brightness(reduce_block(_luma(frame), fb)))
+                idx.append(k)
+        try:
+            return detect_bob(small, idx, fb, path=fp.path, start_px=start_px)
+        except TrackingError as exc:
+            if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
+                raise
+            n_detect = int(min(max(n_detect + 1, round(DETECT_SECONDS_LONG * fps)), 4000))
+        finally:
+            del small
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def track_auto(
@@ -321,29 +349,12 @@ def track_auto(
     fps = info.fps if math.isfinite(info.fps) else 30.0
     n_detect = int(min(max(48, round(detect_seconds * fps)), 1200))
     fb = max(1, int(math.ceil(max(info.width, info.height) / DETECT_SIZE)))
-    det = None
-    for attempt in range(2):  # a short look first; a longer one if nothing was seen moving
-        step = max(1, n_detect // DETECT_FRAMES)
-        cap = open_video(path, decoder_threads, luma=True)
-        small, idx = [], []
-        try:
-            for k, frame in read_frames(cap, info, frame_count_tolerance if info.n_frames > n_detect else 10**9):
-                if k < 4 or k % step == 0:  # the first frames (where the track starts) and a sample
-                    small.append(normalise_brightness(reduce_block(_luma(frame), fb)))
-                    idx.append(k)
-                if k + 1 >= n_detect:
-                    break
-        finally:
-            cap.release()
-        try:
-            det = detect_bob(small, idx, fb, path=path, start_px=start_px)
-            break
-        except TrackingError as exc:
-            if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
-                raise
-            n_detect = int(min(max(n_detect + 1, round(DETECT_SECONDS_LONG * fps)), 4000))
-        finally:
-            del small
+    fp = FramePass(path, info, decoder_threads, frame_count_tolerance)
+    try:
+        det = _look(fp, info, n_detect, fb, start_px)
+    except BaseException:
+        fp.close()
+        raise
     f = max(1, int(det.size // WORK_DIAMETER))
     side = max(7, int(round(1.15 * det.size / f)) | 1)
 
@@ -356,7 +367,6 @@ def track_auto(
     err = 0.0
     matcher = None
     template = None
-    times: list[float] = []
     lost_run = 0
     fast = False  # the frame was located by its silhouette alone (no template search)
     # "both": template and silhouette in every frame until the warm-up tells which is the better
@@ -366,11 +376,8 @@ def track_auto(
     extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
     dark = True
     probe = None  # a fixed sample of pixels for the frame brightness (the flicker report)
-    cap = open_video(path, decoder_threads, luma=True)
     try:
-        for k, frame in read_frames(cap, info, frame_count_tolerance, times=times, reuse=True):
-            if k < det.frame:
-                continue
+        for k, frame in fp.frames(det.frame):
             luma = _luma(frame)
             if matcher is None:
                 matcher, dark = _start(luma, det, f, side, mask_scale, path, k)
@@ -389,7 +396,7 @@ def track_auto(
                     if widened:
                         research.append(k)
             frames.append(k)
-            tms.append(times[-1])
+            tms.append(fp.times[k])
             if probe is None:
                 probe = np.random.default_rng(0).choice(luma.size, size=min(luma.size, 2048), replace=False)
             bright.append(float(np.take(luma, probe).sum(dtype=np.float64)) / probe.size)
@@ -420,7 +427,7 @@ def track_auto(
             if mode == "both" and len(frames) == WARMUP_FRAMES:
                 mode = _early_localisation(np.asarray(xs), np.asarray(ys), np.asarray(xr), np.asarray(yr))
     finally:
-        cap.release()
+        fp.close()
     if mode == "both":
         x, y, localisation = _choose_localisation(np.asarray(xs), np.asarray(ys), np.asarray(xr), np.asarray(yr))
     else:
