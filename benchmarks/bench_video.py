@@ -5,7 +5,11 @@ Clips (rendered, or drawn, into a temporary folder at the start):
 - ``white 1080p`` / ``white 540p``: 240 fps, Case 2 at 11.2°, the paper's white ball with its
   black point in front of the textured background, sensor noise (σ = 2 levels), lens blur
   (0.8 px) and motion blur (half the frame interval), mp4v;
-- ``steel 540p``: the same with the steel ball (specular highlight, no point);
+- ``steel 540p``: the same with the steel ball (specular highlight, no point): issue 12's
+  acceptance scenario (a), 240 fps, 960×540, steel ball with highlights, textured background;
+- ``red 360p``: issue 12's scenario (b), as in ``tests/test_video_auto.py``: 30 fps, 640×360,
+  Case 1 at 10°, a red ball in front of a white wall, the pivot out of the frame, H.264
+  (crf 28, written with PyAV);
 - ``phone 352p``: the independent hard clip of ``tests/test_video_realistic.py`` (640×352,
   30 fps, red ball on a string with its shadow, vignetting, clutter, flicker, noise, the
   ball dipping out of the frame at the bottom), drawn with plain OpenCV.
@@ -31,7 +35,7 @@ timing, which so measures the per-frame cost (``--cold`` reports that once-per-p
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--clips white1080,white540,steel540,phone] [--cold]
+    .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--clips white1080,white540,steel540,red360,phone] [--cold]
 """
 
 from __future__ import annotations
@@ -57,6 +61,7 @@ CLIPS = {  # name: (label, size, ball)
     "white1080": ("white 1080p", (1920, 1080), "white"),
     "white540": ("white 540p", (960, 540), "white"),
     "steel540": ("steel 540p", (960, 540), "steel"),
+    "red360": ("red 360p h264", (640, 360), "red"),
     "phone": ("phone 352p", (640, 352), None),
 }
 
@@ -73,7 +78,7 @@ def decode(path: str, luma: bool) -> int:
 
 
 def cold_start() -> float:
-    """CPU time (s) of the first silhouette-centre and one-place-correlation calls of this process."""
+    """CPU time (s) of the first silhouette-centre, one-place-correlation and climb calls of this process."""
     import numpy as np
 
     from tbexp.sources.video.locate import silhouette_centre
@@ -83,7 +88,9 @@ def cold_start() -> float:
     img = np.where((xx - 31.5) ** 2 + (yy - 28.0) ** 2 <= 144, 60.0, 220.0).astype(np.float32)
     c0 = time.process_time()
     silhouette_centre(img)
-    Matcher(img[:15, :15].copy(), 1, img.shape).score_at(img.astype(np.uint8), 30.0, 30.0)
+    matcher = Matcher(img[:15, :15].copy(), 1, img.shape)
+    matcher.score_at(img.astype(np.uint8), 30.0, 30.0)
+    matcher.near(img.astype(np.uint8), 30.0, 30.0, 3.0)
     return time.process_time() - c0
 
 
@@ -96,6 +103,11 @@ def make_clip(name: str, tmp: str, seconds: float) -> tuple[str, int]:
         from test_video_realistic import draw_clip
 
         return path, len(draw_clip(path, seconds=seconds))
+    if ball == "red":
+        sim = tbexp.simulate("case1", 10.0, duration=seconds, rate=960.0)
+        out = render_video(sim, path, fps=30.0, codec="h264", crf=28, scale_px_per_m=700.0, resolution=(w, h),
+                           background="wall", seed=5, **BALLS["red"])
+        return path, out.n_frames
     sim = tbexp.simulate("case2", 11.2, duration=seconds, rate=240.0)
     out = render_video(sim, path, scale_px_per_m=3900.0 * w / 1920, resolution=(w, h), seed=1, **BALLS[ball])
     return path, out.n_frames

@@ -28,3 +28,38 @@ def test_score_at_equals_opencv_masked_correlation(f, masked):
         cx, cy = (ix + 7) * f + 0.5 * (f - 1), (iy + 7) * f + 0.5 * (f - 1)
         assert matcher.score_at(luma, cx, cy) == pytest.approx(float(res[iy, ix]), abs=2e-4)
     assert matcher.score_at(luma, 2.0 * f, 2.0 * f) is None  # the template would reach past the frame
+
+
+@pytest.mark.parametrize("f", [1, 3])
+@pytest.mark.parametrize("masked", [True, False])
+def test_near_climbs_to_the_full_search_match(f, masked):
+    """``Matcher.near`` (a hill climb of the one-place correlation) finds the match of ``Matcher.at`` (the whole region)."""
+    rng = np.random.default_rng(10 + f)
+    side = 15
+    yy, xx = np.mgrid[0:side, 0:side].astype(np.float32)
+    template = (200 - 120 * np.exp(-((xx - 7) ** 2 + (yy - 7) ** 2) / 20)).astype(np.float32)
+    mask = ((xx - 7) ** 2 + (yy - 7) ** 2 <= 36).astype(np.float32) if masked else None
+    gy, gx = np.mgrid[0 : 60 * f, 0 : 80 * f].astype(np.float32)
+    bob_x, bob_y = 37.3 * f, 28.6 * f
+    luma = (200 - 120 * np.exp(-(((gx - bob_x) / f) ** 2 + ((gy - bob_y) / f) ** 2) / 20) + rng.normal(0, 2, gx.shape))
+    luma = luma.clip(0, 255).astype(np.uint8)
+    matcher = Matcher(template, f, luma.shape, mask)
+    for start in [(bob_x, bob_y), (bob_x + 3.0 * f, bob_y - 2.0 * f)]:  # on the bob; a few working px off
+        full = matcher.at(luma, *start, 6.0)
+        near = matcher.near(luma, *start, 6.0)
+        assert near[0] == pytest.approx(full[0], abs=1e-3) and near[1] == pytest.approx(full[1], abs=1e-3)
+        assert near[2] == pytest.approx(full[2], abs=2e-4) and near[3] == full[3]
+        assert near[0] == pytest.approx(bob_x, abs=0.2 * f) and near[1] == pytest.approx(bob_y, abs=0.2 * f)
+
+
+def test_near_reports_a_peak_on_the_region_border():
+    """A bob beyond the reach: the climb stops on the region's border and says so (the tracker then widens the search)."""
+    side = 15
+    yy, xx = np.mgrid[0:side, 0:side].astype(np.float32)
+    template = (200 - 120 * np.exp(-((xx - 7) ** 2 + (yy - 7) ** 2) / 20)).astype(np.float32)
+    gy, gx = np.mgrid[0:80, 0:100].astype(np.float32)
+    luma = (200 - 120 * np.exp(-((gx - 60.0) ** 2 + (gy - 40.0) ** 2) / 20)).astype(np.uint8)
+    matcher = Matcher(template, 1, luma.shape)
+    near, full = matcher.near(luma, 40.0, 40.0, 4.0), matcher.at(luma, 40.0, 40.0, 4.0)
+    assert near[3] and full[3]
+    assert near[0] == pytest.approx(full[0], abs=1e-3)

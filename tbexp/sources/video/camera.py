@@ -109,8 +109,11 @@ def camera_motion(
     lo = min(float(np.min(f)) for f in frames)
     hi = max(float(np.max(f)) for f in frames)
     scale = 255.0 / (hi - lo) if hi > lo else 1.0
-    gray = [f if f.dtype == np.uint8 else np.clip((f.astype(np.float32) - lo) * scale, 0, 255).astype(np.uint8)
-            for f in frames]
+    # the steps below use a few of the frames: only those are converted
+    steps = np.unique(np.linspace(0, len(frames) - 1, n_checks + 1).round().astype(int))
+    used = set(steps.tolist()) if bob is not None else set(range(0, len(frames), max(1, len(frames) // 32))) | set(steps.tolist())
+    gray = [None if i not in used else f if f.dtype == np.uint8 else
+            np.clip((f.astype(np.float32) - lo) * scale, 0, 255).astype(np.uint8) for i, f in enumerate(frames)]
     med = None if bob is not None else np.median(np.stack(gray[:: max(1, len(gray) // 32)]), axis=0)
 
     def near_bob(i: int, pts: np.ndarray) -> np.ndarray:
@@ -131,7 +134,6 @@ def camera_motion(
 
     # the camera's path, step by step between frames a few px apart (Lucas–Kanade follows
     # small steps reliably), summed
-    steps = np.unique(np.linspace(0, len(gray) - 1, n_checks + 1).round().astype(int))
     best = CameraMotion(0.0, 0.0, 0.0, 0, 0)
     cx = cy = 0.0
     n_used = 0

@@ -257,7 +257,10 @@ def detect_bob(
     """
     stack = np.stack(frames)
     step = max(1, len(frames) // BACKGROUND_FRAMES)
-    bg = np.median(stack[::step], axis=0).astype(np.float32)
+    sample = np.sort(stack[::step], axis=0)  # the per-pixel median (a sort of a few values beats np.median's partition)
+    mid = sample.shape[0] // 2
+    bg = (sample[mid] if sample.shape[0] % 2 else 0.5 * (sample[mid - 1] + sample[mid])).astype(np.float32)
+    del sample
     diffs = np.abs(stack - bg[None])
     noise = 1.4826 * float(np.median(diffs[::step, ::3, ::3]))
     thr = max(6.0 * noise, 6.0)

@@ -182,6 +182,11 @@ def match_template(region: np.ndarray, template: np.ndarray, mask: np.ndarray | 
     else:
         res = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED, mask=mask)
         res[~np.isfinite(res)] = -1.0  # a flat window has no correlation
+    return peak(res, th, tw)
+
+
+def peak(res: np.ndarray, th: int, tw: int) -> Match:
+    """The :class:`Match` at the maximum of a correlation map ``res`` of a ``th × tw`` template (sub-pixel parabola)."""
     _, score, _, (ix, iy) = cv2.minMaxLoc(res)
     h, w = res.shape
     dx = _parabola(res[iy, ix - 1], res[iy, ix], res[iy, ix + 1]) if 0 < ix < w - 1 else 0.0

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from ...signal._jit import jit
-from .locate import match_template
+from .locate import Match, match_template, peak
 
 __all__ = ["BLUR_STEP", "Matcher", "match_near", "reduce_block"]
 
@@ -56,6 +56,43 @@ def _masked_correlation(patch, a, m, m2, sm, sm2, sa, var_t):
 masked_correlation = jit(_masked_correlation)
 
 
+def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
+    """Hill-climb the masked correlation over ``roi`` from template place ``(iy, ix)``: fills ``res`` where evaluated.
+
+    Each step evaluates the 3×3 places around the current one (those not yet in ``res``,
+    marked below −1.5) and moves to the best; it stops where the current place is the best
+    of its neighbours (returns ``True``) or after ``max_steps`` (``False``). Every place
+    evaluated is at most the final one, so ``res``'s maximum is where the climb stopped.
+    """
+    h, w = res.shape
+    for _ in range(max_steps):
+        by, bx = iy, ix
+        for y in range(max(0, iy - 1), min(h, iy + 2)):
+            for x in range(max(0, ix - 1), min(w, ix + 2)):
+                if res[y, x] < -1.5:
+                    res[y, x] = masked_correlation(roi[y : y + th, x : x + tw], a, m, m2, sm, sm2, sa, var_t)
+                if res[y, x] > res[by, bx]:
+                    by, bx = y, x
+        if by == iy and bx == ix:
+            return True
+        iy, ix = by, bx
+    return False
+
+
+climb = jit(_climb)
+
+
+
+def _terms(template: np.ndarray, mask: np.ndarray | None) -> tuple:
+    """The masked correlation's template terms (OpenCV's ``TM_CCOEFF_NORMED`` with a mask): ``a, m, m², Σm, Σm², Σa, var_t``."""
+    m = np.ones_like(template) if mask is None else mask
+    m2 = m * m
+    sm, sm2 = float(m.sum()), float(m2.sum())
+    tc = template - np.float32(float((m * template).sum()) / sm)
+    a = m2 * tc
+    return a.ravel(), m.ravel(), m2.ravel(), sm, sm2, float(a.sum()), float((a * tc).sum())
+
+
 class Matcher:
     """Template match around a point of a full-resolution luma frame, at the working scale."""
 
@@ -65,14 +102,8 @@ class Matcher:
         self.f = f
         self.h, self.w = shape
         self.half = 0.5 * (template.shape[0] - 1)
-        # the masked correlation's template terms (OpenCV's TM_CCOEFF_NORMED with a mask), for :meth:`score_at`
-        m = np.ones_like(template) if mask is None else mask
-        m2 = m * m
-        self._sm, self._sm2 = float(m.sum()), float(m2.sum())
-        tc = template - np.float32(float((m * template).sum()) / self._sm)
-        a = m2 * tc
-        self._a, self._m, self._m2 = a.ravel(), m.ravel(), m2.ravel()
-        self._sa, self._var_t = float(a.sum()), float((a * tc).sum())
+        # the masked correlation's template terms, for :meth:`score_at` and :meth:`near`
+        self._terms = _terms(template, mask)
 
     def score_at(self, luma: np.ndarray, cx: float, cy: float) -> float | None:
         """The masked correlation of the template placed at the working pixel nearest to (cx, cy) (full-resolution px).
@@ -87,7 +118,7 @@ class Matcher:
         patch = luma[iy * f : (iy + side) * f, ix * f : (ix + side) * f]
         if f > 1:
             patch = cv2.resize(patch, (side, side), interpolation=cv2.INTER_AREA)
-        return float(masked_correlation(patch, self._a, self._m, self._m2, self._sm, self._sm2, self._sa, self._var_t))
+        return float(masked_correlation(patch, *self._terms))
 
     def smeared(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None]:
         """The template (and mask) smeared along ``(vx, vy)`` working px: the bob's motion blur.
@@ -111,22 +142,20 @@ class Matcher:
 
     def at_smeared(self, luma: np.ndarray, cx: float, cy: float, reach: float, vx: float, vy: float,
                    fractions: tuple[float, ...]):
-        """Best of :meth:`at` over motion-blur lengths ``fraction × v`` (v in full-resolution px/frame).
+        """Best of :meth:`near` over motion-blur lengths ``fraction × v`` (v in full-resolution px/frame).
 
         Returns the match and the fraction that gave it.
         """
         best, best_frac = None, 0.0
         for fr in fractions:
             t, m = self.smeared(fr * vx / self.f, fr * vy / self.f)
-            got = self.at(luma, cx, cy, reach, template=t, mask=m)
+            got = self.near(luma, cx, cy, reach, template=t, mask=m)
             if got is not None and (best is None or got[2] > best[2]):
                 best, best_frac = got, fr
         return best, best_frac
 
-    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
-        """Best match with the template centre within ``reach`` working px of (cx, cy)."""
-        template = self.t if template is None else template
-        mask = self.mask if template is self.t else mask
+    def _region(self, luma: np.ndarray, cx: float, cy: float, reach: float):
+        """The reduced search region for template centres within ``reach`` working px of (cx, cy), and its origin (working px)."""
         f = self.f
         r = (self.half + reach + 1.0) * f
         x0, x1 = int(math.floor((cx - r) / f)) * f, int(math.ceil((cx + r) / f)) * f
@@ -141,10 +170,47 @@ class Matcher:
             cap = self.t.shape[0] - 1
             roi = cv2.copyMakeBorder(roi, min(pt, cap), min(pb, cap), min(pl, cap), min(pr, cap), cv2.BORDER_REPLICATE)
             pl, pt = min(pl, cap), min(pt, cap)
-        m = match_template(roi, template, mask)
+        return roi, cx0 / f - pl, cy0 / f - pt
+
+    def _full_res(self, m: Match | None, ox: float, oy: float):
         if m is None:
             return None
-        return (cx0 / f - pl + m.x) * f + 0.5 * (f - 1), (cy0 / f - pt + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
+        f = self.f
+        return (ox + m.x) * f + 0.5 * (f - 1), (oy + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
+
+    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
+        """Best match with the template centre within ``reach`` working px of (cx, cy)."""
+        template = self.t if template is None else template
+        mask = self.mask if template is self.t else mask
+        got = self._region(luma, cx, cy, reach)
+        if got is None:
+            return None
+        roi, ox, oy = got
+        return self._full_res(match_template(roi, template, mask), ox, oy)
+
+    def near(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
+        """:meth:`at` found by climbing the correlation from (cx, cy) (a few places of the region instead of all).
+
+        The same match as :meth:`at` where the correlation has one peak in the region (a bob
+        near its predicted place); :meth:`at` itself where the climb does not settle.
+        """
+        if template is None:
+            template, terms = self.t, self._terms
+        else:
+            terms = _terms(template, mask)
+        got = self._region(luma, cx, cy, reach)
+        if got is None:
+            return None
+        roi, ox, oy = got
+        th, tw = template.shape
+        if roi.shape[0] < th or roi.shape[1] < tw:
+            return None
+        res = np.full((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), -2.0, np.float32)
+        iy = min(res.shape[0] - 1, max(0, int(round((cy - 0.5 * (self.f - 1)) / self.f - oy - self.half))))
+        ix = min(res.shape[1] - 1, max(0, int(round((cx - 0.5 * (self.f - 1)) / self.f - ox - self.half))))
+        if not climb(roi, th, tw, *terms, res, iy, ix, 4 + int(reach)):
+            return self.at(luma, cx, cy, reach, template=template, mask=mask)
+        return self._full_res(peak(res, th, tw), ox, oy)
 
 
 def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
@@ -155,4 +221,4 @@ def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float
         vx, vy = px - hist[-1][1], py - hist[-1][2]
         fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
         return matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
-    return matcher.at(luma, px, py, reach), blur_frac
+    return matcher.near(luma, px, py, reach), blur_frac
