@@ -265,7 +265,7 @@ def detect_bob(
     noise = 1.4826 * float(np.median(diffs[::step, ::3, ::3]))
     thr = max(6.0 * noise, 6.0)
     masks = (diffs > thr).view(np.uint8)
-    changed = masks.reshape(len(frames), -1).mean(axis=1)
+    changed = np.count_nonzero(masks.reshape(len(frames), -1), axis=1) / float(masks[0].size)
     changed_med = float(np.median(changed))
     if changed_med > 0.25:
         k = int(np.argmax(changed > 0.25))
