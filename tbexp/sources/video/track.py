@@ -2,14 +2,16 @@
 
 1. **detection** (:mod:`.detect`): the first :data:`~.detect.DETECT_SECONDS` are decoded as
    luma, reduced, and the moving bob found against the median background;
-2. **tracking**: the clip is decoded again from the start, as luma only. The bob's template
+2. **tracking**: the clip is decoded once, as luma only: the detection look's frames are kept
+   (:class:`~.io.FramePass`) and replayed before the rest is decoded. The bob's template
    is cut from the first frame it was seen in, at a working scale where it is about
    :data:`WORK_DIAMETER` px across (large bobs are tracked on a reduced copy of a small
    region, which keeps the cost per frame independent of the resolution). In each frame a
    constant-acceleration predictor (the last three positions) says where the bob will be;
    the search region is the template plus three times the recent prediction error, so it
    grows with the motion and at any frame rate (24–960 fps). The template is matched by
-   normalised cross-correlation (:mod:`.match`, sub-pixel peak); the peak value is the
+   normalised cross-correlation (:mod:`.match`, sub-pixel peak; near the prediction by a hill
+   climb of the one-place correlation, :meth:`~.match.Matcher.near`); the peak value is the
    frame's confidence. Each match is then moved to the centre of the bob's silhouette
    (:func:`~.locate.silhouette_near`, on a reduced window of the bob's size);
 3. **one localisation for the rest**: after :data:`WARMUP_FRAMES` frames the frame-to-frame
