@@ -82,6 +82,42 @@ def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
 climb = jit(_climb)
 
 
+def _smear(tp, mp, pad, sx, sy, out, mout):
+    """The mean of a template and the maximum of its mask, shifted by each ``(sx[i], sy[i])`` (bilinear, exact weights).
+
+    ``tp``, ``mp``: the template with its edges replicated and the mask with zeros, both
+    padded by ``pad`` px (more than any shift); ``mp`` of size 0: no mask. A shift's value
+    at ``(y, x)`` is the bilinear interpolation at ``(y − sy, x − sx)``, as OpenCV's
+    ``warpAffine`` of a translation gives it.
+    """
+    h, w = out.shape
+    out[:] = 0.0
+    mout[:] = 0.0
+    for i in range(sx.size):
+        u, v = -sx[i], -sy[i]
+        ix, iy = int(np.floor(u)), int(np.floor(v))
+        fx, fy = np.float32(u - ix), np.float32(v - iy)
+        w00, w01 = (1 - fx) * (1 - fy), fx * (1 - fy)
+        w10, w11 = (1 - fx) * fy, fx * fy
+        for y in range(h):
+            ya = y + iy + pad
+            for x in range(w):
+                xa = x + ix + pad
+                out[y, x] += w00 * tp[ya, xa] + w01 * tp[ya, xa + 1] + w10 * tp[ya + 1, xa] + w11 * tp[ya + 1, xa + 1]
+        if mp.shape[0]:
+            for y in range(h):
+                ya = y + iy + pad
+                for x in range(w):
+                    xa = x + ix + pad
+                    m = w00 * mp[ya, xa] + w01 * mp[ya, xa + 1] + w10 * mp[ya + 1, xa] + w11 * mp[ya + 1, xa + 1]
+                    if m > mout[y, x]:
+                        mout[y, x] = m
+    out /= np.float32(sx.size)
+
+
+smear = jit(_smear)
+
+
 
 def _terms(template: np.ndarray, mask: np.ndarray | None) -> tuple:
     """The masked correlation's template terms (OpenCV's ``TM_CCOEFF_NORMED`` with a mask): ``a, m, m², Σm, Σm², Σa, var_t``."""
@@ -104,6 +140,7 @@ class Matcher:
         self.half = 0.5 * (template.shape[0] - 1)
         # the masked correlation's template terms, for :meth:`score_at` and :meth:`near`
         self._terms = _terms(template, mask)
+        self._no_mask = np.zeros((0, 0), np.float32)
 
     def score_at(self, luma: np.ndarray, cx: float, cy: float) -> float | None:
         """The masked correlation of the template placed at the working pixel nearest to (cx, cy) (full-resolution px).
@@ -129,16 +166,15 @@ class Matcher:
         length = math.hypot(vx, vy)
         if length < 0.75:
             return self.t, self.mask
-        n = int(math.ceil(length)) + 1
-        acc = np.zeros_like(self.t)
-        macc = None if self.mask is None else np.zeros_like(self.mask)
-        hw = self.t.shape[::-1]
-        for s in np.linspace(-0.5, 0.5, n):
-            a = np.float32([[1, 0, s * vx], [0, 1, s * vy]])
-            acc += cv2.warpAffine(self.t, a, hw, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            if macc is not None:
-                macc = np.maximum(macc, cv2.warpAffine(self.mask, a, hw, flags=cv2.INTER_LINEAR))
-        return acc / np.float32(n), macc
+        steps = np.linspace(-0.5, 0.5, int(math.ceil(length)) + 1)
+        sx = (steps * np.float32(vx)).astype(np.float32).astype(np.float64)  # the shifts as warpAffine's float32 matrix holds them
+        sy = (steps * np.float32(vy)).astype(np.float32).astype(np.float64)
+        pad = int(math.ceil(max(np.abs(sx).max(), np.abs(sy).max()))) + 2
+        tp = cv2.copyMakeBorder(self.t, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+        mp = self._no_mask if self.mask is None else cv2.copyMakeBorder(self.mask, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
+        acc, macc = np.empty_like(self.t), np.empty_like(self.t)
+        smear(tp, mp, pad, sx, sy, acc, macc)
+        return acc, None if self.mask is None else macc
 
     def at_smeared(self, luma: np.ndarray, cx: float, cy: float, reach: float, vx: float, vy: float,
                    fractions: tuple[float, ...]):
