@@ -275,6 +275,7 @@ class FramePass:
         """
         if self._overflow and start < self._n:
             self._restart()  # the first look's frames were not all kept: decode again from the start
+        self._kept[:start] = [None] * min(start, len(self._kept))  # before the start: not needed again
         for k in range(start, len(self._kept)):
             frame, self._kept[k] = self._kept[k], None  # replayed once: its memory is returned
             yield k, frame
