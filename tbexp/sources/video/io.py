@@ -42,8 +42,9 @@ __all__ = [
 
 #: Relative tolerance between a given frame rate and the file's before it is a mismatch.
 FPS_TOLERANCE = 1e-3
-#: Decoded frames a :class:`FramePass` keeps for a second look (bytes): 0.6 s of 1080p luma at 240 fps.
-KEEP_BYTES = 384 * 2**20
+#: Decoded frames a :class:`FramePass` keeps for a second look (bytes): the detection's 0.6 s of
+#: luma at 240 fps up to 960×540 (75 MB), or of 1080p up to 60 fps; a larger look is decoded twice.
+KEEP_BYTES = 128 * 2**20
 
 
 @dataclass(frozen=True)
