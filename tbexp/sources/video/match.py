@@ -5,7 +5,9 @@ full-resolution luma frame (:func:`reduce_block`), by masked normalised cross-co
 (:func:`~.locate.match_template`); a moving bob's template is smeared along its motion
 (its motion blur, :meth:`Matcher.smeared`). :meth:`Matcher.score_at` is the same
 correlation at one place only: it confirms a silhouette found near the prediction without
-a search.
+a search; :meth:`Matcher.near` climbs it from the predicted place to the peak (a few places
+instead of the whole region). The one-place correlation, the climb and the smear are numba
+kernels.
 """
 
 from __future__ import annotations
@@ -116,7 +118,6 @@ def _smear(tp, mp, pad, sx, sy, out, mout):
 
 
 smear = jit(_smear)
-
 
 
 def _terms(template: np.ndarray, mask: np.ndarray | None) -> tuple:
