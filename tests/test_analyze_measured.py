@@ -31,3 +31,25 @@ def test_input_energy_uses_the_typed_model_field():
         m = tbexp.analyze(typed)
     assert m["input_energy"] == pytest.approx(rec.model.input_energy(float(rec.theta[0])), rel=1e-12)
     assert np.isfinite(m["input_energy"]) and m["input_energy"] > 0
+
+
+def test_a_measured_record_that_ends_long_before_its_envelope_warns_about_the_extrapolation():
+    rec = tbexp.simulate("case1", 10.0, duration=20)
+    with pytest.warns(UserWarning, match=r"envelope reaches zero only at .* by extrapolation"):
+        tbexp.analyze(_bare(rec))
+
+
+def test_a_measured_record_that_lasts_until_rest_does_not_warn_about_extrapolation():
+    rec = tbexp.simulate("case2", 11.2, duration=120)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tbexp.analyze(_bare(rec))
+    assert not [w for w in caught if "extrapolation" in str(w.message)]
+
+
+def test_a_short_simulated_record_does_not_warn_about_extrapolation():
+    rec = tbexp.simulate("case1", 10.0, duration=20)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tbexp.analyze(rec)
+    assert not [w for w in caught if "extrapolation" in str(w.message)]

@@ -190,8 +190,11 @@ def test_envelope_defaults_agree_in_signal_analyzer_and_yaml(yaml_file):
 
     sig = _envelope_signature()
     params = dataclasses.asdict(EnvelopeParams())
+    analyzer_only = {"extrapolated_warning"}  # the analyzer's warning, not an envelope parameter
+    assert set(params) - analyzer_only <= set(sig)
     for key, value in params.items():
-        assert sig[key] == value, f"EnvelopeParams.{key} = {value!r}, tbexp.signal.envelope: {sig[key]!r}"
+        if key not in analyzer_only:
+            assert sig[key] == value, f"EnvelopeParams.{key} = {value!r}, tbexp.signal.envelope: {sig[key]!r}"
     shipped = (_yaml("analyzers", yaml_file).get("params") or {}).get("envelope") or {}
     for key, value in shipped.items():
         assert params[key] == value, f"conf/analyzers/{yaml_file} envelope.{key} = {value!r}, analyzer: {params[key]!r}"

@@ -6,5 +6,6 @@ params:
     min_height: 0.01       # rad/s
     left: spline           # spline (the paper) | hold | linear
     max_gap: 4.0           # maxima after a gap > 4x the median spacing: the motion has ended
+    extrapolated_warning: 0.1  # measured record, no case: warn when >10 % of the envelope lies past its end
   tb_product:
     normalization: 1.75    # the paper's factor

@@ -7,6 +7,7 @@ params:
     min_height: 0.01
     left: spline
     max_gap: 4.0
+    extrapolated_warning: 0.1
   tb_product:
     normalization: 1.75
   wavelet:

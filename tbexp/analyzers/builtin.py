@@ -21,6 +21,9 @@ class EnvelopeParams:
     min_height: float = 0.01  # rad/s
     left: str = "spline"  # spline | hold | linear
     max_gap: float | None = 4.0  # × median spacing: later maxima are after the motion ended (None: keep all)
+    # a measured record without a case: warn when more than this fraction of the envelope's
+    # support lies past the record's end (None: never)
+    extrapolated_warning: float | None = 0.1
 
     def __post_init__(self):
         if self.min_separation <= 0:
@@ -29,6 +32,27 @@ class EnvelopeParams:
             raise ValueError(f"min_height must be non-negative, got {self.min_height}")
         if self.left not in ("spline", "hold", "linear"):
             raise ValueError(f"left must be 'spline', 'hold' or 'linear', got {self.left!r}")
+        if self.extrapolated_warning is not None and not 0 <= self.extrapolated_warning < 1:
+            raise ValueError(f"extrapolated_warning must be in [0, 1) or None, got {self.extrapolated_warning}")
+
+
+def _warn_if_extrapolated(record, env, limit: float | None) -> None:
+    """Warn when a measured record analysed without a case ends long before its envelope does.
+
+    With a case, the source's sanity check already says that the record ends before the
+    motion settled (and by how much that biases the bandwidth); without one, only the
+    envelope knows that its end is an extrapolation.
+    """
+    if limit is None or record.model is not None or record.source == "simulated":
+        return
+    t0, t_rec = float(record.t[0]), float(record.t[-1])
+    support = float(env.t_end) - t0
+    past = float(env.t_end) - t_rec
+    if support > 0 and past > limit * support:
+        warnings.warn(f"envelope: the record ends at {t_rec - t0:.1f} s but its envelope reaches zero only at "
+                      f"{support:.1f} s, by extrapolation ({100 * past / support:.0f} % of its support): "
+                      "storage_time and bandwidth rest on that extrapolation; record until the pendulum is at rest",
+                      stacklevel=2)
 
 
 @analyzer(name="envelope", params=EnvelopeParams, version="1", metrics=[
@@ -50,6 +74,7 @@ def envelope(record, upstream, params):
         )
     except ValueError as exc:
         raise AnalyzerError(str(exc)) from None
+    _warn_if_extrapolated(record, env, params.extrapolated_warning)
 
     return AnalyzerResult(
         metrics={"envelope_peaks": float(len(env.peak_times)), "envelope_end": float(env.t_end)},
