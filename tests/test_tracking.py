@@ -63,6 +63,56 @@ def test_the_one_transaction_sqlite_path_writes_what_the_public_api_writes(tmp_p
     assert a["case2 restitution=0.5"][5] == 1_000_000 and a["case2 restitution=0.5"][6] == 1_012_500
 
 
+def _tables(db: Path) -> dict:
+    """Every row a job wrote, run ids replaced by run names, times of writing left out."""
+    import sqlite3
+
+    con = sqlite3.connect(db)
+    try:
+        names = dict(con.execute("SELECT run_uuid, name FROM runs"))
+        # (source_type, source_name, user_id: MLflow's deprecated columns, which create_run leaves at their
+        # defaults; the bulk path fills them from the tags)
+        out = {"runs": sorted(con.execute(
+            "SELECT name, entry_point_name, status, start_time, end_time, deleted_time, lifecycle_stage, "
+            "experiment_id FROM runs"))}
+        for table, cols in (("tags", "key, value"), ("params", "key, value"),
+                            ("metrics", "key, value, step, is_nan"), ("latest_metrics", "key, value, step, is_nan")):
+            rows = con.execute(f"SELECT run_uuid, {cols} FROM {table}")
+            out[table] = sorted(repr((names[r[0]], *(names.get(x, x) for x in r[1:]))) for r in rows
+                                if table != "tags" or not r[1].startswith("mlflow.source"))
+        out["artifact_uri"] = sorted(u.endswith(f"/{rid}/artifacts")
+                                     for rid, u in con.execute("SELECT run_uuid, artifact_uri FROM runs"))
+    finally:
+        con.close()
+    return out
+
+
+def test_the_bulk_insert_writes_mlflows_own_rows_latest_metrics_and_artifacts(tmp_path):
+    job = _job(n_tests=3)
+    job.runs[1].series = {"s": [(2, 1.0), (5, float("inf")), (5, -1.0), (3, 9.0)], "n": [(1, float("nan"))]}
+    job.runs[2].metrics["big"] = float("-inf")
+    job.runs[2].artifacts = {"tests.csv": "x\n1\n", "sub/note.txt": "n"}
+    trackers = {}
+    for name, bulk in (("bulk", True), ("api", False)):
+        tr = trackers[name] = MlflowTracker(_store(tmp_path, name), "e")
+        from tbexp.tracking import mlflow_tracker
+
+        orig = mlflow_tracker.supports_bulk
+        if not bulk:
+            mlflow_tracker.supports_bulk = lambda store: False
+        try:
+            tr.log_job(job)
+        finally:
+            mlflow_tracker.supports_bulk = orig
+    a, b = (_tables(tmp_path / n / "mlflow.db") for n in ("bulk", "api"))
+    assert a == b and all(a["artifact_uri"])
+    assert "('test 0', 's', 1.7976931348623157e+308, 5, 0)" in a["latest_metrics"]  # inf: MLflow's max float
+    for tr in trackers.values():
+        rid = tr.client.search_runs([tr.experiment_id], "attributes.run_name = 'test 1'")[0].info.run_id
+        assert sorted(f.path for f in tr.client.list_artifacts(rid)) == ["sub", "tests.csv"]
+        assert tr.client.download_artifacts(rid, "sub/note.txt", str(tmp_path / "dl")).endswith("note.txt")
+
+
 def test_a_job_of_many_runs_costs_a_few_store_transactions(tmp_path, monkeypatch):
     tr = MlflowTracker(_store(tmp_path), "e")
     commits = []

@@ -217,13 +217,23 @@ class MlflowTracker:
     def log_figure(self, run_id: str, fig, name: str, dpi: int | None = None, artifact_path: str | None = None) -> None:
         self.log_png(run_id, to_png(fig, dpi or self.dpi), name, artifact_path)
 
-    def log_artifacts(self, run_id: str, artifacts: Mapping[str, Artifact]) -> None:
-        """Every artifact of a run in one upload (a temporary folder)."""
+    def log_artifacts(self, run_id: str, artifacts: Mapping[str, Artifact], *, artifact_uri: str | None = None
+                      ) -> None:
+        """Every artifact of a run in one upload (a temporary folder).
+
+        With ``artifact_uri`` (the run's, known to the caller) the run is not read back from
+        the store to find where its artifacts go.
+        """
         if not artifacts:
             return
         with tempfile.TemporaryDirectory() as tmp:
             write_artifacts(Path(tmp), artifacts, self.dpi)
-            retry(self.client.log_artifacts, run_id, tmp)
+            if artifact_uri is None:
+                retry(self.client.log_artifacts, run_id, tmp)
+            else:
+                from mlflow.store.artifact.artifact_repository_registry import get_artifact_repository
+
+                retry(get_artifact_repository(artifact_uri, tracking_uri=self.uri).log_artifacts, tmp)
 
     def finish(self, run_id: str, status: str = "FINISHED") -> None:
         retry(self.client.set_terminated, run_id, status)
@@ -334,9 +344,12 @@ class MlflowTracker:
                 self.store_calls += 1
             prepared = prepared[1:]
         store = self.client._tracking_client.store
+        uris: dict[str, str] = {}  # run id -> artifact URI, where the store is written here
         if prepared and supports_bulk(store):
             loc = self.client.get_experiment(self.experiment_id).artifact_location
             retry(insert_runs_sqlalchemy, store, self.experiment_id, loc, prepared)
+            # the URIs the inserted rows name (the root, made by create_run, is read back)
+            uris = {pr.run_id: f"{loc.rstrip('/')}/{pr.run_id}/artifacts" for pr in prepared}
             self.store_calls += 1
         elif prepared:
             real = insert_runs_api(self.client, self.experiment_id, prepared, retry=retry)
@@ -344,7 +357,7 @@ class MlflowTracker:
             self.store_calls += 3 * len(prepared)
         for r in job.runs:
             if r.artifacts:
-                self.log_artifacts(ids[r.key], r.artifacts)
+                self.log_artifacts(ids[r.key], r.artifacts, artifact_uri=uris.get(ids[r.key]))
                 self.store_calls += 1
             if r.datasets:
                 self.log_datasets(ids[r.key], r.datasets)
