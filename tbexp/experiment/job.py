@@ -14,7 +14,7 @@ from ..progress import stage
 from .hydra_context import hydra_job_dir, hydra_job_num, job_overrides, multirun, sweep_dir
 from .runner import StudyOutcome, prepare, run_study, to_container
 
-__all__ = ["run_job", "summary_text", "case_figures", "study_description", "sweep_info", "sweep_parent",
+__all__ = ["run_job", "summary_text", "case_figures", "case_figure_data", "study_description", "sweep_info", "sweep_parent",
            "job_overrides"]
 
 log = logging.getLogger("tbexp")
@@ -69,6 +69,25 @@ def normalization(c: dict) -> float:
         return NORMALIZATION
 
 
+def case_figure_data(outcome: StudyOutcome) -> dict[str, dict[str, Any]]:
+    """The case run's figures as plain data: ``{file name: keyword arguments of tb_energy_figure}``.
+
+    Parameters
+    ----------
+    outcome : tbexp.experiment.runner.StudyOutcome
+        The finished job.
+    """
+    from .results import results_table
+
+    case = outcome.study.case
+    return {f"fig4_{case}.png": {
+        "cases": {case: {"rows": outcome.rows, "curve": results_table(outcome.curve),
+                         "curve_measured": results_table(outcome.curve_measured)}},
+        "title": f"{case}: T-B characteristics ({outcome.study.cfg['source'].get('name')}, "
+                 f"{outcome.study.cfg.get('repeats')} repeats)",
+        "normalization": normalization(outcome.study.cfg)}}
+
+
 def case_figures(outcome: StudyOutcome, dpi: int = 110) -> dict[str, bytes]:
     """The case run's figures as PNG bytes (Fig. 4 of this case, the model curve ideal and as measured).
 
@@ -79,18 +98,9 @@ def case_figures(outcome: StudyOutcome, dpi: int = 110) -> dict[str, bytes]:
     dpi : int
         Resolution of the PNGs.
     """
-    from ..figures.tb import tb_energy_figure
-    from ..tracking.mlflow_tracker import to_png
-    from .results import results_table
+    from .figure_process import draw_png
 
-    case = outcome.study.case
-    fig = tb_energy_figure(
-        {case: {"rows": outcome.rows, "curve": results_table(outcome.curve),
-                "curve_measured": results_table(outcome.curve_measured)}},
-        title=f"{case}: T-B characteristics ({outcome.study.cfg['source'].get('name')}, "
-        f"{outcome.study.cfg.get('repeats')} repeats)", normalization=normalization(outcome.study.cfg),
-    )
-    return {f"fig4_{case}.png": to_png(fig, dpi)}
+    return {name: draw_png("tb_energy", dpi, kw) for name, kw in case_figure_data(outcome).items()}
 
 
 def study_description(c: dict) -> str:
@@ -202,30 +212,52 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     fig_on = bool(c.get("figures", {}).get("enabled", True))
     dpi = int(c.get("figures", {}).get("dpi", 110))
     t_prep = time.perf_counter()
-    marks: dict[str, float] = {}
+    marks: dict[str, float] = {"fig_wait": 0.0}
     if reused or not tracker.enabled:
         outcome = run_study(cfg, study=study)
         marks["run"] = marks["fig"] = time.perf_counter()
     else:
         from ..tracking._mlflow import TAG_JOB_KEY, TAG_KIND
+        from .figure_process import close_figure_process, figure_process
 
         name = label_of(study.case, parse_overrides(overrides), name_keys)
+        if fig_on:
+            figure_process().start(dpi)  # matplotlib's first figure, on the other core, during the tests
         with tracker.run(name, {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": study.case},
                          parent=parent, start_time=started) as run:  # closed KILLED/FAILED on an interrupt/error
-            outcome = run_study(cfg, study=study)
+            try:
+                outcome = run_study(cfg, study=study)
+            except BaseException:
+                close_figure_process(kill=True)  # Ctrl-C, SIGTERM, an error: no helper drawing on
+                raise
             marks["run"] = time.perf_counter()
-            figs = case_figures(outcome, dpi) if fig_on else {}
+            pending = {n: figure_process().submit("tb_energy", dpi, **kw)
+                       for n, kw in case_figure_data(outcome).items()} if fig_on else {}
             marks["fig"] = time.perf_counter()
+
+            def late_figures() -> dict[str, bytes]:  # waited for as the case run's last artifacts
+                pngs = {n: p.result() for n, p in pending.items()}
+                marks["fig_wait"] = sum(p.waited for p in pending.values())
+                for n, p in pending.items():
+                    if p.error:
+                        log.warning(f"tbexp: figure {n} of {study.case} failed ({p.error}); its runs are logged "
+                                    "without it")
+                        run.log(tags={f"tbexp.figure_error.{n}": p.error[:5000]})
+                return {n: png for n, png in pngs.items() if png is not None}
+
             yaml_text = OmegaConf.to_yaml(cfg) if OmegaConf.is_config(cfg) else OmegaConf.to_yaml(OmegaConf.create(c))
             hd = hydra_job_dir()
             try:
                 with stage("logging", f"logging {study.case} to MLflow", enabled=show):
                     jl = job_log(outcome, overrides=overrides, config_yaml=yaml_text, started=started,
-                                 ended=time.time(), figures=figs, hydra_dir=hd / ".hydra" if hd else None,
+                                 ended=time.time(), figures={}, hydra_dir=hd / ".hydra" if hd else None,
                                  log_tests=bool(tcfg.get("log_tests", True)), sweep_run=parent,
                                  extra_tags=study.plan.tags(), extra_params=study.plan.params_flat(),
                                  name_keys=name_keys)
-                    run_id = tracker.log_job(jl, parent=parent, root_run_id=run.run_id)
+                    run_id = tracker.log_job(jl, parent=parent, root_run_id=run.run_id, late_artifacts=late_figures)
+            except KeyboardInterrupt:
+                close_figure_process(kill=True)
+                raise
             except Exception as exc:
                 raise TrackingError(
                     f"MLflow logging to {tracker.uri} failed ({type(exc).__name__}: {str(exc)[:500]}); "
@@ -245,8 +277,9 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
         "sum_load": outcome.timings.get("sum_load", 0.0),
         "sum_analysis": outcome.timings.get("sum_analysis", 0.0),
         "sum_figures": outcome.timings.get("sum_figures", 0.0),
-        "case_figures": marks["fig"] - marks["run"],
-        "logging": t_log - marks["fig"],
+        # the parent's part of the figures: handing them over and waiting for them (inside log_job)
+        "case_figures": marks["fig"] - marks["run"] + marks["fig_wait"],
+        "logging": t_log - marks["fig"] - marks["fig_wait"],
         "total": t_log - t0,
     }
     log.info(summary_text(outcome))

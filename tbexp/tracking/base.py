@@ -165,7 +165,7 @@ class Tracker(Protocol):
         """
 
     def log_job(self, job: JobLog, *, parent: str | None = None, force: bool = False,
-                root_run_id: str | None = None) -> str | None:
+                root_run_id: str | None = None, late_artifacts: Any = None) -> str | None:
         """Log every run of a job in bulk; the root's run id.
 
         Parameters
@@ -178,6 +178,9 @@ class Tracker(Protocol):
             Replace a logged job with the same key.
         root_run_id : str, optional
             The root run, already opened by :meth:`run`.
+        late_artifacts : callable, optional
+            Called once everything else is written, before the job is marked complete; returns
+            more artifacts of the root (``{path: content}``), e.g. figures drawn meanwhile.
         """
 
     def find_sweep(self, sweep_key: str) -> str | None:
@@ -244,7 +247,7 @@ class NullTracker:
     def find_job(self, job_key, parent, *, force=False):
         return None
 
-    def log_job(self, job, *, parent=None, force=False, root_run_id=None):
+    def log_job(self, job, *, parent=None, force=False, root_run_id=None, late_artifacts=None):
         return None
 
     def find_sweep(self, sweep_key):

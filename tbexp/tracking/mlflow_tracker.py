@@ -28,7 +28,7 @@ import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 from .artifacts import read_csv_text, to_png, write_artifacts
 from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
@@ -302,13 +302,16 @@ class MlflowTracker:
         return self._search(flt, 50000)
 
     def log_job(self, job: JobLog, *, parent: str | None = None, force: bool = False,
-                root_run_id: str | None = None) -> str:
+                root_run_id: str | None = None,
+                late_artifacts: Callable[[], Mapping[str, Artifact]] | None = None) -> str:
         """Write every run of ``job`` (few store calls); the root's run id.
 
         With ``root_run_id`` the root already exists (opened with :meth:`run` when the work
         started): its params, metrics and tags are added and its children written; the
         caller's context closes it. Without, a complete job with the same key under the same
-        parent is reused and nothing is written.
+        parent is reused and nothing is written. ``late_artifacts`` is called after every run
+        and artifact is written, just before the job is marked complete: what it returns is
+        logged as more artifacts of the root (figures drawn meanwhile elsewhere).
         """
         if root_run_id is None:
             found = self.find_job(job.job_key, parent, force=force)
@@ -363,6 +366,10 @@ class MlflowTracker:
                 self.log_datasets(ids[r.key], r.datasets)
                 self.store_calls += 1
         rid = ids[job.root.key]
+        late = late_artifacts() if late_artifacts is not None else {}
+        if late:
+            self.log_artifacts(rid, late, artifact_uri=uris.get(rid))
+            self.store_calls += 1
         retry(self.client.set_tag, rid, TAG_COMPLETE, "true")
         self.store_calls += 1
         return rid
