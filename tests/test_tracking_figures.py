@@ -94,3 +94,51 @@ def test_a_failing_fig4_is_reported_and_the_jobs_runs_are_kept(tmp_path, monkeyp
     import os
 
     assert "angles.csv" in os.listdir(art) and "fig4_case2.png" not in os.listdir(art)
+
+
+def test_ctrl_c_with_the_figure_process_running_exits_130_keeps_the_tests_and_leaves_no_process(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from conftest import default_sigint
+
+    env = dict(os.environ)
+    env.pop("MLFLOW_TRACKING_URI", None)
+    # tracking and figures on (the helper is started before the tests); long records: the signal lands mid-run
+    cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=400", "case.angles_deg=[3.3]",
+           "source.duration=600", "figures.curve_points=3", "progress=false", f"runs_dir={tmp_path / 'runs'}"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True, preexec_fn=default_sigint)
+    try:
+        cache = tmp_path / "runs" / "cache" / "tests"
+        deadline = time.monotonic() + 600
+        while not list(cache.glob("*/*/result.json")):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)  # the whole group, as a terminal's Ctrl-C
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 130, err
+        assert "Traceback" not in err
+        assert 1 <= len(list(cache.glob("*/*/result.json"))) < 400
+        deadline = time.monotonic() + 600
+        while True:  # the figure process went with its job
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                break
+            assert time.monotonic() < deadline, "a process of the run outlived it"
+            time.sleep(0.2)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    con = sqlite3.connect(tmp_path / "runs" / "mlflow.db")
+    try:
+        assert con.execute("SELECT status FROM runs").fetchall() == [("KILLED",)]  # the case run, closed
+    finally:
+        con.close()
