@@ -142,3 +142,20 @@ def test_ctrl_c_with_the_figure_process_running_exits_130_keeps_the_tests_and_le
         assert con.execute("SELECT status FROM runs").fetchall() == [("KILLED",)]  # the case run, closed
     finally:
         con.close()
+
+
+def test_a_joblib_multirun_with_figures_ends_and_logs_every_fig4(tmp_path):
+    # each loky worker has its own figure process; a worker joins its children when it exits,
+    # so the figure process must be stopped before that (it hung there once)
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ)
+    env.pop("MLFLOW_TRACKING_URI", None)
+    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case1,case2", *SMALL, "case.angles_deg=[3.3,8.6]",
+           "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"runs_dir={tmp_path / 'runs'}"]
+    out = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    pngs = sorted(p.name for p in (tmp_path / "runs" / "mlartifacts").rglob("fig4_*.png"))
+    assert pngs == ["fig4_case1.png", "fig4_case2.png", "fig4_comparison.png"]

@@ -30,6 +30,7 @@ from __future__ import annotations
 import importlib
 import io
 import multiprocessing
+import multiprocessing.util
 import os
 import signal
 import time
@@ -37,6 +38,9 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
 
 __all__ = ["FigureProcess", "PendingFigure", "draw_png", "figure_process", "close_figure_process", "FIGURES"]
+
+#: seconds to wait for one figure from the helper before drawing it here instead (it takes < 1 s)
+TIMEOUT = 300.0
 
 #: the figures the helper draws: kind -> (module, factory returning a matplotlib Figure)
 FIGURES = {"tb_energy": ("tbexp.figures.tb", "tb_energy_figure")}
@@ -122,9 +126,9 @@ class PendingFigure:
             return self._png
         t0 = time.perf_counter()
         try:
-            ok, got = self._future.result() if self._future is not None else _child_draw(self.kind, self.dpi,
-                                                                                          self.kwargs)
-        except Exception:  # the helper, not the figure: draw here
+            ok, got = self._future.result(timeout=TIMEOUT) if self._future is not None else _child_draw(
+                self.kind, self.dpi, self.kwargs)
+        except Exception:  # the helper, not the figure (it died, hangs, or refused the data): draw here
             ok, got = _child_draw(self.kind, self.dpi, self.kwargs)
         finally:
             self.waited += time.perf_counter() - t0
@@ -178,6 +182,10 @@ class FigureProcess:
                                              initargs=(os.getpid(),))
             self._pid = os.getpid()
             self._pool.submit(_child_warm_up, int(dpi))
+            # a multiprocessing child (a joblib/loky worker) joins its children at exit before the
+            # interpreter's shutdown stops this pool: stop it first, in a finalizer (those of priority
+            # >= 0 run before the joins) that runs before the queues' own (priority 10) close them
+            multiprocessing.util.Finalize(None, self.close, exitpriority=100)
         except Exception:  # no helper (e.g. no processes allowed): figures are drawn here
             self._pool = None
 
