@@ -145,8 +145,7 @@ def test_ctrl_c_with_the_figure_process_running_exits_130_keeps_the_tests_and_le
 
 
 def test_a_joblib_multirun_with_figures_ends_and_logs_every_fig4(tmp_path):
-    # each loky worker has its own figure process; a worker joins its children when it exits,
-    # so the figure process must be stopped before that (it hung there once)
+    # the loky workers draw their figures themselves (no idle core for a helper there)
     import os
     import subprocess
     import sys
@@ -159,3 +158,19 @@ def test_a_joblib_multirun_with_figures_ends_and_logs_every_fig4(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     pngs = sorted(p.name for p in (tmp_path / "runs" / "mlartifacts").rglob("fig4_*.png"))
     assert pngs == ["fig4_case1.png", "fig4_case2.png", "fig4_comparison.png"]
+
+
+def test_the_figure_process_stops_before_a_multiprocessing_child_joins_it_at_exit():
+    # a multiprocessing child (as a joblib/loky worker) joins its children at exit before the
+    # interpreter stops a process pool; the figure process must be stopped first (it hung there once)
+    import multiprocessing
+
+    def child():
+        fp = figure_process()
+        fp.start(90)
+        assert fp.submit("tb_energy", 90, **DATA).result() is not None
+
+    p = multiprocessing.get_context("fork").Process(target=child)
+    p.start()
+    p.join(600)
+    assert p.exitcode == 0

@@ -219,10 +219,13 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     else:
         from ..tracking._mlflow import TAG_JOB_KEY, TAG_KIND
         from .figure_process import close_figure_process, figure_process
+        from .locks import in_worker_process
 
         name = label_of(study.case, parse_overrides(overrides), name_keys)
-        if fig_on:
-            figure_process().start(dpi)  # matplotlib's first figure, on the other core, during the tests
+        if fig_on and not in_worker_process():
+            # matplotlib's first figure, on the other core, during the tests; not in a launcher's worker
+            # (joblib): the workers keep both cores busy, a helper only moved the figures' CPU time
+            figure_process().start(dpi)
         with tracker.run(name, {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": study.case},
                          parent=parent, start_time=started) as run:  # closed KILLED/FAILED on an interrupt/error
             try:
