@@ -15,11 +15,9 @@ CURVE_COLOR = {"case1": "#2ca02c", "case2": "#1f77b4", "case3": "#7f7f7f"}
 
 
 def case_style(case: str, i: int = 0) -> dict:
-    import matplotlib.pyplot as plt
-
     if case in CASE_STYLE:
         return CASE_STYLE[case]
-    cyc = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    cyc = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]  # (not pyplot: 0.1 s of import)
     return {"color": cyc[i % len(cyc)], "label": case, "ls": "-"}
 
 
