@@ -28,7 +28,7 @@ import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 from .artifacts import read_csv_text, to_png, write_artifacts
 from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
@@ -217,13 +217,23 @@ class MlflowTracker:
     def log_figure(self, run_id: str, fig, name: str, dpi: int | None = None, artifact_path: str | None = None) -> None:
         self.log_png(run_id, to_png(fig, dpi or self.dpi), name, artifact_path)
 
-    def log_artifacts(self, run_id: str, artifacts: Mapping[str, Artifact]) -> None:
-        """Every artifact of a run in one upload (a temporary folder)."""
+    def log_artifacts(self, run_id: str, artifacts: Mapping[str, Artifact], *, artifact_uri: str | None = None
+                      ) -> None:
+        """Every artifact of a run in one upload (a temporary folder).
+
+        With ``artifact_uri`` (the run's, known to the caller) the run is not read back from
+        the store to find where its artifacts go.
+        """
         if not artifacts:
             return
         with tempfile.TemporaryDirectory() as tmp:
             write_artifacts(Path(tmp), artifacts, self.dpi)
-            retry(self.client.log_artifacts, run_id, tmp)
+            if artifact_uri is None:
+                retry(self.client.log_artifacts, run_id, tmp)
+            else:
+                from mlflow.store.artifact.artifact_repository_registry import get_artifact_repository
+
+                retry(get_artifact_repository(artifact_uri, tracking_uri=self.uri).log_artifacts, tmp)
 
     def finish(self, run_id: str, status: str = "FINISHED") -> None:
         retry(self.client.set_terminated, run_id, status)
@@ -292,13 +302,16 @@ class MlflowTracker:
         return self._search(flt, 50000)
 
     def log_job(self, job: JobLog, *, parent: str | None = None, force: bool = False,
-                root_run_id: str | None = None) -> str:
+                root_run_id: str | None = None,
+                late_artifacts: Callable[[], Mapping[str, Artifact]] | None = None) -> str:
         """Write every run of ``job`` (few store calls); the root's run id.
 
         With ``root_run_id`` the root already exists (opened with :meth:`run` when the work
         started): its params, metrics and tags are added and its children written; the
         caller's context closes it. Without, a complete job with the same key under the same
-        parent is reused and nothing is written.
+        parent is reused and nothing is written. ``late_artifacts`` is called after every run
+        and artifact is written, just before the job is marked complete: what it returns is
+        logged as more artifacts of the root (figures drawn meanwhile elsewhere).
         """
         if root_run_id is None:
             found = self.find_job(job.job_key, parent, force=force)
@@ -334,9 +347,12 @@ class MlflowTracker:
                 self.store_calls += 1
             prepared = prepared[1:]
         store = self.client._tracking_client.store
+        uris: dict[str, str] = {}  # run id -> artifact URI, where the store is written here
         if prepared and supports_bulk(store):
             loc = self.client.get_experiment(self.experiment_id).artifact_location
             retry(insert_runs_sqlalchemy, store, self.experiment_id, loc, prepared)
+            # the URIs the inserted rows name (the root, made by create_run, is read back)
+            uris = {pr.run_id: f"{loc.rstrip('/')}/{pr.run_id}/artifacts" for pr in prepared}
             self.store_calls += 1
         elif prepared:
             real = insert_runs_api(self.client, self.experiment_id, prepared, retry=retry)
@@ -344,12 +360,16 @@ class MlflowTracker:
             self.store_calls += 3 * len(prepared)
         for r in job.runs:
             if r.artifacts:
-                self.log_artifacts(ids[r.key], r.artifacts)
+                self.log_artifacts(ids[r.key], r.artifacts, artifact_uri=uris.get(ids[r.key]))
                 self.store_calls += 1
             if r.datasets:
                 self.log_datasets(ids[r.key], r.datasets)
                 self.store_calls += 1
         rid = ids[job.root.key]
+        late = late_artifacts() if late_artifacts is not None else {}
+        if late:
+            self.log_artifacts(rid, late, artifact_uri=uris.get(rid))
+            self.store_calls += 1
         retry(self.client.set_tag, rid, TAG_COMPLETE, "true")
         self.store_calls += 1
         return rid
