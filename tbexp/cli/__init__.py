@@ -37,7 +37,7 @@ from typing import Sequence
 from ._report import DEBUG_ENV, EXIT_CODES, exit_code, report
 
 __all__ = ["main", "SUBCOMMANDS", "EXIT_CODES", "INFO_FLAGS", "exit_code", "run_subcommand", "debug_requested",
-           "starts_jobs"]
+           "starts_jobs", "memo_candidate", "rerun_memo"]
 
 #: name -> (module with ``main(argv) -> int``, one line for ``tbexp --help``)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
@@ -66,6 +66,38 @@ def starts_jobs(args: Sequence[str]) -> bool:
     return not any(a.split("=", 1)[0] in INFO_FLAGS for a in args)
 
 
+def memo_candidate(args: Sequence[str]) -> bool:
+    """Whether ``tbexp ARGS`` is a multirun whose rerun memo may answer it (:mod:`tbexp.experiment.memo`)."""
+    return (starts_jobs(args) and any(a in ("-m", "--multirun") for a in args)
+            and not any(a.lstrip("+~").startswith("hydra.verbose") or a.startswith("--experimental-rerun")
+                        for a in args))
+
+
+def rerun_memo(args: Sequence[str], *, debug: bool):
+    """``(snapshot, hit)``: a hit has printed the previous run's summary; else the memo is removed.
+
+    Checked before Hydra, OmegaConf, numpy or MLflow are imported. ``TBEXP_RERUN=full``
+    skips the check (the normal path, which writes a new memo when it succeeds).
+    """
+    from ..errors import ConfigError
+    from ..experiment import memo
+
+    try:
+        mode = memo.rerun_mode()
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    snap = memo.Snapshot.take(args)
+    if mode == "memo":
+        doc, why = memo.lookup(snap)
+        if doc is not None:
+            print(memo.hit_text(doc), flush=True)
+            return snap, True
+        if debug:
+            print(f"tbexp: rerun memo: {why}; taking the normal path", file=sys.stderr)
+    memo.forget(snap)
+    return snap, False
+
+
 def run_subcommand(name: str, argv: list[str]) -> int:
     """Import the subcommand's module (only now) and run its ``main``."""
     import importlib
@@ -91,6 +123,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                     os.environ.pop(DEBUG_ENV, None)
                 else:
                     os.environ[DEBUG_ENV] = saved
+        snap = None
+        if memo_candidate(args):
+            snap, hit = rerun_memo(args, debug=debug)
+            if hit:
+                return 0
         startup = None
         if starts_jobs(args):  # a status line if the start-up (imports, composition) takes > 2 s
             from ..progress import Status
@@ -103,7 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             from .app import run_app
 
-            code = run_app(args, debug=debug, startup=startup)
+            code = run_app(args, debug=debug, startup=startup, memo=snap)
             # a Ctrl-C/SIGTERM whose KeyboardInterrupt something swallowed still ends as interrupted
             return 130 if RECEIVED and code in (0, 3) else code
         finally:

@@ -150,12 +150,25 @@ class TrackingCallback(Callback):
             if tracker.get_status(run_id) != "FINISHED":
                 tracker.finish(run_id)
             self._closed = True
-            print(f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})")
+            line = f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})"
+            print(line)
+            _sweep_logged(tracker, line)
         except BaseException as exc:
             log.error("tbexp: sweep summary failed: %s: %s", type(exc).__name__, exc)
             self._closed = True
             tracker.finish(run_id, "FAILED" if isinstance(exc, Exception) else "KILLED")
             raise
+
+
+def _sweep_logged(tracker, line: str) -> None:
+    """Tell the rerun memo (:mod:`tbexp.experiment.memo`) that the sweep summary is logged, and where."""
+    from .memo import SWEEP_END
+
+    try:
+        artifacts = tracker.client.get_experiment(tracker.experiment_id).artifact_location
+    except Exception:  # noqa: BLE001 - no memo then
+        artifacts = None
+    SWEEP_END.update(ok=True, uri=tracker.uri, artifacts=artifacts, lines=[line])
 
 
 def read_jobs(sweep_dir: Path, sweep_run: str | None) -> list[dict[str, Any]]:
