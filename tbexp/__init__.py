@@ -10,20 +10,31 @@ Public face (see docs and ARCHITECTURE.md):
 
 from __future__ import annotations
 
-from .record import Energies, Event, Record
-from .model.simulate import simulate
-
-from importlib.metadata import PackageNotFoundError, version as _version
-
-try:
-    __version__ = _version("tbexp")
-except PackageNotFoundError:  # a source tree on sys.path, not installed
-    __version__ = "0+unknown"
-
 __all__ = ["Energies", "Event", "Record", "simulate", "analyze", "track_video", "identify", "__version__"]
 
 
-def __getattr__(name):  # lazy: keep `import tbexp` light
+def __getattr__(name):  # lazy: `import tbexp` imports no numpy (the `tbexp` command's rerun memo runs first)
+    value = _lazy(name)
+    globals()[name] = value
+    return value
+
+
+def _lazy(name):
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("tbexp")
+        except PackageNotFoundError:  # a source tree on sys.path, not installed
+            return "0+unknown"
+    if name in ("Energies", "Event", "Record"):
+        from . import record
+
+        return getattr(record, name)
+    if name == "simulate":
+        from .model.simulate import simulate
+
+        return simulate
     if name == "analyze":
         from .analyzers.pipeline import analyze
 

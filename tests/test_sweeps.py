@@ -1,6 +1,8 @@
 """Sweeps that resume and survive faults: kill -9, hanging plugins, MLflow going away, bad disks."""
 
 import json
+import os
+import signal
 import subprocess
 import sys
 from collections import Counter
@@ -68,19 +70,47 @@ def _test_runs(runs: Path, name: str):
     return tests, angles
 
 
+#: The sweep through the real CLI, paused for good right after its ``after``-th result is kept
+#: (a marker file says so). Without the pause the kill raced the sweep: Case 3's tests take
+#: ~80 ms each and a record ends 5 s after the pendulum rests (``source.duration`` is only a
+#: maximum), so the last 9 results were cached within ~0.6 s of the threshold, and a busy
+#: machine's poll-then-kill often landed after them (all 24 cached, the sweep still logging).
+PAUSED_SWEEP = r"""
+import sys, time
+from pathlib import Path
+from tbexp.experiment.results import ResultStore
+marker, after = Path(sys.argv[1]), int(sys.argv[2])
+put, count = ResultStore.put, [0]
+def put_then_pause(self, result):
+    put(self, result)
+    count[0] += 1
+    if count[0] == after:
+        marker.write_text(str(after))
+        while True:
+            time.sleep(1)
+ResultStore.put = put_then_pause
+from tbexp.cli import main
+sys.exit(main(sys.argv[3:]))
+"""
+
+
 @pytest.mark.integration
 def test_kill_9_in_the_middle_of_a_sweep_then_a_rerun_logs_every_test_exactly_once(tmp_path):
     runs = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "tbexp.cli", *_sweep_args(runs, tmp_path, "resume")]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    args = _sweep_args(runs, tmp_path, "resume")
+    paused = tmp_path / "paused"
+    proc = subprocess.Popen([sys.executable, "-c", PAUSED_SWEEP, str(paused), str(8 + 4 + 3), *args], cwd=tmp_path,
+                            env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
-        wait_until(lambda: _cached(runs) >= 8 + 4 + 3 or proc.poll() is not None)  # case2 (+ curves), case3 under way
-        assert proc.poll() is None, "the sweep finished before it could be killed"
+        wait_until(lambda: paused.exists() or proc.poll() is not None)  # case2 (+ curves) done, case3 under way
+        assert proc.poll() is None, "the sweep ended before it reached the kill"
+        os.killpg(proc.pid, signal.SIGKILL)  # kill -9: no handler, no cleanup, runs left RUNNING
+        proc.wait(timeout=READY_BUDGET)
     finally:
         kill_group(proc)
+    cmd = [sys.executable, "-m", "tbexp.cli", *args]
     done_before = _cached(runs)
-    assert done_before < 8 + 4 + 8 + 4  # it really was interrupted
+    assert done_before == 8 + 4 + 3 < 8 + 4 + 8 + 4  # it really was interrupted, mid-job
     out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
     assert out.returncode == 0, out.stderr[-3000:]
     tests, angles = _test_runs(runs, "resume")
