@@ -136,8 +136,9 @@ def test_a_rerun_of_a_finished_sweep_logs_nothing_twice(tmp_path):
     cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2",
            "source.duration=40", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=twice", f"hydra.sweep.dir={tmp_path / 'sw'}"]
-    for _ in range(2):
-        out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
+    for _ in range(2):  # the normal path both times (not the rerun memo, tests/test_cli_memo.py)
+        out = subprocess.run(cmd, cwd=tmp_path, env=_env(TBEXP_RERUN="full"), capture_output=True, text=True,
+                             timeout=READY_BUDGET)
         assert out.returncode == 0, out.stderr[-3000:]
     tests, angles = _test_runs(runs, "twice")
     assert len(tests) == 4 and len(angles) == 2
