@@ -4,8 +4,10 @@
 
 Every configuration runs `tbexp -m case=case1,case2,case3` in a fresh runs folder (new SQLite
 store, with MLflow and figures), measured as wall time of the whole command (start-up
-included), then the same command again (every test from the cache, every MLflow run found
-complete: nothing is logged twice):
+included), then the same command again (every test in the cache, every MLflow run complete:
+the rerun memo answers it without composing or running anything, docs/sweeps.md), then once
+more with ``TBEXP_RERUN=full`` (the normal path: every job composed, every test found cached,
+every run found logged, nothing logged twice):
 
 - serial: one job after the other, tests one by one;
 - joblib: Hydra's joblib launcher, 2 jobs at a time (hydra/launcher=joblib n_jobs=2);
@@ -36,6 +38,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TBEXP = [sys.executable, "-m", "tbexp.cli"]
+HIT = "nothing changed since"  # the rerun memo's line (tbexp.experiment.memo)
 CONFIGS = {
     "serial": [],
     "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
@@ -43,9 +46,12 @@ CONFIGS = {
 }
 
 
-def run(args: list[str], runs: Path, cwd: Path) -> tuple[float, str]:
+def run(args: list[str], runs: Path, cwd: Path, *, full: bool = False) -> tuple[float, str]:
     env = dict(os.environ)
     env.pop("MLFLOW_TRACKING_URI", None)
+    env.pop("TBEXP_RERUN", None)
+    if full:
+        env["TBEXP_RERUN"] = "full"  # the normal path: compose, find every test cached and every run logged
     t0 = time.perf_counter()
     out = subprocess.run(TBEXP + args + [f"runs_dir={runs}", "progress=false"], cwd=cwd, env=env,
                          capture_output=True, text=True)
@@ -145,20 +151,25 @@ def main() -> None:
     try:
         dt0, _ = run(["--help"], tmp / "none", tmp)
         for name in a.only.split(","):
-            fresh_s, cached_s, ts = [], [], []
+            fresh_s, cached_s, full_s, ts, hits = [], [], [], [], 0
             for k in range(max(1, a.repeat)):
                 runs = tmp / f"{name}-{k}"
                 args = base + CONFIGS[name] + [f"hydra.sweep.dir={runs}/sweep"]
                 fresh, out = run(args, runs, tmp)
-                cached, _ = run(args, runs, tmp)
+                cached, again = run(args, runs, tmp)  # the same command: answered by the rerun memo
+                full, _ = run(args, runs, tmp, full=True)  # the same command with TBEXP_RERUN=full
+                hits += HIT in again
                 fresh_s.append(fresh)
                 cached_s.append(cached)
+                full_s.append(full)
                 ts.append(split(out))
                 shutil.rmtree(runs, ignore_errors=True)
             keys = {k for t in ts for k in t}
             t = {k: statistics.median(x.get(k, 0.0) for x in ts) for k in keys}
             rows.append((name, statistics.median(fresh_s), statistics.median(cached_s), t,
-                         statistics.median(c / f for c, f in zip(cached_s, fresh_s, strict=True))))
+                         statistics.median(c / f for c, f in zip(cached_s, fresh_s, strict=True)),
+                         statistics.median(full_s), statistics.median(c / f for c, f in zip(full_s, fresh_s, strict=True)),
+                         f"{hits}/{max(1, a.repeat)}"))
         calls = store_calls()
         new_store = store_creation()
         n = 2 if a.quick else 8
@@ -166,21 +177,23 @@ def main() -> None:
         print(f"\nthe paper's study: 3 cases, {n} repeats per angle ({30 * n} tests), MLflow (SQLite) and figures on; "
               f"median of {max(1, a.repeat)}; load average {load0[0]:.1f} before, {load1[0]:.1f} after "
               f"({os.cpu_count()} cores); MLflow store template {'present' if had_template else 'made in this run'}\n")
-        print(f"{'configuration':12s} {'fresh (s)':>9s} {'cached (s)':>10s} {'cached/fresh':>12s} "
-              f"{'tests':>7s} {'logging':>8s} {'figures':>8s} {'log+fig share':>13s}")
-        for name, fresh, cached, t, ratio in rows:
+        print(f"{'configuration':12s} {'fresh (s)':>9s} {'cached (s)':>10s} {'cached/fresh':>12s} {'memo':>5s} "
+              f"{'full (s)':>8s} {'full/fresh':>10s} {'tests':>7s} {'logging':>8s} {'figures':>8s} {'log+fig share':>13s}")
+        for name, fresh, cached, t, ratio, full, full_ratio, hits in rows:
             figs = t.get("case_figures", 0.0) + t.get("sum_figures", 0.0)
             share = (t.get("logging", 0.0) + figs) / fresh
-            print(f"{name:12s} {fresh:9.2f} {cached:10.2f} {ratio:11.3f}x {t.get('tests', 0):7.2f} "
-                  f"{t.get('logging', 0):8.2f} {figs:8.2f} {100 * share:12.1f}%")
+            print(f"{name:12s} {fresh:9.2f} {cached:10.2f} {ratio:11.3f}x {hits:>5s} {full:8.2f} {full_ratio:9.3f}x "
+                  f"{t.get('tests', 0):7.2f} {t.get('logging', 0):8.2f} {figs:8.2f} {100 * share:12.1f}%")
         print(f"{'start-up':12s} {dt0:9.2f}   (tbexp --help)")
         print(f"new SQLite store: {new_store['mlflow']:.2f} s by MLflow's migrations, "
               f"{new_store['template']:.2f} s copied from the template")
         print(f"\none Case 2 job (80 tests, 91 runs): {calls.get('transactions', 0)} store transactions, "
               f"{calls.get('store writes', 0)} store write calls")
-        print("(tests/logging/figures: summed over the three jobs from their own timings; in parallel runs they "
-              "overlap. Targets: log+fig share <= 20 %, cached/fresh <= 0.05 serial and <= 0.10 joblib, "
-              "workers=2 fresh <= 15 s)")
+        print("(cached: the same command again, answered by the rerun memo when nothing changed ('memo': how many "
+              "of the reruns were); full: the same command once more with TBEXP_RERUN=full, the normal path that "
+              "composes every job and finds every test cached and every run logged. tests/logging/figures: summed "
+              "over the three jobs from their own timings; in parallel runs they overlap. Targets: log+fig share "
+              "<= 20 %, cached/fresh <= 0.05 serial and <= 0.10 joblib, workers=2 fresh <= 15 s)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
