@@ -11,7 +11,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -97,7 +96,6 @@ def test_editing_a_case_in_the_config_dir_reruns(tmp_path):
     conf = tmp_path / "myconf"
     (conf / "case").mkdir(parents=True)
     (conf / "case" / "mine.yaml").write_text(CASE)
-    time.sleep(2.5)  # a file changed just before a run writes no memo (it may have changed during it)
     ov = ["--config-dir", str(conf), "case=case1,mine"]
     first_run(tmp_path, *ov)
     (conf / "case" / "mine.yaml").write_text(CASE.replace("length: 1.715", "length: 1.716"))
@@ -153,7 +151,6 @@ def test_a_touched_figure_module_reruns(tmp_path):
         normal_path(tbexp(tmp_path), "the code of tbexp or a plugin changed")
     finally:
         os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
-        time.sleep(2.5)  # its change time is now: the next run writes a memo again only after the margin
 
 
 def test_a_sweep_with_a_failed_job_writes_no_memo(tmp_path):

@@ -95,6 +95,7 @@ def rerun_memo(args: Sequence[str], *, debug: bool):
         if debug:
             print(f"tbexp: rerun memo: {why}; taking the normal path", file=sys.stderr)
     memo.forget(snap)
+    snap.extra["code"] = memo.code_digest(snap.sys_path)  # a memo is written only if it is the same at the end
     return snap, False
 
 

@@ -36,6 +36,7 @@ from omegaconf import OmegaConf
 
 from ..progress import FileCountBar, Status
 from ._keys import check_keys
+from ._memo import memo_info, source_name
 from ._report import DEBUG_ENV, EXIT_CODES, exit_code, one_line
 
 __all__ = ["run_app", "hydra_app", "task", "OutcomeCallback", "OUTCOME_FILE", "combine_codes", "help_config", "job_count"]
@@ -231,13 +232,6 @@ def _overrides() -> list[str]:
         return []
 
 
-def _source_name(cfg: Any) -> str | None:
-    try:
-        return str(cfg.source.name)
-    except Exception:  # noqa: BLE001 - a config without a source: the job reports it
-        return None
-
-
 def task(cfg: Any) -> Any:
     """The Hydra task function: one job; records its outcome and never raises an ``Exception``.
 
@@ -248,7 +242,7 @@ def task(cfg: Any) -> Any:
     for status in _STATUS:
         status.stop()
     base = {"launch": os.environ.get(LAUNCH_ENV), "overrides": _overrides(), "job_dir": str(_job_dir() or ""),
-            "source": _source_name(cfg)}
+            "source": source_name(cfg)}
     try:
         from ..experiment.job import run_job
 
@@ -335,7 +329,7 @@ class OutcomeCallback(Callback):
             total = None
         bar = FileCountBar(d, f"**/{OUTCOME_FILE}", total, accept=lambda p: _this_launch(p, launch),
                            desc="tbexp jobs", enabled=bool(config.get("progress", True)))
-        _SWEEP.update(dir=d, bar=bar, memo=_memo_info(config, total))
+        _SWEEP.update(dir=d, bar=bar, memo=memo_info(config, total))
         bar.start()
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
@@ -346,66 +340,6 @@ class OutcomeCallback(Callback):
         if config.get("progress", True):
             _STATUS.append(Status("finishing the multirun (sweep summary)", after=2.0))
             _STATUS[-1].start()
-
-
-def _config_dirs(sources: Any) -> list[str] | None:
-    """The folders of Hydra's config search path (``None`` if one cannot be located)."""
-    import importlib.util
-
-    out = []
-    for src in sources or []:
-        schema, path = str(src.get("schema")), str(src.get("path") or "")
-        if schema == "structured":
-            continue  # configs stored from code: covered by the code and the installed packages
-        if schema == "file":
-            out.append(path)
-        elif schema == "pkg":
-            spec = importlib.util.find_spec(path)
-            if spec is None or not spec.submodule_search_locations:
-                return None
-            out += [str(p) for p in spec.submodule_search_locations]
-        else:
-            return None
-    return out
-
-
-def _memo_info(config: Any, jobs: int | None) -> dict:
-    """What the rerun memo (:mod:`tbexp.experiment.memo`) needs to know of the multirun's config."""
-    try:
-        hc = config.hydra
-        unresolved = OmegaConf.to_container(config, resolve=False)
-        unresolved.pop("hydra", None)
-        for part in ("sweeper", "launcher", "job"):
-            unresolved[f"hydra.{part}"] = OmegaConf.to_container(hc[part], resolve=False)
-        rd = config.get("runs_dir")
-        runs_dir = Path(str(rd)).expanduser().resolve() if rd else Path(str(hc.runtime.cwd)) / "runs"
-        dirs = _config_dirs(hc.runtime.config_sources)
-        return {"sweeper": str(OmegaConf.select(hc, "sweeper._target_", default="")),
-                "launcher": str(OmegaConf.select(hc, "launcher._target_", default="")),
-                "verbose": bool(hc.verbose), "force": bool(config.get("force", False)), "unresolved": unresolved,
-                "tracking_enabled": bool(OmegaConf.select(config, "tracking.enabled", default=False)),
-                "runs_dir": str(runs_dir), "config_dirs": dirs, "jobs": jobs, "ok": dirs is not None}
-    except Exception as exc:  # noqa: BLE001 - no memo then
-        return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
-
-
-def _write_memo(snap: Any, outcomes: list[dict], debug: bool) -> None:
-    """After a multirun: the rerun memo if every condition holds, else remove any (never fails the run)."""
-    from ..experiment import memo
-
-    info = dict(_SWEEP.get("memo") or {})
-    try:
-        if not info.get("ok"):
-            f, why = None, "the config search path or the sweep's config could not be read " + info.get("error", "")
-        else:
-            info["uri"] = memo.SWEEP_END.get("uri")
-            f, why = memo.record(snap, info, outcomes)
-    except Exception as exc:  # noqa: BLE001 - the memo is an optimisation only
-        f, why = None, f"{type(exc).__name__}: {exc}"
-    if f is None:
-        memo.forget(snap)
-    if debug:
-        print(f"tbexp: rerun memo {'written to ' + str(f) if f else 'not written: ' + why}", file=sys.stderr)
 
 
 def combine_codes(codes: Sequence[int]) -> int:
@@ -502,5 +436,7 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None, memo
         from ..experiment.locks import RECEIVED
 
         if code == 0 and not RECEIVED:
-            _write_memo(memo, outcomes, debug)
+            from ._memo import write_memo
+
+            write_memo(memo, _SWEEP.get("memo"), outcomes, debug)
     return code

@@ -16,31 +16,21 @@ The module uses the standard library only (it runs before Hydra and numpy are im
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import re
-import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
+
+from .memo_key import RERUN_ENV, Snapshot, _sha, _stat, code_digest, configs_digest, key, outputs_state
 
 __all__ = ["RERUN_ENV", "FORMAT", "Snapshot", "SWEEP_END", "memo_file", "guess_runs_dir", "key", "lookup",
-           "forget", "record", "outputs_state", "hit_text", "rerun_mode"]
+           "forget", "record", "outputs_state", "hit_text", "rerun_mode", "configs_digest", "code_digest"]
 
-#: ``TBEXP_RERUN=full``: always the normal path (compose, check every test, log what is missing)
-RERUN_ENV = "TBEXP_RERUN"
 FORMAT = 1
 MEMO_DIR = "memo"
 
-#: environment variables whose values enter the key (by prefix, and by name), besides every
-#: variable a config file on the search path reads with ``${oc.env:NAME}``
-ENV_PREFIXES = ("TBEXP_", "MLFLOW_", "HYDRA_", "PYTHON", "NUMBA_", "OMP_", "MKL_", "OPENBLAS_", "JOBLIB_",
-                "LOKY_", "MPL", "SQLALCHEMY_")
-ENV_NAMES = ("USER", "LOGNAME", "HOME", "XDG_CACHE_HOME", "XDG_CONFIG_HOME", "TMPDIR", "VIRTUAL_ENV")
-#: how the run reports, not what it does (``--debug`` is dropped from the command line for the same reason)
-ENV_IGNORED = (RERUN_ENV, "TBEXP_DEBUG")
 
 #: launchers whose jobs are the sweep's jobs, run once each, nothing else (a rerun does the same)
 LAUNCHERS = ("hydra._internal.core_plugins.basic_launcher.BasicLauncher",
@@ -49,13 +39,12 @@ SWEEPERS = ("hydra._internal.core_plugins.basic_sweeper.BasicSweeper",)
 #: resolvers whose value depends only on the config and the environment
 RESOLVERS = {"oc.env", "env", "oc.select", "oc.decode", "oc.create", "oc.deprecated", "oc.dict.keys",
              "oc.dict.values", "tbexp.runs_dir", "hydra"}
-#: a file of the code or configs changed less than this before the run started (or during it): no memo
+#: the jobs' result-cache manifests are those written since the run started (less this margin)
 MARGIN_NS = 2_000_000_000
 
 #: filled by the sweep's tracking callback when the sweep summary was logged (the launching process)
 SWEEP_END: dict[str, Any] = {}
 
-_ENV_REF = re.compile(r"\$\{\s*(?:oc\.env|env)\s*:\s*([A-Za-z_][A-Za-z0-9_]*)")
 _RESOLVER = re.compile(r"\$\{\s*([A-Za-z_][\w.]*)\s*:")
 
 
@@ -67,29 +56,6 @@ def rerun_mode(env: Mapping[str, str] | None = None) -> str:
     if value == "full":
         return "full"
     raise ValueError(f"{RERUN_ENV}={value!r}: expected 'full' (always the normal path) or unset")
-
-
-def _sha(obj: Any) -> str:
-    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:32]
-
-
-@dataclass
-class Snapshot:
-    """What the command started with: its arguments, folder, environment, ``sys.path`` and time."""
-
-    args: list[str]
-    cwd: str
-    env: dict[str, str]
-    sys_path: list[str]
-    started_ns: int
-    executable: str = sys.executable
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def take(cls, args: Sequence[str]) -> "Snapshot":
-        """The snapshot of this process now (``--debug`` dropped from ``args``)."""
-        return cls(args=[a for a in args if a != "--debug"], cwd=os.getcwd(), env=dict(os.environ),
-                   sys_path=list(sys.path), started_ns=time.time_ns())
 
 
 # --- where the memo is ----------------------------------------------------------------------
@@ -117,202 +83,6 @@ def memo_file(args: Sequence[str], cwd: str) -> Path | None:
     """``<runs_dir>/memo/<hash of the command line and folder>.json`` (``None``: no runs folder known)."""
     rd = guess_runs_dir(args, cwd)
     return None if rd is None else rd / MEMO_DIR / f"{_sha([list(args), cwd])}.json"
-
-
-# --- the key ----------------------------------------------------------------------------------
-def _stat(p: Path | str, *, ctime: bool = False) -> list[int] | None:
-    try:
-        st = os.stat(p)
-    except OSError:
-        return None
-    out = [st.st_ino, st.st_size, st.st_mtime_ns]
-    return out + [st.st_ctime_ns] if ctime else out
-
-
-def _files(root: Path) -> Iterable[tuple[str, Path]]:
-    """Every file below ``root`` (symlinks followed, no bytecode, no hidden folders), sorted."""
-    if root.is_file():
-        yield root.name, root
-        return
-    for d, dirs, files in os.walk(root, followlinks=True):
-        dirs[:] = sorted(x for x in dirs if x != "__pycache__" and not x.startswith("."))
-        for f in sorted(files):
-            if not f.endswith((".pyc", ".pyo")):
-                p = Path(d) / f
-                yield str(p.relative_to(root)), p
-
-
-class _Tree:
-    """Content (and optionally stat) digest of file trees, and their newest change time."""
-
-    def __init__(self, with_stat: bool) -> None:
-        self.h = hashlib.sha256()
-        self.with_stat = with_stat
-        self.newest_ns = 0
-        self.count = 0
-
-    def add(self, root: Path) -> None:
-        self.h.update(f"\0root {root}\0".encode())
-        if not root.exists():
-            self.h.update(b"missing")
-            return
-        for rel, p in _files(root):
-            st = os.stat(p)
-            self.newest_ns = max(self.newest_ns, st.st_ctime_ns, st.st_mtime_ns)
-            self.h.update(f"\0{rel}\0".encode())
-            if self.with_stat:
-                self.h.update(f"{st.st_size} {st.st_mtime_ns}\0".encode())
-            self.h.update(p.read_bytes())
-            self.count += 1
-
-    def digest(self) -> str:
-        return self.h.hexdigest()[:32]
-
-
-def _config_texts(dirs: Sequence[str]) -> Iterable[str]:
-    for d in dirs:
-        root = Path(d)
-        if root.exists():
-            for _, p in _files(root):
-                if p.suffix in (".yaml", ".yml"):
-                    yield p.read_text(errors="replace")
-
-
-def env_names(env: Mapping[str, str], config_dirs: Sequence[str], args: Sequence[str]) -> list[str]:
-    """The environment variables the key covers (see :data:`ENV_PREFIXES`); sorted."""
-    names = {k for k in env if k.startswith(ENV_PREFIXES) or k in ENV_NAMES}
-    for text in [*_config_texts(config_dirs), *args]:
-        names.update(_ENV_REF.findall(text))
-    return sorted(names - set(ENV_IGNORED))
-
-
-def _dist_infos(sys_path: Sequence[str]) -> list:
-    """The installed distributions (and ``.pth`` / editable finders) on ``sys.path``, with their stat."""
-    out = []
-    for entry in sys_path:
-        d = Path(entry or ".")
-        if not d.is_dir():
-            out.append([entry, _stat(d)])
-            continue
-        out.append([entry, _stat(d)])
-        try:
-            names = sorted(os.listdir(d))
-        except OSError:
-            continue
-        for n in names:
-            if n.endswith((".dist-info", ".egg-info", ".pth", ".egg-link")) or n.startswith("__editable__"):
-                out.append([n, _stat(d / n, ctime=True)])
-    return out
-
-
-def _entry_points(sys_path: Sequence[str]) -> list[tuple[str, str, str]]:
-    """``(group, name, value)`` of every ``tbexp.*`` entry point on ``sys.path`` (read, never imported)."""
-    out = []
-    for entry in sys_path:
-        d = Path(entry or ".")
-        if not d.is_dir():
-            continue
-        for info in sorted(d.glob("*.dist-info")) + sorted(d.glob("*.egg-info")):
-            f = info / "entry_points.txt"
-            try:
-                text = f.read_text()
-            except OSError:
-                continue
-            group = ""
-            for line in text.splitlines():
-                line = line.strip()
-                if line.startswith("[") and line.endswith("]"):
-                    group = line[1:-1].strip()
-                elif "=" in line and group.startswith("tbexp"):
-                    name, value = (s.strip() for s in line.split("=", 1))
-                    out.append((group, name, value))
-    return sorted(set(out))
-
-
-def _module_roots(modules: Iterable[str]) -> list[Path]:
-    """The folders (or files) of the top-level packages of ``modules`` (found, not imported)."""
-    import importlib.util
-
-    roots: set[Path] = set()
-    for mod in modules:
-        top = mod.split(".")[0]
-        try:
-            spec = importlib.util.find_spec(top)
-        except (ImportError, ValueError):
-            spec = None
-        if spec is None:
-            roots.add(Path(f"<missing module {top}>"))
-            continue
-        if spec.submodule_search_locations:
-            roots.update(Path(p).resolve() for p in spec.submodule_search_locations)
-        elif spec.origin:
-            roots.add(Path(spec.origin).resolve())
-    return sorted(roots)
-
-
-def code_roots(sys_path: Sequence[str]) -> list[Path]:
-    """tbexp, the packages of every ``tbexp.*`` plugin and every ``hydra_plugins`` folder."""
-    tbexp_root = Path(__file__).resolve().parents[1]
-    modules = {value.split(":")[0] for _, _, value in _entry_points(sys_path)}
-    modules.add("hydra_plugins")
-    roots = {tbexp_root, *_module_roots(m for m in modules if m.split(".")[0] != "tbexp")}
-    return sorted(roots)
-
-
-def key(snap: Snapshot, config_dirs: Sequence[str]) -> tuple[dict[str, str], int]:
-    """Everything a rerun of the same command depends on, as ``({part: hash}, newest change in ns)``.
-
-    Parts: ``command`` (arguments, folder), ``python`` (interpreter, ``sys.path``), ``env``
-    (the variables of :func:`env_names` and their values), ``configs`` (the content of every
-    file in the config search path's folders), ``code`` (content, size and mtime of every
-    file of tbexp, its plugins' packages and ``hydra_plugins``; the ``tbexp.*`` entry points),
-    ``stack`` (every installed distribution: name, version, and the stat of its metadata).
-
-    Parameters
-    ----------
-    snap : Snapshot
-        The command.
-    config_dirs : sequence of str
-        The folders of the config search path (``file`` and resolved ``pkg`` sources).
-    """
-    names = env_names(snap.env, config_dirs, snap.args)
-    configs = _Tree(with_stat=False)
-    for d in config_dirs:
-        configs.add(Path(d))
-    code = _Tree(with_stat=True)
-    for r in code_roots(snap.sys_path):
-        code.add(r)
-    parts = {
-        "command": _sha([snap.args, snap.cwd]),
-        "python": _sha([snap.executable, sys.version, sys.prefix, snap.sys_path]),
-        "env": _sha([[n, snap.env.get(n)] for n in names]),
-        "configs": configs.digest(),
-        "code": _sha([code.digest(), _entry_points(snap.sys_path)]),
-        "stack": _sha(_dist_infos(snap.sys_path)),
-    }
-    return parts, max(configs.newest_ns, code.newest_ns)
-
-
-# --- the stores after the run -----------------------------------------------------------------
-def _listing(d: Path) -> list:
-    try:
-        names = sorted(os.listdir(d))
-    except OSError:
-        return [str(d), None]
-    return [str(d), _stat(d), [[n, _stat(d / n)] for n in names]]
-
-
-def outputs_state(paths: Sequence[str], listings: Sequence[str]) -> str:
-    """Hash of the stat of ``paths`` and of the folders ``listings`` with the stat of each entry.
-
-    Parameters
-    ----------
-    paths : sequence of str
-        Files and folders (a missing one counts as missing).
-    listings : sequence of str
-        Folders whose entries are listed (an added or removed entry changes the hash).
-    """
-    return _sha([[[p, _stat(p)] for p in paths], [_listing(Path(d)) for d in listings]])
 
 
 def _sqlite_path(uri: str) -> Path | None:
@@ -367,7 +137,7 @@ def lookup(snap: Snapshot) -> tuple[dict | None, str]:
     try:
         if doc.get("format") != FORMAT or doc.get("args") != snap.args or doc.get("cwd") != snap.cwd:
             return None, "another command"
-        parts, _ = key(snap, doc["config_dirs"])
+        parts = key(snap, doc["config_dirs"])
         for name, value in parts.items():
             if doc["key"].get(name) != value:
                 return None, {"command": "another command", "python": "another Python or sys.path",
@@ -511,9 +281,9 @@ def record(snap: Snapshot, sweep: Mapping[str, Any], outcomes: Sequence[Mapping[
     assert f is not None
     runs_dir = Path(str(sweep["runs_dir"])).resolve()
     config_dirs = [str(Path(d).resolve()) for d in sweep["config_dirs"]]
-    parts, newest = key(snap, config_dirs)
-    if newest >= snap.started_ns - MARGIN_NS:
-        return None, "a config or code file changed just before or during the run"
+    parts = key(snap, config_dirs)
+    if parts["code"] != snap.extra.get("code") or parts["configs"] != sweep.get("configs"):
+        return None, "a code or config file changed during the run"
     keys = _cache_keys(runs_dir, snap.started_ns - MARGIN_NS, len(outcomes))
     if not keys:
         return None, "the jobs' result-cache manifests were not found"
