@@ -197,3 +197,10 @@ def test_the_runs_folder_is_found_from_the_command_line_alone(tmp_path):
     assert guess_runs_dir(["runs_dir=out", "runs_dir=r2"], str(tmp_path)) == tmp_path.resolve() / "r2"
     assert guess_runs_dir(["runs_dir=/abs/r"], str(tmp_path)) == Path("/abs/r")
     assert guess_runs_dir(["runs_dir=${oc.env:X}"], str(tmp_path)) is None
+
+
+def test_a_sweep_over_tracking_stores_writes_no_memo(tmp_path):
+    stores = ",".join(f"sqlite:///{tmp_path / 'runs' / name}" for name in ("a.db", "b.db"))
+    out = tbexp(tmp_path, f"tracking.uri={stores}")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "rerun memo not written: a job used another runs folder or tracking store" in out.stderr

@@ -8,7 +8,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-__all__ = ["memo_info", "write_memo", "source_name"]
+__all__ = ["memo_info", "write_memo", "source_name", "job_store"]
 
 
 def source_name(cfg: Any) -> str | None:
@@ -40,6 +40,19 @@ def _config_dirs(sources: Any) -> list[str] | None:
     return out
 
 
+def job_store(c: Any) -> dict:
+    """Where a job's results went (its ``runs_dir`` and tracking store): the memo covers one of each."""
+    try:
+        from ..experiment.runner import resolve_runs_dir
+        from ..tracking._mlflow import resolve_tracking_uri
+
+        rd = resolve_runs_dir(c)
+        t = c.get("tracking") or {}
+        return {"runs_dir": str(rd), "store": resolve_tracking_uri(t, rd) if t.get("enabled", True) else None}
+    except Exception:  # noqa: BLE001 - then the memo is not written
+        return {}
+
+
 def memo_info(config: Any, jobs: int | None) -> dict:
     """What the rerun memo (:mod:`tbexp.experiment.memo`) needs to know of the multirun's config."""
     try:
@@ -49,7 +62,7 @@ def memo_info(config: Any, jobs: int | None) -> dict:
         for part in ("sweeper", "launcher", "job"):
             unresolved[f"hydra.{part}"] = OmegaConf.to_container(hc[part], resolve=False)
         rd = config.get("runs_dir")
-        runs_dir = Path(str(rd)).expanduser().resolve() if rd else Path(str(hc.runtime.cwd)) / "runs"
+        runs_dir = Path(str(rd)).expanduser().resolve() if rd else (Path(str(hc.runtime.cwd)) / "runs").resolve()
         dirs = _config_dirs(hc.runtime.config_sources)
         dirs = None if dirs is None else [str(Path(d).resolve()) for d in dirs]
         from ..experiment.memo import configs_digest

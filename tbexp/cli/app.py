@@ -36,7 +36,7 @@ from omegaconf import OmegaConf
 
 from ..progress import FileCountBar, Status
 from ._keys import check_keys
-from ._memo import memo_info, source_name
+from ._memo import job_store, memo_info, source_name
 from ._report import DEBUG_ENV, EXIT_CODES, exit_code, one_line
 
 __all__ = ["run_app", "hydra_app", "task", "OutcomeCallback", "OUTCOME_FILE", "combine_codes", "help_config", "job_count"]
@@ -266,7 +266,8 @@ def task(cfg: Any) -> Any:
     failed = int(result.get("failed", 0) or 0)
     if failed:
         log.warning("tbexp: %d test(s) failed (exit 3; their results and reasons are kept)", failed)
-    _record({**base, "code": 3 if failed else 0, "error": None, "failed": failed, "run_id": result.get("run_id")})
+    _record({**base, "code": 3 if failed else 0, "error": None, "failed": failed, "run_id": result.get("run_id"),
+             **job_store(result.get("cfg") or {})})
     if objective:  # the sweeper wants the objective value(s)
         from ..design.objective import objective_from_job
 

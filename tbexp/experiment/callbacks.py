@@ -162,12 +162,22 @@ class TrackingCallback(Callback):
 
 def _sweep_logged(tracker, line: str) -> None:
     """Tell the rerun memo (:mod:`tbexp.experiment.memo`) that the sweep summary is logged, and where."""
+    import sqlite3
+
     from .memo import SWEEP_END
 
-    try:
-        artifacts = tracker.client.get_experiment(tracker.experiment_id).artifact_location
-    except Exception:  # noqa: BLE001 - no memo then
-        artifacts = None
+    artifacts = None
+    if tracker.uri.startswith("sqlite:///"):  # read-only, without importing MLflow (a cached rerun does not)
+        try:
+            con = sqlite3.connect(f"file:{tracker.uri[len('sqlite:///'):]}?mode=ro", uri=True, timeout=2.0)
+            try:
+                rows = con.execute("SELECT artifact_location FROM experiments WHERE experiment_id = ?",
+                                   (int(tracker.experiment_id),)).fetchall()
+            finally:
+                con.close()
+            artifacts = str(rows[0][0]) if rows else None
+        except (sqlite3.Error, ValueError):  # no memo then
+            pass
     SWEEP_END.update(ok=True, uri=tracker.uri, artifacts=artifacts, lines=[line])
 
 

@@ -253,6 +253,8 @@ def why_not(sweep: Mapping[str, Any], outcomes: Sequence[Mapping[str, Any]], sna
             return "a job did not succeed"
         if o.get("source") != "simulated":
             return f"source {o.get('source')!r} reads files (only simulated sweeps are memoised)"
+        if o.get("runs_dir") != str(Path(str(sweep.get("runs_dir"))).resolve()) or o.get("store") != sweep.get("uri"):
+            return "a job used another runs folder or tracking store than the sweep"
     if not SWEEP_END.get("ok") or SWEEP_END.get("uri") != sweep.get("uri"):
         return "the sweep summary was not logged"
     if _local_dir(SWEEP_END.get("artifacts")) is None:
