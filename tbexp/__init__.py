@@ -14,12 +14,6 @@ __all__ = ["Energies", "Event", "Record", "simulate", "analyze", "track_video", 
 
 
 def __getattr__(name):  # lazy: `import tbexp` imports no numpy (the `tbexp` command's rerun memo runs first)
-    value = _lazy(name)
-    globals()[name] = value
-    return value
-
-
-def _lazy(name):
     if name == "__version__":
         from importlib.metadata import PackageNotFoundError, version
 
