@@ -36,6 +36,7 @@ from omegaconf import OmegaConf
 
 from ..progress import FileCountBar, Status
 from ._keys import check_keys
+from ._memo import job_store, memo_info, source_name
 from ._report import DEBUG_ENV, EXIT_CODES, exit_code, one_line
 
 __all__ = ["run_app", "hydra_app", "task", "OutcomeCallback", "OUTCOME_FILE", "combine_codes", "help_config", "job_count"]
@@ -240,7 +241,8 @@ def task(cfg: Any) -> Any:
     """
     for status in _STATUS:
         status.stop()
-    base = {"launch": os.environ.get(LAUNCH_ENV), "overrides": _overrides(), "job_dir": str(_job_dir() or "")}
+    base = {"launch": os.environ.get(LAUNCH_ENV), "overrides": _overrides(), "job_dir": str(_job_dir() or ""),
+            "source": source_name(cfg)}
     try:
         from ..experiment.job import run_job
 
@@ -264,7 +266,8 @@ def task(cfg: Any) -> Any:
     failed = int(result.get("failed", 0) or 0)
     if failed:
         log.warning("tbexp: %d test(s) failed (exit 3; their results and reasons are kept)", failed)
-    _record({**base, "code": 3 if failed else 0, "error": None, "failed": failed, "run_id": result.get("run_id")})
+    _record({**base, "code": 3 if failed else 0, "error": None, "failed": failed, "run_id": result.get("run_id"),
+             **job_store(result.get("cfg") or {})})
     if objective:  # the sweeper wants the objective value(s)
         from ..design.objective import objective_from_job
 
@@ -327,7 +330,7 @@ class OutcomeCallback(Callback):
             total = None
         bar = FileCountBar(d, f"**/{OUTCOME_FILE}", total, accept=lambda p: _this_launch(p, launch),
                            desc="tbexp jobs", enabled=bool(config.get("progress", True)))
-        _SWEEP.update(dir=d, bar=bar)
+        _SWEEP.update(dir=d, bar=bar, memo=memo_info(config, total))
         bar.start()
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
@@ -383,10 +386,12 @@ def hydra_app():
     return hydra.main(version_base=None, config_path=str(conf_dir()), config_name="config")(task)
 
 
-def run_app(args: list[str], *, debug: bool, startup: Status | None = None) -> int:
+def run_app(args: list[str], *, debug: bool, startup: Status | None = None, memo: Any = None) -> int:
     """Run the Hydra app with ``args``; the exit code of all its jobs (errors propagate).
 
     ``startup`` is a running status line, stopped when the first job (or the multirun) starts.
+    ``memo`` is the :class:`~tbexp.experiment.memo.Snapshot` of a multirun taken at start:
+    a multirun in which everything succeeded writes its rerun memo.
     """
     from ._completion import complete, is_query
 
@@ -407,6 +412,9 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None) -> i
     sys.argv = [saved_argv[0] if saved_argv else "tbexp", *hydra_argv(args, injected_overrides(args))]
     _OUTCOMES.clear()
     _SWEEP.clear()
+    from ..experiment.memo import SWEEP_END
+
+    SWEEP_END.clear()
     try:
         hydra_app()()
     finally:
@@ -424,4 +432,12 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None) -> i
     outcomes = _sweep_outcomes(launch) if _SWEEP else [o for o in _OUTCOMES if o.get("launch") == launch]
     if _SWEEP:
         _summarise(outcomes)
-    return combine_codes([int(o["code"]) for o in outcomes])
+    code = combine_codes([int(o["code"]) for o in outcomes])
+    if memo is not None:
+        from ..experiment.locks import RECEIVED
+
+        if code == 0 and not RECEIVED:
+            from ._memo import write_memo
+
+            write_memo(memo, _SWEEP.get("memo"), outcomes, debug)
+    return code

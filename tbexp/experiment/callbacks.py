@@ -150,12 +150,35 @@ class TrackingCallback(Callback):
             if tracker.get_status(run_id) != "FINISHED":
                 tracker.finish(run_id)
             self._closed = True
-            print(f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})")
+            line = f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})"
+            print(line)
+            _sweep_logged(tracker, line)
         except BaseException as exc:
             log.error("tbexp: sweep summary failed: %s: %s", type(exc).__name__, exc)
             self._closed = True
             tracker.finish(run_id, "FAILED" if isinstance(exc, Exception) else "KILLED")
             raise
+
+
+def _sweep_logged(tracker, line: str) -> None:
+    """Tell the rerun memo (:mod:`tbexp.experiment.memo`) that the sweep summary is logged, and where."""
+    import sqlite3
+
+    from .memo import SWEEP_END
+
+    artifacts = None
+    if tracker.uri.startswith("sqlite:///"):  # read-only, without importing MLflow (a cached rerun does not)
+        try:
+            con = sqlite3.connect(f"file:{tracker.uri[len('sqlite:///'):]}?mode=ro", uri=True, timeout=2.0)
+            try:
+                rows = con.execute("SELECT artifact_location FROM experiments WHERE experiment_id = ?",
+                                   (int(tracker.experiment_id),)).fetchall()
+            finally:
+                con.close()
+            artifacts = str(rows[0][0]) if rows else None
+        except (sqlite3.Error, ValueError):  # no memo then
+            pass
+    SWEEP_END.update(ok=True, uri=tracker.uri, artifacts=artifacts, lines=[line])
 
 
 def read_jobs(sweep_dir: Path, sweep_run: str | None) -> list[dict[str, Any]]:
