@@ -194,10 +194,8 @@ class FigureProcess:
 
         Parameters
         ----------
-        kind : str
-            A key of :data:`FIGURES`.
-        dpi : int
-            Resolution.
+        kind, dpi : str, int
+            The figure and its resolution, as for :func:`draw_png`.
         **kwargs
             The factory's keyword arguments (plain data: they are pickled).
 

@@ -4,10 +4,11 @@ tbexp's figure code. Part of the cache keys of :mod:`tbexp.experiment.runner`.""
 from __future__ import annotations
 
 import hashlib
-import os
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
+
+from .memo_key import package_roots
 
 __all__ = ["plugin_versions", "figure_code_version", "tree_hash"]
 
@@ -28,26 +29,6 @@ def tree_hash(paths: set[Path]) -> str:
             h.update(str(f.relative_to(base.parent)).encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]
-
-
-def _package_roots(modules: set[str]) -> set[Path]:
-    """The directories (or single files) of the top-level packages of ``modules``."""
-    import importlib.util
-
-    roots: set[Path] = set()
-    for mod in modules:
-        top = mod.split(".")[0]
-        try:
-            spec = importlib.util.find_spec(top)
-        except (ImportError, ValueError):
-            spec = None
-        if spec is None:
-            continue
-        if spec.submodule_search_locations:
-            roots.update(Path(p).resolve() for p in spec.submodule_search_locations if os.path.isdir(p))
-        elif spec.origin and os.path.isfile(spec.origin):
-            roots.add(Path(spec.origin).resolve())
-    return roots
 
 
 def plugin_versions(plan: Any) -> dict[str, str]:
@@ -71,7 +52,7 @@ def plugin_versions(plan: Any) -> dict[str, str]:
         if not entry.builtin:
             mods = {entry.value.split(":")[0], getattr(getattr(an, "func", None), "__module__", None) or "",
                     type(an).__module__}
-            roots = _package_roots({m for m in mods if m and not m.startswith(("tbexp.", "builtins"))})
+            roots = package_roots({m for m in mods if m and not m.startswith(("tbexp.", "builtins"))})
             ver += ":" + (tree_hash(roots) if roots else "nohash")
         out[key] = ver
     return out

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 __all__ = ["RERUN_ENV", "ENV_PREFIXES", "ENV_NAMES", "ENV_IGNORED", "Snapshot", "env_names", "code_roots",
-           "configs_digest", "code_digest", "key", "outputs_state"]
+           "configs_digest", "code_digest", "package_roots", "key", "outputs_state"]
 
 #: ``TBEXP_RERUN=full``: always the normal path (compose, check every test, log what is missing)
 RERUN_ENV = "TBEXP_RERUN"
@@ -158,8 +158,18 @@ def _entry_points(sys_path: Sequence[str]) -> list[tuple[str, str, str]]:
     return sorted(set(out))
 
 
-def _module_roots(modules: Iterable[str]) -> list[Path]:
-    """The folders (or files) of the top-level packages of ``modules`` (found, not imported)."""
+def package_roots(modules: Iterable[str], *, mark_missing: bool = False) -> set[Path]:
+    """The folders (or single files) of the top-level packages of ``modules`` (found, not imported).
+
+    Parameters
+    ----------
+    modules : iterable of str
+        Dotted module names; only their top-level packages count.
+    mark_missing : bool, default False
+        Keep a marker path for a package that cannot be found, and its search locations even
+        when they do not exist (a digest then changes when the package appears); otherwise
+        only the existing folders and files.
+    """
     import importlib.util
 
     roots: set[Path] = set()
@@ -170,13 +180,14 @@ def _module_roots(modules: Iterable[str]) -> list[Path]:
         except (ImportError, ValueError):
             spec = None
         if spec is None:
-            roots.add(Path(f"<missing module {top}>"))
+            if mark_missing:
+                roots.add(Path(f"<missing module {top}>"))
             continue
         if spec.submodule_search_locations:
-            roots.update(Path(p).resolve() for p in spec.submodule_search_locations)
-        elif spec.origin:
+            roots.update(Path(p).resolve() for p in spec.submodule_search_locations if mark_missing or os.path.isdir(p))
+        elif spec.origin and (mark_missing or os.path.isfile(spec.origin)):
             roots.add(Path(spec.origin).resolve())
-    return sorted(roots)
+    return roots
 
 
 def code_roots(sys_path: Sequence[str]) -> list[Path]:
@@ -184,7 +195,7 @@ def code_roots(sys_path: Sequence[str]) -> list[Path]:
     tbexp_root = Path(__file__).resolve().parents[1]
     modules = {value.split(":")[0] for _, _, value in _entry_points(sys_path)}
     modules.add("hydra_plugins")
-    roots = {tbexp_root, *_module_roots(m for m in modules if m.split(".")[0] != "tbexp")}
+    roots = {tbexp_root, *package_roots((m for m in modules if m.split(".")[0] != "tbexp"), mark_missing=True)}
     return sorted(roots)
 
 
