@@ -41,3 +41,43 @@ def subprocess_env(**extra) -> dict:
 def cached_count(runs: Path) -> int:
     """How many tests the result cache under ``runs`` holds."""
     return len(list((runs / "cache" / "tests").glob("*/*/result.json")))
+
+
+#: A user's own case: a bauble on a 1.715 m string, the base case plus its deltas.
+USER_CASE = """\
+# a bauble on a 1.715 m string: no barrier, no magnets
+defaults: [_base, _self_]
+name: mine
+omega0: 2.391
+length: 1.715
+angles_deg: [9.3]
+"""
+
+
+def interrupt_after_first_result(cmd: list[str], cwd: Path, runs: Path):
+    """Run ``cmd`` in its own process group, send the group SIGINT (a terminal's Ctrl-C) once the
+    first test result is stored under ``runs``, and wait for it (600 s budgets).
+
+    Returns ``(proc, stderr)``. The group is killed if the command is still running when this
+    returns or fails; processes it left behind after exiting are for the caller to check.
+    """
+    import signal
+    import subprocess
+    import time
+
+    from conftest import default_sigint
+
+    proc = subprocess.Popen(cmd, cwd=cwd, env=subprocess_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True, preexec_fn=default_sigint)
+    try:
+        deadline = time.monotonic() + 600
+        while not cached_count(runs):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return proc, err

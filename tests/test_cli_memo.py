@@ -17,20 +17,13 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from conftest import READY_BUDGET
-from helpers import subprocess_env
+from helpers import USER_CASE, subprocess_env
 from tbexp.cli import memo_candidate
 from tbexp.experiment.memo import guess_runs_dir
 
 SWEEP = ["-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2", "source.duration=40",
          "figures.curve_points=2", "progress=false", "tracking.experiment=memo"]
 HIT = "nothing changed since"
-CASE = """\
-defaults: [_base, _self_]
-name: mine
-omega0: 2.391
-length: 1.715
-angles_deg: [9.3]
-"""
 
 
 def tbexp(tmp_path: Path, *extra: str, env: dict | None = None, prog: list[str] | None = None):
@@ -95,10 +88,10 @@ def test_a_hit_imports_neither_numpy_nor_hydra_nor_mlflow(tmp_path):
 def test_editing_a_case_in_the_config_dir_reruns(tmp_path):
     conf = tmp_path / "myconf"
     (conf / "case").mkdir(parents=True)
-    (conf / "case" / "mine.yaml").write_text(CASE)
+    (conf / "case" / "mine.yaml").write_text(USER_CASE)
     ov = ["--config-dir", str(conf), "case=case1,mine"]
     first_run(tmp_path, *ov)
-    (conf / "case" / "mine.yaml").write_text(CASE.replace("length: 1.715", "length: 1.716"))
+    (conf / "case" / "mine.yaml").write_text(USER_CASE.replace("length: 1.715", "length: 1.716"))
     out = tbexp(tmp_path, *ov)
     normal_path(out, "a config file changed")
     assert "mine: 2 tests (0 cached, 0 failed)" in out.stdout  # the edit reached the job

@@ -3,16 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
-from conftest import default_sigint
+from helpers import cached_count, interrupt_after_first_result
 from test_cli import error_lines, tbexp
 
 BASE = ["case=case2", "repeats=1", "tracking=none", "figures.enabled=false"]
@@ -121,29 +117,14 @@ def test_a_parallel_multirun_exit_code_counts_the_jobs_of_every_worker(launcher,
 
 
 def test_ctrl_c_exits_130_and_keeps_the_completed_tests(tmp_path):
-    env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)
     # 400 tests of 600 s records: several seconds of work after the first result, so the signal
     # lands mid-run even on an idle machine (40 tests of 120 s all finished within 0.4 s of it)
     cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=400", "case.angles_deg=[3.3]", "tracking=none",
            "source.duration=600", "figures.enabled=false", f"runs_dir={tmp_path / 'runs'}"]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, preexec_fn=default_sigint)
-    try:
-        cache = tmp_path / "runs" / "cache" / "tests"
-        deadline = time.monotonic() + 600
-        while not list(cache.glob("*/*/result.json")):
-            assert proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() < deadline
-            time.sleep(0.2)
-        os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=600)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+    proc, err = interrupt_after_first_result(cmd, tmp_path, tmp_path / "runs")
     assert proc.returncode == 130, err
     assert "tbexp: interrupted" in err and "Traceback" not in err
-    assert 1 <= len(list(cache.glob("*/*/result.json"))) < 400  # completed tests kept, the rest not run
+    assert 1 <= cached_count(tmp_path / "runs") < 400  # completed tests kept, the rest not run
 
 
 @pytest.mark.parametrize("args", [["--help"], ["--cfg", "job"], ["simulate", "--help"]])

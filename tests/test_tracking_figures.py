@@ -6,7 +6,7 @@ import logging
 import sqlite3
 
 import pytest
-from helpers import SMALL, compose_cfg
+from helpers import SMALL, cached_count, compose_cfg, interrupt_after_first_result
 
 from tbexp.experiment import figure_process as fp_mod
 from tbexp.experiment.figure_process import FigureProcess, close_figure_process, draw_png, figure_process
@@ -99,31 +99,17 @@ def test_a_failing_fig4_is_reported_and_the_jobs_runs_are_kept(tmp_path, monkeyp
 def test_ctrl_c_with_the_figure_process_running_exits_130_keeps_the_tests_and_leaves_no_process(tmp_path):
     import os
     import signal
-    import subprocess
     import sys
     import time
 
-    from conftest import default_sigint
-
-    env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)
     # tracking and figures on (the helper is started before the tests); long records: the signal lands mid-run
     cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=400", "case.angles_deg=[3.3]",
            "source.duration=600", "figures.curve_points=3", "progress=false", f"runs_dir={tmp_path / 'runs'}"]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, preexec_fn=default_sigint)
+    proc, err = interrupt_after_first_result(cmd, tmp_path, tmp_path / "runs")
     try:
-        cache = tmp_path / "runs" / "cache" / "tests"
-        deadline = time.monotonic() + 600
-        while not list(cache.glob("*/*/result.json")):
-            assert proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() < deadline
-            time.sleep(0.2)
-        os.killpg(proc.pid, signal.SIGINT)  # the whole group, as a terminal's Ctrl-C
-        _, err = proc.communicate(timeout=600)
         assert proc.returncode == 130, err
         assert "Traceback" not in err
-        assert 1 <= len(list(cache.glob("*/*/result.json"))) < 400
+        assert 1 <= cached_count(tmp_path / "runs") < 400
         deadline = time.monotonic() + 600
         while True:  # the figure process went with its job
             try:

@@ -2,23 +2,14 @@
 
 from __future__ import annotations
 
-
+from helpers import USER_CASE
 from test_cli import tbexp
-
-CASE = """\
-# a bauble on a 1.715 m string: no barrier, no magnets
-defaults: [_base, _self_]
-name: mine
-omega0: 2.391
-length: 1.715
-angles_deg: [9.3]
-"""
 
 
 def test_a_case_in_the_users_config_dir_runs_with_its_own_deltas(tmp_path):
     conf = tmp_path / "myconf" / "case"
     conf.mkdir(parents=True)
-    (conf / "mine.yaml").write_text(CASE)
+    (conf / "mine.yaml").write_text(USER_CASE)
     out = tbexp("--config-dir", str(tmp_path / "myconf"), "case=mine", "repeats=1", "tracking=none",
                 "figures.enabled=false", "--cfg", "job", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
