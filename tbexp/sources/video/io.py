@@ -16,10 +16,13 @@ YUV falls back to BGR → gray.
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Callable, Iterator, TypeVar
 
 import cv2
 import numpy as np
@@ -38,6 +41,8 @@ __all__ = [
     "to_gray",
     "frame_timing",
     "resolve_fps",
+    "opencv_threads",
+    "with_opencv_threads",
 ]
 
 #: Relative tolerance between a given frame rate and the file's before it is a mismatch.
@@ -385,3 +390,41 @@ def frame_timing(times_ms: np.ndarray, n: int, rate: float, *, scale: float = 1.
     if not variable:
         return FrameTiming(uniform_t, rate, False, jitter, "container")
     return FrameTiming(t, (n - 1) / float(t[-1] - t[0]), True, jitter, "container")
+
+
+@contextmanager
+def opencv_threads(n: int | None) -> Iterator[None]:
+    """OpenCV's worker threads (``cv2.setNumThreads``) set to ``n`` inside the block, restored after it.
+
+    The tracker's per-frame work is many small operations on a window around the bob; OpenCV
+    spreads some of them over its thread pool, whose threads then spin between calls: on a
+    2-core machine that costs about a third more CPU than one thread (measured in
+    ``benchmarks/bench_video.py``) and gains no wall time. ``None`` leaves OpenCV's setting.
+    The setting is process-wide: tracking clips in parallel threads of one process sees the
+    last one set (parallel processes are not affected).
+    """
+    if n is None:
+        yield
+        return
+    old = cv2.getNumThreads()
+    cv2.setNumThreads(int(n))
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(old)
+
+
+_F = TypeVar("_F", bound=Callable)
+
+
+def with_opencv_threads(fn: _F) -> _F:
+    """Run ``fn`` inside :func:`opencv_threads` of its own ``cv_threads`` keyword (default from its signature)."""
+    sig = inspect.signature(fn)
+    default = sig.parameters["cv_threads"].default
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with opencv_threads(kwargs.get("cv_threads", default)):
+            return fn(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import TrackingError
 from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
-from .io import FramePass, VideoInfo, probe_video, to_gray
+from .io import FramePass, VideoInfo, probe_video, to_gray, with_opencv_threads
 from .locate import jitter, refine_to_silhouette, silhouette_near
 from .match import Matcher, match_near, reduce_block
 
@@ -291,6 +291,7 @@ def _look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px) -> D
     raise AssertionError("unreachable")  # pragma: no cover
 
 
+@with_opencv_threads
 def track_auto(
     path: str | os.PathLike,
     *,
@@ -303,6 +304,7 @@ def track_auto(
     n_stills: int = 4,
     mask_scale: float = 0.9,
     refine: bool = True,
+    cv_threads: int | None = 1,
 ) -> AutoTrack:
     """Detect the swinging bob and follow it through the clip (no hints needed).
 
@@ -335,6 +337,9 @@ def track_auto(
         (:func:`~.locate.silhouette_centre`): not biased by motion blur, a string, a
         fainter shadow or a highlight; across the frame's edge, where the bob is cut, the
         match is kept.
+    cv_threads:
+        OpenCV's worker threads while tracking (:func:`~.io.opencv_threads`; the per-frame
+        work is on small windows, where more threads only spin); ``None``: OpenCV's setting.
 
     Returns
     -------
