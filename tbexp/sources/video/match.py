@@ -84,17 +84,35 @@ def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
 climb = jit(_climb)
 
 
-def _smear(tp, mp, pad, sx, sy, out, mout):
-    """The mean of a template and the maximum of its mask, shifted by each ``(sx[i], sy[i])`` (bilinear, exact weights).
+def _shifts(vx, vy):
+    """The template's shifts ``(sx, sy)`` along ``(vx, vy)`` working px: ``−v/2 … +v/2``, one per working px.
 
-    ``tp``, ``mp``: the template with its edges replicated and the mask with zeros, both
-    padded by ``pad`` px (more than any shift); ``mp`` of size 0: no mask. A shift's value
-    at ``(y, x)`` is the bilinear interpolation at ``(y − sy, x − sx)``, as OpenCV's
-    ``warpAffine`` of a translation gives it.
+    As ``np.linspace(-0.5, 0.5, ceil(|v|) + 1) * float32(v)``, rounded to float32 (the
+    shifts as ``warpAffine``'s float32 matrix holds them).
+    """
+    n = int(np.ceil(np.sqrt(vx * vx + vy * vy))) + 1
+    fx, fy = np.float64(np.float32(vx)), np.float64(np.float32(vy))
+    sx, sy = np.empty(n), np.empty(n)
+    step = 1.0 / (n - 1) if n > 1 else 0.0
+    for i in range(n):
+        t = 0.5 if i == n - 1 else i * step - 0.5
+        sx[i] = np.float64(np.float32(t * fx))
+        sy[i] = np.float64(np.float32(t * fy))
+    return sx, sy
+
+
+def _smear(t, msk, sx, sy, out, mout):
+    """The mean of template ``t`` and the maximum of its mask ``msk``, shifted by each ``(sx[i], sy[i])`` (bilinear, exact weights).
+
+    Past its edges the template is replicated and the mask is zero; ``msk`` of size 0: no
+    mask. A shift's value at ``(y, x)`` is the bilinear interpolation at ``(y − sy, x − sx)``,
+    as OpenCV's ``warpAffine`` of a translation gives it (with ``BORDER_REPLICATE`` for the
+    template, a zero border for the mask).
     """
     h, w = out.shape
     out[:] = 0.0
     mout[:] = 0.0
+    has_mask = msk.shape[0] > 0
     for i in range(sx.size):
         u, v = -sx[i], -sy[i]
         ix, iy = int(np.floor(u)), int(np.floor(v))
@@ -102,22 +120,74 @@ def _smear(tp, mp, pad, sx, sy, out, mout):
         w00, w01 = (1 - fx) * (1 - fy), fx * (1 - fy)
         w10, w11 = (1 - fx) * fy, fx * fy
         for y in range(h):
-            ya = y + iy + pad
+            ya = y + iy
+            y0, y1 = min(max(ya, 0), h - 1), min(max(ya + 1, 0), h - 1)
             for x in range(w):
-                xa = x + ix + pad
-                out[y, x] += w00 * tp[ya, xa] + w01 * tp[ya, xa + 1] + w10 * tp[ya + 1, xa] + w11 * tp[ya + 1, xa + 1]
-        if mp.shape[0]:
+                xa = x + ix
+                x0, x1 = min(max(xa, 0), w - 1), min(max(xa + 1, 0), w - 1)
+                out[y, x] += w00 * t[y0, x0] + w01 * t[y0, x1] + w10 * t[y1, x0] + w11 * t[y1, x1]
+        if has_mask:
             for y in range(h):
-                ya = y + iy + pad
+                ya = y + iy
                 for x in range(w):
-                    xa = x + ix + pad
-                    m = w00 * mp[ya, xa] + w01 * mp[ya, xa + 1] + w10 * mp[ya + 1, xa] + w11 * mp[ya + 1, xa + 1]
+                    xa = x + ix
+                    m = np.float32(0.0)
+                    if 0 <= ya < h and 0 <= xa < w:
+                        m += w00 * msk[ya, xa]
+                    if 0 <= ya < h and 0 <= xa + 1 < w:
+                        m += w01 * msk[ya, xa + 1]
+                    if 0 <= ya + 1 < h and 0 <= xa < w:
+                        m += w10 * msk[ya + 1, xa]
+                    if 0 <= ya + 1 < h and 0 <= xa + 1 < w:
+                        m += w11 * msk[ya + 1, xa + 1]
                     if m > mout[y, x]:
                         mout[y, x] = m
     out /= np.float32(sx.size)
 
 
+def _kernel_terms(t, msk):
+    """:func:`_terms` of template ``t`` and mask ``msk`` (size 0: none), in one pass (float64 sums)."""
+    h, w = t.shape
+    n = h * w
+    has_mask = msk.shape[0] > 0
+    m = np.ones(n, np.float32)
+    if has_mask:
+        for y in range(h):
+            for x in range(w):
+                m[y * w + x] = msk[y, x]
+    m2 = m * m
+    sm = sm2 = smt = 0.0
+    for k in range(n):
+        sm += m[k]
+        sm2 += m2[k]
+        smt += m[k] * t[k // w, k % w]
+    mean = np.float32(smt / sm)
+    a = np.empty(n, np.float32)
+    sa = sat = 0.0
+    for k in range(n):
+        tc = t[k // w, k % w] - mean
+        a[k] = m2[k] * tc
+        sa += a[k]
+        sat += a[k] * tc
+    return a, m, m2, sm, sm2, sa, sat
+
+
+def _smeared_climb(roi, t, msk, vx, vy, iy, ix, max_steps, acc, macc, res):
+    """Smear the template along ``(vx, vy)`` (into ``acc``, ``macc``) and climb its correlation over ``roi`` from ``(iy, ix)`` (into ``res``).
+
+    One call for :meth:`Matcher.smeared` + :meth:`Matcher.near`; returns whether the climb settled.
+    """
+    sx, sy = shifts(vx, vy)
+    smear(t, msk, sx, sy, acc, macc)
+    a, m, m2, sm, sm2, sa, var_t = kernel_terms(acc, macc if msk.shape[0] > 0 else msk)
+    res[:] = -2.0
+    return climb(roi, t.shape[0], t.shape[1], a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
+
+
+shifts = jit(_shifts)
 smear = jit(_smear)
+kernel_terms = jit(_kernel_terms)
+smeared_climb = jit(_smeared_climb)
 
 
 def _terms(template: np.ndarray, mask: np.ndarray | None) -> tuple:
@@ -141,7 +211,7 @@ class Matcher:
         self.half = 0.5 * (template.shape[0] - 1)
         # the masked correlation's template terms, for :meth:`score_at` and :meth:`near`
         self._terms = _terms(template, mask)
-        self._no_mask = np.zeros((0, 0), np.float32)
+        self._mask = np.zeros((0, 0), np.float32) if mask is None else mask  # the kernels' form: size 0 for none
 
     def score_at(self, luma: np.ndarray, cx: float, cy: float) -> float | None:
         """The masked correlation of the template placed at the working pixel nearest to (cx, cy) (full-resolution px).
@@ -164,31 +234,40 @@ class Matcher:
         The average of the template shifted over ``−v/2 … +v/2`` (one shift per working px):
         symmetric about the centre, so a blurred bob is matched at its mid-exposure place.
         """
-        length = math.hypot(vx, vy)
-        if length < 0.75:
+        if math.hypot(vx, vy) < 0.75:
             return self.t, self.mask
-        steps = np.linspace(-0.5, 0.5, int(math.ceil(length)) + 1)
-        sx = (steps * np.float32(vx)).astype(np.float32).astype(np.float64)  # the shifts as warpAffine's float32 matrix holds them
-        sy = (steps * np.float32(vy)).astype(np.float32).astype(np.float64)
-        pad = int(math.ceil(max(np.abs(sx).max(), np.abs(sy).max()))) + 2
-        tp = cv2.copyMakeBorder(self.t, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
-        mp = self._no_mask if self.mask is None else cv2.copyMakeBorder(self.mask, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
+        sx, sy = shifts(vx, vy)
         acc, macc = np.empty_like(self.t), np.empty_like(self.t)
-        smear(tp, mp, pad, sx, sy, acc, macc)
+        smear(self.t, self._mask, sx, sy, acc, macc)
         return acc, None if self.mask is None else macc
 
     def at_smeared(self, luma: np.ndarray, cx: float, cy: float, reach: float, vx: float, vy: float,
                    fractions: tuple[float, ...]):
         """Best of :meth:`near` over motion-blur lengths ``fraction × v`` (v in full-resolution px/frame).
 
-        Returns the match and the fraction that gave it.
+        The region is reduced once for all lengths; each is smeared and climbed in one
+        compiled call (:func:`_smeared_climb`). Returns the match and the fraction that gave it.
         """
         best, best_frac = None, 0.0
+        got = self._climb_region(luma, cx, cy, reach)
+        if got is None:
+            return best, best_frac
+        roi, ox, oy, iy, ix = got
+        th, tw = self.t.shape
         for fr in fractions:
-            t, m = self.smeared(fr * vx / self.f, fr * vy / self.f)
-            got = self.near(luma, cx, cy, reach, template=t, mask=m)
-            if got is not None and (best is None or got[2] > best[2]):
-                best, best_frac = got, fr
+            wx, wy = fr * vx / self.f, fr * vy / self.f
+            res = np.empty((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), np.float32)
+            if math.hypot(wx, wy) < 0.75:
+                t, m = self.t, self.mask
+                res[:] = -2.0
+                settled = climb(roi, th, tw, *self._terms, res, iy, ix, 4 + int(reach))
+            else:
+                t, macc = np.empty_like(self.t), np.empty_like(self.t)
+                settled = smeared_climb(roi, self.t, self._mask, wx, wy, iy, ix, 4 + int(reach), t, macc, res)
+                m = None if self.mask is None else macc
+            hit = self._full_res(peak(res, th, tw), ox, oy) if settled else self.at(luma, cx, cy, reach, template=t, mask=m)
+            if hit is not None and (best is None or hit[2] > best[2]):
+                best, best_frac = hit, fr
         return best, best_frac
 
     def _region(self, luma: np.ndarray, cx: float, cy: float, reach: float):
@@ -225,6 +304,19 @@ class Matcher:
         roi, ox, oy = got
         return self._full_res(match_template(roi, template, mask), ox, oy)
 
+    def _climb_region(self, luma: np.ndarray, cx: float, cy: float, reach: float):
+        """:meth:`_region` and the template place nearest to (cx, cy) in it, where a climb starts; ``None`` if too small."""
+        got = self._region(luma, cx, cy, reach)
+        if got is None:
+            return None
+        roi, ox, oy = got
+        th, tw = self.t.shape
+        if roi.shape[0] < th or roi.shape[1] < tw:
+            return None
+        iy = min(roi.shape[0] - th, max(0, int(round((cy - 0.5 * (self.f - 1)) / self.f - oy - self.half))))
+        ix = min(roi.shape[1] - tw, max(0, int(round((cx - 0.5 * (self.f - 1)) / self.f - ox - self.half))))
+        return roi, ox, oy, iy, ix
+
     def near(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
         """:meth:`at` found by climbing the correlation from (cx, cy) (a few places of the region instead of all).
 
@@ -235,16 +327,12 @@ class Matcher:
             template, terms = self.t, self._terms
         else:
             terms = _terms(template, mask)
-        got = self._region(luma, cx, cy, reach)
+        got = self._climb_region(luma, cx, cy, reach)
         if got is None:
             return None
-        roi, ox, oy = got
+        roi, ox, oy, iy, ix = got
         th, tw = template.shape
-        if roi.shape[0] < th or roi.shape[1] < tw:
-            return None
         res = np.full((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), -2.0, np.float32)
-        iy = min(res.shape[0] - 1, max(0, int(round((cy - 0.5 * (self.f - 1)) / self.f - oy - self.half))))
-        ix = min(res.shape[1] - 1, max(0, int(round((cx - 0.5 * (self.f - 1)) / self.f - ox - self.half))))
         if not climb(roi, th, tw, *terms, res, iy, ix, 4 + int(reach)):
             return self.at(luma, cx, cy, reach, template=template, mask=mask)
         return self._full_res(peak(res, th, tw), ox, oy)
