@@ -22,13 +22,13 @@ def fallback_cache_dir() -> str:
     return os.path.join(tempfile.gettempdir(), f"tbexp-numba-cache-{uid}")
 
 
-def jit(fn: Callable[..., Any]) -> Any:
-    """``numba.njit(cache=True)(fn)``, falling back to a temporary cache dir, then to no cache."""
+def jit(fn: Callable[..., Any], **options: Any) -> Any:
+    """``numba.njit(cache=True, **options)(fn)``, falling back to a temporary cache dir, then to no cache."""
     import numba
     from numba.core import config
 
     try:
-        return numba.njit(cache=True)(fn)
+        return numba.njit(cache=True, **options)(fn)
     except RuntimeError:  # "cannot cache function …: no locator available"
         pass
     previous = getattr(config, "CACHE_DIR")  # noqa: B009 - numba.config is dynamic (mypy)
@@ -36,7 +36,7 @@ def jit(fn: Callable[..., Any]) -> Any:
         path = fallback_cache_dir()
         os.makedirs(path, exist_ok=True)
         setattr(config, "CACHE_DIR", path)  # noqa: B010
-        return numba.njit(cache=True)(fn)
+        return numba.njit(cache=True, **options)(fn)
     except (RuntimeError, OSError):
         setattr(config, "CACHE_DIR", previous)  # noqa: B010
-        return numba.njit(cache=False)(fn)
+        return numba.njit(cache=False, **options)(fn)

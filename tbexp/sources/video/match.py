@@ -20,10 +20,13 @@ import numpy as np
 from ...signal._jit import jit
 from .locate import Match, match_template, peak
 
-__all__ = ["BLUR_STEP", "Matcher", "match_near", "reduce_block"]
+__all__ = ["BLUR_STEP", "EXPLORE_SCORE", "Matcher", "match_near", "reduce_block"]
 
 #: Step of the motion-blur length (fraction of the frame-to-frame motion) tried frame to frame.
 BLUR_STEP = 0.125
+#: A match with the last blur length alone is kept if it correlates at least this well
+#: (``explore=False`` in :func:`match_near`); below it the neighbouring lengths are tried.
+EXPLORE_SCORE = 0.8
 
 
 def reduce_block(img: np.ndarray, f: int) -> np.ndarray:
@@ -35,19 +38,23 @@ def reduce_block(img: np.ndarray, f: int) -> np.ndarray:
     return cv2.resize(img[: h - h % f, : w - w % f], (w // f, h // f), interpolation=cv2.INTER_AREA)
 
 
-def _masked_correlation(patch, a, m, m2, sm, sm2, sa, var_t):
-    """OpenCV's masked ``TM_CCOEFF_NORMED`` at one place, from the template terms of :class:`Matcher` (float64 sums)."""
-    off = np.float64(patch[patch.shape[0] // 2, patch.shape[1] // 2])  # any offset: the correlation does not see it; this one keeps the sums small
+def _correlation_at(img, y0, x0, th, tw, a, m, m2, sm, sm2, sa, var_t):
+    """OpenCV's masked ``TM_CCOEFF_NORMED`` of the ``th × tw`` template at ``img[y0:, x0:]``, from the template terms of :class:`Matcher` (float64 sums).
+
+    ``img`` C-contiguous: each row is read with unit stride (vectorised).
+    """
+    off = np.float64(img[y0 + th // 2, x0 + tw // 2])  # any offset: the correlation does not see it; this one keeps the sums small
     s_m = s_m2 = s_vm2 = s_a = 0.0
-    k = 0
-    for y in range(patch.shape[0]):
-        for x in range(patch.shape[1]):
-            v = np.float64(patch[y, x]) - off
+    for y in range(th):
+        row = img[y0 + y]
+        k0 = y * tw
+        for x in range(tw):
+            v = np.float64(row[x0 + x]) - off
+            k = k0 + x
             s_m += v * m[k]
             s_vm2 += v * m2[k]
             s_m2 += v * v * m2[k]
             s_a += v * a[k]
-            k += 1
     mean = s_m / sm
     var_i = s_m2 - 2.0 * mean * s_vm2 + mean * mean * sm2
     if not var_i > 1e-6 * sm2 or not var_t > 0:
@@ -55,7 +62,15 @@ def _masked_correlation(patch, a, m, m2, sm, sm2, sa, var_t):
     return (s_a - mean * sa) / np.sqrt(var_i * var_t)
 
 
-masked_correlation = jit(_masked_correlation)
+def _masked_correlation(patch, a, m, m2, sm, sm2, sa, var_t):
+    """:func:`_correlation_at` of a whole patch (C-contiguous, the template's size)."""
+    return correlation_at(patch, 0, 0, patch.shape[0], patch.shape[1], a, m, m2, sm, sm2, sa, var_t)
+
+
+#: Reassociated sums (vectorised): the same correlation to float rounding.
+_FAST = {"fastmath": {"reassoc", "contract"}}
+correlation_at = jit(_correlation_at, **_FAST)
+masked_correlation = jit(_masked_correlation, **_FAST)
 
 
 def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
@@ -72,7 +87,7 @@ def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
         for y in range(max(0, iy - 1), min(h, iy + 2)):
             for x in range(max(0, ix - 1), min(w, ix + 2)):
                 if res[y, x] < -1.5:
-                    res[y, x] = masked_correlation(roi[y : y + th, x : x + tw], a, m, m2, sm, sm2, sa, var_t)
+                    res[y, x] = correlation_at(roi, y, x, th, tw, a, m, m2, sm, sm2, sa, var_t)
                 if res[y, x] > res[by, bx]:
                     by, bx = y, x
         if by == iy and bx == ix:
@@ -81,7 +96,7 @@ def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
     return False
 
 
-climb = jit(_climb)
+climb = jit(_climb, **_FAST)
 
 
 def _shifts(vx, vy):
@@ -101,18 +116,17 @@ def _shifts(vx, vy):
     return sx, sy
 
 
-def _smear(t, msk, sx, sy, out, mout):
-    """The mean of template ``t`` and the maximum of its mask ``msk``, shifted by each ``(sx[i], sy[i])`` (bilinear, exact weights).
+def _smear(tp, mp, pad, sx, sy, out, mout):
+    """The mean of a template and the maximum of its mask, shifted by each ``(sx[i], sy[i])`` (bilinear, exact weights).
 
-    Past its edges the template is replicated and the mask is zero; ``msk`` of size 0: no
-    mask. A shift's value at ``(y, x)`` is the bilinear interpolation at ``(y − sy, x − sx)``,
-    as OpenCV's ``warpAffine`` of a translation gives it (with ``BORDER_REPLICATE`` for the
-    template, a zero border for the mask).
+    ``tp``, ``mp``: the template with its edges replicated and the mask with zeros, both
+    padded by ``pad`` px (more than any shift); ``mp`` of size 0: no mask. A shift's value
+    at ``(y, x)`` is the bilinear interpolation at ``(y − sy, x − sx)``, as OpenCV's
+    ``warpAffine`` of a translation gives it.
     """
     h, w = out.shape
     out[:] = 0.0
     mout[:] = 0.0
-    has_mask = msk.shape[0] > 0
     for i in range(sx.size):
         u, v = -sx[i], -sy[i]
         ix, iy = int(np.floor(u)), int(np.floor(v))
@@ -120,28 +134,18 @@ def _smear(t, msk, sx, sy, out, mout):
         w00, w01 = (1 - fx) * (1 - fy), fx * (1 - fy)
         w10, w11 = (1 - fx) * fy, fx * fy
         for y in range(h):
-            ya = y + iy
-            y0, y1 = min(max(ya, 0), h - 1), min(max(ya + 1, 0), h - 1)
+            r0, r1 = tp[y + iy + pad], tp[y + iy + pad + 1]
+            o = out[y]
+            xa = ix + pad
             for x in range(w):
-                xa = x + ix
-                x0, x1 = min(max(xa, 0), w - 1), min(max(xa + 1, 0), w - 1)
-                out[y, x] += w00 * t[y0, x0] + w01 * t[y0, x1] + w10 * t[y1, x0] + w11 * t[y1, x1]
-        if has_mask:
+                o[x] += w00 * r0[x + xa] + w01 * r0[x + xa + 1] + w10 * r1[x + xa] + w11 * r1[x + xa + 1]
+        if mp.shape[0]:
             for y in range(h):
-                ya = y + iy
+                r0, r1 = mp[y + iy + pad], mp[y + iy + pad + 1]
+                o = mout[y]
+                xa = ix + pad
                 for x in range(w):
-                    xa = x + ix
-                    m = np.float32(0.0)
-                    if 0 <= ya < h and 0 <= xa < w:
-                        m += w00 * msk[ya, xa]
-                    if 0 <= ya < h and 0 <= xa + 1 < w:
-                        m += w01 * msk[ya, xa + 1]
-                    if 0 <= ya + 1 < h and 0 <= xa < w:
-                        m += w10 * msk[ya + 1, xa]
-                    if 0 <= ya + 1 < h and 0 <= xa + 1 < w:
-                        m += w11 * msk[ya + 1, xa + 1]
-                    if m > mout[y, x]:
-                        mout[y, x] = m
+                    o[x] = max(o[x], w00 * r0[x + xa] + w01 * r0[x + xa + 1] + w10 * r1[x + xa] + w11 * r1[x + xa + 1])
     out /= np.float32(sx.size)
 
 
@@ -172,22 +176,22 @@ def _kernel_terms(t, msk):
     return a, m, m2, sm, sm2, sa, sat
 
 
-def _smeared_climb(roi, t, msk, vx, vy, iy, ix, max_steps, acc, macc, res):
+def _smeared_climb(roi, tp, mp, pad, vx, vy, iy, ix, max_steps, acc, macc, res):
     """Smear the template along ``(vx, vy)`` (into ``acc``, ``macc``) and climb its correlation over ``roi`` from ``(iy, ix)`` (into ``res``).
 
     One call for :meth:`Matcher.smeared` + :meth:`Matcher.near`; returns whether the climb settled.
     """
     sx, sy = shifts(vx, vy)
-    smear(t, msk, sx, sy, acc, macc)
-    a, m, m2, sm, sm2, sa, var_t = kernel_terms(acc, macc if msk.shape[0] > 0 else msk)
+    smear(tp, mp, pad, sx, sy, acc, macc)
+    a, m, m2, sm, sm2, sa, var_t = kernel_terms(acc, macc if mp.shape[0] > 0 else mp)
     res[:] = -2.0
-    return climb(roi, t.shape[0], t.shape[1], a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
+    return climb(roi, acc.shape[0], acc.shape[1], a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
 
 
 shifts = jit(_shifts)
-smear = jit(_smear)
-kernel_terms = jit(_kernel_terms)
-smeared_climb = jit(_smeared_climb)
+smear = jit(_smear, **_FAST)
+kernel_terms = jit(_kernel_terms, **_FAST)
+smeared_climb = jit(_smeared_climb, **_FAST)
 
 
 def _terms(template: np.ndarray, mask: np.ndarray | None) -> tuple:
@@ -212,6 +216,7 @@ class Matcher:
         # the masked correlation's template terms, for :meth:`score_at` and :meth:`near`
         self._terms = _terms(template, mask)
         self._mask = np.zeros((0, 0), np.float32) if mask is None else mask  # the kernels' form: size 0 for none
+        self._pad: tuple[np.ndarray, np.ndarray, int] = (template, self._mask, 0)  # see :meth:`_padded`
 
     def score_at(self, luma: np.ndarray, cx: float, cy: float) -> float | None:
         """The masked correlation of the template placed at the working pixel nearest to (cx, cy) (full-resolution px).
@@ -238,8 +243,18 @@ class Matcher:
             return self.t, self.mask
         sx, sy = shifts(vx, vy)
         acc, macc = np.empty_like(self.t), np.empty_like(self.t)
-        smear(self.t, self._mask, sx, sy, acc, macc)
+        smear(*self._padded(vx, vy), sx, sy, acc, macc)
         return acc, None if self.mask is None else macc
+
+    def _padded(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray, int]:
+        """The template (edges replicated) and mask (zeros) padded for shifts up to ``±v/2``: ``(tp, mp, pad)``, kept for the next frames."""
+        need = int(math.ceil(0.5 * max(abs(vx), abs(vy)))) + 2
+        if need > self._pad[2]:
+            pad = max(need, 2 * self._pad[2])
+            tp = cv2.copyMakeBorder(self.t, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+            mp = self._mask if self.mask is None else cv2.copyMakeBorder(self.mask, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
+            self._pad = (tp, mp, pad)
+        return self._pad
 
     def at_smeared(self, luma: np.ndarray, cx: float, cy: float, reach: float, vx: float, vy: float,
                    fractions: tuple[float, ...]):
@@ -263,7 +278,7 @@ class Matcher:
                 settled = climb(roi, th, tw, *self._terms, res, iy, ix, 4 + int(reach))
             else:
                 t, macc = np.empty_like(self.t), np.empty_like(self.t)
-                settled = smeared_climb(roi, self.t, self._mask, wx, wy, iy, ix, 4 + int(reach), t, macc, res)
+                settled = smeared_climb(roi, *self._padded(wx, wy), wx, wy, iy, ix, 4 + int(reach), t, macc, res)
                 m = None if self.mask is None else macc
             hit = self._full_res(peak(res, th, tw), ox, oy) if settled else self.at(luma, cx, cy, reach, template=t, mask=m)
             if hit is not None and (best is None or hit[2] > best[2]):
@@ -339,11 +354,22 @@ class Matcher:
 
 
 def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
-                blur_frac: float) -> tuple[tuple | None, float]:
-    """The match near the prediction; a moving bob's also smeared by its motion blur (lengths near the last one)."""
+               blur_frac: float, explore: bool = True) -> tuple[tuple | None, float]:
+    """The match near the prediction; a moving bob's also smeared by its motion blur.
+
+    The blur's length is a fraction of the frame-to-frame motion (the exposure over the
+    frame interval: a property of the camera). ``explore``: the lengths one
+    :data:`BLUR_STEP` either side of the last one are tried too and the best is kept;
+    otherwise the last one alone, and the neighbours only if its match is below
+    :data:`EXPLORE_SCORE`.
+    """
     px, py, speed = pred
     if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * matcher.f:
         vx, vy = px - hist[-1][1], py - hist[-1][2]
+        if not explore:
+            hit, frac = matcher.at_smeared(luma, px, py, reach, vx, vy, (blur_frac,))
+            if hit is not None and hit[2] >= EXPLORE_SCORE and not hit[3]:
+                return hit, frac
         fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
         return matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
     return matcher.near(luma, px, py, reach), blur_frac

@@ -56,6 +56,12 @@ WARMUP_FRAMES = 120
 #: template if the final choice (:data:`SILHOUETTE_JITTER_RATIO`) would already choose it; in
 #: between both are kept to the end.
 EARLY_RATIO = 0.5
+#: The motion blur's length (a property of the camera: its exposure over the frame interval) is
+#: explored in every frame of the first this many (:func:`~.match.match_near`; it moves by
+#: :data:`~.match.BLUR_STEP` a frame, so it settles within 8), then every
+#: :data:`BLUR_EXPLORE_EVERY` frames, and where the match with the last length is poor.
+BLUR_WARMUP_FRAMES = 32
+BLUR_EXPLORE_EVERY = 8
 #: A silhouette found near the prediction is taken without a template search if the template
 #: placed on it correlates at least this well (and at least ``min_score``).
 FAST_SCORE = 0.5
@@ -136,7 +142,7 @@ def _median(v: list[float]) -> float:
 
 
 def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], err: float,
-            blur_frac: float, scores: tuple[float, float]) -> tuple[tuple | None, float, bool]:
+            blur_frac: float, scores: tuple[float, float], explore: bool = True) -> tuple[tuple | None, float, bool]:
     """The template search near the prediction; widened to the predicted motion, then to the whole frame, if the bob is not found.
 
     Returns the match, the motion blur's length and whether the search was widened.
@@ -144,7 +150,7 @@ def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, f
     min_score, redetect_score = scores
     f, side = matcher.f, matcher.t.shape[0]
     px, py, speed = pred
-    hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac)
+    hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac, explore)
     widened = hit is None or hit[2] < min_score or hit[3]
     if widened:
         wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
@@ -399,7 +405,9 @@ def track_auto(
                     hit = _silhouette_first(matcher, luma, pred, det.size, dark, extents, min_score)
                 fast = hit is not None
                 if not fast:
-                    hit, blur_frac, widened = _search(matcher, luma, hist, pred, err, blur_frac, (min_score, redetect_score))
+                    explore = len(frames) < BLUR_WARMUP_FRAMES or k % BLUR_EXPLORE_EVERY == 0
+                    hit, blur_frac, widened = _search(matcher, luma, hist, pred, err, blur_frac, (min_score, redetect_score),
+                                                      explore)
                     if widened:
                         research.append(k)
             frames.append(k)
