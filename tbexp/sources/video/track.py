@@ -420,8 +420,7 @@ def track_auto(
                 hit = _refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, min_score)
             if hit is not None and hit[2] >= min_score:
                 if hist:
-                    px, py, _ = _predict(hist, k)
-                    e = math.hypot(hit[0] - px, hit[1] - py)
+                    e = math.hypot(hit[0] - pred[0], hit[1] - pred[1])
                     err = 0.7 * err + 0.3 * e if e < 10 * err + 5 * f else err
                 hist.append((k, hit[0], hit[1]))
                 del hist[:-3]
