@@ -20,13 +20,18 @@ import numpy as np
 from ...signal._jit import jit
 from .locate import Match, match_template, peak
 
-__all__ = ["BLUR_STEP", "EXPLORE_SCORE", "Matcher", "match_near", "reduce_block"]
+__all__ = ["BLUR_STEP", "COARSE_MIN_SIDE", "COARSE_PLACES", "EXPLORE_DROP", "Matcher", "match_near", "reduce_block"]
 
 #: Step of the motion-blur length (fraction of the frame-to-frame motion) tried frame to frame.
 BLUR_STEP = 0.125
-#: A match with the last blur length alone is kept if it correlates at least this well
-#: (``explore=False`` in :func:`match_near`); below it the neighbouring lengths are tried.
-EXPLORE_SCORE = 0.8
+#: A match with the last blur length alone is kept unless its correlation falls by more than
+#: this below the previous frame's (``explore=False`` in :func:`match_near`); then the
+#: neighbouring lengths are tried too.
+EXPLORE_DROP = 0.1
+#: :meth:`Matcher.at` searches coarse to fine where the region has at least this many template
+#: places across, and the template at least twice :data:`COARSE_MIN_SIDE` px.
+COARSE_PLACES = 24
+COARSE_MIN_SIDE = 7
 
 
 def reduce_block(img: np.ndarray, f: int) -> np.ndarray:
@@ -310,14 +315,49 @@ class Matcher:
         return (ox + m.x) * f + 0.5 * (f - 1), (oy + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
 
     def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
-        """Best match with the template centre within ``reach`` working px of (cx, cy)."""
+        """Best match with the template centre within ``reach`` working px of (cx, cy).
+
+        A large region (a re-detection) is searched coarse to fine (:meth:`_coarse_at`).
+        """
         template = self.t if template is None else template
         mask = self.mask if template is self.t else mask
         got = self._region(luma, cx, cy, reach)
         if got is None:
             return None
         roi, ox, oy = got
+        th, tw = template.shape
+        if min(roi.shape[0] - th, roi.shape[1] - tw) >= COARSE_PLACES and th >= 2 * COARSE_MIN_SIDE:
+            hit = self._coarse_at(roi, template, mask)
+            if hit is not None:
+                return self._full_res(hit, ox, oy)
         return self._full_res(match_template(roi, template, mask), ox, oy)
+
+    def _coarse_at(self, roi: np.ndarray, template: np.ndarray, mask: np.ndarray | None) -> Match | None:
+        """The best match over ``roi``, coarse to fine: the whole region at half the working scale, then a climb at full scale from each of the two best coarse places.
+
+        OpenCV's masked correlation over a whole frame costs milliseconds; at half the scale it
+        costs a sixteenth. ``None`` (the caller searches the whole region at full scale) if no
+        climb settles.
+        """
+        th, tw = template.shape
+        half = (th // 2, tw // 2)
+        r2 = cv2.resize(roi[: roi.shape[0] // 2 * 2, : roi.shape[1] // 2 * 2], None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+        t2 = cv2.resize(template[: half[0] * 2, : half[1] * 2], None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+        m2 = None if mask is None else cv2.resize(mask[: half[0] * 2, : half[1] * 2], None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+        if m2 is None:
+            res2 = cv2.matchTemplate(r2, t2, cv2.TM_CCOEFF_NORMED)
+        else:
+            res2 = cv2.matchTemplate(r2, t2, cv2.TM_CCOEFF_NORMED, mask=m2)
+            res2[~np.isfinite(res2)] = -1.0
+        terms = self._terms if template is self.t else _terms(template, mask)
+        res = np.full((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), -2.0, np.float32)
+        settled_any = False
+        for _ in range(2):  # the two best coarse places, apart by at least half the template
+            _, _, _, (x2, y2) = cv2.minMaxLoc(res2)
+            iy, ix = min(res.shape[0] - 1, 2 * y2), min(res.shape[1] - 1, 2 * x2)
+            settled_any |= bool(climb(roi, th, tw, *terms, res, iy, ix, 8))
+            res2[max(0, y2 - half[0] // 2) : y2 + half[0] // 2 + 1, max(0, x2 - half[1] // 2) : x2 + half[1] // 2 + 1] = -2.0
+        return peak(res, th, tw) if settled_any else None
 
     def _climb_region(self, luma: np.ndarray, cx: float, cy: float, reach: float):
         """:meth:`_region` and the template place nearest to (cx, cy) in it, where a climb starts; ``None`` if too small."""
@@ -354,21 +394,22 @@ class Matcher:
 
 
 def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
-               blur_frac: float, explore: bool = True) -> tuple[tuple | None, float]:
+               blur_frac: float, explore: bool = True, last_score: float = 1.0) -> tuple[tuple | None, float]:
     """The match near the prediction; a moving bob's also smeared by its motion blur.
 
     The blur's length is a fraction of the frame-to-frame motion (the exposure over the
     frame interval: a property of the camera). ``explore``: the lengths one
     :data:`BLUR_STEP` either side of the last one are tried too and the best is kept;
-    otherwise the last one alone, and the neighbours only if its match is below
-    :data:`EXPLORE_SCORE`.
+    otherwise the last one alone, and the neighbours too only if its match falls more than
+    :data:`EXPLORE_DROP` below ``last_score`` (the previous frame's), or lies on the region's
+    border.
     """
     px, py, speed = pred
     if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * matcher.f:
         vx, vy = px - hist[-1][1], py - hist[-1][2]
         if not explore:
             hit, frac = matcher.at_smeared(luma, px, py, reach, vx, vy, (blur_frac,))
-            if hit is not None and hit[2] >= EXPLORE_SCORE and not hit[3]:
+            if hit is not None and hit[2] >= last_score - EXPLORE_DROP and not hit[3]:
                 return hit, frac
         fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
         return matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)

@@ -142,7 +142,8 @@ def _median(v: list[float]) -> float:
 
 
 def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], err: float,
-            blur_frac: float, scores: tuple[float, float], explore: bool = True) -> tuple[tuple | None, float, bool]:
+            blur_frac: float, scores: tuple[float, float], explore: bool = True,
+            last_score: float = 1.0) -> tuple[tuple | None, float, bool]:
     """The template search near the prediction; widened to the predicted motion, then to the whole frame, if the bob is not found.
 
     Returns the match, the motion blur's length and whether the search was widened.
@@ -150,7 +151,7 @@ def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, f
     min_score, redetect_score = scores
     f, side = matcher.f, matcher.t.shape[0]
     px, py, speed = pred
-    hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac, explore)
+    hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac, explore, last_score)
     widened = hit is None or hit[2] < min_score or hit[3]
     if widened:
         wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
@@ -407,7 +408,7 @@ def track_auto(
                 if not fast:
                     explore = len(frames) < BLUR_WARMUP_FRAMES or k % BLUR_EXPLORE_EVERY == 0
                     hit, blur_frac, widened = _search(matcher, luma, hist, pred, err, blur_frac, (min_score, redetect_score),
-                                                      explore)
+                                                      explore, sc[-1] if sc else 1.0)
                     if widened:
                         research.append(k)
             frames.append(k)
