@@ -62,6 +62,8 @@ EARLY_RATIO = 0.5
 #: :data:`BLUR_EXPLORE_EVERY` frames, and where the match with the last length is poor.
 BLUR_WARMUP_FRAMES = 32
 BLUR_EXPLORE_EVERY = 8
+#: Rows of each frame whose mean is the frame's brightness (the flicker report).
+BRIGHTNESS_ROWS = 16
 #: A silhouette found near the prediction is taken without a template search if the template
 #: placed on it correlates at least this well (and at least ``min_score``).
 FAST_SCORE = 0.5
@@ -134,6 +136,11 @@ class AutoTrack:
 
 def _luma(frame: np.ndarray) -> np.ndarray:
     return frame if frame.ndim == 2 else to_gray(frame)
+
+
+def _mean_brightness(luma: np.ndarray, rows: np.ndarray) -> float:
+    """Mean luma of the given rows of a frame."""
+    return cv2.sumElems(luma[rows])[0] / (rows.size * luma.shape[1])
 
 
 def _median(v: list[float]) -> float:
@@ -389,7 +396,7 @@ def track_auto(
     speed = 0.0
     extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
     dark = True
-    probe = None  # a fixed sample of pixels for the frame brightness (the flicker report)
+    probe = None  # a fixed sample of rows for the frame brightness (the flicker report)
     try:
         for k, frame in fp.frames(det.frame):
             luma = _luma(frame)
@@ -413,9 +420,9 @@ def track_auto(
                         research.append(k)
             frames.append(k)
             tms.append(fp.times[k])
-            if probe is None:
-                probe = np.random.default_rng(0).choice(luma.size, size=min(luma.size, 2048), replace=False)
-            bright.append(float(np.take(luma, probe).sum(dtype=np.float64)) / probe.size)
+            if probe is None:  # whole rows, spread over the frame: read in memory order (a scattered sample misses the cache)
+                probe = np.unique(np.linspace(0, luma.shape[0] - 1, BRIGHTNESS_ROWS + 2)[1:-1].round().astype(np.intp))
+            bright.append(_mean_brightness(luma, probe))
             raw = (np.nan, np.nan) if fast else hit
             if not fast and mode != "template":
                 hit = _refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, min_score)
