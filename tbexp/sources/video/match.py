@@ -51,15 +51,16 @@ def _correlation_at(img, y0, x0, th, tw, a, m, m2, sm, sm2, sa, var_t):
     off = np.float64(img[y0 + th // 2, x0 + tw // 2])  # any offset: the correlation does not see it; this one keeps the sums small
     s_m = s_m2 = s_vm2 = s_a = 0.0
     for y in range(th):
-        row = img[y0 + y]
+        # slices indexed from 0 by the loop: provably non-negative, so no wraparound checks (vectorised)
+        row = img[y0 + y, x0:]
         k0 = y * tw
+        mr, m2r, ar = m[k0:], m2[k0:], a[k0:]
         for x in range(tw):
-            v = np.float64(row[x0 + x]) - off
-            k = k0 + x
-            s_m += v * m[k]
-            s_vm2 += v * m2[k]
-            s_m2 += v * v * m2[k]
-            s_a += v * a[k]
+            v = np.float64(row[x]) - off
+            s_m += v * mr[x]
+            s_vm2 += v * m2r[x]
+            s_m2 += v * v * m2r[x]
+            s_a += v * ar[x]
     mean = s_m / sm
     var_i = s_m2 - 2.0 * mean * s_vm2 + mean * mean * sm2
     if not var_i > 1e-6 * sm2 or not var_t > 0:
@@ -138,19 +139,18 @@ def _smear(tp, mp, pad, sx, sy, out, mout):
         fx, fy = np.float32(u - ix), np.float32(v - iy)
         w00, w01 = (1 - fx) * (1 - fy), fx * (1 - fy)
         w10, w11 = (1 - fx) * fy, fx * fy
-        for y in range(h):
-            r0, r1 = tp[y + iy + pad], tp[y + iy + pad + 1]
+        xa = ix + pad
+        for y in range(h):  # rows sliced at the shift: indexed from 0 by the loop (no wraparound checks: vectorised)
+            r0, r1 = tp[y + iy + pad, xa:], tp[y + iy + pad + 1, xa:]
             o = out[y]
-            xa = ix + pad
             for x in range(w):
-                o[x] += w00 * r0[x + xa] + w01 * r0[x + xa + 1] + w10 * r1[x + xa] + w11 * r1[x + xa + 1]
+                o[x] += w00 * r0[x] + w01 * r0[x + 1] + w10 * r1[x] + w11 * r1[x + 1]
         if mp.shape[0]:
             for y in range(h):
-                r0, r1 = mp[y + iy + pad], mp[y + iy + pad + 1]
+                r0, r1 = mp[y + iy + pad, xa:], mp[y + iy + pad + 1, xa:]
                 o = mout[y]
-                xa = ix + pad
                 for x in range(w):
-                    o[x] = max(o[x], w00 * r0[x + xa] + w01 * r0[x + xa + 1] + w10 * r1[x + xa] + w11 * r1[x + xa + 1])
+                    o[x] = max(o[x], w00 * r0[x] + w01 * r0[x + 1] + w10 * r1[x] + w11 * r1[x + 1])
     out /= np.float32(sx.size)
 
 
@@ -158,23 +158,19 @@ def _kernel_terms(t, msk):
     """:func:`_terms` of template ``t`` and mask ``msk`` (size 0: none), in one pass (float64 sums)."""
     h, w = t.shape
     n = h * w
-    has_mask = msk.shape[0] > 0
-    m = np.ones(n, np.float32)
-    if has_mask:
-        for y in range(h):
-            for x in range(w):
-                m[y * w + x] = msk[y, x]
+    tf = t.ravel()
+    m = msk.ravel().copy() if msk.shape[0] > 0 else np.ones(n, np.float32)
     m2 = m * m
     sm = sm2 = smt = 0.0
     for k in range(n):
         sm += m[k]
         sm2 += m2[k]
-        smt += m[k] * t[k // w, k % w]
+        smt += m[k] * tf[k]
     mean = np.float32(smt / sm)
     a = np.empty(n, np.float32)
     sa = sat = 0.0
     for k in range(n):
-        tc = t[k // w, k % w] - mean
+        tc = tf[k] - mean
         a[k] = m2[k] * tc
         sa += a[k]
         sat += a[k] * tc
