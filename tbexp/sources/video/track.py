@@ -51,7 +51,7 @@ WORK_DIAMETER = 20.0
 #: textured background the silhouette picks up texture and the template is the better one).
 SILHOUETTE_JITTER_RATIO = 0.75
 #: Frames tracked both ways (template and silhouette) before the better one is chosen for the rest.
-WARMUP_FRAMES = 120
+WARMUP_FRAMES = 60
 #: The warm-up chooses the silhouette if its jitter is below this fraction of the template's, the
 #: template if the final choice (:data:`SILHOUETTE_JITTER_RATIO`) would already choose it; in
 #: between both are kept to the end.
