@@ -35,6 +35,7 @@ __all__ = [
     "FrameTiming",
     "open_video",
     "probe_video",
+    "header",
     "read_frames",
     "KEEP_BYTES",
     "FramePass",
@@ -136,14 +137,19 @@ def probe_video(path: str | os.PathLike) -> VideoInfo:
     path = os.fspath(path)
     cap = open_video(path)
     try:
-        fps = float(cap.get(cv2.CAP_PROP_FPS))
-        n = int(round(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
-        w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
-        h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
-        rot = int(round(cap.get(cv2.CAP_PROP_ORIENTATION_META))) % 360
-        cc = int(cap.get(cv2.CAP_PROP_FOURCC))
+        return header(path, cap)
     finally:
         cap.release()
+
+
+def header(path: str, cap: cv2.VideoCapture) -> VideoInfo:
+    """:func:`probe_video` of a capture already open on ``path`` (before its first frame is read)."""
+    fps = float(cap.get(cv2.CAP_PROP_FPS))
+    n = int(round(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
+    w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+    h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+    rot = int(round(cap.get(cv2.CAP_PROP_ORIENTATION_META))) % 360
+    cc = int(cap.get(cv2.CAP_PROP_FOURCC))
     if not (fps > 0 and math.isfinite(fps)):
         fps = float("nan")
     codec = "".join(chr((cc >> (8 * i)) & 0xFF) for i in range(4)).strip("\x00 ") if cc > 0 else ""
@@ -204,7 +210,8 @@ class FramePass:
     path:
         Video file.
     info:
-        Its header (:func:`probe_video`).
+        Its header (:func:`probe_video`); ``None``: read from this pass's own capture
+        (:attr:`info`), which saves opening the file twice.
     threads:
         Decoder threads (``CAP_PROP_N_THREADS``).
     tolerance:
@@ -220,12 +227,14 @@ class FramePass:
     >>> n = sum(1 for _ in fp.frames(0))  # doctest: +SKIP
     """
 
-    def __init__(self, path: str, info: VideoInfo, threads: int | None = None, tolerance: int = 0, *,
+    def __init__(self, path: str, info: VideoInfo | None = None, threads: int | None = None, tolerance: int = 0, *,
                  keep_bytes: int = KEEP_BYTES):
-        self.path, self.info, self.threads, self.tolerance = path, info, threads, tolerance
+        self.path, self.threads, self.tolerance = path, threads, tolerance
         self._keep_bytes = keep_bytes
         self._cap: cv2.VideoCapture | None = None
         self._restart()
+        assert self._cap is not None
+        self.info = header(path, self._cap) if info is None else info
 
     def _restart(self) -> None:
         """Decode from the clip's start."""

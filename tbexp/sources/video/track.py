@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import TrackingError
 from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
-from .io import FramePass, VideoInfo, probe_video, to_gray, with_opencv_threads
+from .io import FramePass, VideoInfo, to_gray, with_opencv_threads
 from .locate import jitter, refine_to_silhouette, silhouette_near
 from .match import Matcher, match_near, reduce_block
 
@@ -366,11 +366,11 @@ def track_auto(
         lost for good (names the frame).
     """
     path = os.fspath(path)
-    info = probe_video(path)
+    fp = FramePass(path, None, decoder_threads, frame_count_tolerance)  # the header from its capture
+    info = fp.info
     fps = info.fps if math.isfinite(info.fps) else 30.0
     n_detect = int(min(max(48, round(detect_seconds * fps)), 1200))
     fb = max(1, int(math.ceil(max(info.width, info.height) / DETECT_SIZE)))
-    fp = FramePass(path, info, decoder_threads, frame_count_tolerance)
     try:
         det = _look(fp, info, n_detect, fb, start_px)
     except BaseException:
