@@ -60,8 +60,8 @@ EARLY_RATIO = 0.5
 #: explored in every frame of the first this many (:func:`~.match.match_near`; it moves by
 #: :data:`~.match.BLUR_STEP` a frame, so it settles within 8), then every
 #: :data:`BLUR_EXPLORE_EVERY` frames, and where the match with the last length is poor.
-BLUR_WARMUP_FRAMES = 32
-BLUR_EXPLORE_EVERY = 8
+BLUR_WARMUP_FRAMES = 16
+BLUR_EXPLORE_EVERY = 16
 #: Rows of each frame whose mean is the frame's brightness (the flicker report).
 BRIGHTNESS_ROWS = 16
 #: A silhouette found near the prediction is taken without a template search if the template
