@@ -331,20 +331,18 @@ class Matcher:
     def _coarse_at(self, roi: np.ndarray, template: np.ndarray, mask: np.ndarray | None) -> Match | None:
         """The best match over ``roi``, coarse to fine: the whole region at half the working scale, then a climb at full scale from each of the two best coarse places.
 
-        OpenCV's masked correlation over a whole frame costs milliseconds; at half the scale it
-        costs a sixteenth. ``None`` (the caller searches the whole region at full scale) if no
+        OpenCV's masked correlation over a whole frame costs milliseconds; the plain one at half
+        the scale a small part of that. The climbs use the mask. ``None`` (the caller searches the whole region at full scale) if no
         climb settles.
         """
         th, tw = template.shape
         half = (th // 2, tw // 2)
         r2 = cv2.resize(roi[: roi.shape[0] // 2 * 2, : roi.shape[1] // 2 * 2], None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
         t2 = cv2.resize(template[: half[0] * 2, : half[1] * 2], None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
-        m2 = None if mask is None else cv2.resize(mask[: half[0] * 2, : half[1] * 2], None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
-        if m2 is None:
-            res2 = cv2.matchTemplate(r2, t2, cv2.TM_CCOEFF_NORMED)
-        else:
-            res2 = cv2.matchTemplate(r2, t2, cv2.TM_CCOEFF_NORMED, mask=m2)
-            res2[~np.isfinite(res2)] = -1.0
+        # the coarse places by the plain correlation (OpenCV's masked one costs several times more
+        # over a whole frame); the mask counts in the climbs that follow
+        res2 = cv2.matchTemplate(r2, t2, cv2.TM_CCOEFF_NORMED)
+        res2[~np.isfinite(res2)] = -1.0
         terms = self._terms if template is self.t else _terms(template, mask)
         res = np.full((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), -2.0, np.float32)
         settled_any = False
