@@ -110,3 +110,17 @@ def test_framepass_reads_the_header_of_probe_video(tmp_path):
         assert fp.info == probe_video(path)
     finally:
         fp.close()
+
+
+def test_score_at_with_the_motion_blur_equals_opencv_on_the_smeared_template():
+    t = _bob()
+    yy, xx = np.mgrid[0:31, 0:31]
+    mask = (np.hypot(xx - 15, yy - 15) <= 13).astype(np.float32)
+    luma = _smeared_frame(t, 130, 100, 14.0, 6.0, 0.6)
+    m = Matcher(t, 1, luma.shape, mask)
+    blurred = m.score_at(luma, 130.0, 100.0, (0.6 * 14.0, 0.6 * 6.0))
+    st, sm = m.smeared(0.6 * 14.0, 0.6 * 6.0)
+    region = luma[100 - 15 : 100 + 16, 130 - 15 : 130 + 16].astype(np.float32)
+    want = float(cv2.matchTemplate(region, st, cv2.TM_CCOEFF_NORMED, mask=sm)[0, 0])
+    assert blurred == pytest.approx(want, abs=2e-4)
+    assert blurred > m.score_at(luma, 130.0, 100.0) + 0.05  # the sharp template fits the smeared bob worse

@@ -219,10 +219,11 @@ class Matcher:
         self._mask = np.zeros((0, 0), np.float32) if mask is None else mask  # the kernels' form: size 0 for none
         self._pad: tuple[np.ndarray, np.ndarray, int] = (template, self._mask, 0)  # see :meth:`_padded`
 
-    def score_at(self, luma: np.ndarray, cx: float, cy: float) -> float | None:
+    def score_at(self, luma: np.ndarray, cx: float, cy: float, blur: tuple[float, float] | None = None) -> float | None:
         """The masked correlation of the template placed at the working pixel nearest to (cx, cy) (full-resolution px).
 
-        ``None`` if the template would reach past the frame.
+        ``blur``: the template smeared along this motion (full-resolution px, :meth:`smeared`),
+        the bob's motion blur. ``None`` if the template would reach past the frame.
         """
         f, side = self.f, self.t.shape[0]
         ix = int(round((cx - 0.5 * (f - 1)) / f - self.half))
@@ -232,7 +233,12 @@ class Matcher:
         patch = luma[iy * f : (iy + side) * f, ix * f : (ix + side) * f]
         if f > 1:
             patch = cv2.resize(patch, (side, side), interpolation=cv2.INTER_AREA)
-        return float(masked_correlation(patch, *self._terms))
+        terms = self._terms
+        if blur is not None:
+            t, m = self.smeared(blur[0] / f, blur[1] / f)
+            if t is not self.t:
+                terms = kernel_terms(t, self._mask if m is None else m)
+        return float(masked_correlation(patch, *terms))
 
     def smeared(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None]:
         """The template (and mask) smeared along ``(vx, vy)`` working px: the bob's motion blur.

@@ -172,17 +172,22 @@ def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, f
 
 
 def _silhouette_first(matcher: Matcher, luma: np.ndarray, pred: tuple[float, float, float], size: float, dark: bool,
-                      extents: list, min_score: float) -> tuple | None:
+                      extents: list, min_score: float, blur: tuple[float, float] | None = None) -> tuple | None:
     """The bob's silhouette centre near the prediction, confirmed by the template's correlation there (no search).
 
     ``None`` (the caller searches) if there is no silhouette of the bob's size, or the
-    template placed on it correlates below ``max(min_score, FAST_SCORE)``.
+    template placed on it correlates below ``max(min_score, FAST_SCORE)``, also when smeared
+    by ``blur`` (the bob's motion blur over the exposure, full-resolution px; a fast bob's
+    sharp template correlates poorly with its smeared image).
     """
     got = silhouette_near(luma, pred[0], pred[1], size, pred[2], dark, _extent(extents))
     if got is None:
         return None
+    need = max(min_score, FAST_SCORE)
     score = matcher.score_at(luma, got[0], got[1])
-    if score is None or score < max(min_score, FAST_SCORE):
+    if score is not None and score < need and blur is not None:
+        score = matcher.score_at(luma, got[0], got[1], blur)
+    if score is None or score < need:
         return None
     if got[2] is not None:
         extents.append(got[2])
@@ -410,7 +415,8 @@ def track_auto(
                 speed = pred[2]
                 hit = None
                 if mode == "silhouette" and hist and hist[-1][0] == k - 1:
-                    hit = _silhouette_first(matcher, luma, pred, det.size, dark, extents, min_score)
+                    blur = (blur_frac * (pred[0] - hist[-1][1]), blur_frac * (pred[1] - hist[-1][2]))
+                    hit = _silhouette_first(matcher, luma, pred, det.size, dark, extents, min_score, blur)
                 fast = hit is not None
                 if not fast:
                     explore = len(frames) < BLUR_WARMUP_FRAMES or k % BLUR_EXPLORE_EVERY == 0
