@@ -68,6 +68,7 @@ def camera_motion(
     n_checks: int = 6,
     max_features: int = 100,
     min_features: int = 12,
+    value_range: tuple[float, float] | None = None,
 ) -> CameraMotion:
     """Measure how far the background moves from the first frame over the frames given.
 
@@ -89,6 +90,9 @@ def camera_motion(
         At most this many corners are followed; a step with fewer than ``min_features``
         background corners is skipped (too little texture to tell), and with none left
         the result says 0 px.
+    value_range : (float, float), optional
+        The frames' smallest and largest value, if known (else they are found; float frames
+        are rescaled from this range to 0–255).
 
     Returns
     -------
@@ -106,8 +110,11 @@ def camera_motion(
     frames = [np.asarray(f) for f in frames]
     if len(frames) < 2:
         return CameraMotion(0.0, 0.0, 0.0, 0, 0)
-    lo = min(float(np.min(f)) for f in frames)
-    hi = max(float(np.max(f)) for f in frames)
+    if value_range is None:
+        lo = min(float(np.min(f)) for f in frames)
+        hi = max(float(np.max(f)) for f in frames)
+    else:
+        lo, hi = float(value_range[0]), float(value_range[1])
     scale = 255.0 / (hi - lo) if hi > lo else 1.0
     # the steps below use a few of the frames: only those are converted
     steps = np.unique(np.linspace(0, len(frames) - 1, n_checks + 1).round().astype(int))

@@ -28,10 +28,13 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
+from ._motion import median_background, motion_masks, noise_median, reduce_normalised_into, sorting_network
 from .camera import camera_motion
 from .locate import fill_holes
+from .match import reduce_block
 
-__all__ = ["DETECT_SECONDS", "DETECT_SECONDS_LONG", "DETECT_FRAMES", "DETECT_SIZE", "Detection", "detect_bob", "normalise_brightness"]
+__all__ = ["DETECT_SECONDS", "DETECT_SECONDS_LONG", "DETECT_FRAMES", "DETECT_SIZE", "Detection", "LookFrames", "detect_bob",
+           "normalise_brightness"]
 
 #: Seconds of the clip's start that the background model is built from (a first look).
 DETECT_SECONDS = 0.6
@@ -90,6 +93,64 @@ def normalise_brightness(img: np.ndarray) -> np.ndarray:
     img = np.asarray(img, np.float32)
     med = float(np.median(img[::4, ::4]))
     return img * np.float32(128.0 / max(med, 1.0))
+
+
+class LookFrames:
+    """The detection look's frames, reduced and brightness-normalised as they are decoded.
+
+    Each frame added becomes ``normalise_brightness(reduce_block(luma, factor))`` (uint8 luma:
+    in one pass, :func:`~._motion.reduce_normalised_into`), stored in one preallocated
+    stack that :func:`detect_bob` takes as it is.
+
+    Parameters
+    ----------
+    factor:
+        Reduction factor (:func:`~.match.reduce_block`).
+    capacity:
+        At most this many frames are added.
+
+    Examples
+    --------
+    >>> look = LookFrames(2, 3)
+    >>> for k in range(3):
+    ...     look.add(np.full((6, 8), 50 + k, np.uint8))
+    >>> look.frames.shape, float(look.frames[2, 0, 0]), look.value_range
+    ((3, 3, 4), 128.0, (128.0, 128.0))
+    """
+
+    def __init__(self, factor: int, capacity: int):
+        self.factor, self.capacity = int(factor), int(capacity)
+        self._stack: np.ndarray | None = None
+        self._n = 0
+        self._lo, self._hi = np.inf, -np.inf
+
+    def add(self, luma: np.ndarray) -> None:
+        """Reduce and normalise one luma frame (2-D) into the stack."""
+        f = self.factor
+        if self._stack is None:
+            h, w = luma.shape[:2]
+            self._stack = np.empty((self.capacity, h // f, w // f), np.float32)
+        out = self._stack[self._n]
+        if luma.dtype == np.uint8 and luma.ndim == 2:
+            lo, hi = reduce_normalised_into(luma, f, out)
+        else:  # another depth: the two steps as they are
+            out[...] = normalise_brightness(reduce_block(luma, f))
+            lo, hi = float(out.min()), float(out.max())
+        self._lo, self._hi = min(self._lo, float(lo)), max(self._hi, float(hi))
+        self._n += 1
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def frames(self) -> np.ndarray:
+        """The frames added so far, ``(n, h, w)`` float32 (a view of the stack)."""
+        return self._stack[: self._n] if self._stack is not None else np.empty((0, 0, 0), np.float32)
+
+    @property
+    def value_range(self) -> tuple[float, float]:
+        """Smallest and largest value of the frames added."""
+        return float(self._lo), float(self._hi)
 
 
 def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
@@ -152,14 +213,14 @@ def _moves_in_step(two: list[tuple[int, tuple[float, float], tuple[float, float]
     return motion > 0 and float(np.hypot(*(p2 - p1).std(axis=0))) < motion / 3
 
 
-def _check_camera(frames, found, areas, factor, indices, path) -> None:
+def _check_camera(frames, found, areas, factor, indices, path, value_range=None) -> None:
     """Raise if the background moves: the camera pans, drifts or is held in the hand."""
     bob: list[tuple[float, float] | None] = [None] * len(frames)
     for f in found:
         bob[f[0]] = (f[1], f[2])
     radius = 1.5 * float(np.sqrt(max(areas) / np.pi)) + 4.0 if areas else 0.0
     radius = min(radius, 0.15 * min(frames[0].shape))
-    cam = camera_motion(frames, bob, radius)
+    cam = camera_motion(frames, bob, radius, value_range=value_range)
     if cam.shift * factor > max(CAMERA_SHIFT_PX, CAMERA_SHIFT_FRACTION * frames[0].shape[1] * factor):
         raise TrackingError(
             f"the camera moves: the background shifts by about ({cam.dx * factor:+.0f}, {cam.dy * factor:+.0f}) px "
@@ -168,27 +229,41 @@ def _check_camera(frames, found, areas, factor, indices, path) -> None:
             path=path, frame=indices[cam.position])
 
 
-def _moving_blobs(m: np.ndarray, d: np.ndarray, start_px, factor: int, min_size_px: float):
-    """The bob's blob in one frame's motion mask ``m`` (difference ``d``), on the moving pixels' bounding box.
+def _moving_blobs(m: np.ndarray, frame: np.ndarray, bg: np.ndarray, box, start_px, factor: int, min_size_px: float):
+    """The bob's blob in one frame's motion mask ``m`` (of ``frame`` against ``bg``), on the moving pixels' bounding box.
 
-    Returns ``((x, y, energy, area, n_candidates, second), blob)`` (``x, y`` the
-    difference-weighted centre in reduced px; ``second``: ``(energy, x, y)`` of the next
-    strongest blob or ``None``; ``blob``: the bob's pixels, uint8, full frame) or ``None``.
+    ``box``: ``(x0, y0, x1, y1)`` of the mask's pixels (:func:`~._motion.motion_masks`);
+    ``m`` is opened in place. Returns ``((x, y, energy, area, n_candidates, second),
+    (blob, x0, y0))`` (``x, y`` the difference-weighted centre in reduced px; ``second``:
+    ``(energy, x, y)`` of the next strongest blob or ``None``; ``blob``: the bob's pixels,
+    bool, on the region whose top left corner is ``(x0, y0)``) or ``None``.
     """
-    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _DISC3)
-    bx, by, bw, bh = cv2.boundingRect(m)
+    h, w = m.shape
+    bx0, by0, bx1, by1 = (int(v) for v in box)
+    if bx1 <= bx0 or by1 <= by0:
+        return None
+    # the opening (3 px) reaches one pixel beyond the moving pixels: only there it is computed
+    ox0, oy0, ox1, oy1 = max(0, bx0 - 1), max(0, by0 - 1), min(w, bx1 + 1), min(h, by1 + 1)
+    sub = m[oy0:oy1, ox0:ox1]
+    sub[...] = cv2.morphologyEx(sub, cv2.MORPH_OPEN, _DISC3)
+    bx, by, bw, bh = cv2.boundingRect(sub)
     if bw == 0 or bh == 0:
         return None
-    _, _, stats, _ = cv2.connectedComponentsWithStats(m[by : by + bh, bx : bx + bw], connectivity=8)
+    bx, by = bx + ox0, by + oy0
+    n_cc, _, stats, _ = cv2.connectedComponentsWithStats(m[by : by + bh, bx : bx + bw], connectivity=8)
     a_max = float(stats[1:, cv2.CC_STAT_AREA].max())
     r_merge = int(max(2, round(0.35 * np.sqrt(a_max))))
     # the bounding box, widened by the merging radius: all the dilation can reach
     x0, y0 = max(0, bx - r_merge), max(0, by - r_merge)
-    x1, y1 = min(m.shape[1], bx + bw + r_merge), min(m.shape[0], by + bh + r_merge)
-    mc, dc = m[y0:y1, x0:x1], d[y0:y1, x0:x1]
-    dil = cv2.dilate(mc, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
-    n, lab = cv2.connectedComponents(dil, connectivity=8)
-    lab = lab * mc  # the groups, restricted to the moving pixels themselves
+    x1, y1 = min(w, bx + bw + r_merge), min(h, by + bh + r_merge)
+    mc = m[y0:y1, x0:x1]
+    dc = np.abs(frame[y0:y1, x0:x1] - bg[y0:y1, x0:x1])
+    if n_cc == 2:  # one piece: it is its own group (the dilation would not join anything)
+        n, lab = 2, mc.astype(np.int32)
+    else:
+        dil = cv2.dilate(mc, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
+        n, lab = cv2.connectedComponents(dil, connectivity=8)
+        lab = lab * mc  # the groups, restricted to the moving pixels themselves
     energy = np.bincount(lab.ravel(), weights=dc.ravel(), minlength=n)[1:]
     area = np.bincount(lab.ravel(), minlength=n)[1:].astype(float)
     order = np.argsort(energy)[::-1]
@@ -205,15 +280,13 @@ def _moving_blobs(m: np.ndarray, d: np.ndarray, start_px, factor: int, min_size_
     j = cand[0]
     blob = _bob_core(lab == j + 1, dc)
     ys, xs = np.nonzero(blob)
-    w = dc[ys, xs]
-    x, y = float((xs * w).sum() / w.sum()) + x0, float((ys * w).sum() / w.sum()) + y0
+    wt = dc[ys, xs]
+    x, y = float((xs * wt).sum() / wt.sum()) + x0, float((ys * wt).sum() / wt.sum()) + y0
     second = None
     if len(cand) > 1:
         ys2, xs2 = np.nonzero(lab == cand[1] + 1)
         second = (float(energy[cand[1]]), float(xs2.mean()) + x0, float(ys2.mean()) + y0)
-    full = np.zeros(m.shape, np.uint8)
-    full[y0:y1, x0:x1] = blob
-    return (x, y, float(energy[j]), float(area[j]), len(cand), second), full
+    return (x, y, float(energy[j]), float(area[j]), len(cand), second), (blob, x0, y0)
 
 
 def detect_bob(
@@ -225,13 +298,15 @@ def detect_bob(
     start_px: tuple[float, float] | None = None,
     min_size_px: float = 4.0,
     second_object_ratio: float = 0.35,
+    value_range: tuple[float, float] | None = None,
 ) -> Detection:
     """Find the one swinging object in reduced, brightness-normalised luma frames.
 
     Parameters
     ----------
     frames:
-        Reduced luma frames (float32, normalised by :func:`normalise_brightness`).
+        Reduced luma frames (float32, normalised by :func:`normalise_brightness`): a list,
+        or one array ``(n, h, w)`` (:attr:`LookFrames.frames`, used as it is).
     indices:
         Their frame numbers in the clip.
     factor:
@@ -245,6 +320,8 @@ def detect_bob(
     second_object_ratio:
         A second blob with at least this fraction of the bob's motion energy, seen in a
         third of the frames or more, is a second moving object (an error).
+    value_range:
+        The frames' smallest and largest value, if known (:attr:`LookFrames.value_range`).
 
     Returns
     -------
@@ -255,17 +332,19 @@ def detect_bob(
     TrackingError
         No moving object; two moving objects; the camera moves.
     """
-    stack = np.stack(frames)
-    step = max(1, len(frames) // BACKGROUND_FRAMES)
-    sample = np.sort(stack[::step], axis=0)  # the per-pixel median (a sort of a few values beats np.median's partition)
-    mid = sample.shape[0] // 2
-    bg = (sample[mid] if sample.shape[0] % 2 else 0.5 * (sample[mid - 1] + sample[mid])).astype(np.float32)
-    del sample
-    diffs = np.abs(stack - bg[None])
-    noise = 1.4826 * float(np.median(diffs[::step, ::3, ::3]))
+    stack = np.ascontiguousarray(frames if isinstance(frames, np.ndarray) else np.stack(frames), dtype=np.float32)
+    step = max(1, len(stack) // BACKGROUND_FRAMES)
+    # the per-pixel median of every step-th frame (its background), then every frame's
+    # difference from it, thresholded: fused passes (._motion), each pixel read once
+    bg = np.empty(stack.shape[1:], np.float32)
+    median_background(stack, step, sorting_network(len(range(0, len(stack), step))), bg)
+    noise = 1.4826 * float(noise_median(stack, bg, step))
     thr = max(6.0 * noise, 6.0)
-    masks = (diffs > thr).view(np.uint8)
-    changed = np.count_nonzero(masks.reshape(len(frames), -1), axis=1) / float(masks[0].size)
+    masks = np.empty(stack.shape, np.uint8)
+    counts = np.empty(len(stack), np.int64)
+    boxes = np.empty((len(stack), 4), np.int64)
+    motion_masks(stack, bg, np.float32(thr), masks, counts, boxes)
+    changed = counts / float(masks[0].size)
     changed_med = float(np.median(changed))
     if changed_med > 0.25:
         k = int(np.argmax(changed > 0.25))
@@ -274,22 +353,22 @@ def detect_bob(
             "background): is the camera moving? fix the camera (a tripod) or stabilise the clip first",
             path=path, frame=indices[k])
     found: list[tuple[int, float, float, float, float, int]] = []  # (i, x, y, energy, area, n_strong)
-    blobs: dict[int, np.ndarray] = {}
+    blobs: dict[int, tuple[np.ndarray, int, int]] = {}
     two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
     areas = []
     core_areas = []  # the bob without a shadow beside it
     for i, m in enumerate(masks):
-        got = _moving_blobs(m, diffs[i], start_px, factor, min_size_px)
+        got = _moving_blobs(m, stack[i], bg, boxes[i], start_px, factor, min_size_px)
         if got is None:
             continue
         (x, y, energy, area, n_cand, second), blob = got
         found.append((i, x, y, energy, area, n_cand))
         blobs[i] = blob
         areas.append(area)
-        core_areas.append(float(blob.sum()))
+        core_areas.append(float(blob[0].sum()))
         if second is not None and second[0] >= second_object_ratio * energy:
             two.append((i, (x * factor, y * factor), (second[1] * factor, second[2] * factor)))
-    _check_camera(frames, found, areas, factor, indices, path)
+    _check_camera(stack, found, areas, factor, indices, path, value_range)
     if len(found) < max(3, 0.2 * len(frames)) or len({f[0] for f in found}) < 3:
         raise TrackingError(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
@@ -314,7 +393,10 @@ def detect_bob(
                       for f in found)
     k0 = found.index(first)
     x0, y0 = positions[k0][1], positions[k0][2]
-    fit = _blob_circle(blobs[first[0]])
+    core, cx0, cy0 = blobs[first[0]]
+    full = np.zeros(stack.shape[1:], np.uint8)
+    full[cy0 : cy0 + core.shape[0], cx0 : cx0 + core.shape[1]] = core
+    fit = _blob_circle(full)
     if fit is not None and abs(2 * fit[2] * factor / size - 1) < 0.25:  # a whole round bob: its outline's circle
         x0 = fit[0] * factor + 0.5 * (factor - 1)
         y0 = fit[1] * factor + 0.5 * (factor - 1)

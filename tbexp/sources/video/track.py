@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, detect_bob, normalise_brightness
+from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, LookFrames, detect_bob
 from .io import FramePass, VideoInfo, probe_video, to_gray, with_opencv_threads
 from .locate import jitter, refine_to_silhouette, silhouette_near
 from .match import Matcher, match_near, reduce_block
@@ -272,16 +272,17 @@ def _look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px) -> D
     fps = info.fps if math.isfinite(info.fps) else 30.0
     for attempt in range(2):  # a short look first; a longer one if nothing was seen moving
         step = max(1, n_detect // DETECT_FRAMES)
-        small, idx = [], []
+        small = LookFrames(fb, sum(1 for k in range(n_detect) if k < 4 or k % step == 0))
+        idx = []
         for k in range(n_detect):
             frame = fp.frame(k)
             if frame is None:
                 break
             if k < 4 or k % step == 0:  # the first frames (where the track starts) and a sample
-                small.append(normalise_brightness(reduce_block(_luma(frame), fb)))
+                small.add(_luma(frame))
                 idx.append(k)
         try:
-            return detect_bob(small, idx, fb, path=fp.path, start_px=start_px)
+            return detect_bob(small.frames, idx, fb, path=fp.path, start_px=start_px, value_range=small.value_range)
         except TrackingError as exc:
             if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
                 raise

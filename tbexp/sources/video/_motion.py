@@ -1,0 +1,219 @@
+"""Per-pixel passes of the detection look (:mod:`.detect`), fused into numba kernels.
+
+The look reduces some fifty luma frames, takes their per-pixel median and thresholds every
+frame's difference from it. Done with whole-array numpy operations this converts, copies and
+sorts the frames several times over; here each pass reads every pixel once and writes only
+what the next step needs. The results are those of the numpy expressions named in each
+kernel's docstring (float32 arithmetic in the same order), not approximations of them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...signal._jit import jit
+
+__all__ = ["reduce_normalised_into", "median_background", "sorting_network", "noise_median", "motion_masks"]
+
+
+@jit
+def _block_sums_row(img, f, y, w, acc):  # pragma: no cover - compiled
+    """``acc[x]`` = the sum of block ``(y, x)`` of ``img`` (int32)."""
+    if f == 2:
+        r0, r1 = img[2 * y], img[2 * y + 1]
+        for x in range(w):
+            acc[x] = np.int32(r0[2 * x]) + np.int32(r0[2 * x + 1]) + np.int32(r1[2 * x]) + np.int32(r1[2 * x + 1])
+    else:
+        acc[:w] = 0
+        for dy in range(f):
+            r = img[y * f + dy]
+            for x in range(w):
+                s = np.int32(0)
+                for dx in range(f):
+                    s += np.int32(r[x * f + dx])
+                acc[x] += s
+
+
+@jit
+def reduce_normalised_into(img, f, out):  # pragma: no cover - compiled
+    """``out[:] = normalise_brightness(reduce_block(img, f))`` for a uint8 frame ``img``; returns ``(out.min(), out.max())``.
+
+    The block means are ``float32(sum) * float32(1 / f**2)`` (OpenCV's ``INTER_AREA`` for an
+    integer factor); the median brightness is that of every fourth reduced row and column
+    (as :func:`~.detect.normalise_brightness` samples it), found from a histogram of their
+    block sums.
+    """
+    h, w = out.shape
+    inv = np.float32(1.0 / (f * f))
+    acc = np.empty(w, np.int32)
+    if f == 1:
+        hist = np.zeros(256, np.int64)
+        for yi in range(0, h, 4):
+            for xi in range(0, w, 4):
+                hist[img[yi, xi]] += 1
+    else:
+        hist = np.zeros(255 * f * f + 1, np.int64)
+        for yi in range(0, h, 4):
+            _block_sums_row(img, f, yi, w, acc)
+            for xi in range(0, w, 4):
+                hist[acc[xi]] += 1
+    n = ((h + 3) // 4) * ((w + 3) // 4)
+    # np.median: the middle value, or the mean (float32) of the two middle values
+    want_lo, want_hi = (n - 1) // 2, n // 2
+    lo_sum = hi_sum = -1
+    c = 0
+    for s in range(hist.shape[0]):
+        c += hist[s]
+        if lo_sum < 0 and c > want_lo:
+            lo_sum = s
+        if c > want_hi:
+            hi_sum = s
+            break
+    a = np.float32(lo_sum) * inv
+    b = np.float32(hi_sum) * inv
+    med = a if n % 2 else (a + b) / np.float32(2.0)
+    scale = np.float32(128.0 / max(np.float64(med), 1.0))
+    s_min, s_max = np.int32(2**31 - 1), np.int32(0)
+    for y in range(h):
+        if f == 1:
+            for x in range(w):
+                acc[x] = np.int32(img[y, x])
+        else:
+            _block_sums_row(img, f, y, w, acc)
+        for x in range(w):
+            out[y, x] = (np.float32(acc[x]) * inv) * scale
+        s_min = min(s_min, acc[:w].min())
+        s_max = max(s_max, acc[:w].max())
+    # the map from sums to values is monotonic: the extremes are those of the sums
+    return (np.float32(s_min) * inv) * scale, (np.float32(s_max) * inv) * scale
+
+
+@jit
+def median_background(stack, step, pairs, out):  # pragma: no cover - compiled
+    """``out[:] = np.median(stack[::step], axis=0)`` (float32; the mean of the middle two for an even count).
+
+    Each row's values are sorted by the compare-exchange network ``pairs``
+    (:func:`sorting_network`), applied to whole rows at once.
+    """
+    n_all, h, w = stack.shape
+    k = (n_all + step - 1) // step
+    buf = np.empty((k, w), np.float32)
+    mid = k // 2
+    for y in range(h):
+        for i in range(k):
+            buf[i] = stack[i * step, y]
+        for p in range(pairs.shape[0]):
+            i, j = pairs[p, 0], pairs[p, 1]
+            bi, bj = buf[i], buf[j]
+            for x in range(w):
+                a, b = bi[x], bj[x]
+                bi[x] = min(a, b)
+                bj[x] = max(a, b)
+        if k % 2:
+            out[y] = buf[mid]
+        else:
+            for x in range(w):
+                out[y, x] = np.float32(0.5) * (buf[mid - 1, x] + buf[mid, x])
+
+
+def sorting_network(n: int) -> np.ndarray:
+    """Batcher's odd-even merge sort for ``n`` values: compare-exchange pairs ``(i, j)``, ``i < j`` (int64, shape (m, 2)).
+
+    The network for the next power of two, without the pairs that reach past ``n`` (those
+    positions would hold +inf, which a compare-exchange leaves in place).
+    """
+    size = 1
+    while size < n:
+        size *= 2
+    pairs = []
+    p = 1
+    while p < size:
+        k = p
+        while k >= 1:
+            for j in range(k % p, size - k, 2 * k):
+                for i in range(min(k, size - j - k)):
+                    a, b = i + j, i + j + k
+                    if a // (2 * p) == b // (2 * p) and b < n:
+                        pairs.append((a, b))
+            k //= 2
+        p *= 2
+    return np.array(pairs, np.int64).reshape(-1, 2)
+
+
+@jit
+def _kth_smallest(v, k):  # pragma: no cover - compiled
+    """The ``k``-th smallest of the non-negative float32 values ``v`` (a radix select on their bits)."""
+    bits = v.view(np.uint32)  # the order of non-negative floats is that of their bits
+    hist = np.zeros(65536, np.int64)
+    for i in range(v.size):
+        hist[bits[i] >> 16] += 1
+    below, b = 0, 0
+    while below + hist[b] <= k:
+        below += hist[b]
+        b += 1
+    sel = np.empty(hist[b], np.float32)
+    m = 0
+    for i in range(v.size):
+        if (bits[i] >> 16) == b:
+            sel[m] = v[i]
+            m += 1
+    sel.sort()
+    return sel[k - below]
+
+
+@jit
+def noise_median(stack, bg, step):  # pragma: no cover - compiled
+    """``np.median(np.abs(stack - bg)[::step, ::3, ::3])`` (float32), without the other differences."""
+    n_all, h, w = stack.shape
+    k = (n_all + step - 1) // step
+    hs, ws = (h + 2) // 3, (w + 2) // 3
+    v = np.empty(k * hs * ws, np.float32)
+    q = 0
+    for i in range(k):
+        for y in range(hs):
+            r, b = stack[i * step, 3 * y], bg[3 * y]
+            for x in range(ws):
+                v[q] = abs(r[3 * x] - b[3 * x])
+                q += 1
+    n = v.size
+    a = _kth_smallest(v, (n - 1) // 2)
+    if n % 2:
+        return a
+    return (a + _kth_smallest(v, n // 2)) / np.float32(2.0)
+
+
+@jit
+def motion_masks(stack, bg, thr, masks, counts, boxes):  # pragma: no cover - compiled
+    """``masks[:] = np.abs(stack - bg) > thr`` (uint8), each mask's count and bounding box.
+
+    ``boxes[i] = (x0, y0, x1, y1)`` (``x1, y1`` exclusive; all 0 for an empty mask).
+    """
+    n_all, h, w = stack.shape
+    cols = np.empty(w, np.uint8)
+    for i in range(n_all):
+        c = 0
+        y0, y1 = h, 0
+        cols[:] = 0
+        for y in range(h):
+            r, b, m = stack[i, y], bg[y], masks[i, y]
+            rc = 0
+            for x in range(w):
+                v = np.uint8(abs(r[x] - b[x]) > thr)
+                m[x] = v
+                rc += np.int64(v)
+                cols[x] |= v
+            if rc:
+                c += rc
+                y0 = min(y0, y)
+                y1 = y + 1
+        counts[i] = c
+        x0, x1 = 0, 0
+        if c:
+            while cols[x0] == 0:
+                x0 += 1
+            x1 = w
+            while cols[x1 - 1] == 0:
+                x1 -= 1
+        else:
+            y0 = y1 = 0
+        boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = x0, y0, x1, y1
