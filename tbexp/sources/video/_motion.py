@@ -13,7 +13,7 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["reduce_normalised_into", "median_background", "sorting_network", "noise_median", "motion_masks"]
+__all__ = ["reduce_normalised_into", "median_background", "sorting_network", "noise_median", "motion_masks", "rescale_to_uint8"]
 
 
 @jit
@@ -142,23 +142,27 @@ def sorting_network(n: int) -> np.ndarray:
 
 @jit
 def _kth_smallest(v, k):  # pragma: no cover - compiled
-    """The ``k``-th smallest of the non-negative float32 values ``v`` (a radix select on their bits)."""
+    """The ``k``-th smallest of the non-negative float32 values ``v`` (a radix select on their bits,
+    16 at a time) and how many of ``v`` are at most that value."""
     bits = v.view(np.uint32)  # the order of non-negative floats is that of their bits
-    hist = np.zeros(65536, np.int64)
+    hist = np.zeros(65536, np.int32)
     for i in range(v.size):
         hist[bits[i] >> 16] += 1
-    below, b = 0, 0
-    while below + hist[b] <= k:
-        below += hist[b]
-        b += 1
-    sel = np.empty(hist[b], np.float32)
-    m = 0
+    below, high = 0, 0
+    while below + hist[high] <= k:
+        below += hist[high]
+        high += 1
+    hist[:] = 0
     for i in range(v.size):
-        if (bits[i] >> 16) == b:
-            sel[m] = v[i]
-            m += 1
-    sel.sort()
-    return sel[k - below]
+        if (bits[i] >> 16) == high:
+            hist[bits[i] & 0xFFFF] += 1
+    low = 0
+    while below + hist[low] <= k:
+        below += hist[low]
+        low += 1
+    out = np.empty(1, np.uint32)
+    out[0] = (np.uint32(high) << np.uint32(16)) | np.uint32(low)
+    return out.view(np.float32)[0], below + hist[low]
 
 
 @jit
@@ -176,10 +180,11 @@ def noise_median(stack, bg, step):  # pragma: no cover - compiled
                 v[q] = abs(r[3 * x] - b[3 * x])
                 q += 1
     n = v.size
-    a = _kth_smallest(v, (n - 1) // 2)
+    a, n_le = _kth_smallest(v, (n - 1) // 2)
     if n % 2:
         return a
-    return (a + _kth_smallest(v, n // 2)) / np.float32(2.0)
+    b = a if n_le > n // 2 else _kth_smallest(v, n // 2)[0]
+    return (a + b) / np.float32(2.0)
 
 
 @jit
@@ -217,3 +222,16 @@ def motion_masks(stack, bg, thr, masks, counts, boxes):  # pragma: no cover - co
         else:
             y0 = y1 = 0
         boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = x0, y0, x1, y1
+
+
+@jit
+def rescale_to_uint8(img, lo, scale):  # pragma: no cover - compiled
+    """``np.clip((img - lo) * scale, 0, 255).astype(np.uint8)`` for a float32 ``img`` (float32 arithmetic; truncated)."""
+    h, w = img.shape
+    out = np.empty((h, w), np.uint8)
+    lo32, s32 = np.float32(lo), np.float32(scale)
+    for y in range(h):
+        for x in range(w):
+            v = (img[y, x] - lo32) * s32
+            out[y, x] = np.uint8(min(max(v, np.float32(0.0)), np.float32(255.0)))
+    return out

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ._motion import rescale_to_uint8
+
 __all__ = ["CameraMotion", "camera_motion"]
 
 
@@ -120,6 +122,7 @@ def camera_motion(
     steps = np.unique(np.linspace(0, len(frames) - 1, n_checks + 1).round().astype(int))
     used = set(steps.tolist()) if bob is not None else set(range(0, len(frames), max(1, len(frames) // 32))) | set(steps.tolist())
     gray = [None if i not in used else f if f.dtype == np.uint8 else
+            rescale_to_uint8(f, lo, scale) if f.dtype == np.float32 and f.ndim == 2 else
             np.clip((f.astype(np.float32) - lo) * scale, 0, 255).astype(np.uint8) for i, f in enumerate(frames)]
     med = None if bob is not None else np.median(np.stack(gray[:: max(1, len(gray) // 32)]), axis=0)
 

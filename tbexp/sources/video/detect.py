@@ -53,6 +53,25 @@ CAMERA_SHIFT_FRACTION = 0.005
 BACKGROUND_FRAMES = 16
 
 _DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+_DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+
+
+def _percentile(vals: np.ndarray, q: float) -> float:
+    """``np.percentile(vals, q)`` (its linear method, the same float arithmetic) by one partition, without its overhead.
+
+    ``vals``: float32, one dimension, no NaN.
+    """
+    n = vals.size
+    qq = q / 100
+    vi = n * qq + (1 + qq * (1 - 1 - 1)) - 1  # numpy's virtual index for alpha = beta = 1
+    if vi >= n - 1:
+        return float(vals.max())
+    lo = 0 if vi < 0 else int(np.floor(vi))
+    part = np.partition(vals, (lo, lo + 1))
+    a, b = part[lo], part[lo + 1]
+    t = vi - lo
+    d = b - a
+    return float(b - d * (1 - t) if t >= 0.5 else a + d * t)
 
 
 @dataclass(frozen=True)
@@ -157,7 +176,7 @@ def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
     """Least-squares circle through a blob's outline (``None`` if it is not round)."""
     from ..calibration import fit_circle
 
-    filled = cv2.morphologyEx(blob, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+    filled = cv2.morphologyEx(blob, cv2.MORPH_CLOSE, _DISC5)
     contours, _ = cv2.findContours(filled, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         return None
@@ -182,20 +201,24 @@ def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fracti
     (a bob with a dark rim and a bright inside, or faint reflections, keeps its whole blob).
     """
     vals = diff[blob]
-    if vals.size < 8:
+    n_blob = vals.size
+    if n_blob < 8:
         return blob
-    strong = (blob & (diff > level * float(np.percentile(vals, 95)))).astype(np.uint8)
+    strong = (blob & (diff > level * _percentile(vals, 95))).view(np.uint8)
     n, lab = cv2.connectedComponents(strong, connectivity=8)
     if n < 2:
         return blob
-    energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
-    core = lab == int(np.argmax(energy)) + 1
-    core = cv2.morphologyEx(core.astype(np.uint8), cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+    if n == 2:  # one strong part: it is the core
+        core = strong
+    else:
+        energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
+        core = (lab == int(np.argmax(energy)) + 1).view(np.uint8)
+    core = cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)
     core = fill_holes(core) > 0  # a bright middle or a highlight is part of the bob
-    outside = int((blob & ~core).sum())
+    outside = np.count_nonzero(blob & ~core)
     # a faint part inside the bob's outline (a steel ball's reflections) is the bob; a faint
     # part beside it, a quarter of the blob or more, is its shadow
-    if outside < 0.25 * blob.sum() or core.sum() < min_fraction * blob.sum():
+    if outside < 0.25 * n_blob or np.count_nonzero(core) < min_fraction * n_blob:
         return blob
     return core & blob
 
