@@ -54,9 +54,12 @@ def reduce_normalised_into(img, f, out):  # pragma: no cover - compiled
     else:
         hist = np.zeros(255 * f * f + 1, np.int64)
         for yi in range(0, h, 4):
-            _block_sums_row(img, f, yi, w, acc)
             for xi in range(0, w, 4):
-                hist[acc[xi]] += 1
+                s = np.int32(0)
+                for dy in range(f):
+                    for dx in range(f):
+                        s += np.int32(img[yi * f + dy, xi * f + dx])
+                hist[s] += 1
     n = ((h + 3) // 4) * ((w + 3) // 4)
     # np.median: the middle value, or the mean (float32) of the two middle values
     want_lo, want_hi = (n - 1) // 2, n // 2

@@ -262,7 +262,7 @@ def _moving_blobs(m: np.ndarray, frame: np.ndarray, bg: np.ndarray, box, start_p
     bool, on the region whose top left corner is ``(x0, y0)``) or ``None``.
     """
     h, w = m.shape
-    bx0, by0, bx1, by1 = (int(v) for v in box)
+    bx0, by0, bx1, by1 = box
     if bx1 <= bx0 or by1 <= by0:
         return None
     # the opening (3 px) reaches one pixel beyond the moving pixels: only there it is computed
@@ -281,16 +281,22 @@ def _moving_blobs(m: np.ndarray, frame: np.ndarray, bg: np.ndarray, box, start_p
     x1, y1 = min(w, bx + bw + r_merge), min(h, by + bh + r_merge)
     mc = m[y0:y1, x0:x1]
     dc = np.abs(frame[y0:y1, x0:x1] - bg[y0:y1, x0:x1])
-    if n_cc == 2:  # one piece: it is its own group (the dilation would not join anything)
-        n, lab = 2, mc.astype(np.int32)
-    else:
-        dil = cv2.dilate(mc, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
-        n, lab = cv2.connectedComponents(dil, connectivity=8)
-        lab = lab * mc  # the groups, restricted to the moving pixels themselves
+    min_area = 0.25 * np.pi * min_size_px**2
+    if n_cc == 2:  # one piece: the bob's candidate alone (the dilation would not join it to anything)
+        if a_max < min_area:
+            return None
+        blob = _bob_core(mc.view(bool), dc)
+        ys, xs = np.nonzero(blob)
+        wt = dc[ys, xs]
+        x, y = float((xs * wt).sum() / wt.sum()) + x0, float((ys * wt).sum() / wt.sum()) + y0
+        return (x, y, float(dc[mc.view(bool)].sum()), a_max, 1, None), (blob, x0, y0)
+    dil = cv2.dilate(mc, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
+    n, lab = cv2.connectedComponents(dil, connectivity=8)
+    lab = lab * mc  # the groups, restricted to the moving pixels themselves
     energy = np.bincount(lab.ravel(), weights=dc.ravel(), minlength=n)[1:]
     area = np.bincount(lab.ravel(), minlength=n)[1:].astype(float)
     order = np.argsort(energy)[::-1]
-    cand = [j for j in order if area[j] >= 0.25 * np.pi * min_size_px**2]
+    cand = [j for j in order if area[j] >= min_area]
     if not cand:
         return None
     if start_px is not None:
@@ -380,8 +386,8 @@ def detect_bob(
     two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
     areas = []
     core_areas = []  # the bob without a shadow beside it
-    for i, m in enumerate(masks):
-        got = _moving_blobs(m, stack[i], bg, boxes[i], start_px, factor, min_size_px)
+    for i, (m, box) in enumerate(zip(masks, boxes.tolist(), strict=True)):
+        got = _moving_blobs(m, stack[i], bg, box, start_px, factor, min_size_px)
         if got is None:
             continue
         (x, y, energy, area, n_cand, second), blob = got
