@@ -13,7 +13,7 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["reduce_normalised_into", "median_background", "sorting_network", "noise_median", "motion_masks", "rescale_to_uint8"]
+__all__ = ["reduce_normalised_into", "median_background", "sorting_network", "noise_median", "motion_boxes", "opened_motion", "rescale_to_uint8"]
 
 
 @jit
@@ -191,10 +191,10 @@ def noise_median(stack, bg, step):  # pragma: no cover - compiled
 
 
 @jit
-def motion_masks(stack, bg, thr, masks, counts, boxes):  # pragma: no cover - compiled
-    """``masks[:] = np.abs(stack - bg) > thr`` (uint8), each mask's count and bounding box.
+def motion_boxes(stack, bg, thr, counts, boxes):  # pragma: no cover - compiled
+    """Count and bounding box of each frame's moving pixels, ``np.abs(stack[i] - bg) > thr`` (float32), not stored.
 
-    ``boxes[i] = (x0, y0, x1, y1)`` (``x1, y1`` exclusive; all 0 for an empty mask).
+    ``boxes[i] = (x0, y0, x1, y1)`` (``x1, y1`` exclusive; all 0 when none moves).
     """
     n_all, h, w = stack.shape
     cols = np.empty(w, np.uint8)
@@ -203,11 +203,10 @@ def motion_masks(stack, bg, thr, masks, counts, boxes):  # pragma: no cover - co
         y0, y1 = h, 0
         cols[:] = 0
         for y in range(h):
-            r, b, m = stack[i, y], bg[y], masks[i, y]
+            r, b = stack[i, y], bg[y]
             rc = 0
             for x in range(w):
                 v = np.uint8(abs(r[x] - b[x]) > thr)
-                m[x] = v
                 rc += np.int64(v)
                 cols[x] |= v
             if rc:
@@ -238,3 +237,39 @@ def rescale_to_uint8(img, lo, scale):  # pragma: no cover - compiled
             v = (img[y, x] - lo32) * s32
             out[y, x] = np.uint8(min(max(v, np.float32(0.0)), np.float32(255.0)))
     return out
+
+
+@jit
+def opened_motion(frame, bg, thr, x0, y0, x1, y1):  # pragma: no cover - compiled
+    """The moving pixels ``np.abs(frame - bg) > thr`` on ``[y0:y1, x0:x1]``, opened by the 3 px disc (a cross).
+
+    As ``cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc3)`` of the whole frame's mask, cut to the
+    region, when the region holds all moving pixels with a margin of one pixel (or the image's
+    edge): beyond the image's edge the erosion sees set pixels and the dilation none, as with
+    OpenCV's default border. Returns ``(opened, bx, by, bw, bh)``: the opened mask (uint8,
+    region coordinates) and its bounding box (``bw = 0`` if nothing is left).
+    """
+    h, w = y1 - y0, x1 - x0
+    raw = np.empty((h, w), np.uint8)
+    for y in range(h):
+        r, b = frame[y0 + y], bg[y0 + y]
+        for x in range(w):
+            raw[y, x] = np.uint8(abs(r[x0 + x] - b[x0 + x]) > thr)
+    ero = np.zeros((h, w), np.uint8)
+    for y in range(h):
+        for x in range(w):
+            if raw[y, x] and (y == 0 or raw[y - 1, x]) and (y == h - 1 or raw[y + 1, x]) \
+                    and (x == 0 or raw[y, x - 1]) and (x == w - 1 or raw[y, x + 1]):
+                ero[y, x] = 1
+    out = np.zeros((h, w), np.uint8)
+    bx0, by0, bx1, by1 = w, h, 0, 0
+    for y in range(h):
+        for x in range(w):
+            if ero[y, x] or (y > 0 and ero[y - 1, x]) or (y < h - 1 and ero[y + 1, x]) \
+                    or (x > 0 and ero[y, x - 1]) or (x < w - 1 and ero[y, x + 1]):
+                out[y, x] = 1
+                bx0, by0 = min(bx0, x), min(by0, y)
+                bx1, by1 = max(bx1, x + 1), max(by1, y + 1)
+    if bx1 == 0:
+        return out, 0, 0, 0, 0
+    return out, bx0, by0, bx1 - bx0, by1 - by0

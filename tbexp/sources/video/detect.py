@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._motion import median_background, motion_masks, noise_median, reduce_normalised_into, sorting_network
+from ._motion import median_background, motion_boxes, noise_median, opened_motion, reduce_normalised_into, sorting_network
 from .camera import camera_motion
 from .locate import fill_holes
 from .match import reduce_block
@@ -252,44 +252,48 @@ def _check_camera(frames, found, areas, factor, indices, path, value_range=None)
             path=path, frame=indices[cam.position])
 
 
-def _moving_blobs(m: np.ndarray, frame: np.ndarray, bg: np.ndarray, box, start_px, factor: int, min_size_px: float):
-    """The bob's blob in one frame's motion mask ``m`` (of ``frame`` against ``bg``), on the moving pixels' bounding box.
+def _weighted_centre(blob: np.ndarray, diff: np.ndarray) -> tuple[float, float]:
+    """Centre of the pixels ``blob`` (bool), weighted by ``diff``: ``(x, y)`` px (the image moments)."""
+    mom = cv2.moments(diff * blob)
+    return mom["m10"] / mom["m00"], mom["m01"] / mom["m00"]
 
-    ``box``: ``(x0, y0, x1, y1)`` of the mask's pixels (:func:`~._motion.motion_masks`);
-    ``m`` is opened in place. Returns ``((x, y, energy, area, n_candidates, second),
-    (blob, x0, y0))`` (``x, y`` the difference-weighted centre in reduced px; ``second``:
-    ``(energy, x, y)`` of the next strongest blob or ``None``; ``blob``: the bob's pixels,
-    bool, on the region whose top left corner is ``(x0, y0)``) or ``None``.
+
+def _moving_blobs(frame: np.ndarray, bg: np.ndarray, thr: np.float32, box, start_px, factor: int, min_size_px: float):
+    """The bob's blob among one frame's moving pixels (``|frame - bg| > thr``, opened), on their bounding box ``box``.
+
+    ``box``: ``(x0, y0, x1, y1)`` of the moving pixels (:func:`~._motion.motion_boxes`).
+    Returns ``((x, y, energy, area, n_candidates, second), (blob, x0, y0))`` (``x, y`` the
+    difference-weighted centre in reduced px; ``second``: ``(energy, x, y)`` of the next
+    strongest blob or ``None``; ``blob``: the bob's pixels, bool, on the region whose top
+    left corner is ``(x0, y0)``) or ``None``.
     """
-    h, w = m.shape
+    h, w = bg.shape
     bx0, by0, bx1, by1 = box
     if bx1 <= bx0 or by1 <= by0:
         return None
     # the opening (3 px) reaches one pixel beyond the moving pixels: only there it is computed
     ox0, oy0, ox1, oy1 = max(0, bx0 - 1), max(0, by0 - 1), min(w, bx1 + 1), min(h, by1 + 1)
-    sub = m[oy0:oy1, ox0:ox1]
-    sub[...] = cv2.morphologyEx(sub, cv2.MORPH_OPEN, _DISC3)
-    bx, by, bw, bh = cv2.boundingRect(sub)
+    m, bx, by, bw, bh = opened_motion(frame, bg, thr, ox0, oy0, ox1, oy1)  # cv2.MORPH_OPEN with _DISC3
     if bw == 0 or bh == 0:
         return None
+    piece = m[by : by + bh, bx : bx + bw]
     bx, by = bx + ox0, by + oy0
-    n_cc, _, stats, _ = cv2.connectedComponentsWithStats(m[by : by + bh, bx : bx + bw], connectivity=8)
-    a_max = float(stats[1:, cv2.CC_STAT_AREA].max())
+    n_cc, _, stats, _ = cv2.connectedComponentsWithStats(piece, connectivity=8)
+    a_max = float(stats[1, cv2.CC_STAT_AREA]) if n_cc == 2 else float(stats[1:, cv2.CC_STAT_AREA].max())
     r_merge = int(max(2, round(0.35 * np.sqrt(a_max))))
     # the bounding box, widened by the merging radius: all the dilation can reach
     x0, y0 = max(0, bx - r_merge), max(0, by - r_merge)
     x1, y1 = min(w, bx + bw + r_merge), min(h, by + bh + r_merge)
-    mc = m[y0:y1, x0:x1]
+    mc = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    mc[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw] = piece
     dc = np.abs(frame[y0:y1, x0:x1] - bg[y0:y1, x0:x1])
     min_area = 0.25 * np.pi * min_size_px**2
     if n_cc == 2:  # one piece: the bob's candidate alone (the dilation would not join it to anything)
         if a_max < min_area:
             return None
         blob = _bob_core(mc.view(bool), dc)
-        ys, xs = np.nonzero(blob)
-        wt = dc[ys, xs]
-        x, y = float((xs * wt).sum() / wt.sum()) + x0, float((ys * wt).sum() / wt.sum()) + y0
-        return (x, y, float(dc[mc.view(bool)].sum()), a_max, 1, None), (blob, x0, y0)
+        x, y = _weighted_centre(blob, dc)
+        return (x + x0, y + y0, float(dc[mc.view(bool)].sum()), a_max, 1, None), (blob, x0, y0)
     dil = cv2.dilate(mc, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
     n, lab = cv2.connectedComponents(dil, connectivity=8)
     lab = lab * mc  # the groups, restricted to the moving pixels themselves
@@ -308,9 +312,8 @@ def _moving_blobs(m: np.ndarray, frame: np.ndarray, bg: np.ndarray, box, start_p
         cand = [near] + [c for c in cand if c != near]
     j = cand[0]
     blob = _bob_core(lab == j + 1, dc)
-    ys, xs = np.nonzero(blob)
-    wt = dc[ys, xs]
-    x, y = float((xs * wt).sum() / wt.sum()) + x0, float((ys * wt).sum() / wt.sum()) + y0
+    x, y = _weighted_centre(blob, dc)
+    x, y = x + x0, y + y0
     second = None
     if len(cand) > 1:
         ys2, xs2 = np.nonzero(lab == cand[1] + 1)
@@ -369,11 +372,10 @@ def detect_bob(
     median_background(stack, step, sorting_network(len(range(0, len(stack), step))), bg)
     noise = 1.4826 * float(noise_median(stack, bg, step))
     thr = max(6.0 * noise, 6.0)
-    masks = np.empty(stack.shape, np.uint8)
     counts = np.empty(len(stack), np.int64)
     boxes = np.empty((len(stack), 4), np.int64)
-    motion_masks(stack, bg, np.float32(thr), masks, counts, boxes)
-    changed = counts / float(masks[0].size)
+    motion_boxes(stack, bg, np.float32(thr), counts, boxes)
+    changed = counts / float(bg.size)
     changed_med = float(np.median(changed))
     if changed_med > 0.25:
         k = int(np.argmax(changed > 0.25))
@@ -386,8 +388,8 @@ def detect_bob(
     two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
     areas = []
     core_areas = []  # the bob without a shadow beside it
-    for i, (m, box) in enumerate(zip(masks, boxes.tolist(), strict=True)):
-        got = _moving_blobs(m, stack[i], bg, box, start_px, factor, min_size_px)
+    for i, box in enumerate(boxes.tolist()):
+        got = _moving_blobs(stack[i], bg, np.float32(thr), box, start_px, factor, min_size_px)
         if got is None:
             continue
         (x, y, energy, area, n_cand, second), blob = got
