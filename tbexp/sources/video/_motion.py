@@ -13,7 +13,7 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["reduce_normalised_into", "median_background", "sorting_network", "noise_median", "motion_boxes", "opened_motion", "rescale_to_uint8"]
+__all__ = ["reduce_normalised_into", "median_background", "sorting_network", "sample_median", "motion_boxes", "opened_motion", "rescale_to_uint8"]
 
 
 @jit
@@ -96,12 +96,16 @@ def median_background(stack, step, pairs, out):  # pragma: no cover - compiled
     """``out[:] = np.median(stack[::step], axis=0)`` (float32; the mean of the middle two for an even count).
 
     Each row's values are sorted by the compare-exchange network ``pairs``
-    (:func:`sorting_network`), applied to whole rows at once.
+    (:func:`sorting_network`), applied to whole rows at once. Returns the noise sample:
+    ``np.abs(stack[::step] - out)[:, ::3, ::3]``, flattened in another order (its median is the same).
     """
     n_all, h, w = stack.shape
     k = (n_all + step - 1) // step
     buf = np.empty((k, w), np.float32)
     mid = k // 2
+    ws = (w + 2) // 3
+    noise = np.empty(k * ((h + 2) // 3) * ws, np.float32)
+    q = 0
     for y in range(h):
         for i in range(k):
             buf[i] = stack[i * step, y]
@@ -117,6 +121,12 @@ def median_background(stack, step, pairs, out):  # pragma: no cover - compiled
         else:
             for x in range(w):
                 out[y, x] = np.float32(0.5) * (buf[mid - 1, x] + buf[mid, x])
+        if y % 3 == 0:  # the frames' differences from their median, at every third pixel
+            for i in range(k):
+                for x in range(0, w, 3):
+                    noise[q] = abs(buf[i, x] - out[y, x])
+                    q += 1
+    return noise
 
 
 def sorting_network(n: int) -> np.ndarray:
@@ -169,19 +179,8 @@ def _kth_smallest(v, k):  # pragma: no cover - compiled
 
 
 @jit
-def noise_median(stack, bg, step):  # pragma: no cover - compiled
-    """``np.median(np.abs(stack - bg)[::step, ::3, ::3])`` (float32), without the other differences."""
-    n_all, h, w = stack.shape
-    k = (n_all + step - 1) // step
-    hs, ws = (h + 2) // 3, (w + 2) // 3
-    v = np.empty(k * hs * ws, np.float32)
-    q = 0
-    for i in range(k):
-        for y in range(hs):
-            r, b = stack[i * step, 3 * y], bg[3 * y]
-            for x in range(ws):
-                v[q] = abs(r[3 * x] - b[3 * x])
-                q += 1
+def sample_median(v):  # pragma: no cover - compiled
+    """``np.median(v)`` of non-negative float32 values (the mean, float32, of the middle two for an even count)."""
     n = v.size
     a, n_le = _kth_smallest(v, (n - 1) // 2)
     if n % 2:

@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._motion import median_background, motion_boxes, noise_median, opened_motion, reduce_normalised_into, sorting_network
+from ._motion import median_background, motion_boxes, opened_motion, reduce_normalised_into, sample_median, sorting_network
 from .camera import camera_motion
 from .locate import fill_holes
 from .match import reduce_block
@@ -369,8 +369,8 @@ def detect_bob(
     # the per-pixel median of every step-th frame (its background), then every frame's
     # difference from it, thresholded: fused passes (._motion), each pixel read once
     bg = np.empty(stack.shape[1:], np.float32)
-    median_background(stack, step, sorting_network(len(range(0, len(stack), step))), bg)
-    noise = 1.4826 * float(noise_median(stack, bg, step))
+    noise_sample = median_background(stack, step, sorting_network(len(range(0, len(stack), step))), bg)
+    noise = 1.4826 * float(sample_median(noise_sample))
     thr = max(6.0 * noise, 6.0)
     counts = np.empty(len(stack), np.int64)
     boxes = np.empty((len(stack), 4), np.int64)
