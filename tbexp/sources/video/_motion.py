@@ -13,7 +13,7 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["reduce_normalised_into", "median_background", "sorting_network", "sample_median", "motion_boxes", "opened_motion", "rescale_to_uint8"]
+__all__ = ["reduce_sums_into", "median_background", "sorting_network", "sample_median", "motion_boxes", "opened_motion", "rescale_to_uint8"]
 
 
 @jit
@@ -35,31 +35,25 @@ def _block_sums_row(img, f, y, w, acc):  # pragma: no cover - compiled
 
 
 @jit
-def reduce_normalised_into(img, f, out):  # pragma: no cover - compiled
-    """``out[:] = normalise_brightness(reduce_block(img, f))`` for a uint8 frame ``img``; returns ``(out.min(), out.max())``.
+def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
+    """Block sums by ``f`` of a uint8 frame into ``out`` (uint16); returns ``(scale, smallest sum, largest sum)``.
 
-    The block means are ``float32(sum) * float32(1 / f**2)`` (OpenCV's ``INTER_AREA`` for an
-    integer factor); the median brightness is that of every fourth reduced row and column
-    (as :func:`~.detect.normalise_brightness` samples it), found from a histogram of their
-    block sums.
+    The frame as :func:`~.detect.normalise_brightness` of :func:`~.match.reduce_block` makes it
+    is ``(float32(sum) * float32(1 / f**2)) * scale`` (OpenCV's ``INTER_AREA`` for an integer
+    factor, then the brightness's factor, in float32): ``scale`` is ``128`` over the median
+    of every fourth reduced row and column, found from a histogram of their block sums.
     """
     h, w = out.shape
     inv = np.float32(1.0 / (f * f))
     acc = np.empty(w, np.int32)
-    if f == 1:
-        hist = np.zeros(256, np.int64)
-        for yi in range(0, h, 4):
-            for xi in range(0, w, 4):
-                hist[img[yi, xi]] += 1
-    else:
-        hist = np.zeros(255 * f * f + 1, np.int64)
-        for yi in range(0, h, 4):
-            for xi in range(0, w, 4):
-                s = np.int32(0)
-                for dy in range(f):
-                    for dx in range(f):
-                        s += np.int32(img[yi * f + dy, xi * f + dx])
-                hist[s] += 1
+    hist = np.zeros(255 * f * f + 1, np.int64)
+    for yi in range(0, h, 4):
+        for xi in range(0, w, 4):
+            s = np.int32(0)
+            for dy in range(f):
+                for dx in range(f):
+                    s += np.int32(img[yi * f + dy, xi * f + dx])
+            hist[s] += 1
     n = ((h + 3) // 4) * ((w + 3) // 4)
     # np.median: the middle value, or the mean (float32) of the two middle values
     want_lo, want_hi = (n - 1) // 2, n // 2
@@ -83,21 +77,24 @@ def reduce_normalised_into(img, f, out):  # pragma: no cover - compiled
                 acc[x] = np.int32(img[y, x])
         else:
             _block_sums_row(img, f, y, w, acc)
+        o = out[y]
         for x in range(w):
-            out[y, x] = (np.float32(acc[x]) * inv) * scale
+            o[x] = np.uint16(acc[x])
         s_min = min(s_min, acc[:w].min())
         s_max = max(s_max, acc[:w].max())
-    # the map from sums to values is monotonic: the extremes are those of the sums
-    return (np.float32(s_min) * inv) * scale, (np.float32(s_max) * inv) * scale
+    return scale, s_min, s_max
 
 
 @jit
-def median_background(stack, step, pairs, out):  # pragma: no cover - compiled
-    """``out[:] = np.median(stack[::step], axis=0)`` (float32; the mean of the middle two for an even count).
+def median_background(stack, inv, scales, step, pairs, out):  # pragma: no cover - compiled
+    """``out[:] = np.median(frames[::step], axis=0)`` (float32; the mean of the middle two for an even count).
+
+    Frame ``i`` is ``(float32(stack[i]) * inv) * scales[i]`` (float32; block sums and their
+    factors, or float frames with ``inv = scales[i] = 1``).
 
     Each row's values are sorted by the compare-exchange network ``pairs``
     (:func:`sorting_network`), applied to whole rows at once. Returns the noise sample:
-    ``np.abs(stack[::step] - out)[:, ::3, ::3]``, flattened in another order (its median is the same).
+    ``np.abs(frames[::step] - out)[:, ::3, ::3]``, flattened in another order (its median is the same).
     """
     n_all, h, w = stack.shape
     k = (n_all + step - 1) // step
@@ -108,7 +105,9 @@ def median_background(stack, step, pairs, out):  # pragma: no cover - compiled
     q = 0
     for y in range(h):
         for i in range(k):
-            buf[i] = stack[i * step, y]
+            r, sc, bi = stack[i * step, y], scales[i * step], buf[i]
+            for x in range(w):
+                bi[x] = (np.float32(r[x]) * inv) * sc
         for p in range(pairs.shape[0]):
             i, j = pairs[p, 0], pairs[p, 1]
             bi, bj = buf[i], buf[j]
@@ -190,8 +189,10 @@ def sample_median(v):  # pragma: no cover - compiled
 
 
 @jit
-def motion_boxes(stack, bg, thr, counts, boxes):  # pragma: no cover - compiled
-    """Count and bounding box of each frame's moving pixels, ``np.abs(stack[i] - bg) > thr`` (float32), not stored.
+def motion_boxes(stack, inv, scales, bg, thr, counts, boxes):  # pragma: no cover - compiled
+    """Count and bounding box of each frame's moving pixels, ``np.abs(frames[i] - bg) > thr`` (float32), not stored.
+
+    Frame ``i`` as in :func:`median_background`.
 
     ``boxes[i] = (x0, y0, x1, y1)`` (``x1, y1`` exclusive; all 0 when none moves).
     """
@@ -202,10 +203,10 @@ def motion_boxes(stack, bg, thr, counts, boxes):  # pragma: no cover - compiled
         y0, y1 = h, 0
         cols[:] = 0
         for y in range(h):
-            r, b = stack[i, y], bg[y]
+            r, b, sc = stack[i, y], bg[y], scales[i]
             rc = 0
             for x in range(w):
-                v = np.uint8(abs(r[x] - b[x]) > thr)
+                v = np.uint8(abs((np.float32(r[x]) * inv) * sc - b[x]) > thr)
                 rc += np.int64(v)
                 cols[x] |= v
             if rc:
@@ -239,8 +240,8 @@ def rescale_to_uint8(img, lo, scale):  # pragma: no cover - compiled
 
 
 @jit
-def opened_motion(frame, bg, thr, x0, y0, x1, y1):  # pragma: no cover - compiled
-    """The moving pixels ``np.abs(frame - bg) > thr`` on ``[y0:y1, x0:x1]``, opened by the 3 px disc (a cross).
+def opened_motion(frame, inv, scale, bg, thr, x0, y0, x1, y1):  # pragma: no cover - compiled
+    """The moving pixels ``np.abs((float32(frame) * inv) * scale - bg) > thr`` on ``[y0:y1, x0:x1]``, opened by the 3 px disc (a cross).
 
     As ``cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc3)`` of the whole frame's mask, cut to the
     region, when the region holds all moving pixels with a margin of one pixel (or the image's
@@ -253,7 +254,7 @@ def opened_motion(frame, bg, thr, x0, y0, x1, y1):  # pragma: no cover - compile
     for y in range(h):
         r, b = frame[y0 + y], bg[y0 + y]
         for x in range(w):
-            raw[y, x] = np.uint8(abs(r[x0 + x] - b[x0 + x]) > thr)
+            raw[y, x] = np.uint8(abs((np.float32(r[x0 + x]) * inv) * scale - b[x0 + x]) > thr)
     ero = np.zeros((h, w), np.uint8)
     for y in range(h):
         for x in range(w):

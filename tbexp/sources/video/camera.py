@@ -63,7 +63,7 @@ def _dominant_flow(flow: np.ndarray, tol: float = 0.5) -> tuple[float, float]:
 
 
 def camera_motion(
-    frames: list[np.ndarray] | np.ndarray,
+    frames: Sequence[np.ndarray] | np.ndarray,
     bob: Sequence[tuple[float, float] | None] | None = None,
     radius: float = 0.0,
     *,
@@ -78,7 +78,7 @@ def camera_motion(
     ----------
     frames : sequence of ndarray
         Gray frames (uint8, or float in any range: all are rescaled to 0–255 the same way),
-        all of one shape, in time order.
+        all of one shape, in time order; only those the steps use are read (with ``value_range``).
     bob : sequence of (float, float) or None, optional
         The bob's position (px) in each frame, ``None`` where unknown. Corners within
         ``radius`` of it, before or after a step, are left out: on a smooth wall the bob's
@@ -109,8 +109,8 @@ def camera_motion(
     >>> round(m.dx), round(m.dy), m.shift > 15
     (-18, 0, True)
     """
-    frames = [np.asarray(f) for f in frames]
-    if len(frames) < 2:
+    n = len(frames)
+    if n < 2:
         return CameraMotion(0.0, 0.0, 0.0, 0, 0)
     if value_range is None:
         lo = min(float(np.min(f)) for f in frames)
@@ -118,13 +118,19 @@ def camera_motion(
     else:
         lo, hi = float(value_range[0]), float(value_range[1])
     scale = 255.0 / (hi - lo) if hi > lo else 1.0
-    # the steps below use a few of the frames: only those are converted
-    steps = np.unique(np.linspace(0, len(frames) - 1, n_checks + 1).round().astype(int))
-    used = set(steps.tolist()) if bob is not None else set(range(0, len(frames), max(1, len(frames) // 32))) | set(steps.tolist())
-    gray = [None if i not in used else f if f.dtype == np.uint8 else
-            rescale_to_uint8(f, lo, scale) if f.dtype == np.float32 and f.ndim == 2 else
-            np.clip((f.astype(np.float32) - lo) * scale, 0, 255).astype(np.uint8) for i, f in enumerate(frames)]
-    med = None if bob is not None else np.median(np.stack(gray[:: max(1, len(gray) // 32)]), axis=0)
+    # the steps below use a few of the frames: only those are converted (and read)
+    steps = np.unique(np.linspace(0, n - 1, n_checks + 1).round().astype(int))
+    used = set(steps.tolist()) if bob is not None else set(range(0, n, max(1, n // 32))) | set(steps.tolist())
+
+    def to_gray(f: np.ndarray) -> np.ndarray:
+        if f.dtype == np.uint8:
+            return f
+        if f.dtype == np.float32 and f.ndim == 2:
+            return rescale_to_uint8(f, lo, scale)
+        return np.clip((f.astype(np.float32) - lo) * scale, 0, 255).astype(np.uint8)
+
+    gray = {i: to_gray(np.asarray(frames[i])) for i in sorted(used)}
+    med = None if bob is not None else np.median(np.stack([gray[i] for i in range(0, n, max(1, n // 32))]), axis=0)
 
     def near_bob(i: int, pts: np.ndarray) -> np.ndarray:
         if bob is None or bob[i] is None:

@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._motion import median_background, motion_boxes, opened_motion, reduce_normalised_into, sample_median, sorting_network
+from ._motion import median_background, motion_boxes, opened_motion, reduce_sums_into, sample_median, sorting_network
 from .camera import camera_motion
 from .locate import fill_holes
 from .match import reduce_block
@@ -117,9 +117,13 @@ def normalise_brightness(img: np.ndarray) -> np.ndarray:
 class LookFrames:
     """The detection look's frames, reduced and brightness-normalised as they are decoded.
 
-    Each frame added becomes ``normalise_brightness(reduce_block(luma, factor))`` (uint8 luma:
-    in one pass, :func:`~._motion.reduce_normalised_into`), stored in one preallocated
-    stack that :func:`detect_bob` takes as it is.
+    Frame ``i`` is ``normalise_brightness(reduce_block(luma, factor))``: for uint8 luma it
+    is kept as its block sums (uint16, :func:`~._motion.reduce_sums_into`) and the factor
+    ``scales[i]`` that makes them that frame, ``(float32(sums) * inv) * scales[i]`` with
+    ``inv = float32(1 / factor**2)``, the same float32 arithmetic, half the memory of the
+    float frames; other luma (or factors above 16, whose sums would overflow) is kept as
+    the float frames themselves (``inv = scales[i] = 1``). :func:`detect_bob` takes it as
+    it is.
 
     Parameters
     ----------
@@ -139,37 +143,67 @@ class LookFrames:
 
     def __init__(self, factor: int, capacity: int):
         self.factor, self.capacity = int(factor), int(capacity)
-        self._stack: np.ndarray | None = None
+        self.stack: np.ndarray | None = None
+        self.scales = np.ones(self.capacity, np.float32)
+        self.inv = np.float32(1.0)
         self._n = 0
         self._lo, self._hi = np.inf, -np.inf
 
     def add(self, luma: np.ndarray) -> None:
         """Reduce and normalise one luma frame (2-D) into the stack."""
         f = self.factor
-        if self._stack is None:
+        sums = luma.dtype == np.uint8 and luma.ndim == 2 and f <= 16
+        if self.stack is None:
             h, w = luma.shape[:2]
-            self._stack = np.empty((self.capacity, h // f, w // f), np.float32)
-        out = self._stack[self._n]
-        if luma.dtype == np.uint8 and luma.ndim == 2:
-            lo, hi = reduce_normalised_into(luma, f, out)
+            self.stack = np.empty((self.capacity, h // f, w // f), np.uint16 if sums else np.float32)
+            self.inv = np.float32(1.0 / (f * f)) if sums else np.float32(1.0)
+        out = self.stack[self._n]
+        if self.stack.dtype == np.uint16:
+            if not sums:
+                raise ValueError("the look's frames change depth: all must be uint8 luma or none")
+            scale, s_min, s_max = reduce_sums_into(luma, f, out)
+            self.scales[self._n] = scale
+            lo, hi = (np.float32(s_min) * self.inv) * scale, (np.float32(s_max) * self.inv) * scale
         else:  # another depth: the two steps as they are
             out[...] = normalise_brightness(reduce_block(luma, f))
-            lo, hi = float(out.min()), float(out.max())
+            lo, hi = out.min(), out.max()
         self._lo, self._hi = min(self._lo, float(lo)), max(self._hi, float(hi))
         self._n += 1
 
     def __len__(self) -> int:
         return self._n
 
+    def __getitem__(self, i: int) -> np.ndarray:
+        """Frame ``i`` (float32, reduced and normalised)."""
+        if not -self._n <= i < self._n:
+            raise IndexError(i)
+        return (self.stack[i].astype(np.float32) * self.inv) * self.scales[i]
+
+    def crop(self, i: int, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+        """``self[i][y0:y1, x0:x1]``, computed on the region only."""
+        return (self.stack[i, y0:y1, x0:x1].astype(np.float32) * self.inv) * self.scales[i]
+
     @property
     def frames(self) -> np.ndarray:
-        """The frames added so far, ``(n, h, w)`` float32 (a view of the stack)."""
-        return self._stack[: self._n] if self._stack is not None else np.empty((0, 0, 0), np.float32)
+        """The frames added so far, ``(n, h, w)`` float32."""
+        if self.stack is None:
+            return np.empty((0, 0, 0), np.float32)
+        return (self.stack[: self._n].astype(np.float32) * self.inv) * self.scales[: self._n, None, None]
 
     @property
     def value_range(self) -> tuple[float, float]:
         """Smallest and largest value of the frames added."""
         return float(self._lo), float(self._hi)
+
+    @classmethod
+    def of(cls, frames) -> LookFrames:
+        """Float frames (a list or an ``(n, h, w)`` array, as :func:`normalise_brightness` makes them) as they are."""
+        stack = np.ascontiguousarray(frames if isinstance(frames, np.ndarray) else np.stack(frames), dtype=np.float32)
+        look = cls(1, len(stack))
+        look.stack, look._n = stack, len(stack)
+        if len(stack):
+            look._lo, look._hi = float(stack.min()), float(stack.max())
+        return look
 
 
 def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
@@ -258,8 +292,8 @@ def _weighted_centre(blob: np.ndarray, diff: np.ndarray) -> tuple[float, float]:
     return mom["m10"] / mom["m00"], mom["m01"] / mom["m00"]
 
 
-def _moving_blobs(frame: np.ndarray, bg: np.ndarray, thr: np.float32, box, start_px, factor: int, min_size_px: float):
-    """The bob's blob among one frame's moving pixels (``|frame - bg| > thr``, opened), on their bounding box ``box``.
+def _moving_blobs(look: LookFrames, i: int, bg: np.ndarray, thr: np.float32, box, start_px, factor: int, min_size_px: float):
+    """The bob's blob among frame ``i``'s moving pixels (``|look[i] - bg| > thr``, opened), on their bounding box ``box``.
 
     ``box``: ``(x0, y0, x1, y1)`` of the moving pixels (:func:`~._motion.motion_boxes`).
     Returns ``((x, y, energy, area, n_candidates, second), (blob, x0, y0))`` (``x, y`` the
@@ -273,7 +307,7 @@ def _moving_blobs(frame: np.ndarray, bg: np.ndarray, thr: np.float32, box, start
         return None
     # the opening (3 px) reaches one pixel beyond the moving pixels: only there it is computed
     ox0, oy0, ox1, oy1 = max(0, bx0 - 1), max(0, by0 - 1), min(w, bx1 + 1), min(h, by1 + 1)
-    m, bx, by, bw, bh = opened_motion(frame, bg, thr, ox0, oy0, ox1, oy1)  # cv2.MORPH_OPEN with _DISC3
+    m, bx, by, bw, bh = opened_motion(look.stack[i], look.inv, look.scales[i], bg, thr, ox0, oy0, ox1, oy1)  # cv2.MORPH_OPEN, _DISC3
     if bw == 0 or bh == 0:
         return None
     piece = m[by : by + bh, bx : bx + bw]
@@ -286,7 +320,7 @@ def _moving_blobs(frame: np.ndarray, bg: np.ndarray, thr: np.float32, box, start
     x1, y1 = min(w, bx + bw + r_merge), min(h, by + bh + r_merge)
     mc = np.zeros((y1 - y0, x1 - x0), np.uint8)
     mc[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw] = piece
-    dc = np.abs(frame[y0:y1, x0:x1] - bg[y0:y1, x0:x1])
+    dc = np.abs(look.crop(i, y0, y1, x0, x1) - bg[y0:y1, x0:x1])
     min_area = 0.25 * np.pi * min_size_px**2
     if n_cc == 2:  # one piece: the bob's candidate alone (the dilation would not join it to anything)
         if a_max < min_area:
@@ -322,7 +356,7 @@ def _moving_blobs(frame: np.ndarray, bg: np.ndarray, thr: np.float32, box, start
 
 
 def detect_bob(
-    frames: list[np.ndarray],
+    frames: list[np.ndarray] | np.ndarray | LookFrames,
     indices: list[int],
     factor: int,
     *,
@@ -338,7 +372,7 @@ def detect_bob(
     ----------
     frames:
         Reduced luma frames (float32, normalised by :func:`normalise_brightness`): a list,
-        or one array ``(n, h, w)`` (:attr:`LookFrames.frames`, used as it is).
+        an array ``(n, h, w)``, or the :class:`LookFrames` they were reduced into.
     indices:
         Their frame numbers in the clip.
     factor:
@@ -353,7 +387,7 @@ def detect_bob(
         A second blob with at least this fraction of the bob's motion energy, seen in a
         third of the frames or more, is a second moving object (an error).
     value_range:
-        The frames' smallest and largest value, if known (:attr:`LookFrames.value_range`).
+        The frames' smallest and largest value, if known (a :class:`LookFrames` knows them).
 
     Returns
     -------
@@ -364,17 +398,20 @@ def detect_bob(
     TrackingError
         No moving object; two moving objects; the camera moves.
     """
-    stack = np.ascontiguousarray(frames if isinstance(frames, np.ndarray) else np.stack(frames), dtype=np.float32)
+    look = frames if isinstance(frames, LookFrames) else LookFrames.of(frames)
+    if value_range is None and isinstance(frames, LookFrames):
+        value_range = look.value_range
+    stack, inv, scales = look.stack[: len(look)], look.inv, look.scales[: len(look)]
     step = max(1, len(stack) // BACKGROUND_FRAMES)
     # the per-pixel median of every step-th frame (its background), then every frame's
     # difference from it, thresholded: fused passes (._motion), each pixel read once
     bg = np.empty(stack.shape[1:], np.float32)
-    noise_sample = median_background(stack, step, sorting_network(len(range(0, len(stack), step))), bg)
+    noise_sample = median_background(stack, inv, scales, step, sorting_network(len(range(0, len(stack), step))), bg)
     noise = 1.4826 * float(sample_median(noise_sample))
     thr = max(6.0 * noise, 6.0)
     counts = np.empty(len(stack), np.int64)
     boxes = np.empty((len(stack), 4), np.int64)
-    motion_boxes(stack, bg, np.float32(thr), counts, boxes)
+    motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
     changed = counts / float(bg.size)
     changed_med = float(np.median(changed))
     if changed_med > 0.25:
@@ -389,7 +426,7 @@ def detect_bob(
     areas = []
     core_areas = []  # the bob without a shadow beside it
     for i, box in enumerate(boxes.tolist()):
-        got = _moving_blobs(stack[i], bg, np.float32(thr), box, start_px, factor, min_size_px)
+        got = _moving_blobs(look, i, bg, np.float32(thr), box, start_px, factor, min_size_px)
         if got is None:
             continue
         (x, y, energy, area, n_cand, second), blob = got
@@ -399,8 +436,8 @@ def detect_bob(
         core_areas.append(float(blob[0].sum()))
         if second is not None and second[0] >= second_object_ratio * energy:
             two.append((i, (x * factor, y * factor), (second[1] * factor, second[2] * factor)))
-    _check_camera(stack, found, areas, factor, indices, path, value_range)
-    if len(found) < max(3, 0.2 * len(frames)) or len({f[0] for f in found}) < 3:
+    _check_camera(look, found, areas, factor, indices, path, value_range)
+    if len(found) < max(3, 0.2 * len(look)) or len({f[0] for f in found}) < 3:
         raise TrackingError(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
             f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",

@@ -282,7 +282,7 @@ def _look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px) -> D
                 small.add(_luma(frame))
                 idx.append(k)
         try:
-            return detect_bob(small.frames, idx, fb, path=fp.path, start_px=start_px, value_range=small.value_range)
+            return detect_bob(small, idx, fb, path=fp.path, start_px=start_px)
         except TrackingError as exc:
             if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
                 raise
