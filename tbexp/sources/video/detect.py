@@ -18,6 +18,14 @@ Whatever its colour or material (dark, white, coloured, shiny steel) and whateve
 static background (plain, textured, cluttered, a barrier and magnets in view), the bob is
 what moves. Bad clips get a :class:`~tbexp.sources.errors.TrackingError` naming the file
 and a frame: nothing moves; two objects move; the whole picture moves (a moving camera).
+
+The per-pixel work is done in fused passes (:mod:`._motion`, numba): each frame is reduced
+and normalised as it is decoded (:class:`~.look.LookFrames`: block sums and a factor per
+frame); one pass takes the median background (a sorting network over rows) and the noise
+sample; one finds each frame's moving pixels' count and bounding box without storing the
+differences; the opening, the blobs and their differences are computed on that box only.
+They do the float32 arithmetic of the numpy expressions they replace, in the same order,
+so the detection is the same (``tests/test_video_detect_kernels.py``).
 """
 
 from __future__ import annotations
