@@ -159,12 +159,16 @@ def camera_motion(
             continue
         p0 = pts.astype(np.float32).reshape(-1, 1, 2)
         p1, st1, _ = cv2.calcOpticalFlowPyrLK(gray[a], gray[b], p0, None, **_LK)
-        back, st2, _ = cv2.calcOpticalFlowPyrLK(gray[b], gray[a], p1, None, **_LK)
-        # a corner counts if it has texture (LK's eigenvalue threshold) and comes back to where
-        # it started when followed the other way (a smooth wall's noise does not)
-        round_trip = np.hypot(*(back - p0).reshape(-1, 2).T)
         p1 = p1.reshape(-1, 2)
-        ok = (st1.ravel() == 1) & (st2.ravel() == 1) & (round_trip < 0.5) & ~near_bob(int(b), p1)
+        # a corner counts if it has texture (LK's eigenvalue threshold), is away from the bob and
+        # comes back to where it started when followed the other way (a smooth wall's noise does
+        # not); only the corners that can still count are followed back (each on its own)
+        ok = (st1.ravel() == 1) & ~near_bob(int(b), p1)
+        if ok.sum() < min_features:
+            continue
+        back, st2, _ = cv2.calcOpticalFlowPyrLK(gray[b], gray[a], p1[ok].reshape(-1, 1, 2), None, **_LK)
+        round_trip = np.hypot(*(back.reshape(-1, 2) - p0.reshape(-1, 2)[ok]).T)
+        ok[ok] = (st2.ravel() == 1) & (round_trip < 0.5)
         if ok.sum() < min_features:
             continue
         n_used = max(n_used, int(ok.sum()))
