@@ -250,26 +250,35 @@ def opened_motion(frame, inv, scale, bg, thr, x0, y0, x1, y1):  # pragma: no cov
     region coordinates) and its bounding box (``bw = 0`` if nothing is left).
     """
     h, w = y1 - y0, x1 - x0
-    raw = np.empty((h, w), np.uint8)
+    raw = np.ones((h + 2, w + 2), np.uint8)  # the erosion's edge: set
     for y in range(h):
-        r, b = frame[y0 + y], bg[y0 + y]
+        r, b, o = frame[y0 + y], bg[y0 + y], raw[y + 1]
         for x in range(w):
-            raw[y, x] = np.uint8(abs((np.float32(r[x0 + x]) * inv) * scale - b[x0 + x]) > thr)
-    ero = np.zeros((h, w), np.uint8)
+            o[x + 1] = np.uint8(abs((np.float32(r[x0 + x]) * inv) * scale - b[x0 + x]) > thr)
+    ero = np.zeros((h + 2, w + 2), np.uint8)  # the dilation's edge: empty
+    for y in range(1, h + 1):
+        up, mid, down, o = raw[y - 1], raw[y], raw[y + 1], ero[y]
+        for x in range(1, w + 1):
+            o[x] = mid[x] & up[x] & down[x] & mid[x - 1] & mid[x + 1]
+    out = np.empty((h, w), np.uint8)
+    cols = np.zeros(w, np.uint8)
+    by0, by1 = h, 0
     for y in range(h):
+        up, mid, down, o = ero[y], ero[y + 1], ero[y + 2], out[y]
+        any_ = np.uint8(0)
         for x in range(w):
-            if raw[y, x] and (y == 0 or raw[y - 1, x]) and (y == h - 1 or raw[y + 1, x]) \
-                    and (x == 0 or raw[y, x - 1]) and (x == w - 1 or raw[y, x + 1]):
-                ero[y, x] = 1
-    out = np.zeros((h, w), np.uint8)
-    bx0, by0, bx1, by1 = w, h, 0, 0
-    for y in range(h):
-        for x in range(w):
-            if ero[y, x] or (y > 0 and ero[y - 1, x]) or (y < h - 1 and ero[y + 1, x]) \
-                    or (x > 0 and ero[y, x - 1]) or (x < w - 1 and ero[y, x + 1]):
-                out[y, x] = 1
-                bx0, by0 = min(bx0, x), min(by0, y)
-                bx1, by1 = max(bx1, x + 1), max(by1, y + 1)
-    if bx1 == 0:
+            v = mid[x + 1] | up[x + 1] | down[x + 1] | mid[x] | mid[x + 2]
+            o[x] = v
+            cols[x] |= v
+            any_ |= v
+        if any_:
+            by0 = min(by0, y)
+            by1 = y + 1
+    if by1 == 0:
         return out, 0, 0, 0, 0
+    bx0, bx1 = 0, w
+    while cols[bx0] == 0:
+        bx0 += 1
+    while cols[bx1 - 1] == 0:
+        bx1 -= 1
     return out, bx0, by0, bx1 - bx0, by1 - by0
