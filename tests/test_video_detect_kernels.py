@@ -171,3 +171,10 @@ def test_detection_of_the_look_equals_that_of_its_float_frames():
     assert (a.frame, a.x, a.y, a.size, a.positions) == (b.frame, b.x, b.y, b.size, b.positions)
     np.testing.assert_array_equal(a.background, b.background)
     assert abs(a.size - 2 * 0.08 * 270) < 3  # the disc's diameter (px, full resolution)
+
+
+def test_a_frame_of_another_size_is_refused():
+    look = LookFrames(2, 3)
+    look.add(np.zeros((40, 60), np.uint8))
+    with pytest.raises(ValueError, match="change size"):
+        look.add(np.zeros((38, 60), np.uint8))

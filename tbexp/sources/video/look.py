@@ -60,7 +60,10 @@ class LookFrames:
             h, w = luma.shape[:2]
             self.stack = np.empty((self.capacity, h // f, w // f), np.uint16 if sums else np.float32)
             self.inv = np.float32(1.0 / (f * f)) if sums else np.float32(1.0)
+            self._first = luma.shape[:2]
         out = self.stack[self._n]
+        if (luma.shape[0] // f, luma.shape[1] // f) != out.shape:
+            raise ValueError(f"the look's frames change size: {luma.shape[:2]} after {self._first}")
         if self.stack.dtype == np.uint16:
             if not sums:
                 raise ValueError("the look's frames change depth: all must be uint8 luma or none")
