@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ._motion import rescale_to_uint8
+
 __all__ = ["CameraMotion", "camera_motion"]
 
 
@@ -61,13 +63,14 @@ def _dominant_flow(flow: np.ndarray, tol: float = 0.5) -> tuple[float, float]:
 
 
 def camera_motion(
-    frames: list[np.ndarray] | np.ndarray,
+    frames: Sequence[np.ndarray] | np.ndarray,
     bob: Sequence[tuple[float, float] | None] | None = None,
     radius: float = 0.0,
     *,
     n_checks: int = 6,
     max_features: int = 100,
     min_features: int = 12,
+    value_range: tuple[float, float] | None = None,
 ) -> CameraMotion:
     """Measure how far the background moves from the first frame over the frames given.
 
@@ -75,7 +78,7 @@ def camera_motion(
     ----------
     frames : sequence of ndarray
         Gray frames (uint8, or float in any range: all are rescaled to 0–255 the same way),
-        all of one shape, in time order.
+        all of one shape, in time order; only those the steps use are read (with ``value_range``).
     bob : sequence of (float, float) or None, optional
         The bob's position (px) in each frame, ``None`` where unknown. Corners within
         ``radius`` of it, before or after a step, are left out: on a smooth wall the bob's
@@ -89,6 +92,9 @@ def camera_motion(
         At most this many corners are followed; a step with fewer than ``min_features``
         background corners is skipped (too little texture to tell), and with none left
         the result says 0 px.
+    value_range : (float, float), optional
+        The frames' smallest and largest value, if known (else they are found; float frames
+        are rescaled from this range to 0–255).
 
     Returns
     -------
@@ -103,18 +109,28 @@ def camera_motion(
     >>> round(m.dx), round(m.dy), m.shift > 15
     (-18, 0, True)
     """
-    frames = [np.asarray(f) for f in frames]
-    if len(frames) < 2:
+    n = len(frames)
+    if n < 2:
         return CameraMotion(0.0, 0.0, 0.0, 0, 0)
-    lo = min(float(np.min(f)) for f in frames)
-    hi = max(float(np.max(f)) for f in frames)
+    if value_range is None:
+        lo = min(float(np.min(f)) for f in frames)
+        hi = max(float(np.max(f)) for f in frames)
+    else:
+        lo, hi = float(value_range[0]), float(value_range[1])
     scale = 255.0 / (hi - lo) if hi > lo else 1.0
-    # the steps below use a few of the frames: only those are converted
-    steps = np.unique(np.linspace(0, len(frames) - 1, n_checks + 1).round().astype(int))
-    used = set(steps.tolist()) if bob is not None else set(range(0, len(frames), max(1, len(frames) // 32))) | set(steps.tolist())
-    gray = [None if i not in used else f if f.dtype == np.uint8 else
-            np.clip((f.astype(np.float32) - lo) * scale, 0, 255).astype(np.uint8) for i, f in enumerate(frames)]
-    med = None if bob is not None else np.median(np.stack(gray[:: max(1, len(gray) // 32)]), axis=0)
+    # the steps below use a few of the frames: only those are converted (and read)
+    steps = np.unique(np.linspace(0, n - 1, n_checks + 1).round().astype(int))
+    used = set(steps.tolist()) if bob is not None else set(range(0, n, max(1, n // 32))) | set(steps.tolist())
+
+    def to_gray(f: np.ndarray) -> np.ndarray:
+        if f.dtype == np.uint8:
+            return f
+        if f.dtype == np.float32 and f.ndim == 2:
+            return rescale_to_uint8(f, lo, scale)
+        return np.clip((f.astype(np.float32) - lo) * scale, 0, 255).astype(np.uint8)
+
+    gray = {i: to_gray(np.asarray(frames[i])) for i in sorted(used)}
+    med = None if bob is not None else np.median(np.stack([gray[i] for i in range(0, n, max(1, n // 32))]), axis=0)
 
     def near_bob(i: int, pts: np.ndarray) -> np.ndarray:
         if bob is None or bob[i] is None:
@@ -143,12 +159,16 @@ def camera_motion(
             continue
         p0 = pts.astype(np.float32).reshape(-1, 1, 2)
         p1, st1, _ = cv2.calcOpticalFlowPyrLK(gray[a], gray[b], p0, None, **_LK)
-        back, st2, _ = cv2.calcOpticalFlowPyrLK(gray[b], gray[a], p1, None, **_LK)
-        # a corner counts if it has texture (LK's eigenvalue threshold) and comes back to where
-        # it started when followed the other way (a smooth wall's noise does not)
-        round_trip = np.hypot(*(back - p0).reshape(-1, 2).T)
         p1 = p1.reshape(-1, 2)
-        ok = (st1.ravel() == 1) & (st2.ravel() == 1) & (round_trip < 0.5) & ~near_bob(int(b), p1)
+        # a corner counts if it has texture (LK's eigenvalue threshold), is away from the bob and
+        # comes back to where it started when followed the other way (a smooth wall's noise does
+        # not); only the corners that can still count are followed back (each on its own)
+        ok = (st1.ravel() == 1) & ~near_bob(int(b), p1)
+        if ok.sum() < min_features:
+            continue
+        back, st2, _ = cv2.calcOpticalFlowPyrLK(gray[b], gray[a], p1[ok].reshape(-1, 1, 2), None, **_LK)
+        round_trip = np.hypot(*(back.reshape(-1, 2) - p0.reshape(-1, 2)[ok]).T)
+        ok[ok] = (st2.ravel() == 1) & (round_trip < 0.5)
         if ok.sum() < min_features:
             continue
         n_used = max(n_used, int(ok.sum()))

@@ -18,6 +18,14 @@ Whatever its colour or material (dark, white, coloured, shiny steel) and whateve
 static background (plain, textured, cluttered, a barrier and magnets in view), the bob is
 what moves. Bad clips get a :class:`~tbexp.sources.errors.TrackingError` naming the file
 and a frame: nothing moves; two objects move; the whole picture moves (a moving camera).
+
+The per-pixel work is done in fused passes (:mod:`._motion`, numba): each frame is reduced
+and normalised as it is decoded (:class:`~.look.LookFrames`: block sums and a factor per
+frame); one pass takes the median background (a sorting network over rows) and the noise
+sample; one finds each frame's moving pixels' count and bounding box without storing the
+differences; the opening, the blobs and their differences are computed on that box only.
+They do the float32 arithmetic of the numpy expressions they replace, in the same order,
+so the detection is the same (``tests/test_video_detect_kernels.py``).
 """
 
 from __future__ import annotations
@@ -28,10 +36,13 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
+from ._motion import median_background, motion_boxes, opened_motion, sample_median, sorting_network
 from .camera import camera_motion
 from .locate import fill_holes
+from .look import LookFrames, normalise_brightness
 
-__all__ = ["DETECT_SECONDS", "DETECT_SECONDS_LONG", "DETECT_FRAMES", "DETECT_SIZE", "Detection", "detect_bob", "normalise_brightness"]
+__all__ = ["DETECT_SECONDS", "DETECT_SECONDS_LONG", "DETECT_FRAMES", "DETECT_SIZE", "Detection", "LookFrames", "detect_bob",
+           "normalise_brightness"]
 
 #: Seconds of the clip's start that the background model is built from (a first look).
 DETECT_SECONDS = 0.6
@@ -50,6 +61,25 @@ CAMERA_SHIFT_FRACTION = 0.005
 BACKGROUND_FRAMES = 16
 
 _DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+_DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+
+
+def _percentile(vals: np.ndarray, q: float) -> float:
+    """``np.percentile(vals, q)`` (its linear method, the same float arithmetic) by one partition, without its overhead.
+
+    ``vals``: float32, one dimension, no NaN.
+    """
+    n = vals.size
+    qq = q / 100
+    vi = n * qq + (1 + qq * (1 - 1 - 1)) - 1  # numpy's virtual index for alpha = beta = 1
+    if vi >= n - 1:
+        return float(vals.max())
+    lo = 0 if vi < 0 else int(np.floor(vi))
+    part = np.partition(vals, (lo, lo + 1))
+    a, b = part[lo], part[lo + 1]
+    t = vi - lo
+    d = b - a
+    return float(b - d * (1 - t) if t >= 0.5 else a + d * t)
 
 
 @dataclass(frozen=True)
@@ -85,18 +115,11 @@ class Detection:
     changed_fraction: float
 
 
-def normalise_brightness(img: np.ndarray) -> np.ndarray:
-    """``img`` divided by its median brightness, times 128 (float32): flicker removed."""
-    img = np.asarray(img, np.float32)
-    med = float(np.median(img[::4, ::4]))
-    return img * np.float32(128.0 / max(med, 1.0))
-
-
 def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
     """Least-squares circle through a blob's outline (``None`` if it is not round)."""
     from ..calibration import fit_circle
 
-    filled = cv2.morphologyEx(blob, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+    filled = cv2.morphologyEx(blob, cv2.MORPH_CLOSE, _DISC5)
     contours, _ = cv2.findContours(filled, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         return None
@@ -121,20 +144,24 @@ def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fracti
     (a bob with a dark rim and a bright inside, or faint reflections, keeps its whole blob).
     """
     vals = diff[blob]
-    if vals.size < 8:
+    n_blob = vals.size
+    if n_blob < 8:
         return blob
-    strong = (blob & (diff > level * float(np.percentile(vals, 95)))).astype(np.uint8)
+    strong = (blob & (diff > level * _percentile(vals, 95))).view(np.uint8)
     n, lab = cv2.connectedComponents(strong, connectivity=8)
     if n < 2:
         return blob
-    energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
-    core = lab == int(np.argmax(energy)) + 1
-    core = cv2.morphologyEx(core.astype(np.uint8), cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+    if n == 2:  # one strong part: it is the core
+        core = strong
+    else:
+        energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
+        core = (lab == int(np.argmax(energy)) + 1).view(np.uint8)
+    core = cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)
     core = fill_holes(core) > 0  # a bright middle or a highlight is part of the bob
-    outside = int((blob & ~core).sum())
+    outside = np.count_nonzero(blob & ~core)
     # a faint part inside the bob's outline (a steel ball's reflections) is the bob; a faint
     # part beside it, a quarter of the blob or more, is its shadow
-    if outside < 0.25 * blob.sum() or core.sum() < min_fraction * blob.sum():
+    if outside < 0.25 * n_blob or np.count_nonzero(core) < min_fraction * n_blob:
         return blob
     return core & blob
 
@@ -152,14 +179,14 @@ def _moves_in_step(two: list[tuple[int, tuple[float, float], tuple[float, float]
     return motion > 0 and float(np.hypot(*(p2 - p1).std(axis=0))) < motion / 3
 
 
-def _check_camera(frames, found, areas, factor, indices, path) -> None:
+def _check_camera(frames, found, areas, factor, indices, path, value_range=None) -> None:
     """Raise if the background moves: the camera pans, drifts or is held in the hand."""
     bob: list[tuple[float, float] | None] = [None] * len(frames)
     for f in found:
         bob[f[0]] = (f[1], f[2])
     radius = 1.5 * float(np.sqrt(max(areas) / np.pi)) + 4.0 if areas else 0.0
     radius = min(radius, 0.15 * min(frames[0].shape))
-    cam = camera_motion(frames, bob, radius)
+    cam = camera_motion(frames, bob, radius, value_range=value_range)
     if cam.shift * factor > max(CAMERA_SHIFT_PX, CAMERA_SHIFT_FRACTION * frames[0].shape[1] * factor):
         raise TrackingError(
             f"the camera moves: the background shifts by about ({cam.dx * factor:+.0f}, {cam.dy * factor:+.0f}) px "
@@ -168,31 +195,55 @@ def _check_camera(frames, found, areas, factor, indices, path) -> None:
             path=path, frame=indices[cam.position])
 
 
-def _moving_blobs(m: np.ndarray, d: np.ndarray, start_px, factor: int, min_size_px: float):
-    """The bob's blob in one frame's motion mask ``m`` (difference ``d``), on the moving pixels' bounding box.
+def _weighted_centre(blob: np.ndarray, diff: np.ndarray) -> tuple[float, float]:
+    """Centre of the pixels ``blob`` (bool), weighted by ``diff``: ``(x, y)`` px (the image moments)."""
+    mom = cv2.moments(diff * blob)
+    return mom["m10"] / mom["m00"], mom["m01"] / mom["m00"]
 
-    Returns ``((x, y, energy, area, n_candidates, second), blob)`` (``x, y`` the
+
+def _moving_blobs(look: LookFrames, i: int, bg: np.ndarray, thr: np.float32, box, start_px, factor: int, min_size_px: float):
+    """The bob's blob among frame ``i``'s moving pixels (``|look[i] - bg| > thr``, opened), on their bounding box ``box``.
+
+    ``box``: ``(x0, y0, x1, y1)`` of the moving pixels (:func:`~._motion.motion_boxes`).
+    Returns ``((x, y, energy, area, n_candidates, second), (blob, x0, y0))`` (``x, y`` the
     difference-weighted centre in reduced px; ``second``: ``(energy, x, y)`` of the next
-    strongest blob or ``None``; ``blob``: the bob's pixels, uint8, full frame) or ``None``.
+    strongest blob or ``None``; ``blob``: the bob's pixels, bool, on the region whose top
+    left corner is ``(x0, y0)``) or ``None``.
     """
-    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _DISC3)
-    bx, by, bw, bh = cv2.boundingRect(m)
+    h, w = bg.shape
+    bx0, by0, bx1, by1 = box
+    if bx1 <= bx0 or by1 <= by0:
+        return None
+    # the opening (3 px) reaches one pixel beyond the moving pixels: only there it is computed
+    ox0, oy0, ox1, oy1 = max(0, bx0 - 1), max(0, by0 - 1), min(w, bx1 + 1), min(h, by1 + 1)
+    m, bx, by, bw, bh = opened_motion(look.stack[i], look.inv, look.scales[i], bg, thr, ox0, oy0, ox1, oy1)  # cv2.MORPH_OPEN, _DISC3
     if bw == 0 or bh == 0:
         return None
-    _, _, stats, _ = cv2.connectedComponentsWithStats(m[by : by + bh, bx : bx + bw], connectivity=8)
-    a_max = float(stats[1:, cv2.CC_STAT_AREA].max())
+    piece = m[by : by + bh, bx : bx + bw]
+    bx, by = bx + ox0, by + oy0
+    n_cc, _, stats, _ = cv2.connectedComponentsWithStats(piece, connectivity=8)
+    a_max = float(stats[1, cv2.CC_STAT_AREA]) if n_cc == 2 else float(stats[1:, cv2.CC_STAT_AREA].max())
     r_merge = int(max(2, round(0.35 * np.sqrt(a_max))))
     # the bounding box, widened by the merging radius: all the dilation can reach
     x0, y0 = max(0, bx - r_merge), max(0, by - r_merge)
-    x1, y1 = min(m.shape[1], bx + bw + r_merge), min(m.shape[0], by + bh + r_merge)
-    mc, dc = m[y0:y1, x0:x1], d[y0:y1, x0:x1]
+    x1, y1 = min(w, bx + bw + r_merge), min(h, by + bh + r_merge)
+    mc = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    mc[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw] = piece
+    dc = np.abs(look.crop(i, y0, y1, x0, x1) - bg[y0:y1, x0:x1])
+    min_area = 0.25 * np.pi * min_size_px**2
+    if n_cc == 2:  # one piece: the bob's candidate alone (the dilation would not join it to anything)
+        if a_max < min_area:
+            return None
+        blob = _bob_core(mc.view(bool), dc)
+        x, y = _weighted_centre(blob, dc)
+        return (x + x0, y + y0, float(dc[mc.view(bool)].sum()), a_max, 1, None), (blob, x0, y0)
     dil = cv2.dilate(mc, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_merge + 1, 2 * r_merge + 1)))
     n, lab = cv2.connectedComponents(dil, connectivity=8)
     lab = lab * mc  # the groups, restricted to the moving pixels themselves
     energy = np.bincount(lab.ravel(), weights=dc.ravel(), minlength=n)[1:]
     area = np.bincount(lab.ravel(), minlength=n)[1:].astype(float)
     order = np.argsort(energy)[::-1]
-    cand = [j for j in order if area[j] >= 0.25 * np.pi * min_size_px**2]
+    cand = [j for j in order if area[j] >= min_area]
     if not cand:
         return None
     if start_px is not None:
@@ -204,20 +255,17 @@ def _moving_blobs(m: np.ndarray, d: np.ndarray, start_px, factor: int, min_size_
         cand = [near] + [c for c in cand if c != near]
     j = cand[0]
     blob = _bob_core(lab == j + 1, dc)
-    ys, xs = np.nonzero(blob)
-    w = dc[ys, xs]
-    x, y = float((xs * w).sum() / w.sum()) + x0, float((ys * w).sum() / w.sum()) + y0
+    x, y = _weighted_centre(blob, dc)
+    x, y = x + x0, y + y0
     second = None
     if len(cand) > 1:
         ys2, xs2 = np.nonzero(lab == cand[1] + 1)
         second = (float(energy[cand[1]]), float(xs2.mean()) + x0, float(ys2.mean()) + y0)
-    full = np.zeros(m.shape, np.uint8)
-    full[y0:y1, x0:x1] = blob
-    return (x, y, float(energy[j]), float(area[j]), len(cand), second), full
+    return (x, y, float(energy[j]), float(area[j]), len(cand), second), (blob, x0, y0)
 
 
 def detect_bob(
-    frames: list[np.ndarray],
+    frames: list[np.ndarray] | np.ndarray | LookFrames,
     indices: list[int],
     factor: int,
     *,
@@ -225,13 +273,15 @@ def detect_bob(
     start_px: tuple[float, float] | None = None,
     min_size_px: float = 4.0,
     second_object_ratio: float = 0.35,
+    value_range: tuple[float, float] | None = None,
 ) -> Detection:
     """Find the one swinging object in reduced, brightness-normalised luma frames.
 
     Parameters
     ----------
     frames:
-        Reduced luma frames (float32, normalised by :func:`normalise_brightness`).
+        Reduced luma frames (float32, normalised by :func:`normalise_brightness`): a list,
+        an array ``(n, h, w)``, or the :class:`LookFrames` they were reduced into.
     indices:
         Their frame numbers in the clip.
     factor:
@@ -245,6 +295,8 @@ def detect_bob(
     second_object_ratio:
         A second blob with at least this fraction of the bob's motion energy, seen in a
         third of the frames or more, is a second moving object (an error).
+    value_range:
+        The frames' smallest and largest value, if known (a :class:`LookFrames` knows them).
 
     Returns
     -------
@@ -255,17 +307,21 @@ def detect_bob(
     TrackingError
         No moving object; two moving objects; the camera moves.
     """
-    stack = np.stack(frames)
-    step = max(1, len(frames) // BACKGROUND_FRAMES)
-    sample = np.sort(stack[::step], axis=0)  # the per-pixel median (a sort of a few values beats np.median's partition)
-    mid = sample.shape[0] // 2
-    bg = (sample[mid] if sample.shape[0] % 2 else 0.5 * (sample[mid - 1] + sample[mid])).astype(np.float32)
-    del sample
-    diffs = np.abs(stack - bg[None])
-    noise = 1.4826 * float(np.median(diffs[::step, ::3, ::3]))
+    look = frames if isinstance(frames, LookFrames) else LookFrames.of(frames)
+    if value_range is None and isinstance(frames, LookFrames):
+        value_range = look.value_range
+    stack, inv, scales = look.stack[: len(look)], look.inv, look.scales[: len(look)]
+    step = max(1, len(stack) // BACKGROUND_FRAMES)
+    # the per-pixel median of every step-th frame (its background), then every frame's
+    # difference from it, thresholded: fused passes (._motion), each pixel read once
+    bg = np.empty(stack.shape[1:], np.float32)
+    noise_sample = median_background(stack, inv, scales, step, sorting_network(len(range(0, len(stack), step))), bg)
+    noise = 1.4826 * float(sample_median(noise_sample))
     thr = max(6.0 * noise, 6.0)
-    masks = (diffs > thr).view(np.uint8)
-    changed = np.count_nonzero(masks.reshape(len(frames), -1), axis=1) / float(masks[0].size)
+    counts = np.empty(len(stack), np.int64)
+    boxes = np.empty((len(stack), 4), np.int64)
+    motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
+    changed = counts / float(bg.size)
     changed_med = float(np.median(changed))
     if changed_med > 0.25:
         k = int(np.argmax(changed > 0.25))
@@ -274,23 +330,23 @@ def detect_bob(
             "background): is the camera moving? fix the camera (a tripod) or stabilise the clip first",
             path=path, frame=indices[k])
     found: list[tuple[int, float, float, float, float, int]] = []  # (i, x, y, energy, area, n_strong)
-    blobs: dict[int, np.ndarray] = {}
+    blobs: dict[int, tuple[np.ndarray, int, int]] = {}
     two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
     areas = []
     core_areas = []  # the bob without a shadow beside it
-    for i, m in enumerate(masks):
-        got = _moving_blobs(m, diffs[i], start_px, factor, min_size_px)
+    for i, box in enumerate(boxes.tolist()):
+        got = _moving_blobs(look, i, bg, np.float32(thr), box, start_px, factor, min_size_px)
         if got is None:
             continue
         (x, y, energy, area, n_cand, second), blob = got
         found.append((i, x, y, energy, area, n_cand))
         blobs[i] = blob
         areas.append(area)
-        core_areas.append(float(blob.sum()))
+        core_areas.append(float(blob[0].sum()))
         if second is not None and second[0] >= second_object_ratio * energy:
             two.append((i, (x * factor, y * factor), (second[1] * factor, second[2] * factor)))
-    _check_camera(frames, found, areas, factor, indices, path)
-    if len(found) < max(3, 0.2 * len(frames)) or len({f[0] for f in found}) < 3:
+    _check_camera(look, found, areas, factor, indices, path, value_range)
+    if len(found) < max(3, 0.2 * len(look)) or len({f[0] for f in found}) < 3:
         raise TrackingError(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
             f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",
@@ -314,7 +370,10 @@ def detect_bob(
                       for f in found)
     k0 = found.index(first)
     x0, y0 = positions[k0][1], positions[k0][2]
-    fit = _blob_circle(blobs[first[0]])
+    core, cx0, cy0 = blobs[first[0]]
+    full = np.zeros(stack.shape[1:], np.uint8)
+    full[cy0 : cy0 + core.shape[0], cx0 : cx0 + core.shape[1]] = core
+    fit = _blob_circle(full)
     if fit is not None and abs(2 * fit[2] * factor / size - 1) < 0.25:  # a whole round bob: its outline's circle
         x0 = fit[0] * factor + 0.5 * (factor - 1)
         y0 = fit[1] * factor + 0.5 * (factor - 1)
