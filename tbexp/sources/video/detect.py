@@ -49,7 +49,7 @@ DETECT_SECONDS = 0.6
 #: The second, longer look when nothing was seen moving in the first.
 DETECT_SECONDS_LONG = 2.5
 #: At most this many frames of them are analysed (evenly spaced, plus the first four).
-DETECT_FRAMES = 48
+DETECT_FRAMES = 24
 #: Longer side (px) of the reduced frames the detection works on.
 DETECT_SIZE = 480
 #: The background may drift this far (px, full resolution) during the detection's look
