@@ -33,9 +33,13 @@ silhouette centre and the one-place correlation are compiled (first use on a mac
 seconds) or loaded from numba's cache (every later process, ~0.15 s CPU) before the
 timing, which so measures the per-frame cost (``--cold`` reports that once-per-process load).
 
+``--file`` adds your own recordings (any file OpenCV decodes; ``--clips ''`` for only
+them): the same three measurements on each.
+
 Usage::
 
     .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--clips white1080,white540,steel540,red360,phone] [--cold]
+    .venv/bin/python benchmarks/bench_video.py --clips '' --file my_pendulum.mp4
 """
 
 from __future__ import annotations
@@ -119,22 +123,28 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="median of N (CPU time)")
     ap.add_argument("--clips", default=",".join(CLIPS), help="clips to measure: " + ", ".join(CLIPS))
     ap.add_argument("--cold", action="store_true", help="also report the first silhouette call's CPU time (numba cache load)")
+    ap.add_argument("--file", action="append", default=[], help="also measure this video file (repeatable)")
     args = ap.parse_args(argv)
     if args.cold:
         print(f"numba kernels loaded (or compiled) in {cold_start():.3f} s CPU")
     print(f"cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
     rows = []
     with tempfile.TemporaryDirectory(prefix="tbexp-bench-") as tmp:
-        for name in args.clips.split(","):
-            t0 = time.perf_counter()
-            path, n_frames = make_clip(name, tmp, args.seconds)
-            print(f"{CLIPS[name][0]}: {n_frames} frames written in {time.perf_counter() - t0:.0f} s", flush=True)
+        todo = [(name, None) for name in args.clips.split(",") if name] + [(None, f) for f in args.file]
+        for name, path in todo:
+            if name is not None:
+                t0 = time.perf_counter()
+                path, n_frames = make_clip(name, tmp, args.seconds)
+                label = CLIPS[name][0]
+                print(f"{label}: {n_frames} frames written in {time.perf_counter() - t0:.0f} s", flush=True)
+            else:
+                label, n_frames = os.path.basename(path), decode(path, False)
             fns = {
                 "decode": lambda p=path: decode(p, False),
                 "decode luma": lambda p=path: decode(p, True),
                 "track auto": lambda p=path: track_auto(p, decoder_threads=1).frames.size,
             }
-            if CLIPS[name][2] == "white":
+            if name is not None and CLIPS[name][2] == "white":
                 fns["track paper"] = lambda p=path: track_point(p, decoder_threads=1).x_px.size
             for fn in fns.values():  # warm-up, untimed: the file in the OS cache, numba's kernels loaded
                 fn()
@@ -144,7 +154,7 @@ def main(argv=None) -> int:
                     c0 = time.process_time()
                     fn()
                     times[key].append(time.process_time() - c0)
-            rows.append((CLIPS[name][0], n_frames, {k: statistics.median(v) for k, v in times.items()}))
+            rows.append((label, n_frames, {k: statistics.median(v) for k, v in times.items()}))
     print(f"\nload average at the end {os.getloadavg()[0]:.2f} (CPU time, median of {args.repeat}, 1 decoder thread)\n")
     print("| clip | frames | measurement | CPU ms/frame | decode / this |")
     print("|---|---:|---|---:|---:|")
