@@ -1,12 +1,15 @@
-"""The per-pixel arithmetic of :func:`~.locate.silhouette_centre` in two compiled passes (numba).
+"""The silhouette centre of :func:`~.locate.silhouette_centre` in one compiled pass (numba).
 
 On the bob's small window (≤ ~160 px square) the cost of the silhouette centre is the
-fixed overhead of many small NumPy calls, not the pixels. Two kernels replace them:
-:func:`soft_levels` (the levels as order statistics, the soft darkness weights, the dark
-pixels written into a padded mask ready for the outside flood) and :func:`moments` (the
-weights of the silhouette's outline and inside, its bounding box, centroid and longest
-chords). The connected-component floods and the morphology stay with OpenCV (vectorised).
-The tests compare the result with the former NumPy/OpenCV implementation to 1e-4 px
+fixed overhead of many small library calls, not the pixels. :func:`silhouette` does all of
+it on the window: the levels as order statistics, the pixels darker than half-way, the
+flood from the border that fills the holes, the opening, the component nearest to the
+centre (8-connected flood), its outline and inside, and the moments (weights of the
+outline and inside, bounding box, centroid, longest chords). The binary steps reproduce
+OpenCV's (``cv2.floodFill``, ``cv2.morphologyEx`` with ``MORPH_OPEN``, ``cv2.dilate``,
+``cv2.erode`` with ``BORDER_REPLICATE``, ``cv2.boundingRect``) pixel for pixel; the tests
+compare the result with the OpenCV implementation to 1e-6 px
+(``tests/test_video_silhouette_fused.py``) and with the former NumPy one to 1e-4 px
 (``tests/test_video_silhouette_kernel.py``). Compiled once per machine (``cache=True``,
 :func:`tbexp.signal._jit.jit`).
 """
@@ -17,7 +20,10 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["soft_levels", "moments", "select"]
+__all__ = ["silhouette", "select", "flood", "morph"]
+
+#: The 3×3 square of the inside's erosion.
+SQUARE3 = np.ones((3, 3), np.uint8)
 
 
 def _select(a, k, lo, hi):
@@ -54,10 +60,11 @@ def _select(a, k, lo, hi):
     return a[k]
 
 
-def _soft_levels(win, dark):
-    """``(ok, hi, scale, outside, box)``: the bright level, ``1 / (hi − lo)``, a mask padded by one pixel, 1 where not darker than half-way, and the bounding box ``(y0, y1, x0, x1)`` (inclusive; ``y1 < 0``: none) of the darker pixels.
+def _levels(win, dark, counts):
+    """``(ok, hi, lo)``: the bright level (80th percentile) and the bob's (3rd), float32; ``ok``: more than 4 apart.
 
-    A pixel's darkness weight is ``clip((hi − I) · scale, 0, 1)`` (float32).
+    ``counts``: ``win`` holds integers 0…255 (uint8), whose order statistics come from
+    their histogram (else from :func:`select`).
     """
     h, w = win.shape
     if h * w > 2500:  # the levels from a ninth of a large window
@@ -69,23 +76,41 @@ def _soft_levels(win, dark):
     if not dark:  # a bright bob: the same with the levels mirrored
         k_lo, k_hi = n - 1 - k_lo, n - 1 - k_hi
     k1, k2 = min(k_lo, k_hi), max(k_lo, k_hi)
-    v2 = _select(flat, k2, 0, n - 1)
-    v1 = _select(flat, k1, 0, k2) if k1 < k2 else v2
+    if counts:
+        hist = np.zeros(256, np.int64)
+        for v in flat:
+            hist[np.int64(v)] += 1
+        v1, v2 = _kth(hist, k1), _kth(hist, k2)
+    else:
+        v2 = np.float32(_select(flat, k2, 0, n - 1))
+        v1 = np.float32(_select(flat, k1, 0, k2)) if k1 < k2 else v2
     hi, lo = (v2, v1) if k_hi == k2 else (v1, v2)
-    outside = np.ones((h + 2, w + 2), np.uint8)
-    if not abs(np.float64(hi) - np.float64(lo)) > 4.0:
-        return False, 0.0, 0.0, outside, (h, -1, w, -1)
-    scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
+    return abs(np.float64(hi) - np.float64(lo)) > 4.0, hi, lo
+
+
+def _kth(hist, k):
+    """The ``k``-th smallest value (float32) of the values counted in ``hist``."""
+    c = 0
+    for v in range(hist.size):
+        c += hist[v]
+        if c > k:
+            return np.float32(v)
+    return np.float32(hist.size - 1)
+
+
+def _dark_box(win, hi, scale):
+    """``(y0, y1, x0, x1)``, inclusive (``y1 < 0``: none): the bounding box of the pixels darker than half-way."""
+    h, w = win.shape
     half = np.float32(0.5)
     dark_col = np.zeros(w, np.uint8)
     dark_row = np.zeros(h, np.uint8)
     for y in range(h):  # branch-free: numba vectorises it
         acc = np.uint8(0)
+        r = win[y]
         for x in range(w):
-            out = np.uint8((hi - win[y, x]) * scale <= half)
-            outside[y + 1, x + 1] = out
-            dark_col[x] |= 1 - out
-            acc |= 1 - out
+            d = 1 - np.uint8((hi - np.float32(r[x])) * scale <= half)
+            dark_col[x] |= d
+            acc |= d
         dark_row[y] = acc
     y0, y1, x0, x1 = h, -1, w, -1
     for y in range(h):
@@ -94,7 +119,87 @@ def _soft_levels(win, dark):
     for x in range(w):
         if dark_col[x]:
             x0, x1 = min(x0, x), x
-    return True, np.float64(hi), np.float64(scale), outside, (y0, y1, x0, x1)
+    return y0, y1, x0, x1
+
+
+def _flood(a, x, y, conn8, new):
+    """``cv2.floodFill`` of ``a`` (uint8, in place) from ``(x, y)`` with ``new``: the pixels equal to the seed's, 4- or 8-connected.
+
+    A scan-line fill: each popped seed fills its row's run, and pushes the start of each
+    run of the seed's value in the rows above and below (touching it: 8-connected, also
+    diagonally). ``new`` must differ from the seed's value. A run of ``n`` pixels pushes
+    at most ``n + 3`` seeds, so ``4 · h · w + 1`` bound the stack.
+    """
+    h, w = a.shape
+    val = a[y, x]
+    d = 1 if conn8 else 0
+    stack = np.empty(4 * h * w + 1, np.int32)  # y · w + x
+    stack[0], n = y * w + x, 1
+    while n > 0:
+        n -= 1
+        y, x = divmod(stack[n], w)
+        if a[y, x] != val:
+            continue  # filled meanwhile
+        xl = x
+        while xl > 0 and a[y, xl - 1] == val:
+            xl -= 1
+        xr = x
+        while xr < w - 1 and a[y, xr + 1] == val:
+            xr += 1
+        for k in range(xl, xr + 1):
+            a[y, k] = new
+        for t in range(2):
+            ny = y - 1 + 2 * t
+            if ny < 0 or ny >= h:
+                continue
+            run = False
+            for k in range(max(xl - d, 0), min(xr + d, w - 1) + 1):
+                if a[ny, k] != val:
+                    run = False
+                elif not run:
+                    run = True
+                    stack[n] = ny * w + k
+                    n += 1
+
+
+def _morph(src, el, erode):
+    """Binary erosion (``erode``) or dilation of ``src`` (uint8 0/1) by the structuring element ``el``, anchored at its centre.
+
+    As ``cv2.erode``/``cv2.dilate`` with the default border: the pixels outside the image
+    are left out (for a 3×3 square ``BORDER_REPLICATE`` gives the same). The image is
+    padded and laid out flat, so that each point of ``el`` is one long loop over the
+    whole image (which the compiler vectorises).
+    """
+    h, w = src.shape
+    eh, ew = el.shape
+    ay, ax = eh // 2, ew // 2
+    fill = np.uint8(1) if erode else np.uint8(0)
+    pw = w + ew - 1
+    pad = np.full((h + eh - 1) * pw, fill, np.uint8)
+    for y in range(h):
+        _copy(pad[(y + ay) * pw + ax : (y + ay) * pw + ax + w], src[y])
+    n = (h - 1) * pw + w  # pixel (y, x) at y · pw + x
+    acc = np.full(n, fill, np.uint8)
+    for i in range(eh):
+        for j in range(ew):
+            if el[i, j] == 0:
+                continue
+            p = pad[i * pw + j : i * pw + j + n]
+            if erode:
+                for k in range(n):
+                    acc[k] &= p[k]
+            else:
+                for k in range(n):
+                    acc[k] |= p[k]
+    out = np.empty((h, w), np.uint8)
+    for y in range(h):
+        _copy(out[y], acc[y * pw : y * pw + w])
+    return out
+
+
+def _copy(dst, src):
+    for k in range(dst.size):
+        dst[k] = src[k]
 
 
 def _top3_mean(v):
@@ -111,35 +216,41 @@ def _top3_mean(v):
     return (a + b + c) / 3.0
 
 
-def _moments(win, y0, x0, hi, scale, flooded, filled, ring, inner, box):
+def _moments(win, y0, x0, hi, scale, outside, filled, ring, inner):
     """``(x, y, area, left, right, top, bottom, half_x, half_y)`` of the silhouette ``filled``: its centroid, its bounding box (inclusive), half its longest chords.
 
-    ``win[y0:, x0:]``: the window where ``filled`` etc. start; ``hi, scale``: the levels of :func:`soft_levels`; ``flooded``: its padded mask after the
-    outside flood (0: darker than half-way); ``box``: ``(x, y, w, h)`` holding all of
-    ``ring``. A pixel weighs 1 inside (``inner``), its darkness on the outline (``ring``)
-    unless it is darker than half-way outside the silhouette (a string cut off by the
-    opening), else 0.
+    ``win[y0:, x0:]``: the window where ``filled`` etc. start; ``hi, scale``: the levels;
+    ``outside``: padded by one pixel, 0 where darker than half-way. A pixel weighs 1 inside
+    (``inner``), its darkness on the outline (``ring``) unless it is darker than half-way
+    outside the silhouette (a string cut off by the opening), else 0.
     """
     h, w = filled.shape
-    hi32, scale32 = np.float32(hi), np.float32(scale)
     zero, one = np.float32(0.0), np.float32(1.0)
     col = np.zeros(w)
     row = np.zeros(h)
+    in_col = np.zeros(w, np.uint8)
+    in_row = np.zeros(h, np.uint8)
+    v = np.empty(w)  # a row's weights
+    for y in range(h):  # branch-free: numba vectorises it
+        r, o, f, g, i = win[y + y0, x0 : x0 + w], outside[y + 1, 1 : w + 1], filled[y], ring[y], inner[y]
+        acc = np.uint8(0)
+        for x in range(w):
+            soft = np.float64(min(max((hi - np.float32(r[x])) * scale, zero), one))
+            v[x] = 1.0 if i[x] else soft * (g[x] & (f[x] | (o[x] != 0)))
+            in_col[x] |= f[x]
+            acc |= f[x]
+        in_row[y] = acc
+        for x in range(w):
+            col[x] += v[x]
+        row[y] = _sum(v)
     bx0, bx1, by0, by1 = w, -1, h, -1
-    for y in range(box[1], box[1] + box[3]):
-        for x in range(box[0], box[0] + box[2]):
-            f = filled[y, x]
-            if f:
-                bx0, bx1, by0, by1 = min(bx0, x), max(bx1, x), min(by0, y), max(by1, y)
-            if inner[y, x]:
-                v = 1.0
-            elif ring[y, x] and (f or flooded[y + 1, x + 1] != 0):
-                v = np.float64(min(max((hi32 - win[y + y0, x + x0]) * scale32, zero), one))
-            else:
-                continue
-            col[x] += v
-            row[y] += v
-    s = col.sum()
+    for y in range(h):
+        if in_row[y]:
+            by0, by1 = min(by0, y), y
+    for x in range(w):
+        if in_col[x]:
+            bx0, bx1 = min(bx0, x), x
+    s = _sum(col)
     sx = 0.0
     for x in range(w):
         sx += col[x] * x
@@ -150,7 +261,86 @@ def _moments(win, y0, x0, hi, scale, flooded, filled, ring, inner, box):
             0.5 * _top3_mean(row), 0.5 * _top3_mean(col))
 
 
+def _sum(v):
+    """``v.sum()`` in four interleaved partial sums (a quarter of the sequential latency)."""
+    a0 = a1 = a2 = a3 = 0.0
+    n = v.size - v.size % 4
+    for k in range(0, n, 4):
+        a0 += v[k]
+        a1 += v[k + 1]
+        a2 += v[k + 2]
+        a3 += v[k + 3]
+    for k in range(n, v.size):
+        a0 += v[k]
+    return (a0 + a1) + (a2 + a3)
+
+
+def _nearest(core, cy, cx):
+    """The set pixel of ``core`` nearest to ``(cy, cx)`` (the first in row order among the nearest); ``(-1, -1)``: none."""
+    h, w = core.shape
+    by, bx, best = -1, -1, np.int64(-1)
+    for y in range(h):
+        for x in range(w):
+            if core[y, x]:
+                d = np.int64(x - cx) ** 2 + np.int64(y - cy) ** 2
+                if best < 0 or d < best:
+                    by, bx, best = y, x, d
+    return by, bx
+
+
+def _silhouette(win, dark, counts, open_el, ring_el, margin):
+    """``(found, x, y, area, left, right, top, bottom, half_x, half_y)``: the silhouette centre of ``win`` (see :func:`~.locate.silhouette_centre`).
+
+    ``open_el``: the opening's structuring element (1×1: none); ``ring_el``: that of the
+    outline's dilation; ``margin``: the border (px) kept around the darker pixels' bounding
+    box, where all the binary steps run (zeros outside it: the same result on fewer pixels).
+    ``win`` is float32 or uint8 (its values taken as float32; ``counts``: it is uint8).
+    """
+    h, w = win.shape
+    none = (False, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0, 0.0)
+    ok, hi, lo = _levels(win, dark, counts)
+    if not ok:
+        return none
+    scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
+    y0, y1, x0, x1 = _dark_box(win, hi, scale)
+    if y1 < 0:
+        return none
+    y0, y1, x0, x1 = max(0, y0 - margin), min(h, y1 + margin + 1), max(0, x0 - margin), min(w, x1 + margin + 1)
+    ch, cw = y1 - y0, x1 - x0
+    half = np.float32(0.5)
+    outside = np.ones((ch + 2, cw + 2), np.uint8)  # 1: not darker than half-way, a border of 1 around
+    for y in range(ch):
+        r, o = win[y + y0, x0:x1], outside[y + 1, 1 : cw + 1]
+        for x in range(cw):
+            o[x] = (hi - np.float32(r[x])) * scale <= half
+    # holes filled (a highlight, also one near the outline): all not reached from the border
+    _flood(outside, 0, 0, False, 2)
+    core = (outside[1:-1, 1:-1] != 2).astype(np.uint8)
+    if open_el.size > 1:
+        core = _morph(_morph(core, open_el, True), open_el, False)
+    cy, cx = h // 2 - y0, w // 2 - x0
+    # the component nearest to the window's centre: that of the silhouette pixel nearest to it
+    if not (0 <= cy < ch and 0 <= cx < cw and core[cy, cx]):
+        cy, cx = _nearest(core, cy, cx)
+        if cy < 0:
+            return none
+    _flood(core, cx, cy, True, 2)
+    filled = (core == 2).astype(np.uint8)
+    ring = _morph(filled, ring_el, False)
+    inner = _morph(filled, SQUARE3, True)
+    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(win, y0, x0, hi, scale, outside, filled, ring, inner)
+    return True, x + x0, y + y0, s, bx0 + x0, bx1 + x0, by0 + y0, by1 + y0, ex, ey
+
+
 _top3_mean = jit(_top3_mean)
 select = _select = jit(_select)
-soft_levels = jit(_soft_levels)
-moments = jit(_moments)
+_kth = jit(_kth)
+_levels = jit(_levels)
+_dark_box = jit(_dark_box)
+flood = _flood = jit(_flood)
+_copy = jit(_copy)
+morph = _morph = jit(_morph)
+_sum = jit(_sum)
+_moments = jit(_moments)
+_nearest = jit(_nearest)
+silhouette = jit(_silhouette)

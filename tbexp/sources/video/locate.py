@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ._silhouette import moments, soft_levels
+from ._silhouette import silhouette
 
 __all__ = ["SILHOUETTE_DIAMETER", "PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre", "silhouette_near", "refine_to_silhouette", "jitter", "fill_holes"]
 
@@ -228,6 +228,7 @@ class BlobCentre:
 
 _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 _SQUARE3 = np.ones((3, 3), np.uint8)
+_ELEMENTS = {5: _DISC5}
 
 
 def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5,
@@ -281,39 +282,28 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
     >>> round(c.x, 1), round(c.y, 1)
     (31.5, 28.0)
     """
-    win = np.ascontiguousarray(window, np.float32)
+    got = _centre(np.ascontiguousarray(window, np.float32), dark, open_px, cut, half_extent, ring_px)
+    return None if got is None else BlobCentre(*got)
+
+
+def _element(open_px: int) -> np.ndarray:
+    """The opening's structuring element: an ``open_px`` disc (1×1, no opening, for ``open_px <= 1``)."""
+    el = _ELEMENTS.get(open_px)
+    if el is None:
+        el = _ELEMENTS[open_px] = (cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px)) if open_px > 1
+                                   else np.ones((1, 1), np.uint8))
+    return el
+
+
+def _centre(win: np.ndarray, dark: bool, open_px: int, cut: tuple[bool, bool, bool, bool],
+            half_extent: tuple[float, float] | None, ring_px: int):
+    """:func:`silhouette_centre` of a contiguous float32 or uint8 window as the tuple of its :class:`BlobCentre`, or ``None``."""
     h, w = win.shape
-    ok, hi, scale, outside, (y0, y1, x0, x1) = soft_levels(win, dark)
-    if not ok or y1 < 0:
+    found, x, y, s, bx0, bx1, by0, by1, ex, ey = silhouette(win, dark, win.dtype == np.uint8, _element(open_px),
+                                                           _DISC5 if ring_px >= 5 else _SQUARE3, max(open_px // 2, 2) + 1)
+    if not found:
         return None
-    # all the rest in the darker pixels' bounding box, grown by the opening and the ring (zeros
-    # outside it): the same result on fewer pixels
-    m = max(open_px // 2, 2) + 1
-    y0, y1, x0, x1 = max(0, y0 - m), min(h, y1 + m + 1), max(0, x0 - m), min(w, x1 + m + 1)
-    outside = np.ascontiguousarray(outside[y0 : y1 + 2, x0 : x1 + 2])
-    # holes filled (a highlight, also one near the outline): all not reached from the border
-    cv2.floodFill(outside, None, (0, 0), 2)
-    core = (outside[1:-1, 1:-1] != 2).view(np.uint8)
-    if open_px > 1:
-        disc = _DISC5 if open_px == 5 else cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px))
-        core = cv2.morphologyEx(core, cv2.MORPH_OPEN, disc)
-    cy, cx = h // 2 - y0, w // 2 - x0
-    # the component nearest to the window's centre: that of the silhouette pixel nearest to it
-    if not (0 <= cy < y1 - y0 and 0 <= cx < x1 - x0 and core[cy, cx]):
-        ys, xs = np.nonzero(core)
-        if not ys.size:
-            return None
-        i = int(np.argmin((xs - cx) ** 2 + (ys - cy) ** 2))
-        cy, cx = int(ys[i]), int(xs[i])
-    flood = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.uint8)
-    cv2.floodFill(core, flood, (cx, cy), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
-    filled = flood[1:-1, 1:-1]
-    ring = cv2.dilate(filled, _DISC5 if ring_px >= 5 else _SQUARE3)
-    inner = cv2.erode(filled, _SQUARE3, borderType=cv2.BORDER_REPLICATE)
-    x, y, s, bx0, bx1, by0, by1, ex, ey = moments(win, y0, x0, hi, scale, outside, filled, ring, inner,
-                                                  cv2.boundingRect(ring))
-    x, y = x + x0, y + y0
-    clipped = (bx0 + x0 == 0, bx1 + x0 == w - 1, by0 + y0 == 0, by1 + y0 == h - 1)
+    clipped = (bx0 == 0, bx1 == w - 1, by0 == 0, by1 == h - 1)
     extent = (float(ex), float(ey))
     if half_extent is not None:
         if cut[0] and clipped[0] and not clipped[1]:
@@ -324,7 +314,7 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
             y = -0.5 + 2 * extent[1] - half_extent[1]
         elif cut[3] and clipped[3] and not clipped[2]:
             y = h - 0.5 - 2 * extent[1] + half_extent[1]
-    return BlobCentre(x, y, s, clipped, extent)
+    return x, y, s, clipped, extent
 
 
 def _span(c: float, half: float, n: int, g: int) -> tuple[int, int]:
@@ -357,18 +347,19 @@ def silhouette_near(luma: np.ndarray, x: float, y: float, size: float, speed: fl
     win = luma[y0:y1, x0:x1]
     if g > 1:
         win = cv2.resize(win, ((x1 - x0) // g, (y1 - y0) // g), interpolation=cv2.INTER_AREA)
-    c = silhouette_centre(win.astype(np.float32), dark=dark, cut=cut,
-                          half_extent=None if extent is None else (extent[0] / g, extent[1] / g),
-                          ring_px=5 if g == 1 else 3)
+    # uint8 as it is (the kernel takes its values as float32), anything else as float32
+    win = np.ascontiguousarray(win, np.uint8 if win.dtype == np.uint8 else np.float32)
+    c = _centre(win, dark, 5, cut, None if extent is None else (extent[0] / g, extent[1] / g), 5 if g == 1 else 3)
     expect = 0.25 * math.pi * size * size
-    if c is None or not 0.4 * expect <= c.area * g * g <= 2.5 * expect + size * speed:
+    if c is None or not 0.4 * expect <= c[2] * g * g <= 2.5 * expect + size * speed:
         return None
-    if any(cl and not cu for cl, cu in zip(c.clipped, cut, strict=True)):
+    cx, cy, _, clipped, half_extent = c
+    if any(cl and not cu for cl, cu in zip(clipped, cut, strict=True)):
         return None  # the silhouette runs out of the window: not the bob alone
-    if any(c.clipped) and extent is None:
+    if any(clipped) and extent is None:
         return None
-    whole = None if any(c.clipped) else (c.half_extent[0] * g, c.half_extent[1] * g)
-    return x0 + g * c.x + 0.5 * (g - 1), y0 + g * c.y + 0.5 * (g - 1), whole
+    whole = None if any(clipped) else (half_extent[0] * g, half_extent[1] * g)
+    return x0 + g * cx + 0.5 * (g - 1), y0 + g * cy + 0.5 * (g - 1), whole
 
 
 def refine_to_silhouette(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool, extent: tuple[float, float] | None):
