@@ -1,0 +1,336 @@
+"""The fused silhouette kernel (:func:`tbexp.sources.video._silhouette.silhouette`) against the OpenCV path it replaced.
+
+The reference is :func:`~tbexp.sources.video.locate.silhouette_centre` and
+:func:`~tbexp.sources.video.locate.silhouette_near` as they were before the fused kernel
+(tbexp 2c90607): two smaller numba kernels around ``cv2.resize``, ``cv2.floodFill``,
+``cv2.morphologyEx``, ``cv2.dilate``, ``cv2.erode`` and ``cv2.boundingRect``, kept here verbatim.
+The fused kernel must give the same silhouette (1e-6 px) on hundreds of random windows of the
+kinds the tracker sees, and its binary steps the same pixels as OpenCV's.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import cv2
+import numba
+import numpy as np
+import pytest
+
+from tbexp.sources.video._silhouette import flood, morph, select
+from tbexp.sources.video.locate import _span, silhouette_centre, silhouette_near
+
+_DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+_SQUARE3 = np.ones((3, 3), np.uint8)
+
+
+def _soft_levels(win, dark):
+    h, w = win.shape
+    if h * w > 2500:
+        flat = win[::3, ::3].copy().ravel()
+    else:
+        flat = win.copy().ravel()
+    n = flat.size
+    k_lo, k_hi = int(0.03 * (n - 1)), int(0.8 * (n - 1))
+    if not dark:
+        k_lo, k_hi = n - 1 - k_lo, n - 1 - k_hi
+    k1, k2 = min(k_lo, k_hi), max(k_lo, k_hi)
+    v2 = select(flat, k2, 0, n - 1)
+    v1 = select(flat, k1, 0, k2) if k1 < k2 else v2
+    hi, lo = (v2, v1) if k_hi == k2 else (v1, v2)
+    outside = np.ones((h + 2, w + 2), np.uint8)
+    if not abs(np.float64(hi) - np.float64(lo)) > 4.0:
+        return False, 0.0, 0.0, outside, (h, -1, w, -1)
+    scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
+    half = np.float32(0.5)
+    dark_col = np.zeros(w, np.uint8)
+    dark_row = np.zeros(h, np.uint8)
+    for y in range(h):
+        acc = np.uint8(0)
+        for x in range(w):
+            out = np.uint8((hi - win[y, x]) * scale <= half)
+            outside[y + 1, x + 1] = out
+            dark_col[x] |= 1 - out
+            acc |= 1 - out
+        dark_row[y] = acc
+    y0, y1, x0, x1 = h, -1, w, -1
+    for y in range(h):
+        if dark_row[y]:
+            y0, y1 = min(y0, y), y
+    for x in range(w):
+        if dark_col[x]:
+            x0, x1 = min(x0, x), x
+    return True, np.float64(hi), np.float64(scale), outside, (y0, y1, x0, x1)
+
+
+def _top3_mean(v):
+    if v.size < 3:
+        return v.max()
+    a = b = c = -np.inf
+    for t in v:
+        if t > a:
+            a, b, c = t, a, b
+        elif t > b:
+            b, c = t, b
+        elif t > c:
+            c = t
+    return (a + b + c) / 3.0
+
+
+def _moments(win, y0, x0, hi, scale, flooded, filled, ring, inner, box):
+    h, w = filled.shape
+    hi32, scale32 = np.float32(hi), np.float32(scale)
+    zero, one = np.float32(0.0), np.float32(1.0)
+    col = np.zeros(w)
+    row = np.zeros(h)
+    bx0, bx1, by0, by1 = w, -1, h, -1
+    for y in range(box[1], box[1] + box[3]):
+        for x in range(box[0], box[0] + box[2]):
+            f = filled[y, x]
+            if f:
+                bx0, bx1, by0, by1 = min(bx0, x), max(bx1, x), min(by0, y), max(by1, y)
+            if inner[y, x]:
+                v = 1.0
+            elif ring[y, x] and (f or flooded[y + 1, x + 1] != 0):
+                v = np.float64(min(max((hi32 - win[y + y0, x + x0]) * scale32, zero), one))
+            else:
+                continue
+            col[x] += v
+            row[y] += v
+    s = col.sum()
+    sx = 0.0
+    for x in range(w):
+        sx += col[x] * x
+    sy = 0.0
+    for y in range(h):
+        sy += row[y] * y
+    return (sx / s, sy / s, s, bx0, bx1, by0, by1, 0.5 * _top3_mean(row), 0.5 * _top3_mean(col))
+
+
+_top3_mean = numba.njit(_top3_mean)  # compiled at the first call
+_soft_levels = numba.njit(_soft_levels)
+_moments = numba.njit(_moments)
+
+
+def reference_centre(window, *, dark=True, open_px=5, cut=(False, False, False, False), half_extent=None, ring_px=5):
+    """``(x, y, area, clipped, half_extent)`` by the former silhouette_centre, or ``None``."""
+    win = np.ascontiguousarray(window, np.float32)
+    h, w = win.shape
+    ok, hi, scale, outside, (y0, y1, x0, x1) = _soft_levels(win, dark)
+    if not ok or y1 < 0:
+        return None
+    m = max(open_px // 2, 2) + 1
+    y0, y1, x0, x1 = max(0, y0 - m), min(h, y1 + m + 1), max(0, x0 - m), min(w, x1 + m + 1)
+    outside = np.ascontiguousarray(outside[y0 : y1 + 2, x0 : x1 + 2])
+    cv2.floodFill(outside, None, (0, 0), 2)
+    core = (outside[1:-1, 1:-1] != 2).view(np.uint8)
+    if open_px > 1:
+        disc = _DISC5 if open_px == 5 else cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px))
+        core = cv2.morphologyEx(core, cv2.MORPH_OPEN, disc)
+    cy, cx = h // 2 - y0, w // 2 - x0
+    if not (0 <= cy < y1 - y0 and 0 <= cx < x1 - x0 and core[cy, cx]):
+        ys, xs = np.nonzero(core)
+        if not ys.size:
+            return None
+        i = int(np.argmin((xs - cx) ** 2 + (ys - cy) ** 2))
+        cy, cx = int(ys[i]), int(xs[i])
+    flood_mask = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.uint8)
+    cv2.floodFill(core, flood_mask, (cx, cy), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
+    filled = flood_mask[1:-1, 1:-1]
+    ring = cv2.dilate(filled, _DISC5 if ring_px >= 5 else _SQUARE3)
+    inner = cv2.erode(filled, _SQUARE3, borderType=cv2.BORDER_REPLICATE)
+    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(win, y0, x0, hi, scale, outside, filled, ring, inner,
+                                                   cv2.boundingRect(ring))
+    x, y = x + x0, y + y0
+    clipped = (bx0 + x0 == 0, bx1 + x0 == w - 1, by0 + y0 == 0, by1 + y0 == h - 1)
+    extent = (float(ex), float(ey))
+    if half_extent is not None:
+        if cut[0] and clipped[0] and not clipped[1]:
+            x = -0.5 + 2 * extent[0] - half_extent[0]
+        elif cut[1] and clipped[1] and not clipped[0]:
+            x = w - 0.5 - 2 * extent[0] + half_extent[0]
+        if cut[2] and clipped[2] and not clipped[3]:
+            y = -0.5 + 2 * extent[1] - half_extent[1]
+        elif cut[3] and clipped[3] and not clipped[2]:
+            y = h - 0.5 - 2 * extent[1] + half_extent[1]
+    return x, y, s, clipped, extent
+
+
+def reference_near(luma, x, y, size, speed, dark, extent):
+    """The former silhouette_near (on :func:`reference_centre`)."""
+    h, w = luma.shape
+    g = max(1, int(size // 48.0))
+    half = 0.8 * size + 0.5 * speed + 3.0 * g
+    x0, x1 = _span(x, half, w, g)
+    y0, y1 = _span(y, half, h, g)
+    if x1 - x0 < 5 * g or y1 - y0 < 5 * g:
+        return None
+    cut = (x0 == 0, x1 == w, y0 == 0, y1 == h)
+    win = luma[y0:y1, x0:x1]
+    if g > 1:
+        win = cv2.resize(win, ((x1 - x0) // g, (y1 - y0) // g), interpolation=cv2.INTER_AREA)
+    c = reference_centre(win.astype(np.float32), dark=dark, cut=cut,
+                         half_extent=None if extent is None else (extent[0] / g, extent[1] / g),
+                         ring_px=5 if g == 1 else 3)
+    expect = 0.25 * math.pi * size * size
+    if c is None or not 0.4 * expect <= c[2] * g * g <= 2.5 * expect + size * speed:
+        return None
+    if any(cl and not cu for cl, cu in zip(c[3], cut, strict=True)):
+        return None
+    if any(c[3]) and extent is None:
+        return None
+    whole = None if any(c[3]) else (c[4][0] * g, c[4][1] * g)
+    return x0 + g * c[0] + 0.5 * (g - 1), y0 + g * c[1] + 0.5 * (g - 1), whole
+
+
+def scene(rng, h, w, cx, cy, r, *, dark=True):
+    """A frame (float, 0…255) of a bob of radius ``r`` at ``(cx, cy)``: blurred, with a string, a highlight, noise, texture, clutter."""
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    wall = rng.uniform(150, 230)
+    img = np.full((h, w), wall)
+    kind = rng.integers(0, 3)
+    if kind == 1:  # a textured wall
+        img += rng.uniform(5, 25) * np.sin(xx / rng.uniform(2, 9) + rng.uniform(0, 6)) * np.cos(yy / rng.uniform(2, 9))
+    elif kind == 2:  # blotchy texture (smoothed noise)
+        img += cv2.GaussianBlur(rng.normal(0, rng.uniform(10, 40), (h, w)), (0, 0), rng.uniform(1, 4))
+    ang, blur = rng.uniform(0, np.pi), rng.uniform(0, 1.2 * r) * (rng.random() < 0.6)
+    u, v = (xx - cx) * np.cos(ang) + (yy - cy) * np.sin(ang), -(xx - cx) * np.sin(ang) + (yy - cy) * np.cos(ang)
+    d = np.hypot(np.maximum(np.abs(u) - blur, 0.0), v)  # a smear along the motion
+    depth = rng.uniform(60, 160)
+    img -= depth * np.clip(r + 0.5 - d, 0, 1)
+    if rng.random() < 0.4:  # a highlight: a hole in the silhouette
+        hx, hy, hr = cx + rng.uniform(-0.5, 0.5) * r, cy + rng.uniform(-0.5, 0.5) * r, rng.uniform(1, max(1.5, 0.35 * r))
+        img[(xx - hx) ** 2 + (yy - hy) ** 2 < hr * hr] = wall + 20
+    if rng.random() < 0.4:  # the string, one to three px wide, to the top
+        sx, t = int(cx + rng.uniform(-2, 2)), int(rng.integers(1, 4))
+        img[: max(1, int(cy)), max(0, sx - t // 2) : sx + t - t // 2] = wall - depth * rng.uniform(0.4, 1.2)
+    if rng.random() < 0.2:  # another dark object
+        ox, oy = rng.uniform(0, w), rng.uniform(0, h)
+        img[(xx - ox) ** 2 + (yy - oy) ** 2 < rng.uniform(2, max(3.0, 0.5 * r)) ** 2] = wall - depth
+    if rng.random() < 0.15:  # a faint shadow beside the bob
+        img -= 0.3 * depth * np.clip(r - np.hypot(xx - cx - 0.6 * r, yy - cy - 0.4 * r), 0, 1)
+    img += rng.normal(0, rng.choice([0.5, 3.0, 8.0]), (h, w))  # sensor noise
+    if not dark:
+        img = 255.0 - img
+    return np.clip(img, 0, 255)
+
+
+@functools.lru_cache(maxsize=1)
+def _windows():
+    """400 float32 windows: the bob roughly centred, or off centre and cut at one or two sides."""
+    rng = np.random.default_rng(2026)
+    out = []
+    for k in range(400):
+        h, w = int(rng.integers(24, 140)), int(rng.integers(24, 140))
+        r = rng.uniform(0.12, 0.32) * min(h, w)
+        side = k % 6  # 0, 1: centred; 2…5: cut at the left, right, top, bottom
+        cx, cy = w / 2 + rng.uniform(-3, 3), h / 2 + rng.uniform(-3, 3)
+        off = rng.uniform(0.3, 1.0) * r
+        cx, cy = {2: (off, cy), 3: (w - 1 - off, cy), 4: (cx, off), 5: (cx, h - 1 - off)}.get(side, (cx, cy))
+        dark = bool(k % 5)
+        out.append((scene(rng, h, w, cx, cy, r, dark=dark).astype(np.float32), dark, side))
+    out.append((np.full((30, 30), 100, np.float32), True, 0))  # no contrast
+    return out
+
+
+def _assert_same(got, ref):
+    assert (got is None) == (ref is None)
+    if ref is None:
+        return
+    x, y, s, clipped, extent = ref
+    assert (got.x, got.y) == pytest.approx((x, y), abs=1e-6)
+    assert got.area == pytest.approx(s, rel=1e-9)
+    assert got.clipped == clipped
+    assert got.half_extent == pytest.approx(extent, abs=1e-6)
+
+
+@pytest.mark.parametrize("ring_px", [5, 3])
+def test_fused_silhouette_centre_matches_the_opencv_path(ring_px):
+    found = 0
+    for win, dark, side in _windows():
+        cut = tuple(side == s for s in (2, 3, 4, 5))
+        for half_extent in (None, (0.25 * win.shape[1], 0.25 * win.shape[0])):
+            ref = reference_centre(win, dark=dark, cut=cut, half_extent=half_extent, ring_px=ring_px)
+            _assert_same(silhouette_centre(win, dark=dark, cut=cut, half_extent=half_extent, ring_px=ring_px), ref)
+            found += ref is not None
+    assert found > 600  # the cases are silhouettes, not mostly empty windows
+
+
+@pytest.mark.parametrize("open_px", [0, 1, 3, 4, 6, 7])
+def test_fused_silhouette_centre_matches_the_opencv_path_for_other_openings(open_px):
+    for win, dark, _ in _windows()[:80]:
+        _assert_same(silhouette_centre(win, dark=dark, open_px=open_px), reference_centre(win, dark=dark, open_px=open_px))
+
+
+def test_fused_silhouette_near_matches_the_opencv_path_on_frames():
+    rng = np.random.default_rng(17)
+    found = 0
+    for k in range(300):
+        size = float(rng.choice([30.0, 60.0, 102.5, 150.0, 200.0]))
+        h, w = int(rng.integers(int(2 * size), int(4 * size))), int(rng.integers(int(2 * size), int(5 * size)))
+        side = k % 5  # 0: inside; 1…4: near the left, right, top, bottom edge
+        cx, cy = rng.uniform(size, w - size), rng.uniform(size, h - size)
+        edge = rng.uniform(-0.3, 0.6) * size
+        cx, cy = {1: (edge, cy), 2: (w - 1 - edge, cy), 3: (cx, edge), 4: (cx, h - 1 - edge)}.get(side, (cx, cy))
+        dark = bool(k % 4)
+        luma = np.rint(scene(rng, h, w, cx, cy, 0.5 * size, dark=dark)).astype(np.uint8)
+        speed = float(rng.choice([0.0, 2.0, 15.0]))
+        px, py = cx + rng.uniform(-4, 4), cy + rng.uniform(-4, 4)
+        for extent in (None, (0.5 * size, 0.5 * size)):
+            ref = reference_near(luma, px, py, size, speed, dark, extent)
+            got = silhouette_near(luma, px, py, size, speed, dark, extent)
+            assert (got is None) == (ref is None)
+            if ref is not None:
+                found += 1
+                assert got[:2] == pytest.approx(ref[:2], abs=1e-6)
+                assert (got[2] is None) == (ref[2] is None)
+                if ref[2] is not None:
+                    assert got[2] == pytest.approx(ref[2], abs=1e-6)
+    assert found > 200
+
+
+def test_fused_silhouette_near_of_a_float_frame_matches_the_opencv_path():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        luma = scene(rng, 240, 320, rng.uniform(60, 260), rng.uniform(60, 180), 30.0).astype(np.float32)
+        ref = reference_near(luma, 160.0, 120.0, 60.0, 0.0, True, None)
+        got = silhouette_near(luma, 160.0, 120.0, 60.0, 0.0, True, None)
+        assert (got is None) == (ref is None)
+        if ref is not None:
+            assert got[:2] == pytest.approx(ref[:2], abs=1e-6)
+
+
+_ELEMENTS = [cv2.getStructuringElement(shape, (k, k)) for shape in (cv2.MORPH_ELLIPSE, cv2.MORPH_RECT, cv2.MORPH_CROSS)
+             for k in (1, 2, 3, 4, 5, 6, 7)] + [np.array([[0, 1, 1], [1, 1, 0]], np.uint8)]  # an asymmetric one
+
+
+@pytest.mark.parametrize("el", range(len(_ELEMENTS)))
+def test_morph_gives_the_pixels_of_cv2_erode_and_dilate(el):
+    rng = np.random.default_rng(el)
+    kernel = _ELEMENTS[el]
+    for _ in range(20):
+        h, w = (int(v) for v in rng.integers(1, 40, 2))
+        img = (rng.random((h, w)) < rng.uniform(0.2, 0.9)).astype(np.uint8)
+        np.testing.assert_array_equal(morph(img, kernel, True), cv2.erode(img, kernel))
+        np.testing.assert_array_equal(morph(img, kernel, False), cv2.dilate(img, kernel))
+        np.testing.assert_array_equal(morph(morph(img, kernel, True), kernel, False),
+                                      cv2.morphologyEx(img, cv2.MORPH_OPEN, kernel))
+    if kernel.shape == (3, 3) and kernel.all():
+        np.testing.assert_array_equal(morph(img, kernel, True), cv2.erode(img, kernel, borderType=cv2.BORDER_REPLICATE))
+
+
+@pytest.mark.parametrize("conn8", [False, True])
+def test_flood_fills_the_pixels_of_cv2_floodfill(conn8):
+    rng = np.random.default_rng(int(conn8))
+    for _ in range(200):
+        h, w = (int(v) for v in rng.integers(1, 60, 2))
+        img = (rng.random((h, w)) < rng.uniform(0.3, 0.8)).astype(np.uint8)
+        if rng.random() < 0.5:  # blobs and spirals rather than salt
+            img = (cv2.GaussianBlur(img.astype(np.float32), (0, 0), 2.0) > 0.5).astype(np.uint8)
+        y, x = int(rng.integers(0, h)), int(rng.integers(0, w))
+        ref = img.copy()
+        cv2.floodFill(ref, None, (x, y), 2, 0, 0, 8 if conn8 else 4)
+        got = img.copy()
+        flood(got, x, y, conn8, 2)
+        np.testing.assert_array_equal(got, ref)
