@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...signal._jit import jit
+from ._binary import flood, flood_flat, frame, morph, morph_flat, ring
 
 __all__ = ["silhouette", "select", "flood", "morph"]
 
@@ -122,86 +123,6 @@ def _dark_box(win, hi, scale):
     return y0, y1, x0, x1
 
 
-def _flood(a, x, y, conn8, new):
-    """``cv2.floodFill`` of ``a`` (uint8, in place) from ``(x, y)`` with ``new``: the pixels equal to the seed's, 4- or 8-connected.
-
-    A scan-line fill: each popped seed fills its row's run, and pushes the start of each
-    run of the seed's value in the rows above and below (touching it: 8-connected, also
-    diagonally). ``new`` must differ from the seed's value. A run of ``n`` pixels pushes
-    at most ``n + 3`` seeds, so ``4 · h · w + 1`` bound the stack.
-    """
-    h, w = a.shape
-    val = a[y, x]
-    d = 1 if conn8 else 0
-    stack = np.empty(4 * h * w + 1, np.int32)  # y · w + x
-    stack[0], n = y * w + x, 1
-    while n > 0:
-        n -= 1
-        y, x = divmod(stack[n], w)
-        if a[y, x] != val:
-            continue  # filled meanwhile
-        xl = x
-        while xl > 0 and a[y, xl - 1] == val:
-            xl -= 1
-        xr = x
-        while xr < w - 1 and a[y, xr + 1] == val:
-            xr += 1
-        for k in range(xl, xr + 1):
-            a[y, k] = new
-        for t in range(2):
-            ny = y - 1 + 2 * t
-            if ny < 0 or ny >= h:
-                continue
-            run = False
-            for k in range(max(xl - d, 0), min(xr + d, w - 1) + 1):
-                if a[ny, k] != val:
-                    run = False
-                elif not run:
-                    run = True
-                    stack[n] = ny * w + k
-                    n += 1
-
-
-def _morph(src, el, erode):
-    """Binary erosion (``erode``) or dilation of ``src`` (uint8 0/1) by the structuring element ``el``, anchored at its centre.
-
-    As ``cv2.erode``/``cv2.dilate`` with the default border: the pixels outside the image
-    are left out (for a 3×3 square ``BORDER_REPLICATE`` gives the same). The image is
-    padded and laid out flat, so that each point of ``el`` is one long loop over the
-    whole image (which the compiler vectorises).
-    """
-    h, w = src.shape
-    eh, ew = el.shape
-    ay, ax = eh // 2, ew // 2
-    fill = np.uint8(1) if erode else np.uint8(0)
-    pw = w + ew - 1
-    pad = np.full((h + eh - 1) * pw, fill, np.uint8)
-    for y in range(h):
-        _copy(pad[(y + ay) * pw + ax : (y + ay) * pw + ax + w], src[y])
-    n = (h - 1) * pw + w  # pixel (y, x) at y · pw + x
-    acc = np.full(n, fill, np.uint8)
-    for i in range(eh):
-        for j in range(ew):
-            if el[i, j] == 0:
-                continue
-            p = pad[i * pw + j : i * pw + j + n]
-            if erode:
-                for k in range(n):
-                    acc[k] &= p[k]
-            else:
-                for k in range(n):
-                    acc[k] |= p[k]
-    out = np.empty((h, w), np.uint8)
-    for y in range(h):
-        _copy(out[y], acc[y * pw : y * pw + w])
-    return out
-
-
-def _copy(dst, src):
-    for k in range(dst.size):
-        dst[k] = src[k]
-
-
 def _top3_mean(v):
     if v.size < 3:
         return v.max()
@@ -216,15 +137,16 @@ def _top3_mean(v):
     return (a + b + c) / 3.0
 
 
-def _moments(win, y0, x0, hi, scale, outside, filled, ring, inner):
+def _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
     """``(x, y, area, left, right, top, bottom, half_x, half_y)`` of the silhouette ``filled``: its centroid, its bounding box (inclusive), half its longest chords.
 
-    ``win[y0:, x0:]``: the window where ``filled`` etc. start; ``hi, scale``: the levels;
-    ``outside``: padded by one pixel, 0 where darker than half-way. A pixel weighs 1 inside
-    (``inner``), its darkness on the outline (``ring``) unless it is darker than half-way
-    outside the silhouette (a string cut off by the opening), else 0.
+    ``win[y0:, x0:]``: the window where the ``h × w`` flat images (margin ``r``, see
+    :mod:`._binary`) ``filled`` etc. start; ``hi, scale``: the levels; ``outside``: 0
+    where darker than half-way. A pixel weighs 1 inside (``inner``), its darkness on the
+    outline (``outline``) unless it is darker than half-way outside the silhouette (a string
+    cut off by the opening), else 0.
     """
-    h, w = filled.shape
+    p = w + 2 * r
     zero, one = np.float32(0.0), np.float32(1.0)
     col = np.zeros(w)
     row = np.zeros(h)
@@ -232,10 +154,11 @@ def _moments(win, y0, x0, hi, scale, outside, filled, ring, inner):
     in_row = np.zeros(h, np.uint8)
     v = np.empty(w)  # a row's weights
     for y in range(h):  # branch-free: numba vectorises it
-        r, o, f, g, i = win[y + y0, x0 : x0 + w], outside[y + 1, 1 : w + 1], filled[y], ring[y], inner[y]
+        k = (y + r) * p + r
+        wr, o, f, g, i = win[y + y0, x0 : x0 + w], outside[k : k + w], filled[k : k + w], outline[k : k + w], inner[k : k + w]
         acc = np.uint8(0)
         for x in range(w):
-            soft = np.float64(min(max((hi - np.float32(r[x])) * scale, zero), one))
+            soft = np.float64(min(max((hi - np.float32(wr[x])) * scale, zero), one))
             v[x] = 1.0 if i[x] else soft * (g[x] & (f[x] | (o[x] != 0)))
             in_col[x] |= f[x]
             acc |= f[x]
@@ -275,13 +198,14 @@ def _sum(v):
     return (a0 + a1) + (a2 + a3)
 
 
-def _nearest(core, cy, cx):
-    """The set pixel of ``core`` nearest to ``(cy, cx)`` (the first in row order among the nearest); ``(-1, -1)``: none."""
-    h, w = core.shape
+def _nearest(core, h, w, r, cy, cx):
+    """The set pixel of the flat ``h × w`` image ``core`` nearest to ``(cy, cx)`` (the first in row order among the nearest); ``(-1, -1)``: none."""
+    p = w + 2 * r
     by, bx, best = -1, -1, np.int64(-1)
     for y in range(h):
+        c = core[(y + r) * p + r : (y + r) * p + r + w]
         for x in range(w):
-            if core[y, x]:
+            if c[x]:
                 d = np.int64(x - cx) ** 2 + np.int64(y - cy) ** 2
                 if best < 0 or d < best:
                     by, bx, best = y, x, d
@@ -307,39 +231,52 @@ def _silhouette(win, dark, counts, open_el, ring_el, margin):
         return none
     y0, y1, x0, x1 = max(0, y0 - margin), min(h, y1 + margin + 1), max(0, x0 - margin), min(w, x1 + margin + 1)
     ch, cw = y1 - y0, x1 - x0
+    # the binary steps on flat images with a margin r (see ._binary): at least each element's reach plus one
+    r = max(open_el.shape[0], open_el.shape[1], ring_el.shape[0], ring_el.shape[1], 3) // 2 + 1
+    p, n = cw + 2 * r, (ch + 2 * r) * (cw + 2 * r)
     half = np.float32(0.5)
-    outside = np.ones((ch + 2, cw + 2), np.uint8)  # 1: not darker than half-way, a border of 1 around
+    outside = np.empty(n, np.uint8)  # 1: not darker than half-way, also in a ring around the crop
+    frame(outside, ch, cw, r, 0, 0)
+    ring(outside, ch, cw, r, 1)
     for y in range(ch):
-        r, o = win[y + y0, x0:x1], outside[y + 1, 1 : cw + 1]
+        wr, o = win[y + y0, x0:x1], outside[(y + r) * p + r : (y + r) * p + r + cw]
         for x in range(cw):
-            o[x] = (hi - np.float32(r[x])) * scale <= half
+            o[x] = (hi - np.float32(wr[x])) * scale <= half
     # holes filled (a highlight, also one near the outline): all not reached from the border
-    _flood(outside, 0, 0, False, 2)
-    core = (outside[1:-1, 1:-1] != 2).astype(np.uint8)
+    flood_flat(outside, (r - 1) * p + r - 1, p, False, 2)
+    core = np.empty(n, np.uint8)
+    for k in range(n):
+        core[k] = outside[k] != 2
     if open_el.size > 1:
-        core = _morph(_morph(core, open_el, True), open_el, False)
+        frame(core, ch, cw, r, 1, 1)
+        eroded = np.empty(n, np.uint8)
+        morph_flat(core, eroded, ch, r, p, open_el, True)
+        frame(eroded, ch, cw, r, 0, 0)
+        morph_flat(eroded, core, ch, r, p, open_el, False)
+    frame(core, ch, cw, r, 0, 0)
     cy, cx = h // 2 - y0, w // 2 - x0
     # the component nearest to the window's centre: that of the silhouette pixel nearest to it
-    if not (0 <= cy < ch and 0 <= cx < cw and core[cy, cx]):
-        cy, cx = _nearest(core, cy, cx)
+    if not (0 <= cy < ch and 0 <= cx < cw and core[(cy + r) * p + cx + r]):
+        cy, cx = _nearest(core, ch, cw, r, cy, cx)
         if cy < 0:
             return none
-    _flood(core, cx, cy, True, 2)
-    filled = (core == 2).astype(np.uint8)
-    ring = _morph(filled, ring_el, False)
-    inner = _morph(filled, SQUARE3, True)
-    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(win, y0, x0, hi, scale, outside, filled, ring, inner)
+    flood_flat(core, (cy + r) * p + cx + r, p, True, 2)
+    filled = np.empty(n, np.uint8)
+    for k in range(n):
+        filled[k] = core[k] == 2
+    outline = np.empty(n, np.uint8)
+    morph_flat(filled, outline, ch, r, p, ring_el, False)
+    frame(filled, ch, cw, r, 1, 1)
+    inner = np.empty(n, np.uint8)
+    morph_flat(filled, inner, ch, r, p, SQUARE3, True)
+    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, ch, cw, r)
     return True, x + x0, y + y0, s, bx0 + x0, bx1 + x0, by0 + y0, by1 + y0, ex, ey
-
 
 _top3_mean = jit(_top3_mean)
 select = _select = jit(_select)
 _kth = jit(_kth)
 _levels = jit(_levels)
 _dark_box = jit(_dark_box)
-flood = _flood = jit(_flood)
-_copy = jit(_copy)
-morph = _morph = jit(_morph)
 _sum = jit(_sum)
 _moments = jit(_moments)
 _nearest = jit(_nearest)
