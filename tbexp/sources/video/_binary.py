@@ -25,17 +25,12 @@ __all__ = ["frame", "ring", "flood_flat", "morph_flat", "flood", "morph"]
 def _frame(a, h, w, r, value, sentinel):
     """Set the margin of the flat image ``a`` (``h × w``, margin ``r``) to ``value``, its outermost ring to ``sentinel``."""
     p, q = w + 2 * r, h + 2 * r
-    for y in range(q):
-        if y < r or y >= r + h:
-            for x in range(p):
-                a[y * p + x] = value
-        else:
-            for x in range(r):
-                a[y * p + x] = value
-                a[y * p + r + w + x] = value
-    for x in range(p):
-        a[x] = sentinel
-        a[(q - 1) * p + x] = sentinel
+    a[: r * p] = value
+    a[(r + h) * p :] = value
+    for y in range(r - 1, r + h):  # a row's right margin and the next one's left margin
+        a[y * p + r + w : (y + 1) * p + r] = value
+    a[:p] = sentinel
+    a[(q - 1) * p :] = sentinel
     for y in range(q):
         a[y * p] = sentinel
         a[y * p + p - 1] = sentinel
@@ -64,7 +59,8 @@ def _flood_flat(a, k, p, conn8, new):
     val = a[k]
     d = 1 if conn8 else 0
     stack = np.empty(4 * a.size + 1, np.int32)
-    stack[0], n = k, 1
+    stack[0] = k
+    n = 1
     while n > 0:
         n -= 1
         k = stack[n]
@@ -76,15 +72,14 @@ def _flood_flat(a, k, p, conn8, new):
         hi = k
         while a[hi + 1] == val:
             hi += 1
-        for i in range(lo, hi + 1):
-            a[i] = new
-        for row in (-p, p):
-            run = False
-            for i in range(lo - d + row, hi + d + row + 1):
-                if a[i] != val:
-                    run = False
-                elif not run:
-                    run = True
+        a[lo : hi + 1] = new
+        for row in (-p, p):  # the starts of the runs in the rows above and below
+            i0, i1 = lo - d + row, hi + d + row
+            if a[i0] == val:
+                stack[n] = i0
+                n += 1
+            for i in range(i0 + 1, i1 + 1):
+                if a[i] == val and a[i - 1] != val:
                     stack[n] = i
                     n += 1
 

@@ -350,15 +350,20 @@ def silhouette_near(luma: np.ndarray, x: float, y: float, size: float, speed: fl
     # uint8 as it is (the kernel takes its values as float32), anything else as float32
     win = np.ascontiguousarray(win, np.uint8 if win.dtype == np.uint8 else np.float32)
     c = _centre(win, dark, 5, cut, None if extent is None else (extent[0] / g, extent[1] / g), 5 if g == 1 else 3)
+    if c is None:
+        return None
+    cx, cy, area, (left, right, top, bottom), half_extent = c
     expect = 0.25 * math.pi * size * size
-    if c is None or not 0.4 * expect <= c[2] * g * g <= 2.5 * expect + size * speed:
+    if not 0.4 * expect <= area * g * g <= 2.5 * expect + size * speed:
         return None
-    cx, cy, _, clipped, half_extent = c
-    if any(cl and not cu for cl, cu in zip(clipped, cut, strict=True)):
+    if (left and not cut[0]) or (right and not cut[1]) or (top and not cut[2]) or (bottom and not cut[3]):
         return None  # the silhouette runs out of the window: not the bob alone
-    if any(clipped) and extent is None:
-        return None
-    whole = None if any(clipped) else (half_extent[0] * g, half_extent[1] * g)
+    if left or right or top or bottom:
+        if extent is None:
+            return None
+        whole = None
+    else:
+        whole = (half_extent[0] * g, half_extent[1] * g)
     return x0 + g * cx + 0.5 * (g - 1), y0 + g * cy + 0.5 * (g - 1), whole
 
 
