@@ -334,3 +334,12 @@ def test_flood_fills_the_pixels_of_cv2_floodfill(conn8):
         got = img.copy()
         flood(got, x, y, conn8, 2)
         np.testing.assert_array_equal(got, ref)
+
+
+def test_fused_silhouette_centre_takes_the_first_of_two_equally_near_components():
+    yy, xx = np.mgrid[0:61, 0:61]
+    img = np.full((61, 61), 200.0, np.float32)
+    for cx in (14, 46):  # the window's centre (30, 30) between two bobs, 8 px from each
+        img[(xx - cx) ** 2 + (yy - 30) ** 2 <= 64] = 40.0
+    got, ref = silhouette_centre(img), reference_centre(img)
+    assert got.x == pytest.approx(14.0, abs=1e-6) and got.x == pytest.approx(ref[0], abs=1e-6)

@@ -68,21 +68,21 @@ def _levels(win, dark, counts):
     their histogram (else from :func:`select`).
     """
     h, w = win.shape
-    if h * w > 2500:  # the levels from a ninth of a large window
-        flat = win[::3, ::3].copy().ravel()
-    else:
-        flat = win.copy().ravel()
-    n = flat.size
+    step = 3 if h * w > 2500 else 1  # the levels from a ninth of a large window
+    n = ((h + step - 1) // step) * ((w + step - 1) // step)
     k_lo, k_hi = int(0.03 * (n - 1)), int(0.8 * (n - 1))
     if not dark:  # a bright bob: the same with the levels mirrored
         k_lo, k_hi = n - 1 - k_lo, n - 1 - k_hi
     k1, k2 = min(k_lo, k_hi), max(k_lo, k_hi)
     if counts:
         hist = np.zeros(256, np.int64)
-        for v in flat:
-            hist[np.int64(v)] += 1
+        for y in range(0, h, step):
+            r = win[y]
+            for x in range(0, w, step):
+                hist[np.int64(r[x])] += 1
         v1, v2 = _kth(hist, k1), _kth(hist, k2)
     else:
+        flat = win[::step, ::step].copy().ravel()
         v2 = np.float32(_select(flat, k2, 0, n - 1))
         v1 = np.float32(_select(flat, k1, 0, k2)) if k1 < k2 else v2
     hi, lo = (v2, v1) if k_hi == k2 else (v1, v2)
