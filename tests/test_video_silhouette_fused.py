@@ -18,7 +18,8 @@ import numba
 import numpy as np
 import pytest
 
-from tbexp.sources.video._silhouette import flood, morph, select
+from tbexp.sources.video._binary import flood, morph
+from tbexp.sources.video._silhouette import select
 from tbexp.sources.video.locate import _span, silhouette_centre, silhouette_near
 
 _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))

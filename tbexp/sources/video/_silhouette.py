@@ -1,17 +1,18 @@
 """The silhouette centre of :func:`~.locate.silhouette_centre` in one compiled pass (numba).
 
-On the bob's small window (≤ ~160 px square) the cost of the silhouette centre is the
+On the bob's small window (≤ ~160 px square) the cost of the silhouette centre was the
 fixed overhead of many small library calls, not the pixels. :func:`silhouette` does all of
-it on the window: the levels as order statistics, the pixels darker than half-way, the
-flood from the border that fills the holes, the opening, the component nearest to the
-centre (8-connected flood), its outline and inside, and the moments (weights of the
-outline and inside, bounding box, centroid, longest chords). The binary steps reproduce
-OpenCV's (``cv2.floodFill``, ``cv2.morphologyEx`` with ``MORPH_OPEN``, ``cv2.dilate``,
-``cv2.erode`` with ``BORDER_REPLICATE``, ``cv2.boundingRect``) pixel for pixel; the tests
-compare the result with the OpenCV implementation to 1e-6 px
-(``tests/test_video_silhouette_fused.py``) and with the former NumPy one to 1e-4 px
-(``tests/test_video_silhouette_kernel.py``). Compiled once per machine (``cache=True``,
-:func:`tbexp.signal._jit.jit`).
+it in one call: the levels as order statistics (a histogram for uint8 windows, else
+:func:`select`), the pixels darker than half-way and their bounding box, then on the crop
+around them (flat images with a margin, :mod:`._binary`) the flood from the border that
+fills the holes, the opening, the component nearest to the centre (8-connected flood),
+its outline and inside, and the moments (weights of the outline and inside, bounding
+box, centroid, longest chords). The binary steps give the pixels of OpenCV's
+(``cv2.floodFill``, ``cv2.morphologyEx`` with ``MORPH_OPEN``, ``cv2.dilate``, ``cv2.erode``
+with ``BORDER_REPLICATE``, ``cv2.boundingRect``); the tests compare the result with the
+former OpenCV implementation to 1e-6 px (``tests/test_video_silhouette_fused.py``) and with
+the NumPy one before it to 1e-4 px (``tests/test_video_silhouette_kernel.py``). Compiled
+once per machine (``cache=True``, :func:`tbexp.signal._jit.jit`).
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 from ...signal._jit import jit
-from ._binary import flood, flood_flat, frame, morph, morph_flat, ring
+from ._binary import flood_flat, frame, morph_flat, ring
 
-__all__ = ["silhouette", "select", "flood", "morph"]
+__all__ = ["silhouette", "select"]
 
 #: The 3×3 square of the inside's erosion.
 SQUARE3 = np.ones((3, 3), np.uint8)
