@@ -153,20 +153,20 @@ def _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
     row = np.zeros(h)
     in_col = np.zeros(w, np.uint8)
     in_row = np.zeros(h, np.uint8)
-    v = np.empty(w)  # a row's weights
+    v = np.empty(w, np.float32)  # a row's weights (float32 values: their sums in float64 are exact for uint8 windows)
     for y in range(h):  # branch-free: numba vectorises it
         k = (y + r) * p + r
         wr, o, f, g, i = win[y + y0, x0 : x0 + w], outside[k : k + w], filled[k : k + w], outline[k : k + w], inner[k : k + w]
         acc = np.uint8(0)
         for x in range(w):
-            soft = np.float64(min(max((hi - np.float32(wr[x])) * scale, zero), one))
-            v[x] = 1.0 if i[x] else soft * (g[x] & (f[x] | (o[x] != 0)))
+            soft = min(max((hi - np.float32(wr[x])) * scale, zero), one)
+            v[x] = one if i[x] else (soft if g[x] & (f[x] | np.uint8(o[x] != 0)) else zero)
             in_col[x] |= f[x]
             acc |= f[x]
         in_row[y] = acc
+        row[y] = _sum(v)
         for x in range(w):
             col[x] += v[x]
-        row[y] = _sum(v)
     bx0, bx1, by0, by1 = w, -1, h, -1
     for y in range(h):
         if in_row[y]:
