@@ -18,8 +18,7 @@ import numba
 import numpy as np
 import pytest
 
-from tbexp.sources.video._binary import flood, morph
-from tbexp.sources.video._silhouette import select
+from tbexp.sources.video._silhouette import flood_flat, frame, morph_flat, select
 from tbexp.sources.video.locate import _span, silhouette_centre, silhouette_near
 
 _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
@@ -300,6 +299,38 @@ def test_fused_silhouette_near_of_a_float_frame_matches_the_opencv_path():
         assert (got is None) == (ref is None)
         if ref is not None:
             assert got[:2] == pytest.approx(ref[:2], abs=1e-6)
+
+
+def _embed(img, r, value, sentinel):
+    """``img`` in the kernel's flat layout: margin ``r`` of ``value``, its outermost ring ``sentinel``."""
+    h, w = img.shape
+    flat = np.empty((h + 2 * r) * (w + 2 * r), np.uint8)
+    frame(flat, h, w, r, value, sentinel)
+    flat.reshape(h + 2 * r, w + 2 * r)[r : r + h, r : r + w] = img
+    return flat
+
+
+def _extract(flat, h, w, r):
+    return flat.reshape(h + 2 * r, w + 2 * r)[r : r + h, r : r + w].copy()
+
+
+def morph(img, el, erode):
+    """:func:`morph_flat` of a 2-D image."""
+    h, w = img.shape
+    r = max(el.shape) // 2 + 1
+    fill = 1 if erode else 0
+    out = np.empty((h + 2 * r) * (w + 2 * r), np.uint8)
+    morph_flat(_embed(img, r, fill, fill), out, h, r, w + 2 * r, el, erode)
+    return _extract(out, h, w, r)
+
+
+def flood(img, x, y, conn8, new):
+    """:func:`flood_flat` of a 2-D image from ``(x, y)`` (the margin and sentinel unlike the seed)."""
+    h, w = img.shape
+    other = int(img[y, x]) ^ 1
+    flat = _embed(img, 1, other, other)
+    flood_flat(flat, (y + 1) * (w + 2) + x + 1, w + 2, conn8, new)
+    img[:] = _extract(flat, h, w, 1)
 
 
 _ELEMENTS = [cv2.getStructuringElement(shape, (k, k)) for shape in (cv2.MORPH_ELLIPSE, cv2.MORPH_RECT, cv2.MORPH_CROSS)

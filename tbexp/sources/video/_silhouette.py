@@ -4,7 +4,7 @@ On the bob's small window (≤ ~160 px square) the cost of the silhouette centre
 fixed overhead of many small library calls, not the pixels. :func:`silhouette` does all of
 it in one call: the levels as order statistics (a histogram for uint8 windows, else
 :func:`select`), the pixels darker than half-way and their bounding box, then on the crop
-around them (flat images with a margin, :mod:`._binary`) the flood from the border that
+around them (flat images with a margin) the flood from the border that
 fills the holes, the opening, the component nearest to the centre (8-connected flood),
 its outline and inside, and the moments (weights of the outline and inside, bounding
 box, centroid, longest chords). The binary steps give the pixels of OpenCV's
@@ -20,9 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...signal._jit import jit
-from ._binary import flood_flat, frame, morph_flat, ring
 
-__all__ = ["silhouette", "select"]
+__all__ = ["silhouette", "select", "frame", "ring", "flood_flat", "morph_flat"]
 
 #: The 3×3 square of the inside's erosion.
 SQUARE3 = np.ones((3, 3), np.uint8)
@@ -124,6 +123,107 @@ def _dark_box(win, hi, scale):
     return y0, y1, x0, x1
 
 
+# The binary steps run on flat images: an ``h × w`` image lies in a flat uint8 array of
+# ``(h + 2r) × (w + 2r)`` pixels, row stride ``p = w + 2r``, pixel ``(y, x)`` at
+# ``(y + r) · p + x + r``, a margin of ``r`` pixels around it. The margin holds the value the
+# next step needs outside the image (1 before an erosion, 0 before a dilation or a flood),
+# its outermost ring a sentinel that stops a flood without bounds checks. Each point of a
+# structuring element is then one long loop over the whole image (vectorised by the
+# compiler), where a 2-D image would need one short loop per row. (In this module, not in
+# one of its own: numba's cache of a function is not renewed when a function it calls in
+# another file changes.)
+
+
+def _frame(a, h, w, r, value, sentinel):
+    """Set the margin of the flat image ``a`` (``h × w``, margin ``r``) to ``value``, its outermost ring to ``sentinel``."""
+    p, q = w + 2 * r, h + 2 * r
+    a[: r * p] = value
+    a[(r + h) * p :] = value
+    for y in range(r - 1, r + h):  # a row's right margin and the next one's left margin
+        a[y * p + r + w : (y + 1) * p + r] = value
+    a[:p] = sentinel
+    a[(q - 1) * p :] = sentinel
+    for y in range(q):
+        a[y * p] = sentinel
+        a[y * p + p - 1] = sentinel
+
+
+def _ring(a, h, w, r, value):
+    """Set the ring of pixels just around the flat image ``a`` (``h × w``, margin ``r ≥ 2``) to ``value``."""
+    p = w + 2 * r
+    for x in range(r - 1, r + w + 1):
+        a[(r - 1) * p + x] = value
+        a[(r + h) * p + x] = value
+    for y in range(r, r + h):
+        a[y * p + r - 1] = value
+        a[y * p + r + w] = value
+
+
+def _flood_flat(a, k, p, conn8, new):
+    """``cv2.floodFill`` of the flat image ``a`` (row stride ``p``, in place) from pixel ``k`` with ``new``.
+
+    Fills the pixels equal to the seed's, 4- or 8-connected, up to the sentinel ring
+    (which must differ from the seed's value, as must ``new``). A scan-line fill: each
+    popped seed fills its row's run and pushes the start of each run of the seed's value
+    in the rows above and below (touching it: 8-connected, also diagonally). A run of
+    ``n`` pixels pushes at most ``n + 3`` seeds, so ``4 · a.size + 1`` bound the stack.
+    """
+    val = a[k]
+    d = 1 if conn8 else 0
+    stack = np.empty(4 * a.size + 1, np.int32)
+    stack[0] = k
+    n = 1
+    while n > 0:
+        n -= 1
+        k = stack[n]
+        if a[k] != val:
+            continue  # filled meanwhile
+        lo = k
+        while a[lo - 1] == val:
+            lo -= 1
+        hi = k
+        while a[hi + 1] == val:
+            hi += 1
+        a[lo : hi + 1] = new
+        for row in (-p, p):  # the starts of the runs in the rows above and below
+            i0, i1 = lo - d + row, hi + d + row
+            if a[i0] == val:
+                stack[n] = i0
+                n += 1
+            for i in range(i0 + 1, i1 + 1):
+                if a[i] == val and a[i - 1] != val:
+                    stack[n] = i
+                    n += 1
+
+
+def _morph_flat(src, out, h, r, p, el, erode):
+    """Erosion (``erode``) or dilation of the flat image ``src`` by ``el`` (anchored at its centre) into ``out``.
+
+    The margin of ``src`` (at least the element's reach plus one) stands for the pixels
+    outside the image; the margin of ``out`` is left undefined.
+    """
+    eh, ew = el.shape
+    ay, ax = eh // 2, ew // 2
+    a, b = r * p, (r + h) * p  # the image's rows, margins included
+    n = b - a
+    o = out[a:b]
+    fill = np.uint8(1) if erode else np.uint8(0)
+    for k in range(n):
+        o[k] = fill
+    for i in range(eh):
+        for j in range(ew):
+            if el[i, j] == 0:
+                continue
+            off = (i - ay) * p + (j - ax)
+            s = src[a + off : b + off]
+            if erode:
+                for k in range(n):
+                    o[k] &= s[k]
+            else:
+                for k in range(n):
+                    o[k] |= s[k]
+
+
 def _top3_mean(v):
     if v.size < 3:
         return v.max()
@@ -141,8 +241,8 @@ def _top3_mean(v):
 def _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
     """``(x, y, area, left, right, top, bottom, half_x, half_y)`` of the silhouette ``filled``: its centroid, its bounding box (inclusive), half its longest chords.
 
-    ``win[y0:, x0:]``: the window where the ``h × w`` flat images (margin ``r``, see
-    :mod:`._binary`) ``filled`` etc. start; ``hi, scale``: the levels; ``outside``: 0
+    ``win[y0:, x0:]``: the window where the ``h × w`` flat images (margin ``r``)
+    ``filled`` etc. start; ``hi, scale``: the levels; ``outside``: 0
     where darker than half-way. A pixel weighs 1 inside (``inner``), its darkness on the
     outline (``outline``) unless it is darker than half-way outside the silhouette (a string
     cut off by the opening), else 0.
@@ -232,7 +332,7 @@ def _silhouette(win, dark, counts, open_el, ring_el, margin):
         return none
     y0, y1, x0, x1 = max(0, y0 - margin), min(h, y1 + margin + 1), max(0, x0 - margin), min(w, x1 + margin + 1)
     ch, cw = y1 - y0, x1 - x0
-    # the binary steps on flat images with a margin r (see ._binary): at least each element's reach plus one
+    # the binary steps on flat images with a margin r: at least each element's reach plus one
     r = max(open_el.shape[0], open_el.shape[1], ring_el.shape[0], ring_el.shape[1], 3) // 2 + 1
     p, n = cw + 2 * r, (ch + 2 * r) * (cw + 2 * r)
     half = np.float32(0.5)
@@ -281,4 +381,8 @@ _dark_box = jit(_dark_box)
 _sum = jit(_sum)
 _moments = jit(_moments)
 _nearest = jit(_nearest)
+frame = _frame = jit(_frame)
+ring = _ring = jit(_ring)
+flood_flat = _flood_flat = jit(_flood_flat)
+morph_flat = _morph_flat = jit(_morph_flat)
 silhouette = jit(_silhouette)
