@@ -1,14 +1,18 @@
-"""The per-pixel arithmetic of :func:`~.locate.silhouette_centre` in two compiled passes (numba).
+"""The silhouette centre of :func:`~.locate.silhouette_centre` in one compiled pass (numba).
 
-On the bob's small window (≤ ~160 px square) the cost of the silhouette centre is the
-fixed overhead of many small NumPy calls, not the pixels. Two kernels replace them:
-:func:`soft_levels` (the levels as order statistics, the soft darkness weights, the dark
-pixels written into a padded mask ready for the outside flood) and :func:`moments` (the
-weights of the silhouette's outline and inside, its bounding box, centroid and longest
-chords). The connected-component floods and the morphology stay with OpenCV (vectorised).
-The tests compare the result with the former NumPy/OpenCV implementation to 1e-4 px
-(``tests/test_video_silhouette_kernel.py``). Compiled once per machine (``cache=True``,
-:func:`tbexp.signal._jit.jit`).
+On the bob's small window (≤ ~160 px square) the cost of the silhouette centre was the
+fixed overhead of many small library calls, not the pixels. :func:`silhouette` does all of
+it in one call: the levels as order statistics (a histogram for uint8 windows, else
+:func:`select`), the pixels darker than half-way and their bounding box, then on the crop
+around them (flat images with a margin) the flood from the border that
+fills the holes, the opening, the component nearest to the centre (8-connected flood),
+its outline and inside, and the moments (weights of the outline and inside, bounding
+box, centroid, longest chords). The binary steps give the pixels of OpenCV's
+(``cv2.floodFill``, ``cv2.morphologyEx`` with ``MORPH_OPEN``, ``cv2.dilate``, ``cv2.erode``
+with ``BORDER_REPLICATE``, ``cv2.boundingRect``); the tests compare the result with the
+former OpenCV implementation to 1e-6 px (``tests/test_video_silhouette_fused.py``) and with
+the NumPy one before it to 1e-4 px (``tests/test_video_silhouette_kernel.py``). Compiled
+once per machine (``cache=True``, :func:`tbexp.signal._jit.jit`).
 """
 
 from __future__ import annotations
@@ -17,7 +21,10 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["soft_levels", "moments", "select"]
+__all__ = ["silhouette", "select", "frame", "ring", "flood_flat", "morph_flat"]
+
+#: The 3×3 square of the inside's erosion.
+SQUARE3 = np.ones((3, 3), np.uint8)
 
 
 def _select(a, k, lo, hi):
@@ -54,38 +61,57 @@ def _select(a, k, lo, hi):
     return a[k]
 
 
-def _soft_levels(win, dark):
-    """``(ok, hi, scale, outside, box)``: the bright level, ``1 / (hi − lo)``, a mask padded by one pixel, 1 where not darker than half-way, and the bounding box ``(y0, y1, x0, x1)`` (inclusive; ``y1 < 0``: none) of the darker pixels.
+def _levels(win, dark, counts):
+    """``(ok, hi, lo)``: the bright level (80th percentile) and the bob's (3rd), float32; ``ok``: more than 4 apart.
 
-    A pixel's darkness weight is ``clip((hi − I) · scale, 0, 1)`` (float32).
+    ``counts``: ``win`` holds integers 0…255 (uint8), whose order statistics come from
+    their histogram (else from :func:`select`).
     """
     h, w = win.shape
-    if h * w > 2500:  # the levels from a ninth of a large window
-        flat = win[::3, ::3].copy().ravel()
-    else:
-        flat = win.copy().ravel()
-    n = flat.size
+    step = 3 if h * w > 2500 else 1  # the levels from a ninth of a large window
+    n = ((h + step - 1) // step) * ((w + step - 1) // step)
     k_lo, k_hi = int(0.03 * (n - 1)), int(0.8 * (n - 1))
     if not dark:  # a bright bob: the same with the levels mirrored
         k_lo, k_hi = n - 1 - k_lo, n - 1 - k_hi
     k1, k2 = min(k_lo, k_hi), max(k_lo, k_hi)
-    v2 = _select(flat, k2, 0, n - 1)
-    v1 = _select(flat, k1, 0, k2) if k1 < k2 else v2
+    if counts:
+        hist = np.zeros(256, np.int64)
+        for y in range(0, h, step):
+            r = win[y]
+            for x in range(0, w, step):
+                hist[np.int64(r[x])] += 1
+        v1, v2 = _kth(hist, k1), _kth(hist, k2)
+    else:
+        flat = win[::step, ::step].copy().ravel()
+        v2 = np.float32(_select(flat, k2, 0, n - 1))
+        v1 = np.float32(_select(flat, k1, 0, k2)) if k1 < k2 else v2
     hi, lo = (v2, v1) if k_hi == k2 else (v1, v2)
-    outside = np.ones((h + 2, w + 2), np.uint8)
-    if not abs(np.float64(hi) - np.float64(lo)) > 4.0:
-        return False, 0.0, 0.0, outside, (h, -1, w, -1)
-    scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
+    return abs(np.float64(hi) - np.float64(lo)) > 4.0, hi, lo
+
+
+def _kth(hist, k):
+    """The ``k``-th smallest value (float32) of the values counted in ``hist``."""
+    c = 0
+    for v in range(hist.size):
+        c += hist[v]
+        if c > k:
+            return np.float32(v)
+    return np.float32(hist.size - 1)
+
+
+def _dark_box(win, hi, scale):
+    """``(y0, y1, x0, x1)``, inclusive (``y1 < 0``: none): the bounding box of the pixels darker than half-way."""
+    h, w = win.shape
     half = np.float32(0.5)
     dark_col = np.zeros(w, np.uint8)
     dark_row = np.zeros(h, np.uint8)
     for y in range(h):  # branch-free: numba vectorises it
         acc = np.uint8(0)
+        r = win[y]
         for x in range(w):
-            out = np.uint8((hi - win[y, x]) * scale <= half)
-            outside[y + 1, x + 1] = out
-            dark_col[x] |= 1 - out
-            acc |= 1 - out
+            d = 1 - np.uint8((hi - np.float32(r[x])) * scale <= half)
+            dark_col[x] |= d
+            acc |= d
         dark_row[y] = acc
     y0, y1, x0, x1 = h, -1, w, -1
     for y in range(h):
@@ -94,7 +120,108 @@ def _soft_levels(win, dark):
     for x in range(w):
         if dark_col[x]:
             x0, x1 = min(x0, x), x
-    return True, np.float64(hi), np.float64(scale), outside, (y0, y1, x0, x1)
+    return y0, y1, x0, x1
+
+
+# The binary steps run on flat images: an ``h × w`` image lies in a flat uint8 array of
+# ``(h + 2r) × (w + 2r)`` pixels, row stride ``p = w + 2r``, pixel ``(y, x)`` at
+# ``(y + r) · p + x + r``, a margin of ``r`` pixels around it. The margin holds the value the
+# next step needs outside the image (1 before an erosion, 0 before a dilation or a flood),
+# its outermost ring a sentinel that stops a flood without bounds checks. Each point of a
+# structuring element is then one long loop over the whole image (vectorised by the
+# compiler), where a 2-D image would need one short loop per row. (In this module, not in
+# one of its own: numba's cache of a function is not renewed when a function it calls in
+# another file changes.)
+
+
+def _frame(a, h, w, r, value, sentinel):
+    """Set the margin of the flat image ``a`` (``h × w``, margin ``r``) to ``value``, its outermost ring to ``sentinel``."""
+    p, q = w + 2 * r, h + 2 * r
+    a[: r * p] = value
+    a[(r + h) * p :] = value
+    for y in range(r - 1, r + h):  # a row's right margin and the next one's left margin
+        a[y * p + r + w : (y + 1) * p + r] = value
+    a[:p] = sentinel
+    a[(q - 1) * p :] = sentinel
+    for y in range(q):
+        a[y * p] = sentinel
+        a[y * p + p - 1] = sentinel
+
+
+def _ring(a, h, w, r, value):
+    """Set the ring of pixels just around the flat image ``a`` (``h × w``, margin ``r ≥ 2``) to ``value``."""
+    p = w + 2 * r
+    for x in range(r - 1, r + w + 1):
+        a[(r - 1) * p + x] = value
+        a[(r + h) * p + x] = value
+    for y in range(r, r + h):
+        a[y * p + r - 1] = value
+        a[y * p + r + w] = value
+
+
+def _flood_flat(a, k, p, conn8, new):
+    """``cv2.floodFill`` of the flat image ``a`` (row stride ``p``, in place) from pixel ``k`` with ``new``.
+
+    Fills the pixels equal to the seed's, 4- or 8-connected, up to the sentinel ring
+    (which must differ from the seed's value, as must ``new``). A scan-line fill: each
+    popped seed fills its row's run and pushes the start of each run of the seed's value
+    in the rows above and below (touching it: 8-connected, also diagonally). A run of
+    ``n`` pixels pushes at most ``n + 3`` seeds, so ``4 · a.size + 1`` bound the stack.
+    """
+    val = a[k]
+    d = 1 if conn8 else 0
+    stack = np.empty(4 * a.size + 1, np.int32)
+    stack[0] = k
+    n = 1
+    while n > 0:
+        n -= 1
+        k = stack[n]
+        if a[k] != val:
+            continue  # filled meanwhile
+        lo = k
+        while a[lo - 1] == val:
+            lo -= 1
+        hi = k
+        while a[hi + 1] == val:
+            hi += 1
+        a[lo : hi + 1] = new
+        for row in (-p, p):  # the starts of the runs in the rows above and below
+            i0, i1 = lo - d + row, hi + d + row
+            if a[i0] == val:
+                stack[n] = i0
+                n += 1
+            for i in range(i0 + 1, i1 + 1):
+                if a[i] == val and a[i - 1] != val:
+                    stack[n] = i
+                    n += 1
+
+
+def _morph_flat(src, out, h, r, p, el, erode):
+    """Erosion (``erode``) or dilation of the flat image ``src`` by ``el`` (anchored at its centre) into ``out``.
+
+    The margin of ``src`` (at least the element's reach plus one) stands for the pixels
+    outside the image; the margin of ``out`` is left undefined.
+    """
+    eh, ew = el.shape
+    ay, ax = eh // 2, ew // 2
+    a, b = r * p, (r + h) * p  # the image's rows, margins included
+    n = b - a
+    o = out[a:b]
+    fill = np.uint8(1) if erode else np.uint8(0)
+    for k in range(n):
+        o[k] = fill
+    for i in range(eh):
+        for j in range(ew):
+            if el[i, j] == 0:
+                continue
+            off = (i - ay) * p + (j - ax)
+            s = src[a + off : b + off]
+            if erode:
+                for k in range(n):
+                    o[k] &= s[k]
+            else:
+                for k in range(n):
+                    o[k] |= s[k]
 
 
 def _top3_mean(v):
@@ -111,35 +238,43 @@ def _top3_mean(v):
     return (a + b + c) / 3.0
 
 
-def _moments(win, y0, x0, hi, scale, flooded, filled, ring, inner, box):
+def _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
     """``(x, y, area, left, right, top, bottom, half_x, half_y)`` of the silhouette ``filled``: its centroid, its bounding box (inclusive), half its longest chords.
 
-    ``win[y0:, x0:]``: the window where ``filled`` etc. start; ``hi, scale``: the levels of :func:`soft_levels`; ``flooded``: its padded mask after the
-    outside flood (0: darker than half-way); ``box``: ``(x, y, w, h)`` holding all of
-    ``ring``. A pixel weighs 1 inside (``inner``), its darkness on the outline (``ring``)
-    unless it is darker than half-way outside the silhouette (a string cut off by the
-    opening), else 0.
+    ``win[y0:, x0:]``: the window where the ``h × w`` flat images (margin ``r``)
+    ``filled`` etc. start; ``hi, scale``: the levels; ``outside``: 0
+    where darker than half-way. A pixel weighs 1 inside (``inner``), its darkness on the
+    outline (``outline``) unless it is darker than half-way outside the silhouette (a string
+    cut off by the opening), else 0.
     """
-    h, w = filled.shape
-    hi32, scale32 = np.float32(hi), np.float32(scale)
+    p = w + 2 * r
     zero, one = np.float32(0.0), np.float32(1.0)
     col = np.zeros(w)
     row = np.zeros(h)
+    in_col = np.zeros(w, np.uint8)
+    in_row = np.zeros(h, np.uint8)
+    v = np.empty(w, np.float32)  # a row's weights (float32 values: their sums in float64 are exact for uint8 windows)
+    for y in range(h):  # branch-free: numba vectorises it
+        k = (y + r) * p + r
+        wr, o, f, g, i = win[y + y0, x0 : x0 + w], outside[k : k + w], filled[k : k + w], outline[k : k + w], inner[k : k + w]
+        acc = np.uint8(0)
+        for x in range(w):
+            soft = min(max((hi - np.float32(wr[x])) * scale, zero), one)
+            v[x] = one if i[x] else (soft if g[x] & (f[x] | np.uint8(o[x] != 0)) else zero)
+            in_col[x] |= f[x]
+            acc |= f[x]
+        in_row[y] = acc
+        row[y] = _sum(v)
+        for x in range(w):
+            col[x] += v[x]
     bx0, bx1, by0, by1 = w, -1, h, -1
-    for y in range(box[1], box[1] + box[3]):
-        for x in range(box[0], box[0] + box[2]):
-            f = filled[y, x]
-            if f:
-                bx0, bx1, by0, by1 = min(bx0, x), max(bx1, x), min(by0, y), max(by1, y)
-            if inner[y, x]:
-                v = 1.0
-            elif ring[y, x] and (f or flooded[y + 1, x + 1] != 0):
-                v = np.float64(min(max((hi32 - win[y + y0, x + x0]) * scale32, zero), one))
-            else:
-                continue
-            col[x] += v
-            row[y] += v
-    s = col.sum()
+    for y in range(h):
+        if in_row[y]:
+            by0, by1 = min(by0, y), y
+    for x in range(w):
+        if in_col[x]:
+            bx0, bx1 = min(bx0, x), x
+    s = _sum(col)
     sx = 0.0
     for x in range(w):
         sx += col[x] * x
@@ -150,7 +285,104 @@ def _moments(win, y0, x0, hi, scale, flooded, filled, ring, inner, box):
             0.5 * _top3_mean(row), 0.5 * _top3_mean(col))
 
 
+def _sum(v):
+    """``v.sum()`` in four interleaved partial sums (a quarter of the sequential latency)."""
+    a0 = a1 = a2 = a3 = 0.0
+    n = v.size - v.size % 4
+    for k in range(0, n, 4):
+        a0 += v[k]
+        a1 += v[k + 1]
+        a2 += v[k + 2]
+        a3 += v[k + 3]
+    for k in range(n, v.size):
+        a0 += v[k]
+    return (a0 + a1) + (a2 + a3)
+
+
+def _nearest(core, h, w, r, cy, cx):
+    """The set pixel of the flat ``h × w`` image ``core`` nearest to ``(cy, cx)`` (the first in row order among the nearest); ``(-1, -1)``: none."""
+    p = w + 2 * r
+    by, bx, best = -1, -1, np.int64(-1)
+    for y in range(h):
+        c = core[(y + r) * p + r : (y + r) * p + r + w]
+        for x in range(w):
+            if c[x]:
+                d = np.int64(x - cx) ** 2 + np.int64(y - cy) ** 2
+                if best < 0 or d < best:
+                    by, bx, best = y, x, d
+    return by, bx
+
+
+def _silhouette(win, dark, counts, open_el, ring_el, margin):
+    """``(found, x, y, area, left, right, top, bottom, half_x, half_y)``: the silhouette centre of ``win`` (see :func:`~.locate.silhouette_centre`).
+
+    ``open_el``: the opening's structuring element (1×1: none); ``ring_el``: that of the
+    outline's dilation; ``margin``: the border (px) kept around the darker pixels' bounding
+    box, where all the binary steps run (zeros outside it: the same result on fewer pixels).
+    ``win`` is float32 or uint8 (its values taken as float32; ``counts``: it is uint8).
+    """
+    h, w = win.shape
+    none = (False, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0, 0.0)
+    ok, hi, lo = _levels(win, dark, counts)
+    if not ok:
+        return none
+    scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
+    y0, y1, x0, x1 = _dark_box(win, hi, scale)
+    if y1 < 0:
+        return none
+    y0, y1, x0, x1 = max(0, y0 - margin), min(h, y1 + margin + 1), max(0, x0 - margin), min(w, x1 + margin + 1)
+    ch, cw = y1 - y0, x1 - x0
+    # the binary steps on flat images with a margin r: at least each element's reach plus one
+    r = max(open_el.shape[0], open_el.shape[1], ring_el.shape[0], ring_el.shape[1], 3) // 2 + 1
+    p, n = cw + 2 * r, (ch + 2 * r) * (cw + 2 * r)
+    half = np.float32(0.5)
+    outside = np.empty(n, np.uint8)  # 1: not darker than half-way, also in a ring around the crop
+    frame(outside, ch, cw, r, 0, 0)
+    ring(outside, ch, cw, r, 1)
+    for y in range(ch):
+        wr, o = win[y + y0, x0:x1], outside[(y + r) * p + r : (y + r) * p + r + cw]
+        for x in range(cw):
+            o[x] = (hi - np.float32(wr[x])) * scale <= half
+    # holes filled (a highlight, also one near the outline): all not reached from the border
+    flood_flat(outside, (r - 1) * p + r - 1, p, False, 2)
+    core = np.empty(n, np.uint8)
+    for k in range(n):
+        core[k] = outside[k] != 2
+    if open_el.size > 1:
+        frame(core, ch, cw, r, 1, 1)
+        eroded = np.empty(n, np.uint8)
+        morph_flat(core, eroded, ch, r, p, open_el, True)
+        frame(eroded, ch, cw, r, 0, 0)
+        morph_flat(eroded, core, ch, r, p, open_el, False)
+    frame(core, ch, cw, r, 0, 0)
+    cy, cx = h // 2 - y0, w // 2 - x0
+    # the component nearest to the window's centre: that of the silhouette pixel nearest to it
+    if not (0 <= cy < ch and 0 <= cx < cw and core[(cy + r) * p + cx + r]):
+        cy, cx = _nearest(core, ch, cw, r, cy, cx)
+        if cy < 0:
+            return none
+    flood_flat(core, (cy + r) * p + cx + r, p, True, 2)
+    filled = np.empty(n, np.uint8)
+    for k in range(n):
+        filled[k] = core[k] == 2
+    outline = np.empty(n, np.uint8)
+    morph_flat(filled, outline, ch, r, p, ring_el, False)
+    frame(filled, ch, cw, r, 1, 1)
+    inner = np.empty(n, np.uint8)
+    morph_flat(filled, inner, ch, r, p, SQUARE3, True)
+    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, ch, cw, r)
+    return True, x + x0, y + y0, s, bx0 + x0, bx1 + x0, by0 + y0, by1 + y0, ex, ey
+
 _top3_mean = jit(_top3_mean)
 select = _select = jit(_select)
-soft_levels = jit(_soft_levels)
-moments = jit(_moments)
+_kth = jit(_kth)
+_levels = jit(_levels)
+_dark_box = jit(_dark_box)
+_sum = jit(_sum)
+_moments = jit(_moments)
+_nearest = jit(_nearest)
+frame = _frame = jit(_frame)
+ring = _ring = jit(_ring)
+flood_flat = _flood_flat = jit(_flood_flat)
+morph_flat = _morph_flat = jit(_morph_flat)
+silhouette = jit(_silhouette)
