@@ -105,6 +105,42 @@ def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
 climb = jit(_climb, **_FAST)
 
 
+def _parabola_offset(fm, f0, fp):
+    """:func:`~.locate.peak`'s sub-pixel parabola through three samples (float64), clipped to ±0.5."""
+    fm, f0, fp = np.float64(fm), np.float64(f0), np.float64(fp)
+    den = fm - 2.0 * f0 + fp
+    if not den < 0:
+        return 0.0
+    return min(0.5, max(-0.5, 0.5 * (fm - fp) / den))
+
+
+def _peak_of(res, th, tw):
+    """:func:`~.locate.peak` of a correlation map in one compiled pass: ``(x, y, score, on_border)`` of its first maximum in row order."""
+    h, w = res.shape
+    best, iy, ix = res[0, 0], 0, 0
+    for y in range(h):
+        for x in range(w):
+            if res[y, x] > best:
+                best, iy, ix = res[y, x], y, x
+    dx = _parabola_offset(res[iy, ix - 1], res[iy, ix], res[iy, ix + 1]) if 0 < ix < w - 1 else 0.0
+    dy = _parabola_offset(res[iy - 1, ix], res[iy, ix], res[iy + 1, ix]) if 0 < iy < h - 1 else 0.0
+    border = (ix == 0 or iy == 0 or ix == w - 1 or iy == h - 1) and (w > 1 or h > 1)
+    return ix + dx + 0.5 * (tw - 1), iy + dy + 0.5 * (th - 1), np.float64(best), border
+
+
+def _climb_peak(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
+    """:func:`_climb` from ``(iy, ix)`` over a fresh ``res``, then :func:`_peak_of`: ``(settled, x, y, score, on_border)``."""
+    res[:] = -2.0
+    settled = climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
+    x, y, score, border = peak_of(res, th, tw)
+    return settled, x, y, score, border
+
+
+_parabola_offset = jit(_parabola_offset)
+peak_of = jit(_peak_of)
+climb_peak = jit(_climb_peak, **_FAST)
+
+
 def _shifts(vx, vy):
     """The template's shifts ``(sx, sy)`` along ``(vx, vy)`` working px: ``−v/2 … +v/2``, one per working px.
 
@@ -180,13 +216,12 @@ def _kernel_terms(t, msk):
 def _smeared_climb(roi, tp, mp, pad, vx, vy, iy, ix, max_steps, acc, macc, res):
     """Smear the template along ``(vx, vy)`` (into ``acc``, ``macc``) and climb its correlation over ``roi`` from ``(iy, ix)`` (into ``res``).
 
-    One call for :meth:`Matcher.smeared` + :meth:`Matcher.near`; returns whether the climb settled.
+    One call for :meth:`Matcher.smeared` + :meth:`Matcher.near`: ``(settled, x, y, score, on_border)`` (:func:`_climb_peak`).
     """
     sx, sy = shifts(vx, vy)
     smear(tp, mp, pad, sx, sy, acc, macc)
     a, m, m2, sm, sm2, sa, var_t = kernel_terms(acc, macc if mp.shape[0] > 0 else mp)
-    res[:] = -2.0
-    return climb(roi, acc.shape[0], acc.shape[1], a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
+    return climb_peak(roi, acc.shape[0], acc.shape[1], a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
 
 
 shifts = jit(_shifts)
@@ -276,18 +311,21 @@ class Matcher:
             return best, best_frac
         roi, ox, oy, iy, ix = got
         th, tw = self.t.shape
+        f = self.f
+        res = np.empty((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), np.float32)
         for fr in fractions:
-            wx, wy = fr * vx / self.f, fr * vy / self.f
-            res = np.empty((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), np.float32)
+            wx, wy = fr * vx / f, fr * vy / f
             if math.hypot(wx, wy) < 0.75:
                 t, m = self.t, self.mask
-                res[:] = -2.0
-                settled = climb(roi, th, tw, *self._terms, res, iy, ix, 4 + int(reach))
+                settled, x, y, score, border = climb_peak(roi, th, tw, *self._terms, res, iy, ix, 4 + int(reach))
             else:
                 t, macc = np.empty_like(self.t), np.empty_like(self.t)
-                settled = smeared_climb(roi, *self._padded(wx, wy), wx, wy, iy, ix, 4 + int(reach), t, macc, res)
+                settled, x, y, score, border = smeared_climb(roi, *self._padded(wx, wy), wx, wy, iy, ix, 4 + int(reach), t, macc, res)
                 m = None if self.mask is None else macc
-            hit = self._full_res(peak(res, th, tw), ox, oy) if settled else self.at(luma, cx, cy, reach, template=t, mask=m)
+            if settled:
+                hit = (ox + x) * f + 0.5 * (f - 1), (oy + y) * f + 0.5 * (f - 1), score, bool(border)
+            else:
+                hit = self.at(luma, cx, cy, reach, template=t, mask=m)
             if hit is not None and (best is None or hit[2] > best[2]):
                 best, best_frac = hit, fr
         return best, best_frac
