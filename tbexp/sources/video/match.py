@@ -79,7 +79,7 @@ correlation_at = jit(_correlation_at, **_FAST)
 masked_correlation = jit(_masked_correlation, **_FAST)
 
 
-def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
+def _climb(roi, ry, rx, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
     """Hill-climb the masked correlation over ``roi`` from template place ``(iy, ix)``: fills ``res`` where evaluated.
 
     Each step evaluates the 3×3 places around the current one (those not yet in ``res``,
@@ -93,7 +93,7 @@ def _climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
         for y in range(max(0, iy - 1), min(h, iy + 2)):
             for x in range(max(0, ix - 1), min(w, ix + 2)):
                 if res[y, x] < -1.5:
-                    res[y, x] = correlation_at(roi, y, x, th, tw, a, m, m2, sm, sm2, sa, var_t)
+                    res[y, x] = correlation_at(roi, ry + y, rx + x, th, tw, a, m, m2, sm, sm2, sa, var_t)
                 if res[y, x] > res[by, bx]:
                     by, bx = y, x
         if by == iy and bx == ix:
@@ -128,10 +128,10 @@ def _peak_of(res, th, tw):
     return ix + dx + 0.5 * (tw - 1), iy + dy + 0.5 * (th - 1), np.float64(best), border
 
 
-def _climb_peak(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
+def _climb_peak(roi, ry, rx, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps):
     """:func:`_climb` from ``(iy, ix)`` over a fresh ``res``, then :func:`_peak_of`: ``(settled, x, y, score, on_border)``."""
     res[:] = -2.0
-    settled = climb(roi, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
+    settled = climb(roi, ry, rx, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
     x, y, score, border = peak_of(res, th, tw)
     return settled, x, y, score, border
 
@@ -213,7 +213,7 @@ def _kernel_terms(t, msk):
     return a, m, m2, sm, sm2, sa, sat
 
 
-def _smeared_climb(roi, tp, mp, pad, vx, vy, iy, ix, max_steps, acc, macc, res):
+def _smeared_climb(roi, ry, rx, tp, mp, pad, vx, vy, iy, ix, max_steps, acc, macc, res):
     """Smear the template along ``(vx, vy)`` (into ``acc``, ``macc``) and climb its correlation over ``roi`` from ``(iy, ix)`` (into ``res``).
 
     One call for :meth:`Matcher.smeared` + :meth:`Matcher.near`: ``(settled, x, y, score, on_border)`` (:func:`_climb_peak`).
@@ -221,7 +221,7 @@ def _smeared_climb(roi, tp, mp, pad, vx, vy, iy, ix, max_steps, acc, macc, res):
     sx, sy = shifts(vx, vy)
     smear(tp, mp, pad, sx, sy, acc, macc)
     a, m, m2, sm, sm2, sa, var_t = kernel_terms(acc, macc if mp.shape[0] > 0 else mp)
-    return climb_peak(roi, acc.shape[0], acc.shape[1], a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
+    return climb_peak(roi, ry, rx, acc.shape[0], acc.shape[1], a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
 
 
 shifts = jit(_shifts)
@@ -309,18 +309,18 @@ class Matcher:
         got = self._climb_region(luma, cx, cy, reach)
         if got is None:
             return best, best_frac
-        roi, ox, oy, iy, ix = got
+        roi, ry, rx, rh, rw, ox, oy, iy, ix = got
         th, tw = self.t.shape
         f = self.f
-        res = np.empty((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), np.float32)
+        res = np.empty((rh - th + 1, rw - tw + 1), np.float32)
         for fr in fractions:
             wx, wy = fr * vx / f, fr * vy / f
             if math.hypot(wx, wy) < 0.75:
                 t, m = self.t, self.mask
-                settled, x, y, score, border = climb_peak(roi, th, tw, *self._terms, res, iy, ix, 4 + int(reach))
+                settled, x, y, score, border = climb_peak(roi, ry, rx, th, tw, *self._terms, res, iy, ix, 4 + int(reach))
             else:
                 t, macc = np.empty_like(self.t), np.empty_like(self.t)
-                settled, x, y, score, border = smeared_climb(roi, *self._padded(wx, wy), wx, wy, iy, ix, 4 + int(reach), t, macc, res)
+                settled, x, y, score, border = smeared_climb(roi, ry, rx, *self._padded(wx, wy), wx, wy, iy, ix, 4 + int(reach), t, macc, res)
                 m = None if self.mask is None else macc
             if settled:
                 hit = (ox + x) * f + 0.5 * (f - 1), (oy + y) * f + 0.5 * (f - 1), score, bool(border)
@@ -393,22 +393,37 @@ class Matcher:
         for _ in range(2):  # the two best coarse places, apart by at least half the template
             _, _, _, (x2, y2) = cv2.minMaxLoc(res2)
             iy, ix = min(res.shape[0] - 1, 2 * y2), min(res.shape[1] - 1, 2 * x2)
-            settled_any |= bool(climb(roi, th, tw, *terms, res, iy, ix, 8))
+            settled_any |= bool(climb(roi, 0, 0, th, tw, *terms, res, iy, ix, 8))
             res2[max(0, y2 - half[0] // 2) : y2 + half[0] // 2 + 1, max(0, x2 - half[1] // 2) : x2 + half[1] // 2 + 1] = -2.0
         return peak(res, th, tw) if settled_any else None
 
     def _climb_region(self, luma: np.ndarray, cx: float, cy: float, reach: float):
-        """:meth:`_region` and the template place nearest to (cx, cy) in it, where a climb starts; ``None`` if too small."""
+        """The search region of :meth:`_region` and the template place nearest to (cx, cy) in it, where a climb starts; ``None`` if too small.
+
+        Returns ``(img, ry, rx, rh, rw, ox, oy, iy, ix)``: the region is ``img[ry:ry + rh,
+        rx:rx + rw]`` (the frame itself at the working scale 1, where the region lies inside
+        it: no copy; else the reduced copy, ``ry = rx = 0``), its origin ``(ox, oy)`` in
+        working px.
+        """
+        th, tw = self.t.shape
+        if self.f == 1 and luma.flags.c_contiguous:
+            r = self.half + reach + 1.0
+            x0, x1, y0, y1 = int(math.floor(cx - r)), int(math.ceil(cx + r)), int(math.floor(cy - r)), int(math.ceil(cy + r))
+            if x0 >= 0 and y0 >= 0 and x1 <= self.w and y1 <= self.h:
+                if y1 - y0 < th or x1 - x0 < tw:
+                    return None
+                iy = min(y1 - y0 - th, max(0, int(round(cy - y0 - self.half))))
+                ix = min(x1 - x0 - tw, max(0, int(round(cx - x0 - self.half))))
+                return luma, y0, x0, y1 - y0, x1 - x0, float(x0), float(y0), iy, ix
         got = self._region(luma, cx, cy, reach)
         if got is None:
             return None
         roi, ox, oy = got
-        th, tw = self.t.shape
         if roi.shape[0] < th or roi.shape[1] < tw:
             return None
         iy = min(roi.shape[0] - th, max(0, int(round((cy - 0.5 * (self.f - 1)) / self.f - oy - self.half))))
         ix = min(roi.shape[1] - tw, max(0, int(round((cx - 0.5 * (self.f - 1)) / self.f - ox - self.half))))
-        return roi, ox, oy, iy, ix
+        return roi, 0, 0, roi.shape[0], roi.shape[1], ox, oy, iy, ix
 
     def near(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
         """:meth:`at` found by climbing the correlation from (cx, cy) (a few places of the region instead of all).
@@ -423,10 +438,10 @@ class Matcher:
         got = self._climb_region(luma, cx, cy, reach)
         if got is None:
             return None
-        roi, ox, oy, iy, ix = got
+        roi, ry, rx, rh, rw, ox, oy, iy, ix = got
         th, tw = template.shape
-        res = np.full((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), -2.0, np.float32)
-        if not climb(roi, th, tw, *terms, res, iy, ix, 4 + int(reach)):
+        res = np.full((rh - th + 1, rw - tw + 1), -2.0, np.float32)
+        if not climb(roi, ry, rx, th, tw, *terms, res, iy, ix, 4 + int(reach)):
             return self.at(luma, cx, cy, reach, template=template, mask=mask)
         return self._full_res(peak(res, th, tw), ox, oy)
 
