@@ -37,10 +37,11 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from .detect import DETECT_FRAMES, DETECT_SECONDS, DETECT_SECONDS_LONG, DETECT_SIZE, Detection, LookFrames, detect_bob
-from .io import FramePass, VideoInfo, to_gray, with_opencv_threads
+from ._track_start import as_luma, look, start
+from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
+from .io import FramePass, VideoInfo, with_opencv_threads
 from .locate import jitter, refine_to_silhouette, silhouette_near
-from .match import Matcher, match_near, reduce_block
+from .match import Matcher, match_near
 
 __all__ = ["WORK_DIAMETER", "AutoTrack", "track_auto"]
 
@@ -132,10 +133,6 @@ class AutoTrack:
             else:
                 k += 1
         return out
-
-
-def _luma(frame: np.ndarray) -> np.ndarray:
-    return frame if frame.ndim == 2 else to_gray(frame)
 
 
 def _mean_brightness(luma: np.ndarray, rows: np.ndarray) -> float:
@@ -247,70 +244,6 @@ def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float
     return hist[-1][1], hist[-1][2], 0.0
 
 
-def _start(luma: np.ndarray, det: Detection, f: int, side: int, mask_scale: float, path: str,
-           k: int) -> tuple[Matcher, bool]:
-    """The bob's template (and its mask) cut from the frame of its detection; whether the bob is darker than its surroundings."""
-    h, w = luma.shape
-    half = 0.5 * (side - 1)
-    cx = int(round(det.x / f - 0.5 * (f - 1) / f))
-    cy = int(round(det.y / f - 0.5 * (f - 1) / f))
-    red = reduce_block(luma, f)
-    x0, y0 = int(cx - half), int(cy - half)
-    pad = max(0, -x0, -y0, x0 + side - red.shape[1], y0 + side - red.shape[0])
-    if pad:
-        red = cv2.copyMakeBorder(red, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
-    template = np.ascontiguousarray(red[y0 + pad : y0 + pad + side, x0 + pad : x0 + pad + side])
-    if float(template.std()) < 1.0:
-        raise TrackingError("the moving object has no contrast in the luma (a colour the camera "
-                            "records as gray as the background?)", path=path, frame=k)
-    mask = np.zeros((side, side), np.float32)
-    r_bob = 0.5 * det.size / f
-    cv2.circle(mask, (side // 2, side // 2), int(round(mask_scale * r_bob)), 1.0, -1)
-    # saturated pixels (a specular highlight) do not follow the lighting: leave them out
-    sat = cv2.dilate((template >= 0.97 * float(luma.max())).astype(np.uint8), np.ones((3, 3), np.uint8))
-    if sat.sum() < 0.3 * mask.sum():
-        mask[sat > 0] = 0.0
-    if float(template[mask > 0].std()) < max(3.0, 0.25 * float(template.std())):
-        # a uniform bob: its inside says nothing about where it is, its outline does
-        mask[:] = 0.0
-        cv2.circle(mask, (side // 2, side // 2), int(math.ceil(r_bob + max(1.5 / f, 0.08 * r_bob))), 1.0, -1)
-        if sat.sum() < 0.3 * mask.sum():
-            mask[sat > 0] = 0.0
-    inner = np.zeros((side, side), np.uint8)
-    cv2.circle(inner, (side // 2, side // 2), max(1, int(0.6 * r_bob)), 1, -1)
-    dark = float(np.median(template[inner > 0])) < float(np.median(np.concatenate(
-        [template[0], template[-1], template[:, 0], template[:, -1]])))
-    return Matcher(template, f, (h, w), mask if mask_scale > 0 else None), dark
-
-
-def _look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px) -> Detection:
-    """The detection look (:func:`~.detect.detect_bob`) at the clip's first ``n_detect`` frames, kept in ``fp``.
-
-    If nothing was seen moving in them, a longer look (:data:`~.detect.DETECT_SECONDS_LONG`).
-    """
-    fps = info.fps if math.isfinite(info.fps) else 30.0
-    for attempt in range(2):  # a short look first; a longer one if nothing was seen moving
-        step = max(1, n_detect // DETECT_FRAMES)
-        small = LookFrames(fb, sum(1 for k in range(n_detect) if k < 4 or k % step == 0))
-        idx = []
-        for k in range(n_detect):
-            frame = fp.frame(k)
-            if frame is None:
-                break
-            if k < 4 or k % step == 0:  # the first frames (where the track starts) and a sample
-                small.add(_luma(frame))
-                idx.append(k)
-        try:
-            return detect_bob(small, idx, fb, path=fp.path, start_px=start_px)
-        except TrackingError as exc:
-            if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
-                raise
-            n_detect = int(min(max(n_detect + 1, round(DETECT_SECONDS_LONG * fps)), 4000))
-        finally:
-            del small
-    raise AssertionError("unreachable")  # pragma: no cover
-
-
 @with_opencv_threads
 def track_auto(
     path: str | os.PathLike,
@@ -378,7 +311,7 @@ def track_auto(
     n_detect = int(min(max(48, round(detect_seconds * fps)), 1200))
     fb = max(1, int(math.ceil(max(info.width, info.height) / DETECT_SIZE)))
     try:
-        det = _look(fp, info, n_detect, fb, start_px)
+        det = look(fp, info, n_detect, fb, start_px)
     except BaseException:
         fp.close()
         raise
@@ -405,9 +338,9 @@ def track_auto(
     probe = None  # a fixed sample of rows for the frame brightness (the flicker report)
     try:
         for k, frame in fp.frames(det.frame):
-            luma = _luma(frame)
+            luma = as_luma(frame)
             if matcher is None:
-                matcher, dark = _start(luma, det, f, side, mask_scale, path, k)
+                matcher, dark = start(luma, det, f, side, mask_scale, path, k)
                 template = matcher.t
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
