@@ -139,6 +139,9 @@ def main(argv=None) -> int:
                 print(f"{label}: {n_frames} frames written in {time.perf_counter() - t0:.0f} s", flush=True)
             else:
                 label, n_frames = os.path.basename(path), decode(path, False)
+                if not n_frames:
+                    print(f"{path}: no frame decodes (not a video OpenCV can read): skipped", file=sys.stderr)
+                    continue
             fns = {
                 "decode": lambda p=path: decode(p, False),
                 "decode luma": lambda p=path: decode(p, True),

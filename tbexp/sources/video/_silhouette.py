@@ -113,13 +113,8 @@ def _dark_box(win, hi, scale):
             dark_col[x] |= d
             acc |= d
         dark_row[y] = acc
-    y0, y1, x0, x1 = h, -1, w, -1
-    for y in range(h):
-        if dark_row[y]:
-            y0, y1 = min(y0, y), y
-    for x in range(w):
-        if dark_col[x]:
-            x0, x1 = min(x0, x), x
+    y0, y1 = _first_last(dark_row)
+    x0, x1 = _first_last(dark_col)
     return y0, y1, x0, x1
 
 
@@ -224,6 +219,15 @@ def _morph_flat(src, out, h, r, p, el, erode):
                     o[k] |= s[k]
 
 
+def _first_last(flags):
+    """The first and the last index where ``flags`` is set (``len(flags), -1`` if none)."""
+    first, last = flags.size, -1
+    for i in range(flags.size):
+        if flags[i]:
+            first, last = min(first, i), i
+    return first, last
+
+
 def _top3_mean(v):
     if v.size < 3:
         return v.max()
@@ -267,13 +271,8 @@ def _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
         row[y] = _sum(v)
         for x in range(w):
             col[x] += v[x]
-    bx0, bx1, by0, by1 = w, -1, h, -1
-    for y in range(h):
-        if in_row[y]:
-            by0, by1 = min(by0, y), y
-    for x in range(w):
-        if in_col[x]:
-            bx0, bx1 = min(bx0, x), x
+    by0, by1 = _first_last(in_row)
+    bx0, bx1 = _first_last(in_col)
     s = _sum(col)
     sx = 0.0
     for x in range(w):
@@ -374,6 +373,7 @@ def _silhouette(win, dark, counts, open_el, ring_el, margin):
     return True, x + x0, y + y0, s, bx0 + x0, bx1 + x0, by0 + y0, by1 + y0, ex, ey
 
 _top3_mean = jit(_top3_mean)
+_first_last = jit(_first_last)
 select = _select = jit(_select)
 _kth = jit(_kth)
 _levels = jit(_levels)

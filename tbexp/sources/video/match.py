@@ -43,14 +43,13 @@ def reduce_block(img: np.ndarray, f: int) -> np.ndarray:
     return cv2.resize(img[: h - h % f, : w - w % f], (w // f, h // f), interpolation=cv2.INTER_AREA)
 
 
+_NO_MASK = np.zeros((0, 0), np.float32)
+
+
 def _terms(template: np.ndarray, mask: np.ndarray | None) -> tuple:
-    """The masked correlation's template terms (OpenCV's ``TM_CCOEFF_NORMED`` with a mask): ``a, m, m², Σm, Σm², Σa, var_t``."""
-    m = np.ones_like(template) if mask is None else mask
-    m2 = m * m
-    sm, sm2 = float(m.sum()), float(m2.sum())
-    tc = template - np.float32(float((m * template).sum()) / sm)
-    a = m2 * tc
-    return a.ravel(), m.ravel(), m2.ravel(), sm, sm2, float(a.sum()), float((a * tc).sum())
+    """The masked correlation's template terms (OpenCV's ``TM_CCOEFF_NORMED`` with a mask): ``a, m, m², Σm, Σm², Σa, var_t`` (:func:`~._match_kernels.kernel_terms`)."""
+    return kernel_terms(np.ascontiguousarray(template, np.float32),
+                        _NO_MASK if mask is None else np.ascontiguousarray(mask, np.float32))
 
 
 class Matcher:
@@ -64,7 +63,7 @@ class Matcher:
         self.half = 0.5 * (template.shape[0] - 1)
         # the masked correlation's template terms, for :meth:`score_at` and :meth:`near`
         self._terms = _terms(template, mask)
-        self._mask = np.zeros((0, 0), np.float32) if mask is None else mask  # the kernels' form: size 0 for none
+        self._mask = _NO_MASK if mask is None else mask  # the kernels' form: size 0 for none
         self._pad: tuple[np.ndarray, np.ndarray, int] = (template, self._mask, 0)  # see :meth:`_padded`
 
     def score_at(self, luma: np.ndarray, cx: float, cy: float, blur: tuple[float, float] | None = None) -> float | None:
@@ -135,10 +134,7 @@ class Matcher:
                 t, macc = np.empty_like(self.t), np.empty_like(self.t)
                 settled, x, y, score, border = smeared_climb(roi, ry, rx, *self._padded(wx, wy), wx, wy, iy, ix, 4 + int(reach), t, macc, res)
                 m = None if self.mask is None else macc
-            if settled:
-                hit = (ox + x) * f + 0.5 * (f - 1), (oy + y) * f + 0.5 * (f - 1), score, bool(border)
-            else:
-                hit = self.at(luma, cx, cy, reach, template=t, mask=m)
+            hit = self._working_to_full(ox + x, oy + y, score, border) if settled else self.at(luma, cx, cy, reach, template=t, mask=m)
             if hit is not None and (best is None or hit[2] > best[2]):
                 best, best_frac = hit, fr
         return best, best_frac
@@ -161,11 +157,13 @@ class Matcher:
             pl, pt = min(pl, cap), min(pt, cap)
         return roi, cx0 / f - pl, cy0 / f - pt
 
-    def _full_res(self, m: Match | None, ox: float, oy: float):
-        if m is None:
-            return None
+    def _working_to_full(self, x: float, y: float, score: float, on_border: bool) -> tuple:
+        """A match at working px ``(x, y)`` as the tracker's ``(x, y, score, on_border)`` in full-resolution px."""
         f = self.f
-        return (ox + m.x) * f + 0.5 * (f - 1), (oy + m.y) * f + 0.5 * (f - 1), m.score, m.on_border
+        return x * f + 0.5 * (f - 1), y * f + 0.5 * (f - 1), float(score), bool(on_border)
+
+    def _full_res(self, m: Match | None, ox: float, oy: float):
+        return None if m is None else self._working_to_full(ox + m.x, oy + m.y, m.score, m.on_border)
 
     def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
         """Best match with the template centre within ``reach`` working px of (cx, cy).
@@ -253,10 +251,11 @@ class Matcher:
             return None
         roi, ry, rx, rh, rw, ox, oy, iy, ix = got
         th, tw = template.shape
-        res = np.full((rh - th + 1, rw - tw + 1), -2.0, np.float32)
-        if not climb(roi, ry, rx, th, tw, *terms, res, iy, ix, 4 + int(reach)):
+        res = np.empty((rh - th + 1, rw - tw + 1), np.float32)
+        settled, x, y, score, border = climb_peak(roi, ry, rx, th, tw, *terms, res, iy, ix, 4 + int(reach))
+        if not settled:
             return self.at(luma, cx, cy, reach, template=template, mask=mask)
-        return self._full_res(peak(res, th, tw), ox, oy)
+        return self._working_to_full(ox + x, oy + y, score, border)
 
 
 def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
