@@ -5,7 +5,9 @@
 - after the blur warm-up one motion-blur length is tried per frame (``match_near`` with
   ``explore=False``), the neighbouring lengths only where its match drops;
 - OpenCV runs single-threaded inside ``track_auto`` and its setting is restored after;
-- ``FramePass`` reads the header from its own capture: the same as ``probe_video``.
+- ``FramePass`` reads the header from its own capture: the same as ``probe_video``;
+- the smeared template is computed once per point of the blur grid (``Matcher.blurred``) and
+  kept: the same template and terms as smearing afresh at that point, the oldest dropped first.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ import pytest
 
 from tbexp.sources.video.io import FramePass, opencv_threads, probe_video
 from tbexp.sources.video.locate import match_template
-from tbexp.sources.video.match import BLUR_STEP, Matcher, match_near
+from tbexp.sources.video._match_kernels import kernel_terms
+from tbexp.sources.video.match import BLUR_CACHE, BLUR_QUANTUM, BLUR_STEP, Matcher, match_near
 
 
 def _bob(side: int = 31, r: float = 11.0) -> np.ndarray:
@@ -124,3 +127,31 @@ def test_score_at_with_the_motion_blur_equals_opencv_on_the_smeared_template():
     want = float(cv2.matchTemplate(region, st, cv2.TM_CCOEFF_NORMED, mask=sm)[0, 0])
     assert blurred == pytest.approx(want, abs=2e-4)
     assert blurred > m.score_at(luma, 130.0, 100.0) + 0.05  # the sharp template fits the smeared bob worse
+
+
+def test_blurred_template_is_the_smear_at_the_nearest_grid_point():
+    yy, xx = np.mgrid[0:31, 0:31]
+    mask = (np.hypot(xx - 15, yy - 15) <= 13).astype(np.float32)
+    m = Matcher(_bob(), 1, (200, 260), mask)
+    v = (4.3 * BLUR_QUANTUM + 0.04, -2.6 * BLUR_QUANTUM)
+    t, tm, terms = m.blurred(*v)
+    want_t, want_m = m.smeared(4 * BLUR_QUANTUM, -3 * BLUR_QUANTUM)
+    assert np.array_equal(t, want_t) and np.array_equal(tm, want_m)
+    for got, want in zip(terms, kernel_terms(want_t, want_m), strict=True):
+        assert np.array_equal(np.asarray(got), np.asarray(want))
+
+
+def test_blurred_template_is_kept_for_the_same_grid_point():
+    m = Matcher(_bob(), 1, (200, 260))
+    first = m.blurred(3.0, 1.0)
+    assert m.blurred(3.0 + 0.4 * BLUR_QUANTUM, 1.0 - 0.4 * BLUR_QUANTUM) is first
+    assert m.blurred(3.0 + 0.6 * BLUR_QUANTUM, 1.0) is not first
+
+
+def test_blurred_cache_drops_the_oldest_grid_point_first():
+    m = Matcher(_bob(), 1, (200, 260))
+    kept = [m.blurred(2.0 + i * BLUR_QUANTUM, 0.0) for i in range(BLUR_CACHE)]
+    assert m.blurred(2.0, 0.0) is kept[0]  # full, not past it: all kept
+    m.blurred(-5.0, -5.0)
+    assert m.blurred(2.0 + BLUR_QUANTUM, 0.0) is kept[1]  # the second oldest is still kept
+    assert m.blurred(2.0, 0.0) is not kept[0]  # the oldest went

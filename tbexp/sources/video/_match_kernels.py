@@ -4,8 +4,7 @@
 - :func:`climb`: its hill climb from a place to the peak; :func:`peak_of`, :func:`climb_peak`:
   the peak's sub-pixel place, as :func:`~.locate.peak`;
 - :func:`shifts`, :func:`smear`: the template smeared along the motion (exact bilinear
-  weights, as ``warpAffine``); :func:`kernel_terms`: the correlation's template terms;
-  :func:`smeared_climb`: all of it in one call.
+  weights, as ``warpAffine``); :func:`kernel_terms`: the correlation's template terms.
 
 All of them live in this one module: numba's cache does not see a change in a kernel that
 another module's kernel calls. Rows are sliced at their offset so that the loops index from
@@ -19,8 +18,7 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["correlation_at", "masked_correlation", "climb", "peak_of", "climb_peak", "shifts", "smear", "kernel_terms",
-           "smeared_climb"]
+__all__ = ["correlation_at", "masked_correlation", "climb", "peak_of", "climb_peak", "shifts", "smear", "kernel_terms"]
 
 
 def _correlation_at(img, y0, x0, th, tw, a, m, m2, sm, sm2, sa, var_t):
@@ -193,18 +191,6 @@ def _kernel_terms(t, msk):
     return a, m, m2, sm, sm2, sa, sat
 
 
-def _smeared_climb(roi, ry, rx, tp, mp, pad, vx, vy, iy, ix, max_steps, acc, macc, res):
-    """Smear the template along ``(vx, vy)`` (into ``acc``, ``macc``) and climb its correlation over ``roi`` from ``(iy, ix)`` (into ``res``).
-
-    One call for :meth:`Matcher.smeared` + :meth:`Matcher.near`: ``(settled, x, y, score, on_border)`` (:func:`_climb_peak`).
-    """
-    sx, sy = shifts(vx, vy)
-    smear(tp, mp, pad, sx, sy, acc, macc)
-    a, m, m2, sm, sm2, sa, var_t = kernel_terms(acc, macc if mp.shape[0] > 0 else mp)
-    return climb_peak(roi, ry, rx, acc.shape[0], acc.shape[1], a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
-
-
 shifts = jit(_shifts)
 smear = jit(_smear, **_FAST)
 kernel_terms = jit(_kernel_terms, **_FAST)
-smeared_climb = jit(_smeared_climb, **_FAST)

@@ -17,10 +17,10 @@ import math
 import cv2
 import numpy as np
 
-from ._match_kernels import climb, climb_peak, kernel_terms, masked_correlation, shifts, smear, smeared_climb
+from ._match_kernels import climb, climb_peak, kernel_terms, masked_correlation, shifts, smear
 from .locate import Match, match_template, peak
 
-__all__ = ["BLUR_STEP", "COARSE_MIN_SIDE", "COARSE_PLACES", "EXPLORE_DROP", "Matcher", "match_near", "reduce_block"]
+__all__ = ["BLUR_CACHE", "BLUR_QUANTUM", "BLUR_STEP", "COARSE_MIN_SIDE", "COARSE_PLACES", "EXPLORE_DROP", "Matcher", "match_near", "reduce_block"]
 
 #: Step of the motion-blur length (fraction of the frame-to-frame motion) tried frame to frame.
 BLUR_STEP = 0.125
@@ -28,6 +28,12 @@ BLUR_STEP = 0.125
 #: this below the previous frame's (``explore=False`` in :func:`match_near`); then the
 #: neighbouring lengths are tried too.
 EXPLORE_DROP = 0.1
+#: The motion blur's vector is taken to this grid (working px) to smear the template: the
+#: smeared template and its correlation terms are computed once per grid point and kept
+#: (:meth:`Matcher.blurred`; a swing passes the same blur vectors period after period).
+BLUR_QUANTUM = 0.5
+#: At most this many smeared templates are kept per :class:`Matcher` (the oldest goes first).
+BLUR_CACHE = 256
 #: :meth:`Matcher.at` searches coarse to fine where the region has at least this many template
 #: places across, and the template at least twice :data:`COARSE_MIN_SIDE` px.
 COARSE_PLACES = 24
@@ -65,6 +71,7 @@ class Matcher:
         self._terms = _terms(template, mask)
         self._mask = _NO_MASK if mask is None else mask  # the kernels' form: size 0 for none
         self._pad: tuple[np.ndarray, np.ndarray, int] = (template, self._mask, 0)  # see :meth:`_padded`
+        self._blurred: dict[tuple[int, int], tuple] = {}  # see :meth:`blurred`
 
     def score_at(self, luma: np.ndarray, cx: float, cy: float, blur: tuple[float, float] | None = None) -> float | None:
         """The masked correlation of the template placed at the working pixel nearest to (cx, cy) (full-resolution px).
@@ -80,12 +87,25 @@ class Matcher:
         patch = luma[iy * f : (iy + side) * f, ix * f : (ix + side) * f]
         if f > 1:
             patch = cv2.resize(patch, (side, side), interpolation=cv2.INTER_AREA)
-        terms = self._terms
-        if blur is not None:
-            t, m = self.smeared(blur[0] / f, blur[1] / f)
-            if t is not self.t:
-                terms = kernel_terms(t, self._mask if m is None else m)
+        terms = self._terms if blur is None else self.blurred(blur[0] / f, blur[1] / f)[2]
         return float(masked_correlation(patch, *terms))
+
+    def blurred(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None, tuple]:
+        """:meth:`smeared` along ``(vx, vy)`` working px taken to the :data:`BLUR_QUANTUM` grid, and its correlation terms: ``(t, m, terms)``.
+
+        Computed once per grid point and kept (at most :data:`BLUR_CACHE`): a swing passes
+        the same blur vectors period after period. A blur vector off the grid by at most
+        ``BLUR_QUANTUM / 2`` changes the smeared template by a fraction of a pixel's blur.
+        """
+        key = (int(round(vx / BLUR_QUANTUM)), int(round(vy / BLUR_QUANTUM)))
+        got = self._blurred.get(key)
+        if got is None:
+            t, m = self.smeared(key[0] * BLUR_QUANTUM, key[1] * BLUR_QUANTUM)
+            terms = self._terms if t is self.t else kernel_terms(t, self._mask if m is None else m)
+            if len(self._blurred) >= BLUR_CACHE:  # the oldest goes
+                del self._blurred[next(iter(self._blurred))]
+            got = self._blurred[key] = (t, m, terms)
+        return got
 
     def smeared(self, vx: float, vy: float) -> tuple[np.ndarray, np.ndarray | None]:
         """The template (and mask) smeared along ``(vx, vy)`` working px: the bob's motion blur.
@@ -114,8 +134,9 @@ class Matcher:
                    fractions: tuple[float, ...]):
         """Best of :meth:`near` over motion-blur lengths ``fraction × v`` (v in full-resolution px/frame).
 
-        The region is reduced once for all lengths; each is smeared and climbed in one
-        compiled call (:func:`_smeared_climb`). Returns the match and the fraction that gave it.
+        The region is reduced once for all lengths; each length's smeared template is
+        :meth:`blurred` (kept from earlier frames) and climbed in one compiled call
+        (:func:`~._match_kernels.climb_peak`). Returns the match and the fraction that gave it.
         """
         best, best_frac = None, 0.0
         got = self._climb_region(luma, cx, cy, reach)
@@ -126,14 +147,8 @@ class Matcher:
         f = self.f
         res = np.empty((rh - th + 1, rw - tw + 1), np.float32)
         for fr in fractions:
-            wx, wy = fr * vx / f, fr * vy / f
-            if math.hypot(wx, wy) < 0.75:
-                t, m = self.t, self.mask
-                settled, x, y, score, border = climb_peak(roi, ry, rx, th, tw, *self._terms, res, iy, ix, 4 + int(reach))
-            else:
-                t, macc = np.empty_like(self.t), np.empty_like(self.t)
-                settled, x, y, score, border = smeared_climb(roi, ry, rx, *self._padded(wx, wy), wx, wy, iy, ix, 4 + int(reach), t, macc, res)
-                m = None if self.mask is None else macc
+            t, m, terms = self.blurred(fr * vx / f, fr * vy / f)
+            settled, x, y, score, border = climb_peak(roi, ry, rx, th, tw, *terms, res, iy, ix, 4 + int(reach))
             hit = self._working_to_full(ox + x, oy + y, score, border) if settled else self.at(luma, cx, cy, reach, template=t, mask=m)
             if hit is not None and (best is None or hit[2] > best[2]):
                 best, best_frac = hit, fr

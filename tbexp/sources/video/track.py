@@ -135,9 +135,10 @@ class AutoTrack:
         return out
 
 
-def _mean_brightness(luma: np.ndarray, rows: np.ndarray) -> float:
-    """Mean luma of the given rows of a frame."""
-    return cv2.sumElems(luma[rows])[0] / (rows.size * luma.shape[1])
+def _mean_brightness(luma: np.ndarray, rows: slice) -> float:
+    """Mean luma of the given rows of a frame (a slice: read in place, no copy)."""
+    sample = luma[rows]
+    return cv2.sumElems(sample)[0] / (sample.shape[0] * sample.shape[1])
 
 
 def _median(v: list[float]) -> float:
@@ -335,7 +336,7 @@ def track_auto(
     speed = 0.0
     extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
     dark = True
-    probe = None  # a fixed sample of rows for the frame brightness (the flicker report)
+    probe: slice | None = None  # a fixed sample of rows for the frame brightness (the flicker report)
     try:
         for k, frame in fp.frames(det.frame):
             luma = as_luma(frame)
@@ -360,8 +361,9 @@ def track_auto(
                         research.append(k)
             frames.append(k)
             tms.append(fp.times[k])
-            if probe is None:  # whole rows, spread over the frame: read in memory order (a scattered sample misses the cache)
-                probe = np.unique(np.linspace(0, luma.shape[0] - 1, BRIGHTNESS_ROWS + 2)[1:-1].round().astype(np.intp))
+            if probe is None:  # whole rows, evenly spread over the frame: read in place (a scattered sample misses the cache)
+                step = luma.shape[0] // (BRIGHTNESS_ROWS + 1)
+                probe = slice(step, step * (BRIGHTNESS_ROWS + 1), step) if step else slice(None)
             bright.append(_mean_brightness(luma, probe))
             raw = (np.nan, np.nan) if fast else hit
             if not fast and mode != "template":
