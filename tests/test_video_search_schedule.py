@@ -155,3 +155,15 @@ def test_blurred_cache_drops_the_oldest_grid_point_first():
     m.blurred(-5.0, -5.0)
     assert m.blurred(2.0 + BLUR_QUANTUM, 0.0) is kept[1]  # the second oldest is still kept
     assert m.blurred(2.0, 0.0) is not kept[0]  # the oldest went
+
+
+def test_search_is_centred_on_the_prediction_plus_the_template_offset():
+    rng = np.random.default_rng(7)
+    luma = _scene(rng, (130.0, 100.0), distractors=0)
+    m = Matcher(_bob(), 1, luma.shape)
+    hist = [(0, 125.0, 100.0), (1, 125.0, 100.0)]  # the followed point (a silhouette centre) 5 px from the template's match
+    pred = (125.0, 100.0, 0.0)
+    off, _ = match_near(m, luma, hist, pred, 2.0, 0.0)
+    on, _ = match_near(m, luma, hist, pred, 2.0, 0.0, offset=(5.0, 0.0))
+    assert off[3]  # without the offset the peak lies past the region: on its border
+    assert not on[3] and on[0] == pytest.approx(130.0, abs=0.3) and on[1] == pytest.approx(100.0, abs=0.3)

@@ -274,7 +274,8 @@ class Matcher:
 
 
 def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,
-               blur_frac: float, explore: bool = True, last_score: float = 1.0) -> tuple[tuple | None, float]:
+               blur_frac: float, explore: bool = True, last_score: float = 1.0,
+               offset: tuple[float, float] = (0.0, 0.0)) -> tuple[tuple | None, float]:
     """The match near the prediction; a moving bob's also smeared by its motion blur.
 
     The blur's length is a fraction of the frame-to-frame motion (the exposure over the
@@ -282,15 +283,18 @@ def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float
     :data:`BLUR_STEP` either side of the last one are tried too and the best is kept;
     otherwise the last one alone, and the neighbours too only if its match falls more than
     :data:`EXPLORE_DROP` below ``last_score`` (the previous frame's), or lies on the region's
-    border.
+    border. ``offset``: where the template's match lies from the point ``hist`` and ``pred``
+    follow (the silhouette centre, when the track is moved to it): the search is centred
+    there.
     """
     px, py, speed = pred
+    cx, cy = px + offset[0], py + offset[1]
     if len(hist) >= 2 and hist[-1][0] - hist[-2][0] == 1 and speed > 0.75 * matcher.f:
         vx, vy = px - hist[-1][1], py - hist[-1][2]
         if not explore:
-            hit, frac = matcher.at_smeared(luma, px, py, reach, vx, vy, (blur_frac,))
+            hit, frac = matcher.at_smeared(luma, cx, cy, reach, vx, vy, (blur_frac,))
             if hit is not None and hit[2] >= last_score - EXPLORE_DROP and not hit[3]:
                 return hit, frac
         fracs = tuple(v for v in (blur_frac - BLUR_STEP, blur_frac, blur_frac + BLUR_STEP) if 0 <= v <= 1 + 1e-9)
-        return matcher.at_smeared(luma, px, py, reach, vx, vy, fracs)
-    return matcher.near(luma, px, py, reach), blur_frac
+        return matcher.at_smeared(luma, cx, cy, reach, vx, vy, fracs)
+    return matcher.near(luma, cx, cy, reach), blur_frac

@@ -148,18 +148,20 @@ def _median(v: list[float]) -> float:
 
 def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], err: float,
             blur_frac: float, scores: tuple[float, float], explore: bool = True,
-            last_score: float = 1.0) -> tuple[tuple | None, float, bool]:
+            last_score: float = 1.0, offset: tuple[float, float] = (0.0, 0.0)) -> tuple[tuple | None, float, bool]:
     """The template search near the prediction; widened to the predicted motion, then to the whole frame, if the bob is not found.
 
-    Returns the match, the motion blur's length and whether the search was widened.
+    ``offset``: the template's match less the point the track follows (the silhouette
+    centre), last seen: the search is centred on the prediction plus it. Returns the match,
+    the motion blur's length and whether the search was widened.
     """
     min_score, redetect_score = scores
     f, side = matcher.f, matcher.t.shape[0]
     px, py, speed = pred
-    hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac, explore, last_score)
+    hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac, explore, last_score, offset)
     widened = hit is None or hit[2] < min_score or hit[3]
     if widened:
-        wide = matcher.at(luma, px, py, (4.0 * speed + 3.0 * err) / f + side)
+        wide = matcher.at(luma, px + offset[0], py + offset[1], (4.0 * speed + 3.0 * err) / f + side)
         if wide is not None and (hit is None or wide[2] > hit[2]):
             hit = wide
         if hit is None or hit[2] < min_score:
@@ -330,6 +332,7 @@ def track_auto(
     template = None
     lost_run = 0
     fast = False  # the frame was located by its silhouette alone (no template search)
+    offset = (0.0, 0.0)  # the template's match less the silhouette centre, in the last frame that had both
     # "both": template and silhouette in every frame until the warm-up tells which is the better
     mode = "both" if refine else "template"
     blur_frac = 0.0  # the motion blur's length, as a fraction of the frame-to-frame motion
@@ -356,7 +359,7 @@ def track_auto(
                 if not fast:
                     explore = len(frames) < BLUR_WARMUP_FRAMES or k % BLUR_EXPLORE_EVERY == 0
                     hit, blur_frac, widened = _search(matcher, luma, hist, pred, err, blur_frac, (min_score, redetect_score),
-                                                      explore, sc[-1] if sc else 1.0)
+                                                      explore, sc[-1] if sc else 1.0, offset)
                     if widened:
                         research.append(k)
             frames.append(k)
@@ -368,6 +371,8 @@ def track_auto(
             raw = (np.nan, np.nan) if fast else hit
             if not fast and mode != "template":
                 hit = _refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, min_score)
+                if hit is not None and raw is not None and hit[2] >= min_score:
+                    offset = (raw[0] - hit[0], raw[1] - hit[1])
             if hit is not None and hit[2] >= min_score:
                 if hist:
                     e = math.hypot(hit[0] - pred[0], hit[1] - pred[1])
