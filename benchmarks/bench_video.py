@@ -27,8 +27,10 @@ Side by side in one run and on the same file, the CPU time (this process, all it
 
 The ratio ``decode / track`` is the issue's "tracks at ≥ 0.9× the rate of pure decoding"
 (machine-independent: both are measured on the same file in the same run). One decoder
-thread (stable on a shared machine). Median of ``--repeat`` runs, in alternation, so that
-load changes hit all alike, after one untimed run of each: the numba kernels of the
+thread (stable on a shared machine). ``--repeat`` runs, in alternation, so that load
+changes hit all alike: the ratio is the median of each run's pair (the decoding, then this,
+one right after the other), and its range over the runs is shown; ms/frame is the median.
+After one untimed run of each: the numba kernels of the
 silhouette centre and the one-place correlation are compiled (first use on a machine,
 seconds) or loaded from numba's cache (every later process, ~0.15 s CPU) before the
 timing, which so measures the per-frame cost (``--cold`` reports that once-per-process load).
@@ -157,13 +159,17 @@ def main(argv=None) -> int:
                     c0 = time.process_time()
                     fn()
                     times[key].append(time.process_time() - c0)
-            rows.append((label, n_frames, {k: statistics.median(v) for k, v in times.items()}))
+            rows.append((label, n_frames, times))
     print(f"\nload average at the end {os.getloadavg()[0]:.2f} (CPU time, median of {args.repeat}, 1 decoder thread)\n")
-    print("| clip | frames | measurement | CPU ms/frame | decode / this |")
-    print("|---|---:|---|---:|---:|")
-    for label, n, med in rows:
-        for key, c in med.items():
-            print(f"| {label} | {n} | {key} | {1e3 * c / n:.3f} | {med['decode'] / c:.3f} |")
+    # the ratio of each repetition's pair (decoding, then this, one after the other: the same
+    # load on the machine), the median over the repetitions and their range
+    print("| clip | frames | measurement | CPU ms/frame | decode / this | range |")
+    print("|---|---:|---|---:|---:|---|")
+    for label, n, times in rows:
+        for key, v in times.items():
+            ratios = [d / c for d, c in zip(times["decode"], v, strict=True)]
+            print(f"| {label} | {n} | {key} | {1e3 * statistics.median(v) / n:.3f} | {statistics.median(ratios):.3f} "
+                  f"| {min(ratios):.2f}–{max(ratios):.2f} |")
     return 0
 
 
