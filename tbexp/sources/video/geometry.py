@@ -202,6 +202,21 @@ def _impacts(th: np.ndarray, turns: np.ndarray, sharp: float = 0.3) -> bool:
     return bool(np.mean(s > sharp) > 0.2)
 
 
+#: A swing is symmetric about its centre if it spends between these fractions of its whole
+#: periods above it (exactly half for any swing in a symmetric potential) ...
+SYMMETRIC_TIME = (0.4, 0.6)
+#: ... and if its centre, half-period by half-period, moves by less than this fraction of its
+#: amplitude as the swing decays (a barrier holds one turning point while the other decays:
+#: the centre follows the amplitude).
+SYMMETRIC_DRIFT = 0.05
+
+
+def _time_beyond(th: np.ndarray, centre: float, turns: np.ndarray) -> float:
+    """The fraction of the whole periods (first to last maximum) that the swing spends above ``centre``."""
+    span = th[turns[0] : turns[-1]] if turns.size >= 2 else th
+    return float(np.mean(span > centre)) if span.size else 0.5
+
+
 def rest_angle(
     theta: np.ndarray,
     rate: float,
@@ -224,8 +239,11 @@ def rest_angle(
         median over the half-periods of (minimum + mean of the neighbouring maxima) / 2,
         exact for a linear decay; ``"vertical"``: straight below the pivot (a level camera);
         ``"auto"``: settled if the clip ends at rest, else symmetry if the swing turns
-        smoothly on both sides, else (impacts on a barrier make the swing asymmetric)
-        vertical.
+        smoothly on both sides, spends half its time on each side of that centre
+        (:data:`SYMMETRIC_TIME`) and the centre stays put as the swing decays
+        (:data:`SYMMETRIC_DRIFT`), else vertical: impacts on a barrier, or a barrier or
+        magnets that the bob meets too slowly for a frame to show the impact, make the swing
+        asymmetric, and its centre is not the rest point.
 
     Returns
     -------
@@ -243,22 +261,33 @@ def rest_angle(
     if mode == "vertical":
         return 0.0, "vertical (level camera)"
     imax, imin = _extrema(th)
-    centres = []
+    centres, amplitudes = [], []
     for k in imin:
         before, after = imax[imax < k], imax[imax > k]
         if before.size and after.size:
-            centres.append(0.5 * (th[k] + 0.5 * (th[before[-1]] + th[after[0]])))
+            top = 0.5 * (th[before[-1]] + th[after[0]])
+            centres.append(0.5 * (th[k] + top))
+            amplitudes.append(0.5 * (top - th[k]))
     if mode == "symmetry" and not centres:
         raise ValueError("less than one full swing: the centre of the swing is undefined")
+    impacts = drifts = False
     if centres:
         c = float(np.median(centres))
-        if mode == "symmetry" or not _impacts(th, np.concatenate([imax, imin])):
+        if mode == "symmetry":
+            return c, "swing symmetry"
+        impacts = _impacts(th, np.concatenate([imax, imin]))
+        drifts = len(centres) >= 2 and float(np.ptp(centres)) > SYMMETRIC_DRIFT * float(np.median(amplitudes))
+        if not impacts and not drifts and SYMMETRIC_TIME[0] <= _time_beyond(th, c, imax) <= SYMMETRIC_TIME[1]:
             return c, "swing symmetry"
     if mode not in ("auto", "symmetry"):
         raise ValueError(f"rest must be 'auto', 'settled', 'symmetry' or 'vertical', got {mode!r}")
     if not centres:
         return 0.0, "vertical (level camera; too few swings for the symmetry)"
-    return 0.0, "vertical (level camera; impacts make the swing asymmetric)"
+    if impacts:
+        return 0.0, "vertical (level camera; impacts make the swing asymmetric)"
+    if drifts:
+        return 0.0, "vertical (level camera; the swing is asymmetric: its centre follows its decay, as against a barrier)"
+    return 0.0, "vertical (level camera; the swing is asymmetric: unequal times on the two sides of its centre)"
 
 
 def oscillation_period(t: np.ndarray, theta: np.ndarray, *, hysteresis: float = 0.0) -> tuple[float, int]:
