@@ -18,13 +18,16 @@ once per machine (``cache=True``, :func:`tbexp.signal._jit.jit`).
 from __future__ import annotations
 
 import numpy as np
+from numba import uintp
 
 from ...signal._jit import jit
 
-__all__ = ["silhouette", "select", "frame", "ring", "flood_flat", "morph_flat"]
+__all__ = ["silhouette", "select", "frame", "flood_flat", "morph_flat", "fill_holes_flat"]
 
 #: The 3×3 square of the inside's erosion.
 SQUARE3 = np.ones((3, 3), np.uint8)
+#: The 5 px disc (``cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))``) of the opening and the outline.
+DISC5 = np.array([[0, 0, 1, 0, 0], [1, 1, 1, 1, 1], [1, 1, 1, 1, 1], [1, 1, 1, 1, 1], [0, 0, 1, 0, 0]], np.uint8)
 
 
 def _select(a, k, lo, hi):
@@ -143,17 +146,6 @@ def _frame(a, h, w, r, value, sentinel):
         a[y * p + p - 1] = sentinel
 
 
-def _ring(a, h, w, r, value):
-    """Set the ring of pixels just around the flat image ``a`` (``h × w``, margin ``r ≥ 2``) to ``value``."""
-    p = w + 2 * r
-    for x in range(r - 1, r + w + 1):
-        a[(r - 1) * p + x] = value
-        a[(r + h) * p + x] = value
-    for y in range(r, r + h):
-        a[y * p + r - 1] = value
-        a[y * p + r + w] = value
-
-
 def _flood_flat(a, k, p, conn8, new):
     """``cv2.floodFill`` of the flat image ``a`` (row stride ``p``, in place) from pixel ``k`` with ``new``.
 
@@ -162,41 +154,190 @@ def _flood_flat(a, k, p, conn8, new):
     popped seed fills its row's run and pushes the start of each run of the seed's value
     in the rows above and below (touching it: 8-connected, also diagonally). A run of
     ``n`` pixels pushes at most ``n + 3`` seeds, so ``4 · a.size + 1`` bound the stack.
+    The indices are unsigned (``uintp``; the sentinel keeps them inside ``a``): numba
+    checks a signed index for wraparound at every access, which made the scans 3× slower.
     """
+    one = uintp(1)
+    k, p = uintp(k), uintp(p)
     val = a[k]
-    d = 1 if conn8 else 0
-    stack = np.empty(4 * a.size + 1, np.int32)
+    d = one if conn8 else uintp(0)
+    stack = np.empty(4 * a.size + 1, np.uint32)
     stack[0] = k
-    n = 1
+    n = one
     while n > 0:
-        n -= 1
-        k = stack[n]
+        n -= one
+        k = uintp(stack[n])
         if a[k] != val:
             continue  # filled meanwhile
         lo = k
-        while a[lo - 1] == val:
-            lo -= 1
+        while a[lo - one] == val:
+            lo -= one
         hi = k
-        while a[hi + 1] == val:
-            hi += 1
-        a[lo : hi + 1] = new
-        for row in (-p, p):  # the starts of the runs in the rows above and below
-            i0, i1 = lo - d + row, hi + d + row
-            if a[i0] == val:
-                stack[n] = i0
-                n += 1
-            for i in range(i0 + 1, i1 + 1):
-                if a[i] == val and a[i - 1] != val:
+        while a[hi + one] == val:
+            hi += one
+        for i in range(lo, hi + one):
+            a[i] = new
+        for up in (True, False):  # the starts of the runs in the rows above and below
+            i = lo - d - p if up else lo - d + p
+            end = hi + d - p + one if up else hi + d + p + one
+            if a[i] == val:  # a run entering from the left: pushed at the range's start
+                stack[n] = i
+                n += one
+                while i < end and a[i] == val:
+                    i += one
+            while i < end:
+                while i < end and a[i] != val:
+                    i += one
+                if i < end:
                     stack[n] = i
-                    n += 1
+                    n += one
+                    while i < end and a[i] == val:
+                        i += one
+
+
+def _find(parent, i):
+    """The root of ``i`` in the union-find forest ``parent`` (its path halved)."""
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+def _fill_holes_flat(a, h, w, r):
+    """Fill the holes of the flat binary image ``a`` (``h × w``, margin ``r``; in place): set each 0 not 4-connected to the image's border.
+
+    The same pixels as ``cv2.floodFill`` of the zeros from a ring around the image (what is
+    not reached is a hole), without flooding the zeros around the silhouette: a zero left
+    of a row's first 1 or right of its last reaches the border along its row. Only the
+    runs of zeros between a row's first and last 1 (the gaps; none in a row across a
+    convex silhouette) can be holes; a gap reaches the border if it touches such an outer
+    zero in the row above or below (or a row without a 1), or a gap that does (a union-find
+    over the gaps).
+    """
+    p = w + 2 * r
+    one = uintp(1)
+    first = np.empty(h, np.int64)
+    last = np.empty(h, np.int64)
+    gappy = False
+    for y in range(h):
+        b = uintp((y + r) * p + r)
+        e = b + uintp(w)
+        i = b
+        while i < e and a[i] == 0:
+            i += one
+        if i == e:
+            first[y], last[y] = w, -1
+            continue
+        j = e - one
+        while a[j] == 0:
+            j -= one
+        first[y], last[y] = i - b, j - b
+        while i < j and a[i] != 0:
+            i += one
+        gappy |= i < j
+    if not gappy:
+        return
+    cap = h * (w // 2 + 1) + 1
+    gs = np.empty(cap, np.int64)  # the gaps: [gs, ge) in the rows gy, in row order
+    ge = np.empty(cap, np.int64)
+    gy = np.empty(cap, np.int64)
+    n = 0
+    for y in range(h):
+        b = uintp((y + r) * p + r)
+        x = first[y] + 1
+        while x < last[y]:
+            if a[b + uintp(x)] == 0:
+                x0 = x
+                while a[b + uintp(x)] == 0:
+                    x += 1
+                gs[n], ge[n], gy[n] = x0, x, y
+                n += 1
+            else:
+                x += 1
+    parent = np.arange(n + 1)  # n: the border
+    j0 = 0  # the first gap of the row above
+    for i in range(n):
+        y, s, e = gy[i], gs[i], ge[i]
+        for yy in (y - 1, y + 1):
+            if yy < 0 or yy >= h or s < first[yy] or e - 1 > last[yy]:
+                ri, rb = _find(parent, i), _find(parent, n)
+                parent[max(ri, rb)] = min(ri, rb)
+        while j0 < i and gy[j0] < y - 1:
+            j0 += 1
+        j = j0
+        while j < i and gy[j] == y - 1:
+            if gs[j] < e and s < ge[j]:
+                ri, rj = _find(parent, i), _find(parent, j)
+                parent[max(ri, rj)] = min(ri, rj)
+            j += 1
+    border = _find(parent, n)
+    for i in range(n):
+        if _find(parent, i) != border:
+            b = (gy[i] + r) * p + r
+            a[b + gs[i] : b + ge[i]] = 1
+
+
+def _morph_disc5_square3(src, out, h, r, p, erode, disc):
+    """:func:`_morph_flat` by :data:`DISC5` (``disc``) or :data:`SQUARE3`: a row of 5 (3) px, then the rows above and below.
+
+    The disc is three rows of 5 px and one pixel above and below them, the square three
+    rows of 3 px: the 5 (3) px row's result ``t`` in one pass (from the row above the image
+    to the one below it), then ``out`` from ``t`` in the three rows (and ``src`` two rows up
+    and down for the disc) in a second: 2 · 5 loads per pixel where one pass per point
+    of the element makes 21 (9) read-modify-writes.
+    """
+    a, b = r * p, (r + h) * p  # the image's rows, margins included
+    n = b - a
+    m = n + 2 * p
+    t = np.empty(m, np.uint8)  # the row's result over [a - p, b + p)
+    if disc:
+        s0, s1, s2, s3, s4 = src[a - p - 2 : a - p - 2 + m], src[a - p - 1 : a - p - 1 + m], src[a - p : a - p + m], src[a - p + 1 : a - p + 1 + m], src[a - p + 2 : a - p + 2 + m]
+        if erode:
+            for k in range(m):
+                t[k] = s0[k] & s1[k] & s2[k] & s3[k] & s4[k]
+        else:
+            for k in range(m):
+                t[k] = s0[k] | s1[k] | s2[k] | s3[k] | s4[k]
+        t0, t1, t2, u0, u1 = t[:n], t[p : p + n], t[2 * p : 2 * p + n], src[a - 2 * p : b - 2 * p], src[a + 2 * p : b + 2 * p]
+        o = out[a:b]
+        if erode:
+            for k in range(n):
+                o[k] = t0[k] & t1[k] & t2[k] & u0[k] & u1[k]
+        else:
+            for k in range(n):
+                o[k] = t0[k] | t1[k] | t2[k] | u0[k] | u1[k]
+    else:
+        s0, s1, s2 = src[a - p - 1 : a - p - 1 + m], src[a - p : a - p + m], src[a - p + 1 : a - p + 1 + m]
+        if erode:
+            for k in range(m):
+                t[k] = s0[k] & s1[k] & s2[k]
+        else:
+            for k in range(m):
+                t[k] = s0[k] | s1[k] | s2[k]
+        t0, t1, t2 = t[:n], t[p : p + n], t[2 * p : 2 * p + n]
+        o = out[a:b]
+        if erode:
+            for k in range(n):
+                o[k] = t0[k] & t1[k] & t2[k]
+        else:
+            for k in range(n):
+                o[k] = t0[k] | t1[k] | t2[k]
 
 
 def _morph_flat(src, out, h, r, p, el, erode):
     """Erosion (``erode``) or dilation of the flat image ``src`` by ``el`` (anchored at its centre) into ``out``.
 
     The margin of ``src`` (at least the element's reach plus one) stands for the pixels
-    outside the image; the margin of ``out`` is left undefined.
+    outside the image; the margin of ``out`` is left undefined. The 5 px disc and the 3×3
+    square (the silhouette's elements) take two passes (:func:`_morph_disc5_square3`),
+    any other element one pass per point.
     """
+    if el.shape == DISC5.shape and np.all(el == DISC5):
+        _morph_disc5_square3(src, out, h, r, p, erode, True)
+        return
+    if el.shape == SQUARE3.shape and np.all(el == SQUARE3):
+        _morph_disc5_square3(src, out, h, r, p, erode, False)
+        return
     eh, ew = el.shape
     ay, ax = eh // 2, ew // 2
     a, b = r * p, (r + h) * p  # the image's rows, margins included
@@ -335,18 +476,17 @@ def _silhouette(win, dark, counts, open_el, ring_el, margin):
     r = max(open_el.shape[0], open_el.shape[1], ring_el.shape[0], ring_el.shape[1], 3) // 2 + 1
     p, n = cw + 2 * r, (ch + 2 * r) * (cw + 2 * r)
     half = np.float32(0.5)
-    outside = np.empty(n, np.uint8)  # 1: not darker than half-way, also in a ring around the crop
-    frame(outside, ch, cw, r, 0, 0)
-    ring(outside, ch, cw, r, 1)
+    outside = np.empty(n, np.uint8)  # 1: not darker than half-way (the margin undefined)
+    core = np.empty(n, np.uint8)  # 1: darker
     for y in range(ch):
-        wr, o = win[y + y0, x0:x1], outside[(y + r) * p + r : (y + r) * p + r + cw]
+        k = (y + r) * p + r
+        wr, o, c = win[y + y0, x0:x1], outside[k : k + cw], core[k : k + cw]
         for x in range(cw):
-            o[x] = (hi - np.float32(wr[x])) * scale <= half
+            out = np.uint8((hi - np.float32(wr[x])) * scale <= half)
+            o[x] = out
+            c[x] = out ^ np.uint8(1)
     # holes filled (a highlight, also one near the outline): all not reached from the border
-    flood_flat(outside, (r - 1) * p + r - 1, p, False, 2)
-    core = np.empty(n, np.uint8)
-    for k in range(n):
-        core[k] = outside[k] != 2
+    _fill_holes_flat(core, ch, cw, r)
     if open_el.size > 1:
         frame(core, ch, cw, r, 1, 1)
         eroded = np.empty(n, np.uint8)
@@ -382,7 +522,9 @@ _sum = jit(_sum)
 _moments = jit(_moments)
 _nearest = jit(_nearest)
 frame = _frame = jit(_frame)
-ring = _ring = jit(_ring)
+_find = jit(_find)
+fill_holes_flat = _fill_holes_flat = jit(_fill_holes_flat)
 flood_flat = _flood_flat = jit(_flood_flat)
+_morph_disc5_square3 = jit(_morph_disc5_square3)
 morph_flat = _morph_flat = jit(_morph_flat)
 silhouette = jit(_silhouette)
