@@ -203,38 +203,22 @@ def _find(parent, i):
     return i
 
 
-def _fill_holes_flat(a, h, w, r):
+def _fill_holes_flat(a, h, w, r, first, last, count):
     """Fill the holes of the flat binary image ``a`` (``h × w``, margin ``r``; in place): set each 0 not 4-connected to the image's border.
 
-    The same pixels as ``cv2.floodFill`` of the zeros from a ring around the image (what is
-    not reached is a hole), without flooding the zeros around the silhouette: a zero left
-    of a row's first 1 or right of its last reaches the border along its row. Only the
-    runs of zeros between a row's first and last 1 (the gaps; none in a row across a
-    convex silhouette) can be holes; a gap reaches the border if it touches such an outer
-    zero in the row above or below (or a row without a 1), or a gap that does (a union-find
-    over the gaps).
+    ``first``, ``last``, ``count``: the first and the last 1 of each row (``w``, ``-1``: none)
+    and how many there are. The same pixels as ``cv2.floodFill`` of the zeros from a ring
+    around the image (what is not reached is a hole), without flooding the zeros around the
+    silhouette: a zero left of a row's first 1 or right of its last reaches the border along
+    its row. Only the runs of zeros between a row's first and last 1 (the gaps; none in a
+    row across a convex silhouette) can be holes; a gap reaches the border if it touches
+    such an outer zero in the row above or below (or a row without a 1), or a gap that does
+    (a union-find over the gaps).
     """
     p = w + 2 * r
-    one = uintp(1)
-    first = np.empty(h, np.int64)
-    last = np.empty(h, np.int64)
     gappy = False
     for y in range(h):
-        b = uintp((y + r) * p + r)
-        e = b + uintp(w)
-        i = b
-        while i < e and a[i] == 0:
-            i += one
-        if i == e:
-            first[y], last[y] = w, -1
-            continue
-        j = e - one
-        while a[j] == 0:
-            j -= one
-        first[y], last[y] = i - b, j - b
-        while i < j and a[i] != 0:
-            i += one
-        gappy |= i < j
+        gappy |= count[y] < last[y] - first[y] + 1
     if not gappy:
         return
     cap = h * (w // 2 + 1) + 1
@@ -243,6 +227,8 @@ def _fill_holes_flat(a, h, w, r):
     gy = np.empty(cap, np.int64)
     n = 0
     for y in range(h):
+        if count[y] == last[y] - first[y] + 1:
+            continue  # no gap
         b = uintp((y + r) * p + r)
         x = first[y] + 1
         while x < last[y]:
@@ -478,15 +464,27 @@ def _silhouette(win, dark, counts, open_el, ring_el, margin):
     half = np.float32(0.5)
     outside = np.empty(n, np.uint8)  # 1: not darker than half-way (the margin undefined)
     core = np.empty(n, np.uint8)  # 1: darker
+    first, last, count = np.empty(ch, np.int64), np.empty(ch, np.int64), np.empty(ch, np.int64)
     for y in range(ch):
         k = (y + r) * p + r
         wr, o, c = win[y + y0, x0:x1], outside[k : k + cw], core[k : k + cw]
-        for x in range(cw):
+        for x in range(cw):  # branch-free: numba vectorises it
             out = np.uint8((hi - np.float32(wr[x])) * scale <= half)
             o[x] = out
             c[x] = out ^ np.uint8(1)
+        m = 0
+        for x in range(cw):
+            m += c[x]
+        f, l = cw, -1
+        if m:
+            f, l = 0, cw - 1
+            while c[f] == 0:
+                f += 1
+            while c[l] == 0:
+                l -= 1
+        first[y], last[y], count[y] = f, l, m
     # holes filled (a highlight, also one near the outline): all not reached from the border
-    _fill_holes_flat(core, ch, cw, r)
+    _fill_holes_flat(core, ch, cw, r, first, last, count)
     if open_el.size > 1:
         frame(core, ch, cw, r, 1, 1)
         eroded = np.empty(n, np.uint8)
