@@ -64,28 +64,36 @@ def _select(a, k, lo, hi):
     return a[k]
 
 
-def _levels(win, dark, counts):
-    """``(ok, hi, lo)``: the bright level (80th percentile) and the bob's (3rd), float32; ``ok``: more than 4 apart.
+def _levels(img, wy0, wx0, h, w, dark, counts):
+    """``(ok, hi, lo)``: the bright level (80th percentile) and the bob's (3rd) of the ``h × w`` window of ``img`` at ``(wy0, wx0)``, float32; ``ok``: more than 4 apart.
 
-    ``counts``: ``win`` holds integers 0…255 (uint8), whose order statistics come from
-    their histogram (else from :func:`select`).
+    ``counts``: ``img`` holds integers 0…255 (uint8), whose order statistics come from
+    their histogram (four interleaved ones: a wall of one grey level would otherwise
+    increment one count after the other), else from :func:`select`.
     """
-    h, w = win.shape
     step = 3 if h * w > 2500 else 1  # the levels from a ninth of a large window
-    n = ((h + step - 1) // step) * ((w + step - 1) // step)
+    nx = (w + step - 1) // step
+    n = ((h + step - 1) // step) * nx
     k_lo, k_hi = int(0.03 * (n - 1)), int(0.8 * (n - 1))
     if not dark:  # a bright bob: the same with the levels mirrored
         k_lo, k_hi = n - 1 - k_lo, n - 1 - k_hi
     k1, k2 = min(k_lo, k_hi), max(k_lo, k_hi)
     if counts:
-        hist = np.zeros(256, np.int64)
+        hist4 = np.zeros((4, 256), np.int64)
         for y in range(0, h, step):
-            r = win[y]
-            for x in range(0, w, step):
-                hist[np.int64(r[x])] += 1
+            r = img[wy0 + y, wx0 : wx0 + w]
+            for j in range(nx):
+                hist4[j & 3, np.int64(r[j * step])] += 1
+        hist = hist4[0] + hist4[1] + hist4[2] + hist4[3]
         v1, v2 = _kth(hist, k1), _kth(hist, k2)
     else:
-        flat = win[::step, ::step].copy().ravel()
+        flat = np.empty(n, img.dtype)
+        i = 0
+        for y in range(0, h, step):
+            r = img[wy0 + y, wx0 : wx0 + w]
+            for x in range(0, w, step):
+                flat[i] = r[x]
+                i += 1
         v2 = np.float32(_select(flat, k2, 0, n - 1))
         v1 = np.float32(_select(flat, k1, 0, k2)) if k1 < k2 else v2
     hi, lo = (v2, v1) if k_hi == k2 else (v1, v2)
@@ -102,15 +110,14 @@ def _kth(hist, k):
     return np.float32(hist.size - 1)
 
 
-def _dark_box(win, hi, scale):
-    """``(y0, y1, x0, x1)``, inclusive (``y1 < 0``: none): the bounding box of the pixels darker than half-way."""
-    h, w = win.shape
+def _dark_box(img, wy0, wx0, h, w, hi, scale):
+    """``(y0, y1, x0, x1)``, inclusive (``y1 < 0``: none): the bounding box of the pixels darker than half-way in the ``h × w`` window of ``img`` at ``(wy0, wx0)``."""
     half = np.float32(0.5)
     dark_col = np.zeros(w, np.uint8)
     dark_row = np.zeros(h, np.uint8)
     for y in range(h):  # branch-free: numba vectorises it
         acc = np.uint8(0)
-        r = win[y]
+        r = img[wy0 + y, wx0 : wx0 + w]
         for x in range(w):
             d = 1 - np.uint8((hi - np.float32(r[x])) * scale <= half)
             dark_col[x] |= d
@@ -369,10 +376,10 @@ def _top3_mean(v):
     return (a + b + c) / 3.0
 
 
-def _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
+def _moments(img, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
     """``(x, y, area, left, right, top, bottom, half_x, half_y)`` of the silhouette ``filled``: its centroid, its bounding box (inclusive), half its longest chords.
 
-    ``win[y0:, x0:]``: the window where the ``h × w`` flat images (margin ``r``)
+    ``img[y0:, x0:]``: the pixels where the ``h × w`` flat images (margin ``r``)
     ``filled`` etc. start; ``hi, scale``: the levels; ``outside``: 0
     where darker than half-way. A pixel weighs 1 inside (``inner``), its darkness on the
     outline (``outline``) unless it is darker than half-way outside the silhouette (a string
@@ -387,7 +394,7 @@ def _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
     v = np.empty(w, np.float32)  # a row's weights (float32 values: their sums in float64 are exact for uint8 windows)
     for y in range(h):  # branch-free: numba vectorises it
         k = (y + r) * p + r
-        wr, o, f, g, i = win[y + y0, x0 : x0 + w], outside[k : k + w], filled[k : k + w], outline[k : k + w], inner[k : k + w]
+        wr, o, f, g, i = img[y + y0, x0 : x0 + w], outside[k : k + w], filled[k : k + w], outline[k : k + w], inner[k : k + w]
         acc = np.uint8(0)
         for x in range(w):
             soft = min(max((hi - np.float32(wr[x])) * scale, zero), one)
@@ -439,21 +446,22 @@ def _nearest(core, h, w, r, cy, cx):
     return by, bx
 
 
-def _silhouette(win, dark, counts, open_el, ring_el, margin):
-    """``(found, x, y, area, left, right, top, bottom, half_x, half_y)``: the silhouette centre of ``win`` (see :func:`~.locate.silhouette_centre`).
+def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin):
+    """``(found, x, y, area, left, right, top, bottom, half_x, half_y)``: the silhouette centre of the window ``img[wy0:wy1, wx0:wx1]`` (see :func:`~.locate.silhouette_centre`), in the window's coordinates.
 
     ``open_el``: the opening's structuring element (1×1: none); ``ring_el``: that of the
     outline's dilation; ``margin``: the border (px) kept around the darker pixels' bounding
     box, where all the binary steps run (zeros outside it: the same result on fewer pixels).
-    ``win`` is float32 or uint8 (its values taken as float32; ``counts``: it is uint8).
+    ``img`` (2-D, C-contiguous: the window is read in place, its rows contiguous) is float32
+    or uint8 (its values taken as float32; ``counts``: it is uint8).
     """
-    h, w = win.shape
+    h, w = wy1 - wy0, wx1 - wx0
     none = (False, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0, 0.0)
-    ok, hi, lo = _levels(win, dark, counts)
+    ok, hi, lo = _levels(img, wy0, wx0, h, w, dark, counts)
     if not ok:
         return none
     scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
-    y0, y1, x0, x1 = _dark_box(win, hi, scale)
+    y0, y1, x0, x1 = _dark_box(img, wy0, wx0, h, w, hi, scale)
     if y1 < 0:
         return none
     y0, y1, x0, x1 = max(0, y0 - margin), min(h, y1 + margin + 1), max(0, x0 - margin), min(w, x1 + margin + 1)
@@ -467,7 +475,7 @@ def _silhouette(win, dark, counts, open_el, ring_el, margin):
     first, last, count = np.empty(ch, np.int64), np.empty(ch, np.int64), np.empty(ch, np.int64)
     for y in range(ch):
         k = (y + r) * p + r
-        wr, o, c = win[y + y0, x0:x1], outside[k : k + cw], core[k : k + cw]
+        wr, o, c = img[wy0 + y0 + y, wx0 + x0 : wx0 + x1], outside[k : k + cw], core[k : k + cw]
         for x in range(cw):  # branch-free: numba vectorises it
             out = np.uint8((hi - np.float32(wr[x])) * scale <= half)
             o[x] = out
@@ -507,7 +515,7 @@ def _silhouette(win, dark, counts, open_el, ring_el, margin):
     frame(filled, ch, cw, r, 1, 1)
     inner = np.empty(n, np.uint8)
     morph_flat(filled, inner, ch, r, p, SQUARE3, True)
-    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(win, y0, x0, hi, scale, outside, filled, outline, inner, ch, cw, r)
+    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(img, wy0 + y0, wx0 + x0, hi, scale, outside, filled, outline, inner, ch, cw, r)
     return True, x + x0, y + y0, s, bx0 + x0, bx1 + x0, by0 + y0, by1 + y0, ex, ey
 
 _top3_mean = jit(_top3_mean)

@@ -282,7 +282,8 @@ def silhouette_centre(window: np.ndarray, *, dark: bool = True, open_px: int = 5
     >>> round(c.x, 1), round(c.y, 1)
     (31.5, 28.0)
     """
-    got = _centre(np.ascontiguousarray(window, np.float32), dark, open_px, cut, half_extent, ring_px)
+    win = np.ascontiguousarray(window, np.float32)
+    got = _centre(win, 0, win.shape[0], 0, win.shape[1], dark, open_px, cut, half_extent, ring_px)
     return None if got is None else BlobCentre(*got)
 
 
@@ -295,11 +296,11 @@ def _element(open_px: int) -> np.ndarray:
     return el
 
 
-def _centre(win: np.ndarray, dark: bool, open_px: int, cut: tuple[bool, bool, bool, bool],
-            half_extent: tuple[float, float] | None, ring_px: int):
-    """:func:`silhouette_centre` of a contiguous float32 or uint8 window as the tuple of its :class:`BlobCentre`, or ``None``."""
-    h, w = win.shape
-    found, x, y, s, bx0, bx1, by0, by1, ex, ey = silhouette(win, dark, win.dtype == np.uint8, _element(open_px),
+def _centre(img: np.ndarray, y0: int, y1: int, x0: int, x1: int, dark: bool, open_px: int,
+            cut: tuple[bool, bool, bool, bool], half_extent: tuple[float, float] | None, ring_px: int):
+    """:func:`silhouette_centre` of the window ``img[y0:y1, x0:x1]`` (``img`` C-contiguous float32 or uint8, read in place) as the tuple of its :class:`BlobCentre` (window coordinates), or ``None``."""
+    h, w = y1 - y0, x1 - x0
+    found, x, y, s, bx0, bx1, by0, by1, ex, ey = silhouette(img, y0, y1, x0, x1, dark, img.dtype == np.uint8, _element(open_px),
                                                            _DISC5 if ring_px >= 5 else _SQUARE3, max(open_px // 2, 2) + 1)
     if not found:
         return None
@@ -344,12 +345,16 @@ def silhouette_near(luma: np.ndarray, x: float, y: float, size: float, speed: fl
     if x1 - x0 < 5 * g or y1 - y0 < 5 * g:
         return None
     cut = (x0 == 0, x1 == w, y0 == 0, y1 == h)
-    win = luma[y0:y1, x0:x1]
-    if g > 1:
-        win = cv2.resize(win, ((x1 - x0) // g, (y1 - y0) // g), interpolation=cv2.INTER_AREA)
-    # uint8 as it is (the kernel takes its values as float32), anything else as float32
-    win = np.ascontiguousarray(win, np.uint8 if win.dtype == np.uint8 else np.float32)
-    c = _centre(win, dark, 5, cut, None if extent is None else (extent[0] / g, extent[1] / g), 5 if g == 1 else 3)
+    scaled = None if extent is None else (extent[0] / g, extent[1] / g)
+    if g == 1 and luma.flags.c_contiguous and (luma.dtype == np.uint8 or luma.dtype == np.float32):
+        c = _centre(luma, y0, y1, x0, x1, dark, 5, cut, scaled, 5)  # the window read in place
+    else:
+        win = luma[y0:y1, x0:x1]
+        if g > 1:
+            win = cv2.resize(win, ((x1 - x0) // g, (y1 - y0) // g), interpolation=cv2.INTER_AREA)
+        # uint8 as it is (the kernel takes its values as float32), anything else as float32
+        win = np.ascontiguousarray(win, np.uint8 if win.dtype == np.uint8 else np.float32)
+        c = _centre(win, 0, win.shape[0], 0, win.shape[1], dark, 5, cut, scaled, 5 if g == 1 else 3)
     if c is None:
         return None
     cx, cy, area, (left, right, top, bottom), half_extent = c
