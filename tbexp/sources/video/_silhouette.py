@@ -22,7 +22,7 @@ from numba import uintp
 
 from ...signal._jit import jit
 
-__all__ = ["silhouette", "select", "frame", "flood_flat", "morph_flat", "fill_holes_flat"]
+__all__ = ["silhouette", "select", "frame", "flood_flat", "morph_flat", "fill_holes_flat", "component8"]
 
 #: The 3×3 square of the inside's erosion.
 SQUARE3 = np.ones((3, 3), np.uint8)
@@ -270,6 +270,82 @@ def _fill_holes_flat(a, h, w, r, first, last, count):
             a[b + gs[i] : b + ge[i]] = 1
 
 
+def _row_extents(a, h, w, r, first, last, count):
+    """Each row's first and last set pixel (``w``, ``-1``: none) and how many are set, of the flat binary image ``a`` (``h × w``, margin ``r``)."""
+    p = w + 2 * r
+    for y in range(h):
+        c = a[(y + r) * p + r : (y + r) * p + r + w]
+        m = 0
+        for x in range(w):  # numba vectorises it
+            m += c[x]
+        f, l = w, -1
+        if m:
+            f, l = 0, w - 1
+            while c[f] == 0:
+                f += 1
+            while c[l] == 0:
+                l -= 1
+        first[y], last[y], count[y] = f, l, m
+
+
+def _component8(a, h, w, r, cy, cx, out):
+    """``out`` (flat, as ``a``): 1 on the 8-connected component of the flat binary image ``a`` (``h × w``, margin ``r``) that holds pixel ``(cy, cx)``, else 0.
+
+    The pixels of ``cv2.floodFill`` (8-connected) from that pixel, by a union-find over the
+    rows' runs of set pixels: a row whose pixels are one run (across a convex silhouette)
+    gives it from its first and last set pixel, unscanned.
+    """
+    p = w + 2 * r
+    first, last, count = np.empty(h, np.int64), np.empty(h, np.int64), np.empty(h, np.int64)
+    _row_extents(a, h, w, r, first, last, count)
+    cap = 0
+    for y in range(h):
+        if count[y]:
+            cap += 1 if count[y] == last[y] - first[y] + 1 else (last[y] - first[y]) // 2 + 1
+    rs, re, ry = np.empty(cap + 1, np.int64), np.empty(cap + 1, np.int64), np.empty(cap + 1, np.int64)
+    n = 0
+    for y in range(h):
+        if count[y] == 0:
+            continue
+        if count[y] == last[y] - first[y] + 1:
+            rs[n], re[n], ry[n] = first[y], last[y] + 1, y
+            n += 1
+            continue
+        b = uintp((y + r) * p + r)
+        x = first[y]
+        while x <= last[y]:
+            if a[b + uintp(x)]:
+                x0 = x
+                while a[b + uintp(x)]:
+                    x += 1
+                rs[n], re[n], ry[n] = x0, x, y
+                n += 1
+            else:
+                x += 1
+    parent = np.arange(n)
+    seed = 0
+    j0 = 0  # the first run of the row above
+    for i in range(n):
+        y, s, e = ry[i], rs[i], re[i]
+        if y == cy and s <= cx < e:
+            seed = i
+        while j0 < i and ry[j0] < y - 1:
+            j0 += 1
+        j = j0
+        while j < i and ry[j] == y - 1:
+            if rs[j] <= e and s <= re[j]:  # 8-connected: touching also diagonally
+                ri, rj = _find(parent, i), _find(parent, j)
+                parent[max(ri, rj)] = min(ri, rj)
+            j += 1
+    for k in range(out.size):
+        out[k] = 0
+    root = _find(parent, seed)
+    for i in range(n):
+        if _find(parent, i) == root:
+            b = (ry[i] + r) * p + r
+            out[b + rs[i] : b + re[i]] = 1
+
+
 def _morph_disc5_square3(src, out, h, r, p, erode, disc):
     """:func:`_morph_flat` by :data:`DISC5` (``disc``) or :data:`SQUARE3`: a row of 5 (3) px, then the rows above and below.
 
@@ -381,7 +457,7 @@ def _moments(img, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
 
     ``img[y0:, x0:]``: the pixels where the ``h × w`` flat images (margin ``r``)
     ``filled`` etc. start; ``hi, scale``: the levels; ``outside``: 0
-    where darker than half-way. A pixel weighs 1 inside (``inner``), its darkness on the
+    where darker than half-way, else 1. A pixel weighs 1 inside (``inner``), its darkness on the
     outline (``outline``) unless it is darker than half-way outside the silhouette (a string
     cut off by the opening), else 0.
     """
@@ -398,7 +474,8 @@ def _moments(img, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
         acc = np.uint8(0)
         for x in range(w):
             soft = min(max((hi - np.float32(wr[x])) * scale, zero), one)
-            v[x] = one if i[x] else (soft if g[x] & (f[x] | np.uint8(o[x] != 0)) else zero)
+            # 1 inside, else the darkness where it counts (0 ≤ soft ≤ 1: the same values as a branch)
+            v[x] = max(soft * np.float32(g[x] & (f[x] | o[x])), np.float32(i[x]))
             in_col[x] |= f[x]
             acc |= f[x]
         in_row[y] = acc
@@ -506,10 +583,8 @@ def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin)
         cy, cx = _nearest(core, ch, cw, r, cy, cx)
         if cy < 0:
             return none
-    flood_flat(core, (cy + r) * p + cx + r, p, True, 2)
     filled = np.empty(n, np.uint8)
-    for k in range(n):
-        filled[k] = core[k] == 2
+    _component8(core, ch, cw, r, cy, cx, filled)
     outline = np.empty(n, np.uint8)
     morph_flat(filled, outline, ch, r, p, ring_el, False)
     frame(filled, ch, cw, r, 1, 1)
@@ -530,6 +605,8 @@ _nearest = jit(_nearest)
 frame = _frame = jit(_frame)
 _find = jit(_find)
 fill_holes_flat = _fill_holes_flat = jit(_fill_holes_flat)
+_row_extents = jit(_row_extents)
+component8 = _component8 = jit(_component8)
 flood_flat = _flood_flat = jit(_flood_flat)
 _morph_disc5_square3 = jit(_morph_disc5_square3)
 morph_flat = _morph_flat = jit(_morph_flat)
