@@ -18,6 +18,7 @@ import numba
 import numpy as np
 import pytest
 
+from tbexp.sources.video._silhouette import _bright_range as bright_range
 from tbexp.sources.video._silhouette import flood_flat, frame, morph_flat, select
 from tbexp.sources.video.locate import _span, silhouette_centre, silhouette_near
 
@@ -375,3 +376,20 @@ def test_fused_silhouette_centre_takes_the_first_of_two_equally_near_components(
         img[(xx - cx) ** 2 + (yy - 30) ** 2 <= 64] = 40.0
     got, ref = silhouette_centre(img), reference_centre(img)
     assert got.x == pytest.approx(14.0, abs=1e-6) and got.x == pytest.approx(ref[0], abs=1e-6)
+
+
+@pytest.mark.parametrize("dark", [True, False])
+def test_bright_range_gives_the_float_thresholds_pixels(dark):
+    rng = np.random.default_rng(5 + dark)
+    values = np.arange(256, dtype=np.float32)
+    for _ in range(2000):
+        a, b = sorted(rng.uniform(0, 255, 2))
+        if b - a <= 4:
+            continue
+        hi, lo = (np.float32(b), np.float32(a)) if dark else (np.float32(a), np.float32(b))
+        if rng.random() < 0.5:  # integer levels, as from a uint8 histogram
+            hi, lo = np.float32(np.rint(hi)), np.float32(np.rint(lo))
+        scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
+        va, vb = bright_range(hi, scale)
+        expect = (hi - values) * scale <= np.float32(0.5)
+        np.testing.assert_array_equal((values >= va) & (values <= vb), expect)

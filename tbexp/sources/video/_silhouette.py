@@ -110,18 +110,59 @@ def _kth(hist, k):
     return np.float32(hist.size - 1)
 
 
-def _dark_box(img, wy0, wx0, h, w, hi, scale):
-    """``(y0, y1, x0, x1)``, inclusive (``y1 < 0``: none): the bounding box of the pixels darker than half-way in the ``h × w`` window of ``img`` at ``(wy0, wx0)``."""
-    half = np.float32(0.5)
+def _not_dark(v, hi, scale):
+    """``v`` is not darker than half-way: ``(hi - v) · scale ≤ ½`` in float32 (the weight's formula)."""
+    return (hi - np.float32(v)) * scale <= np.float32(0.5)
+
+
+def _bright_range(hi, scale):
+    """``(a, b)``: the uint8 values ``v`` not darker than half-way (:func:`_not_dark`) are ``a ≤ v ≤ b`` (``(1, 0)``: none).
+
+    The float32 weight ``(hi - v) · scale`` is monotonic in ``v`` (each rounding is), so
+    they are those from (``scale > 0``, a dark bob) or up to (a bright bob) one value, found
+    by bisection: an integer comparison per pixel then gives the float formula's result.
+    """
+    up = scale > 0
+    if not _not_dark(255 if up else 0, hi, scale):
+        return np.uint8(1), np.uint8(0)
+    a, b = 0, 255
+    if up:  # bisect for the first value not dark
+        while a < b:
+            m = (a + b) // 2
+            if _not_dark(m, hi, scale):
+                b = m
+            else:
+                a = m + 1
+        return np.uint8(a), np.uint8(255)
+    while a < b:  # for the last one
+        m = (a + b + 1) // 2
+        if _not_dark(m, hi, scale):
+            a = m
+        else:
+            b = m - 1
+    return np.uint8(0), np.uint8(a)
+
+
+def _dark_box(img, wy0, wx0, h, w, hi, scale, counts, va, vb):
+    """``(y0, y1, x0, x1)``, inclusive (``y1 < 0``: none): the bounding box of the pixels darker than half-way in the ``h × w`` window of ``img`` at ``(wy0, wx0)``.
+
+    ``counts``: ``img`` is uint8, its pixels not darker than half-way those in ``va…vb`` (:func:`_bright_range`).
+    """
     dark_col = np.zeros(w, np.uint8)
     dark_row = np.zeros(h, np.uint8)
     for y in range(h):  # branch-free: numba vectorises it
         acc = np.uint8(0)
         r = img[wy0 + y, wx0 : wx0 + w]
-        for x in range(w):
-            d = 1 - np.uint8((hi - np.float32(r[x])) * scale <= half)
-            dark_col[x] |= d
-            acc |= d
+        if counts:
+            for x in range(w):
+                d = np.uint8(1) - (np.uint8(r[x] >= va) & np.uint8(r[x] <= vb))
+                dark_col[x] |= d
+                acc |= d
+        else:
+            for x in range(w):
+                d = np.uint8(1) - np.uint8(_not_dark(r[x], hi, scale))
+                dark_col[x] |= d
+                acc |= d
         dark_row[y] = acc
     y0, y1 = _first_last(dark_row)
     x0, x1 = _first_last(dark_col)
@@ -275,9 +316,9 @@ def _row_extents(a, h, w, r, first, last, count):
     p = w + 2 * r
     for y in range(h):
         c = a[(y + r) * p + r : (y + r) * p + r + w]
-        m = 0
+        m = np.int32(0)
         for x in range(w):  # numba vectorises it
-            m += c[x]
+            m += np.int32(c[x])
         f, l = w, -1
         if m:
             f, l = 0, w - 1
@@ -538,7 +579,8 @@ def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin)
     if not ok:
         return none
     scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
-    y0, y1, x0, x1 = _dark_box(img, wy0, wx0, h, w, hi, scale)
+    va, vb = _bright_range(hi, scale) if counts else (np.uint8(1), np.uint8(0))
+    y0, y1, x0, x1 = _dark_box(img, wy0, wx0, h, w, hi, scale, counts, va, vb)
     if y1 < 0:
         return none
     y0, y1, x0, x1 = max(0, y0 - margin), min(h, y1 + margin + 1), max(0, x0 - margin), min(w, x1 + margin + 1)
@@ -546,28 +588,23 @@ def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin)
     # the binary steps on flat images with a margin r: at least each element's reach plus one
     r = max(open_el.shape[0], open_el.shape[1], ring_el.shape[0], ring_el.shape[1], 3) // 2 + 1
     p, n = cw + 2 * r, (ch + 2 * r) * (cw + 2 * r)
-    half = np.float32(0.5)
     outside = np.empty(n, np.uint8)  # 1: not darker than half-way (the margin undefined)
     core = np.empty(n, np.uint8)  # 1: darker
     first, last, count = np.empty(ch, np.int64), np.empty(ch, np.int64), np.empty(ch, np.int64)
     for y in range(ch):
         k = (y + r) * p + r
         wr, o, c = img[wy0 + y0 + y, wx0 + x0 : wx0 + x1], outside[k : k + cw], core[k : k + cw]
-        for x in range(cw):  # branch-free: numba vectorises it
-            out = np.uint8((hi - np.float32(wr[x])) * scale <= half)
-            o[x] = out
-            c[x] = out ^ np.uint8(1)
-        m = 0
-        for x in range(cw):
-            m += c[x]
-        f, l = cw, -1
-        if m:
-            f, l = 0, cw - 1
-            while c[f] == 0:
-                f += 1
-            while c[l] == 0:
-                l -= 1
-        first[y], last[y], count[y] = f, l, m
+        if counts:  # branch-free: numba vectorises them
+            for x in range(cw):
+                out = np.uint8(wr[x] >= va) & np.uint8(wr[x] <= vb)
+                o[x] = out
+                c[x] = out ^ np.uint8(1)
+        else:
+            for x in range(cw):
+                out = np.uint8(_not_dark(wr[x], hi, scale))
+                o[x] = out
+                c[x] = out ^ np.uint8(1)
+    _row_extents(core, ch, cw, r, first, last, count)
     # holes filled (a highlight, also one near the outline): all not reached from the border
     _fill_holes_flat(core, ch, cw, r, first, last, count)
     if open_el.size > 1:
@@ -598,6 +635,8 @@ _first_last = jit(_first_last)
 select = _select = jit(_select)
 _kth = jit(_kth)
 _levels = jit(_levels)
+_not_dark = jit(_not_dark)
+_bright_range = jit(_bright_range)
 _dark_box = jit(_dark_box)
 _sum = jit(_sum)
 _moments = jit(_moments)
