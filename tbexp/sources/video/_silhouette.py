@@ -330,7 +330,7 @@ def _row_extents(a, h, w, r, first, last, count):
 
 
 def _component8(a, h, w, r, cy, cx, out):
-    """``out`` (flat, as ``a``): 1 on the 8-connected component of the flat binary image ``a`` (``h × w``, margin ``r``) that holds pixel ``(cy, cx)``, else 0.
+    """``out`` (flat, as ``a``): 1 on the 8-connected component of the flat binary image ``a`` (``h × w``, margin ``r``) that holds pixel ``(cy, cx)``, else 0; returns its bounding box ``(y0, y1, x0, x1)`` (inclusive).
 
     The pixels of ``cv2.floodFill`` (8-connected) from that pixel, by a union-find over the
     rows' runs of set pixels: a row whose pixels are one run (across a convex silhouette)
@@ -381,10 +381,13 @@ def _component8(a, h, w, r, cy, cx, out):
     for k in range(out.size):
         out[k] = 0
     root = _find(parent, seed)
+    y0, y1, x0, x1 = h, -1, w, -1
     for i in range(n):
         if _find(parent, i) == root:
             b = (ry[i] + r) * p + r
             out[b + rs[i] : b + re[i]] = 1
+            y0, y1, x0, x1 = min(y0, ry[i]), max(y1, ry[i]), min(x0, rs[i]), max(x1, re[i] - 1)
+    return y0, y1, x0, x1
 
 
 def _morph_disc5_square3(src, out, h, r, p, erode, disc):
@@ -493,38 +496,31 @@ def _top3_mean(v):
     return (a + b + c) / 3.0
 
 
-def _moments(img, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
-    """``(x, y, area, left, right, top, bottom, half_x, half_y)`` of the silhouette ``filled``: its centroid, its bounding box (inclusive), half its longest chords.
+def _moments(vals, hi, scale, outside, filled, outline, inner, h, w, r):
+    """``(x, y, area, half_x, half_y)`` of the silhouette ``filled``: its centroid, area and half its longest chords.
 
-    ``img[y0:, x0:]``: the pixels where the ``h × w`` flat images (margin ``r``)
-    ``filled`` etc. start; ``hi, scale``: the levels; ``outside``: 0
-    where darker than half-way, else 1. A pixel weighs 1 inside (``inner``), its darkness on the
-    outline (``outline``) unless it is darker than half-way outside the silhouette (a string
-    cut off by the opening), else 0.
+    ``vals``: the pixels, ``filled`` etc. the silhouette's flat images (``h × w``, margin
+    ``r``; in the image's rows the margins may hold anything); ``hi, scale``: the levels;
+    ``outside``: 0 where darker than half-way, else 1. A pixel weighs 1 inside
+    (``inner``), its darkness on the outline (``outline``) unless it is darker than
+    half-way outside the silhouette (a string cut off by the opening), else 0.
     """
     p = w + 2 * r
+    a, b = r * p, (r + h) * p  # the image's rows
     zero, one = np.float32(0.0), np.float32(1.0)
+    v = np.empty(b - a, np.float32)  # the weights (float32 values: their sums in float64 are exact for uint8 windows)
+    vv, o, f, g, i = vals[a:b], outside[a:b], filled[a:b], outline[a:b], inner[a:b]  # indices from 0: no wraparound checks
+    for k in range(b - a):  # one long branch-free loop: numba vectorises it
+        soft = min(max((hi - np.float32(vv[k])) * scale, zero), one)
+        # 1 inside, else the darkness where it counts (0 ≤ soft ≤ 1: the same values as a branch)
+        v[k] = max(soft * np.float32(g[k] & (f[k] | o[k])), np.float32(i[k]))
     col = np.zeros(w)
     row = np.zeros(h)
-    in_col = np.zeros(w, np.uint8)
-    in_row = np.zeros(h, np.uint8)
-    v = np.empty(w, np.float32)  # a row's weights (float32 values: their sums in float64 are exact for uint8 windows)
-    for y in range(h):  # branch-free: numba vectorises it
-        k = (y + r) * p + r
-        wr, o, f, g, i = img[y + y0, x0 : x0 + w], outside[k : k + w], filled[k : k + w], outline[k : k + w], inner[k : k + w]
-        acc = np.uint8(0)
+    for y in range(h):
+        vr = v[y * p + r : y * p + r + w]
+        row[y] = _sum(vr)
         for x in range(w):
-            soft = min(max((hi - np.float32(wr[x])) * scale, zero), one)
-            # 1 inside, else the darkness where it counts (0 ≤ soft ≤ 1: the same values as a branch)
-            v[x] = max(soft * np.float32(g[x] & (f[x] | o[x])), np.float32(i[x]))
-            in_col[x] |= f[x]
-            acc |= f[x]
-        in_row[y] = acc
-        row[y] = _sum(v)
-        for x in range(w):
-            col[x] += v[x]
-    by0, by1 = _first_last(in_row)
-    bx0, bx1 = _first_last(in_col)
+            col[x] += vr[x]
     s = _sum(col)
     sx = 0.0
     for x in range(w):
@@ -532,8 +528,7 @@ def _moments(img, y0, x0, hi, scale, outside, filled, outline, inner, h, w, r):
     sy = 0.0
     for y in range(h):
         sy += row[y] * y
-    return (sx / s, sy / s, s, bx0, bx1, by0, by1,
-            0.5 * _top3_mean(row), 0.5 * _top3_mean(col))
+    return sx / s, sy / s, s, 0.5 * _top3_mean(row), 0.5 * _top3_mean(col)
 
 
 def _sum(v):
@@ -591,19 +586,24 @@ def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin)
     outside = np.empty(n, np.uint8)  # 1: not darker than half-way (the margin undefined)
     core = np.empty(n, np.uint8)  # 1: darker
     first, last, count = np.empty(ch, np.int64), np.empty(ch, np.int64), np.empty(ch, np.int64)
+    vals = np.empty(n, img.dtype)  # the crop's pixels, flat (the margin undefined)
     for y in range(ch):
         k = (y + r) * p + r
-        wr, o, c = img[wy0 + y0 + y, wx0 + x0 : wx0 + x1], outside[k : k + cw], core[k : k + cw]
-        if counts:  # branch-free: numba vectorises them
-            for x in range(cw):
-                out = np.uint8(wr[x] >= va) & np.uint8(wr[x] <= vb)
-                o[x] = out
-                c[x] = out ^ np.uint8(1)
-        else:
-            for x in range(cw):
-                out = np.uint8(_not_dark(wr[x], hi, scale))
-                o[x] = out
-                c[x] = out ^ np.uint8(1)
+        vr, wr = vals[k : k + cw], img[wy0 + y0 + y, wx0 + x0 : wx0 + x1]
+        for x in range(cw):
+            vr[x] = wr[x]
+    a, b = r * p, (r + ch) * p  # the image's rows: one long loop (numba vectorises it), where one per row is too short
+    vv, oo, cc = vals[a:b], outside[a:b], core[a:b]  # indices from 0: no wraparound checks
+    if counts:
+        for k in range(b - a):
+            out = np.uint8(vv[k] >= va) & np.uint8(vv[k] <= vb)
+            oo[k] = out
+            cc[k] = out ^ np.uint8(1)
+    else:
+        for k in range(b - a):
+            out = np.uint8(_not_dark(vv[k], hi, scale))
+            oo[k] = out
+            cc[k] = out ^ np.uint8(1)
     _row_extents(core, ch, cw, r, first, last, count)
     # holes filled (a highlight, also one near the outline): all not reached from the border
     _fill_holes_flat(core, ch, cw, r, first, last, count)
@@ -621,13 +621,13 @@ def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin)
         if cy < 0:
             return none
     filled = np.empty(n, np.uint8)
-    _component8(core, ch, cw, r, cy, cx, filled)
+    by0, by1, bx0, bx1 = _component8(core, ch, cw, r, cy, cx, filled)
     outline = np.empty(n, np.uint8)
     morph_flat(filled, outline, ch, r, p, ring_el, False)
     frame(filled, ch, cw, r, 1, 1)
     inner = np.empty(n, np.uint8)
     morph_flat(filled, inner, ch, r, p, SQUARE3, True)
-    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(img, wy0 + y0, wx0 + x0, hi, scale, outside, filled, outline, inner, ch, cw, r)
+    x, y, s, ex, ey = _moments(vals, hi, scale, outside, filled, outline, inner, ch, cw, r)
     return True, x + x0, y + y0, s, bx0 + x0, bx1 + x0, by0 + y0, by1 + y0, ex, ey
 
 _top3_mean = jit(_top3_mean)
