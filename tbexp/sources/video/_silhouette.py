@@ -390,11 +390,11 @@ def _component8(a, h, w, r, cy, cx, out):
     return y0, y1, x0, x1
 
 
-def _morph_disc5_square3(src, out, h, r, p, erode, disc):
+def _morph_disc5_square3(src, out, h, r, p, erode, disc, t):
     """:func:`_morph_flat` by :data:`DISC5` (``disc``) or :data:`SQUARE3`: a row of 5 (3) px, then the rows above and below.
 
     The disc is three rows of 5 px and one pixel above and below them, the square three
-    rows of 3 px: the 5 (3) px row's result ``t`` in one pass (from the row above the image
+    rows of 3 px: the 5 (3) px row's result ``t`` (a buffer of at least ``(h + 2) · p`` px) in one pass (from the row above the image
     to the one below it), then ``out`` from ``t`` in the three rows (and ``src`` two rows up
     and down for the disc) in a second: 2 · 5 loads per pixel where one pass per point
     of the element makes 21 (9) read-modify-writes.
@@ -402,7 +402,7 @@ def _morph_disc5_square3(src, out, h, r, p, erode, disc):
     a, b = r * p, (r + h) * p  # the image's rows, margins included
     n = b - a
     m = n + 2 * p
-    t = np.empty(m, np.uint8)  # the row's result over [a - p, b + p)
+    t = t[:m]  # the row's result over [a - p, b + p)
     if disc:
         s0, s1, s2, s3, s4 = src[a - p - 2 : a - p - 2 + m], src[a - p - 1 : a - p - 1 + m], src[a - p : a - p + m], src[a - p + 1 : a - p + 1 + m], src[a - p + 2 : a - p + 2 + m]
         if erode:
@@ -445,11 +445,16 @@ def _morph_flat(src, out, h, r, p, el, erode):
     square (the silhouette's elements) take two passes (:func:`_morph_disc5_square3`),
     any other element one pass per point.
     """
+    _morph_into(src, out, h, r, p, el, erode, np.empty((h + 2) * p, np.uint8))
+
+
+def _morph_into(src, out, h, r, p, el, erode, t):
+    """:func:`_morph_flat` with ``t`` (at least ``(h + 2) · p`` px) the buffer of the disc's and the square's passes."""
     if el.shape == DISC5.shape and np.all(el == DISC5):
-        _morph_disc5_square3(src, out, h, r, p, erode, True)
+        _morph_disc5_square3(src, out, h, r, p, erode, True, t)
         return
     if el.shape == SQUARE3.shape and np.all(el == SQUARE3):
-        _morph_disc5_square3(src, out, h, r, p, erode, False)
+        _morph_disc5_square3(src, out, h, r, p, erode, False, t)
         return
     eh, ew = el.shape
     ay, ax = eh // 2, ew // 2
@@ -585,6 +590,7 @@ def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin)
     p, n = cw + 2 * r, (ch + 2 * r) * (cw + 2 * r)
     outside = np.empty(n, np.uint8)  # 1: not darker than half-way (the margin undefined)
     core = np.empty(n, np.uint8)  # 1: darker
+    spare, buf = np.empty(n, np.uint8), np.empty(n, np.uint8)  # the opening's eroded image, later the inside; the morphology's buffer
     first, last, count = np.empty(ch, np.int64), np.empty(ch, np.int64), np.empty(ch, np.int64)
     vals = np.empty(n, img.dtype)  # the crop's pixels, flat (the margin undefined)
     for y in range(ch):
@@ -609,10 +615,9 @@ def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin)
     _fill_holes_flat(core, ch, cw, r, first, last, count)
     if open_el.size > 1:
         frame(core, ch, cw, r, 1, 1)
-        eroded = np.empty(n, np.uint8)
-        morph_flat(core, eroded, ch, r, p, open_el, True)
-        frame(eroded, ch, cw, r, 0, 0)
-        morph_flat(eroded, core, ch, r, p, open_el, False)
+        morph_into(core, spare, ch, r, p, open_el, True, buf)
+        frame(spare, ch, cw, r, 0, 0)
+        morph_into(spare, core, ch, r, p, open_el, False, buf)
     frame(core, ch, cw, r, 0, 0)
     cy, cx = h // 2 - y0, w // 2 - x0
     # the component nearest to the window's centre: that of the silhouette pixel nearest to it
@@ -623,10 +628,10 @@ def _silhouette(img, wy0, wy1, wx0, wx1, dark, counts, open_el, ring_el, margin)
     filled = np.empty(n, np.uint8)
     by0, by1, bx0, bx1 = _component8(core, ch, cw, r, cy, cx, filled)
     outline = np.empty(n, np.uint8)
-    morph_flat(filled, outline, ch, r, p, ring_el, False)
+    morph_into(filled, outline, ch, r, p, ring_el, False, buf)
     frame(filled, ch, cw, r, 1, 1)
-    inner = np.empty(n, np.uint8)
-    morph_flat(filled, inner, ch, r, p, SQUARE3, True)
+    inner = spare
+    morph_into(filled, inner, ch, r, p, SQUARE3, True, buf)
     x, y, s, ex, ey = _moments(vals, hi, scale, outside, filled, outline, inner, ch, cw, r)
     return True, x + x0, y + y0, s, bx0 + x0, bx1 + x0, by0 + y0, by1 + y0, ex, ey
 
@@ -648,5 +653,6 @@ _row_extents = jit(_row_extents)
 component8 = _component8 = jit(_component8)
 flood_flat = _flood_flat = jit(_flood_flat)
 _morph_disc5_square3 = jit(_morph_disc5_square3)
+morph_into = _morph_into = jit(_morph_into)
 morph_flat = _morph_flat = jit(_morph_flat)
 silhouette = jit(_silhouette)
