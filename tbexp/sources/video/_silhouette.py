@@ -321,11 +321,14 @@ def _row_extents(a, h, w, r, first, last, count):
             m += np.int32(c[x])
         f, l = w, -1
         if m:
-            f, l = 0, w - 1
-            while c[f] == 0:
-                f += 1
-            while c[l] == 0:
-                l -= 1
+            for x in range(w):  # range loops: no wraparound checks
+                if c[x]:
+                    f = x
+                    break
+            for x in range(w - 1, -1, -1):
+                if c[x]:
+                    l = x
+                    break
         first[y], last[y], count[y] = f, l, m
 
 
