@@ -107,8 +107,9 @@ def test_silhouette_near_reads_the_frame_in_place_as_a_copy_of_the_window(size):
     rng = np.random.default_rng(int(size))
     found = 0
     for _ in range(30):
-        luma = _frame_with_bob(rng, 180, 240, rng.uniform(0, 240), rng.uniform(0, 180), 0.5 * size)
-        x, y = rng.uniform(20, 220), rng.uniform(20, 160)
+        cx, cy = rng.uniform(0, 240), rng.uniform(0, 180)  # also cut by the frame's edge
+        luma = _frame_with_bob(rng, 180, 240, cx, cy, 0.5 * size)
+        x, y = cx + rng.uniform(-4, 4), cy + rng.uniform(-4, 4)
         strided = np.zeros((180, 480), np.uint8)[:, ::2]  # the same pixels, not contiguous: read from a copy
         strided[:] = luma
         for extent in (None, (0.5 * size, 0.5 * size)):
