@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tbexp.sources.video._silhouette import _row_extents, component8, fill_holes_flat, frame
+from tbexp.sources.video._binary import component8, fill_holes_flat, frame, row_extents
 from tbexp.sources.video.locate import fill_holes, silhouette_centre, silhouette_near
 
 R = 3  # the kernel's margin
@@ -57,7 +57,7 @@ def test_fill_holes_flat_sets_the_pixels_a_flood_from_the_border_does_not_reach(
         h, w = img.shape
         flat = _flat(img)
         first, last, count = (np.empty(h, np.int64) for _ in range(3))
-        _row_extents(flat, h, w, R, first, last, count)
+        row_extents(flat, h, w, R, first, last, count)
         fill_holes_flat(flat, h, w, R, first, last, count)
         ref = fill_holes(img)
         np.testing.assert_array_equal(_image(flat, h, w), ref)
@@ -69,7 +69,7 @@ def test_row_extents_are_each_rows_first_last_and_count():
     for img in _masks(12, 200):
         h, w = img.shape
         first, last, count = (np.empty(h, np.int64) for _ in range(3))
-        _row_extents(_flat(img), h, w, R, first, last, count)
+        row_extents(_flat(img), h, w, R, first, last, count)
         for y in range(h):
             xs = np.flatnonzero(img[y])
             assert (first[y], last[y], count[y]) == ((xs[0], xs[-1], xs.size) if xs.size else (w, -1, 0))
