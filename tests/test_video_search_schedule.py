@@ -167,3 +167,14 @@ def test_search_is_centred_on_the_prediction_plus_the_template_offset():
     on, _ = match_near(m, luma, hist, pred, 2.0, 0.0, offset=(5.0, 0.0))
     assert off[3]  # without the offset the peak lies past the region: on its border
     assert not on[3] and on[0] == pytest.approx(130.0, abs=0.3) and on[1] == pytest.approx(100.0, abs=0.3)
+
+
+def test_a_frame_without_a_silhouette_stays_on_the_silhouette_track():
+    from tbexp.sources.video.track import _on_silhouette
+
+    raw = (100.0, 50.0, 0.9, False)
+    hit, offset = _on_silhouette(raw, (98.5, 56.0, 0.9, False), True, (0.0, 0.0))
+    assert hit == (98.5, 56.0, 0.9, False) and offset == pytest.approx((1.5, -6.0))
+    nxt, kept = _on_silhouette((90.0, 52.0, 0.8, False), (90.0, 52.0, 0.8, False), False, offset)
+    assert nxt[:2] == pytest.approx((88.5, 58.0)) and nxt[2:] == (0.8, False) and kept == offset
+    assert _on_silhouette(None, None, False, offset) == (None, offset)

@@ -40,7 +40,7 @@ from ..errors import TrackingError
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
 from .io import FramePass, VideoInfo, with_opencv_threads
-from .locate import jitter, refine_to_silhouette, silhouette_near
+from .locate import jitter, silhouette_near
 from .match import Matcher, match_near
 
 __all__ = ["WORK_DIAMETER", "AutoTrack", "track_auto"]
@@ -201,18 +201,39 @@ def _extent(extents: list) -> tuple[float, float] | None:
 
 
 def _refined(luma: np.ndarray, hit: tuple | None, size: float, speed: float, dark: bool, extents: list,
-             min_score: float | bool) -> tuple | None:
-    """:func:`~.locate.refine_to_silhouette` with the bob's extent from (and kept in) ``extents``, the recent frames.
+             min_score: float | bool) -> tuple[tuple | None, bool]:
+    """The match moved to the bob's silhouette centre (:func:`~.locate.silhouette_near`, as :func:`~.locate.refine_to_silhouette`), with the bob's extent from (and kept in) ``extents``, the recent frames.
 
-    A match below ``min_score`` (``False``: no refinement) is returned as it is.
+    Returns the match and whether a silhouette was found; a match below ``min_score``
+    (``False``: no refinement), or one without a silhouette of the bob's size, is returned
+    as it is.
     """
     if hit is None or min_score is False or hit[2] < min_score:
-        return hit
-    got = refine_to_silhouette(luma, hit, size, speed, dark, _extent(extents))
-    if got[4] is not None:
-        extents.append(got[4])
+        return hit, False
+    got = silhouette_near(luma, hit[0], hit[1], size, speed, dark, _extent(extents))
+    if got is None:
+        return hit, False
+    if got[2] is not None:
+        extents.append(got[2])
         del extents[:-15]
-    return got
+    return (got[0], got[1], hit[2], hit[3]), True
+
+
+def _on_silhouette(raw: tuple | None, hit: tuple | None, found: bool,
+                   offset: tuple[float, float]) -> tuple[tuple | None, tuple[float, float]]:
+    """The frame's point on the silhouette centre's track, and the template's offset from it.
+
+    ``raw``: the template's match; ``hit``, ``found``: :func:`_refined`'s. With a silhouette,
+    its centre, and the new offset (``raw - hit``). Without one, where it would be: the match
+    less the last offset (the track and the predictor follow the silhouette centre; the
+    match alone would jump by the offset, and the predictor extrapolate the jump).
+    """
+    if found:
+        assert raw is not None and hit is not None
+        return hit, (raw[0] - hit[0], raw[1] - hit[1])
+    if hit is None:
+        return None, offset
+    return (hit[0] - offset[0], hit[1] - offset[1], hit[2], hit[3]), offset
 
 
 def _choose_localisation(xs: np.ndarray, ys: np.ndarray, xt: np.ndarray, yt: np.ndarray):
@@ -370,9 +391,7 @@ def track_auto(
             bright.append(_mean_brightness(luma, probe))
             raw = (np.nan, np.nan) if fast else hit
             if not fast and mode != "template":
-                hit = _refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, min_score)
-                if hit is not None and raw is not None and hit[2] >= min_score:
-                    offset = (raw[0] - hit[0], raw[1] - hit[1])
+                hit, offset = _on_silhouette(raw, *_refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, min_score), offset)
             if hit is not None and hit[2] >= min_score:
                 if hist:
                     e = math.hypot(hit[0] - pred[0], hit[1] - pred[1])
