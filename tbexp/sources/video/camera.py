@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ...signal._jit import jit
 from ._motion import rescale_to_uint8
 
-__all__ = ["CameraMotion", "camera_motion"]
+__all__ = ["CameraMotion", "camera_motion", "lk_texture"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,140 @@ class CameraMotion:
 
 _LK = dict(winSize=(15, 15), maxLevel=2, minEigThreshold=1e-3,
            criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01))
+#: Lucas–Kanade's level-0 test alone: the points it keeps (status 1) are those ``_LK`` does not
+#: drop at level 0 for their window or eigenvalue (no pyramid, no iteration).
+_LK_LEVEL0 = dict(_LK, maxLevel=0, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 0, 0.01))
+
+
+@jit
+def _surely_below(a11, a22, a12, thr):  # pragma: no cover - compiled
+    """``2 λmin + 5e-5 (A11 + A22) < thr`` for the window sums (exact integers) scaled by ``2**-20``, float64, no square root."""
+    scale = 1.0 / 2**20
+    fa, fb, fc = a11 * scale, a22 * scale, a12 * scale
+    s = (1.0 + 5e-5) * (fa + fb) - thr  # a + b - sqrt((a - b)² + 4 c²) + 5e-5 (a + b) >= thr
+    d = fa - fb
+    return s < 0.0 or s * s < d * d + 4.0 * fc * fc
+
+
+@jit
+def lk_texture(ix, iy, mask, win, min_eig, stop_cells, out):  # pragma: no cover - compiled
+    """Where Lucas–Kanade's eigenvalue test could pass: ``out[y, x] = 1`` unless a corner at ``(x, y)`` surely fails it.
+
+    ``cv2.calcOpticalFlowPyrLK`` (winSize ``win`` x ``win``, ``minEigThreshold=min_eig``)
+    drops a point at whole pixel ``(x, y)`` (its status 0) when, at level 0,
+    ``minEig = λmin(Σ_w [[Ix², IxIy], [IxIy, Iy²]]) / 2**20 / win**2 < min_eig``: ``ix, iy``
+    the frame's unscaled Scharr derivatives (``cv2.Scharr(gray, cv2.CV_16S, …)``, which are
+    OpenCV's LK derivatives), summed over the window centred on the point, 0 beyond the
+    image (``LKTrackerInvoker``). The sums are exact here (integers), the eigenvalue float64;
+    OpenCV's float32 sums of 225 terms and its float32 eigenvalue differ from them by less
+    than ``5e-5 (A11 + A22)``, which the test allows for. Only pixels where ``mask`` is
+    nonzero are tested (``out`` is 0 elsewhere).
+
+    First each 4 x 4 block of pixels is tested on the sums over the 5 x 5 blocks around it
+    (they hold every window of its pixels, and a sum of more of these positive semidefinite
+    terms has a larger λmin): a block that fails holds no pixel that passes. Then the pixels
+    of the blocks that pass, each on its own window.
+
+    Returns how many cells of 6 x 6 px hold a pixel that is set: an upper bound on how many
+    points at least 8 px apart (``goodFeaturesToTrack``'s ``minDistance``) can pass, as two
+    pixels of one cell are less than 8 px apart (at most 5·√2). It stops at ``stop_cells``
+    (then ``out`` is incomplete).
+    """
+    h, w = ix.shape
+    r = win // 2
+    thr = 2.0 * min_eig * win * win * (1.0 - 1e-4)  # 2 λmin ≥ 2 min_eig win², less float32's rounding
+    bh, bw = (h + 3) // 4, (w + 3) // 4
+    kb = (r + 3) // 4  # blocks on each side that the windows reach into
+    # per block: its sums (s), their sums over 2 kb + 1 blocks along the row (t), and its mask's count
+    s11 = np.zeros(bw, np.int64)
+    s22 = np.zeros(bw, np.int64)
+    s12 = np.zeros(bw, np.int64)
+    t11 = np.zeros((bh, bw), np.int64)
+    t22 = np.zeros((bh, bw), np.int64)
+    t12 = np.zeros((bh, bw), np.int64)
+    sm = np.zeros((bh, bw), np.int64)
+    q11 = np.zeros(4 * bw, np.int64)  # a row's products (0 past its end)
+    q22 = np.zeros(4 * bw, np.int64)
+    q12 = np.zeros(4 * bw, np.int64)
+    qm = np.zeros(4 * bw, np.int64)
+    out[:] = 0
+    cells = np.zeros((h // 6 + 1, w // 6 + 1), np.uint8)
+    n_cells = 0
+    p11 = np.zeros((4 + 2 * r + 1, 4 + 2 * r + 1), np.int64)  # a block's region: prefix sums
+    p22 = np.zeros_like(p11)
+    p12 = np.zeros_like(p11)
+    done = 0  # block rows summed so far (they are summed as the test reaches them: a textured frame stops early)
+    for i in range(bh):
+        while done < min(bh, i + kb + 1):
+            s11[:] = 0
+            s22[:] = 0
+            s12[:] = 0
+            bm = sm[done]
+            for y in range(4 * done, min(h, 4 * done + 4)):
+                rx, ry, rm = ix[y], iy[y], mask[y]
+                for x in range(w):
+                    dx, dy = np.int64(rx[x]), np.int64(ry[x])
+                    q11[x] = dx * dx
+                    q22[x] = dy * dy
+                    q12[x] = dx * dy
+                    qm[x] = rm[x] != 0
+                for j in range(bw):
+                    k = 4 * j
+                    s11[j] += q11[k] + q11[k + 1] + q11[k + 2] + q11[k + 3]
+                    s22[j] += q22[k] + q22[k + 1] + q22[k + 2] + q22[k + 3]
+                    s12[j] += q12[k] + q12[k + 1] + q12[k + 2] + q12[k + 3]
+                    bm[j] += qm[k] + qm[k + 1] + qm[k + 2] + qm[k + 3]
+            for j in range(bw):
+                a11 = a22 = a12 = np.int64(0)
+                for jj in range(max(0, j - kb), min(bw, j + kb + 1)):
+                    a11 += s11[jj]
+                    a22 += s22[jj]
+                    a12 += s12[jj]
+                t11[done, j], t22[done, j], t12[done, j] = a11, a22, a12
+            done += 1
+        for j in range(bw):
+            if sm[i, j] == 0:
+                continue
+            a11 = a22 = a12 = np.int64(0)
+            for ii in range(max(0, i - kb), min(bh, i + kb + 1)):
+                a11 += t11[ii, j]
+                a22 += t22[ii, j]
+                a12 += t12[ii, j]
+            if _surely_below(a11, a22, a12, thr):
+                continue
+            # the block's pixels, each on its own window: prefix sums over the region they reach
+            y0, y1 = max(0, 4 * i - r), min(h, 4 * i + 4 + r)
+            x0, x1 = max(0, 4 * j - r), min(w, 4 * j + 4 + r)
+            for yy in range(y0, y1):
+                c11 = c22 = c12 = np.int64(0)
+                ly = yy - y0 + 1
+                for xx in range(x0, x1):
+                    dx, dy = np.int64(ix[yy, xx]), np.int64(iy[yy, xx])
+                    c11 += dx * dx
+                    c22 += dy * dy
+                    c12 += dx * dy
+                    lx = xx - x0 + 1
+                    p11[ly, lx] = p11[ly - 1, lx] + c11
+                    p22[ly, lx] = p22[ly - 1, lx] + c22
+                    p12[ly, lx] = p12[ly - 1, lx] + c12
+            for py in range(4 * i, min(h, 4 * i + 4)):
+                wy0, wy1 = max(0, py - r) - y0, min(h, py + r + 1) - y0
+                for px in range(4 * j, min(w, 4 * j + 4)):
+                    if mask[py, px] == 0:
+                        continue
+                    wx0, wx1 = max(0, px - r) - x0, min(w, px + r + 1) - x0
+                    a11 = p11[wy1, wx1] - p11[wy0, wx1] - p11[wy1, wx0] + p11[wy0, wx0]
+                    a22 = p22[wy1, wx1] - p22[wy0, wx1] - p22[wy1, wx0] + p22[wy0, wx0]
+                    a12 = p12[wy1, wx1] - p12[wy0, wx1] - p12[wy1, wx0] + p12[wy0, wx0]
+                    if _surely_below(a11, a22, a12, thr):
+                        continue
+                    out[py, px] = 1
+                    if not cells[py // 6, px // 6]:
+                        cells[py // 6, px // 6] = 1
+                        n_cells += 1
+                        if n_cells >= stop_cells:
+                            return n_cells
+    return n_cells
 
 
 def _dominant_flow(flow: np.ndarray, tol: float = 0.5) -> tuple[float, float]:
@@ -145,8 +280,21 @@ def camera_motion(
             mask[cv2.dilate(moving, np.ones((15, 15), np.uint8)) > 0] = 0
         elif bob[i] is not None:
             cv2.circle(mask, (int(round(bob[i][0])), int(round(bob[i][1]))), int(np.ceil(radius)), 0, -1)
+        # a step is skipped below when fewer than min_features corners pass Lucas–Kanade's eigenvalue
+        # test at level 0 (its status is then 0 whatever the next frame): on a plain wall that is
+        # known before goodFeaturesToTrack picks them (the corners are 8 px apart, at most one in a
+        # 6 x 6 cell), else from the level-0 test alone (maxLevel=0, no iteration: the same test)
+        ix, iy = cv2.Scharr(gray[i], cv2.CV_16S, 1, 0), cv2.Scharr(gray[i], cv2.CV_16S, 0, 1)
+        textured = np.empty(gray[i].shape, np.uint8)
+        if lk_texture(ix, iy, mask, _LK["winSize"][0], _LK["minEigThreshold"], min_features, textured) < min_features:
+            return None
         pts = cv2.goodFeaturesToTrack(gray[i], max_features, 0.01, 8, mask=mask)
-        return None if pts is None else pts.reshape(-1, 2)
+        if pts is None or len(pts) < min_features:
+            return None
+        _, st0, _ = cv2.calcOpticalFlowPyrLK(gray[i], gray[i], pts, None, **_LK_LEVEL0)
+        if int(st0.sum()) < min_features:
+            return None
+        return pts.reshape(-1, 2)
 
     # the camera's path, step by step between frames a few px apart (Lucas–Kanade follows
     # small steps reliably), summed
