@@ -35,6 +35,32 @@ def _block_sums_row(img, f, y, w, acc):  # pragma: no cover - compiled
 
 
 @jit
+def _pair_sums_into(img, out):  # pragma: no cover - compiled
+    """``out`` = the 2 x 2 block sums of a C-contiguous uint8 ``img``; returns their least and largest.
+
+    Each row is read as uint16 (two neighbouring pixels a word: their sum is its low byte
+    plus its high byte), which vectorises.
+    """
+    h, w = out.shape
+    s_min, s_max = np.int32(2**31 - 1), np.int32(0)
+    m8 = np.uint16(255)
+    for y in range(h):
+        a = img[2 * y, : 2 * w].view(np.uint16)
+        b = img[2 * y + 1, : 2 * w].view(np.uint16)
+        o = out[y]
+        lo, hi = np.uint16(65535), np.uint16(0)
+        for x in range(w):
+            u, v = a[x], b[x]
+            t = np.uint16((u & m8) + (u >> np.uint16(8)) + (v & m8) + (v >> np.uint16(8)))
+            o[x] = t
+            lo = min(lo, t)
+            hi = max(hi, t)
+        s_min = min(s_min, np.int32(lo))
+        s_max = max(s_max, np.int32(hi))
+    return s_min, s_max
+
+
+@jit
 def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
     """Block sums by ``f`` of a uint8 frame into ``out`` (uint16); returns ``(scale, smallest sum, largest sum)``.
 
@@ -42,18 +68,30 @@ def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
     is ``(float32(sum) * float32(1 / f**2)) * scale`` (OpenCV's ``INTER_AREA`` for an integer
     factor, then the brightness's factor, in float32): ``scale`` is ``128`` over the median
     of every fourth reduced row and column, found from a histogram of their block sums.
+    ``img`` C-contiguous for ``f = 2`` (its rows are read two pixels a word).
     """
     h, w = out.shape
     inv = np.float32(1.0 / (f * f))
-    acc = np.empty(w, np.int32)
+    if f == 2:
+        s_min, s_max = _pair_sums_into(img, out)
+    else:
+        acc = np.empty(w, np.int32)
+        s_min, s_max = np.int32(2**31 - 1), np.int32(0)
+        for y in range(h):
+            if f == 1:
+                for x in range(w):
+                    acc[x] = np.int32(img[y, x])
+            else:
+                _block_sums_row(img, f, y, w, acc)
+            o = out[y]
+            for x in range(w):
+                o[x] = np.uint16(acc[x])
+            s_min = min(s_min, acc[:w].min())
+            s_max = max(s_max, acc[:w].max())
     hist = np.zeros(255 * f * f + 1, np.int64)
     for yi in range(0, h, 4):
         for xi in range(0, w, 4):
-            s = np.int32(0)
-            for dy in range(f):
-                for dx in range(f):
-                    s += np.int32(img[yi * f + dy, xi * f + dx])
-            hist[s] += 1
+            hist[out[yi, xi]] += 1
     n = ((h + 3) // 4) * ((w + 3) // 4)
     # np.median: the middle value, or the mean (float32) of the two middle values
     want_lo, want_hi = (n - 1) // 2, n // 2
@@ -70,18 +108,6 @@ def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
     b = np.float32(hi_sum) * inv
     med = a if n % 2 else (a + b) / np.float32(2.0)
     scale = np.float32(128.0 / max(np.float64(med), 1.0))
-    s_min, s_max = np.int32(2**31 - 1), np.int32(0)
-    for y in range(h):
-        if f == 1:
-            for x in range(w):
-                acc[x] = np.int32(img[y, x])
-        else:
-            _block_sums_row(img, f, y, w, acc)
-        o = out[y]
-        for x in range(w):
-            o[x] = np.uint16(acc[x])
-        s_min = min(s_min, acc[:w].min())
-        s_max = max(s_max, acc[:w].max())
     return scale, s_min, s_max
 
 

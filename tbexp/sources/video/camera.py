@@ -64,15 +64,16 @@ def _surely_below(a11, a22, a12, thr):  # pragma: no cover - compiled
 
 
 @jit
-def lk_texture(ix, iy, mask, win, min_eig, stop_cells, out):  # pragma: no cover - compiled
+def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover - compiled
     """Where Lucas–Kanade's eigenvalue test could pass: ``out[y, x] = 1`` unless a corner at ``(x, y)`` surely fails it.
 
     ``cv2.calcOpticalFlowPyrLK`` (winSize ``win`` x ``win``, ``minEigThreshold=min_eig``)
-    drops a point at whole pixel ``(x, y)`` (its status 0) when, at level 0,
-    ``minEig = λmin(Σ_w [[Ix², IxIy], [IxIy, Iy²]]) / 2**20 / win**2 < min_eig``: ``ix, iy``
-    the frame's unscaled Scharr derivatives (``cv2.Scharr(gray, cv2.CV_16S, …)``, which are
-    OpenCV's LK derivatives), summed over the window centred on the point, 0 beyond the
-    image (``LKTrackerInvoker``). The sums are exact here (integers), the eigenvalue float64;
+    drops a point at whole pixel ``(x, y)`` of ``gray`` (uint8; its status 0) when, at level 0,
+    ``minEig = λmin(Σ_w [[Ix², IxIy], [IxIy, Iy²]]) / 2**20 / win**2 < min_eig``: ``Ix, Iy``
+    the unscaled Scharr derivatives (``[3, 10, 3]`` smoothing, ``[-1, 0, 1]`` difference, the
+    frame reflected at its edges: ``cv2.Scharr(gray, cv2.CV_16S, …)``, OpenCV's LK
+    derivatives), summed over the window centred on the point, 0 beyond the frame
+    (``LKTrackerInvoker``). The sums are exact here (integers), the eigenvalue float64;
     OpenCV's float32 sums of 225 terms and its float32 eigenvalue differ from them by less
     than ``5e-5 (A11 + A22)``, which the test allows for. Only pixels where ``mask`` is
     nonzero are tested (``out`` is 0 elsewhere).
@@ -87,23 +88,30 @@ def lk_texture(ix, iy, mask, win, min_eig, stop_cells, out):  # pragma: no cover
     pixels of one cell are less than 8 px apart (at most 5·√2). It stops at ``stop_cells``
     (then ``out`` is incomplete).
     """
-    h, w = ix.shape
+    h, w = gray.shape
     r = win // 2
     thr = 2.0 * min_eig * win * win * (1.0 - 1e-4)  # 2 λmin ≥ 2 min_eig win², less float32's rounding
     bh, bw = (h + 3) // 4, (w + 3) // 4
     kb = (r + 3) // 4  # blocks on each side that the windows reach into
-    # per block: its sums (s), their sums over 2 kb + 1 blocks along the row (t), and its mask's count
-    s11 = np.zeros(bw, np.int64)
-    s22 = np.zeros(bw, np.int64)
-    s12 = np.zeros(bw, np.int64)
-    t11 = np.zeros((bh, bw), np.int64)
-    t22 = np.zeros((bh, bw), np.int64)
-    t12 = np.zeros((bh, bw), np.int64)
-    sm = np.zeros((bh, bw), np.int64)
-    q11 = np.zeros(4 * bw, np.int64)  # a row's products (0 past its end)
-    q22 = np.zeros(4 * bw, np.int64)
-    q12 = np.zeros(4 * bw, np.int64)
-    qm = np.zeros(4 * bw, np.int64)
+    if (2 * kb + 1) * 16 * 4080 * 4080 >= 2**31:
+        raise ValueError("lk_texture: the window is too large for its int32 sums")
+    # per block: its sums (s), their sums over 2 kb + 1 blocks along the row (t), and its mask's
+    # count; int32 holds them (a product is at most 4080², t at most 80 of them)
+    s11 = np.zeros(bw, np.int32)
+    s22 = np.zeros(bw, np.int32)
+    s12 = np.zeros(bw, np.int32)
+    t11 = np.zeros((bh, bw), np.int32)
+    t22 = np.zeros((bh, bw), np.int32)
+    t12 = np.zeros((bh, bw), np.int32)
+    sm = np.zeros((bh, bw), np.int32)
+    q11 = np.zeros(4 * bw, np.int32)  # a row's products (0 past its end)
+    q22 = np.zeros(4 * bw, np.int32)
+    q12 = np.zeros(4 * bw, np.int32)
+    qm = np.zeros(4 * bw, np.int32)
+    ix = np.empty((h, w), np.int32)  # the derivatives, row by row as the sums reach them
+    iy = np.empty((h, w), np.int32)
+    t0 = np.empty(w + 2, np.int32)
+    t1 = np.empty(w + 2, np.int32)
     out[:] = 0
     cells = np.zeros((h // 6 + 1, w // 6 + 1), np.uint8)
     n_cells = 0
@@ -118,9 +126,21 @@ def lk_texture(ix, iy, mask, win, min_eig, stop_cells, out):  # pragma: no cover
             s12[:] = 0
             bm = sm[done]
             for y in range(4 * done, min(h, 4 * done + 4)):
+                y0 = y - 1 if y > 0 else (1 if h > 1 else 0)
+                y2 = y + 1 if y < h - 1 else (h - 2 if h > 1 else 0)
+                g0, g1, g2 = gray[y0], gray[y], gray[y2]
+                for x in range(w):
+                    a, c = np.int32(g0[x]), np.int32(g2[x])
+                    t0[x + 1] = (a + c) * 3 + np.int32(g1[x]) * 10
+                    t1[x + 1] = c - a
+                e0, e1 = (1 if w > 1 else 0), (w - 2 if w > 1 else 0)
+                t0[0], t0[w + 1] = t0[e0 + 1], t0[e1 + 1]
+                t1[0], t1[w + 1] = t1[e0 + 1], t1[e1 + 1]
                 rx, ry, rm = ix[y], iy[y], mask[y]
                 for x in range(w):
-                    dx, dy = np.int64(rx[x]), np.int64(ry[x])
+                    dx = t0[x + 2] - t0[x]
+                    dy = (t1[x + 2] + t1[x]) * 3 + t1[x + 1] * 10
+                    rx[x], ry[x] = dx, dy
                     q11[x] = dx * dx
                     q22[x] = dy * dy
                     q12[x] = dx * dy
@@ -132,7 +152,7 @@ def lk_texture(ix, iy, mask, win, min_eig, stop_cells, out):  # pragma: no cover
                     s12[j] += q12[k] + q12[k + 1] + q12[k + 2] + q12[k + 3]
                     bm[j] += qm[k] + qm[k + 1] + qm[k + 2] + qm[k + 3]
             for j in range(bw):
-                a11 = a22 = a12 = np.int64(0)
+                a11 = a22 = a12 = np.int32(0)
                 for jj in range(max(0, j - kb), min(bw, j + kb + 1)):
                     a11 += s11[jj]
                     a22 += s22[jj]
@@ -144,9 +164,9 @@ def lk_texture(ix, iy, mask, win, min_eig, stop_cells, out):  # pragma: no cover
                 continue
             a11 = a22 = a12 = np.int64(0)
             for ii in range(max(0, i - kb), min(bh, i + kb + 1)):
-                a11 += t11[ii, j]
-                a22 += t22[ii, j]
-                a12 += t12[ii, j]
+                a11 += np.int64(t11[ii, j])
+                a22 += np.int64(t22[ii, j])
+                a12 += np.int64(t12[ii, j])
             if _surely_below(a11, a22, a12, thr):
                 continue
             # the block's pixels, each on its own window: prefix sums over the region they reach
@@ -284,9 +304,8 @@ def camera_motion(
         # test at level 0 (its status is then 0 whatever the next frame): on a plain wall that is
         # known before goodFeaturesToTrack picks them (the corners are 8 px apart, at most one in a
         # 6 x 6 cell), else from the level-0 test alone (maxLevel=0, no iteration: the same test)
-        ix, iy = cv2.Scharr(gray[i], cv2.CV_16S, 1, 0), cv2.Scharr(gray[i], cv2.CV_16S, 0, 1)
         textured = np.empty(gray[i].shape, np.uint8)
-        if lk_texture(ix, iy, mask, _LK["winSize"][0], _LK["minEigThreshold"], min_features, textured) < min_features:
+        if lk_texture(gray[i], mask, _LK["winSize"][0], _LK["minEigThreshold"], min_features, textured) < min_features:
             return None
         pts = cv2.goodFeaturesToTrack(gray[i], max_features, 0.01, 8, mask=mask)
         if pts is None or len(pts) < min_features:

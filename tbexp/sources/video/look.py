@@ -67,7 +67,7 @@ class LookFrames:
         if self.stack.dtype == np.uint16:
             if not sums:
                 raise ValueError("the look's frames change depth: all must be uint8 luma or none")
-            scale, s_min, s_max = reduce_sums_into(luma, f, out)
+            scale, s_min, s_max = reduce_sums_into(luma if luma.flags.c_contiguous else np.ascontiguousarray(luma), f, out)
             self.scales[self._n] = scale
             lo, hi = (np.float32(s_min) * self.inv) * scale, (np.float32(s_max) * self.inv) * scale
         else:  # another depth: the two steps as they are
