@@ -13,7 +13,8 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["reduce_sums_into", "median_background", "sorting_network", "sample_median", "motion_boxes", "opened_motion", "rescale_to_uint8"]
+__all__ = ["reduce_sums_into", "median_background", "sorting_network", "median_network", "sample_median", "count_at_most",
+           "motion_boxes", "opened_motion", "rescale_to_uint8"]
 
 
 @jit
@@ -118,8 +119,9 @@ def median_background(stack, inv, scales, step, pairs, out):  # pragma: no cover
     Frame ``i`` is ``(float32(stack[i]) * inv) * scales[i]`` (float32; block sums and their
     factors, or float frames with ``inv = scales[i] = 1``).
 
-    Each row's values are sorted by the compare-exchange network ``pairs``
-    (:func:`sorting_network`), applied to whole rows at once. Returns the noise sample:
+    Each row's values go through the compare-exchange network ``pairs`` (:func:`sorting_network`,
+    or :func:`median_network`: the part of it that places the middle values), applied to whole
+    rows at once. Returns the noise sample:
     ``np.abs(frames[::step] - out)[:, ::3, ::3]``, flattened in another order (its median is the same).
     """
     n_all, h, w = stack.shape
@@ -176,6 +178,31 @@ def sorting_network(n: int) -> np.ndarray:
             k //= 2
         p *= 2
     return np.array(pairs, np.int64).reshape(-1, 2)
+
+
+def median_network(n: int) -> np.ndarray:
+    """The pairs of :func:`sorting_network` that the middle value(s) depend on: the same median, fewer compare-exchanges.
+
+    A compare-exchange whose two positions no later kept pair (nor the middle) reads does not
+    change the middle; the others are kept, in their order. The values stay a permutation of
+    the input (each pair swaps or keeps two).
+    """
+    need = {n // 2} if n % 2 else {n // 2 - 1, n // 2}
+    keep = []
+    for i, j in sorting_network(n)[::-1].tolist():
+        if i in need or j in need:
+            keep.append((i, j))
+            need |= {i, j}
+    return np.array(keep[::-1], np.int64).reshape(-1, 2)
+
+
+@jit
+def count_at_most(v, t):  # pragma: no cover - compiled
+    """How many of ``v`` are at most ``t``: ``np.count_nonzero(v <= t)``."""
+    n = 0
+    for i in range(v.size):
+        n += v[i] <= t
+    return n
 
 
 @jit

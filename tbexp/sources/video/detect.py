@@ -36,7 +36,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._motion import median_background, motion_boxes, opened_motion, sample_median, sorting_network
+from ._motion import count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
 from .camera import camera_motion
 from .locate import fill_holes
 from .look import LookFrames, normalise_brightness
@@ -62,6 +62,30 @@ BACKGROUND_FRAMES = 16
 
 _DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+
+
+def _noise_threshold(noise_sample: np.ndarray) -> float:
+    """``max(6 · 1.4826 · median(noise_sample), 6)``: 6 noise σ (from the median absolute difference), at least 6 levels.
+
+    When more than half the sample is at most :data:`_NOISE_AT_MOST_6` the median is too, and
+    the threshold is 6 whatever it is: a count, not a selection (most clips' noise is below it).
+    """
+    if count_at_most(noise_sample, _NOISE_AT_MOST_6) >= noise_sample.size // 2 + 1:
+        return 6.0
+    return max(6.0 * (1.4826 * float(sample_median(noise_sample))), 6.0)
+
+
+def _largest_median_at_6() -> np.float32:
+    """The largest float32 ``m`` with ``6.0 * (1.4826 * float(m)) <= 6.0``."""
+    m = np.float32(1.0 / 1.4826)
+    while 6.0 * (1.4826 * float(m)) > 6.0:
+        m = np.nextafter(m, np.float32(0))
+    while 6.0 * (1.4826 * float(np.nextafter(m, np.float32(1)))) <= 6.0:
+        m = np.nextafter(m, np.float32(1))
+    return m
+
+
+_NOISE_AT_MOST_6 = _largest_median_at_6()
 
 
 def _percentile(vals: np.ndarray, q: float) -> float:
@@ -315,9 +339,8 @@ def detect_bob(
     # the per-pixel median of every step-th frame (its background), then every frame's
     # difference from it, thresholded: fused passes (._motion), each pixel read once
     bg = np.empty(stack.shape[1:], np.float32)
-    noise_sample = median_background(stack, inv, scales, step, sorting_network(len(range(0, len(stack), step))), bg)
-    noise = 1.4826 * float(sample_median(noise_sample))
-    thr = max(6.0 * noise, 6.0)
+    noise_sample = median_background(stack, inv, scales, step, median_network(len(range(0, len(stack), step))), bg)
+    thr = _noise_threshold(noise_sample)
     counts = np.empty(len(stack), np.int64)
     boxes = np.empty((len(stack), 4), np.int64)
     motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
