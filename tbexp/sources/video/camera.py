@@ -104,6 +104,9 @@ def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover -
     t22 = np.zeros((bh, bw), np.int32)
     t12 = np.zeros((bh, bw), np.int32)
     sm = np.zeros((bh, bw), np.int32)
+    v11 = np.zeros(bw, np.int64)  # t summed over 2 kb + 1 block rows
+    v22 = np.zeros(bw, np.int64)
+    v12 = np.zeros(bw, np.int64)
     q11 = np.zeros(4 * bw, np.int32)  # a row's products (0 past its end)
     q22 = np.zeros(4 * bw, np.int32)
     q12 = np.zeros(4 * bw, np.int32)
@@ -159,14 +162,19 @@ def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover -
                     a12 += s12[jj]
                 t11[done, j], t22[done, j], t12[done, j] = a11, a22, a12
             done += 1
+        v11[:] = 0
+        v22[:] = 0
+        v12[:] = 0
+        for ii in range(max(0, i - kb), min(bh, i + kb + 1)):
+            r11, r22, r12 = t11[ii], t22[ii], t12[ii]
+            for j in range(bw):
+                v11[j] += r11[j]
+                v22[j] += r22[j]
+                v12[j] += r12[j]
         for j in range(bw):
             if sm[i, j] == 0:
                 continue
-            a11 = a22 = a12 = np.int64(0)
-            for ii in range(max(0, i - kb), min(bh, i + kb + 1)):
-                a11 += np.int64(t11[ii, j])
-                a22 += np.int64(t22[ii, j])
-                a12 += np.int64(t12[ii, j])
+            a11, a22, a12 = v11[j], v22[j], v12[j]
             if _surely_below(a11, a22, a12, thr):
                 continue
             # the block's pixels, each on its own window: prefix sums over the region they reach

@@ -139,12 +139,18 @@ class Detection:
     changed_fraction: float
 
 
-def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
-    """Least-squares circle through a blob's outline (``None`` if it is not round)."""
+def _blob_circle(blob: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[float, float, float] | None:
+    """Least-squares circle through a blob's outline (``None`` if it is not round).
+
+    ``blob`` (uint8) may be a region of the frame whose top left corner is ``offset``
+    (``(x, y)``): the circle is in the frame's px. With at least 5 px of background around
+    the blob inside the region, or the frame's own edge, the closing (5 px) and the outline
+    are those of the whole frame.
+    """
     from ..calibration import fit_circle
 
     filled = cv2.morphologyEx(blob, cv2.MORPH_CLOSE, _DISC5)
-    contours, _ = cv2.findContours(filled, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contours, _ = cv2.findContours(filled, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=offset)
     if not contours:
         return None
     c = max(contours, key=cv2.contourArea)[:, 0, :].astype(float)
@@ -394,9 +400,12 @@ def detect_bob(
     k0 = found.index(first)
     x0, y0 = positions[k0][1], positions[k0][2]
     core, cx0, cy0 = blobs[first[0]]
-    full = np.zeros(stack.shape[1:], np.uint8)
-    full[cy0 : cy0 + core.shape[0], cx0 : cx0 + core.shape[1]] = core
-    fit = _blob_circle(full)
+    h, w = stack.shape[1:]
+    ya, yb = max(0, cy0 - 6), min(h, cy0 + core.shape[0] + 6)  # the blob with 6 px around it (or the frame's edge)
+    xa, xb = max(0, cx0 - 6), min(w, cx0 + core.shape[1] + 6)
+    region = np.zeros((yb - ya, xb - xa), np.uint8)
+    region[cy0 - ya : cy0 - ya + core.shape[0], cx0 - xa : cx0 - xa + core.shape[1]] = core
+    fit = _blob_circle(region, (xa, ya))
     if fit is not None and abs(2 * fit[2] * factor / size - 1) < 0.25:  # a whole round bob: its outline's circle
         x0 = fit[0] * factor + 0.5 * (factor - 1)
         y0 = fit[1] * factor + 0.5 * (factor - 1)
