@@ -14,7 +14,7 @@ import numpy as np
 from ...signal._jit import jit
 
 __all__ = ["reduce_sums_into", "median_background", "sorting_network", "median_network", "sample_median", "count_at_most",
-           "motion_boxes", "opened_motion", "rescale_to_uint8"]
+           "motion_boxes", "opened_motion", "abs_difference", "rescale_to_uint8"]
 
 
 @jit
@@ -113,7 +113,7 @@ def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
 
 
 @jit
-def median_background(stack, inv, scales, step, pairs, out):  # pragma: no cover - compiled
+def median_background(stack, inv, scales, step, pairs, out, thr=np.float32(-1.0), counts=None, boxes=None):  # pragma: no cover - compiled
     """``out[:] = np.median(frames[::step], axis=0)`` (float32; the mean of the middle two for an even count).
 
     Frame ``i`` is ``(float32(stack[i]) * inv) * scales[i]`` (float32; block sums and their
@@ -130,12 +130,20 @@ def median_background(stack, inv, scales, step, pairs, out):  # pragma: no cover
     mid = k // 2
     ws = (w + 2) // 3
     noise = np.empty(k * ((h + 2) // 3) * ws, np.float32)
+    motion = thr >= 0 and step == 1
+    raw = np.empty((k if motion else 0, w), np.float32)  # the frames' row, before the network reorders it
+    cols = np.zeros((k if motion else 0, w), np.uint8)
+    y0s = np.full(k if motion else 0, h, np.int64)
+    y1s = np.zeros(k if motion else 0, np.int64)
+    cnt = np.zeros(k if motion else 0, np.int64)
     q = 0
     for y in range(h):
         for i in range(k):
             r, sc, bi = stack[i * step, y], scales[i * step], buf[i]
             for x in range(w):
                 bi[x] = (np.float32(r[x]) * inv) * sc
+            if motion:
+                raw[i] = bi
         for p in range(pairs.shape[0]):
             i, j = pairs[p, 0], pairs[p, 1]
             bi, bj = buf[i], buf[j]
@@ -153,7 +161,41 @@ def median_background(stack, inv, scales, step, pairs, out):  # pragma: no cover
                 for x in range(0, w, 3):
                     noise[q] = abs(buf[i, x] - out[y, x])
                     q += 1
+        if motion:
+            b = out[y]
+            for i in range(k):
+                ri, ci = raw[i], cols[i]
+                rc = 0
+                for x in range(w):
+                    v = np.uint8(abs(ri[x] - b[x]) > thr)
+                    rc += np.int64(v)
+                    ci[x] |= v
+                if rc:
+                    cnt[i] += rc
+                    y0s[i] = min(y0s[i], y)
+                    y1s[i] = y + 1
+    if counts is not None and boxes is not None:  # (numba prunes this when they are not given)
+        if motion:
+            for i in range(k):
+                _store_box(cols[i], cnt[i], y0s[i], y1s[i], i, counts, boxes)
     return noise
+
+
+@jit
+def _store_box(cols, c, y0, y1, i, counts, boxes):  # pragma: no cover - compiled
+    """``counts[i] = c`` and ``boxes[i]`` = ``(x0, y0, x1, y1)`` from the columns ``cols`` that move (all 0 when none does)."""
+    w = cols.shape[0]
+    counts[i] = c
+    x0, x1 = 0, 0
+    if c:
+        while cols[x0] == 0:
+            x0 += 1
+        x1 = w
+        while cols[x1 - 1] == 0:
+            x1 -= 1
+    else:
+        y0 = y1 = 0
+    boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = x0, y0, x1, y1
 
 
 def sorting_network(n: int) -> np.ndarray:
@@ -266,17 +308,18 @@ def motion_boxes(stack, inv, scales, bg, thr, counts, boxes):  # pragma: no cove
                 c += rc
                 y0 = min(y0, y)
                 y1 = y + 1
-        counts[i] = c
-        x0, x1 = 0, 0
-        if c:
-            while cols[x0] == 0:
-                x0 += 1
-            x1 = w
-            while cols[x1 - 1] == 0:
-                x1 -= 1
-        else:
-            y0 = y1 = 0
-        boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = x0, y0, x1, y1
+        _store_box(cols, c, y0, y1, i, counts, boxes)
+
+
+@jit
+def abs_difference(frame, inv, scale, bg, y0, y1, x0, x1):  # pragma: no cover - compiled
+    """``np.abs((float32(frame) * inv) * scale - bg)[y0:y1, x0:x1]`` (float32), computed on the region only."""
+    out = np.empty((y1 - y0, x1 - x0), np.float32)
+    for y in range(y1 - y0):
+        r, b, o = frame[y0 + y], bg[y0 + y], out[y]
+        for x in range(x1 - x0):
+            o[x] = abs((np.float32(r[x0 + x]) * inv) * scale - b[x0 + x])
+    return out
 
 
 @jit

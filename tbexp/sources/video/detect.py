@@ -30,13 +30,14 @@ so the detection is the same (``tests/test_video_detect_kernels.py``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._motion import count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
+from ._motion import abs_difference, count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
 from .camera import camera_motion
 from .locate import fill_holes
 from .look import LookFrames, normalise_brightness
@@ -187,7 +188,7 @@ def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fracti
         energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
         core = (lab == int(np.argmax(energy)) + 1).view(np.uint8)
     core = cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)
-    core = fill_holes(core) > 0  # a bright middle or a highlight is part of the bob
+    core = fill_holes(core).view(bool)  # a bright middle or a highlight is part of the bob
     outside = np.count_nonzero(blob & ~core)
     # a faint part inside the bob's outline (a steel ball's reflections) is the bob; a faint
     # part beside it, a quarter of the blob or more, is its shadow
@@ -253,13 +254,13 @@ def _moving_blobs(look: LookFrames, i: int, bg: np.ndarray, thr: np.float32, box
     bx, by = bx + ox0, by + oy0
     n_cc, _, stats, _ = cv2.connectedComponentsWithStats(piece, connectivity=8)
     a_max = float(stats[1, cv2.CC_STAT_AREA]) if n_cc == 2 else float(stats[1:, cv2.CC_STAT_AREA].max())
-    r_merge = int(max(2, round(0.35 * np.sqrt(a_max))))
+    r_merge = int(max(2, round(0.35 * math.sqrt(a_max))))
     # the bounding box, widened by the merging radius: all the dilation can reach
     x0, y0 = max(0, bx - r_merge), max(0, by - r_merge)
     x1, y1 = min(w, bx + bw + r_merge), min(h, by + bh + r_merge)
     mc = np.zeros((y1 - y0, x1 - x0), np.uint8)
     mc[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw] = piece
-    dc = np.abs(look.crop(i, y0, y1, x0, x1) - bg[y0:y1, x0:x1])
+    dc = abs_difference(look.stack[i], look.inv, look.scales[i], bg, y0, y1, x0, x1)  # np.abs(look.crop(i, …) - bg[…])
     min_area = 0.25 * np.pi * min_size_px**2
     if n_cc == 2:  # one piece: the bob's candidate alone (the dilation would not join it to anything)
         if a_max < min_area:
@@ -345,11 +346,16 @@ def detect_bob(
     # the per-pixel median of every step-th frame (its background), then every frame's
     # difference from it, thresholded: fused passes (._motion), each pixel read once
     bg = np.empty(stack.shape[1:], np.float32)
-    noise_sample = median_background(stack, inv, scales, step, median_network(len(range(0, len(stack), step))), bg)
-    thr = _noise_threshold(noise_sample)
     counts = np.empty(len(stack), np.int64)
     boxes = np.empty((len(stack), 4), np.int64)
-    motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
+    # with every frame in the median (a short look), its pass also finds the moving pixels for
+    # the threshold most clips have (6 levels); else, or if the noise says otherwise, a second pass
+    guess = np.float32(6.0) if step == 1 else np.float32(-1.0)
+    noise_sample = median_background(stack, inv, scales, step, median_network(len(range(0, len(stack), step))), bg,
+                                     guess, counts, boxes)
+    thr = _noise_threshold(noise_sample)
+    if step != 1 or thr != 6.0:
+        motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
     changed = counts / float(bg.size)
     changed_med = float(np.median(changed))
     if changed_med > 0.25:
