@@ -97,9 +97,9 @@ def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover -
         raise ValueError("lk_texture: the window is too large for its int32 sums")
     # per block: its sums (s), their sums over 2 kb + 1 blocks along the row (t), and its mask's
     # count; int32 holds them (a product is at most 4080², t at most 80 of them)
-    s11 = np.zeros(bw, np.int32)
-    s22 = np.zeros(bw, np.int32)
-    s12 = np.zeros(bw, np.int32)
+    s11 = np.zeros(bw + 2 * kb, np.int32)
+    s22 = np.zeros(bw + 2 * kb, np.int32)
+    s12 = np.zeros(bw + 2 * kb, np.int32)
     t11 = np.zeros((bh, bw), np.int32)
     t22 = np.zeros((bh, bw), np.int32)
     t12 = np.zeros((bh, bw), np.int32)
@@ -111,8 +111,11 @@ def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover -
     q22 = np.zeros(4 * bw, np.int32)
     q12 = np.zeros(4 * bw, np.int32)
     qm = np.zeros(4 * bw, np.int32)
-    ix = np.empty((h, w), np.int32)  # the derivatives, row by row as the sums reach them
-    iy = np.empty((h, w), np.int32)
+    ring = 1  # the derivatives of the last rows the sums reached (those the block tests read)
+    while ring < 4 * (2 * kb + 1) + 4:
+        ring *= 2
+    ix = np.empty((ring, w), np.int32)
+    iy = np.empty((ring, w), np.int32)
     t0 = np.empty(w + 2, np.int32)
     t1 = np.empty(w + 2, np.int32)
     out[:] = 0
@@ -139,7 +142,7 @@ def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover -
                 e0, e1 = (1 if w > 1 else 0), (w - 2 if w > 1 else 0)
                 t0[0], t0[w + 1] = t0[e0 + 1], t0[e1 + 1]
                 t1[0], t1[w + 1] = t1[e0 + 1], t1[e1 + 1]
-                rx, ry, rm = ix[y], iy[y], mask[y]
+                rx, ry, rm = ix[y & (ring - 1)], iy[y & (ring - 1)], mask[y]
                 for x in range(w):
                     dx = t0[x + 2] - t0[x]
                     dy = (t1[x + 2] + t1[x]) * 3 + t1[x + 1] * 10
@@ -150,17 +153,16 @@ def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover -
                     qm[x] = rm[x] != 0
                 for j in range(bw):
                     k = 4 * j
-                    s11[j] += q11[k] + q11[k + 1] + q11[k + 2] + q11[k + 3]
-                    s22[j] += q22[k] + q22[k + 1] + q22[k + 2] + q22[k + 3]
-                    s12[j] += q12[k] + q12[k + 1] + q12[k + 2] + q12[k + 3]
+                    s11[j + kb] += q11[k] + q11[k + 1] + q11[k + 2] + q11[k + 3]
+                    s22[j + kb] += q22[k] + q22[k + 1] + q22[k + 2] + q22[k + 3]
+                    s12[j + kb] += q12[k] + q12[k + 1] + q12[k + 2] + q12[k + 3]
                     bm[j] += qm[k] + qm[k + 1] + qm[k + 2] + qm[k + 3]
-            for j in range(bw):
-                a11 = a22 = a12 = np.int32(0)
-                for jj in range(max(0, j - kb), min(bw, j + kb + 1)):
-                    a11 += s11[jj]
-                    a22 += s22[jj]
-                    a12 += s12[jj]
-                t11[done, j], t22[done, j], t12[done, j] = a11, a22, a12
+            r11, r22, r12 = t11[done], t22[done], t12[done]
+            for d in range(2 * kb + 1):  # s is padded with kb zeros on each side
+                for j in range(bw):
+                    r11[j] += s11[j + d]
+                    r22[j] += s22[j + d]
+                    r12[j] += s12[j + d]
             done += 1
         v11[:] = 0
         v22[:] = 0
@@ -184,7 +186,7 @@ def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover -
                 c11 = c22 = c12 = np.int64(0)
                 ly = yy - y0 + 1
                 for xx in range(x0, x1):
-                    dx, dy = np.int64(ix[yy, xx]), np.int64(iy[yy, xx])
+                    dx, dy = np.int64(ix[yy & (ring - 1), xx]), np.int64(iy[yy & (ring - 1), xx])
                     c11 += dx * dx
                     c22 += dy * dy
                     c12 += dx * dy
