@@ -214,6 +214,23 @@ def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover -
     return n_cells
 
 
+# A step is skipped (below) when fewer than min_features of its corners pass Lucas–Kanade's
+# eigenvalue test at level 0: their status is then 0 whatever the next frame. On a plain wall
+# that is known before goodFeaturesToTrack picks them, else from the level-0 test alone.
+
+
+def _too_plain(gray: np.ndarray, mask: np.ndarray, min_features: int) -> bool:
+    """Fewer than ``min_features`` corners that ``goodFeaturesToTrack`` can pick (8 px apart, in ``mask``) pass the test."""
+    textured = np.empty(gray.shape, np.uint8)
+    return lk_texture(gray, mask, _LK["winSize"][0], _LK["minEigThreshold"], min_features, textured) < min_features
+
+
+def _too_few_pass(gray: np.ndarray, pts: np.ndarray, min_features: int) -> bool:
+    """Fewer than ``min_features`` of the corners ``pts`` pass the test (``_LK_LEVEL0``: the same test, alone)."""
+    _, st0, _ = cv2.calcOpticalFlowPyrLK(gray, gray, pts, None, **_LK_LEVEL0)
+    return int(st0.sum()) < min_features
+
+
 def _dominant_flow(flow: np.ndarray, tol: float = 0.5) -> tuple[float, float]:
     """The displacement most corners share (within ``tol`` px): the mode, not the median.
 
@@ -310,18 +327,10 @@ def camera_motion(
             mask[cv2.dilate(moving, np.ones((15, 15), np.uint8)) > 0] = 0
         elif bob[i] is not None:
             cv2.circle(mask, (int(round(bob[i][0])), int(round(bob[i][1]))), int(np.ceil(radius)), 0, -1)
-        # a step is skipped below when fewer than min_features corners pass Lucas–Kanade's eigenvalue
-        # test at level 0 (its status is then 0 whatever the next frame): on a plain wall that is
-        # known before goodFeaturesToTrack picks them (the corners are 8 px apart, at most one in a
-        # 6 x 6 cell), else from the level-0 test alone (maxLevel=0, no iteration: the same test)
-        textured = np.empty(gray[i].shape, np.uint8)
-        if lk_texture(gray[i], mask, _LK["winSize"][0], _LK["minEigThreshold"], min_features, textured) < min_features:
+        if _too_plain(gray[i], mask, min_features):
             return None
         pts = cv2.goodFeaturesToTrack(gray[i], max_features, 0.01, 8, mask=mask)
-        if pts is None or len(pts) < min_features:
-            return None
-        _, st0, _ = cv2.calcOpticalFlowPyrLK(gray[i], gray[i], pts, None, **_LK_LEVEL0)
-        if int(st0.sum()) < min_features:
+        if pts is None or len(pts) < min_features or _too_few_pass(gray[i], pts, min_features):
             return None
         return pts.reshape(-1, 2)
 

@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._motion import abs_difference, count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
+from ._motion import abs_difference, closed_filled, count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
 from .camera import camera_motion
 from .locate import fill_holes
 from .look import LookFrames, normalise_brightness
@@ -187,8 +187,11 @@ def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fracti
     else:
         energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
         core = (lab == int(np.argmax(energy)) + 1).view(np.uint8)
-    core = cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)
-    core = fill_holes(core).view(bool)  # a bright middle or a highlight is part of the bob
+    # closed, its holes filled: a bright middle or a highlight is part of the bob
+    if core.shape[1] <= 64:
+        core = closed_filled(core, _DISC5)  # fill_holes(cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)) > 0
+    else:
+        core = fill_holes(cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)) > 0
     outside = np.count_nonzero(blob & ~core)
     # a faint part inside the bob's outline (a steel ball's reflections) is the bob; a faint
     # part beside it, a quarter of the blob or more, is its shadow
