@@ -18,21 +18,48 @@ __all__ = ["reduce_sums_into", "median_background", "sorting_network", "median_n
 
 
 @jit
-def _block_sums_row(img, f, y, w, acc):  # pragma: no cover - compiled
-    """``acc[x]`` = the sum of block ``(y, x)`` of ``img`` (int32)."""
-    if f == 2:
-        r0, r1 = img[2 * y], img[2 * y + 1]
-        for x in range(w):
-            acc[x] = np.int32(r0[2 * x]) + np.int32(r0[2 * x + 1]) + np.int32(r1[2 * x]) + np.int32(r1[2 * x + 1])
-    else:
-        acc[:w] = 0
-        for dy in range(f):
-            r = img[y * f + dy]
+def _block_sums_into(img, f, out):  # pragma: no cover - compiled
+    """``out`` = the ``f`` x ``f`` block sums of a uint8 ``img`` (``f <= 16``); returns their least and largest.
+
+    Each block row's ``f`` rows are added first (uint16, along the whole row: vectorises),
+    then each block's ``f`` columns of that sum.
+    """
+    h, w = out.shape
+    v = np.empty(f * w, np.uint16)
+    s_min, s_max = np.int32(2**31 - 1), np.int32(0)
+    for y in range(h):
+        r = img[f * y]
+        for x in range(f * w):
+            v[x] = np.uint16(r[x])
+        for dy in range(1, f):
+            r = img[f * y + dy]
+            for x in range(f * w):
+                v[x] += np.uint16(r[x])
+        o = out[y]
+        lo, hi = np.uint16(65535), np.uint16(0)
+        if f == 3:
             for x in range(w):
-                s = np.int32(0)
+                t = np.uint16(v[3 * x] + v[3 * x + 1] + v[3 * x + 2])
+                o[x] = t
+                lo = min(lo, t)
+                hi = max(hi, t)
+        elif f == 4:
+            for x in range(w):
+                t = np.uint16(v[4 * x] + v[4 * x + 1] + v[4 * x + 2] + v[4 * x + 3])
+                o[x] = t
+                lo = min(lo, t)
+                hi = max(hi, t)
+        else:
+            for x in range(w):
+                t = np.uint16(0)
                 for dx in range(f):
-                    s += np.int32(r[x * f + dx])
-                acc[x] += s
+                    t += v[f * x + dx]
+                o[x] = t
+                lo = min(lo, t)
+                hi = max(hi, t)
+        s_min = min(s_min, np.int32(lo))
+        s_max = max(s_max, np.int32(hi))
+    return s_min, s_max
 
 
 @jit
@@ -75,20 +102,17 @@ def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
     inv = np.float32(1.0 / (f * f))
     if f == 2:
         s_min, s_max = _pair_sums_into(img, out)
+    elif f > 2:
+        s_min, s_max = _block_sums_into(img, f, out)
     else:
-        acc = np.empty(w, np.int32)
         s_min, s_max = np.int32(2**31 - 1), np.int32(0)
         for y in range(h):
-            if f == 1:
-                for x in range(w):
-                    acc[x] = np.int32(img[y, x])
-            else:
-                _block_sums_row(img, f, y, w, acc)
-            o = out[y]
+            r, o = img[y], out[y]
             for x in range(w):
-                o[x] = np.uint16(acc[x])
-            s_min = min(s_min, acc[:w].min())
-            s_max = max(s_max, acc[:w].max())
+                v = np.int32(r[x])
+                o[x] = np.uint16(v)
+                s_min = min(s_min, v)
+                s_max = max(s_max, v)
     hist = np.zeros(255 * f * f + 1, np.int64)
     for yi in range(0, h, 4):
         for xi in range(0, w, 4):
