@@ -24,6 +24,7 @@ import pytest
 from tbexp.sources import TrackingError
 from tbexp.sources.render import make_background
 from tbexp.sources.video import _motion as M
+from tbexp.sources.video._morphology import closed_filled
 from tbexp.sources.video import camera as C
 from tbexp.sources.video import detect as D
 from tbexp.sources.video.locate import fill_holes
@@ -278,7 +279,7 @@ def test_closed_filled_equals_closing_then_fill_holes():
             cv2.circle(m, (int(rng.integers(0, w)), int(rng.integers(0, h))), int(rng.integers(1, 6)), 0, -1)
             m[rng.random((h, w)) < 0.05] = 0
         want = fill_holes(cv2.morphologyEx(m, cv2.MORPH_CLOSE, D._DISC5)) > 0
-        np.testing.assert_array_equal(M.closed_filled(m, D._DISC5), want)
+        np.testing.assert_array_equal(closed_filled(m, D._DISC5), want)
 
 
 def test_abs_difference_equals_numpy():

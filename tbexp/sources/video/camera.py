@@ -7,6 +7,11 @@ differencing alone does not see it. Here the background's corners (Shi–Tomasi 
 away from the moving bob) are followed from the first frame to later ones with pyramidal
 Lucas–Kanade optical flow; their median displacement is the camera's motion. The bob covers
 a minority of the features, so the median ignores it.
+
+A step whose corners cannot pass Lucas–Kanade's eigenvalue test (a plain wall) counts for
+nothing; that is known before the corners are picked (:func:`lk_texture`, a bound from the
+frame's gradients) or before they are followed (the test alone), which saves the corner
+search and the pyramids where there is nothing to follow. The result is the same.
 """
 
 from __future__ import annotations

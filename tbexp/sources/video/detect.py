@@ -21,9 +21,12 @@ and a frame: nothing moves; two objects move; the whole picture moves (a moving 
 
 The per-pixel work is done in fused passes (:mod:`._motion`, numba): each frame is reduced
 and normalised as it is decoded (:class:`~.look.LookFrames`: block sums and a factor per
-frame); one pass takes the median background (a sorting network over rows) and the noise
-sample; one finds each frame's moving pixels' count and bounding box without storing the
-differences; the opening, the blobs and their differences are computed on that box only.
+frame); one pass takes the median background (the part of a sorting network over rows that
+places the middle) and the noise sample, and, for the threshold most clips have (6 levels,
+known from a count of the sample), each frame's moving pixels' count and bounding box
+without storing the differences (else a second pass does); the opening, the blobs and their
+differences are computed on that box only, the bob's core closed and filled in one compiled
+pass (:mod:`._morphology`).
 They do the float32 arithmetic of the numpy expressions they replace, in the same order,
 so the detection is the same (``tests/test_video_detect_kernels.py``).
 """
@@ -37,7 +40,8 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._motion import abs_difference, closed_filled, count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
+from ._morphology import closed_filled
+from ._motion import abs_difference, count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
 from .camera import camera_motion
 from .locate import fill_holes
 from .look import LookFrames, normalise_brightness
