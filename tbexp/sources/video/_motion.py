@@ -137,7 +137,7 @@ def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
 
 
 @jit
-def median_background(stack, inv, scales, step, pairs, out, thr=np.float32(-1.0), counts=None, boxes=None):  # pragma: no cover - compiled
+def median_background(stack, inv, scales, step, pairs, out, thr=-1.0, counts=None, boxes=None):  # pragma: no cover - compiled
     """``out[:] = np.median(frames[::step], axis=0)`` (float32; the mean of the middle two for an even count).
 
     Frame ``i`` is ``(float32(stack[i]) * inv) * scales[i]`` (float32; block sums and their
