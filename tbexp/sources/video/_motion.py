@@ -13,25 +13,79 @@ import numpy as np
 
 from ...signal._jit import jit
 
-__all__ = ["reduce_sums_into", "median_background", "sorting_network", "sample_median", "motion_boxes", "opened_motion", "rescale_to_uint8"]
+__all__ = ["reduce_sums_into", "median_background", "sorting_network", "median_network", "sample_median", "count_at_most",
+           "motion_boxes", "opened_motion", "abs_difference", "rescale_to_uint8"]
 
 
 @jit
-def _block_sums_row(img, f, y, w, acc):  # pragma: no cover - compiled
-    """``acc[x]`` = the sum of block ``(y, x)`` of ``img`` (int32)."""
-    if f == 2:
-        r0, r1 = img[2 * y], img[2 * y + 1]
-        for x in range(w):
-            acc[x] = np.int32(r0[2 * x]) + np.int32(r0[2 * x + 1]) + np.int32(r1[2 * x]) + np.int32(r1[2 * x + 1])
-    else:
-        acc[:w] = 0
-        for dy in range(f):
-            r = img[y * f + dy]
+def _block_sums_into(img, f, out):  # pragma: no cover - compiled
+    """``out`` = the ``f`` x ``f`` block sums of a uint8 ``img`` (``f <= 16``); returns their least and largest.
+
+    Each block row's ``f`` rows are added first (uint16, along the whole row: vectorises),
+    then each block's ``f`` columns of that sum.
+    """
+    h, w = out.shape
+    v = np.empty(f * w, np.uint16)
+    s_min, s_max = np.int32(2**31 - 1), np.int32(0)
+    for y in range(h):
+        r = img[f * y]
+        for x in range(f * w):
+            v[x] = np.uint16(r[x])
+        for dy in range(1, f):
+            r = img[f * y + dy]
+            for x in range(f * w):
+                v[x] += np.uint16(r[x])
+        o = out[y]
+        lo, hi = np.uint16(65535), np.uint16(0)
+        if f == 3:
             for x in range(w):
-                s = np.int32(0)
+                t = np.uint16(v[3 * x] + v[3 * x + 1] + v[3 * x + 2])
+                o[x] = t
+                lo = min(lo, t)
+                hi = max(hi, t)
+        elif f == 4:
+            for x in range(w):
+                t = np.uint16(v[4 * x] + v[4 * x + 1] + v[4 * x + 2] + v[4 * x + 3])
+                o[x] = t
+                lo = min(lo, t)
+                hi = max(hi, t)
+        else:
+            for x in range(w):
+                t = np.uint16(0)
                 for dx in range(f):
-                    s += np.int32(r[x * f + dx])
-                acc[x] += s
+                    t += v[f * x + dx]
+                o[x] = t
+                lo = min(lo, t)
+                hi = max(hi, t)
+        s_min = min(s_min, np.int32(lo))
+        s_max = max(s_max, np.int32(hi))
+    return s_min, s_max
+
+
+@jit
+def _pair_sums_into(img, out):  # pragma: no cover - compiled
+    """``out`` = the 2 x 2 block sums of a C-contiguous uint8 ``img``; returns their least and largest.
+
+    Each row is read as uint16 (two neighbouring pixels a word: their sum is its low byte
+    plus its high byte), which vectorises.
+    """
+    h, w = out.shape
+    s_min, s_max = np.int32(2**31 - 1), np.int32(0)
+    m8 = np.uint16(255)
+    for y in range(h):
+        a = img[2 * y, : 2 * w].view(np.uint16)
+        b = img[2 * y + 1, : 2 * w].view(np.uint16)
+        o = out[y]
+        lo, hi = np.uint16(65535), np.uint16(0)
+        for x in range(w):
+            u, v = a[x], b[x]
+            t = np.uint16((u & m8) + (u >> np.uint16(8)) + (v & m8) + (v >> np.uint16(8)))
+            o[x] = t
+            lo = min(lo, t)
+            hi = max(hi, t)
+        s_min = min(s_min, np.int32(lo))
+        s_max = max(s_max, np.int32(hi))
+    return s_min, s_max
 
 
 @jit
@@ -42,18 +96,27 @@ def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
     is ``(float32(sum) * float32(1 / f**2)) * scale`` (OpenCV's ``INTER_AREA`` for an integer
     factor, then the brightness's factor, in float32): ``scale`` is ``128`` over the median
     of every fourth reduced row and column, found from a histogram of their block sums.
+    ``img`` C-contiguous for ``f = 2`` (its rows are read two pixels a word).
     """
     h, w = out.shape
     inv = np.float32(1.0 / (f * f))
-    acc = np.empty(w, np.int32)
+    if f == 2:
+        s_min, s_max = _pair_sums_into(img, out)
+    elif f > 2:
+        s_min, s_max = _block_sums_into(img, f, out)
+    else:
+        s_min, s_max = np.int32(2**31 - 1), np.int32(0)
+        for y in range(h):
+            r, o = img[y], out[y]
+            for x in range(w):
+                v = np.int32(r[x])
+                o[x] = np.uint16(v)
+                s_min = min(s_min, v)
+                s_max = max(s_max, v)
     hist = np.zeros(255 * f * f + 1, np.int64)
     for yi in range(0, h, 4):
         for xi in range(0, w, 4):
-            s = np.int32(0)
-            for dy in range(f):
-                for dx in range(f):
-                    s += np.int32(img[yi * f + dy, xi * f + dx])
-            hist[s] += 1
+            hist[out[yi, xi]] += 1
     n = ((h + 3) // 4) * ((w + 3) // 4)
     # np.median: the middle value, or the mean (float32) of the two middle values
     want_lo, want_hi = (n - 1) // 2, n // 2
@@ -70,30 +133,19 @@ def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
     b = np.float32(hi_sum) * inv
     med = a if n % 2 else (a + b) / np.float32(2.0)
     scale = np.float32(128.0 / max(np.float64(med), 1.0))
-    s_min, s_max = np.int32(2**31 - 1), np.int32(0)
-    for y in range(h):
-        if f == 1:
-            for x in range(w):
-                acc[x] = np.int32(img[y, x])
-        else:
-            _block_sums_row(img, f, y, w, acc)
-        o = out[y]
-        for x in range(w):
-            o[x] = np.uint16(acc[x])
-        s_min = min(s_min, acc[:w].min())
-        s_max = max(s_max, acc[:w].max())
     return scale, s_min, s_max
 
 
 @jit
-def median_background(stack, inv, scales, step, pairs, out):  # pragma: no cover - compiled
+def median_background(stack, inv, scales, step, pairs, out, thr=-1.0, counts=None, boxes=None):  # pragma: no cover - compiled
     """``out[:] = np.median(frames[::step], axis=0)`` (float32; the mean of the middle two for an even count).
 
     Frame ``i`` is ``(float32(stack[i]) * inv) * scales[i]`` (float32; block sums and their
     factors, or float frames with ``inv = scales[i] = 1``).
 
-    Each row's values are sorted by the compare-exchange network ``pairs``
-    (:func:`sorting_network`), applied to whole rows at once. Returns the noise sample:
+    Each row's values go through the compare-exchange network ``pairs`` (:func:`sorting_network`,
+    or :func:`median_network`: the part of it that places the middle values), applied to whole
+    rows at once. Returns the noise sample:
     ``np.abs(frames[::step] - out)[:, ::3, ::3]``, flattened in another order (its median is the same).
     """
     n_all, h, w = stack.shape
@@ -102,12 +154,20 @@ def median_background(stack, inv, scales, step, pairs, out):  # pragma: no cover
     mid = k // 2
     ws = (w + 2) // 3
     noise = np.empty(k * ((h + 2) // 3) * ws, np.float32)
+    motion = thr >= 0 and step == 1
+    raw = np.empty((k if motion else 0, w), np.float32)  # the frames' row, before the network reorders it
+    cols = np.zeros((k if motion else 0, w), np.uint8)
+    y0s = np.full(k if motion else 0, h, np.int64)
+    y1s = np.zeros(k if motion else 0, np.int64)
+    cnt = np.zeros(k if motion else 0, np.int64)
     q = 0
     for y in range(h):
         for i in range(k):
             r, sc, bi = stack[i * step, y], scales[i * step], buf[i]
             for x in range(w):
                 bi[x] = (np.float32(r[x]) * inv) * sc
+            if motion:
+                raw[i] = bi
         for p in range(pairs.shape[0]):
             i, j = pairs[p, 0], pairs[p, 1]
             bi, bj = buf[i], buf[j]
@@ -125,7 +185,41 @@ def median_background(stack, inv, scales, step, pairs, out):  # pragma: no cover
                 for x in range(0, w, 3):
                     noise[q] = abs(buf[i, x] - out[y, x])
                     q += 1
+        if motion:
+            b = out[y]
+            for i in range(k):
+                ri, ci = raw[i], cols[i]
+                rc = 0
+                for x in range(w):
+                    v = np.uint8(abs(ri[x] - b[x]) > thr)
+                    rc += np.int64(v)
+                    ci[x] |= v
+                if rc:
+                    cnt[i] += rc
+                    y0s[i] = min(y0s[i], y)
+                    y1s[i] = y + 1
+    if counts is not None and boxes is not None:  # (numba prunes this when they are not given)
+        if motion:
+            for i in range(k):
+                _store_box(cols[i], cnt[i], y0s[i], y1s[i], i, counts, boxes)
     return noise
+
+
+@jit
+def _store_box(cols, c, y0, y1, i, counts, boxes):  # pragma: no cover - compiled
+    """``counts[i] = c`` and ``boxes[i]`` = ``(x0, y0, x1, y1)`` from the columns ``cols`` that move (all 0 when none does)."""
+    w = cols.shape[0]
+    counts[i] = c
+    x0, x1 = 0, 0
+    if c:
+        while cols[x0] == 0:
+            x0 += 1
+        x1 = w
+        while cols[x1 - 1] == 0:
+            x1 -= 1
+    else:
+        y0 = y1 = 0
+    boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = x0, y0, x1, y1
 
 
 def sorting_network(n: int) -> np.ndarray:
@@ -150,6 +244,31 @@ def sorting_network(n: int) -> np.ndarray:
             k //= 2
         p *= 2
     return np.array(pairs, np.int64).reshape(-1, 2)
+
+
+def median_network(n: int) -> np.ndarray:
+    """The pairs of :func:`sorting_network` that the middle value(s) depend on: the same median, fewer compare-exchanges.
+
+    A compare-exchange whose two positions no later kept pair (nor the middle) reads does not
+    change the middle; the others are kept, in their order. The values stay a permutation of
+    the input (each pair swaps or keeps two).
+    """
+    need = {n // 2} if n % 2 else {n // 2 - 1, n // 2}
+    keep = []
+    for i, j in sorting_network(n)[::-1].tolist():
+        if i in need or j in need:
+            keep.append((i, j))
+            need |= {i, j}
+    return np.array(keep[::-1], np.int64).reshape(-1, 2)
+
+
+@jit
+def count_at_most(v, t):  # pragma: no cover - compiled
+    """How many of ``v`` are at most ``t``: ``np.count_nonzero(v <= t)``."""
+    n = 0
+    for i in range(v.size):
+        n += v[i] <= t
+    return n
 
 
 @jit
@@ -213,17 +332,18 @@ def motion_boxes(stack, inv, scales, bg, thr, counts, boxes):  # pragma: no cove
                 c += rc
                 y0 = min(y0, y)
                 y1 = y + 1
-        counts[i] = c
-        x0, x1 = 0, 0
-        if c:
-            while cols[x0] == 0:
-                x0 += 1
-            x1 = w
-            while cols[x1 - 1] == 0:
-                x1 -= 1
-        else:
-            y0 = y1 = 0
-        boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = x0, y0, x1, y1
+        _store_box(cols, c, y0, y1, i, counts, boxes)
+
+
+@jit
+def abs_difference(frame, inv, scale, bg, y0, y1, x0, x1):  # pragma: no cover - compiled
+    """``np.abs((float32(frame) * inv) * scale - bg)[y0:y1, x0:x1]`` (float32), computed on the region only."""
+    out = np.empty((y1 - y0, x1 - x0), np.float32)
+    for y in range(y1 - y0):
+        r, b, o = frame[y0 + y], bg[y0 + y], out[y]
+        for x in range(x1 - x0):
+            o[x] = abs((np.float32(r[x0 + x]) * inv) * scale - b[x0 + x])
+    return out
 
 
 @jit

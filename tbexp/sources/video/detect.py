@@ -21,22 +21,27 @@ and a frame: nothing moves; two objects move; the whole picture moves (a moving 
 
 The per-pixel work is done in fused passes (:mod:`._motion`, numba): each frame is reduced
 and normalised as it is decoded (:class:`~.look.LookFrames`: block sums and a factor per
-frame); one pass takes the median background (a sorting network over rows) and the noise
-sample; one finds each frame's moving pixels' count and bounding box without storing the
-differences; the opening, the blobs and their differences are computed on that box only.
+frame); one pass takes the median background (the part of a sorting network over rows that
+places the middle) and the noise sample, and, for the threshold most clips have (6 levels,
+known from a count of the sample), each frame's moving pixels' count and bounding box
+without storing the differences (else a second pass does); the opening, the blobs and their
+differences are computed on that box only, the bob's core closed and filled in one compiled
+pass (:mod:`._morphology`).
 They do the float32 arithmetic of the numpy expressions they replace, in the same order,
 so the detection is the same (``tests/test_video_detect_kernels.py``).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._motion import median_background, motion_boxes, opened_motion, sample_median, sorting_network
+from ._morphology import closed_filled
+from ._motion import abs_difference, count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
 from .camera import camera_motion
 from .locate import fill_holes
 from .look import LookFrames, normalise_brightness
@@ -62,6 +67,30 @@ BACKGROUND_FRAMES = 16
 
 _DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+
+
+def _noise_threshold(noise_sample: np.ndarray) -> float:
+    """``max(6 · 1.4826 · median(noise_sample), 6)``: 6 noise σ (from the median absolute difference), at least 6 levels.
+
+    When more than half the sample is at most :data:`_NOISE_AT_MOST_6` the median is too, and
+    the threshold is 6 whatever it is: a count, not a selection (most clips' noise is below it).
+    """
+    if count_at_most(noise_sample, _NOISE_AT_MOST_6) >= noise_sample.size // 2 + 1:
+        return 6.0
+    return max(6.0 * (1.4826 * float(sample_median(noise_sample))), 6.0)
+
+
+def _largest_median_at_6() -> np.float32:
+    """The largest float32 ``m`` with ``6.0 * (1.4826 * float(m)) <= 6.0``."""
+    m = np.float32(1.0 / 1.4826)
+    while 6.0 * (1.4826 * float(m)) > 6.0:
+        m = np.nextafter(m, np.float32(0))
+    while 6.0 * (1.4826 * float(np.nextafter(m, np.float32(1)))) <= 6.0:
+        m = np.nextafter(m, np.float32(1))
+    return m
+
+
+_NOISE_AT_MOST_6 = _largest_median_at_6()
 
 
 def _percentile(vals: np.ndarray, q: float) -> float:
@@ -115,12 +144,18 @@ class Detection:
     changed_fraction: float
 
 
-def _blob_circle(blob: np.ndarray) -> tuple[float, float, float] | None:
-    """Least-squares circle through a blob's outline (``None`` if it is not round)."""
+def _blob_circle(blob: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[float, float, float] | None:
+    """Least-squares circle through a blob's outline (``None`` if it is not round).
+
+    ``blob`` (uint8) may be a region of the frame whose top left corner is ``offset``
+    (``(x, y)``): the circle is in the frame's px. With at least 5 px of background around
+    the blob inside the region, or the frame's own edge, the closing (5 px) and the outline
+    are those of the whole frame.
+    """
     from ..calibration import fit_circle
 
     filled = cv2.morphologyEx(blob, cv2.MORPH_CLOSE, _DISC5)
-    contours, _ = cv2.findContours(filled, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contours, _ = cv2.findContours(filled, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=offset)
     if not contours:
         return None
     c = max(contours, key=cv2.contourArea)[:, 0, :].astype(float)
@@ -156,8 +191,11 @@ def _bob_core(blob: np.ndarray, diff: np.ndarray, level: float = 0.5, min_fracti
     else:
         energy = np.bincount(lab.ravel(), weights=diff.ravel(), minlength=n)[1:]
         core = (lab == int(np.argmax(energy)) + 1).view(np.uint8)
-    core = cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)
-    core = fill_holes(core) > 0  # a bright middle or a highlight is part of the bob
+    # closed, its holes filled: a bright middle or a highlight is part of the bob
+    if core.shape[1] <= 64:
+        core = closed_filled(core, _DISC5)  # fill_holes(cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)) > 0
+    else:
+        core = fill_holes(cv2.morphologyEx(core, cv2.MORPH_CLOSE, _DISC5)) > 0
     outside = np.count_nonzero(blob & ~core)
     # a faint part inside the bob's outline (a steel ball's reflections) is the bob; a faint
     # part beside it, a quarter of the blob or more, is its shadow
@@ -223,13 +261,13 @@ def _moving_blobs(look: LookFrames, i: int, bg: np.ndarray, thr: np.float32, box
     bx, by = bx + ox0, by + oy0
     n_cc, _, stats, _ = cv2.connectedComponentsWithStats(piece, connectivity=8)
     a_max = float(stats[1, cv2.CC_STAT_AREA]) if n_cc == 2 else float(stats[1:, cv2.CC_STAT_AREA].max())
-    r_merge = int(max(2, round(0.35 * np.sqrt(a_max))))
+    r_merge = int(max(2, round(0.35 * math.sqrt(a_max))))
     # the bounding box, widened by the merging radius: all the dilation can reach
     x0, y0 = max(0, bx - r_merge), max(0, by - r_merge)
     x1, y1 = min(w, bx + bw + r_merge), min(h, by + bh + r_merge)
     mc = np.zeros((y1 - y0, x1 - x0), np.uint8)
     mc[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw] = piece
-    dc = np.abs(look.crop(i, y0, y1, x0, x1) - bg[y0:y1, x0:x1])
+    dc = abs_difference(look.stack[i], look.inv, look.scales[i], bg, y0, y1, x0, x1)  # np.abs(look.crop(i, …) - bg[…])
     min_area = 0.25 * np.pi * min_size_px**2
     if n_cc == 2:  # one piece: the bob's candidate alone (the dilation would not join it to anything)
         if a_max < min_area:
@@ -315,12 +353,16 @@ def detect_bob(
     # the per-pixel median of every step-th frame (its background), then every frame's
     # difference from it, thresholded: fused passes (._motion), each pixel read once
     bg = np.empty(stack.shape[1:], np.float32)
-    noise_sample = median_background(stack, inv, scales, step, sorting_network(len(range(0, len(stack), step))), bg)
-    noise = 1.4826 * float(sample_median(noise_sample))
-    thr = max(6.0 * noise, 6.0)
     counts = np.empty(len(stack), np.int64)
     boxes = np.empty((len(stack), 4), np.int64)
-    motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
+    # with every frame in the median (a short look), its pass also finds the moving pixels for
+    # the threshold most clips have (6 levels); else, or if the noise says otherwise, a second pass
+    guess = np.float32(6.0) if step == 1 else np.float32(-1.0)
+    noise_sample = median_background(stack, inv, scales, step, median_network(len(range(0, len(stack), step))), bg,
+                                     guess, counts, boxes)
+    thr = _noise_threshold(noise_sample)
+    if step != 1 or thr != 6.0:
+        motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
     changed = counts / float(bg.size)
     changed_med = float(np.median(changed))
     if changed_med > 0.25:
@@ -371,9 +413,12 @@ def detect_bob(
     k0 = found.index(first)
     x0, y0 = positions[k0][1], positions[k0][2]
     core, cx0, cy0 = blobs[first[0]]
-    full = np.zeros(stack.shape[1:], np.uint8)
-    full[cy0 : cy0 + core.shape[0], cx0 : cx0 + core.shape[1]] = core
-    fit = _blob_circle(full)
+    h, w = stack.shape[1:]
+    ya, yb = max(0, cy0 - 6), min(h, cy0 + core.shape[0] + 6)  # the blob with 6 px around it (or the frame's edge)
+    xa, xb = max(0, cx0 - 6), min(w, cx0 + core.shape[1] + 6)
+    region = np.zeros((yb - ya, xb - xa), np.uint8)
+    region[cy0 - ya : cy0 - ya + core.shape[0], cx0 - xa : cx0 - xa + core.shape[1]] = core
+    fit = _blob_circle(region, (xa, ya))
     if fit is not None and abs(2 * fit[2] * factor / size - 1) < 0.25:  # a whole round bob: its outline's circle
         x0 = fit[0] * factor + 0.5 * (factor - 1)
         y0 = fit[1] * factor + 0.5 * (factor - 1)
