@@ -18,7 +18,7 @@ import numpy as np
 
 from ._silhouette import silhouette
 
-__all__ = ["SILHOUETTE_DIAMETER", "PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre", "silhouette_near", "refine_to_silhouette", "jitter", "fill_holes"]
+__all__ = ["SILHOUETTE_DIAMETER", "PointLocation", "smooth_window", "locate_point", "Match", "match_template", "BlobCentre", "silhouette_centre", "silhouette_near", "jitter", "fill_holes"]
 
 #: The bob's diameter (px) in the reduced window where its silhouette is measured.
 SILHOUETTE_DIAMETER = 48.0
@@ -370,18 +370,6 @@ def silhouette_near(luma: np.ndarray, x: float, y: float, size: float, speed: fl
     else:
         whole = (half_extent[0] * g, half_extent[1] * g)
     return x0 + g * cx + 0.5 * (g - 1), y0 + g * cy + 0.5 * (g - 1), whole
-
-
-def refine_to_silhouette(luma: np.ndarray, hit: tuple, size: float, speed: float, dark: bool, extent: tuple[float, float] | None):
-    """The template match ``hit = (x, y, score, on_border)`` moved to the bob's silhouette centre (:func:`silhouette_near`).
-
-    Returns ``(x, y, score, on_border, half_extent)``; where no silhouette of the bob's
-    size is found, the match as it was and ``half_extent = None``.
-    """
-    got = silhouette_near(luma, hit[0], hit[1], size, speed, dark, extent)
-    if got is None:
-        return (*hit[:4], None)
-    return (got[0], got[1], hit[2], hit[3], got[2])
 
 
 def jitter(x: np.ndarray, y: np.ndarray) -> float:

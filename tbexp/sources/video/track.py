@@ -202,7 +202,7 @@ def _extent(extents: list) -> tuple[float, float] | None:
 
 def _refined(luma: np.ndarray, hit: tuple | None, size: float, speed: float, dark: bool, extents: list,
              min_score: float | bool) -> tuple[tuple | None, bool]:
-    """The match moved to the bob's silhouette centre (:func:`~.locate.silhouette_near`, as :func:`~.locate.refine_to_silhouette`), with the bob's extent from (and kept in) ``extents``, the recent frames.
+    """The match moved to the bob's silhouette centre (:func:`~.locate.silhouette_near`), with the bob's extent from (and kept in) ``extents``, the recent frames.
 
     Returns the match and whether a silhouette was found; a match below ``min_score``
     (``False``: no refinement), or one without a silhouette of the bob's size, is returned
