@@ -232,6 +232,33 @@ def reference():
     return reference_solve
 
 
+_CORE = ("numpy", "scipy", "pandas", "hydra-core", "omegaconf", "mlflow", "opencv-python-headless", "PyWavelets",
+         "matplotlib", "numba", "magpylib", "optuna", "pytest", "pytest-xdist", "ruff", "mypy")
+
+
+def pytest_report_header(config):
+    """The versions this run tests, and whether they are the lock's (requirements/lock.txt)."""
+    from importlib.metadata import PackageNotFoundError, distributions, version
+
+    def ver(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "absent"
+
+    lines = ["packages: " + ", ".join(f"{n} {ver(n)}" for n in _CORE)]
+    lock = Path(__file__).resolve().parents[1] / "requirements" / "lock.txt"
+    if lock.is_file():
+        pinned = dict(line.split("==", 1) for line in lock.read_text().splitlines()
+                      if line and not line.startswith("#") and "==" in line)
+        have = {d.metadata["Name"].lower().replace("_", "-"): d.version for d in distributions()}
+        off = [f"{n} {have.get(n.lower().replace('_', '-'), 'absent')} (lock {v})" for n, v in pinned.items()
+               if have.get(n.lower().replace("_", "-")) != v]
+        lines.append(f"environment: {'the lock exactly' if not off else 'differs from the lock: ' + ', '.join(off)}"
+                     f" ({len(pinned)} pinned in {lock.relative_to(lock.parents[1])})")
+    return lines
+
+
 def pytest_sessionfinish(session, exitstatus):
     """The suite leaves no child process behind: any left is listed, killed, and fails the run."""
     left = descendants(os.getpid())

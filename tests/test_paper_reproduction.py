@@ -94,8 +94,15 @@ def test_case3_second_harmonic_gains_energy_and_normalisation():
 def test_paper_command_quick(tmp_path):
     from tbexp.paper import main
 
-    assert main(["--quick", "--out", str(tmp_path)]) == 0
-    figs = sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
+    assert main(["--quick", "--runs-dir", str(tmp_path)]) == 0
+    figs = sorted(p.name for p in (tmp_path / "paper" / "figures").glob("*.png"))
     assert len(figs) == 7
-    assert "| Case 3 storage time" in (tmp_path / "results.md").read_text()
-    assert (tmp_path / "mlflow.db").is_file()
+    assert "| Case 3 storage time" in (tmp_path / "paper" / "results.md").read_text()
+    # the run is in the study's store (runs/mlflow.db, as `make run`'s), in its own experiment
+    from mlflow import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("tbexp-paper-figures")
+    runs = client.search_runs([exp.experiment_id])
+    assert len(runs) == 1 and runs[0].data.tags["tbexp.kind"] == "paper"
+    assert not (tmp_path / "paper" / "mlflow.db").exists()

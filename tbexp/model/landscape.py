@@ -108,14 +108,14 @@ def critical_energy(model: PendulumModel) -> float | None:
     barrier (no impacts ever). A release from rest with friction and damping needs a little
     more; see :func:`impact_onset`.
     """
-    if model.barrier is None:
+    e_bar = barrier_energy(model)
+    if e_bar is None:
         return None
     eq = equilibrium(model)
-    e_bar = barrier_energy(model)
     top = hill_top(model)
     if top is None:
         return e_bar
-    return float(max(e_bar, model.potential(top) - model.potential(eq)))
+    return max(e_bar, float(model.potential(top) - model.potential(eq)))
 
 
 def barrier_contact_torque(model: PendulumModel) -> float | None:

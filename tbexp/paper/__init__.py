@@ -1,6 +1,6 @@
 """``tbexp paper``: reproduce the paper's figures and numbers from scratch.
 
-    tbexp paper [--out runs/paper] [--repeats 8] [--quick] [--case3 case3] [--workers 1] [--force]
+    tbexp paper [--runs-dir runs] [--out runs/paper] [--repeats 8] [--quick] [--case3 case3] [--workers 1] [--force]
 
 Runs the three cases through the framework (``prepare``/``run_study``: eight simulated
 repeats per paper angle with scatter and camera noise, plus the noise-free model curve),
@@ -8,8 +8,8 @@ Case 1 at the Case 3 angles (the "same angle" comparison), the harmonic analysis
 1e-2 J kg⁻¹ m⁻², the identification of a noisy 6° record validated on 15°, and the
 restitution from a noisy Case 2 record. Writes ``<out>/figures/*.png``,
 ``<out>/results.md`` (the side-by-side table), ``results.json``, ``results.csv``, and one
-MLflow run (experiment ``tbexp-paper``, store ``sqlite:///<out>/mlflow.db`` unless
-``MLFLOW_TRACKING_URI`` is set) with every figure and the table; prints the table.
+MLflow run (experiment ``tbexp-paper-figures``, in the study's store
+``sqlite:///<runs-dir>/mlflow.db`` unless ``MLFLOW_TRACKING_URI`` is set) with every figure and the table; prints the table.
 
 Modules: :mod:`.studies` (the framework's studies and noise-free runs), :mod:`.numbers`
 (pure science on records and models: :func:`at_energy`, :func:`case3_claims`,

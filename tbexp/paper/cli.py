@@ -1,6 +1,6 @@
 """``tbexp paper``: run the studies, make the figures, write the table, log one MLflow run.
 
-    tbexp paper [--out runs/paper] [--repeats 8] [--quick] [--case3 case3] [--workers 1] [--force]
+    tbexp paper [--runs-dir runs] [--out runs/paper] [--repeats 8] [--quick] [--case3 case3] [--workers 1] [--force]
 """
 
 from __future__ import annotations
@@ -131,11 +131,14 @@ def reproduce(out: Path, *, repeats: int = 8, quick: bool = False, case3: str = 
     return {"figures": figs, "results": res, "studies": studies}
 
 
-def _log_mlflow(out: Path, figs, res, text: str, table_csv: str, *, repeats: int, quick: bool, case3: str,
+PAPER_EXPERIMENT = "tbexp-paper-figures"  # beside the study's tbexp-paper, in the same store
+
+
+def _log_mlflow(runs_dir: Path, figs, res, text: str, table_csv: str, *, repeats: int, quick: bool, case3: str,
                 dpi: int) -> None:
     from ..tracking.mlflow_tracker import Tracker, git_commit, resolve_tracking_uri
 
-    tr = Tracker(resolve_tracking_uri(None, out), "tbexp-paper", out)
+    tr = Tracker(resolve_tracking_uri(None, runs_dir), PAPER_EXPERIMENT, runs_dir)
     rid = tr.start_run("paper", tags={"tbexp.kind": "paper", "repeats": repeats, "quick": quick,
                                       "case3": case3, "git_commit": git_commit()})
     at2, at3 = res["at_energy"]["case2"], res["at_energy"]["case3"]
@@ -158,13 +161,15 @@ def _log_mlflow(out: Path, figs, res, text: str, table_csv: str, *, repeats: int
     tr.log_text(rid, text, "results.md")
     tr.log_text(rid, table_csv, "results.csv")
     tr.finish(rid)
-    print(f"MLflow run {rid} in {tr.uri} (experiment tbexp-paper)", file=sys.stderr)
+    print(f"MLflow run {rid} in {tr.uri} (experiment {PAPER_EXPERIMENT})", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``tbexp paper``: see the package docstring."""
     p = argparse.ArgumentParser(prog="tbexp paper", description="reproduce the paper's figures and numbers")
-    p.add_argument("--out", default="runs/paper", help="output folder (default runs/paper)")
+    p.add_argument("--runs-dir", default="runs",
+                   help="the runs folder whose MLflow store gets the run (default runs: runs/mlflow.db, as the study's)")
+    p.add_argument("--out", default=None, help="output folder for the figures and tables (default <runs-dir>/paper)")
     p.add_argument("--repeats", type=int, default=None, help="repeats per angle (default 8; --quick: 2)")
     p.add_argument("--quick", action="store_true", help="a reduced reproduction: 2 repeats, 10-point model curves")
     p.add_argument("--case3", default="case3", help="Case 3 config (case3, case3_hill_in_front, …)")
@@ -176,7 +181,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     repeats = a.repeats if a.repeats is not None else (2 if a.quick else 8)
     if repeats < 1:
         p.error("--repeats must be at least 1")
-    out = Path(a.out).expanduser().resolve()
+    runs_dir = Path(a.runs_dir).expanduser().resolve()
+    out = Path(a.out).expanduser().resolve() if a.out else runs_dir / "paper"
     t0 = time.perf_counter()
     done = reproduce(out, repeats=repeats, quick=a.quick, case3=a.case3, workers=a.workers, force=a.force,
                      log=lambda s: print(s, file=sys.stderr))
@@ -193,7 +199,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     (out / "results.json").write_text(json.dumps(res, default=jsonable, indent=1))
     res["timings"]["total"] = time.perf_counter() - t0
     if not a.no_mlflow:
-        _log_mlflow(out, figs, res, text, table_csv, repeats=repeats, quick=a.quick, case3=a.case3, dpi=a.dpi)
+        _log_mlflow(runs_dir, figs, res, text, table_csv, repeats=repeats, quick=a.quick, case3=a.case3, dpi=a.dpi)
     print(text)
     print(f"\nfigures: {figdir}   wall time {res['timings']['total']:.1f} s")
     return 0
