@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from .detect import DETECT_FRAMES, DETECT_SECONDS_LONG, Detection, LookFrames, detect_bob
+from .detect import DETECT_FRAMES, DETECT_SECONDS_LONG, Detection, LookFrames, SeveralMovers, detect_bob
 from .io import FramePass, VideoInfo, to_gray
 from .match import Matcher, reduce_block
 
@@ -61,14 +61,22 @@ def start(luma: np.ndarray, det: Detection, f: int, side: int, mask_scale: float
     return Matcher(template, f, (h, w), mask if mask_scale > 0 else None), dark
 
 
-def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px) -> Detection:
+def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px, bob: int | None = None) -> Detection:
     """The detection look (:func:`~.detect.detect_bob`) at the clip's first ``n_detect`` frames, kept in ``fp``.
 
     If nothing was seen moving in them, a longer look (:data:`~.detect.DETECT_SECONDS_LONG`).
+    If several objects move, or the bob is named (``start_px``, ``bob``), a longer look that
+    tells all the movers apart (their swings, arcs and periods: :mod:`._movers`), with twice
+    the frames.
     """
     fps = info.fps if math.isfinite(info.fps) else 30.0
+    movers = start_px is not None or bob is not None
+    n_long = int(min(max(n_detect + 1, round(DETECT_SECONDS_LONG * fps)), 4000))
+    if movers:
+        n_detect = n_long
     for attempt in range(2):  # a short look first; a longer one if nothing was seen moving
-        step = max(1, n_detect // DETECT_FRAMES)
+        n_look = 2 * DETECT_FRAMES if movers else DETECT_FRAMES
+        step = max(1, n_detect // n_look)
         small = LookFrames(fb, sum(1 for k in range(n_detect) if k < 4 or k % step == 0))
         idx = []
         for k in range(n_detect):
@@ -79,11 +87,15 @@ def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px) -> De
                 small.add(as_luma(frame))
                 idx.append(k)
         try:
-            return detect_bob(small, idx, fb, path=fp.path, start_px=start_px)
+            return detect_bob(small, idx, fb, path=fp.path, start_px=start_px, bob=bob, movers=movers)
+        except SeveralMovers:
+            if attempt or movers:
+                raise
+            movers, n_detect = True, n_long
         except TrackingError as exc:
             if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
                 raise
-            n_detect = int(min(max(n_detect + 1, round(DETECT_SECONDS_LONG * fps)), 4000))
+            n_detect = n_long
         finally:
             del small
     raise AssertionError("unreachable")  # pragma: no cover

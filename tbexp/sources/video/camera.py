@@ -25,7 +25,7 @@ import numpy as np
 from ...signal._jit import jit
 from ._motion import rescale_to_uint8
 
-__all__ = ["CameraMotion", "camera_motion", "lk_texture"]
+__all__ = ["CameraMotion", "SceneFollower", "camera_motion", "lk_texture", "scene_motion"]
 
 
 @dataclass(frozen=True)
@@ -368,3 +368,86 @@ def camera_motion(
         if np.hypot(cx, cy) > best.shift:
             best = CameraMotion(float(np.hypot(cx, cy)), cx, cy, int(b), 0)
     return CameraMotion(best.shift, best.dx, best.dy, best.position, n_used)
+
+
+#: A background needs at least this many corners agreeing on one motion (RANSAC inliers)
+#: to count as stable; fewer, and the camera's motion cannot be told from the scene's.
+MIN_STABLE_FEATURES = 8
+
+
+def _similarity(p0: np.ndarray, p1: np.ndarray, lk_status: np.ndarray) -> tuple[np.ndarray | None, int]:
+    """The similarity transform (2x3) from ``p0`` to ``p1`` by RANSAC (1 px), and its inliers; ``None`` if too few."""
+    ok = lk_status.ravel() == 1
+    if ok.sum() < MIN_STABLE_FEATURES:
+        return None, int(ok.sum())
+    a, inl = cv2.estimateAffinePartial2D(p0[ok], p1[ok], method=cv2.RANSAC, ransacReprojThreshold=1.0,
+                                         maxIters=500, confidence=0.995)
+    n_in = int(inl.sum()) if inl is not None else 0
+    if a is None or n_in < MIN_STABLE_FEATURES:
+        return None, n_in
+    return a, n_in
+
+
+class SceneFollower:
+    """The camera's motion against a reference frame, from its static background.
+
+    The background's corners (``cv2.goodFeaturesToTrack``, away from the movers: ``mask``
+    0 there) are found once in the reference frame and followed into each later frame by
+    pyramidal Lucas–Kanade optical flow (``cv2.calcOpticalFlowPyrLK``); a similarity transform
+    (``cv2.estimateAffinePartial2D`` with RANSAC: the movers' corners, if any, are its
+    outliers) maps the reference to the frame. Frames are given as uint8 gray at a reduced
+    scale ``factor`` (full-resolution px per px); the transforms are in full-resolution px.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> scene = cv2.GaussianBlur((rng.random((300, 400)) * 255).astype(np.uint8), (0, 0), 2)
+    >>> sf = SceneFollower(scene[20:220, 20:320], factor=1)
+    >>> a = sf.transform(scene[23:223, 25:325])  # the view moved by (+5, +3) px: the scene by (-5, -3)
+    >>> round(float(a[0, 2]), 1), round(float(a[1, 2]), 1)
+    (-5.0, -3.0)
+    """
+
+    def __init__(self, ref: np.ndarray, factor: int = 1, mask: np.ndarray | None = None, max_features: int = 200):
+        self.ref, self.factor = ref, int(factor)
+        self.pts = cv2.goodFeaturesToTrack(ref, max_features, 0.01, 8, mask=mask, blockSize=7)
+        if self.pts is None:
+            self.pts = np.empty((0, 1, 2), np.float32)
+        self.n_features = int(len(self.pts))
+        self.last: np.ndarray | None = None
+
+    def transform(self, gray: np.ndarray) -> np.ndarray | None:
+        """The 2x3 similarity from the reference frame's background to ``gray``'s (full-resolution px), ``None`` if no stable background."""
+        if self.n_features < MIN_STABLE_FEATURES:
+            return None
+        p1, st, _ = cv2.calcOpticalFlowPyrLK(self.ref, gray, self.pts, None, winSize=(21, 21), maxLevel=3,
+                                             criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01))
+        if p1 is None:
+            return None
+        a, _ = _similarity(self.pts, p1, st)
+        if a is None:
+            return None
+        f = self.factor
+        if f != 1:  # reduced px (centres at f·x + (f-1)/2) to full-resolution px
+            c = 0.5 * (f - 1)
+            lin = a[:, :2]
+            a = np.hstack([lin, (f * a[:, 2] + c - lin @ np.array([c, c]))[:, None]])
+        self.last = a
+        return a
+
+
+def scene_motion(frames: Sequence[np.ndarray], factor: int = 1, mask: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, int]:
+    """Each frame's similarity transform (2x3, full-resolution px) from the first frame's background.
+
+    ``frames``: uint8 gray (reduced by ``factor``). Returns ``(transforms (n, 2, 3), n_features)``;
+    a frame without a stable background gets ``nan``.
+    """
+    sf = SceneFollower(frames[0], factor, mask)
+    out = np.full((len(frames), 2, 3), np.nan)
+    out[0] = np.eye(2, 3)
+    for i in range(1, len(frames)):
+        a = sf.transform(frames[i])
+        if a is not None:
+            out[i] = a
+    return out, sf.n_features

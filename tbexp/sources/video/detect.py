@@ -142,6 +142,90 @@ class Detection:
     background: np.ndarray
     factor: int
     changed_fraction: float
+    candidates: tuple = ()
+    chosen: int = 0
+    choice: str = ""
+    camera_shift_px: float = 0.0
+
+
+class SeveralMovers(TrackingError):
+    """More than one object moves in the first look: the look is repeated, longer, to tell the movers apart (:mod:`._movers`)."""
+
+
+def _candidates_text(movers) -> str:
+    return "; ".join(f"{k + 1}: {m.why()}" for k, m in enumerate(movers))
+
+
+def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range):
+    """The bob among all the movers of the look (:func:`~._movers.find_movers`): the one named, the one nearest the hint, else the pendulum of largest swing.
+
+    The look's frames are first registered on the first one's background
+    (:func:`~.camera.scene_motion`: a drifting or hand-held camera), the median background
+    taken again from them.
+    """
+    from ._movers import find_movers
+    from .camera import MIN_STABLE_FEATURES, scene_motion
+
+    frames = look.frames if isinstance(look, LookFrames) else np.asarray(look, np.float32)
+    lo, hi = value_range if value_range is not None else (float(frames.min()), float(frames.max()))
+    scale = 255.0 / (hi - lo) if hi > lo else 1.0
+    gray = [np.clip((f - lo) * scale, 0, 255).astype(np.uint8) for f in frames]
+    cams, n_feat = scene_motion(gray, 1)
+    shifts = np.hypot(cams[:, 0, 2], cams[:, 1, 2])
+    cam_shift = float(np.nanmax(shifts)) * factor if np.isfinite(shifts).any() else 0.0
+    if n_feat >= MIN_STABLE_FEATURES and np.nanmax(shifts) >= 0.5:
+        h, w = frames.shape[1:]
+        reg = np.empty_like(frames)
+        for i, f in enumerate(frames):
+            a = cams[i]
+            if not np.isfinite(a).all():
+                a = np.eye(2, 3)
+            # the frame's pixel at a·p shows the reference's p: sample there
+            reg[i] = cv2.warpAffine(f, a.astype(np.float64), (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                    borderMode=cv2.BORDER_REPLICATE)
+        frames = reg
+        bg = np.median(frames, axis=0).astype(np.float32)
+    else:
+        cams = np.broadcast_to(np.eye(2, 3), (len(frames), 2, 3))
+    movers = find_movers(frames, indices, factor, bg, thr, min_size_px)
+    if not movers:
+        raise TrackingError(
+            f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
+            f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",
+            path=path, frame=indices[0])
+    if bob is not None:
+        if not 1 <= bob <= len(movers):
+            raise TrackingError(f"bob {bob}: there are {len(movers)} candidates ({_candidates_text(movers)})",
+                                path=path, frame=indices[0])
+        k, choice = bob - 1, f"candidate {bob}, as asked (bob={bob})"
+    elif start_px is not None:
+        d = [min(math.hypot(p[1] - start_px[0], p[2] - start_px[1]) for p in m.positions) for m in movers]
+        k = int(np.argmin(d))
+        choice = f"candidate {k + 1}, the one nearest the hint ({start_px[0]:.0f}, {start_px[1]:.0f}) px"
+    else:
+        pend = [j for j, m in enumerate(movers) if m.is_pendulum]
+        if not pend:
+            best = movers[0]
+            raise TrackingError(
+                f"no moving object swings like a pendulum (periodic motion along a circular arc); the candidates: "
+                f"{_candidates_text(movers)}: name the bob with --bob N (bob=N) or --start X,Y (start_px), e.g. "
+                f"--start {best.start[0]:.0f},{best.start[1]:.0f}",
+                path=path, frame=indices[0])
+        k = pend[0]  # the largest swing (sorted)
+        others = len(movers) - 1
+        choice = (f"candidate {k + 1}, the pendulum of largest swing ({movers[k].swing:.0f} px)"
+                  + (f", of {len(movers)} movers (--bob N for another)" if others else ""))
+    m = movers[k]
+    # where the track starts: the mover's first place, back in that frame's own (camera) coordinates
+    i0 = indices.index(m.positions[0][0])
+    a = np.array(cams[i0], float)
+    x_s, y_s = m.positions[0][1], m.positions[0][2]
+    xr, yr = (x_s - 0.5 * (factor - 1)) / factor, (y_s - 0.5 * (factor - 1)) / factor
+    x0 = (a[0, 0] * xr + a[0, 1] * yr + a[0, 2]) * factor + 0.5 * (factor - 1)
+    y0 = (a[1, 0] * xr + a[1, 1] * yr + a[1, 2]) * factor + 0.5 * (factor - 1)
+    return Detection(frame=m.positions[0][0], x=float(x0), y=float(y0), size=float(m.size), positions=m.positions,
+                     background=bg, factor=int(factor), changed_fraction=changed_med, candidates=tuple(movers),
+                     chosen=k + 1, choice=choice, camera_shift_px=cam_shift)
 
 
 def _blob_circle(blob: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[float, float, float] | None:
@@ -312,6 +396,8 @@ def detect_bob(
     min_size_px: float = 4.0,
     second_object_ratio: float = 0.35,
     value_range: tuple[float, float] | None = None,
+    bob: int | None = None,
+    movers: bool = False,
 ) -> Detection:
     """Find the one swinging object in reduced, brightness-normalised luma frames.
 
@@ -371,6 +457,8 @@ def detect_bob(
             f"the whole picture moves ({100 * changed_med:.0f} % of the frame changes against the "
             "background): is the camera moving? fix the camera (a tripod) or stabilise the clip first",
             path=path, frame=indices[k])
+    if movers or bob is not None or start_px is not None:
+        return _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range)
     found: list[tuple[int, float, float, float, float, int]] = []  # (i, x, y, energy, area, n_strong)
     blobs: dict[int, tuple[np.ndarray, int, int]] = {}
     two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
@@ -395,7 +483,7 @@ def detect_bob(
             path=path, frame=indices[0])
     if len(two) >= max(3, len(found) / 3) and not _moves_in_step(two):
         i, p1, p2 = two[0]
-        raise TrackingError(
+        raise SeveralMovers(
             f"two moving objects, near ({p1[0]:.0f}, {p1[1]:.0f}) and ({p2[0]:.0f}, {p2[1]:.0f}) px: "
             "give start_px (--start X,Y) to say which one is the bob, or crop the clip",
             path=path, frame=indices[i])

@@ -273,6 +273,7 @@ def track_auto(
     path: str | os.PathLike,
     *,
     start_px: tuple[float, float] | None = None,
+    bob: int | None = None,
     min_score: float = 0.3,
     redetect_score: float = 0.6,
     frame_count_tolerance: int = 0,
@@ -290,7 +291,10 @@ def track_auto(
     path:
         Video file.
     start_px:
-        Optional hint (px): of several moving objects, the one nearest to this point.
+        Optional hint (px): of several moving objects, the one nearest to this point (always honoured).
+    bob:
+        Of several moving objects (:attr:`~.detect.Detection.candidates`, largest swing first),
+        candidate ``bob`` (from 1).
     min_score:
         Match confidence (normalised cross-correlation) below which the bob counts as not
         found near its predicted place (motion blur and occlusion lower it).
@@ -335,7 +339,7 @@ def track_auto(
     n_detect = int(min(max(48, round(detect_seconds * fps)), 1200))
     fb = max(1, int(math.ceil(max(info.width, info.height) / DETECT_SIZE)))
     try:
-        det = look(fp, info, n_detect, fb, start_px)
+        det = look(fp, info, n_detect, fb, start_px, bob)
     except BaseException:
         fp.close()
         raise
