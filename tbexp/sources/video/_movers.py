@@ -190,7 +190,12 @@ def find_movers(frames, indices: list[int], factor: int, bg: np.ndarray, thr: fl
         for i in range(n):
             m = masks[i][ya:yb, xa:xb].view(bool) & region
             area = float(np.count_nonzero(m))
-            mom = cv2.moments((diffs[i][ya:yb, xa:xb] * m).astype(np.float32)) if area >= min_area else None
+            mom = None
+            if area >= min_area:
+                # the centre of its strongest part (at least half its peak): the bob, not its thread or rod
+                d = diffs[i][ya:yb, xa:xb] * m
+                level = np.float32(0.5 * float(d.max()))
+                mom = cv2.moments(np.where(d > level, d - level, np.float32(0)).astype(np.float32))
             seen.append((mom["m10"], mom["m01"], mom["m00"], area, xa, ya) if mom and mom["m00"] > 0 else None)
         regions.append(seen)
     # the parts of one band (a bob passing in front of a post splits it) are never active together:

@@ -37,6 +37,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
+from ._track_motion import track_by_motion, wants_motion
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
 from .io import FramePass, VideoInfo, with_opencv_threads
@@ -268,6 +269,16 @@ def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float
     return hist[-1][1], hist[-1][2], 0.0
 
 
+def _check_lost(x: np.ndarray, frames, min_score: float, path: str) -> None:
+    """Raise if the bob was not found in more than a fifth of the frames."""
+    n_ok = int(np.isfinite(x).sum())
+    if n_ok < 0.8 * x.size:
+        first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
+        raise TrackingError(
+            f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
+            f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
+
+
 @with_opencv_threads
 def track_auto(
     path: str | os.PathLike,
@@ -343,6 +354,10 @@ def track_auto(
     except BaseException:
         fp.close()
         raise
+    if wants_motion(det):  # a small, fast bob among other movers: a streak, followed by its motion
+        trk = track_by_motion(fp, det, n_stills)
+        _check_lost(trk.x_px, trk.frames, min_score, path)
+        return trk
     f = max(1, int(det.size // WORK_DIAMETER))
     side = max(7, int(round(1.15 * det.size / f)) | 1)
 
@@ -425,12 +440,7 @@ def track_auto(
     else:
         x, y = (np.asarray(xs), np.asarray(ys)) if mode == "silhouette" else (np.asarray(xr), np.asarray(yr))
         localisation = mode
-    n_ok = int(np.isfinite(x).sum())
-    if n_ok < 0.8 * x.size:
-        first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
-        raise TrackingError(
-            f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
-            f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
+    _check_lost(x, frames, min_score, path)
     return AutoTrack(
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
