@@ -26,7 +26,10 @@ def compare(path: str, **options) -> dict:
     ref = np.load(os.path.splitext(path)[0] + ".truth.npz", allow_pickle=True)
     trk = track_auto(path, **options)
     t = np.asarray(trk.times_ms, float) / 1000.0
-    x, y = np.asarray(trk.x_px, float), np.asarray(trk.y_px, float)
+    # the reference is in the frames' px: a track in the scene's (a moving camera) is compared in the frame's
+    img = trk.x_image is not None
+    x = np.asarray(trk.x_image if img else trk.x_px, float)
+    y = np.asarray(trk.y_image if img else trk.y_px, float)
     ok = np.isfinite(x)
     t, x, y = t[ok], x[ok], y[ok]
     keys = [("x", "y", "theta_deg", "period_s")]
@@ -62,17 +65,26 @@ def compare(path: str, **options) -> dict:
     p_ref = float(ref[kp]) if kp == "period_s" else float(ref[kp]) / float(ref["fps"])
     out["period_ref_s"] = p_ref
     out["period_error"] = out["period_s"] / p_ref - 1.0
-    cam = getattr(trk, "camera", None)
-    if cam is not None:
-        out["camera_shift_px"] = float(np.nanmax(np.hypot(cam[:, 0] - cam[0, 0], cam[:, 1] - cam[0, 1])))
-        xs, ys = trk.x_scene, trk.y_scene
-        ok2 = np.isfinite(xs)
-        xsi = np.interp(rt[inside], np.asarray(trk.times_ms, float)[ok2] / 1000, xs[ok2])
-        ysi = np.interp(rt[inside], np.asarray(trk.times_ms, float)[ok2] / 1000, ys[ok2])
-        if good.any() and "pivot_x_t" in ref.files:
-            p0x, p0y = float(np.nanmedian(px)), float(np.nanmedian(py))
-            th = np.degrees(np.arctan2(xsi - p0x, ysi - p0y))
-            out["corr_theta_scene"] = float(np.corrcoef(th[good], th_ref[good])[0, 1])
+    # tbexp's own angle (its pivot, its rest point), against the reference's
+    try:
+        from tbexp.sources.video.api import record_from_track
+
+        rec = record_from_track(trk, figures=False)
+        out["period_tbexp_s"] = float(rec.meta["period"])
+        if rec.theta.size == trk.frames.size and good.any():
+            tt = np.asarray(trk.times_ms, float) / 1000.0
+            th = np.interp(rt[inside], tt, np.degrees(rec.theta))
+            out["corr_theta_tbexp"] = abs(float(np.corrcoef(th[good], th_ref[good])[0, 1]))
+    except Exception as exc:  # noqa: BLE001 - reported, the track's numbers stand
+        out["record_error"] = str(exc).replace(" ", "_")[:80]
+    out["camera_shift_px"] = trk.camera_shift_px
+    if img and good.any():  # the scene's track about the reference's pivot, where the camera put it first
+        ok2 = np.isfinite(trk.x_px)
+        tt = np.asarray(trk.times_ms, float)[ok2] / 1000
+        xsi, ysi = np.interp(rt[inside], tt, trk.x_px[ok2]), np.interp(rt[inside], tt, trk.y_px[ok2])
+        p0x, p0y = (float(np.nanmedian(px)), float(np.nanmedian(py))) if np.ndim(px) else (px, py)
+        th = np.degrees(np.arctan2(xsi - p0x, ysi - p0y))
+        out["corr_theta_scene"] = float(np.corrcoef(th[good], th_ref[good])[0, 1])
     return out
 
 

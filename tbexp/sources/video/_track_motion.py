@@ -24,7 +24,67 @@ import numpy as np
 from .look import normalise_brightness
 from .match import reduce_block
 
-__all__ = ["SMALL_BOB_PX", "FAST_FRACTION", "wants_motion", "track_by_motion"]
+__all__ = ["CAMERA_FOLLOW_PX", "CameraPath", "SMALL_BOB_PX", "FAST_FRACTION", "wants_motion", "track_by_motion"]
+
+#: The camera is followed through the clip when the detection's look saw it move this far (px).
+CAMERA_FOLLOW_PX = 1.0
+
+
+def _u8(img: np.ndarray) -> np.ndarray:
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+class CameraPath:
+    """The camera's motion through the clip, frame by frame, against the look's median background (the scene).
+
+    The background's corners (:class:`~.camera.SceneFollower`) are found in the median
+    background (the static scene, without the movers) and followed into each frame, reduced
+    and normalised as in the look. A frame without a stable background keeps the last
+    transform. :meth:`scene` maps a track's px into the scene's.
+    """
+
+    def __init__(self, det):
+        from .camera import SceneFollower
+
+        self.f = det.factor
+        self.follower = SceneFollower(_u8(det.background), 1)
+        self.reduced: list[np.ndarray] = []
+        self.lost = 0
+        self._last = np.eye(2, 3)
+
+    @staticmethod
+    def wanted(det) -> bool:
+        """The look measured the camera and saw it move (:data:`CAMERA_FOLLOW_PX`)."""
+        return bool(det.camera_measured) and det.camera_shift_px >= CAMERA_FOLLOW_PX
+
+    def step(self, luma: np.ndarray | None = None, red: np.ndarray | None = None) -> np.ndarray:
+        """This frame's transform (scene to frame, reduced px), from its luma or its reduced, normalised frame."""
+        if red is None:
+            red = normalise_brightness(reduce_block(luma, self.f))
+        a = self.follower.transform_reduced(_u8(red))
+        if a is None:
+            self.lost += 1
+            a = self._last
+        self._last = a
+        self.reduced.append(a)
+        return a
+
+    @property
+    def transforms(self) -> np.ndarray:
+        """``(n, 2, 3)``: each frame's transform from the scene (full-resolution px)."""
+        from .camera import to_full_resolution
+
+        return np.array([to_full_resolution(a, self.f) for a in self.reduced]).reshape(-1, 2, 3)
+
+    def scene(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The track's px (one point a frame) in the scene's px."""
+        from .camera import invert_points
+
+        xs, ys = np.array(x, float), np.array(y, float)
+        for k, a in enumerate(self.transforms):
+            xs[k], ys[k] = invert_points(a, xs[k], ys[k])
+        return xs, ys
+
 
 #: A bob below this diameter (px, full resolution)...
 SMALL_BOB_PX = 30.0
@@ -106,6 +166,7 @@ def track_by_motion(fp, det, n_stills: int = 4):
     v_fast = _fastest(det.positions)
     thr = None
     err = 0.0
+    cam = CameraPath(det) if CameraPath.wanted(det) else None
     template = None
     try:
         for k, frame in fp.frames(det.frame):
@@ -113,6 +174,10 @@ def track_by_motion(fp, det, n_stills: int = 4):
             red = normalise_brightness(reduce_block(luma, f))
             if red.shape != bg.shape:
                 red = red[:h, :w]
+            if cam is not None:  # the frame in the scene's px: the bob is found there
+                a = cam.step(red=red)
+                red = cv2.warpAffine(red, a, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                     borderMode=cv2.BORDER_REPLICATE)
             if thr is None:
                 noise = np.abs(red[::2, ::2] - bg[::2, ::2])
                 thr = max(6.0 * 1.4826 * float(np.median(noise)), 6.0)
@@ -151,7 +216,12 @@ def track_by_motion(fp, det, n_stills: int = 4):
     finally:
         fp.close()
     x, y = np.asarray(xs), np.asarray(ys)
-    return AutoTrack(
+    camera = xi = yi = None
+    if cam is not None:  # found in the scene's px: the image's are the camera's transform of them
+        camera = cam.transforms
+        xi = camera[:, 0, 0] * x + camera[:, 0, 1] * y + camera[:, 0, 2]
+        yi = camera[:, 1, 0] * x + camera[:, 1, 1] * y + camera[:, 1, 2]
+    return AutoTrack(camera=camera, x_image=xi, y_image=yi,
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc), times_ms=np.asarray(tms),
         brightness=np.asarray(bright), detection=det, factor=f,
         template=template if template is not None else np.zeros((1, 1), np.float32),

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from .detect import DETECT_FRAMES, DETECT_SECONDS_LONG, Detection, LookFrames, SeveralMovers, detect_bob
+from .detect import DETECT_FRAMES, DETECT_SECONDS_LONG, CameraMoves, Detection, LookFrames, SeveralMovers, detect_bob
 from .io import FramePass, VideoInfo, to_gray
 from .match import Matcher, reduce_block
 
@@ -65,9 +65,9 @@ def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px, bob: 
     """The detection look (:func:`~.detect.detect_bob`) at the clip's first ``n_detect`` frames, kept in ``fp``.
 
     If nothing was seen moving in them, a longer look (:data:`~.detect.DETECT_SECONDS_LONG`).
-    If several objects move, or the bob is named (``start_px``, ``bob``), a longer look that
-    tells all the movers apart (their swings, arcs and periods: :mod:`._movers`), with twice
-    the frames.
+    If several objects move, the camera moves, or the bob is named (``start_px``, ``bob``), a
+    longer look that tells all the movers apart (their swings, arcs and periods:
+    :mod:`._movers`), with twice the frames, registered on the static background.
     """
     fps = info.fps if math.isfinite(info.fps) else 30.0
     movers = start_px is not None or bob is not None
@@ -88,10 +88,10 @@ def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px, bob: 
                 idx.append(k)
         try:
             return detect_bob(small, idx, fb, path=fp.path, start_px=start_px, bob=bob, movers=movers)
-        except SeveralMovers:
+        except (SeveralMovers, CameraMoves) as exc:
             if attempt or movers:
                 raise
-            movers, n_detect = True, n_long
+            movers, n_detect = ("camera" if isinstance(exc, CameraMoves) else True), n_long
         except TrackingError as exc:
             if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
                 raise

@@ -25,7 +25,7 @@ import numpy as np
 from ...signal._jit import jit
 from ._motion import rescale_to_uint8
 
-__all__ = ["CameraMotion", "SceneFollower", "camera_motion", "lk_texture", "scene_motion"]
+__all__ = ["CameraMotion", "SceneFollower", "camera_motion", "invert_points", "lk_texture", "scene_motion", "to_full_resolution"]
 
 
 @dataclass(frozen=True)
@@ -418,6 +418,11 @@ class SceneFollower:
 
     def transform(self, gray: np.ndarray) -> np.ndarray | None:
         """The 2x3 similarity from the reference frame's background to ``gray``'s (full-resolution px), ``None`` if no stable background."""
+        a = self.transform_reduced(gray)
+        return None if a is None else to_full_resolution(a, self.factor)
+
+    def transform_reduced(self, gray: np.ndarray) -> np.ndarray | None:
+        """:meth:`transform` in the reduced frames' own px."""
         if self.n_features < MIN_STABLE_FEATURES:
             return None
         p1, st, _ = cv2.calcOpticalFlowPyrLK(self.ref, gray, self.pts, None, winSize=(21, 21), maxLevel=3,
@@ -425,15 +430,22 @@ class SceneFollower:
         if p1 is None:
             return None
         a, _ = _similarity(self.pts, p1, st)
-        if a is None:
-            return None
-        f = self.factor
-        if f != 1:  # reduced px (centres at f·x + (f-1)/2) to full-resolution px
-            c = 0.5 * (f - 1)
-            lin = a[:, :2]
-            a = np.hstack([lin, (f * a[:, 2] + c - lin @ np.array([c, c]))[:, None]])
-        self.last = a
         return a
+
+
+def to_full_resolution(a: np.ndarray, f: int) -> np.ndarray:
+    """A 2x3 transform of reduced px (pixel centres at ``f·x + (f-1)/2``) in full-resolution px."""
+    if f == 1:
+        return a
+    c = 0.5 * (f - 1)
+    lin = a[:, :2]
+    return np.hstack([lin, (f * a[:, 2] + c - lin @ np.array([c, c]))[:, None]])
+
+
+def invert_points(a: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points ``(x, y)`` of a frame mapped back by the inverse of ``a`` (reference to frame): the reference's (the scene's) px."""
+    inv = cv2.invertAffineTransform(np.asarray(a, np.float64))
+    return inv[0, 0] * x + inv[0, 1] * y + inv[0, 2], inv[1, 0] * x + inv[1, 1] * y + inv[1, 2]
 
 
 def scene_motion(frames: Sequence[np.ndarray], factor: int = 1, mask: np.ndarray | None = None
@@ -447,7 +459,7 @@ def scene_motion(frames: Sequence[np.ndarray], factor: int = 1, mask: np.ndarray
     out = np.full((len(frames), 2, 3), np.nan)
     out[0] = np.eye(2, 3)
     for i in range(1, len(frames)):
-        a = sf.transform(frames[i])
+        a = sf.transform(frames[i]) if factor != 1 else sf.transform_reduced(frames[i])
         if a is not None:
             out[i] = a
     return out, sf.n_features

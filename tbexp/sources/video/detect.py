@@ -146,6 +146,11 @@ class Detection:
     chosen: int = 0
     choice: str = ""
     camera_shift_px: float = 0.0
+    camera_measured: bool = False
+
+
+class CameraMoves(TrackingError):
+    """The background moves in the first look: the look is repeated, longer, registered on the background (:func:`~.camera.scene_motion`)."""
 
 
 class SeveralMovers(TrackingError):
@@ -156,7 +161,8 @@ def _candidates_text(movers) -> str:
     return "; ".join(f"{k + 1}: {m.why()}" for k, m in enumerate(movers))
 
 
-def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range):
+def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range,
+                  camera: bool = False):
     """The bob among all the movers of the look (:func:`~._movers.find_movers`): the one named, the one nearest the hint, else the pendulum of largest swing.
 
     The look's frames are first registered on the first one's background
@@ -173,7 +179,13 @@ def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, b
     cams, n_feat = scene_motion(gray, 1)
     shifts = np.hypot(cams[:, 0, 2], cams[:, 1, 2])
     cam_shift = float(np.nanmax(shifts)) * factor if np.isfinite(shifts).any() else 0.0
-    if n_feat >= MIN_STABLE_FEATURES and np.nanmax(shifts) >= 0.5:
+    stable = n_feat >= MIN_STABLE_FEATURES and float(np.isfinite(shifts).mean()) >= 0.8
+    if camera and not stable:
+        raise TrackingError(
+            f"the camera moves and no stable background was found to measure its motion by (corners followed in "
+            f"{int(np.isfinite(shifts).sum())} of {len(shifts)} frames): fix the camera (a tripod), or film "
+            "the pendulum in front of a textured, static background", path=path, frame=indices[0])
+    if stable and np.nanmax(shifts) >= 0.5:
         h, w = frames.shape[1:]
         reg = np.empty_like(frames)
         for i, f in enumerate(frames):
@@ -225,7 +237,7 @@ def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, b
     y0 = (a[1, 0] * xr + a[1, 1] * yr + a[1, 2]) * factor + 0.5 * (factor - 1)
     return Detection(frame=m.positions[0][0], x=float(x0), y=float(y0), size=float(m.size), positions=m.positions,
                      background=bg, factor=int(factor), changed_fraction=changed_med, candidates=tuple(movers),
-                     chosen=k + 1, choice=choice, camera_shift_px=cam_shift)
+                     chosen=k + 1, choice=choice, camera_shift_px=cam_shift, camera_measured=bool(stable))
 
 
 def _blob_circle(blob: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[float, float, float] | None:
@@ -310,7 +322,7 @@ def _check_camera(frames, found, areas, factor, indices, path, value_range=None)
     radius = min(radius, 0.15 * min(frames[0].shape))
     cam = camera_motion(frames, bob, radius, value_range=value_range)
     if cam.shift * factor > max(CAMERA_SHIFT_PX, CAMERA_SHIFT_FRACTION * frames[0].shape[1] * factor):
-        raise TrackingError(
+        raise CameraMoves(
             f"the camera moves: the background shifts by about ({cam.dx * factor:+.0f}, {cam.dy * factor:+.0f}) px "
             f"between frames {indices[0]} and {indices[cam.position]} (its corners, followed by optical flow): "
             "fix the camera (a tripod) or stabilise the clip first",
@@ -397,7 +409,7 @@ def detect_bob(
     second_object_ratio: float = 0.35,
     value_range: tuple[float, float] | None = None,
     bob: int | None = None,
-    movers: bool = False,
+    movers: bool | str = False,
 ) -> Detection:
     """Find the one swinging object in reduced, brightness-normalised luma frames.
 
@@ -451,14 +463,15 @@ def detect_bob(
         motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
     changed = counts / float(bg.size)
     changed_med = float(np.median(changed))
+    if movers or bob is not None or start_px is not None:
+        return _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range,
+                             camera=movers == "camera")
     if changed_med > 0.25:
         k = int(np.argmax(changed > 0.25))
-        raise TrackingError(
+        raise CameraMoves(
             f"the whole picture moves ({100 * changed_med:.0f} % of the frame changes against the "
             "background): is the camera moving? fix the camera (a tripod) or stabilise the clip first",
             path=path, frame=indices[k])
-    if movers or bob is not None or start_px is not None:
-        return _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range)
     found: list[tuple[int, float, float, float, float, int]] = []  # (i, x, y, energy, area, n_strong)
     blobs: dict[int, tuple[np.ndarray, int, int]] = {}
     two: list[tuple[int, tuple[float, float], tuple[float, float]]] = []

@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._track_motion import track_by_motion, wants_motion
+from ._track_motion import CameraPath, track_by_motion, wants_motion
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
 from .io import FramePass, VideoInfo, with_opencv_threads
@@ -102,7 +102,13 @@ class AutoTrack:
     localisation:
         ``"silhouette"`` (each match moved to the bob's silhouette centre) or
         ``"template"`` (the template match itself): the silhouette if its frame-to-frame
-        jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's.
+        jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's;
+        ``"motion"``: a small, fast bob among other movers, by its motion (:mod:`._track_motion`).
+    camera:
+        When the camera moves (:class:`~._track_motion.CameraPath`): each frame's transform
+        (2x3, px) from the scene (the static background) to the frame; ``x_px, y_px`` are
+        then in the scene's px (the bob about a fixed pivot), ``x_image, y_image`` in the
+        frame's. ``None``: a fixed camera.
     """
 
     info: VideoInfo
@@ -118,6 +124,16 @@ class AutoTrack:
     research: np.ndarray
     stills: dict = field(default_factory=dict)
     localisation: str = "template"
+    camera: np.ndarray | None = None
+    x_image: np.ndarray | None = None
+    y_image: np.ndarray | None = None
+
+    @property
+    def camera_shift_px(self) -> float:
+        """The camera's largest displacement from the scene over the clip (px; 0 if it was not followed)."""
+        if self.camera is None or not len(self.camera):
+            return 0.0
+        return float(np.max(np.hypot(self.camera[:, 0, 2], self.camera[:, 1, 2])))
 
     @property
     def gaps(self) -> list[tuple[int, int]]:
@@ -380,6 +396,7 @@ def track_auto(
     extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
     dark = True
     probe: slice | None = None  # a fixed sample of rows for the frame brightness (the flicker report)
+    cam = CameraPath(det) if CameraPath.wanted(det) else None  # a moving camera: followed frame by frame
     try:
         for k, frame in fp.frames(det.frame):
             luma = as_luma(frame)
@@ -404,6 +421,8 @@ def track_auto(
                         research.append(k)
             frames.append(k)
             tms.append(fp.times[k])
+            if cam is not None:
+                cam.step(luma)
             if probe is None:  # whole rows, evenly spread over the frame: read in place (a scattered sample misses the cache)
                 step = luma.shape[0] // (BRIGHTNESS_ROWS + 1)
                 probe = slice(step, step * (BRIGHTNESS_ROWS + 1), step) if step else slice(None)
@@ -441,8 +460,13 @@ def track_auto(
         x, y = (np.asarray(xs), np.asarray(ys)) if mode == "silhouette" else (np.asarray(xr), np.asarray(yr))
         localisation = mode
     _check_lost(x, frames, min_score, path)
+    camera = xi = yi = None
+    if cam is not None:  # the bob in the scene's px (about a fixed pivot); the frame's are kept
+        camera, xi, yi = cam.transforms, x, y
+        x, y = cam.scene(x, y)
     return AutoTrack(
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
         template=template, research=np.asarray(research, int), stills=stills, localisation=localisation,
+        camera=camera, x_image=xi, y_image=yi,
     )
