@@ -51,19 +51,19 @@ def test_no_moving_object(tmp_path):
     assert exc.value.path == str(path) and exc.value.frame == 0 and "frame 0" in str(exc.value)
 
 
-def test_two_moving_objects(tmp_path):
-    path = _write(tmp_path / "two.avi", _frames(150, lambda k: [_swing(k, x0=120.0), _swing(k + 25, x0=360.0, period=1.6)]))
-    with pytest.raises(TrackingError, match="two moving objects") as exc:
+def test_a_moving_camera_without_a_stable_background_is_refused(tmp_path):
+    """Every frame a new texture (nothing stays put): the camera's motion cannot be measured."""
+    rng = np.random.default_rng(5)
+    frames = []
+    for k in range(200):
+        img = cv2.GaussianBlur((rng.random((H, W)) * 255).astype(np.float32), (0, 0), 2.0) * 3 - 255
+        x, y = _swing(k)
+        cv2.circle(img, (int(round(x * 16)), int(round(y * 16))), 12 * 16, 230.0, -1, cv2.LINE_AA, shift=4)
+        frames.append(np.clip(img, 0, 255).astype(np.uint8))
+    path = _write(tmp_path / "shaken.avi", frames)
+    with pytest.raises(VideoError, match="the camera moves and no stable background was found") as exc:
         track_video(path)
-    assert exc.value.path == str(path) and exc.value.frame is not None
-
-
-def test_a_moving_camera(tmp_path):
-    shift = lambda k: (int(round(30 * np.sin(2 * np.pi * k / 50))), int(round(15 * np.sin(2 * np.pi * k / 37))))  # noqa: E731
-    path = _write(tmp_path / "handheld.avi", _frames(300, lambda k: [_swing(k)], shift=shift))
-    with pytest.raises(VideoError, match="camera") as exc:
-        track_video(path)
-    assert exc.value.path == str(path) and exc.value.frame is not None
+    assert exc.value.path == str(path) and exc.value.frame is not None and "\n" not in str(exc.value)
 
 
 def test_a_clip_shorter_than_one_period(tmp_path):

@@ -1,8 +1,9 @@
-"""A camera that pans slowly over a soft background is found and named, not tracked.
+"""A camera that pans slowly over a soft background is measured and followed.
 
 The clip is drawn with OpenCV (a disc swinging on a circle in front of a blurred texture,
 which pans 0.5 px a frame) and written/decoded by OpenCV (MJPG). Frame differencing sees
-little of such a pan; the background's tracked corners see all of it.
+little of such a pan; the background's tracked corners see all of it, and the bob is then
+tracked in the scene's px.
 """
 
 from __future__ import annotations
@@ -54,11 +55,13 @@ def test_camera_motion_of_a_fixed_camera_is_below_a_pixel(tmp_path):
     assert m.n_features >= 12 and m.shift < 1.0
 
 
-def test_a_slowly_panning_camera_is_an_error_naming_the_camera(tmp_path):
+def test_a_slowly_panning_camera_is_followed(tmp_path):
+    """The pan (0.5 px a frame, 120 px in all) is measured and taken out: the angle is the drawn one."""
     path = _clip(tmp_path / "pan.avi", 0.5)
-    with pytest.raises(VideoError, match="the camera moves") as exc:
-        track_video(path)
-    assert exc.value.path == str(path) and exc.value.frame is not None
+    rec = track_video(path)
+    assert rec.meta["quality"]["camera_shift_px"] == pytest.approx(0.5 * 239, abs=2.0)
+    assert np.degrees(np.ptp(rec.theta)) == pytest.approx(2 * np.degrees(0.12), rel=0.01)
+    assert rec.meta["period"] == pytest.approx(2.0, rel=0.005)
 
 
 def test_the_same_clip_from_a_fixed_camera_tracks(tmp_path):

@@ -43,7 +43,7 @@ MAX_TOGETHER = 0.15
 STRONG_FRACTION = 0.4
 
 _DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
-_DISC7 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+_DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 
 
 @dataclass(frozen=True)
@@ -172,10 +172,10 @@ def find_movers(frames, indices: list[int], factor: int, bg: np.ndarray, thr: fl
     diffs = [np.abs(frames[i] - bg) for i in range(n)]
     masks = [_strong_motion(d, thr) for d in diffs]
     # a small fast bob covers each pixel of its band in few frames: each frame's motion is
-    # widened by a pixel, and the band's dots joined (a closing of 7 px)
+    # widened by a pixel, and the band's dots joined (a closing of 5 px)
     count = np.sum([cv2.dilate(m, _DISC3) for m in masks], axis=0)
     often = (count >= max(2.0, MIN_REGION_FRACTION * n)).astype(np.uint8)
-    often = cv2.morphologyEx(often, cv2.MORPH_CLOSE, _DISC7)
+    often = cv2.morphologyEx(often, cv2.MORPH_CLOSE, _DISC5)
     n_reg, lab, stats, _ = cv2.connectedComponentsWithStats(often, connectivity=8)
     grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * int(min_size_px) + 1, 2 * int(min_size_px) + 1))
     r = int(min_size_px)

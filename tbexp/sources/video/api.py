@@ -60,6 +60,12 @@ def short_arc_message(arc: ArcFit, path: str) -> str | None:
             "scale_px_per_m or ball_diameter")
 
 
+def _candidate(m) -> dict:
+    """A mover of the detection look (:class:`~._movers.Mover`) as plain numbers."""
+    return {"start_px": m.start, "pivot_px": m.pivot, "arm_px": m.arm, "swing_px": m.swing, "arc_rms_px": m.arc_rms,
+            "turns": m.turns, "period_frames": m.period_frames, "size_px": m.size, "pendulum": m.is_pendulum}
+
+
 def record_from_track(
     trk: AutoTrack,
     *,
@@ -170,6 +176,12 @@ def record_from_track(
         "arm_sigma_px": float(arm_sigma),
         "arm_rel_error_per_px_bias": float(arm_bias),
         "background_changed_fraction": trk.detection.changed_fraction,
+        "camera_shift_px": trk.camera_shift_px,
+        "camera_followed": trk.camera is not None,
+        "localisation": trk.localisation,
+        "candidates": [_candidate(m) for m in trk.detection.candidates],
+        "bob": int(trk.detection.chosen),
+        "bob_choice": trk.detection.choice,
         "working_factor": int(trk.factor),
     }
     rest_pt = (pivot[0] + arm * math.sin(th_rest), pivot[1] + arm * math.cos(th_rest))
@@ -226,7 +238,8 @@ def track_video(path: str | os.PathLike, *, method: str = "auto", **options) -> 
     **options : dict
         ``method="auto"``: ``length`` (m), ``scale_px_per_m``, ``ball_diameter`` (m),
         ``rest_px``, ``pivot_px``, ``rest`` (``auto|settled|symmetry|vertical``), ``fps`` and
-        ``confirm_fps``, ``start_px`` (a hint), ``cutoff`` (Hz), ``mirror``,
+        ``confirm_fps``, ``start_px`` (a hint near the bob, always honoured), ``bob`` (of several
+        movers, candidate ``bob``, from 1: ``meta["quality"]["candidates"]``), ``cutoff`` (Hz), ``mirror``,
         ``settle_seconds``, ``min_score`` (confidence threshold), ``frame_count_tolerance``,
         ``decoder_threads``, ``figures`` (contact sheet in ``meta["figures"]``).
 
@@ -255,7 +268,7 @@ def track_video(path: str | os.PathLike, *, method: str = "auto", **options) -> 
         return track_video_paper(path, **options)
     if method != "auto":
         raise ValueError(f"method must be 'auto' or 'paper', got {method!r}")
-    track_keys = {"start_px", "min_score", "frame_count_tolerance", "decoder_threads"}
+    track_keys = {"start_px", "bob", "min_score", "frame_count_tolerance", "decoder_threads"}
     ignored = {"window", "sigma", "settle_px", "min_sagitta_px", "min_contrast"}  # paper-only knobs
     trk = track_auto(path, **{k: v for k, v in options.items() if k in track_keys})
     rec_opts = {k: v for k, v in options.items() if k not in track_keys | ignored}

@@ -380,7 +380,7 @@ def _similarity(p0: np.ndarray, p1: np.ndarray, lk_status: np.ndarray) -> tuple[
     ok = lk_status.ravel() == 1
     if ok.sum() < MIN_STABLE_FEATURES:
         return None, int(ok.sum())
-    a, inl = cv2.estimateAffinePartial2D(p0[ok], p1[ok], method=cv2.RANSAC, ransacReprojThreshold=1.0,
+    a, inl = cv2.estimateAffinePartial2D(p0[ok], p1[ok], method=cv2.RANSAC, ransacReprojThreshold=1.5,
                                          maxIters=500, confidence=0.995)
     n_in = int(inl.sum()) if inl is not None else 0
     if a is None or n_in < MIN_STABLE_FEATURES:
@@ -409,12 +409,18 @@ class SceneFollower:
     """
 
     def __init__(self, ref: np.ndarray, factor: int = 1, mask: np.ndarray | None = None, max_features: int = 200):
-        self.ref, self.factor = ref, int(factor)
-        self.pts = cv2.goodFeaturesToTrack(ref, max_features, 0.01, 8, mask=mask, blockSize=7)
+        self.factor, self.max_features = int(factor), int(max_features)
+        self._key(ref, np.eye(3), mask)
+        self.n_features = self.n_key
+        self.last: np.ndarray | None = None
+
+    def _key(self, gray: np.ndarray, to_key: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Make ``gray`` the key frame the corners are followed from; ``to_key`` (3x3) maps the reference to it."""
+        self.ref, self.to_key = gray, to_key
+        self.pts = cv2.goodFeaturesToTrack(gray, self.max_features, 0.001, 8, mask=mask, blockSize=7)
         if self.pts is None:
             self.pts = np.empty((0, 1, 2), np.float32)
-        self.n_features = int(len(self.pts))
-        self.last: np.ndarray | None = None
+        self.n_key = int(len(self.pts))
 
     def transform(self, gray: np.ndarray) -> np.ndarray | None:
         """The 2x3 similarity from the reference frame's background to ``gray``'s (full-resolution px), ``None`` if no stable background."""
@@ -422,15 +428,26 @@ class SceneFollower:
         return None if a is None else to_full_resolution(a, self.factor)
 
     def transform_reduced(self, gray: np.ndarray) -> np.ndarray | None:
-        """:meth:`transform` in the reduced frames' own px."""
-        if self.n_features < MIN_STABLE_FEATURES:
+        """:meth:`transform` in the reduced frames' own px.
+
+        The corners are followed from a key frame (first the reference); when fewer than half
+        of them are still found (a pan carries them out of view), ``gray`` becomes the key frame
+        and the transforms are chained through it.
+        """
+        if self.n_key < MIN_STABLE_FEATURES:
             return None
         p1, st, _ = cv2.calcOpticalFlowPyrLK(self.ref, gray, self.pts, None, winSize=(21, 21), maxLevel=3,
                                              criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01))
         if p1 is None:
             return None
-        a, _ = _similarity(self.pts, p1, st)
-        return a
+        a, n_in = _similarity(self.pts, p1, st)
+        if a is None:
+            return None
+        total = np.vstack([a, [0.0, 0.0, 1.0]]) @ self.to_key
+        if n_in < 0.5 * self.n_key:
+            self._key(gray, total)
+        self.last = total[:2]
+        return total[:2]
 
 
 def to_full_resolution(a: np.ndarray, f: int) -> np.ndarray:

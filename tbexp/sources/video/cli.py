@@ -48,6 +48,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="how to find the zero of the angle (auto: settled end, else swing symmetry, else vertical)")
     p.add_argument("--start", type=_pair, default=None, metavar="X,Y",
                    help="the bob in its first frame (px): a hint (auto) or the start point (paper)")
+    p.add_argument("--bob", type=int, default=None, metavar="N",
+                   help="auto: of several movers (listed by tbexp track), track candidate N (from 1)")
     p.add_argument("--window", type=int, default=60, help="paper: tracking window side (px)")
     p.add_argument("--sigma", type=float, default=2.0, help="paper: smoothing sigma (px)")
     p.add_argument("--cutoff", type=float, default=10.0, help="low-pass cut-off for theta' (Hz)")
@@ -86,6 +88,8 @@ def _track(args) -> None:
         opts.update(window=args.window, sigma=args.sigma, length=args.length or LENGTH,
                     ball_diameter=args.ball_diameter or BALL_DIAMETER, rest=args.rest_mode if args.rest_mode != "symmetry" else "auto")
     else:
+        if args.bob is not None:
+            opts["bob"] = args.bob
         opts.update(length=args.length, ball_diameter=args.ball_diameter,
                     rest=args.rest_mode if args.rest_mode != "arc" else "auto", figures=bool(args.sheet))
     rec = track_video(args.path, **opts)
@@ -99,6 +103,16 @@ def _track(args) -> None:
         q = mt["quality"]
         print(f"  pivot ({mt['pivot_px'][0]:.1f}, {mt['pivot_px'][1]:.1f}) px, arm {mt['arm_px']:.1f} px "
               f"({q['arc_method']}, rms {q['arc_rms_px']:.3f} px), period {mt['period']:.4f} s")
+        for j, c in enumerate(q["candidates"]):
+            per = f", period {c['period_frames'] / mt['rate']:.3f} s" if np.isfinite(c["period_frames"]) else ""
+            print(f"  candidate {j + 1}{' (tracked)' if j + 1 == q['bob'] else ''}: near ({c['start_px'][0]:.0f}, "
+                  f"{c['start_px'][1]:.0f}) px, pivot ({c['pivot_px'][0]:.0f}, {c['pivot_px'][1]:.0f}) px, arm "
+                  f"{c['arm_px']:.0f} px, swing {c['swing_px']:.0f} px{per}{'' if c['pendulum'] else ' (not a pendulum)'}")
+        if q["bob_choice"]:
+            print(f"  tracking {q['bob_choice']}")
+        if q["camera_followed"]:
+            print(f"  the camera moves: up to {q['camera_shift_px']:.1f} px, followed on the static background "
+                  "(the angle is in the scene's frame)")
         print(f"  confidence min {q['min_confidence']:.2f} median {q['median_confidence']:.2f}, "
               f"{q['interpolated_frames']} frames interpolated, {q['redetected_frames']} re-detected, "
               f"variable frame rate: {'yes (resampled)' if q['variable_frame_rate'] else 'no'}")

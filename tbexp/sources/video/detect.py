@@ -161,6 +161,25 @@ def _candidates_text(movers) -> str:
     return "; ".join(f"{k + 1}: {m.why()}" for k, m in enumerate(movers))
 
 
+def _start_circle(diff: np.ndarray, thr: float, x: float, y: float, r: float) -> tuple[float, float, float] | None:
+    """The circle of the moving blob at ``(x, y)`` (reduced px, radius about ``r``): its outline's fit (:func:`_blob_circle`), or ``None``."""
+    h, w = diff.shape
+    reach = int(math.ceil(2 * r + 6))
+    x0, y0 = max(0, int(x) - reach), max(0, int(y) - reach)
+    x1, y1 = min(w, int(x) + reach + 1), min(h, int(y) + reach + 1)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return None
+    m = cv2.morphologyEx((diff[y0:y1, x0:x1] > thr).astype(np.uint8), cv2.MORPH_OPEN, _DISC3)
+    n, lab = cv2.connectedComponents(m, connectivity=8)
+    if n < 2:
+        return None
+    j = lab[min(y1 - y0 - 1, max(0, int(round(y)) - y0)), min(x1 - x0 - 1, max(0, int(round(x)) - x0))]
+    if j == 0:
+        return None
+    blob = fill_holes(cv2.morphologyEx((lab == j).astype(np.uint8), cv2.MORPH_CLOSE, _DISC5)) > 0
+    return _blob_circle(blob.astype(np.uint8), (x0, y0))
+
+
 def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range,
                   camera: bool = False):
     """The bob among all the movers of the look (:func:`~._movers.find_movers`): the one named, the one nearest the hint, else the pendulum of largest swing.
@@ -228,14 +247,19 @@ def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, b
         choice = (f"candidate {k + 1}, the pendulum of largest swing ({movers[k].swing:.0f} px)"
                   + (f", of {len(movers)} movers (--bob N for another)" if others else ""))
     m = movers[k]
-    # where the track starts: the mover's first place, back in that frame's own (camera) coordinates
+    # where the track starts: the mover's first place, its blob's circle if it is round (as
+    # the one-mover path does), back in that frame's own (camera) coordinates
     i0 = indices.index(m.positions[0][0])
     a = np.array(cams[i0], float)
     x_s, y_s = m.positions[0][1], m.positions[0][2]
     xr, yr = (x_s - 0.5 * (factor - 1)) / factor, (y_s - 0.5 * (factor - 1)) / factor
+    size = float(m.size)
+    fit = _start_circle(np.abs(frames[i0] - bg), thr, xr, yr, 0.5 * m.size / factor)
+    if fit is not None and abs(2 * fit[2] * factor / m.size - 1) < 0.35:
+        xr, yr, size = fit[0], fit[1], 2 * fit[2] * factor
     x0 = (a[0, 0] * xr + a[0, 1] * yr + a[0, 2]) * factor + 0.5 * (factor - 1)
     y0 = (a[1, 0] * xr + a[1, 1] * yr + a[1, 2]) * factor + 0.5 * (factor - 1)
-    return Detection(frame=m.positions[0][0], x=float(x0), y=float(y0), size=float(m.size), positions=m.positions,
+    return Detection(frame=m.positions[0][0], x=float(x0), y=float(y0), size=size, positions=m.positions,
                      background=bg, factor=int(factor), changed_fraction=changed_med, candidates=tuple(movers),
                      chosen=k + 1, choice=choice, camera_shift_px=cam_shift, camera_measured=bool(stable))
 
@@ -406,7 +430,7 @@ def detect_bob(
     path: str,
     start_px: tuple[float, float] | None = None,
     min_size_px: float = 4.0,
-    second_object_ratio: float = 0.35,
+    second_object_ratio: float = 0.1,
     value_range: tuple[float, float] | None = None,
     bob: int | None = None,
     movers: bool | str = False,
@@ -425,12 +449,19 @@ def detect_bob(
     path:
         The clip (for the error messages).
     start_px:
-        A hint (full-resolution px): the moving blob nearest to it is the bob.
+        A hint (full-resolution px): the mover nearest to it is the bob (always honoured).
+    bob:
+        The bob is candidate ``bob`` (from 1, largest swing first).
+    movers:
+        Tell all the movers apart (:func:`~._movers.find_movers`) on frames registered on the
+        background; ``"camera"``: because the camera moved (refused if no stable background).
     min_size_px:
         Smallest bob diameter (reduced px) that counts as an object.
     second_object_ratio:
         A second blob with at least this fraction of the bob's motion energy, seen in a
-        third of the frames or more, is a second moving object (an error).
+        third of the frames or more and not moving in step with it (a shadow), is a second
+        moving object: :class:`SeveralMovers` (the look is repeated, longer, to tell the
+        movers apart).
     value_range:
         The frames' smallest and largest value, if known (a :class:`LookFrames` knows them).
 
@@ -441,7 +472,10 @@ def detect_bob(
     Raises
     ------
     TrackingError
-        No moving object; two moving objects; the camera moves.
+        No moving object; several moving objects (:class:`SeveralMovers`) or the camera moves
+        (:class:`CameraMoves`), which the caller answers with a longer look (``movers``); in
+        that look, a bob number beyond the candidates, or no candidate that swings like a
+        pendulum (the error lists them, with a hint that selects one).
     """
     look = frames if isinstance(frames, LookFrames) else LookFrames.of(frames)
     if value_range is None and isinstance(frames, LookFrames):
