@@ -51,19 +51,20 @@ def test_no_moving_object(tmp_path):
     assert exc.value.path == str(path) and exc.value.frame == 0 and "frame 0" in str(exc.value)
 
 
-def test_a_moving_camera_without_a_stable_background_is_refused(tmp_path):
-    """Every frame a new texture (nothing stays put): the camera's motion cannot be measured."""
+def test_a_moving_camera_without_a_stable_background_is_refused():
+    """Every frame a new texture (nothing stays put): the camera's motion cannot be measured, one line names the frame."""
+    from tbexp.sources.video.detect import LookFrames, detect_bob
+
     rng = np.random.default_rng(5)
-    frames = []
-    for k in range(200):
+    look = LookFrames(1, 40)
+    for k in range(40):
         img = cv2.GaussianBlur((rng.random((H, W)) * 255).astype(np.float32), (0, 0), 2.0) * 3 - 255
         x, y = _swing(k)
         cv2.circle(img, (int(round(x * 16)), int(round(y * 16))), 12 * 16, 230.0, -1, cv2.LINE_AA, shift=4)
-        frames.append(np.clip(img, 0, 255).astype(np.uint8))
-    path = _write(tmp_path / "shaken.avi", frames)
-    with pytest.raises(VideoError, match="the camera moves and no stable background was found") as exc:
-        track_video(path)
-    assert exc.value.path == str(path) and exc.value.frame is not None and "\n" not in str(exc.value)
+        look.add(np.clip(img, 0, 255).astype(np.uint8))
+    with pytest.raises(TrackingError, match="the camera moves and no stable background was found") as exc:
+        detect_bob(look, list(range(40)), 1, path="shaken.avi", movers="camera")
+    assert exc.value.path == "shaken.avi" and exc.value.frame == 0 and "\n" not in str(exc.value)
 
 
 def test_a_clip_shorter_than_one_period(tmp_path):
