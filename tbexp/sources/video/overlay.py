@@ -1,8 +1,9 @@
 """Show the user what was tracked: a PNG contact sheet and an overlay video.
 
 - :func:`contact_sheet` — a few frames with the tracked point, the fitted circle and the
-  pivot drawn on them (an arrow when the pivot is outside the frame), and θ(t) with the
-  per-frame confidence below (gaps marked);
+  pivot drawn on them (an arrow when the pivot is outside the frame), each candidate mover
+  numbered where it was first seen (the bob in red) with a caption line saying why it was
+  chosen, and θ(t) with the per-frame confidence below (gaps marked);
 - :func:`write_overlay` — the clip again, every frame annotated the same way
   (``tbexp track clip.mp4 --overlay out.mp4``).
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import textwrap
 
 import cv2
 import numpy as np
@@ -37,6 +39,28 @@ def _pivot_marks(ax, pivot, w, h, arm):
         ax.annotate(f"pivot ({px:.0f}, {py:.0f})", xy=(ex, ey), xytext=(ex - 0.12 * w * (px - ex) / d,
                     ey - 0.12 * h * (py - ey) / d), color="deepskyblue", fontsize=7,
                     arrowprops=dict(arrowstyle="->", color="deepskyblue"))
+
+
+def _candidate_marks(ax, q) -> None:
+    """Each mover of the detection look, numbered where it was first seen; the tracked one in red."""
+    for j, c in enumerate(q.get("candidates", [])):
+        chosen = j + 1 == q.get("bob")
+        colour = "red" if chosen else ("deepskyblue" if c["pendulum"] else "yellow")
+        x, y = c["start_px"]
+        ax.plot(x, y, "s", mfc="none", mec=colour, ms=11, mew=1.2)
+        ax.annotate(str(j + 1), (x, y), xytext=(6, -6), textcoords="offset points", color=colour, fontsize=8,
+                    fontweight="bold")
+
+
+def _choice_caption(q) -> str:
+    """One line: which mover is the bob and why (empty with a single mover)."""
+    cands = q.get("candidates", [])
+    if not cands:
+        return ""
+    others = ", ".join(f"{j + 1}: {c['swing_px']:.0f} px{'' if c['pendulum'] else ' (not a pendulum)'}"
+                       for j, c in enumerate(cands) if j + 1 != q.get("bob"))
+    why = q.get("bob_choice", "").split(" (--bob")[0].replace(", of ", " of ")
+    return f"bob: {why}" + (f"; other swings {others}" if others else "")
 
 
 def contact_sheet(trk, rec: Record, *, dpi: int = 100) -> bytes:
@@ -66,6 +90,8 @@ def contact_sheet(trk, rec: Record, *, dpi: int = 100) -> bytes:
         i = min(i, frames.size - 1)
         ax.plot(m["x_px"], m["y_px"], "-", color="orange", lw=0.6, alpha=0.7)
         ax.plot(m["x_px"][i], m["y_px"][i], "o", mfc="none", mec="red", ms=8, mew=1.5)
+        if j == 0:
+            _candidate_marks(ax, m["quality"])
         ax.set_xlim(0, w)
         ax.set_ylim(h, 0)
         ax.set_title(f"frame {k}  conf {trk.score[i]:.2f}", fontsize=8)
@@ -87,7 +113,10 @@ def contact_sheet(trk, rec: Record, *, dpi: int = 100) -> bytes:
     q = m["quality"]
     ax.set_title(f"{os.path.basename(m['path'])}: {m['n_frames']} frames, {m['rate']:.4g} Hz"
                  f"{' (VFR, resampled)' if q['variable_frame_rate'] else ''}; arm {m['arm_px']:.0f} px "
-                 f"({q['arc_method']}), rest: {m['rest_method']}", fontsize=8)
+                 f"({q['arc_method']}), rest: {m['rest_method']}"
+                 + ("\n" + "\n".join(textwrap.wrap(_choice_caption(q), 30 * ncol + 40)) if q.get("candidates") else "")
+                 + (f"\ncamera followed: up to {q['camera_shift_px']:.1f} px" if q.get("camera_followed") else ""),
+                 fontsize=8)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
@@ -125,6 +154,8 @@ def write_overlay(rec: Record, out: str | os.PathLike, *, codec: str = "mp4v") -
     k0 = int(m["quality"]["first_frame"])
     theta_f = np.degrees(np.arctan2(m["x_px"] - px, m["y_px"] - py))
     conf = m["quality"]["confidence"]
+    cands = m["quality"].get("candidates", [])
+    caption = _choice_caption(m["quality"])
     cap = open_video(m["path"])
     try:
         for k, frame in read_frames(cap, info, 10**9):
@@ -140,6 +171,14 @@ def write_overlay(rec: Record, out: str | os.PathLike, *, codec: str = "mp4v") -
                 cv2.line(frame, (int(px * 4), int(py * 4)), c, (0, 200, 255), 1, cv2.LINE_AA, shift=2)
                 cv2.putText(frame, f"frame {k}  angle from vertical {theta_f[i]:+.2f} deg  confidence {conf[i]:.2f}", (8, 20),
                             cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 255), 1, cv2.LINE_AA)
+            for j, c in enumerate(cands):  # each mover where it was first seen, numbered; the bob in red
+                colour = (0, 0, 255) if j + 1 == m["quality"].get("bob") else (255, 200, 0)
+                cx, cy = int(round(c["start_px"][0])), int(round(c["start_px"][1]))
+                cv2.rectangle(frame, (cx - 9, cy - 9), (cx + 9, cy + 9), colour, 1)
+                cv2.putText(frame, str(j + 1), (cx + 11, cy + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv2.LINE_AA)
+            if caption:
+                cv2.putText(frame, caption[:110], (8, info.height - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 255), 1,
+                            cv2.LINE_AA)
             writer.write(frame)
     finally:
         cap.release()
