@@ -182,3 +182,21 @@ def test_a_15px_blurred_bob_at_25fps_follows_the_arc(tmp_path):
     assert ok.mean() >= 0.95
     err = np.hypot(trk.x_px[ok] - sx[ok], trk.y_px[ok] - sy[ok])
     assert np.median(err) < 1.5 and np.percentile(err, 95) < 4.0
+
+
+def test_the_sheet_and_overlay_show_each_candidate_and_why_the_bob_was_chosen(two_pendulums, tmp_path):
+    from tbexp.sources.video.overlay import _choice_caption, write_overlay
+
+    rec = track_video(two_pendulums, figures=True)
+    q = rec.meta["quality"]
+    assert q["bob"] == 1 and len(q["candidates"]) >= 2
+    caption = _choice_caption(q)
+    assert "largest swing" in caption and f"2: {q['candidates'][1]['swing_px']:.0f} px" in caption
+    assert rec.meta["figures"]["video_track.png"][:8] == b"\x89PNG\r\n\x1a\n"
+    out = write_overlay(rec, tmp_path / "overlay.avi", codec="MJPG")
+    ok, frame = cv2.VideoCapture(out).read()
+    assert ok
+    for j, c in enumerate(q["candidates"][:2]):  # the square's left edge: red for the bob, cyan for the other
+        x, y = (int(round(v)) for v in c["start_px"])
+        b, g, r = frame[y - 8 : y + 9, x - 9].astype(float).mean(axis=0)
+        assert (r - b > 40) if j == 0 else (b - r > 40), (j, b, g, r)
