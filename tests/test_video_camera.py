@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tbexp.sources import VideoError, track_video
+from tbexp.sources import track_video
 from tbexp.sources.render import make_background
 from tbexp.sources.video.camera import camera_motion
 

@@ -200,3 +200,14 @@ def test_the_sheet_and_overlay_show_each_candidate_and_why_the_bob_was_chosen(tw
         x, y = (int(round(v)) for v in c["start_px"])
         b, g, r = frame[y - 8 : y + 9, x - 9].astype(float).mean(axis=0)
         assert (r - b > 40) if j == 0 else (b - r > 40), (j, b, g, r)
+
+
+def test_tbexp_track_lists_the_candidates_and_tracks_the_one_named(two_pendulums, capsys):
+    from tbexp.sources.video.cli import main
+
+    assert main(["track", two_pendulums, "--bob", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "candidate 1: near (" in out and "candidate 2 (tracked): near (" in out
+    assert "tracking candidate 2, as asked (bob=2)" in out
+    period = float(re.search(r"\), period (\d+\.\d+) s", out).group(1))  # the tracked pendulum's, from its whole track
+    assert period == pytest.approx(B["period"], rel=0.01)

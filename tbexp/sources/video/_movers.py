@@ -151,7 +151,7 @@ def _describe(track, indices, factor: float) -> Mover:
     k = np.nonzero(np.sign(s[:-1]) * np.sign(s[1:]) < 0)[0]
     tc = frames[k] - s[k] * (frames[k + 1] - frames[k]) / (s[k + 1] - s[k])
     period = 2.0 * float(np.median(np.diff(tc))) if tc.size >= 2 else math.nan
-    positions = tuple((int(indices[a]), float(px), float(py)) for a, px, py in zip(i, x, y))
+    positions = tuple((int(indices[a]), float(px), float(py)) for a, px, py in zip(i, x, y, strict=True))
     return Mover(positions=positions, size=size, swing=swing, pivot=pivot, arm=arm, arc_rms=rms, turns=turns,
                  period_frames=period)
 
