@@ -166,16 +166,23 @@ def test_a_drifting_camera_is_followed_and_the_angle_is_about_the_fixed_pivot(tm
     assert rec.meta["quality"]["camera_followed"] and rec.meta["quality"]["camera_shift_px"] > 10
 
 
-def test_a_15px_blurred_bob_at_25fps_follows_the_arc(tmp_path):
-    """A 15 px bob streaked by motion blur (half the frame interval), with a hand nearby: the track is the streak's middle."""
+@pytest.mark.parametrize("hand", [True, False], ids=["beside a hand", "alone"])
+def test_a_15px_blurred_bob_at_25fps_follows_the_arc(tmp_path, hand):
+    """A 15 px bob streaked by motion blur (half the frame interval): the track is the streak's middle.
+
+    Beside a hand it is found among the movers and followed by its motion; alone, by the
+    template and silhouette path.
+    """
     fps, n = 25.0, 100
     big = dict(x0=240.0, amp=0.35, period=1.33, pivot_y=-400.0, arm=620.0)  # about 7 bob sizes a frame at the bottom
 
     def scene(t):
-        return [(*_swing(t, **big), 7.5, 235.0), (430.0 + 8.0 * np.sin(1.3 * t), 230.0, 22, 30.0)]
+        bob = [(*_swing(t, **big), 7.5, 235.0)]
+        return bob + [(430.0 + 8.0 * np.sin(1.3 * t), 230.0, 22, 30.0)] if hand else bob
 
     path = _write(tmp_path / "blur.avi", _clip(None, n, fps, scene, exposure=0.5 / fps, substeps=12), fps)
     trk = track_auto(path)
+    assert trk.localisation == "motion" if hand else trk.localisation != "motion"
     k = trk.frames
     sx, sy = np.array([_swing(j / fps, **big) for j in k]).T  # the middle of the exposure
     ok = np.isfinite(trk.x_px)
