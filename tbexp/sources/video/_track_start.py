@@ -74,7 +74,7 @@ def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px, bob: 
     n_long = int(min(max(n_detect + 1, round(DETECT_SECONDS_LONG * fps)), 4000))
     if movers:
         n_detect = n_long
-    for attempt in range(2):  # a short look first; a longer one if nothing was seen moving
+    for attempt in range(3):  # a short look first; a longer one if nothing was seen moving, or several things
         n_look = 2 * DETECT_FRAMES if movers else DETECT_FRAMES
         step = max(1, n_detect // n_look)
         small = LookFrames(fb, sum(1 for k in range(n_detect) if k < 4 or k % step == 0))
@@ -89,7 +89,7 @@ def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px, bob: 
         try:
             return detect_bob(small, idx, fb, path=fp.path, start_px=start_px, bob=bob, movers=movers)
         except (SeveralMovers, CameraMoves) as exc:
-            if attempt or movers:
+            if movers:
                 raise
             movers, n_detect = ("camera" if isinstance(exc, CameraMoves) else True), n_long
         except TrackingError as exc:
