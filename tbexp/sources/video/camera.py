@@ -25,7 +25,7 @@ import numpy as np
 from ...signal._jit import jit
 from ._motion import rescale_to_uint8
 
-__all__ = ["CameraMotion", "camera_motion", "lk_texture"]
+__all__ = ["CameraMotion", "SceneFollower", "camera_motion", "invert_points", "lk_texture", "scene_motion", "to_full_resolution"]
 
 
 @dataclass(frozen=True)
@@ -368,3 +368,115 @@ def camera_motion(
         if np.hypot(cx, cy) > best.shift:
             best = CameraMotion(float(np.hypot(cx, cy)), cx, cy, int(b), 0)
     return CameraMotion(best.shift, best.dx, best.dy, best.position, n_used)
+
+
+#: A background needs at least this many corners agreeing on one motion (RANSAC inliers)
+#: to count as stable; fewer, and the camera's motion cannot be told from the scene's.
+MIN_STABLE_FEATURES = 8
+
+
+def _similarity(p0: np.ndarray, p1: np.ndarray, lk_status: np.ndarray) -> tuple[np.ndarray | None, int]:
+    """The similarity transform (2x3) from ``p0`` to ``p1`` by RANSAC (1 px), and its inliers; ``None`` if too few."""
+    ok = lk_status.ravel() == 1
+    if ok.sum() < MIN_STABLE_FEATURES:
+        return None, int(ok.sum())
+    a, inl = cv2.estimateAffinePartial2D(p0[ok], p1[ok], method=cv2.RANSAC, ransacReprojThreshold=1.5,
+                                         maxIters=500, confidence=0.995)
+    n_in = int(inl.sum()) if inl is not None else 0
+    if a is None or n_in < MIN_STABLE_FEATURES:
+        return None, n_in
+    return a, n_in
+
+
+class SceneFollower:
+    """The camera's motion against a reference frame, from its static background.
+
+    The background's corners (``cv2.goodFeaturesToTrack``, away from the movers: ``mask``
+    0 there) are found once in the reference frame and followed into each later frame by
+    pyramidal Lucas–Kanade optical flow (``cv2.calcOpticalFlowPyrLK``); a similarity transform
+    (``cv2.estimateAffinePartial2D`` with RANSAC: the movers' corners, if any, are its
+    outliers) maps the reference to the frame. Frames are given as uint8 gray at a reduced
+    scale ``factor`` (full-resolution px per px); the transforms are in full-resolution px.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> scene = cv2.GaussianBlur((rng.random((300, 400)) * 255).astype(np.uint8), (0, 0), 2)
+    >>> sf = SceneFollower(scene[20:220, 20:320], factor=1)
+    >>> a = sf.transform(scene[23:223, 25:325])  # the view moved by (+5, +3) px: the scene by (-5, -3)
+    >>> round(float(a[0, 2]), 1), round(float(a[1, 2]), 1)
+    (-5.0, -3.0)
+    """
+
+    def __init__(self, ref: np.ndarray, factor: int = 1, mask: np.ndarray | None = None, max_features: int = 200):
+        self.factor, self.max_features = int(factor), int(max_features)
+        self._key(ref, np.eye(3), mask)
+        self.n_features = self.n_key
+        self.last: np.ndarray | None = None
+
+    def _key(self, gray: np.ndarray, to_key: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Make ``gray`` the key frame the corners are followed from; ``to_key`` (3x3) maps the reference to it."""
+        self.ref, self.to_key = gray, to_key
+        self.pts = cv2.goodFeaturesToTrack(gray, self.max_features, 0.001, 8, mask=mask, blockSize=7)
+        if self.pts is None:
+            self.pts = np.empty((0, 1, 2), np.float32)
+        self.n_key = int(len(self.pts))
+
+    def transform(self, gray: np.ndarray) -> np.ndarray | None:
+        """The 2x3 similarity from the reference frame's background to ``gray``'s (full-resolution px), ``None`` if no stable background."""
+        a = self.transform_reduced(gray)
+        return None if a is None else to_full_resolution(a, self.factor)
+
+    def transform_reduced(self, gray: np.ndarray) -> np.ndarray | None:
+        """:meth:`transform` in the reduced frames' own px.
+
+        The corners are followed from a key frame (first the reference); when fewer than half
+        of them are still found (a pan carries them out of view), ``gray`` becomes the key frame
+        and the transforms are chained through it.
+        """
+        if self.n_key < MIN_STABLE_FEATURES:
+            return None
+        p1, st, _ = cv2.calcOpticalFlowPyrLK(self.ref, gray, self.pts, None, winSize=(21, 21), maxLevel=3,
+                                             criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01))
+        if p1 is None:
+            return None
+        a, n_in = _similarity(self.pts, p1, st)
+        if a is None:
+            return None
+        total = np.vstack([a, [0.0, 0.0, 1.0]]) @ self.to_key
+        if n_in < 0.5 * self.n_key:
+            self._key(gray, total)
+        self.last = total[:2]
+        return total[:2]
+
+
+def to_full_resolution(a: np.ndarray, f: int) -> np.ndarray:
+    """A 2x3 transform of reduced px (pixel centres at ``f·x + (f-1)/2``) in full-resolution px."""
+    if f == 1:
+        return a
+    c = 0.5 * (f - 1)
+    lin = a[:, :2]
+    return np.hstack([lin, (f * a[:, 2] + c - lin @ np.array([c, c]))[:, None]])
+
+
+def invert_points(a: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points ``(x, y)`` of a frame mapped back by the inverse of ``a`` (reference to frame): the reference's (the scene's) px."""
+    inv = cv2.invertAffineTransform(np.asarray(a, np.float64))
+    return inv[0, 0] * x + inv[0, 1] * y + inv[0, 2], inv[1, 0] * x + inv[1, 1] * y + inv[1, 2]
+
+
+def scene_motion(frames: Sequence[np.ndarray], factor: int = 1, mask: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, int]:
+    """Each frame's similarity transform (2x3, full-resolution px) from the first frame's background.
+
+    ``frames``: uint8 gray (reduced by ``factor``). Returns ``(transforms (n, 2, 3), n_features)``;
+    a frame without a stable background gets ``nan``.
+    """
+    sf = SceneFollower(frames[0], factor, mask)
+    out = np.full((len(frames), 2, 3), np.nan)
+    out[0] = np.eye(2, 3)
+    for i in range(1, len(frames)):
+        a = sf.transform(frames[i]) if factor != 1 else sf.transform_reduced(frames[i])
+        if a is not None:
+            out[i] = a
+    return out, sf.n_features

@@ -142,6 +142,126 @@ class Detection:
     background: np.ndarray
     factor: int
     changed_fraction: float
+    candidates: tuple = ()
+    chosen: int = 0
+    choice: str = ""
+    camera_shift_px: float = 0.0
+    camera_measured: bool = False
+
+
+class CameraMoves(TrackingError):
+    """The background moves in the first look: the look is repeated, longer, registered on the background (:func:`~.camera.scene_motion`)."""
+
+
+class SeveralMovers(TrackingError):
+    """More than one object moves in the first look: the look is repeated, longer, to tell the movers apart (:mod:`._movers`)."""
+
+
+def _candidates_text(movers) -> str:
+    return "; ".join(f"{k + 1}: {m.why()}" for k, m in enumerate(movers))
+
+
+def _start_circle(diff: np.ndarray, thr: float, x: float, y: float, r: float) -> tuple[float, float, float] | None:
+    """The circle of the moving blob at ``(x, y)`` (reduced px, radius about ``r``): its outline's fit (:func:`_blob_circle`), or ``None``."""
+    h, w = diff.shape
+    reach = int(math.ceil(2 * r + 6))
+    x0, y0 = max(0, int(x) - reach), max(0, int(y) - reach)
+    x1, y1 = min(w, int(x) + reach + 1), min(h, int(y) + reach + 1)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return None
+    m = cv2.morphologyEx((diff[y0:y1, x0:x1] > thr).astype(np.uint8), cv2.MORPH_OPEN, _DISC3)
+    n, lab = cv2.connectedComponents(m, connectivity=8)
+    if n < 2:
+        return None
+    j = lab[min(y1 - y0 - 1, max(0, int(round(y)) - y0)), min(x1 - x0 - 1, max(0, int(round(x)) - x0))]
+    if j == 0:
+        return None
+    blob = fill_holes(cv2.morphologyEx((lab == j).astype(np.uint8), cv2.MORPH_CLOSE, _DISC5)) > 0
+    return _blob_circle(blob.astype(np.uint8), (x0, y0))
+
+
+def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range,
+                  camera: bool = False):
+    """The bob among all the movers of the look (:func:`~._movers.find_movers`): the one named, the one nearest the hint, else the pendulum of largest swing.
+
+    The look's frames are first registered on the first one's background
+    (:func:`~.camera.scene_motion`: a drifting or hand-held camera), the median background
+    taken again from them.
+    """
+    from ._movers import find_movers
+    from .camera import MIN_STABLE_FEATURES, scene_motion
+
+    frames = look.frames if isinstance(look, LookFrames) else np.asarray(look, np.float32)
+    lo, hi = value_range if value_range is not None else (float(frames.min()), float(frames.max()))
+    scale = 255.0 / (hi - lo) if hi > lo else 1.0
+    gray = [np.clip((f - lo) * scale, 0, 255).astype(np.uint8) for f in frames]
+    cams, n_feat = scene_motion(gray, 1)
+    shifts = np.hypot(cams[:, 0, 2], cams[:, 1, 2])
+    cam_shift = float(np.nanmax(shifts)) * factor if np.isfinite(shifts).any() else 0.0
+    stable = n_feat >= MIN_STABLE_FEATURES and float(np.isfinite(shifts).mean()) >= 0.8
+    if camera and not stable:
+        raise TrackingError(
+            f"the camera moves and no stable background was found to measure its motion by (corners followed in "
+            f"{int(np.isfinite(shifts).sum())} of {len(shifts)} frames): fix the camera (a tripod), or film "
+            "the pendulum in front of a textured, static background", path=path, frame=indices[0])
+    if stable and np.nanmax(shifts) >= 0.5:
+        h, w = frames.shape[1:]
+        reg = np.empty_like(frames)
+        for i, f in enumerate(frames):
+            a = cams[i]
+            if not np.isfinite(a).all():
+                a = np.eye(2, 3)
+            # the frame's pixel at a·p shows the reference's p: sample there
+            reg[i] = cv2.warpAffine(f, a.astype(np.float64), (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                    borderMode=cv2.BORDER_REPLICATE)
+        frames = reg
+        bg = np.median(frames, axis=0).astype(np.float32)
+    else:
+        cams = np.broadcast_to(np.eye(2, 3), (len(frames), 2, 3))
+    movers = find_movers(frames, indices, factor, bg, thr, min_size_px)
+    if not movers:
+        raise TrackingError(
+            f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
+            f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",
+            path=path, frame=indices[0])
+    if bob is not None:
+        if not 1 <= bob <= len(movers):
+            raise TrackingError(f"bob {bob}: there are {len(movers)} candidates ({_candidates_text(movers)})",
+                                path=path, frame=indices[0])
+        k, choice = bob - 1, f"candidate {bob}, as asked (bob={bob})"
+    elif start_px is not None:
+        d = [min(math.hypot(p[1] - start_px[0], p[2] - start_px[1]) for p in m.positions) for m in movers]
+        k = int(np.argmin(d))
+        choice = f"candidate {k + 1}, the one nearest the hint ({start_px[0]:.0f}, {start_px[1]:.0f}) px"
+    else:
+        pend = [j for j, m in enumerate(movers) if m.is_pendulum]
+        if not pend:
+            best = movers[0]
+            raise TrackingError(
+                f"no moving object swings like a pendulum (periodic motion along a circular arc); the candidates: "
+                f"{_candidates_text(movers)}: name the bob with --bob N (bob=N) or --start X,Y (start_px), e.g. "
+                f"--start {best.start[0]:.0f},{best.start[1]:.0f}",
+                path=path, frame=indices[0])
+        k = pend[0]  # the largest swing (sorted)
+        others = len(movers) - 1
+        choice = (f"candidate {k + 1}, the pendulum of largest swing ({movers[k].swing:.0f} px)"
+                  + (f", of {len(movers)} movers (--bob N for another)" if others else ""))
+    m = movers[k]
+    # where the track starts: the mover's first place, its blob's circle if it is round (as
+    # the one-mover path does), back in that frame's own (camera) coordinates
+    i0 = indices.index(m.positions[0][0])
+    a = np.array(cams[i0], float)
+    x_s, y_s = m.positions[0][1], m.positions[0][2]
+    xr, yr = (x_s - 0.5 * (factor - 1)) / factor, (y_s - 0.5 * (factor - 1)) / factor
+    size = float(m.size)
+    fit = _start_circle(np.abs(frames[i0] - bg), thr, xr, yr, 0.5 * m.size / factor)
+    if fit is not None and abs(2 * fit[2] * factor / m.size - 1) < 0.35:
+        xr, yr, size = fit[0], fit[1], 2 * fit[2] * factor
+    x0 = (a[0, 0] * xr + a[0, 1] * yr + a[0, 2]) * factor + 0.5 * (factor - 1)
+    y0 = (a[1, 0] * xr + a[1, 1] * yr + a[1, 2]) * factor + 0.5 * (factor - 1)
+    return Detection(frame=m.positions[0][0], x=float(x0), y=float(y0), size=size, positions=m.positions,
+                     background=bg, factor=int(factor), changed_fraction=changed_med, candidates=tuple(movers),
+                     chosen=k + 1, choice=choice, camera_shift_px=cam_shift, camera_measured=bool(stable))
 
 
 def _blob_circle(blob: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[float, float, float] | None:
@@ -226,7 +346,7 @@ def _check_camera(frames, found, areas, factor, indices, path, value_range=None)
     radius = min(radius, 0.15 * min(frames[0].shape))
     cam = camera_motion(frames, bob, radius, value_range=value_range)
     if cam.shift * factor > max(CAMERA_SHIFT_PX, CAMERA_SHIFT_FRACTION * frames[0].shape[1] * factor):
-        raise TrackingError(
+        raise CameraMoves(
             f"the camera moves: the background shifts by about ({cam.dx * factor:+.0f}, {cam.dy * factor:+.0f}) px "
             f"between frames {indices[0]} and {indices[cam.position]} (its corners, followed by optical flow): "
             "fix the camera (a tripod) or stabilise the clip first",
@@ -310,8 +430,10 @@ def detect_bob(
     path: str,
     start_px: tuple[float, float] | None = None,
     min_size_px: float = 4.0,
-    second_object_ratio: float = 0.35,
+    second_object_ratio: float = 0.1,
     value_range: tuple[float, float] | None = None,
+    bob: int | None = None,
+    movers: bool | str = False,
 ) -> Detection:
     """Find the one swinging object in reduced, brightness-normalised luma frames.
 
@@ -327,12 +449,19 @@ def detect_bob(
     path:
         The clip (for the error messages).
     start_px:
-        A hint (full-resolution px): the moving blob nearest to it is the bob.
+        A hint (full-resolution px): the mover nearest to it is the bob (always honoured).
+    bob:
+        The bob is candidate ``bob`` (from 1, largest swing first).
+    movers:
+        Tell all the movers apart (:func:`~._movers.find_movers`) on frames registered on the
+        background; ``"camera"``: because the camera moved (refused if no stable background).
     min_size_px:
         Smallest bob diameter (reduced px) that counts as an object.
     second_object_ratio:
         A second blob with at least this fraction of the bob's motion energy, seen in a
-        third of the frames or more, is a second moving object (an error).
+        third of the frames or more and not moving in step with it (a shadow), is a second
+        moving object: :class:`SeveralMovers` (the look is repeated, longer, to tell the
+        movers apart).
     value_range:
         The frames' smallest and largest value, if known (a :class:`LookFrames` knows them).
 
@@ -343,7 +472,10 @@ def detect_bob(
     Raises
     ------
     TrackingError
-        No moving object; two moving objects; the camera moves.
+        No moving object; several moving objects (:class:`SeveralMovers`) or the camera moves
+        (:class:`CameraMoves`), which the caller answers with a longer look (``movers``); in
+        that look, a bob number beyond the candidates, or no candidate that swings like a
+        pendulum (the error lists them, with a hint that selects one).
     """
     look = frames if isinstance(frames, LookFrames) else LookFrames.of(frames)
     if value_range is None and isinstance(frames, LookFrames):
@@ -365,9 +497,12 @@ def detect_bob(
         motion_boxes(stack, inv, scales, bg, np.float32(thr), counts, boxes)
     changed = counts / float(bg.size)
     changed_med = float(np.median(changed))
+    if movers or bob is not None or start_px is not None:
+        return _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, bob, min_size_px, value_range,
+                             camera=movers == "camera")
     if changed_med > 0.25:
         k = int(np.argmax(changed > 0.25))
-        raise TrackingError(
+        raise CameraMoves(
             f"the whole picture moves ({100 * changed_med:.0f} % of the frame changes against the "
             "background): is the camera moving? fix the camera (a tripod) or stabilise the clip first",
             path=path, frame=indices[k])
@@ -395,7 +530,7 @@ def detect_bob(
             path=path, frame=indices[0])
     if len(two) >= max(3, len(found) / 3) and not _moves_in_step(two):
         i, p1, p2 = two[0]
-        raise TrackingError(
+        raise SeveralMovers(
             f"two moving objects, near ({p1[0]:.0f}, {p1[1]:.0f}) and ({p2[0]:.0f}, {p2[1]:.0f}) px: "
             "give start_px (--start X,Y) to say which one is the bob, or crop the clip",
             path=path, frame=indices[i])

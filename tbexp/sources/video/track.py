@@ -37,6 +37,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
+from ._track_motion import CameraPath, track_by_motion, wants_motion
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
 from .io import FramePass, VideoInfo, with_opencv_threads
@@ -101,7 +102,13 @@ class AutoTrack:
     localisation:
         ``"silhouette"`` (each match moved to the bob's silhouette centre) or
         ``"template"`` (the template match itself): the silhouette if its frame-to-frame
-        jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's.
+        jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's;
+        ``"motion"``: a small, fast bob among other movers, by its motion (:mod:`._track_motion`).
+    camera:
+        When the camera moves (:class:`~._track_motion.CameraPath`): each frame's transform
+        (2x3, px) from the scene (the static background) to the frame; ``x_px, y_px`` are
+        then in the scene's px (the bob about a fixed pivot), ``x_image, y_image`` in the
+        frame's. ``None``: a fixed camera.
     """
 
     info: VideoInfo
@@ -117,6 +124,16 @@ class AutoTrack:
     research: np.ndarray
     stills: dict = field(default_factory=dict)
     localisation: str = "template"
+    camera: np.ndarray | None = None
+    x_image: np.ndarray | None = None
+    y_image: np.ndarray | None = None
+
+    @property
+    def camera_shift_px(self) -> float:
+        """The camera's largest displacement from the scene over the clip (px; 0 if it was not followed)."""
+        if self.camera is None or not len(self.camera):
+            return 0.0
+        return float(np.max(np.hypot(self.camera[:, 0, 2], self.camera[:, 1, 2])))
 
     @property
     def gaps(self) -> list[tuple[int, int]]:
@@ -268,11 +285,22 @@ def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float
     return hist[-1][1], hist[-1][2], 0.0
 
 
+def _check_lost(x: np.ndarray, frames, min_score: float, path: str) -> None:
+    """Raise if the bob was not found in more than a fifth of the frames."""
+    n_ok = int(np.isfinite(x).sum())
+    if n_ok < 0.8 * x.size:
+        first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
+        raise TrackingError(
+            f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
+            f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
+
+
 @with_opencv_threads
 def track_auto(
     path: str | os.PathLike,
     *,
     start_px: tuple[float, float] | None = None,
+    bob: int | None = None,
     min_score: float = 0.3,
     redetect_score: float = 0.6,
     frame_count_tolerance: int = 0,
@@ -290,7 +318,10 @@ def track_auto(
     path:
         Video file.
     start_px:
-        Optional hint (px): of several moving objects, the one nearest to this point.
+        Optional hint (px): of several moving objects, the one nearest to this point (always honoured).
+    bob:
+        Of several moving objects (:attr:`~.detect.Detection.candidates`, largest swing first),
+        candidate ``bob`` (from 1).
     min_score:
         Match confidence (normalised cross-correlation) below which the bob counts as not
         found near its predicted place (motion blur and occlusion lower it).
@@ -335,10 +366,14 @@ def track_auto(
     n_detect = int(min(max(48, round(detect_seconds * fps)), 1200))
     fb = max(1, int(math.ceil(max(info.width, info.height) / DETECT_SIZE)))
     try:
-        det = look(fp, info, n_detect, fb, start_px)
+        det = look(fp, info, n_detect, fb, start_px, bob)
     except BaseException:
         fp.close()
         raise
+    if wants_motion(det):  # a small, fast bob among other movers: a streak, followed by its motion
+        trk = track_by_motion(fp, det, n_stills)
+        _check_lost(trk.x_px, trk.frames, min_score, path)
+        return trk
     f = max(1, int(det.size // WORK_DIAMETER))
     side = max(7, int(round(1.15 * det.size / f)) | 1)
 
@@ -361,6 +396,7 @@ def track_auto(
     extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
     dark = True
     probe: slice | None = None  # a fixed sample of rows for the frame brightness (the flicker report)
+    cam = CameraPath(det) if CameraPath.wanted(det) else None  # a moving camera: followed frame by frame
     try:
         for k, frame in fp.frames(det.frame):
             luma = as_luma(frame)
@@ -385,6 +421,8 @@ def track_auto(
                         research.append(k)
             frames.append(k)
             tms.append(fp.times[k])
+            if cam is not None:
+                cam.step(luma)
             if probe is None:  # whole rows, evenly spread over the frame: read in place (a scattered sample misses the cache)
                 step = luma.shape[0] // (BRIGHTNESS_ROWS + 1)
                 probe = slice(step, step * (BRIGHTNESS_ROWS + 1), step) if step else slice(None)
@@ -421,14 +459,14 @@ def track_auto(
     else:
         x, y = (np.asarray(xs), np.asarray(ys)) if mode == "silhouette" else (np.asarray(xr), np.asarray(yr))
         localisation = mode
-    n_ok = int(np.isfinite(x).sum())
-    if n_ok < 0.8 * x.size:
-        first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
-        raise TrackingError(
-            f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
-            f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
+    _check_lost(x, frames, min_score, path)
+    camera = xi = yi = None
+    if cam is not None:  # the bob in the scene's px (about a fixed pivot); the frame's are kept
+        camera, xi, yi = cam.transforms, x, y
+        x, y = cam.scene(x, y)
     return AutoTrack(
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
         template=template, research=np.asarray(research, int), stills=stills, localisation=localisation,
+        camera=camera, x_image=xi, y_image=yi,
     )
