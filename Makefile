@@ -1,17 +1,22 @@
 # Quick start:  make run   (set up, then the paper's study in simulation -> runs/mlflow.db)
-#               make test  (set up, then the test suite)
+#               make test  (set up, then the default test tier: what the README and CI run first)
+# Tiers (all run by .ci/run): test, test-integration (real servers, the browser, wheels in fresh
+# venvs), test-slow (1080p clips, the full paper), test-lowest (the lowest declared versions).
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+LOCK := requirements/lock.txt
+EXTRAS := test,cluster,ui
 STAMP := $(VENV)/.installed
+PYTEST := $(BIN)/python -m pytest
+# both cores (pytest-xdist); tests that share a service get it once per worker
+XDIST ?= -n 2
 
-.PHONY: setup run paper test test-all bench clean
+.PHONY: setup run paper test test-integration test-slow test-lowest test-all lock bench clean
 
-$(STAMP): pyproject.toml
-	$(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e ".[test,cluster]"
-	touch $(STAMP)
+$(STAMP): pyproject.toml $(LOCK)
+	@tools/setup.sh $(VENV) $(LOCK) $(EXTRAS) $(PY)
+	@touch $(STAMP)
 
 setup: $(STAMP)
 
@@ -22,13 +27,27 @@ paper: $(STAMP)
 	$(BIN)/tbexp paper
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(PYTEST) -q $(XDIST) -m "not slow and not integration"
 
-test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -m ""
+test-integration: $(STAMP)
+	$(PYTEST) -q $(XDIST) -m "integration"
+
+test-slow: $(STAMP)
+	$(PYTEST) -q $(XDIST) -m "slow and not integration"
+
+# The lowest versions of the core dependencies that pyproject allows (requirements/lowest.txt),
+# in their own venv, on the default tier.
+test-lowest:
+	@tools/setup.sh .venv-lowest requirements/lowest.txt test $(PY)
+	.venv-lowest/bin/python -m pytest -q $(XDIST) -m "not slow and not integration" -p no:cacheprovider
+
+test-all: test test-integration test-slow
+
+lock:
+	tools/lock.sh
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) runs/mlflow.db runs/mlartifacts runs/hydra runs/cache
+	rm -rf $(VENV) .venv-lowest runs/mlflow.db runs/mlartifacts runs/hydra runs/cache

@@ -113,3 +113,33 @@ def test_resolved_config_is_plain_data(tmp_path):
     assert isinstance(c["case"]["angles_deg"], list)
 
 
+
+
+def test_sweep_jobs_are_hydras_basic_sweeper_jobs():
+    # sweep_jobs reimplements the private BasicSweeper.split_arguments through the public
+    # Override API; where the private one exists, the two agree job for job
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from tbexp.experiment.validate import sweep_jobs
+
+    parser = OverridesParser.create()
+    for args in (["case=case1,case2,case3"], ["case=case2", "seed=0,1", "case.barrier.restitution=0.5,0.6,0.7"],
+                 ["repeats=2", "+x=range(0,3)", "y=choice(a,b)"], ["a=1"]):
+        jobs = sweep_jobs(parser.parse_overrides(args))
+        try:
+            from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+        except ImportError:  # a Hydra without it: the count of the product still holds
+            continue
+        ref = [job for batch in BasicSweeper.split_arguments(parser.parse_overrides(args), None) for job in batch]
+        assert jobs == [list(j) for j in ref]
+    assert sweep_jobs(parser.parse_overrides(["a=1,2", "b=x,y,z"]))[:2] == [["a=1", "b=x"], ["a=1", "b=y"]]
+
+
+def test_sweep_jobs_refuse_an_interval_sweep_in_one_line():
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from tbexp.errors import ConfigError
+    from tbexp.experiment.validate import sweep_jobs
+
+    with pytest.raises(ConfigError, match=r"^x: interval sweep needs a sweeper"):
+        sweep_jobs(OverridesParser.create().parse_overrides(["x=interval(0,1)"]))

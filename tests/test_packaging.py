@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.integration  # a wheel build and a venv install: make test-integration
+
 ROOT = Path(__file__).resolve().parents[1]
 BUDGET = 1800  # s, generous: a busy machine, a cold pip cache
 
@@ -33,23 +35,32 @@ def installed(tmp_path_factory):
     """(the venv's bin folder, an empty working folder, the environment)."""
     base = tmp_path_factory.mktemp("wheel")
     dist = base / "dist"
-    subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(dist), str(ROOT)],
-                   check=True, capture_output=True, timeout=BUDGET)
+    built = subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(dist), str(ROOT)],
+                           check=True, capture_output=True, text=True, timeout=BUDGET)
     (wheel,) = dist.glob("tbexp-*.whl")
     env_dir = base / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
     bin_dir = env_dir / "bin"
     env = _env(base)
-    proc = subprocess.run([str(bin_dir / "python"), "-m", "pip", "install", "--quiet", str(wheel)],
+    # the lock as constraints: the versions CI tested, and no resolution to wait for
+    proc = subprocess.run([str(bin_dir / "python"), "-m", "pip", "install", "--quiet", "-c",
+                           str(ROOT / "requirements" / "lock.txt"), str(wheel)],
                           capture_output=True, text=True, timeout=BUDGET, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
     work = base / "empty"
     work.mkdir()
-    return bin_dir, work, env
+    return bin_dir, work, env, built.stdout + built.stderr
+
+
+def test_wheel_builds_without_packaging_warnings(installed):
+    # setuptools' warnings about our own configuration (package data outside a package, the
+    # license table) look like errors to a new user installing the checkout
+    log = installed[3]
+    assert "BuildBackendWarning" not in log and "would be ignored" not in log, log[-3000:]
 
 
 def _run(installed, *args: str) -> subprocess.CompletedProcess:
-    bin_dir, work, env = installed
+    bin_dir, work, env, _ = installed
     return subprocess.run([str(bin_dir / "tbexp"), *args], cwd=work, capture_output=True, text=True,
                           timeout=BUDGET, env=env)
 

@@ -24,7 +24,7 @@ import difflib
 import math
 import re
 from pathlib import Path
-from typing import Any, Iterable, Mapping, get_args, get_origin, get_type_hints
+from typing import Any, Iterable, Mapping, Sequence, get_args, get_origin, get_type_hints
 
 from ..errors import ConfigError
 
@@ -384,16 +384,15 @@ def validate_sweep(config: Any, limit: int = 64) -> None:
     gh = GlobalHydra.instance()
     if not gh.is_initialized():
         return
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     loader = gh.config_loader()
     compose_once(loader, limit)
     params = OmegaConf.select(config, "hydra.sweeper.params") or {}
     args = [f"{k}={v}" for k, v in params.items()] + list(config.hydra.overrides.task)
-    batches = BasicSweeper.split_arguments(OverridesParser.create(config_loader=loader).parse_overrides(args), None)
+    jobs = sweep_jobs(OverridesParser.create(config_loader=loader).parse_overrides(args))
     problems: list[str] = []
-    for i, overrides in enumerate([job for batch in batches for job in batch][:limit]):
+    for i, overrides in enumerate(jobs[:limit]):
         try:
             job = loader.load_sweep_config(config, list(overrides))
             with open_dict(job):
@@ -405,6 +404,38 @@ def validate_sweep(config: Any, limit: int = 64) -> None:
             continue
     if problems:
         raise ConfigError("\n".join(problems))
+
+
+def sweep_jobs(overrides: Sequence[Any]) -> list[list[str]]:
+    """Each job's overrides of a basic-sweeper multirun, in the order Hydra launches them.
+
+    What Hydra's ``BasicSweeper.split_arguments`` (a private module) computes, through the
+    public ``Override`` API: the cartesian product of every discrete sweep's values, with the
+    plain overrides in every job (``tests/test_config_schema.py`` compares the two).
+
+    Parameters
+    ----------
+    overrides : sequence of hydra.core.override_parser.types.Override
+        The parsed command-line overrides.
+
+    Raises
+    ------
+    ConfigError
+        A range or interval sweep (the basic sweeper runs discrete sweeps only).
+    """
+    import itertools
+
+    lists: list[list[str]] = []
+    for o in overrides:
+        key = o.get_key_element()
+        if not o.is_sweep_override():
+            lists.append([f"{key}={o.get_value_element_as_str()}"])
+        elif o.is_discrete_sweep():
+            lists.append([f"{key}={v}" for v in o.sweep_string_iterator()])
+        else:
+            raise ConfigError(f"{key}: {o.value_type.name.lower().replace('_', ' ')} needs a sweeper that samples it "
+                              "(e.g. hydra/sweeper=tbexp_optuna); the basic sweeper runs discrete values only")
+    return [list(job) for job in itertools.product(*lists)]
 
 
 def compose_once(loader: Any, limit: int = 64) -> None:

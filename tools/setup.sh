@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Create (or refresh) a venv with exactly the locked environment, then tbexp itself (editable).
+#   tools/setup.sh VENV LOCK EXTRAS [PY]
+# `make setup` runs it with .venv, requirements/lock.txt and test,cluster,ui. It prints one line
+# per step and a running count while pip works, and pip's own output only when pip fails.
+set -euo pipefail
+venv=$1 lock=$2 extras=$3 py=${4:-python3}
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+n=$(grep -c '^[A-Za-z0-9]' "$lock")
+pip_step() {  # pip_step WHAT ARGS...: run pip, showing a count of the packages it has handled
+  local what=$1; shift
+  if ! "$venv/bin/python" -m pip --disable-pip-version-check --no-input "$@" 2>&1 | tee "$log" \
+      | awk -v what="$what" -v n="$n" '
+          /^(Collecting|Requirement already satisfied|Obtaining)/ { k++; printf "\rsetup: %s: %d of ~%d packages", what, k, n; fflush() }
+          END { if (k) printf "\n" }'; then
+    echo "setup: pip failed while $what; its output:" >&2
+    cat "$log" >&2
+    exit 1
+  fi
+}
+echo "setup: creating $venv with $($py --version 2>&1)"
+"$py" -m venv "$venv"
+pip_step "pinning pip" install -c "$lock" pip
+echo "setup: installing the locked environment ($lock, $n packages; 1-3 minutes on a fresh machine)"
+pip_step "installing" install -c "$lock" -e ".[$extras]"
+echo "setup: done. Put tbexp on your PATH with:  . $venv/bin/activate   (or call $venv/bin/tbexp)"
