@@ -43,23 +43,40 @@ STUDY = ["repeats=3", "source.duration=60", "figures.curve_points=4", "progress=
 FIG4 = ("fig4/bandwidth", "fig4/storage_time", "fig4/tb_product_normalized", "fig4/input_energy")
 
 
-def tbexp(args: list[str], runs: Path, cwd: Path, timeout: float = 1800) -> None:
+def tbexp(args: list[str], runs: Path, cwd: Path, timeout: float = 1800) -> str:
+    """Run ``tbexp`` on ``runs``; its stdout (the printed links)."""
     env = dict(os.environ)
     env.pop("MLFLOW_TRACKING_URI", None)
     out = subprocess.run([sys.executable, "-m", "tbexp.cli", *args, f"runs_dir={runs}"], cwd=cwd, env=env,
                          capture_output=True, text=True, timeout=timeout)
     if out.returncode != 0:
         raise RuntimeError(f"tbexp {' '.join(args)} failed:\n{out.stderr[-3000:]}")
+    return out.stdout
 
 
-def make_study(runs: Path, study: str = "ui") -> str:
-    """The three cases and a restitution sweep of Case 2 in one experiment; its name."""
+def printed_links(stdout: str) -> dict[str, str]:
+    """``{view name: link}`` from the lines ``  <name>: http://…`` that a sweep prints at its end."""
+    out = {}
+    for line in stdout.splitlines():
+        name, sep, link = line.strip().partition(": http")
+        if sep and line.startswith("  "):
+            out[name] = "http" + link
+    return out
+
+
+def make_study(runs: Path, study: str = "ui") -> tuple[str, dict[str, dict[str, str]]]:
+    """The three cases and a restitution sweep of Case 2 in one experiment; its name and each sweep's links."""
     cwd = runs.parent
-    tbexp(["-m", "case=case1,case2,case3", f"study={study}", *STUDY, f"hydra.sweep.dir={cwd / 'sweep-cases'}"],
-          runs, cwd)
-    tbexp(["-m", "case=case2", "case.barrier.restitution=0.5,0.7", f"study={study}", *STUDY,
-           f"hydra.sweep.dir={cwd / 'sweep-restitution'}"], runs, cwd)
-    return f"tbexp-{study}"
+    links = {}
+    if (cwd / "links.json").exists():
+        return f"tbexp-{study}", json.loads((cwd / "links.json").read_text())
+    links["cases"] = printed_links(tbexp(["-m", "case=case1,case2,case3", f"study={study}", *STUDY,
+                                          f"hydra.sweep.dir={cwd / 'sweep-cases'}"], runs, cwd))
+    links["restitution"] = printed_links(tbexp(["-m", "case=case2", "case.barrier.restitution=0.5,0.7",
+                                                f"study={study}", *STUDY, f"hydra.sweep.dir={cwd / 'sweep-restitution'}"],
+                                               runs, cwd))
+    (cwd / "links.json").write_text(json.dumps(links, indent=1, ensure_ascii=False))
+    return f"tbexp-{study}", links
 
 
 def free_port() -> int:
@@ -138,70 +155,73 @@ def rest_check(url: str, experiment: str) -> dict:
     return out
 
 
-def _open(ctx, url: str, flt: str, wait_text: str):
-    """A new page on the experiment's runs, in the UI's model-training mode, with a search filter."""
+#: What a line chart shows, read from its Plotly element: the x axis type, and per trace its name,
+#: fill (a band is a trace filled to its neighbour) and points.
+_PLOTS_JS = """() => Array.from(document.querySelectorAll('.js-plotly-plot')).map(el => {
+  let card = el, title = '';
+  for (let i = 0; i < 12 && card; i++) {
+    card = card.parentElement;
+    const t = card && card.querySelector('[title]');
+    if (t && t.getAttribute('title')) { title = t.getAttribute('title'); break; }
+  }
+  const fl = el._fullLayout || {};
+  const box = el.getBoundingClientRect();
+  return {title, xtype: fl.xaxis ? fl.xaxis.type : null, xtitle: fl.xaxis && fl.xaxis.title ? fl.xaxis.title.text : null,
+          visible: box.width > 0 && box.height > 0,
+          traces: (el.data || []).map(t => ({name: t.name || '', fill: t.fill || 'none', n: (t.x || []).length,
+                                            x: Array.from(t.x || []), y: Array.from(t.y || [])})),
+          text: card ? card.innerText : ''};
+})"""
+
+
+def _local(link: str, url: str) -> str:
+    """The printed link (``mlflow ui``'s default address) on the server the check started."""
+    parts = urllib.parse.urlsplit(link)
+    return url.rstrip("/") + link[len(f"{parts.scheme}://{parts.netloc}"):]
+
+
+def workflow_mode(page) -> str:
+    """The UI's mode as the page shows it: the sidebar switch's checked option, else the tab names."""
+    return page.evaluate("""() => {
+      const on = Array.from(document.querySelectorAll('[role=radio][aria-checked=true], [aria-pressed=true],'
+                                                    + ' [data-state=on], [aria-selected=true]'))
+        .map(e => e.innerText.trim()).filter(t => t);
+      return on.join('|');
+    }""")
+
+
+def open_view(ctx, link: str, url: str, wait_text: str):
+    """A new page on a printed link: no click, no typing."""
     page = ctx.new_page()
-    page.set_default_timeout(180_000)
-    page.goto(f"{url}/runs", wait_until="domcontentloaded", timeout=600_000)
-    mode = page.get_by_text("Model training", exact=True)
-    mode.wait_for(timeout=600_000)
-    mode.click()
-    page.wait_for_selector("text=matching runs", timeout=600_000)
+    page.set_default_timeout(600_000)
+    page.goto(_local(link, url), wait_until="domcontentloaded", timeout=600_000)
+    page.wait_for_selector(f"text={wait_text}", timeout=600_000)
     close = page.get_by_role("button", name="Close")
     if close.count() and close.first.is_visible():
-        close.first.click()  # the assistant panel
-    box = page.locator("input[placeholder*='metrics.']").first
-    box.fill(flt)
-    box.press("Enter")
-    page.wait_for_selector(f"text={wait_text}", timeout=600_000)
+        close.first.click()  # the assistant panel, if it opens
     return page
 
 
-def _group_by(page, key: str) -> None:
-    import re
-
-    page.get_by_text("Group by", exact=True).click()
-    page.get_by_role("menuitemcheckbox").filter(has_text=re.compile(f"^{re.escape(key)}$")).first.click()
-    page.keyboard.press("Escape")
-
-
-def _beside(page, anchor, left: bool) -> list:
-    """Visible buttons on the anchor's row, left (or right) of it, sorted by x."""
-    a = anchor.bounding_box()
-    cy = a["y"] + a["height"] / 2
-    out = []
-    for el in page.locator("button, label, [role=radio]").all():
-        bb = el.bounding_box() if el.is_visible() else None
-        if not bb or abs(bb["y"] + bb["height"] / 2 - cy) > 15:
-            continue
-        if (left and bb["x"] + bb["width"] <= a["x"] + 2) or (not left and bb["x"] >= a["x"] + a["width"] - 2):
-            out.append((bb["x"], el))
-    return [el for _, el in sorted(out, key=lambda t: t[0])]
+def plots(page, want: int, budget_ms: int = 600_000) -> list[dict]:
+    """The page's line charts once ``want`` of them have drawn their traces."""
+    deadline = time.time() + budget_ms / 1000
+    got: list[dict] = []
+    while time.time() < deadline:
+        got = [p for p in page.evaluate(_PLOTS_JS) if p["traces"]]
+        if len(got) >= want and all(len(p["traces"]) > 0 for p in got):
+            page.wait_for_timeout(2000)
+            return [p for p in page.evaluate(_PLOTS_JS) if p["traces"]]
+        page.wait_for_timeout(2000)
+    return got
 
 
-def _chart_view(page) -> None:
-    """The middle one of the three view toggles left of the search box (table | chart | artifacts)."""
-    _beside(page, page.locator("input[placeholder*='metrics.']").first, left=True)[1].click()
-    page.wait_for_selector("text=fig4/tb_product_normalized", timeout=600_000)
+def screenshots(url: str, links: dict[str, dict[str, str]], out: Path, user_data: Path) -> dict:
+    """Open each printed link in a fresh profile, read its charts, save screenshots.
 
-
-def _count(page) -> dict:
-    return {
-        "groups": page.locator("text=/^Group: /").count(),
-        "traces": page.locator(".js-plotly-plot .scatterlayer .trace").count(),
-        "bands": page.locator(".js-plotly-plot .scatterlayer .trace path.js-fill").count(),
-        "charts": page.locator(".js-plotly-plot").count(),
-    }
-
-
-def screenshots(url: str, experiment_id: str, out: Path, user_data: Path) -> dict:
-    """Screenshots of the runs table and the Fig. 4 chart views; what the DOM shows.
-
-    - ``mlflow_runs_table.png``: the angle runs (flat, filterable) with their params;
-    - ``mlflow_fig4_chart.png``: the series runs grouped by ``job`` (Case 1/2/3 and the two
-      restitutions of Case 2), x axis = ``fig4/input_energy``: mean line and min–max band per
-      group;
-    - ``mlflow_restitution_chart.png``: Case 2 only (restitution 0.5, 0.6, 0.7).
+    - ``mlflow_fig4_energy.png``: the cases sweep's Fig. 4 link as it opens (against input energy, log x);
+    - ``mlflow_fig4_theta0.png``: the same page, its θ0 section (scrolled to: no click);
+    - ``mlflow_restitution.png``: the restitution sweep's Fig. 4 link (0.5 and 0.7 on one chart);
+    - ``mlflow_angles_table.png``: the cases sweep's angle table link.
     """
     from playwright.sync_api import sync_playwright
 
@@ -210,30 +230,30 @@ def screenshots(url: str, experiment_id: str, out: Path, user_data: Path) -> dic
     with sync_playwright() as p:
         ctx = p.chromium.launch_persistent_context(
             str(user_data), executable_path=CHROMIUM, headless=True,
-            args=[a for a in CHROMIUM_ARGS if a != "--headless"], viewport={"width": 1600, "height": 1100})
-        base = f"{url}/#/experiments/{experiment_id}"
+            args=[a for a in CHROMIUM_ARGS if a != "--headless"], viewport={"width": 1600, "height": 1300})
         page = None
         try:
-            page = _open(ctx, base, "tags.`tbexp.kind` = 'angle'", "θ0=")
-            page.wait_for_timeout(3000)
-            page.screenshot(path=str(out / "mlflow_runs_table.png"))
+            fig4 = next(v for k, v in links["cases"].items() if k.startswith("Fig. 4"))
+            page = open_view(ctx, fig4, url, "Fig. 4 vs input energy")
+            found["mode"] = workflow_mode(page)
+            found["genai_page"] = page.locator("text=/Send your first trace/i").count()
+            found["fig4"] = plots(page, 6)
+            page.screenshot(path=str(out / "mlflow_fig4_energy.png"))
+            page.get_by_text("Fig. 4 vs θ0", exact=False).first.scroll_into_view_if_needed()
+            page.wait_for_timeout(1500)
+            page.screenshot(path=str(out / "mlflow_fig4_theta0.png"))
+            rest = next(v for k, v in links["restitution"].items() if k.startswith("Fig. 4"))
+            page = open_view(ctx, rest, url, "Fig. 4 vs input energy")
+            found["restitution"] = plots(page, 6)
+            page.screenshot(path=str(out / "mlflow_restitution.png"))
+            angles = next(v for k, v in links["cases"].items() if k.startswith("angles"))
+            page = open_view(ctx, angles, url, "θ0=")
+            page.wait_for_timeout(4000)
+            found["table_headers"] = page.evaluate(
+                "() => Array.from(document.querySelectorAll('.ag-header-cell-text, .ag-header-group-text'))"
+                ".map(e => e.innerText.trim())")
             found["table_rows"] = page.locator("text=/θ0=/").count()
-            page = _open(ctx, base, "tags.`tbexp.kind` = 'series'", "repeat 1")
-            _group_by(page, "job")
-            _chart_view(page)
-            found["x_axis"] = "step = input energy (µJ kg⁻¹ m⁻²)"  # the fig4/* steps are the energies
-            page.wait_for_timeout(8000)
-            page.screenshot(path=str(out / "mlflow_fig4_chart.png"))
-            found.update(_count(page))
-            try:  # Case 2 alone: restitution 0.5, 0.6, 0.7 (the same groups are in the chart above)
-                page = _open(ctx, base, "tags.`tbexp.kind` = 'series' and tags.case = 'case2'", "repeat 1")
-                _group_by(page, "job")
-                _chart_view(page)
-                page.wait_for_timeout(8000)
-                page.screenshot(path=str(out / "mlflow_restitution_chart.png"))
-                found["restitution"] = _count(page)
-            except Exception as exc:
-                found["restitution"] = f"not captured: {type(exc).__name__}"
+            page.screenshot(path=str(out / "mlflow_angles_table.png"))
         except Exception:
             if page is not None:
                 page.screenshot(path=str(out / "mlflow_failure.png"))
@@ -251,18 +271,20 @@ def main(argv=None) -> int:
     tmp = a.keep or Path(tempfile.mkdtemp(prefix="tbexp-ui-"))
     tmp.mkdir(parents=True, exist_ok=True)
     runs = tmp / "runs"
-    if not (runs / "mlflow.db").exists():
-        make_study(runs)
+    experiment, links = make_study(runs)
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     log = tmp / "mlflow-ui.log"
     proc = start_ui(f"sqlite:///{runs / 'mlflow.db'}", port, log)
     try:
         wait_ready(url, proc, log)
-        check = rest_check(url, "tbexp-ui")
+        check = rest_check(url, experiment)
         print(json.dumps(check, indent=1))
-        dom = screenshots(url, check["experiment_id"], a.out, tmp / "chromium-profile")
-        print(json.dumps(dom, indent=1))
+        profile = Path(tempfile.mkdtemp(prefix="chromium-profile-", dir=tmp))  # fresh: nothing remembered
+        dom = screenshots(url, links, a.out, profile)
+        (tmp / "dom.json").write_text(json.dumps(dom, indent=1, ensure_ascii=False))
+        print(json.dumps({k: v for k, v in dom.items() if k not in ("fig4", "restitution")}, indent=1,
+                         ensure_ascii=False))
     finally:
         stop(proc)
         if a.keep is None:

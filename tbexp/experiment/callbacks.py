@@ -153,11 +153,37 @@ class TrackingCallback(Callback):
             line = f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})"
             print(line)
             _sweep_logged(tracker, line)
+            _print_views(tracker, run_id, f"tags.`tbexp.sweep_run` = '{run_id}'",
+                         _sweep_label(config))
         except BaseException as exc:
             log.error("tbexp: sweep summary failed: %s: %s", type(exc).__name__, exc)
             self._closed = True
             tracker.finish(run_id, "FAILED" if isinstance(exc, Exception) else "KILLED")
             raise
+
+
+def _sweep_label(config) -> str:
+    """``<study>: <swept overrides>``, the sweep run's name."""
+    overrides = sorted(config.hydra.overrides.task)
+    keys = swept_keys(overrides)
+    return f"{config.get('study', '')}: {' '.join(o for o in overrides if o.split('=')[0] in keys)}"[:240]
+
+
+def _print_views(tracker, run_id: str, search: str, label: str) -> None:
+    """Save the UI views of a sweep (or a job) and print their links; a failure is one line, not an error."""
+    try:
+        links = tracker.save_views(label, run_id, search)
+    except Exception as exc:  # the runs are logged: the views are a convenience
+        print(f"tbexp: MLflow UI views not saved ({type(exc).__name__}: {str(exc)[:300]})")
+        return
+    from ..tracking.views import ui_base_url
+
+    base = ui_base_url(tracker.uri)
+    serve = "" if tracker.uri.startswith(("http://", "https://")) else (
+        f" (start it with: mlflow ui --backend-store-uri {tracker.uri} --host 127.0.0.1 --port 5000 --workers 1)")
+    print(f"tbexp: MLflow UI at {base}{serve}:")
+    for name, link in links.items():
+        print(f"  {name}: {link}")
 
 
 def _sweep_logged(tracker, line: str) -> None:

@@ -289,6 +289,11 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     log.info("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     if run_id:
         log.info(f"MLflow run {run_id} in {tracker.uri}" + (" (already logged: reused)" if reused else ""))
+        if parent is None and show:  # a single job: its own views (a sweep's are printed at its end)
+            from .callbacks import _print_views
+
+            _print_views(tracker, run_id, f"tags.`tbexp.case_run` = '{run_id}'",
+                         label_of(study.case, parse_overrides(overrides), name_keys))
     return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "tests": len(outcome.results),
             "failed": len(outcome.failed), "failures": failure_groups(outcome.results),
             "cfg": to_container(cfg) if not isinstance(cfg, dict) else cfg}

@@ -281,8 +281,43 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
                    for t in sorted(tests, key=lambda t: t.theta0_deg) if _finite(t.metrics.get(m))]
             if pts:
                 s.series[f"fig4/{m}"] = pts
+        s.series["fig4/theta0_deg"] = [(steps.get(float(t.theta0_deg), theta_step(t.theta0_deg)), float(t.theta0_deg))
+                                       for t in sorted(tests, key=lambda t: t.theta0_deg)]
         runs.append(s)
+    runs += _band_runs(outcome.rows, steps, label, common_tags, common_params)
     return JobLog(job_key=study.job_key, runs=runs)
+
+
+def _band_runs(rows, steps: Mapping[float, int], label: str, common_tags: Mapping[str, Any],
+               common_params: Mapping[str, Any]) -> list:
+    """The job's two *band* runs: ``fig4/<metric>`` = mean + std and mean − std at every grid angle.
+
+    Grouped by ``job`` with MLflow's *average* aggregation, a line chart of the pair draws the
+    mean (their average) and a band from mean − std to mean + std (MLflow shades a group's
+    min–max): Fig. 4's error bands, natively, with one legend entry per job.
+    """
+    from ..tracking._mlflow import TAG_KIND
+
+    out = []
+    for sign, name in ((1.0, "mean+std"), (-1.0, "mean-std")):
+        b = RunLog(key=f"band {name}", name=f"{label} {name}")
+        b.tags = {TAG_KIND: "band", "band": name, **common_tags}
+        b.params = {**common_params, "band": name}
+        for m in FIG4_METRICS:
+            pts = []
+            for r in rows:
+                mean, std = r.get(f"{m}_mean"), r.get(f"{m}_std")
+                if _finite(mean):
+                    pts.append((steps[float(r["theta0_deg"])], float(mean) + sign * (float(std) if _finite(std) else 0.0)))
+            if pts:
+                b.series[f"fig4/{m}"] = pts
+        b.series["fig4/theta0_deg"] = [(steps[float(r["theta0_deg"])], float(r["theta0_deg"])) for r in rows]
+        # the x axis against input energy: the angle's mean energy itself (the band's width is on y only)
+        if any(_finite(r.get("input_energy_mean")) for r in rows):
+            b.series["fig4/input_energy"] = [(steps[float(r["theta0_deg"])], float(r["input_energy_mean"]))
+                                             for r in rows if _finite(r.get("input_energy_mean"))]
+        out.append(b)
+    return out
 
 
 def job_summary(outcome, *, overrides: Sequence[str], run_id: str | None, sweep_run: str | None,

@@ -385,6 +385,21 @@ class MlflowTracker:
                             tags=[InputTag("mlflow.data.context", d.context)]) for d in datasets]
         retry(self.client.log_inputs, run_id, datasets=ins)
 
+    # --- saved views of the UI ------------------------------------------------------------------
+    def save_views(self, label: str, run_id: str, search: str) -> dict[str, str]:
+        """Write the saved views (Fig. 4, angles) of the jobs ``search`` selects; ``{view name: link}``.
+
+        The links open MLflow 3.18's UI in its Model-training mode, on the view (see
+        :mod:`tbexp.tracking.views`); the views are also in the experiment page's saved views.
+        """
+        from .views import save_views, sweep_views, ui_base_url, view_link
+
+        views = sweep_views(label, f"tbexp-{run_id}", search)
+        save_views(self.client, self.experiment_id, views)
+        base = ui_base_url(self.uri)
+        return {name: view_link(base, self.experiment_id, key, charts=key.endswith("-fig4"))
+                for key, (name, _) in views.items()}
+
     # --- reading back ----------------------------------------------------------------------------
     def read_text(self, run_id: str, name: str) -> str:
         with tempfile.TemporaryDirectory() as tmp:
