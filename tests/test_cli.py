@@ -106,6 +106,7 @@ def test_an_unknown_case_option_is_one_line_naming_the_nearest_and_exits_2(tmp_p
     lines = error_lines(out.stderr)
     assert len(lines) == 1 and "Traceback" not in out.stderr
     assert lines[0].startswith("tbexp: error: case=case4: no config 'case4' in group 'case' (did you mean case3?)")
+    assert "available: case1, case2, case3," in lines[0] and "_base" not in lines[0]  # not the internal base
     assert not (tmp_path / "runs").exists()  # nothing ran
 
 

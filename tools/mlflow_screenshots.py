@@ -158,20 +158,44 @@ def rest_check(url: str, experiment: str) -> dict:
 #: What a line chart shows, read from its Plotly element: the x axis type, and per trace its name,
 #: fill (a band is a trace filled to its neighbour) and points.
 _PLOTS_JS = """() => Array.from(document.querySelectorAll('.js-plotly-plot')).map(el => {
-  let card = el, title = '';
-  for (let i = 0; i < 12 && card; i++) {
+  let card = el;
+  for (let i = 0; i < 12 && card.parentElement; i++) {
     card = card.parentElement;
-    const t = card && card.querySelector('[title]');
-    if (t && t.getAttribute('title')) { title = t.getAttribute('title'); break; }
+    if (card.innerText && card.innerText.includes(' (fig4/') && card.querySelector('[title]')) break;
   }
+  const title = card.querySelector('[title]') ? card.querySelector('[title]').getAttribute('title') : '';
+  const scroller = e => { for (let p = e.parentElement; p; p = p.parentElement) {
+      const o = getComputedStyle(p).overflowY; if (o === 'auto' || o === 'scroll' || o === 'hidden') return p; }
+    return null; };
+  const legend = Array.from(card.querySelectorAll('span, div')).filter(e => e.children.length === 0
+      && / \\(fig4\\//.test(e.innerText || '')).map(e => {
+    const r = e.getBoundingClientRect(), s = scroller(e), b = s ? s.getBoundingClientRect() : r;
+    return {label: e.innerText.trim(), shown: r.height > 0 && r.top >= b.top - 1 && r.bottom <= b.bottom + 1};
+  });
   const fl = el._fullLayout || {};
   const box = el.getBoundingClientRect();
-  return {title, xtype: fl.xaxis ? fl.xaxis.type : null, xtitle: fl.xaxis && fl.xaxis.title ? fl.xaxis.title.text : null,
-          visible: box.width > 0 && box.height > 0,
+  return {title, xtype: fl.xaxis ? fl.xaxis.type : null,
+          xtitle: fl.xaxis && fl.xaxis.title ? fl.xaxis.title.text : null, visible: box.width > 0 && box.height > 0,
+          legend,
           traces: (el.data || []).map(t => ({name: t.name || '', fill: t.fill || 'none', n: (t.x || []).length,
-                                            x: Array.from(t.x || []), y: Array.from(t.y || [])})),
-          text: card ? card.innerText : ''};
+                                            x: Array.from(t.x || []), y: Array.from(t.y || [])}))};
 })"""
+
+
+def case_means(url: str, experiment_id: str) -> dict:
+    """``{job: {fig4/<metric>: {step: (mean, std)}}}`` from the case runs' ``fig4/<metric>`` and ``_std`` series."""
+    runs = _api(url, "runs/search", {"experiment_ids": [experiment_id], "filter": "tags.`tbexp.kind` = 'case'",
+                                     "max_results": 1000}).get("runs", [])
+    out: dict = {}
+    for r in runs:
+        job = {t["key"]: t["value"] for t in r["data"].get("tags", [])}.get("job", r["info"]["run_name"])
+        for key in FIG4[:3]:
+            hist = {}
+            for suffix in ("", "_std"):
+                got = _api(url, "metrics/get-history", params={"run_id": r["info"]["run_id"], "metric_key": key + suffix})
+                hist[suffix] = {int(m["step"]): float(m["value"]) for m in got.get("metrics", [])}
+            out.setdefault(job, {})[key] = {s: (v, hist["_std"].get(s, 0.0)) for s, v in hist[""].items()}
+    return out
 
 
 def _local(link: str, url: str) -> str:
@@ -180,13 +204,21 @@ def _local(link: str, url: str) -> str:
     return url.rstrip("/") + link[len(f"{parts.scheme}://{parts.netloc}"):]
 
 
-def workflow_mode(page) -> str:
-    """The UI's mode as the page shows it: the sidebar switch's checked option, else the tab names."""
+def workflow_mode(page) -> dict:
+    """What says which mode the UI is in: the GenAI / Model-training switch's state, the stored choice, the sidebar."""
     return page.evaluate("""() => {
-      const on = Array.from(document.querySelectorAll('[role=radio][aria-checked=true], [aria-pressed=true],'
-                                                    + ' [data-state=on], [aria-selected=true]'))
-        .map(e => e.innerText.trim()).filter(t => t);
-      return on.join('|');
+      const state = e => { const out = {};
+        for (let p = e, i = 0; p && i < 4; p = p.parentElement, i++)
+          for (const a of ['aria-checked', 'aria-pressed', 'aria-selected', 'data-state', 'data-checked'])
+            if (p.getAttribute && p.getAttribute(a) !== null && !(a in out)) out[a] = p.getAttribute(a);
+        return out; };
+      const leaf = t => Array.from(document.querySelectorAll('button, label, span, div, [role=radio]'))
+        .find(e => (e.innerText || '').trim() === t && e.children.length <= 1);
+      const ml = leaf('Model training'), gen = leaf('GenAI');
+      const nav = Array.from(document.querySelectorAll('nav a, aside a, a')).map(a => (a.innerText || '').trim())
+        .filter(t => t);
+      return {model_training: ml ? state(ml) : null, genai: gen ? state(gen) : null,
+              stored: window.localStorage.getItem('mlflow.workflowType_v1'), nav};
     }""")
 
 
@@ -202,56 +234,75 @@ def open_view(ctx, link: str, url: str, wait_text: str):
     return page
 
 
-def plots(page, want: int, budget_ms: int = 600_000) -> list[dict]:
-    """The page's line charts once ``want`` of them have drawn their traces."""
+def plots(page, want: int, x_title: str | None = None, budget_ms: int = 600_000) -> list[dict]:
+    """The drawn line charts (with ``x_title`` as their x axis' title, if given), once ``want`` are drawn.
+
+    MLflow draws a chart card only when it is scrolled into view: the caller scrolls first.
+    """
+    def drawn():
+        got = [p for p in page.evaluate(_PLOTS_JS) if p["traces"] and p["visible"]]
+        return [p for p in got if x_title is None or p["xtitle"] == x_title]
+
     deadline = time.time() + budget_ms / 1000
     got: list[dict] = []
     while time.time() < deadline:
-        got = [p for p in page.evaluate(_PLOTS_JS) if p["traces"]]
-        if len(got) >= want and all(len(p["traces"]) > 0 for p in got):
-            page.wait_for_timeout(2000)
-            return [p for p in page.evaluate(_PLOTS_JS) if p["traces"]]
+        got = drawn()
+        if len(got) >= want:
+            page.wait_for_timeout(3000)  # the last traces and the legends
+            return drawn()
         page.wait_for_timeout(2000)
     return got
 
 
+def _scroll_to(page, text: str) -> None:
+    """Scroll (no click) until the section titled ``text`` is at the top of the charts."""
+    page.get_by_text(text, exact=False).first.evaluate("e => e.scrollIntoView({block: 'start'})")
+    page.wait_for_timeout(1500)
+
+
 def screenshots(url: str, links: dict[str, dict[str, str]], out: Path, user_data: Path) -> dict:
-    """Open each printed link in a fresh profile, read its charts, save screenshots.
+    """Open the printed links in a fresh profile, read their charts and table, save screenshots.
 
     - ``mlflow_fig4_energy.png``: the cases sweep's Fig. 4 link as it opens (against input energy, log x);
-    - ``mlflow_fig4_theta0.png``: the same page, its θ0 section (scrolled to: no click);
+    - ``mlflow_fig4_theta0.png``: the same page scrolled to its θ0 section (a scroll, no click);
     - ``mlflow_restitution.png``: the restitution sweep's Fig. 4 link (0.5 and 0.7 on one chart);
-    - ``mlflow_angles_table.png``: the cases sweep's angle table link.
+    - ``mlflow_angles_table.png``: the cases sweep's angle-table link.
+
+    Returns what the pages showed: ``mode`` (:func:`workflow_mode`), ``genai_page`` (the GenAI
+    placeholder's count), the charts (``energy``, ``theta0``, ``restitution``: :data:`_PLOTS_JS`)
+    and the table's ``table_headers`` and ``table_rows``.
     """
     from playwright.sync_api import sync_playwright
+
+    from tbexp.tracking.views import ENERGY_SECTION, THETA_SECTION
 
     out.mkdir(parents=True, exist_ok=True)
     found: dict = {}
     with sync_playwright() as p:
         ctx = p.chromium.launch_persistent_context(
             str(user_data), executable_path=CHROMIUM, headless=True,
-            args=[a for a in CHROMIUM_ARGS if a != "--headless"], viewport={"width": 1600, "height": 1300})
+            args=[a for a in CHROMIUM_ARGS if a != "--headless"], viewport={"width": 1500, "height": 1650})
         page = None
         try:
             fig4 = next(v for k, v in links["cases"].items() if k.startswith("Fig. 4"))
-            page = open_view(ctx, fig4, url, "Fig. 4 vs input energy")
+            page = open_view(ctx, fig4, url, ENERGY_SECTION[:40])
             found["mode"] = workflow_mode(page)
             found["genai_page"] = page.locator("text=/Send your first trace/i").count()
-            found["fig4"] = plots(page, 6)
+            found["energy"] = plots(page, 3, "Step")
             page.screenshot(path=str(out / "mlflow_fig4_energy.png"))
-            page.get_by_text("Fig. 4 vs θ0", exact=False).first.scroll_into_view_if_needed()
-            page.wait_for_timeout(1500)
+            _scroll_to(page, THETA_SECTION[:30])
+            found["theta0"] = plots(page, 3, "fig4/theta0_deg")
             page.screenshot(path=str(out / "mlflow_fig4_theta0.png"))
             rest = next(v for k, v in links["restitution"].items() if k.startswith("Fig. 4"))
-            page = open_view(ctx, rest, url, "Fig. 4 vs input energy")
-            found["restitution"] = plots(page, 6)
+            page = open_view(ctx, rest, url, ENERGY_SECTION[:40])
+            found["restitution"] = plots(page, 3, "Step")
             page.screenshot(path=str(out / "mlflow_restitution.png"))
             angles = next(v for k, v in links["cases"].items() if k.startswith("angles"))
             page = open_view(ctx, angles, url, "θ0=")
             page.wait_for_timeout(4000)
             found["table_headers"] = page.evaluate(
-                "() => Array.from(document.querySelectorAll('.ag-header-cell-text, .ag-header-group-text'))"
-                ".map(e => e.innerText.trim())")
+                "() => Array.from(document.querySelectorAll('.ag-header-cell'))"
+                ".map(e => (e.innerText || '').trim() || e.getAttribute('col-id') || '')")
             found["table_rows"] = page.locator("text=/θ0=/").count()
             page.screenshot(path=str(out / "mlflow_angles_table.png"))
         except Exception:
@@ -283,7 +334,7 @@ def main(argv=None) -> int:
         profile = Path(tempfile.mkdtemp(prefix="chromium-profile-", dir=tmp))  # fresh: nothing remembered
         dom = screenshots(url, links, a.out, profile)
         (tmp / "dom.json").write_text(json.dumps(dom, indent=1, ensure_ascii=False))
-        print(json.dumps({k: v for k, v in dom.items() if k not in ("fig4", "restitution")}, indent=1,
+        print(json.dumps({k: v for k, v in dom.items() if k not in ("energy", "theta0", "restitution")}, indent=1,
                          ensure_ascii=False))
     finally:
         stop(proc)

@@ -84,7 +84,7 @@ def _hydra_message(exc: BaseException) -> str | None:
 
     if isinstance(exc, MissingConfigException) and exc.missing_cfg_file and exc.options is not None:
         group, _, name = str(exc.missing_cfg_file).rpartition("/")
-        opts = [str(o) for o in exc.options]
+        opts = [str(o) for o in exc.options if not str(o).startswith("_")]  # not the internal bases (case/_base)
         return (f"{group}={name}: no config {name!r} in group {group!r}{did_you_mean(name, opts)}; "
                 f"available: {', '.join(opts)}")
     if isinstance(exc, OverrideParseException):

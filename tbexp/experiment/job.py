@@ -146,11 +146,33 @@ def summary_text(outcome: StudyOutcome) -> str:
             f"{r['theta0_deg']:7.2f} {r.get('input_energy_mean', float('nan')):14.2e} {ms('bandwidth', '.4f'):>17} "
             f"{ms('storage_time', '.2f'):>15} {ms('tb_product_normalized', '.3f'):>15} {r.get('tb_product_normalized_n', 0):3d}"
         )
+    lines += _more_metrics(outcome.rows)
     if outcome.failed:
         from .results import failure_summary
 
         lines.append(failure_summary(outcome.results))
     return "\n".join(lines)
+
+
+#: The metrics of the default analysis (``analyzers=default``): the table above and the impacts.
+DEFAULT_METRICS = frozenset({"input_energy", "bandwidth", "storage_time", "tb_product", "tb_product_normalized",
+                             "envelope_peaks", "envelope_end", "n_impacts", "last_impact_time"})
+
+
+def _more_metrics(rows) -> list[str]:
+    """The per-angle means of the metrics beyond the default analysis (``analyzers=full``: wavelet,
+    harmonics, eq. 4), and where they are logged; nothing for the default analysis."""
+    names = sorted({k[:-5] for r in rows for k in r if k.endswith("_mean")} - DEFAULT_METRICS)
+    if not names:
+        return []
+    width = max(len(n) for n in names)
+    out = [f"{len(names)} more metrics, per-angle means (all in angles.csv; in MLflow as <metric>_mean/_std/_n "
+           "on the angle runs, per test on the test runs):",
+           f"{'θ0 (°)':>{width}} " + " ".join(f"{r['theta0_deg']:>10.2f}" for r in rows)]
+    for n in names:
+        out.append(f"{n:>{width}} " + " ".join(f"{r[f'{n}_mean']:>10.4g}" if f"{n}_mean" in r else f"{'-':>10}"
+                                               for r in rows))
+    return out
 
 
 def run_job(cfg: Any) -> dict:

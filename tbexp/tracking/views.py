@@ -21,7 +21,7 @@ import time
 import urllib.parse
 from typing import Any, Mapping, Sequence
 
-__all__ = ["SHARED_VIEW_PREFIX", "FIG4_CHARTS", "UNITS", "TB_METRICS", "fig4_view", "angles_view", "envelope",
+__all__ = ["SHARED_VIEW_PREFIX", "FIG4_CHARTS", "ENERGY_SECTION", "THETA_SECTION", "UNITS", "TB_METRICS", "fig4_view", "angles_view", "envelope",
            "view_link", "ui_base_url", "save_views", "sweep_views"]
 
 SHARED_VIEW_PREFIX = "mlflow.sharedViewState."
@@ -36,6 +36,10 @@ TB_METRICS = ("bandwidth", "storage_time", "tb_product", "tb_product_normalized"
 #: Fig. 4's panels: the metric and its title.
 FIG4_CHARTS = (("bandwidth", "bandwidth Δω"), ("storage_time", "storage time Δt"),
                ("tb_product_normalized", "normalised product ΔtΔω/1.75"))
+
+#: The sections' titles: the x axes' quantities and units (MLflow labels a Step axis "Step").
+ENERGY_SECTION = "Fig. 4 vs input energy: x = Step = input energy in µJ kg⁻¹ m⁻², log scale (mean ± std)"
+THETA_SECTION = "Fig. 4 vs θ0: x = fig4/theta0_deg in degrees (mean ± std)"
 
 _OTHER_FIG4 = ("fig4/tb_product", "fig4/input_energy", "fig4/theta0_deg")
 
@@ -60,7 +64,7 @@ def _hidden(uuid: str, section: str, metric: str) -> dict:
 
 def _ui_state(search: str, charts: list, sections: list, group_tag: str | None, columns: Sequence[str] = ()) -> dict:
     return {
-        "searchFilter": search, "orderByKey": "attributes.start_time", "orderByAsc": False, "startTime": "ALL",
+        "searchFilter": search, "orderByKey": "tags.`mlflow.runName`", "orderByAsc": True, "startTime": "ALL",
         "lifecycleFilter": "Active", "modelVersionFilter": "All Runs", "datasetsFilter": [],
         "selectedColumns": list(columns), "runsHiddenMode": "SHOW_ALL", "compareRunCharts": charts,
         "compareRunSections": sections, "isAccordionReordered": True, "useGroupedValuesInCharts": True,
@@ -84,13 +88,20 @@ def fig4_view(search: str) -> dict:
         An MLflow search filter (``tags.`tbexp.kind` = 'band'`` and more).
     """
     energy, theta = "tbexp-fig4-energy", "tbexp-fig4-theta0"
-    charts = [_line(f"tbexp-energy-{m}", energy, f"fig4/{m}", f"{t} ({UNITS[m]}) vs input energy (J kg⁻¹ m⁻², log)",
-                    "fig4/input_energy", True) for m, t in FIG4_CHARTS]
+    # MLflow 3.18 draws a log x axis only against Step (a metric x axis is always linear): the
+    # fig4/* steps are the input energy in µJ kg⁻¹ m⁻² (:func:`tbexp.experiment.joblog.energy_step`)
+    charts = [_line(f"tbexp-energy-{m}", energy, f"fig4/{m}", f"{t} ({UNITS[m]}) vs input energy (log)", "", True)
+              for m, t in FIG4_CHARTS]
+    for c in charts:
+        c["xAxisKey"] = "step"
     charts += [_line(f"tbexp-theta0-{m}", theta, f"fig4/{m}", f"{t} ({UNITS[m]}) vs θ0 (deg)", "fig4/theta0_deg", False)
                for m, t in FIG4_CHARTS]
     charts += [_hidden(f"tbexp-hidden-{k.split('/')[1]}", energy, k) for k in _OTHER_FIG4]
-    sections = [{"uuid": energy, "name": "Fig. 4 vs input energy (mean ± std)", "display": True, "isReordered": True},
-                {"uuid": theta, "name": "Fig. 4 vs θ0 (mean ± std)", "display": True, "isReordered": True}]
+    # one chart per row: a card's legend is two lines high, and "<job> (<metric>)" per group must fit
+    sections = [{"uuid": energy, "name": ENERGY_SECTION, "display": True, "isReordered": True, "columns": 1,
+                 "cardHeight": 380},
+                {"uuid": theta, "name": THETA_SECTION, "display": True, "isReordered": True, "columns": 1,
+                 "cardHeight": 380}]
     return _ui_state(search, charts, sections, "job")
 
 
