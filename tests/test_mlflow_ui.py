@@ -156,9 +156,10 @@ def test_each_sweep_prints_a_fig4_link_in_the_training_view(ui, sweep):
 @pytest.mark.integration
 def test_the_printed_link_lands_in_the_model_training_view_in_a_fresh_profile(ui):
     dom = ui["dom"]
-    assert dom["genai_page"] == 0  # not "Send your first trace"
-    assert dom["mode"]["stored"] in (None, "\"machine_learning\"")  # nothing remembered: the link chose it
-    assert "Models" in dom["mode"]["nav"]  # the training view's sidebar (the GenAI one has no model list)
+    mode = dom["mode"]
+    assert mode["shifted"] and mode["highlight"] == pytest.approx(0.67, abs=0.05)  # the switch on "Model training"
+    assert mode["stored"] is None  # nothing remembered in the fresh profile: the link chose the mode
+    assert dom["genai_page"] == 0 and "Runs" in mode["nav"]  # not the GenAI "Send your first trace" page
 
 
 @pytest.mark.slow

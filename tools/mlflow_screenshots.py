@@ -205,20 +205,23 @@ def _local(link: str, url: str) -> str:
 
 
 def workflow_mode(page) -> dict:
-    """What says which mode the UI is in: the GenAI / Model-training switch's state, the stored choice, the sidebar."""
+    """Which mode the UI shows, read from its GenAI / Model-training switch (top left) and the sidebar.
+
+    The switch (``mlflow.sidebar.workflow_switch`` in 3.18) slides a highlight under the chosen
+    option: 39 % of its width under *GenAI* on the left, 67 % under *Model training* (shifted
+    right). ``highlight`` is its width fraction and ``shifted`` whether it is moved right.
+    """
     return page.evaluate("""() => {
-      const state = e => { const out = {};
-        for (let p = e, i = 0; p && i < 4; p = p.parentElement, i++)
-          for (const a of ['aria-checked', 'aria-pressed', 'aria-selected', 'data-state', 'data-checked'])
-            if (p.getAttribute && p.getAttribute(a) !== null && !(a in out)) out[a] = p.getAttribute(a);
-        return out; };
-      const leaf = t => Array.from(document.querySelectorAll('button, label, span, div, [role=radio]'))
-        .find(e => (e.innerText || '').trim() === t && e.children.length <= 1);
-      const ml = leaf('Model training'), gen = leaf('GenAI');
-      const nav = Array.from(document.querySelectorAll('nav a, aside a, a')).map(a => (a.innerText || '').trim())
-        .filter(t => t);
-      return {model_training: ml ? state(ml) : null, genai: gen ? state(gen) : null,
-              stored: window.localStorage.getItem('mlflow.workflowType_v1'), nav};
+      const btn = Array.from(document.querySelectorAll('[role=button]'))
+        .find(e => (e.innerText || '').trim() === 'Model training');
+      let highlight = null, shifted = null;
+      if (btn) {
+        const box = btn.parentElement, h = box.firstElementChild;
+        highlight = h.getBoundingClientRect().width / box.getBoundingClientRect().width;
+        shifted = h.getBoundingClientRect().left > box.getBoundingClientRect().left + 5;
+      }
+      const nav = Array.from(document.querySelectorAll('a')).map(a => (a.innerText || '').trim()).filter(t => t);
+      return {highlight, shifted, stored: window.localStorage.getItem('mlflow.workflowType_v1'), nav};
     }""")
 
 

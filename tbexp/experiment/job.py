@@ -116,10 +116,11 @@ def study_description(c: dict) -> str:
         "barrier and magnets (Cases 1–3), over a grid of release angles θ0, repeated tests per angle.\n\n"
         "Runs (tag `tbexp.kind`): `sweep` (a multirun: comparison.csv, fig4_comparison.png), `case` (one per "
         "Hydra job; Fig. 4 as step metrics `fig4/*`, step = input energy in µJ kg⁻¹ m⁻²), `angle` (per-angle mean/std/n; params "
-        "case, θ0, input energy and the swept overrides), `series` (one per repeat over the grid: group by case "
-        "for mean and min–max bands), `test` (one per test, under its angle run).\n\n"
-        "Fig. 4 in the Chart view: filter `tags.`tbexp.kind` = 'series'`, group by `case`; the x axis (Step) "
-        "is the input energy in µJ kg⁻¹ m⁻² (log scale in the chart's settings, as the paper). See docs/mlflow.md."
+        "case, θ0, input energy and the swept overrides), `band` (two per job: mean + std and mean − std, grouped by "
+        "job for the mean and a ± std band), `series` (one per repeat over the grid), `test` (one per test, under "
+        "its angle run).\n\n"
+        "Fig. 4: the saved views (top right: \"Fig. 4: …\", \"angles: …\") that each sweep writes and prints a link to; "
+        "against input energy on a log axis (Step = µJ kg⁻¹ m⁻²) and against θ0, one band per job. See docs/mlflow.md."
     )
 
 

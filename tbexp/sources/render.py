@@ -25,6 +25,7 @@ import os
 import queue
 import threading
 from dataclasses import dataclass
+from typing import Callable
 
 import cv2
 import numpy as np
@@ -122,6 +123,7 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
     occluders: tuple[tuple[float, float, float, float, float], ...] = (),
     rotation: int = 0,
     crf: int = 23,
+    progress: Callable[[int, int], None] | None = None,
 ) -> RenderedVideo:
     """Write a synthetic video of ``record`` and return the ground truth.
 
@@ -190,6 +192,8 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
         turned and the container says how to display them upright.
     crf:
         Quality of the H.264/HEVC encoder (23: FFmpeg's default; higher is worse).
+    progress:
+        Called as ``progress(frames drawn, n_frames)`` after each frame (a progress bar).
 
     Returns
     -------
@@ -339,7 +343,9 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
     worker.start()
     inv_r2 = 1.0 / (R_ball * R_ball)
     try:
-        for tk in t_frames:
+        for k, tk in enumerate(t_frames):
+            if progress is not None:
+                progress(k, n_frames)
             dx, up = position(tk + offsets)
             cxs = rest_x + dx
             cys = rest_y - up
@@ -379,6 +385,8 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
         frames_q.put(None)
         worker.join()
         writer.close()
+    if progress is not None and not write_error:
+        progress(n_frames, n_frames)
     if write_error:
         raise ValueError(f"writing {os.fspath(path)!r} failed: {write_error[0]}")
     dx_true, up_true = position(t_frames)

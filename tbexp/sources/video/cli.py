@@ -68,12 +68,15 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--scale", type=float, default=None, help="pixel scale (px/m)")
     r.add_argument("--resolution", type=_pair, default=(1920, 1080), metavar="WxH", help="frame size (px)")
     r.add_argument("--noise", type=float, default=2.0, help="sensor noise (gray levels, std)")
-    r.add_argument("--codec", default="mp4v", help="mp4v, MJPG (OpenCV) or h264, hevc (PyAV)")
+    r.add_argument("--codec", default="auto",
+                   help="auto (h264 if PyAV is installed, else mp4v), mp4v, MJPG (OpenCV) or h264, hevc (PyAV)")
     r.add_argument("--ball", default="white", help="white (with the black point), steel, red, or B,G,R")
     r.add_argument("--background", default="texture", help="texture, clutter, wall, gradient or a gray level")
     r.add_argument("--flicker", type=_pair, default=None, metavar="AMP,HZ", help="lighting flicker (fraction, Hz)")
     r.add_argument("--rotation", type=int, default=0, choices=(0, 90, 180, 270), help="rotation metadata (deg)")
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
+                   help="a progress bar on stderr (frames drawn)")
     return parser
 
 
@@ -94,6 +97,12 @@ def _track(args) -> None:
     scale = mt["scale_px_per_m"]
     print(f"  scale {scale:.2f} px/m ({mt['scale_method']}), " if scale else "  scale unknown, ", end="")
     print(f"rest point ({mt['rest_px'][0]:.2f}, {mt['rest_px'][1]:.2f}) px ({mt['rest_method']})")
+    if scale and str(mt["scale_method"]).startswith("small-amplitude period"):
+        # the arm in px over the length a free pendulum of that period has: wrong when the swing is not free
+        print(f"  (the scale is the arm, {mt.get('arm_px', float('nan')):.1f} px, over the length of a free pendulum "
+              "with the measured period: impacts on a barrier (Case 2) shorten the period and make the scale "
+              "too large, magnets (Case 3) change it too; give --length (m, pivot to ball centre) or --scale "
+              "(px/m) for such a clip)")
     print(f"  theta from {np.degrees(rec.theta.min()):.3f} to {np.degrees(rec.theta.max()):.3f} deg")
     if mt["method"] == "auto":
         q = mt["quality"]
@@ -128,14 +137,42 @@ def _render(args) -> None:
                                                                     point_diameter=0.0)
     times = jittered_times(args.duration, args.fps, args.jitter, seed=args.seed) if args.jitter else None
     bg = float(args.background) if args.background.replace(".", "", 1).isdigit() else args.background
-    out = render_video(
-        rec, args.path, scale_px_per_m=args.scale or DEFAULT_SCALE_PX_PER_M,
-        resolution=(int(args.resolution[0]), int(args.resolution[1])), fps=args.fps, frame_times=times,
-        noise=args.noise, codec=args.codec, background=bg, flicker=args.flicker, rotation=args.rotation,
-        seed=args.seed, **ball,
-    )
+    codec = _default_codec() if args.codec == "auto" else args.codec
+    bar = None
+    if args.progress:  # frames drawn, on stderr (a live bar on a terminal, a line every few seconds otherwise)
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=None, desc=f"rendering {args.path}", unit="frame", file=sys.stderr, mininterval=1.0,
+                   leave=False)
+
+    def progress(done: int, total: int) -> None:
+        if bar.total is None:
+            bar.reset(total=total)
+        bar.update(done - bar.n)
+
+    try:
+        out = render_video(
+            rec, args.path, scale_px_per_m=args.scale or DEFAULT_SCALE_PX_PER_M,
+            resolution=(int(args.resolution[0]), int(args.resolution[1])), fps=args.fps, frame_times=times,
+            noise=args.noise, codec=codec, background=bg, flicker=args.flicker, rotation=args.rotation,
+            seed=args.seed, progress=progress if bar is not None else None, **ball,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
     print(f"wrote {out.path}: {out.n_frames} frames {out.resolution[0]}x{out.resolution[1]} at {out.fps:g} Hz, "
-          f"scale {out.scale_px_per_m:g} px/m, rest point ({out.rest_px[0]:.2f}, {out.rest_px[1]:.2f}) px")
+          f"scale {out.scale_px_per_m:g} px/m, rest point ({out.rest_px[0]:.2f}, {out.rest_px[1]:.2f}) px, "
+          f"{os.path.getsize(out.path) / 1e6:.1f} MB ({codec})")
+
+
+def _default_codec() -> str:
+    """H.264 when PyAV is installed (~35x smaller than mp4v for the same frames: 0.2 vs 7.5 MB for 2 s of the
+    default 1920x1080, 240 fps clip), else OpenCV's mp4v."""
+    try:
+        import av  # noqa: F401
+    except ImportError:
+        return "mp4v"
+    return "h264"
 
 
 def _bgr(text: str) -> tuple[float, float, float]:
