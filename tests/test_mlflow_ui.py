@@ -43,7 +43,7 @@ def test_a_jobs_band_runs_average_to_the_mean_and_span_mean_plus_minus_std():
     assert set(bands) == {"mean+std", "mean-std"}
     hi, lo = bands["mean+std"], bands["mean-std"]
     for m in ("bandwidth", "storage_time", "tb_product", "tb_product_normalized"):
-        for (s1, a), (s2, b), row in zip(hi.series[f"fig4/{m}"], lo.series[f"fig4/{m}"], ROWS):
+        for (s1, a), (s2, b), row in zip(hi.series[f"fig4/{m}"], lo.series[f"fig4/{m}"], ROWS, strict=True):
             assert s1 == s2 == steps[row["theta0_deg"]]
             assert (a + b) / 2 == pytest.approx(row[f"{m}_mean"], rel=1e-12)  # the group's average line
             assert (a - b) / 2 == pytest.approx(row[f"{m}_std"], rel=1e-12)  # its min–max band: ± std
@@ -179,8 +179,8 @@ def test_fig4_against_input_energy_opens_on_a_log_axis_with_the_three_cases_band
 def test_the_bands_span_mean_plus_minus_std_and_the_lines_are_the_means(ui):
     means = ui["means"]  # job -> metric -> step -> (mean, std), from the case runs
     for p in ui["dom"]["energy"]:
-        bands = [{(round(x), y) for x, y in zip(t["x"], t["y"])} for t in p["traces"] if t["fill"] != "none"]
-        lines = [list(zip(t["x"], t["y"])) for t in p["traces"] if t["fill"] == "none"]
+        bands = [{(round(x), y) for x, y in zip(t["x"], t["y"], strict=True)} for t in p["traces"] if t["fill"] != "none"]
+        lines = [list(zip(t["x"], t["y"], strict=True)) for t in p["traces"] if t["fill"] == "none"]
         for job in CASES:
             series = means[job][p["title"]]
             hi = {(s, ms[0] + ms[1]) for s, ms in series.items()}
@@ -191,7 +191,7 @@ def test_the_bands_span_mean_plus_minus_std_and_the_lines_are_the_means(ui):
 
             assert any(all(any(close(q, pt) for q in band) for pt in hi | lo) for band in bands), (p["title"], job)
             mean = sorted((s, ms[0]) for s, ms in series.items())
-            assert any(len(ln) == len(mean) and all(close((round(x), y), pt) for (x, y), pt in zip(ln, mean))
+            assert any(len(ln) == len(mean) and all(close((round(x), y), pt) for (x, y), pt in zip(ln, mean, strict=True))
                        for ln in lines), (p["title"], job)
 
 

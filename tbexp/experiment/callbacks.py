@@ -153,8 +153,11 @@ class TrackingCallback(Callback):
             line = f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})"
             print(line)
             _sweep_logged(tracker, line)
-            _print_views(tracker, run_id, f"tags.`tbexp.sweep_run` = '{run_id}'",
-                         _sweep_label(config))
+            from .memo import SWEEP_END
+
+            # printed again by a rerun that the memo answers
+            SWEEP_END.setdefault("lines", []).extend(
+                _print_views(tracker, run_id, f"tags.`tbexp.sweep_run` = '{run_id}'", _sweep_label(config)))
         except BaseException as exc:
             log.error("tbexp: sweep summary failed: %s: %s", type(exc).__name__, exc)
             self._closed = True
@@ -169,21 +172,22 @@ def _sweep_label(config) -> str:
     return f"{config.get('study', '')}: {' '.join(o for o in overrides if o.split('=')[0] in keys)}"[:240]
 
 
-def _print_views(tracker, run_id: str, search: str, label: str) -> None:
-    """Save the UI views of a sweep (or a job) and print their links; a failure is one line, not an error."""
+def _print_views(tracker, run_id: str, search: str, label: str) -> list[str]:
+    """Save the UI views of a sweep (or a job) and print their links (the lines printed); a failure is one line."""
     try:
         links = tracker.save_views(label, run_id, search)
     except Exception as exc:  # the runs are logged: the views are a convenience
-        print(f"tbexp: MLflow UI views not saved ({type(exc).__name__}: {str(exc)[:300]})")
-        return
-    from ..tracking.views import ui_base_url
+        lines = [f"tbexp: MLflow UI views not saved ({type(exc).__name__}: {str(exc)[:300]})"]
+    else:
+        from ..tracking.views import ui_base_url
 
-    base = ui_base_url(tracker.uri)
-    serve = "" if tracker.uri.startswith(("http://", "https://")) else (
-        f" (start it with: mlflow ui --backend-store-uri {tracker.uri} --host 127.0.0.1 --port 5000 --workers 1)")
-    print(f"tbexp: MLflow UI at {base}{serve}:")
-    for name, link in links.items():
-        print(f"  {name}: {link}")
+        serve = "" if tracker.uri.startswith(("http://", "https://")) else (
+            f" (start it with: mlflow ui --backend-store-uri {tracker.uri} --host 127.0.0.1 --port 5000 --workers 1)")
+        lines = [f"tbexp: MLflow UI at {ui_base_url(tracker.uri)}{serve}:"]
+        lines += [f"  {name}: {link}" for name, link in links.items()]
+    for line in lines:
+        print(line)
+    return lines
 
 
 def _sweep_logged(tracker, line: str) -> None:
