@@ -174,25 +174,44 @@ def test_fig4_against_input_energy_opens_on_a_log_axis_with_the_three_cases_band
         assert _legend(p) == set(CASES), p["title"]  # every case in every legend, shown
 
 
+def _points(trace, x=round):
+    return [(x(a), b) for a, b in zip(trace["x"], trace["y"], strict=True) if a is not None and b is not None]
+
+
+def _close(a, b):
+    return a[0] == b[0] and abs(a[1] - b[1]) <= 1e-9 * max(1.0, abs(b[1]))
+
+
 @pytest.mark.slow
 @pytest.mark.integration
 def test_the_bands_span_mean_plus_minus_std_and_the_lines_are_the_means(ui):
     means = ui["means"]  # job -> metric -> step -> (mean, std), from the case runs
     for p in ui["dom"]["energy"]:
-        bands = [{(round(x), y) for x, y in zip(t["x"], t["y"], strict=True)} for t in p["traces"] if t["fill"] != "none"]
-        lines = [list(zip(t["x"], t["y"], strict=True)) for t in p["traces"] if t["fill"] == "none"]
+        bands = [_points(t) for t in p["traces"] if t["fill"] != "none"]
+        lines = [_points(t) for t in p["traces"] if t["fill"] == "none"]
         for job in CASES:
             series = means[job][p["title"]]
-            hi = {(s, ms[0] + ms[1]) for s, ms in series.items()}
-            lo = {(s, ms[0] - ms[1]) for s, ms in series.items()}
+            low = min(series)
+            hi = [(s, m + sd) for s, (m, sd) in series.items()]
+            # MLflow 3.18 drops the band's lower edge at the smallest step on a log axis (an off-by-one
+            # in its band for log x: docs/mlflow.md); every other edge point is mean ± std
+            lo = [(s, m - sd) for s, (m, sd) in series.items() if s != low]
+            assert any(all(any(_close(q, pt) for q in band) for pt in hi + lo) for band in bands), (p["title"], job)
+            mean = sorted((s, m) for s, (m, _) in series.items())
+            assert any(len(ln) == len(mean) and all(map(_close, ln, mean)) for ln in lines), (p["title"], job)
 
-            def close(a, b):
-                return a[0] == b[0] and abs(a[1] - b[1]) <= 1e-9 * max(1.0, abs(b[1]))
 
-            assert any(all(any(close(q, pt) for q in band) for pt in hi | lo) for band in bands), (p["title"], job)
-            mean = sorted((s, ms[0]) for s, ms in series.items())
-            assert any(len(ln) == len(mean) and all(close((round(x), y), pt) for (x, y), pt in zip(ln, mean, strict=True))
-                       for ln in lines), (p["title"], job)
+@pytest.mark.slow
+@pytest.mark.integration
+def test_the_theta0_bands_span_mean_plus_minus_std_at_every_angle(ui):
+    means = ui["means"]
+    for p in ui["dom"]["theta0"]:
+        bands = [sorted(y for _, y in _points(t, float)) for t in p["traces"] if t["fill"] != "none"]
+        for job in CASES:
+            edges = sorted([m + sd for m, sd in means[job][p["title"]].values()]
+                           + [m - sd for m, sd in means[job][p["title"]].values()])
+            assert any(len(b) == len(edges) and all(abs(a - e) <= 1e-9 * max(1.0, abs(e)) for a, e in
+                                                    zip(b, edges, strict=True)) for b in bands), (p["title"], job)
 
 
 @pytest.mark.slow
@@ -204,7 +223,7 @@ def test_fig4_against_theta0_is_on_the_same_page_with_the_three_cases_banded(ui)
         assert p["xtitle"] == "fig4/theta0_deg"
         assert len([t for t in p["traces"] if t["fill"] != "none"]) == 3
         assert _legend(p) == set(CASES)
-        xs = sorted({x for t in p["traces"] for x in t["x"]})
+        xs = sorted({x for t in p["traces"] for x in t["x"] if x is not None})
         assert xs == pytest.approx([1.7, 3.3, 5.1, 8.6, 11.2])
 
 

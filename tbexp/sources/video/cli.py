@@ -102,7 +102,8 @@ def _track(args) -> None:
         print(f"  (the scale is the arm, {mt.get('arm_px', float('nan')):.1f} px, over the length of a free pendulum "
               "with the measured period: impacts on a barrier (Case 2) shorten the period and make the scale "
               "too large, magnets (Case 3) change it too; give --length (m, pivot to ball centre) or --scale "
-              "(px/m) for such a clip)")
+              f"(px/m) for such a clip: with the paper's {LENGTH:g} m it is "
+              f"{mt.get('arm_px', float('nan')) / LENGTH:.2f} px/m)")
     print(f"  theta from {np.degrees(rec.theta.min()):.3f} to {np.degrees(rec.theta.max()):.3f} deg")
     if mt["method"] == "auto":
         q = mt["quality"]
