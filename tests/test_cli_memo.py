@@ -59,8 +59,11 @@ def test_an_unchanged_rerun_prints_the_summary_and_runs_nothing(tmp_path):
     again = tbexp(tmp_path)
     assert again.returncode == 0, again.stderr[-3000:]
     assert HIT in again.stdout
-    for line in first.stdout.splitlines():  # the previous run's tables and MLflow runs, again
-        if line.startswith(("case1: 2 tests", "case2: 2 tests", "MLflow run", "tbexp: sweep summary")):
+    assert any(line.startswith("  Fig. 4: ") and "workflowType=machine_learning" in line
+               for line in first.stdout.splitlines())  # the sweep's MLflow UI links
+    for line in first.stdout.splitlines():  # the previous run's tables, MLflow runs and UI links, again
+        if line.startswith(("case1: 2 tests", "case2: 2 tests", "MLflow run", "tbexp: sweep summary",
+                            "tbexp: MLflow UI at", "  Fig. 4: ", "  angles: ")):
             assert line in again.stdout
     assert run_count(tmp_path) == runs
     assert sorted((tmp_path / "runs" / "hydra" / "multirun").rglob("multirun.yaml")) == sweeps  # no job ran
