@@ -38,8 +38,8 @@ FIG4_CHARTS = (("bandwidth", "bandwidth Δω"), ("storage_time", "storage time �
                ("tb_product_normalized", "normalised product ΔtΔω/1.75"))
 
 #: The sections' titles: the x axes' quantities and units (MLflow labels a Step axis "Step").
-ENERGY_SECTION = "Fig. 4 vs input energy: Step = µJ kg⁻¹ m⁻², log (mean ± std)"
-THETA_SECTION = "Fig. 4 vs θ0: fig4/theta0_deg in degrees (mean ± std)"
+ENERGY_SECTION = "Fig. 4 vs input energy (log; Step = µJ kg⁻¹ m⁻²) ± std"
+THETA_SECTION = "Fig. 4 vs θ0 (fig4/theta0_deg, degrees) ± std"
 
 _OTHER_FIG4 = ("fig4/tb_product", "fig4/input_energy", "fig4/theta0_deg")
 
