@@ -21,6 +21,7 @@ contact sheet (PNG bytes), which the study runner logs with the test.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import warnings
@@ -50,6 +51,19 @@ def _fill_gaps(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.interp(t, t[ok], v[ok])
 
 
+def without_repeats(trk: AutoTrack) -> AutoTrack:
+    """The track without the frames that repeat the one before them (:attr:`~.io.StreamReport.repeats`)."""
+    st = trk.stream
+    if st is None or not st.repeats.any():
+        return trk
+    keep = ~st.repeats[np.clip(trk.frames, 0, st.repeats.size - 1)]
+    kept = trk.frames[keep]
+    return dataclasses.replace(
+        trk, frames=kept, x_px=trk.x_px[keep], y_px=trk.y_px[keep], score=trk.score[keep],
+        times_ms=trk.times_ms[keep], brightness=trk.brightness[keep],
+        research=trk.research[np.isin(trk.research, kept)])
+
+
 def short_arc_message(arc: ArcFit, path: str) -> str | None:
     """The warning for a free circle fit to an arc too short to fix the arm (``None`` if it is not)."""
     if arc.method != "circle fit" or arc.radius_bias_per_px <= SHORT_ARC_BIAS:
@@ -77,10 +91,18 @@ def record_from_track(
     min_periods: int = 1,
     figures: bool = True,
 ) -> Record:
-    """The geometry, timing and differentiation of an :class:`AutoTrack` (see :func:`track_video`)."""
+    """The geometry, timing and differentiation of an :class:`AutoTrack` (see :func:`track_video`).
+
+    The decoded frames are the truth, not the header (:class:`~.io.StreamReport`): frames
+    that repeat the one before them are dropped, and the rate is the decoded timestamps'.
+    """
+    trk = without_repeats(trk)
+    stream = trk.stream
     info, path = trk.info, trk.info.path
-    rate = resolve_fps(info, fps, confirm_fps)
-    tscale = info.fps / rate if math.isfinite(info.fps) else 1.0
+    found = stream.content_fps if stream is not None else None
+    rate = resolve_fps(info, fps, confirm_fps, found)
+    file_rate = found if found is not None else info.fps
+    tscale = file_rate / rate if math.isfinite(file_rate) else 1.0
     n = trk.frames.size
     timing = frame_timing(trk.times_ms, n, rate, scale=tscale)
     t_raw = timing.t
@@ -171,6 +193,12 @@ def record_from_track(
         "arm_rel_error_per_px_bias": float(arm_bias),
         "background_changed_fraction": trk.detection.changed_fraction,
         "working_factor": int(trk.factor),
+        "container": list(stream.findings) if stream is not None else [],
+        "fps_header": float(info.fps),
+        "fps_found": float(file_rate),
+        "frames_header": int(info.n_frames),
+        "frames_decoded": int(stream.frames) if stream is not None else -1,
+        "repeated_frames_dropped": int(stream.repeats.sum()) if stream is not None else 0,
     }
     rest_pt = (pivot[0] + arm * math.sin(th_rest), pivot[1] + arm * math.cos(th_rest))
     meta = {
@@ -200,6 +228,7 @@ def record_from_track(
         "x_px": x,
         "y_px": y,
         "t_frames": t_raw,
+        "frames": np.asarray(trk.frames),
     }
     rec = Record(t=t, theta=theta_u, omega=np.asarray(omega), alpha=np.asarray(alpha), meta=meta)
     if figures:

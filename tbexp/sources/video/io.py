@@ -42,6 +42,12 @@ __all__ = [
     "to_gray",
     "frame_timing",
     "resolve_fps",
+    "StreamReport",
+    "RepeatPattern",
+    "stream_report",
+    "check_frame_count",
+    "repeated_frames",
+    "TAIL_FRACTION",
     "opencv_threads",
     "with_opencv_threads",
 ]
@@ -171,11 +177,12 @@ def read_frames(cap: cv2.VideoCapture, info: VideoInfo, tolerance: int = 0, *, t
 
     ``reuse=True`` decodes every frame into the same array (no allocation per frame): a
     frame is then valid only until the next one is read.
-    At the end the count is checked against the header: fewer frames than announced
-    (beyond ``tolerance``) is a truncated file, a :class:`VideoError` naming the frame.
+    At the end the count is checked against the header (:func:`check_frame_count`): a
+    clip cut short is a :class:`VideoError` naming the frame.
     """
     k = start
     frame = None
+    stamps = [] if times is None else times
     while True:
         try:
             ok, frame = cap.read(frame if reuse else None)
@@ -183,18 +190,10 @@ def read_frames(cap: cv2.VideoCapture, info: VideoInfo, tolerance: int = 0, *, t
             raise VideoError(f"decoding failed: {exc}", path=info.path, frame=k) from exc
         if not ok or frame is None:
             break
-        if times is not None:
-            times.append(cap.get(cv2.CAP_PROP_POS_MSEC))
+        stamps.append(cap.get(cv2.CAP_PROP_POS_MSEC))
         yield k, frame
         k += 1
-    if k == 0:
-        raise VideoError("no frame could be decoded (not a video, or an unsupported codec)", path=info.path, frame=0)
-    if info.n_frames > 0 and k < info.n_frames - tolerance:
-        raise VideoError(
-            f"truncated video: decoding stopped after {k} of the {info.n_frames} frames the header announces",
-            path=info.path,
-            frame=k,
-        )
+    check_frame_count(info.path, info, k, tolerance, stamps[-k:] if k else None)
 
 
 class FramePass:
@@ -216,7 +215,7 @@ class FramePass:
         Decoder threads (``CAP_PROP_N_THREADS``).
     tolerance:
         Frames the decoder may deliver fewer than the header announces (checked at the end
-        of :meth:`frames`).
+        of :meth:`frames`, :func:`check_frame_count`; a short tail is accepted anyway).
     keep_bytes:
         At most this many bytes of decoded frames are kept.
 
@@ -240,6 +239,11 @@ class FramePass:
         """Decode from the clip's start."""
         self.close()
         self.times: list[float] = []
+        self.changes: list[float] = []  # each frame's change from the one before (repeated frames)
+        self._sample: np.ndarray | None = None
+        self._step = 0
+        self._measure = True
+        self.stream: StreamReport | None = None
         self._cap = open_video(self.path, self.threads, luma=True)
         self._kept: list[np.ndarray | None] = []
         self._room = self._keep_bytes
@@ -261,9 +265,23 @@ class FramePass:
                 raise VideoError("no frame could be decoded (not a video, or an unsupported codec)", path=self.path, frame=0)
             return None
         self.times.append(self._cap.get(cv2.CAP_PROP_POS_MSEC))
+        self._note_change(frame)
         self._n += 1
         self._last = frame
         return frame
+
+    def _note_change(self, frame: np.ndarray) -> None:
+        """Append the frame's change from the one before (:func:`frame_change`); after :data:`REPEAT_LOOK` frames without repeats, ``nan``."""
+        if not self._measure:
+            self.changes.append(math.nan)
+            return
+        if not self._step:
+            self._step = change_grid(frame.shape)
+        s = frame_sample(frame, self._step)
+        self.changes.append(math.nan if self._sample is None else frame_change(s, self._sample))
+        self._sample = s
+        if len(self.changes) == REPEAT_LOOK and repeated_frames(np.asarray(self.changes)) is None:
+            self._measure, self._sample = False, None
 
     def frame(self, k: int) -> np.ndarray | None:
         """Frame ``k`` of the first look (decoded up to it and kept); ``None`` past the clip's end."""
@@ -285,8 +303,9 @@ class FramePass:
     def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
         """Yield ``(index, frame)`` from frame ``start`` to the end: the kept frames, then the rest decoded.
 
-        A frame decoded here is valid only until the next one. At the end the count is checked
-        against the header (:func:`read_frames`). Frame ``k``'s time (ms) is ``times[k]``.
+        A frame decoded here is valid only until the next one. At the end the decoded frames are
+        checked against the header (:func:`stream_report`, kept in :attr:`stream`; a clip cut
+        short is a :class:`VideoError`). Frame ``k``'s time (ms) is ``times[k]``.
         """
         if self._overflow and start < self._n:
             self._restart()  # the first look's frames were not all kept: decode again from the start
@@ -302,10 +321,7 @@ class FramePass:
             if frame is None:
                 break
             yield self._n - 1, frame
-        n, want = self._n, self.info.n_frames
-        if want > 0 and n < want - self.tolerance:
-            raise VideoError(f"truncated video: decoding stopped after {n} of the {want} frames the header announces",
-                             path=self.path, frame=n)
+        self.stream = stream_report(self.path, self.info, self.times, self.changes, self.tolerance)
 
     def close(self) -> None:
         """Release the decoder."""
@@ -314,8 +330,275 @@ class FramePass:
             self._cap = None
 
 
-def resolve_fps(info: VideoInfo, fps: float | None, confirm_fps: bool) -> float:
-    """The capture rate: the file's, or a given one (which must agree unless confirmed)."""
+#: A clip may decode up to this fraction of the header's frame count fewer (at least
+#: :data:`TAIL_FRAMES`) and still be tracked: phones announce a frame or two more than they write.
+TAIL_FRACTION = 0.1
+TAIL_FRAMES = 5
+#: Consecutive frames whose mean absolute difference (on a grid of about this many samples) is
+#: far below the others' are repeats (25p carried in 50p, 30p in 60p): the first this many
+#: differences are looked at for a regular pattern; without one, no more are computed.
+CHANGE_SAMPLES = 65536
+REPEAT_LOOK = 240
+#: A repeat's change is below this fraction of a new frame's (median against median).
+REPEAT_RATIO = 0.2
+#: Largest repeat count looked for (each content frame carried in 2…4 container frames).
+MAX_REPEAT = 4
+
+
+def change_grid(shape: tuple[int, ...]) -> int:
+    """The sampling step (px) of :func:`frame_change`'s grid for frames of this shape."""
+    return max(1, int(math.ceil(math.sqrt(shape[0] * shape[1] / CHANGE_SAMPLES))))
+
+
+def frame_sample(luma: np.ndarray, step: int) -> np.ndarray:
+    """A contiguous copy of every ``step``-th pixel of a luma frame (for :func:`frame_change`)."""
+    return np.ascontiguousarray(luma[::step, ::step])
+
+
+def frame_change(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean absolute difference (gray levels) of two frame samples."""
+    return float(cv2.mean(cv2.absdiff(a, b))[0])
+
+
+@dataclass(frozen=True)
+class RepeatPattern:
+    """Repeated frames in a regular pattern: each content frame carried in ``repeat`` container frames.
+
+    Attributes
+    ----------
+    repeat:
+        Container frames per content frame (2: 25p in 50p, 30p in 60p).
+    phase:
+        The frames ``k`` with ``k % repeat == phase`` carry new content; the others repeat it.
+    ratio:
+        Median change of a repeat over the median change of a new frame.
+    """
+
+    repeat: int
+    phase: int
+    ratio: float
+
+
+def repeated_frames(changes: np.ndarray) -> RepeatPattern | None:
+    """The regular pattern of repeated frames in a clip's frame-to-frame changes (``None`` if there is none).
+
+    ``changes[k]`` is the change from frame ``k - 1`` to frame ``k`` (``nan`` where not
+    measured). A pattern with ``repeat`` container frames per content frame is found when,
+    for one phase, the frames that should repeat change by less than :data:`REPEAT_RATIO` of
+    the frames that should be new, and at least 90 % of each group lies on its side of the
+    threshold between them.
+
+    Examples
+    --------
+    >>> d = np.tile([5.0, 0.1], 50)  # every second frame repeats the one before it
+    >>> repeated_frames(d)
+    RepeatPattern(repeat=2, phase=0, ratio=0.02)
+    >>> repeated_frames(np.full(100, 5.0)) is None
+    True
+    """
+    d = np.asarray(changes, float)
+    k = np.arange(d.size)
+    ok = np.isfinite(d)
+    best: RepeatPattern | None = None
+    for rep in range(2, MAX_REPEAT + 1):
+        for phase in range(rep):
+            new = ok & (k % rep == phase)
+            old = ok & (k % rep != phase)
+            if new.sum() < 8 or old.sum() < 8:
+                continue
+            hi, lo = float(np.median(d[new])), float(np.median(d[old]))
+            if not hi > 0:
+                continue
+            ratio = lo / hi
+            if ratio >= REPEAT_RATIO:
+                continue
+            thr = math.sqrt(max(lo, 1e-3 * hi) * hi)
+            if np.mean(d[new] > thr) < 0.9 or np.mean(d[old] < thr) < 0.9:
+                continue
+            if best is None or ratio < best.ratio:
+                best = RepeatPattern(rep, phase, round(ratio, 4))
+    return best
+
+
+def repeat_mask(changes: np.ndarray, pattern: RepeatPattern | None) -> np.ndarray:
+    """Per frame: it repeats the frame before it (in the pattern's repeat phase and changed little)."""
+    d = np.asarray(changes, float)
+    if pattern is None:
+        return np.zeros(d.size, bool)
+    k = np.arange(d.size)
+    new = np.isfinite(d) & (k % pattern.repeat == pattern.phase)
+    old = np.isfinite(d) & (k % pattern.repeat != pattern.phase)
+    hi, lo = float(np.median(d[new])), float(np.median(d[old]))
+    thr = math.sqrt(max(lo, 1e-3 * hi) * hi)
+    return old & (d < thr)
+
+
+def stream_packets(path: str) -> tuple[int, int, float] | None:
+    """``(packets, discarded, duration)`` of the video stream, read without decoding (PyAV); ``None`` if PyAV cannot tell.
+
+    Discarded packets are the pre-roll an edit list cuts (before the clip's start): the
+    header's frame count includes them, the decoder does not deliver them. ``duration``
+    (s, ``nan`` if none) is the container's.
+    """
+    try:
+        import av
+    except ImportError:  # pragma: no cover - PyAV is a dependency
+        return None
+    n = disc = 0
+    dur = math.nan
+    try:
+        with av.open(path) as c:
+            if not c.streams.video:
+                return None
+            if c.duration:
+                dur = c.duration / 1e6  # AV_TIME_BASE
+            for pk in c.demux(c.streams.video[0]):
+                if pk.size == 0:
+                    continue
+                n += 1
+                disc += bool(pk.is_discard)
+    except (av.error.FFmpegError, OSError):
+        return None if n == 0 else (n, disc, dur)
+    return n, disc, dur
+
+
+@dataclass(frozen=True)
+class StreamReport:
+    """What the decoded frames say about a clip, against its header (:func:`stream_report`).
+
+    The decoded frames and their timestamps are the truth; each disagreement with the header
+    is one line of :attr:`findings`: what was found, and what tbexp did about it.
+
+    Attributes
+    ----------
+    header_fps, header_frames:
+        What the header claims (``nan`` / ``-1`` if nothing).
+    frames:
+        Frames decoded.
+    fps:
+        The decoded frames' rate (Hz): from their timestamps (the header's if they agree
+        within :data:`FPS_TOLERANCE`, or if the timestamps are unusable).
+    content_fps:
+        The rate of new content: ``fps / repeat`` when frames repeat in a regular pattern.
+    repeats:
+        Per decoded frame: it repeats the one before it (dropped from the track).
+    pattern:
+        The :class:`RepeatPattern`, or ``None``.
+    findings:
+        One line per finding.
+    """
+
+    header_fps: float
+    header_frames: int
+    frames: int
+    fps: float
+    content_fps: float
+    repeats: np.ndarray
+    pattern: RepeatPattern | None
+    findings: tuple[str, ...]
+
+
+def check_frame_count(path: str, info: VideoInfo, n: int, tolerance: int = 0, times_ms=None) -> list[str]:
+    """The findings about the decoded frame count ``n`` against the header; :class:`VideoError` if the clip is cut short.
+
+    A few frames short (up to :data:`TAIL_FRACTION` of the header, at least
+    :data:`TAIL_FRAMES` or ``tolerance``) is a short tail: accepted and reported. More
+    missing is explained by the stream (:func:`stream_packets`): pre-roll that an edit list
+    cuts, or a wrong count in a header whose duration the decoded frames' timestamps
+    (``times_ms``) do cover. Otherwise decoding stopped early: the file is cut or damaged,
+    an error naming the frame.
+    """
+    want = info.n_frames
+    if n == 0:
+        raise VideoError("no frame could be decoded (not a video, or an unsupported codec)", path=path, frame=0)
+    if want <= 0:
+        return []
+    if n > want + 1:  # a count from duration × rate may round one short
+        return [f"the header announces {want} frames, {n} decode: all {n} tracked"]
+    short = want - n
+    if short <= 0:
+        return []
+    if short <= max(tolerance, TAIL_FRAMES, TAIL_FRACTION * want):
+        return [f"short tail: the header announces {want} frames, {n} decode ({short} missing at the end): "
+                f"the {n} decoded frames tracked"]
+    packets = stream_packets(path)
+    if packets is not None:
+        n_pk, disc, dur = packets
+        if disc and n >= n_pk - disc - max(TAIL_FRAMES, 0.01 * n_pk):
+            return [f"edit list: the header counts {want} frames, {disc} of them pre-roll before the clip's start "
+                    f"that the edit list cuts; the {n} decoded frames tracked"]
+        got = None if times_ms is None else decoded_rate(times_ms)
+        if got is not None and math.isfinite(dur) and dur > 0 and math.isfinite(info.fps):
+            # the count is the container's duration × a wrong rate, and the frames cover that duration
+            span = (float(times_ms[-1]) - float(times_ms[0]) + got[1]) * 1e-3
+            if abs(want - dur * info.fps) <= max(2.0, 0.01 * want) and span >= (1.0 - 0.5 * TAIL_FRACTION) * dur:
+                return [f"wrong frame count: the header announces {want} frames ({dur:.3f} s at its {info.fps:.4g} fps), "
+                        f"{n} decode and cover those {dur:.3f} s: the {n} decoded frames tracked"]
+    raise VideoError(
+        f"truncated video: decoding stopped after {n} of the {want} frames the header announces "
+        f"({100 * n / want:.0f} %; the file is cut or damaged): re-encode what decodes "
+        "(ffmpeg -i IN -c:v libx264 OUT.mp4) to track those frames", path=path, frame=n)
+
+
+def decoded_rate(times_ms: np.ndarray) -> tuple[float, float] | None:
+    """The rate (Hz) of decoded frames' timestamps (slope of a line through them) and their median interval (ms); ``None`` if unusable."""
+    tm = np.asarray(times_ms, float)
+    if tm.size < 3 or not np.all(np.isfinite(tm)) or not np.all(np.diff(tm) > 0):
+        return None
+    k = np.arange(tm.size)
+    slope = float(np.polyfit(k, tm, 1)[0])
+    return (1000.0 / slope if slope > 0 else float("nan")), float(np.median(np.diff(tm)))
+
+
+def stream_report(path: str, info: VideoInfo, times_ms, changes, tolerance: int = 0) -> StreamReport:
+    """The decoded frames against the header: frame count, rate, repeated frames (see :class:`StreamReport`).
+
+    ``times_ms``: each decoded frame's timestamp (ms); ``changes``: each frame's change from
+    the one before (:func:`frame_change`, ``nan`` where not measured). Raises
+    :class:`VideoError` when the frames are unusable (:func:`check_frame_count`).
+
+    Examples
+    --------
+    >>> info = VideoInfo("clip.mp4", 31.47, 411, 1280, 720)
+    >>> rep = stream_report("clip.mp4", info, np.arange(400) * 40.0, np.full(400, 3.0))
+    >>> round(rep.fps, 6), rep.findings[1][:40]
+    (25.0, 'wrong frame rate: the header claims 31.4')
+    """
+    tm = np.asarray(times_ms, float)
+    n = tm.size
+    findings = check_frame_count(path, info, n, tolerance, tm)
+    got = decoded_rate(tm)
+    fps = info.fps
+    if got is None:
+        if n >= 3:
+            findings.append("the decoded frames' timestamps are not increasing: timed by the header's frame rate")
+    elif not math.isfinite(info.fps) or abs(got[0] - info.fps) > FPS_TOLERANCE * info.fps:
+        fps = got[0]
+        claim = f"claims {info.fps:.4g} fps" if math.isfinite(info.fps) else "stores no frame rate"
+        findings.append(f"wrong frame rate: the header {claim}, the decoded frames' timestamps run at {fps:.4g} fps "
+                        f"({got[1]:.4g} ms apart): timed by the timestamps")
+    d = np.full(n, np.nan)
+    ch = np.asarray(changes, float)[:n]
+    d[: ch.size] = ch
+    pattern = repeated_frames(d)
+    mask = repeat_mask(d, pattern)
+    content = fps
+    if pattern is not None:
+        content = fps / pattern.repeat
+        findings.append(f"repeated frames: every new frame is carried {pattern.repeat} times ({content:.4g}p in "
+                        f"{fps:.4g}p; {int(mask.sum())} repeats, change {100 * pattern.ratio:.1f} % of a new frame's): "
+                        f"the repeats dropped, tracked at {content:.4g} fps")
+    return StreamReport(info.fps, info.n_frames, n, float(fps), float(content), mask, pattern, tuple(findings))
+
+
+def resolve_fps(info: VideoInfo, fps: float | None, confirm_fps: bool, found: float | None = None) -> float:
+    """The capture rate: the file's, or a given one (which must agree unless confirmed).
+
+    ``found``: the rate of the decoded frames (:attr:`StreamReport.content_fps`), which
+    stands for the file's when given (a header's rate can be wrong).
+    """
+    if found is not None and math.isfinite(found) and found > 0:
+        info = VideoInfo(info.path, float(found), info.n_frames, info.width, info.height, info.rotation, info.codec)
     if fps is None:
         if not math.isfinite(info.fps):
             raise FrameRateError("the file stores no frame rate: give fps=", path=info.path)

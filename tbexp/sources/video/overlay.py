@@ -125,10 +125,11 @@ def write_overlay(rec: Record, out: str | os.PathLike, *, codec: str = "mp4v") -
     k0 = int(m["quality"]["first_frame"])
     theta_f = np.degrees(np.arctan2(m["x_px"] - px, m["y_px"] - py))
     conf = m["quality"]["confidence"]
+    index = {int(f): i for i, f in enumerate(m["frames"])} if "frames" in m else None  # repeated frames dropped
     cap = open_video(m["path"])
     try:
         for k, frame in read_frames(cap, info, 10**9):
-            i = k - k0
+            i = (k - k0) if index is None else index.get(k, -1)
             if circ.size:
                 cv2.polylines(frame, [circ], False, (255, 200, 0), 1, cv2.LINE_AA, shift=2)
             if 0 <= px < info.width and 0 <= py < info.height:

@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import TrackingError
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
-from .io import FramePass, VideoInfo, with_opencv_threads
+from .io import FramePass, StreamReport, VideoInfo, with_opencv_threads
 from .locate import jitter, silhouette_near
 from .match import Matcher, match_near
 
@@ -102,6 +102,9 @@ class AutoTrack:
         ``"silhouette"`` (each match moved to the bob's silhouette centre) or
         ``"template"`` (the template match itself): the silhouette if its frame-to-frame
         jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's.
+    stream:
+        The decoded frames against the header (:class:`~.io.StreamReport`: frame count,
+        rate, repeated frames, one line per finding).
     """
 
     info: VideoInfo
@@ -117,6 +120,7 @@ class AutoTrack:
     research: np.ndarray
     stills: dict = field(default_factory=dict)
     localisation: str = "template"
+    stream: StreamReport | None = None
 
     @property
     def gaps(self) -> list[tuple[int, int]]:
@@ -431,4 +435,5 @@ def track_auto(
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
         template=template, research=np.asarray(research, int), stills=stills, localisation=localisation,
+        stream=fp.stream,
     )
