@@ -21,7 +21,6 @@ contact sheet (PNG bytes), which the study runner logs with the test.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import warnings
@@ -49,19 +48,6 @@ def _fill_gaps(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     if ok.all():
         return v
     return np.interp(t, t[ok], v[ok])
-
-
-def without_repeats(trk: AutoTrack) -> AutoTrack:
-    """The track without the frames that repeat the one before them (:attr:`~.io.StreamReport.repeats`)."""
-    st = trk.stream
-    if st is None or not st.repeats.any():
-        return trk
-    keep = ~st.repeats[np.clip(trk.frames, 0, st.repeats.size - 1)]
-    kept = trk.frames[keep]
-    return dataclasses.replace(
-        trk, frames=kept, x_px=trk.x_px[keep], y_px=trk.y_px[keep], score=trk.score[keep],
-        times_ms=trk.times_ms[keep], brightness=trk.brightness[keep],
-        research=trk.research[np.isin(trk.research, kept)])
 
 
 def short_arc_message(arc: ArcFit, path: str) -> str | None:
@@ -93,10 +79,9 @@ def record_from_track(
 ) -> Record:
     """The geometry, timing and differentiation of an :class:`AutoTrack` (see :func:`track_video`).
 
-    The decoded frames are the truth, not the header (:class:`~.io.StreamReport`): frames
-    that repeat the one before them are dropped, and the rate is the decoded timestamps'.
+    The decoded frames are the truth, not the header (:class:`~.io.StreamReport`): the rate
+    is the decoded timestamps' (of the new content, where frames repeat).
     """
-    trk = without_repeats(trk)
     stream = trk.stream
     info, path = trk.info, trk.info.path
     found = stream.content_fps if stream is not None else None
@@ -198,7 +183,7 @@ def record_from_track(
         "fps_found": float(file_rate),
         "frames_header": int(info.n_frames),
         "frames_decoded": int(stream.frames) if stream is not None else -1,
-        "repeated_frames_dropped": int(stream.repeats.sum()) if stream is not None else 0,
+        "repeated_frames_dropped": int(stream.repeats) if stream is not None else 0,
     }
     rest_pt = (pivot[0] + arm * math.sin(th_rest), pivot[1] + arm * math.cos(th_rest))
     meta = {
@@ -228,7 +213,8 @@ def record_from_track(
         "x_px": x,
         "y_px": y,
         "t_frames": t_raw,
-        "frames": np.asarray(trk.frames),
+        "frames": (stream.raw_index[trk.frames] if stream is not None and stream.raw_index.size > int(trk.frames[-1])
+                   else np.asarray(trk.frames)),  # each frame's number in the file
     }
     rec = Record(t=t, theta=theta_u, omega=np.asarray(omega), alpha=np.asarray(alpha), meta=meta)
     if figures:

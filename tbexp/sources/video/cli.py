@@ -4,12 +4,15 @@
 
     tbexp track clip.mp4 [--method auto|paper] [--length 1.168] [--overlay out.mp4]
                          [--sheet sheet.png] [--out clip.csv]
+    tbexp track FOLDER [--report report.csv]   (every clip of the folder, one row per clip)
     tbexp render clip.mp4 --case case2 --theta0 11.2 --duration 20 [--fps 240 ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import math
 import os
 import sys
 from typing import Sequence
@@ -17,7 +20,14 @@ from typing import Sequence
 import numpy as np
 from ...model.apparatus import BALL_DIAMETER, LENGTH
 
-__all__ = ["main"]
+__all__ = ["main", "VIDEO_SUFFIXES", "REPORT_COLUMNS", "report_row"]
+
+#: File name endings of the clips a folder run tracks (case-insensitive).
+VIDEO_SUFFIXES = (".mp4", ".mov", ".m4v", ".mkv", ".avi", ".webm", ".mts", ".m2ts", ".mpg", ".mpeg", ".wmv")
+#: The columns of ``tbexp track FOLDER --report report.csv``.
+REPORT_COLUMNS = ("file", "status", "frames", "frames_header", "fps", "fps_header", "container", "candidates",
+                  "camera_motion", "confidence_median", "confidence_min", "period_s", "amplitude_deg", "pivot_px",
+                  "arm_px", "error")
 
 
 def _pair(text: str) -> tuple[float, float]:
@@ -32,7 +42,10 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("track", help="track a video and print / write the angle time series")
-    p.add_argument("path", help="the video file")
+    p.add_argument("path", help="the video file, or a folder: every clip in it (see --report)")
+    p.add_argument("--report", default=None, metavar="REPORT.csv",
+                   help="folder: write one row per clip (frames, fps found vs header, container findings, "
+                        "candidates, camera motion, confidence, period, or the error)")
     p.add_argument("--method", choices=("auto", "paper"), default="auto",
                    help="auto: any recording, no hints (default); paper: appendix A3 (white ball, black point)")
     p.add_argument("--fps", type=float, default=None, help="capture frame rate (Hz); default the file's")
@@ -77,9 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _track(args) -> None:
-    from .api import track_video
-
+def _options(args) -> dict:
     opts = dict(method=args.method, fps=args.fps, confirm_fps=args.confirm_fps, scale_px_per_m=args.scale,
                 rest_px=args.rest, pivot_px=args.pivot, start_px=args.start, cutoff=args.cutoff, mirror=args.mirror)
     if args.method == "paper":
@@ -88,7 +99,107 @@ def _track(args) -> None:
     else:
         opts.update(length=args.length, ball_diameter=args.ball_diameter,
                     rest=args.rest_mode if args.rest_mode != "arc" else "auto", figures=bool(args.sheet))
-    rec = track_video(args.path, **opts)
+    return opts
+
+
+def _count(value) -> str:
+    """A report cell for a count or a list of things (their number)."""
+    if value is None:
+        return ""
+    return str(len(value)) if isinstance(value, (list, tuple)) else str(value)
+
+
+def _fmt(v: float, digits: int = 6) -> str:
+    return "" if v is None or not math.isfinite(float(v)) else f"{float(v):.{digits}g}"
+
+
+def report_row(name: str, rec=None, error: BaseException | None = None) -> dict[str, str]:
+    """One row of the folder report (:data:`REPORT_COLUMNS`): the tracked record's numbers, or the error.
+
+    ``candidates`` and ``camera_motion`` are filled when the tracker reports them
+    (``meta["quality"]``); a failed clip's row keeps the error's one line.
+    """
+    row = dict.fromkeys(REPORT_COLUMNS, "")
+    row["file"] = name
+    if rec is None:
+        row["status"] = "failed"
+        row["error"] = " ".join(str(error).split())
+        return row
+    mt = rec.meta
+    q = mt.get("quality", {})
+    row["status"] = "tracked"
+    row["frames"] = str(mt["n_frames"])
+    row["frames_header"] = str(q.get("frames_header", ""))
+    row["fps"] = _fmt(q.get("fps_found", mt["rate"]))
+    row["fps_header"] = _fmt(q.get("fps_header", mt.get("fps_file", float("nan"))))
+    row["container"] = " | ".join(q.get("container", []))
+    row["candidates"] = _count(q.get("candidates", mt.get("candidates")))
+    motion = q.get("camera_motion", mt.get("camera_motion"))
+    row["camera_motion"] = "" if motion is None else str(motion)
+    if "median_confidence" in q:
+        row["confidence_median"] = _fmt(q["median_confidence"], 3)
+        row["confidence_min"] = _fmt(q["min_confidence"], 3)
+    row["period_s"] = _fmt(mt.get("period", float("nan")))
+    row["amplitude_deg"] = _fmt(float(np.degrees(np.max(np.abs(rec.theta)))), 4)
+    if mt.get("pivot_px") is not None:
+        row["pivot_px"] = f"{mt['pivot_px'][0]:.1f},{mt['pivot_px'][1]:.1f}"
+    if mt.get("arm_px") is not None:
+        row["arm_px"] = _fmt(mt["arm_px"], 5)
+    return row
+
+
+def _track_folder(args) -> int:
+    """Every clip of the folder ``args.path``: one line each, one report row each; 1 if any failed."""
+    from ..errors import VideoError
+    from .api import track_video
+
+    folder = args.path
+    clips = sorted(f for f in os.listdir(folder) if f.lower().endswith(VIDEO_SUFFIXES)
+                   and os.path.isfile(os.path.join(folder, f)))
+    if not clips:
+        raise VideoError(f"no video clips ({', '.join(VIDEO_SUFFIXES)}) in the folder", path=folder)
+    if args.out or args.overlay or args.sheet:
+        raise ValueError("--out, --overlay and --sheet take one clip, not a folder (use --report)")
+    opts = _options(args)
+    opts.pop("figures", None)
+    rows = []
+    for name in clips:
+        path = os.path.join(folder, name)
+        try:
+            rec = track_video(path, figures=False, **opts) if args.method == "auto" else track_video(path, **opts)
+        except Exception as exc:  # noqa: BLE001 - a failing clip never stops the others
+            if os.environ.get("TBEXP_DEBUG"):
+                raise
+            if not isinstance(exc, (ValueError, OSError)):  # not a refusal: a fault, named as such
+                exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+            rows.append(report_row(name, error=exc))
+            print(f"{name}: failed: {rows[-1]['error']}")
+            continue
+        row = report_row(name, rec)
+        rows.append(row)
+        print(f"{name}: {row['frames']} frames at {row['fps']} fps (header {row['fps_header']}), period "
+              f"{row['period_s']} s, confidence {row['confidence_median'] or '-'}")
+        for line in rec.meta.get("quality", {}).get("container", []):
+            print(f"  container: {line}")
+    n_bad = sum(r["status"] != "tracked" for r in rows)
+    if args.report:
+        with open(args.report, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=REPORT_COLUMNS)
+            w.writeheader()
+            w.writerows(rows)
+        print(f"wrote {args.report}")
+    print(f"{len(rows) - n_bad} of {len(rows)} clips tracked" + (f", {n_bad} failed" if n_bad else ""))
+    return 1 if n_bad else 0
+
+
+def _track(args) -> int:
+    from .api import track_video
+
+    if os.path.isdir(args.path):
+        return _track_folder(args)
+    if args.report:
+        raise ValueError("--report takes a folder of clips, not one clip")
+    rec = track_video(args.path, **_options(args))
     mt = rec.meta
     print(f"{mt['path']}: {mt['n_frames']} frames at {mt['rate']:g} Hz ({mt['method']})")
     scale = mt["scale_px_per_m"]
@@ -102,6 +213,8 @@ def _track(args) -> None:
         print(f"  confidence min {q['min_confidence']:.2f} median {q['median_confidence']:.2f}, "
               f"{q['interpolated_frames']} frames interpolated, {q['redetected_frames']} re-detected, "
               f"variable frame rate: {'yes (resampled)' if q['variable_frame_rate'] else 'no'}")
+        for line in q.get("container", []):
+            print(f"  container: {line}")
         if args.sheet:
             with open(args.sheet, "wb") as fh:
                 fh.write(mt["figures"]["video_track.png"])
@@ -117,6 +230,7 @@ def _track(args) -> None:
 
         write_csv_record(rec, args.out)
         print(f"  wrote {args.out}")
+    return 0
 
 
 def _render(args) -> None:
@@ -146,10 +260,12 @@ def _bgr(text: str) -> tuple[float, float, float]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``tbexp {track,render} ...``; returns the exit status (0 ok, 2 bad input)."""
+    """``tbexp {track,render} ...``; returns the exit status (0 ok, 1 some clips of a folder failed, 2 bad input)."""
     args = _parser().parse_args(argv)
     try:
-        _track(args) if args.command == "track" else _render(args)
+        if args.command == "track":
+            return _track(args)
+        _render(args)
     except (ValueError, OSError) as exc:
         if os.environ.get("TBEXP_DEBUG"):
             raise

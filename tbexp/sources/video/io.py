@@ -231,6 +231,8 @@ class FramePass:
         self.path, self.threads, self.tolerance = path, threads, tolerance
         self._keep_bytes = keep_bytes
         self._cap: cv2.VideoCapture | None = None
+        self.pattern: RepeatPattern | None = None  # repeated frames, found in the first PRIME_FRAMES
+        self._primed = False
         self._restart()
         assert self._cap is not None
         self.info = header(path, self._cap) if info is None else info
@@ -238,11 +240,15 @@ class FramePass:
     def _restart(self) -> None:
         """Decode from the clip's start."""
         self.close()
-        self.times: list[float] = []
-        self.changes: list[float] = []  # each frame's change from the one before (repeated frames)
+        self.times: list[float] = []  # per delivered frame (repeats dropped)
+        self.raw_times: list[float] = []  # per decoded frame
+        self.raw_index: list[int] = []  # the decoded frame number of each delivered frame
+        self.changes: list[float] = []  # each delivered frame's change from the decoded frame before it
+        self.repeats = 0
+        self._raw = 0
         self._sample: np.ndarray | None = None
         self._step = 0
-        self._measure = True
+        self._measure = not self._primed or self.pattern is not None
         self.stream: StreamReport | None = None
         self._cap = open_video(self.path, self.threads, luma=True)
         self._kept: list[np.ndarray | None] = []
@@ -252,45 +258,80 @@ class FramePass:
         self._last: np.ndarray | None = None
 
     def _decode(self, reuse: bool) -> np.ndarray | None:
-        """The next frame (``None`` at the end of the clip)."""
-        if self._cap is None:
-            return None
-        try:
-            ok, frame = self._cap.read(self._last if reuse else None)
-        except cv2.error as exc:  # pragma: no cover - decoder crash
-            raise VideoError(f"decoding failed: {exc}", path=self.path, frame=self._n) from exc
-        if not ok or frame is None:
-            self.close()
-            if self._n == 0:
-                raise VideoError("no frame could be decoded (not a video, or an unsupported codec)", path=self.path, frame=0)
-            return None
-        self.times.append(self._cap.get(cv2.CAP_PROP_POS_MSEC))
-        self._note_change(frame)
-        self._n += 1
-        self._last = frame
-        return frame
+        """The next frame that is not a repeat of the one before it (``None`` at the end of the clip)."""
+        pattern = self.pattern
+        while self._cap is not None:
+            try:
+                ok, frame = self._cap.read(self._last if reuse else None)
+            except cv2.error as exc:  # pragma: no cover - decoder crash
+                raise VideoError(f"decoding failed: {exc}", path=self.path, frame=self._raw) from exc
+            if not ok or frame is None:
+                self.close()
+                if self._raw == 0:
+                    raise VideoError("no frame could be decoded (not a video, or an unsupported codec)", path=self.path, frame=0)
+                return None
+            t = self._cap.get(cv2.CAP_PROP_POS_MSEC)
+            self.raw_times.append(t)
+            change = self._change(frame)
+            raw, self._raw = self._raw, self._raw + 1
+            if pattern is not None and raw % pattern.repeat != pattern.phase and change < pattern.threshold:
+                self.repeats += 1
+                if reuse:
+                    self._last = frame
+                continue
+            self.times.append(t)
+            self.raw_index.append(raw)
+            self.changes.append(change)
+            self._n += 1
+            self._last = frame
+            return frame
+        return None
 
-    def _note_change(self, frame: np.ndarray) -> None:
-        """Append the frame's change from the one before (:func:`frame_change`); after :data:`REPEAT_LOOK` frames without repeats, ``nan``."""
+    def _change(self, frame: np.ndarray) -> float:
+        """The frame's change from the decoded frame before it (:func:`frame_change`); ``nan`` when not measured."""
         if not self._measure:
-            self.changes.append(math.nan)
-            return
+            return math.nan
         if not self._step:
             self._step = change_grid(frame.shape)
         s = frame_sample(frame, self._step)
-        self.changes.append(math.nan if self._sample is None else frame_change(s, self._sample))
+        change = math.nan if self._sample is None else frame_change(s, self._sample)
         self._sample = s
-        if len(self.changes) == REPEAT_LOOK and repeated_frames(np.asarray(self.changes)) is None:
-            self._measure, self._sample = False, None
+        return change
 
-    def frame(self, k: int) -> np.ndarray | None:
-        """Frame ``k`` of the first look (decoded up to it and kept); ``None`` past the clip's end."""
-        if self._overflow and k < self._n - 1:
-            self._restart()  # not kept: decode again
+    def _prime(self) -> None:
+        """Decode (and keep) the first :data:`PRIME_FRAMES` and look in them for repeated frames.
+
+        With a :class:`RepeatPattern`, the repeats among them are dropped (or, if they were
+        not all kept, the clip is decoded again, dropping them), and so are those that follow.
+        Without one, the frames' changes are no longer measured.
+        """
+        if self._primed:
+            return
+        self._fill(PRIME_FRAMES - 1)
+        self._primed = True
+        pattern = repeated_frames(np.asarray(self.changes))
+        if pattern is None:
+            self._measure, self._sample = False, None
+            return
+        self.pattern = pattern
+        if self._overflow:
+            self._restart()
+            return
+        keep = ~repeat_mask(np.asarray(self.changes), pattern)
+        self._kept = [f for f, ok in zip(self._kept, keep) if ok]
+        self.times = [v for v, ok in zip(self.times, keep) if ok]
+        self.raw_index = [v for v, ok in zip(self.raw_index, keep) if ok]
+        self.changes = [v for v, ok in zip(self.changes, keep) if ok]
+        self.repeats = int((~keep).sum())
+        self._n = len(self._kept)
+        self._room = self._keep_bytes - sum(f.nbytes for f in self._kept if f is not None)
+
+    def _fill(self, k: int) -> None:
+        """Decode up to frame ``k`` and keep the frames (until :attr:`keep_bytes` overflow)."""
         while self._n <= k:
             frame = self._decode(reuse=self._overflow)
             if frame is None:
-                return None
+                return
             if not self._overflow:
                 self._room -= frame.nbytes
                 self._overflow = self._room < 0
@@ -298,15 +339,28 @@ class FramePass:
                     self._kept.append(frame)
                 else:
                     self._kept.clear()
+
+    def frame(self, k: int) -> np.ndarray | None:
+        """Frame ``k`` of the first look (decoded up to it and kept); ``None`` past the clip's end."""
+        self._prime()
+        if self._overflow and k < self._n - 1:
+            self._restart()  # not kept: decode again
+        self._fill(k)
+        if self._n <= k:
+            return None
         return self._kept[k] if not self._overflow else self._last if k == self._n - 1 else None
 
     def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
         """Yield ``(index, frame)`` from frame ``start`` to the end: the kept frames, then the rest decoded.
 
-        A frame decoded here is valid only until the next one. At the end the decoded frames are
-        checked against the header (:func:`stream_report`, kept in :attr:`stream`; a clip cut
-        short is a :class:`VideoError`). Frame ``k``'s time (ms) is ``times[k]``.
+        A frame decoded here is valid only until the next one. Frames that repeat the one
+        before them in a regular pattern (:attr:`pattern`) are not delivered: the indices count
+        the delivered frames, ``raw_index[k]`` is frame ``k``'s number in the file. At the end
+        the decoded frames are checked against the header (:func:`stream_report`, kept in
+        :attr:`stream`; a clip cut short is a :class:`VideoError`). Frame ``k``'s time (ms) is
+        ``times[k]``.
         """
+        self._prime()
         if self._overflow and start < self._n:
             self._restart()  # the first look's frames were not all kept: decode again from the start
         self._kept[:start] = [None] * min(start, len(self._kept))  # before the start: not needed again
@@ -321,7 +375,8 @@ class FramePass:
             if frame is None:
                 break
             yield self._n - 1, frame
-        self.stream = stream_report(self.path, self.info, self.times, self.changes, self.tolerance)
+        self.stream = stream_report(self.path, self.info, self.raw_times, self.times, self.pattern, self.repeats,
+                                    self.raw_index, self.tolerance)
 
     def close(self) -> None:
         """Release the decoder."""
@@ -335,10 +390,10 @@ class FramePass:
 TAIL_FRACTION = 0.1
 TAIL_FRAMES = 5
 #: Consecutive frames whose mean absolute difference (on a grid of about this many samples) is
-#: far below the others' are repeats (25p carried in 50p, 30p in 60p): the first this many
-#: differences are looked at for a regular pattern; without one, no more are computed.
+#: far below the others' are repeats (25p carried in 50p, 30p in 60p): the first
+#: :data:`PRIME_FRAMES` frames are looked at for a regular pattern; without one, no more are computed.
 CHANGE_SAMPLES = 65536
-REPEAT_LOOK = 240
+PRIME_FRAMES = 48
 #: A repeat's change is below this fraction of a new frame's (median against median).
 REPEAT_RATIO = 0.2
 #: Largest repeat count looked for (each content frame carried in 2…4 container frames).
@@ -372,11 +427,14 @@ class RepeatPattern:
         The frames ``k`` with ``k % repeat == phase`` carry new content; the others repeat it.
     ratio:
         Median change of a repeat over the median change of a new frame.
+    threshold:
+        A frame in the repeat phase changing less than this (gray levels) is a repeat.
     """
 
     repeat: int
     phase: int
     ratio: float
+    threshold: float = 0.0
 
 
 def repeated_frames(changes: np.ndarray) -> RepeatPattern | None:
@@ -392,7 +450,7 @@ def repeated_frames(changes: np.ndarray) -> RepeatPattern | None:
     --------
     >>> d = np.tile([5.0, 0.1], 50)  # every second frame repeats the one before it
     >>> repeated_frames(d)
-    RepeatPattern(repeat=2, phase=0, ratio=0.02)
+    RepeatPattern(repeat=2, phase=0, ratio=0.02, threshold=0.7071067811865476)
     >>> repeated_frames(np.full(100, 5.0)) is None
     True
     """
@@ -416,21 +474,17 @@ def repeated_frames(changes: np.ndarray) -> RepeatPattern | None:
             if np.mean(d[new] > thr) < 0.9 or np.mean(d[old] < thr) < 0.9:
                 continue
             if best is None or ratio < best.ratio:
-                best = RepeatPattern(rep, phase, round(ratio, 4))
+                best = RepeatPattern(rep, phase, round(ratio, 4), thr)
     return best
 
 
 def repeat_mask(changes: np.ndarray, pattern: RepeatPattern | None) -> np.ndarray:
-    """Per frame: it repeats the frame before it (in the pattern's repeat phase and changed little)."""
+    """Per frame: it repeats the frame before it (in the pattern's repeat phase, changed less than its threshold)."""
     d = np.asarray(changes, float)
     if pattern is None:
         return np.zeros(d.size, bool)
     k = np.arange(d.size)
-    new = np.isfinite(d) & (k % pattern.repeat == pattern.phase)
-    old = np.isfinite(d) & (k % pattern.repeat != pattern.phase)
-    hi, lo = float(np.median(d[new])), float(np.median(d[old]))
-    thr = math.sqrt(max(lo, 1e-3 * hi) * hi)
-    return old & (d < thr)
+    return np.isfinite(d) & (k % pattern.repeat != pattern.phase) & (d < pattern.threshold)
 
 
 def stream_packets(path: str) -> tuple[int, int, float] | None:
@@ -480,10 +534,12 @@ class StreamReport:
         within :data:`FPS_TOLERANCE`, or if the timestamps are unusable).
     content_fps:
         The rate of new content: ``fps / repeat`` when frames repeat in a regular pattern.
-    repeats:
-        Per decoded frame: it repeats the one before it (dropped from the track).
     pattern:
         The :class:`RepeatPattern`, or ``None``.
+    repeats:
+        Decoded frames dropped as repeats of the one before them.
+    raw_index:
+        Each delivered frame's number among the decoded frames.
     findings:
         One line per finding.
     """
@@ -493,8 +549,9 @@ class StreamReport:
     frames: int
     fps: float
     content_fps: float
-    repeats: np.ndarray
     pattern: RepeatPattern | None
+    repeats: int
+    raw_index: np.ndarray
     findings: tuple[str, ...]
 
 
@@ -518,15 +575,19 @@ def check_frame_count(path: str, info: VideoInfo, n: int, tolerance: int = 0, ti
     short = want - n
     if short <= 0:
         return []
-    if short <= max(tolerance, TAIL_FRAMES, TAIL_FRACTION * want):
-        return [f"short tail: the header announces {want} frames, {n} decode ({short} missing at the end): "
-                f"the {n} decoded frames tracked"]
+    tail = [f"short tail: the header announces {want} frames, {n} decode ({short} missing at the end): "
+            f"the {n} decoded frames tracked"]
+    if short <= max(tolerance, TAIL_FRAMES):
+        return tail
     packets = stream_packets(path)
     if packets is not None:
         n_pk, disc, dur = packets
         if disc and n >= n_pk - disc - max(TAIL_FRAMES, 0.01 * n_pk):
             return [f"edit list: the header counts {want} frames, {disc} of them pre-roll before the clip's start "
                     f"that the edit list cuts; the {n} decoded frames tracked"]
+    if short <= TAIL_FRACTION * want:
+        return tail
+    if packets is not None:
         got = None if times_ms is None else decoded_rate(times_ms)
         if got is not None and math.isfinite(dur) and dur > 0 and math.isfinite(info.fps):
             # the count is the container's duration × a wrong rate, and the frames cover that duration
@@ -550,21 +611,22 @@ def decoded_rate(times_ms: np.ndarray) -> tuple[float, float] | None:
     return (1000.0 / slope if slope > 0 else float("nan")), float(np.median(np.diff(tm)))
 
 
-def stream_report(path: str, info: VideoInfo, times_ms, changes, tolerance: int = 0) -> StreamReport:
+def stream_report(path: str, info: VideoInfo, raw_times_ms, times_ms=None, pattern: RepeatPattern | None = None,
+                  repeats: int = 0, raw_index=None, tolerance: int = 0) -> StreamReport:
     """The decoded frames against the header: frame count, rate, repeated frames (see :class:`StreamReport`).
 
-    ``times_ms``: each decoded frame's timestamp (ms); ``changes``: each frame's change from
-    the one before (:func:`frame_change`, ``nan`` where not measured). Raises
-    :class:`VideoError` when the frames are unusable (:func:`check_frame_count`).
+    ``raw_times_ms``: each decoded frame's timestamp (ms); ``times_ms``, ``raw_index``: those of
+    the frames kept (``None``: all); ``pattern``, ``repeats``: the repeated frames dropped.
+    Raises :class:`VideoError` when the frames are unusable (:func:`check_frame_count`).
 
     Examples
     --------
     >>> info = VideoInfo("clip.mp4", 31.47, 411, 1280, 720)
-    >>> rep = stream_report("clip.mp4", info, np.arange(400) * 40.0, np.full(400, 3.0))
+    >>> rep = stream_report("clip.mp4", info, np.arange(400) * 40.0)
     >>> round(rep.fps, 6), rep.findings[1][:40]
     (25.0, 'wrong frame rate: the header claims 31.4')
     """
-    tm = np.asarray(times_ms, float)
+    tm = np.asarray(raw_times_ms, float)
     n = tm.size
     findings = check_frame_count(path, info, n, tolerance, tm)
     got = decoded_rate(tm)
@@ -577,19 +639,15 @@ def stream_report(path: str, info: VideoInfo, times_ms, changes, tolerance: int 
         claim = f"claims {info.fps:.4g} fps" if math.isfinite(info.fps) else "stores no frame rate"
         findings.append(f"wrong frame rate: the header {claim}, the decoded frames' timestamps run at {fps:.4g} fps "
                         f"({got[1]:.4g} ms apart): timed by the timestamps")
-    d = np.full(n, np.nan)
-    ch = np.asarray(changes, float)[:n]
-    d[: ch.size] = ch
-    pattern = repeated_frames(d)
-    mask = repeat_mask(d, pattern)
     content = fps
     if pattern is not None:
         content = fps / pattern.repeat
         findings.append(f"repeated frames: every new frame is carried {pattern.repeat} times ({content:.4g}p in "
-                        f"{fps:.4g}p; {int(mask.sum())} repeats, change {100 * pattern.ratio:.1f} % of a new frame's): "
+                        f"{fps:.4g}p; {repeats} repeats, their change {100 * pattern.ratio:.1f} % of a new frame's): "
                         f"the repeats dropped, tracked at {content:.4g} fps")
-    return StreamReport(info.fps, info.n_frames, n, float(fps), float(content), mask, pattern, tuple(findings))
-
+    idx = np.arange(n) if raw_index is None else np.asarray(raw_index, int)
+    return StreamReport(info.fps, info.n_frames, n, float(fps), float(content), pattern, int(repeats), idx,
+                        tuple(findings))
 
 def resolve_fps(info: VideoInfo, fps: float | None, confirm_fps: bool, found: float | None = None) -> float:
     """The capture rate: the file's, or a given one (which must agree unless confirmed).
