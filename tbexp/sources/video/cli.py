@@ -113,17 +113,24 @@ def _fmt(v: float, digits: int = 6) -> str:
     return "" if v is None or not math.isfinite(float(v)) else f"{float(v):.{digits}g}"
 
 
-def report_row(name: str, rec=None, error: BaseException | None = None) -> dict[str, str]:
+def report_row(name: str, rec=None, error: BaseException | None = None, stream=None) -> dict[str, str]:
     """One row of the folder report (:data:`REPORT_COLUMNS`): the tracked record's numbers, or the error.
 
     ``candidates`` and ``camera_motion`` are filled when the tracker reports them
-    (``meta["quality"]``); a failed clip's row keeps the error's one line.
+    (``meta["quality"]``); a failed clip's row keeps the error's one line, and what its
+    frames are (``stream``, :func:`~.io.inspect_stream`) if they could be decoded.
     """
     row = dict.fromkeys(REPORT_COLUMNS, "")
     row["file"] = name
     if rec is None:
         row["status"] = "failed"
         row["error"] = " ".join(str(error).split())
+        if stream is not None:
+            row["frames"] = str(stream.frames - stream.repeats)
+            row["frames_header"] = str(stream.header_frames)
+            row["fps"] = _fmt(stream.content_fps)
+            row["fps_header"] = _fmt(stream.header_fps)
+            row["container"] = " | ".join(stream.findings)
         return row
     mt = rec.meta
     q = mt.get("quality", {})
@@ -146,6 +153,16 @@ def report_row(name: str, rec=None, error: BaseException | None = None) -> dict[
     if mt.get("arm_px") is not None:
         row["arm_px"] = _fmt(mt["arm_px"], 5)
     return row
+
+
+def _stream_or_none(path: str):
+    """What a clip's frames are (:func:`~.io.inspect_stream`), ``None`` if they do not decode."""
+    from .io import inspect_stream
+
+    try:
+        return inspect_stream(path)
+    except (ValueError, OSError):
+        return None
 
 
 def _track_folder(args) -> int:
@@ -172,7 +189,7 @@ def _track_folder(args) -> int:
                 raise
             if not isinstance(exc, (ValueError, OSError)):  # not a refusal: a fault, named as such
                 exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-            rows.append(report_row(name, error=exc))
+            rows.append(report_row(name, error=exc, stream=_stream_or_none(path)))
             print(f"{name}: failed: {rows[-1]['error']}")
             continue
         row = report_row(name, rec)

@@ -48,6 +48,7 @@ __all__ = [
     "check_frame_count",
     "repeated_frames",
     "TAIL_FRACTION",
+    "inspect_stream",
     "opencv_threads",
     "with_opencv_threads",
 ]
@@ -648,6 +649,29 @@ def stream_report(path: str, info: VideoInfo, raw_times_ms, times_ms=None, patte
     idx = np.arange(n) if raw_index is None else np.asarray(raw_index, int)
     return StreamReport(info.fps, info.n_frames, n, float(fps), float(content), pattern, int(repeats), idx,
                         tuple(findings))
+
+def inspect_stream(path: str | os.PathLike, threads: int | None = None) -> StreamReport:
+    """Decode a whole clip (luma) and say what its frames are against its header (:class:`StreamReport`).
+
+    What :func:`~.track.track_auto` reports in ``AutoTrack.stream``, without tracking: for a
+    clip that could not be tracked, or to check a folder of recordings. Raises
+    :class:`VideoError` when the frames are unusable.
+
+    Examples
+    --------
+    >>> rep = inspect_stream("steel-ball.mp4")  # doctest: +SKIP
+    >>> rep.frames, rep.fps  # doctest: +SKIP
+    (301, 25.0)
+    """
+    fp = FramePass(os.fspath(path), None, threads, keep_bytes=0)
+    try:
+        for _ in fp.frames(0):
+            pass
+    finally:
+        fp.close()
+    assert fp.stream is not None
+    return fp.stream
+
 
 def resolve_fps(info: VideoInfo, fps: float | None, confirm_fps: bool, found: float | None = None) -> float:
     """The capture rate: the file's, or a given one (which must agree unless confirmed).
