@@ -18,7 +18,7 @@ import tbexp
 from tbexp.sources import VideoError, render_video, track_video
 from tbexp.sources.video.cli import main as video_main
 from tbexp.sources.video.geometry import oscillation_period
-from tbexp.sources.video.io import probe_video
+from tbexp.sources.video.io import FramePass, probe_video
 
 av = pytest.importorskip("av")
 
@@ -171,3 +171,33 @@ def test_a_plain_clip_has_no_container_findings(tmp_path, rendered):
     assert q["container"] == [] and q["repeated_frames_dropped"] == 0
     assert rec.meta["n_frames"] == len(frames)
     _period_ok(rec, period)
+
+
+def test_tbexp_track_prints_one_line_per_container_finding(tmp_path, rendered, capsys):
+    frames, _ = rendered
+    tb = fractions.Fraction(1, 1000)
+    clip = _encode(frames, tmp_path / "rate.mkv", np.arange(len(frames)) * 40, tb, rate=fractions.Fraction(3147, 100))
+    assert video_main(["track", str(clip)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith(f"{clip}: {len(frames)} frames at 25 Hz")
+    found = [line.strip() for line in out if line.strip().startswith("container: ")]
+    assert len(found) == 2
+    assert found[0].startswith("container: wrong frame count: the header announces")
+    assert found[1].startswith("container: wrong frame rate: the header claims 31.47 fps")
+
+
+def test_repeats_are_dropped_alike_when_the_first_frames_are_not_kept(tmp_path, rendered):
+    frames, _ = rendered
+    tb = fractions.Fraction(1, 12800)
+    clip = str(_encode(frames[:60], tmp_path / "doubled.mp4", np.arange(120) * 256, tb, rate=2 * FPS, repeat=2))
+    kept = FramePass(clip)
+    first = [kept.frame(k).copy() for k in range(10)]
+    rest = [f.copy() for _, f in kept.frames(0)]
+    again = FramePass(clip, keep_bytes=0)  # nothing kept: the clip is decoded again, dropping the repeats
+    assert np.array_equal(again.frame(3), first[3])
+    rest2 = [f.copy() for _, f in again.frames(0)]
+    assert kept.pattern == again.pattern and kept.pattern.repeat == 2
+    assert len(rest) == len(rest2) == 60 and kept.raw_index == again.raw_index
+    assert all(np.array_equal(a, b) for a, b in zip(rest, rest2))
+    assert all(np.array_equal(a, b) for a, b in zip(first, rest[:10]))
+    assert kept.stream.repeats == again.stream.repeats == 60 and kept.stream.content_fps == pytest.approx(FPS)

@@ -347,6 +347,8 @@ def track_auto(
     side = max(7, int(round(1.15 * det.size / f)) | 1)
 
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
+    if fp.pattern is not None:  # repeated frames are not delivered
+        n_total //= fp.pattern.repeat
     keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
     frames, xs, ys, sc, tms, bright, research = [], [], [], [], [], [], []
     xr, yr = [], []  # the template match before the silhouette refinement
