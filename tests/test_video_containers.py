@@ -198,6 +198,6 @@ def test_repeats_are_dropped_alike_when_the_first_frames_are_not_kept(tmp_path, 
     rest2 = [f.copy() for _, f in again.frames(0)]
     assert kept.pattern == again.pattern and kept.pattern.repeat == 2
     assert len(rest) == len(rest2) == 60 and kept.raw_index == again.raw_index
-    assert all(np.array_equal(a, b) for a, b in zip(rest, rest2))
-    assert all(np.array_equal(a, b) for a, b in zip(first, rest[:10]))
+    assert all(np.array_equal(a, b) for a, b in zip(rest, rest2, strict=True))
+    assert all(np.array_equal(a, b) for a, b in zip(first, rest[:10], strict=True))
     assert kept.stream.repeats == again.stream.repeats == 60 and kept.stream.content_fps == pytest.approx(FPS)

@@ -107,13 +107,22 @@ def referenced(tmp_path_factory, rendered):  # noqa: F811
     return d, frames, np.array(xs), np.array(ys), t, period
 
 
+def _pivot(xs, ys):
+    """The centre of the least-squares circle through the path (algebraic fit)."""
+    a = np.column_stack([xs, ys, np.ones_like(xs)])
+    c = np.linalg.lstsq(a, -(xs**2 + ys**2), rcond=None)[0]
+    return -c[0] / 2, -c[1] / 2
+
+
 def test_the_accuracy_script_finds_a_clip_matching_its_reference(referenced):
     d, frames, xs, ys, t, period = referenced
-    _truth(d / "plain.truth.npz", frames, (xs, ys), t, np.full(len(frames), np.nan), period)
+    px, py = _pivot(xs, ys)
+    theta_deg = np.degrees(np.arctan2(xs - px, ys - py))  # from the vertical, positive to the image's right
+    _truth(d / "plain.truth.npz", frames, (xs, ys), t, theta_deg, period)
     tool = _tool()
     (row,) = [tool.measure(c, r) for c, r in tool.clips_with_reference(str(d))]
     assert row.error == "" and row.pendulum == 1
-    assert row.corr_x > 0.999
+    assert row.corr_x > 0.999 and row.corr_theta > 0.999 and row.correlation == row.corr_theta
     assert abs(row.period_error) < 0.005 and row.passed
     assert row.frames == len(frames) and row.fps == pytest.approx(FPS)
     table = tool.accuracy_table([row])

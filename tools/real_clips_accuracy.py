@@ -174,7 +174,7 @@ def accuracy_table(rows: list[Accuracy]) -> str:
             f"| `{a.clip}` | {a.frames} ({a.frames_header}) | {_f(a.fps, '.4g')} ({_f(a.fps_header, '.4g')}) "
             f"| {'; '.join(a.container).replace('|', '/') or '–'} | {a.pendulum or '–'} | {_f(a.corr_theta, '.5f')} "
             f"| {_f(a.corr_x, '.5f')} | {_f(a.period, '.4f')} ({_f(a.period_ref, '.4f')}) "
-            f"| {_f(100 * a.period_error, '+.2f')} % | {result} |")
+            f"| {_f(100 * a.period_error, '+.2f') + ' %' if math.isfinite(a.period_error) else '–'} | {result} |")
     return "\n".join(lines)
 
 

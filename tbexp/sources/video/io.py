@@ -319,10 +319,10 @@ class FramePass:
             self._restart()
             return
         keep = ~repeat_mask(np.asarray(self.changes), pattern)
-        self._kept = [f for f, ok in zip(self._kept, keep) if ok]
-        self.times = [v for v, ok in zip(self.times, keep) if ok]
-        self.raw_index = [v for v, ok in zip(self.raw_index, keep) if ok]
-        self.changes = [v for v, ok in zip(self.changes, keep) if ok]
+        self._kept = [f for f, ok in zip(self._kept, keep, strict=True) if ok]
+        self.times = [v for v, ok in zip(self.times, keep, strict=True) if ok]
+        self.raw_index = [v for v, ok in zip(self.raw_index, keep, strict=True) if ok]
+        self.changes = [v for v, ok in zip(self.changes, keep, strict=True) if ok]
         self.repeats = int((~keep).sum())
         self._n = len(self._kept)
         self._room = self._keep_bytes - sum(f.nbytes for f in self._kept if f is not None)
@@ -622,10 +622,10 @@ def stream_report(path: str, info: VideoInfo, raw_times_ms, times_ms=None, patte
 
     Examples
     --------
-    >>> info = VideoInfo("clip.mp4", 31.47, 411, 1280, 720)
+    >>> info = VideoInfo("clip.mp4", 31.47, 400, 1280, 720)
     >>> rep = stream_report("clip.mp4", info, np.arange(400) * 40.0)
-    >>> round(rep.fps, 6), rep.findings[1][:40]
-    (25.0, 'wrong frame rate: the header claims 31.4')
+    >>> round(rep.fps, 6), rep.findings[0][:46]
+    (25.0, 'wrong frame rate: the header claims 31.47 fps,')
     """
     tm = np.asarray(raw_times_ms, float)
     n = tm.size
