@@ -18,7 +18,7 @@ import tbexp
 from tbexp.sources import VideoError, render_video, track_video
 from tbexp.sources.video.cli import main as video_main
 from tbexp.sources.video.geometry import oscillation_period
-from tbexp.sources.video.io import FramePass, probe_video
+from tbexp.sources.video.io import FramePass, inspect_stream, probe_video, repeated_frames
 
 av = pytest.importorskip("av")
 
@@ -201,3 +201,41 @@ def test_repeats_are_dropped_alike_when_the_first_frames_are_not_kept(tmp_path, 
     assert all(np.array_equal(a, b) for a, b in zip(rest, rest2, strict=True))
     assert all(np.array_equal(a, b) for a, b in zip(first, rest[:10], strict=True))
     assert kept.stream.repeats == again.stream.repeats == 60 and kept.stream.content_fps == pytest.approx(FPS)
+
+
+def test_repeated_frames_finds_a_three_frame_cycle_among_noisy_changes():
+    rng = np.random.default_rng(4)
+    d = np.where(np.arange(48) % 3 == 1, 4.0, 0.3) + rng.normal(0, 0.05, 48)  # 20p carried in 60p
+    d[0] = np.nan
+    pattern = repeated_frames(d)
+    assert (pattern.repeat, pattern.phase) == (3, 1)
+    assert pattern.ratio == pytest.approx(0.3 / 4.0, abs=0.02)
+    assert 0.3 < pattern.threshold < 4.0
+
+
+def test_repeated_frames_finds_none_in_a_swing_that_slows_at_its_turning_points():
+    k = np.arange(48)
+    # a bob's change per frame falls toward the noise floor twice a period (25 fps, 1.33 s): no cycle
+    d = 0.4 + 3.0 * np.abs(np.cos(2 * np.pi * k / 33.0))
+    assert repeated_frames(d) is None
+
+
+def _real_clips():
+    from pathlib import Path
+
+    for p in (Path("/work/shared/real-clips"), Path(__file__).resolve().parents[2] / "shared" / "real-clips"):
+        if p.is_dir():
+            return p
+    return None
+
+
+@pytest.mark.skipif(_real_clips() is None, reason="no real-clips folder (../shared/real-clips) here")
+@pytest.mark.parametrize("name", ["steel-ball-green-backdrop-25fps.mp4", "two-rod-pendulums-iphone-30fps.mov"])
+def test_the_real_clips_decode_to_the_references_frames_and_rate(name):
+    folder = _real_clips()
+    clip = folder / name
+    ref = np.load(folder / (clip.stem + ".truth.npz"))
+    st = inspect_stream(clip)
+    assert st.frames == ref["frame"].size and st.repeats == 0
+    assert st.content_fps == pytest.approx(float(ref["fps"]), rel=1e-3)
+    assert st.header_fps == pytest.approx(float(ref["fps_container"]), rel=1e-6)
