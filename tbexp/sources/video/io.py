@@ -531,8 +531,9 @@ class StreamReport:
     frames:
         Frames decoded.
     fps:
-        The decoded frames' rate (Hz): from their timestamps (the header's if they agree
-        within :data:`FPS_TOLERANCE`, or if the timestamps are unusable).
+        The decoded frames' rate (Hz): the header's if a grid at that rate places every
+        timestamp within half a frame interval (or if the timestamps are unusable or not
+        uniform), else the timestamps' own (the slope of a line through them).
     content_fps:
         The rate of new content: ``fps / repeat`` when frames repeat in a regular pattern.
     pattern:
@@ -602,14 +603,25 @@ def check_frame_count(path: str, info: VideoInfo, n: int, tolerance: int = 0, ti
         "(ffmpeg -i IN -c:v libx264 OUT.mp4) to track those frames", path=path, frame=n)
 
 
-def decoded_rate(times_ms: np.ndarray) -> tuple[float, float] | None:
-    """The rate (Hz) of decoded frames' timestamps (slope of a line through them) and their median interval (ms); ``None`` if unusable."""
+def decoded_rate(times_ms: np.ndarray) -> tuple[float, float, float] | None:
+    """The decoded frames' timestamps (ms): their rate (Hz, the slope of a line through them), median interval (ms) and largest distance from that line (ms).
+
+    ``None`` if they are unusable (fewer than 3, not finite or not increasing).
+    """
     tm = np.asarray(times_ms, float)
     if tm.size < 3 or not np.all(np.isfinite(tm)) or not np.all(np.diff(tm) > 0):
         return None
     k = np.arange(tm.size)
-    slope = float(np.polyfit(k, tm, 1)[0])
-    return (1000.0 / slope if slope > 0 else float("nan")), float(np.median(np.diff(tm)))
+    slope, icpt = np.polyfit(k, tm, 1)
+    resid = float(np.max(np.abs(tm - (slope * k + icpt))))
+    return (1000.0 / float(slope) if slope > 0 else float("nan")), float(np.median(np.diff(tm))), resid
+
+
+def _off_grid(times_ms: np.ndarray, fps: float) -> float:
+    """The largest distance (ms) of the timestamps from the best-placed grid at ``fps``."""
+    grid = np.arange(times_ms.size) * (1000.0 / fps)
+    d = times_ms - grid
+    return float(np.max(np.abs(d - 0.5 * (d.max() + d.min()))))
 
 
 def stream_report(path: str, info: VideoInfo, raw_times_ms, times_ms=None, pattern: RepeatPattern | None = None,
@@ -635,7 +647,12 @@ def stream_report(path: str, info: VideoInfo, raw_times_ms, times_ms=None, patte
     if got is None:
         if n >= 3:
             findings.append("the decoded frames' timestamps are not increasing: timed by the header's frame rate")
-    elif not math.isfinite(info.fps) or abs(got[0] - info.fps) > FPS_TOLERANCE * info.fps:
+    elif got[2] > 0.5 * got[1]:  # not a uniform grid: a variable frame rate, timed frame by frame (frame_timing)
+        if not math.isfinite(info.fps):
+            fps = got[0]
+            findings.append(f"no frame rate in the header, and the timestamps are not uniform: timed by them "
+                            f"(a variable frame rate, {fps:.4g} fps on average)")
+    elif not math.isfinite(info.fps) or _off_grid(tm, info.fps) > 0.5 * got[1]:
         fps = got[0]
         claim = f"claims {info.fps:.4g} fps" if math.isfinite(info.fps) else "stores no frame rate"
         findings.append(f"wrong frame rate: the header {claim}, the decoded frames' timestamps run at {fps:.4g} fps "
