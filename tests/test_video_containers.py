@@ -239,3 +239,34 @@ def test_the_real_clips_decode_to_the_references_frames_and_rate(name):
     assert st.frames == ref["frame"].size and st.repeats == 0
     assert st.content_fps == pytest.approx(float(ref["fps"]), rel=1e-3)
     assert st.header_fps == pytest.approx(float(ref["fps_container"]), rel=1e-6)
+
+
+def test_the_overlay_marks_the_bob_on_the_repeated_frames_too(tmp_path, rendered):
+    from tbexp.sources.video.overlay import write_overlay
+
+    frames, _ = rendered
+    tb = fractions.Fraction(1, 12800)
+    clip = _encode(frames, tmp_path / "doubled.mp4", np.arange(2 * len(frames)) * 256, tb, rate=2 * FPS, repeat=2)
+    rec = track_video(clip, figures=False)
+    m = rec.meta
+    numbers = np.asarray(m["frames"])
+    out = write_overlay(rec, tmp_path / "overlay.mp4")
+    cap = cv2.VideoCapture(out)
+    r = int(2 * m["bob_diameter_px"]) + 4
+    checked = 0
+    k = -1
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        k += 1
+        if k in set(numbers[:60]) or not numbers[0] < k < numbers[59]:
+            continue  # a repeated frame of the track's first 60 content frames
+        i = int(np.searchsorted(numbers, k, side="right")) - 1
+        x, y = int(round(m["x_px"][i])), int(round(m["y_px"][i]))
+        box = img[max(0, y - r): y + r, max(0, x - r): x + r].astype(int)
+        red = (box[:, :, 2] - np.maximum(box[:, :, 0], box[:, :, 1])) > 60
+        assert red.sum() >= 10, k  # the circle and cross drawn around the repeated frame's bob
+        checked += 1
+    cap.release()
+    assert checked >= 50

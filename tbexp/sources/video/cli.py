@@ -25,7 +25,7 @@ __all__ = ["main", "VIDEO_SUFFIXES", "REPORT_COLUMNS", "report_row"]
 #: File name endings of the clips a folder run tracks (case-insensitive).
 VIDEO_SUFFIXES = (".mp4", ".mov", ".m4v", ".mkv", ".avi", ".webm", ".mts", ".m2ts", ".mpg", ".mpeg", ".wmv")
 #: The columns of ``tbexp track FOLDER --report report.csv``.
-REPORT_COLUMNS = ("file", "status", "frames", "frames_header", "fps", "fps_header", "container", "candidates",
+REPORT_COLUMNS = ("file", "status", "frames", "frames_decoded", "frames_header", "fps", "fps_header", "container", "candidates",
                   "camera_motion", "confidence_median", "confidence_min", "period_s", "amplitude_deg", "pivot_px",
                   "arm_px", "error")
 
@@ -126,7 +126,7 @@ def report_row(name: str, rec=None, error: BaseException | None = None, stream=N
         row["status"] = "failed"
         row["error"] = " ".join(str(error).split())
         if stream is not None:
-            row["frames"] = str(stream.frames - stream.repeats)
+            row["frames_decoded"] = str(stream.frames - stream.repeats)
             row["frames_header"] = str(stream.header_frames)
             row["fps"] = _fmt(stream.content_fps)
             row["fps_header"] = _fmt(stream.header_fps)
@@ -136,6 +136,8 @@ def report_row(name: str, rec=None, error: BaseException | None = None, stream=N
     q = mt.get("quality", {})
     row["status"] = "tracked"
     row["frames"] = str(mt["n_frames"])
+    if q.get("frames_decoded", -1) >= 0:
+        row["frames_decoded"] = str(q["frames_decoded"] - q.get("repeated_frames_dropped", 0))
     row["frames_header"] = str(q.get("frames_header", ""))
     row["fps"] = _fmt(q.get("fps_found", mt["rate"]))
     row["fps_header"] = _fmt(q.get("fps_header", mt.get("fps_file", float("nan"))))

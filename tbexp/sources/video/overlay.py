@@ -125,11 +125,14 @@ def write_overlay(rec: Record, out: str | os.PathLike, *, codec: str = "mp4v") -
     k0 = int(m["quality"]["first_frame"])
     theta_f = np.degrees(np.arctan2(m["x_px"] - px, m["y_px"] - py))
     conf = m["quality"]["confidence"]
-    index = {int(f): i for i, f in enumerate(m["frames"])} if "frames" in m else None  # repeated frames dropped
+    numbers = np.asarray(m["frames"]) if "frames" in m else k0 + np.arange(m["x_px"].size)  # in the file
     cap = open_video(m["path"])
     try:
         for k, frame in read_frames(cap, info, 10**9):
-            i = (k - k0) if index is None else index.get(k, -1)
+            # a repeated frame (dropped from the track) shows the frame it repeats
+            i = int(np.searchsorted(numbers, k, side="right")) - 1
+            if i + 1 >= numbers.size and k != numbers[-1]:
+                i = -1  # past the track's end
             if circ.size:
                 cv2.polylines(frame, [circ], False, (255, 200, 0), 1, cv2.LINE_AA, shift=2)
             if 0 <= px < info.width and 0 <= py < info.height:
