@@ -9,7 +9,8 @@ Two methods (see docs/video.md):
 - ``method="paper"`` — paper appendix A3 exactly: a 60×60 window, σ = 2 px smoothing and
   the darkness centroid of the black point on the white ball.
 
-Modules: :mod:`.io` (opening, probing, timestamps, rotation, luma), :mod:`.locate`
+Modules: :mod:`.io` (opening, probing, timestamps, rotation, luma; what the decoded frames
+are against the header: :func:`~.io.inspect_stream`), :mod:`.locate`
 (sub-pixel localisation), :mod:`.detect` (the moving bob), :mod:`.match` (the template match), :mod:`.track`
 (the tracking loop and predictor), :mod:`.geometry` (circle fit, pivot, θ, rest, scale, period),
 :mod:`.paper` (appendix A3), :mod:`.api` (:func:`track_video`), :mod:`.overlay` (contact
@@ -25,7 +26,7 @@ from .api import METHODS, record_from_track, track_video
 from .cli import main
 from .detect import Detection, detect_bob
 from .geometry import ArcFit, angles_about, fit_arc, oscillation_period, rest_angle, scale_from_period
-from .io import FPS_TOLERANCE, FrameTiming, VideoInfo, frame_timing, probe_video
+from .io import FPS_TOLERANCE, FrameTiming, StreamReport, VideoInfo, frame_timing, inspect_stream, probe_video
 from .locate import Match, PointLocation, locate_point, match_template, smooth_window
 from .overlay import contact_sheet, write_overlay
 from .paper import PointTrack, TrackQuality, track_point, track_video_paper
@@ -39,6 +40,7 @@ __all__ = [
     "record_from_track",
     "track_point",
     "probe_video",
+    "inspect_stream",
     "frame_timing",
     "detect_bob",
     "fit_arc",
@@ -55,6 +57,7 @@ __all__ = [
     "FPS_TOLERANCE",
     "VideoInfo",
     "FrameTiming",
+    "StreamReport",
     "PointLocation",
     "Match",
     "Detection",

@@ -8,6 +8,11 @@ FFmpeg was built with). Two things are read beyond the pixels:
 - **rotation** — the display matrix of the container (``CAP_PROP_ORIENTATION_META``);
   OpenCV applies it (``CAP_PROP_ORIENTATION_AUTO``), so frames arrive upright.
 
+The decoded frames and their timestamps are the truth, not the header
+(:func:`stream_report`): a short tail, an edit list's pre-roll, a wrong frame count or rate
+and frames repeated in a regular pattern (25p carried in 50p) are each found, handled and
+reported in one line; only a clip whose decoding stops early is refused.
+
 With ``luma=True`` frames are read without colour conversion (``CAP_PROP_CONVERT_RGB = 0``):
 for YUV codecs the FFmpeg backend then returns the Y plane itself, which saves the
 YUV → BGR conversion (about a third of the decoding CPU). A codec whose frames are not
