@@ -196,7 +196,7 @@ def test_repeats_are_dropped_alike_when_the_first_frames_are_not_kept(tmp_path, 
     again = FramePass(clip, keep_bytes=0)  # nothing kept: the clip is decoded again, dropping the repeats
     assert np.array_equal(again.frame(3), first[3])
     rest2 = [f.copy() for _, f in again.frames(0)]
-    assert kept.pattern == again.pattern and kept.pattern.repeat == 2
+    assert (kept.pattern.repeat, kept.pattern.phase) == (again.pattern.repeat, again.pattern.phase) == (2, 0)
     assert len(rest) == len(rest2) == 60 and kept.raw_index == again.raw_index
     assert all(np.array_equal(a, b) for a, b in zip(rest, rest2, strict=True))
     assert all(np.array_equal(a, b) for a, b in zip(first, rest[:10], strict=True))

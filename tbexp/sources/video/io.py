@@ -305,7 +305,8 @@ class FramePass:
         return change
 
     def _prime(self) -> None:
-        """Decode (and keep) the first :data:`PRIME_FRAMES` and look in them for repeated frames.
+        """Decode (and keep) the first :data:`PRIME_FRAMES` (as many as are kept, at least
+        :data:`PRIME_MIN_FRAMES`) and look in them for repeated frames.
 
         With a :class:`RepeatPattern`, the repeats among them are dropped (or, if they were
         not all kept, the clip is decoded again, dropping them), and so are those that follow.
@@ -313,7 +314,9 @@ class FramePass:
         """
         if self._primed:
             return
-        self._fill(PRIME_FRAMES - 1)
+        # as many as the budget keeps (a frame not kept is decoded twice), at least enough to tell a 4-frame cycle
+        fit = self._keep_bytes // max(1, self.info.width * self.info.height)
+        self._fill(max(PRIME_MIN_FRAMES, min(PRIME_FRAMES, fit)) - 1)
         self._primed = True
         pattern = repeated_frames(np.asarray(self.changes))
         if pattern is None:
@@ -400,6 +403,8 @@ TAIL_FRAMES = 5
 #: :data:`PRIME_FRAMES` frames are looked at for a regular pattern; without one, no more are computed.
 CHANGE_SAMPLES = 65536
 PRIME_FRAMES = 48
+#: Fewer are looked at when the :class:`FramePass` cannot keep 48 (frames above 1080p), not fewer than this (8 of each phase of a 4-frame cycle).
+PRIME_MIN_FRAMES = 36
 #: A repeat's change is below this fraction of a new frame's (median against median).
 REPEAT_RATIO = 0.2
 #: Largest repeat count looked for (each content frame carried in 2…4 container frames).
@@ -685,7 +690,7 @@ def inspect_stream(path: str | os.PathLike, threads: int | None = None) -> Strea
     >>> rep.frames, rep.fps  # doctest: +SKIP
     (301, 25.0)
     """
-    fp = FramePass(os.fspath(path), None, threads, keep_bytes=0)
+    fp = FramePass(os.fspath(path), None, threads)
     try:
         for _ in fp.frames(0):
             pass
