@@ -83,10 +83,17 @@ def record_from_track(
     min_periods: int = 1,
     figures: bool = True,
 ) -> Record:
-    """The geometry, timing and differentiation of an :class:`AutoTrack` (see :func:`track_video`)."""
+    """The geometry, timing and differentiation of an :class:`AutoTrack` (see :func:`track_video`).
+
+    The decoded frames are the truth, not the header (:class:`~.io.StreamReport`): the rate
+    is the decoded timestamps' (of the new content, where frames repeat).
+    """
+    stream = trk.stream
     info, path = trk.info, trk.info.path
-    rate = resolve_fps(info, fps, confirm_fps)
-    tscale = info.fps / rate if math.isfinite(info.fps) else 1.0
+    found = stream.content_fps if stream is not None else None
+    rate = resolve_fps(info, fps, confirm_fps, found)
+    file_rate = found if found is not None else info.fps
+    tscale = file_rate / rate if math.isfinite(file_rate) else 1.0
     n = trk.frames.size
     timing = frame_timing(trk.times_ms, n, rate, scale=tscale)
     t_raw = timing.t
@@ -183,6 +190,12 @@ def record_from_track(
         "bob": int(trk.detection.chosen),
         "bob_choice": trk.detection.choice,
         "working_factor": int(trk.factor),
+        "container": list(stream.findings) if stream is not None else [],
+        "fps_header": float(info.fps),
+        "fps_found": float(file_rate),
+        "frames_header": int(info.n_frames),
+        "frames_decoded": int(stream.frames) if stream is not None else -1,
+        "repeated_frames_dropped": int(stream.repeats) if stream is not None else 0,
     }
     rest_pt = (pivot[0] + arm * math.sin(th_rest), pivot[1] + arm * math.cos(th_rest))
     meta = {
@@ -212,6 +225,8 @@ def record_from_track(
         "x_px": x,
         "y_px": y,
         "t_frames": t_raw,
+        "frames": (stream.raw_index[trk.frames] if stream is not None and stream.raw_index.size > int(trk.frames[-1])
+                   else np.asarray(trk.frames)),  # each frame's number in the file
     }
     rec = Record(t=t, theta=theta_u, omega=np.asarray(omega), alpha=np.asarray(alpha), meta=meta)
     if figures:
