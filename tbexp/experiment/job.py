@@ -213,8 +213,18 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     dpi = int(c.get("figures", {}).get("dpi", 110))
     t_prep = time.perf_counter()
     marks: dict[str, float] = {"fig_wait": 0.0}
-    if reused or not tracker.enabled:
+    outcome = None
+    stale = None  # a complete case run of this job whose outcome the rerun changed: replaced below
+    if reused:
+        from ..tracking._mlflow import TAG_OUTCOME
+
         outcome = run_study(cfg, study=study)
+        if tracker.get_tag(run_id, TAG_OUTCOME) != outcome.outcome_key:  # a retry, a new timeout: new outcome
+            stale, run_id, reused = run_id, None, False
+            log.info(f"tbexp: {study.case}: the outcome differs from MLflow run {stale} "
+                     f"({len(outcome.failed)} of {len(outcome.results)} tests failed now): it is replaced")
+    if reused or not tracker.enabled:
+        outcome = outcome or run_study(cfg, study=study)
         marks["run"] = marks["fig"] = time.perf_counter()
     else:
         from ..tracking._mlflow import TAG_JOB_KEY, TAG_KIND
@@ -229,7 +239,7 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
         with tracker.run(name, {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": study.case},
                          parent=parent, start_time=started) as run:  # closed KILLED/FAILED on an interrupt/error
             try:
-                outcome = run_study(cfg, study=study)
+                outcome = outcome or run_study(cfg, study=study)
             except BaseException:
                 close_figure_process(kill=True)  # Ctrl-C, SIGTERM, an error: no helper drawing on
                 raise
@@ -258,6 +268,8 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
                                  extra_tags=study.plan.tags(), extra_params=study.plan.params_flat(),
                                  name_keys=name_keys)
                     run_id = tracker.log_job(jl, parent=parent, root_run_id=run.run_id, late_artifacts=late_figures)
+                    if stale is not None:  # the new case run is complete: the old one becomes history
+                        tracker.supersede(stale, run_id)
             except KeyboardInterrupt:
                 close_figure_process(kill=True)
                 raise
@@ -288,7 +300,8 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     log.info(summary_text(outcome))
     log.info("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     if run_id:
-        log.info(f"MLflow run {run_id} in {tracker.uri}" + (" (already logged: reused)" if reused else ""))
+        log.info(f"MLflow run {run_id} in {tracker.uri}" + (" (already logged: reused)" if reused else "")
+                 + (f" (replaces run {stale}, kept deleted as history)" if stale else ""))
     return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "tests": len(outcome.results),
             "failed": len(outcome.failed), "failures": failure_groups(outcome.results),
             "cfg": to_container(cfg) if not isinstance(cfg, dict) else cfg}

@@ -191,7 +191,7 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
     tbexp.tracking.base.JobLog
         The case run first, then angle, series and test runs.
     """
-    from ..tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, flatten
+    from ..tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME, flatten
     from .results import results_table
 
     study = outcome.study
@@ -209,6 +209,8 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
                  "seed": c.get("seed", 0), "tbexp.code_version": study.analysis_key.get("code", ""),
                  "tbexp.overrides": json.dumps(list(overrides)), **(extra_tags or {})}
     root.tags.pop(TAG_COMPLETE, None)
+    if getattr(outcome, "outcome_key", None):  # the case run's identity: a changed outcome replaces it
+        root.tags[TAG_OUTCOME] = outcome.outcome_key
     root.params = {**flatten({k: v for k, v in c.items() if k != "hydra"}),
                    **{k: str(v) for k, v in (extra_params or {}).items()}}  # e.g. resolved analyzer parameters
     root.metrics = {"tests": len(outcome.results), "tests_failed": len(outcome.failed),

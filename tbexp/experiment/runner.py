@@ -30,7 +30,7 @@ from .hydra_context import job_overrides
 from .pool import JobPool, run_batch
 from .results import ResultStore, TestResult, aggregate
 
-__all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container"]
+__all__ = ["Study", "StudyOutcome", "prepare", "run_study", "code_version", "to_container", "outcome_key"]
 
 
 def to_container(cfg: Any) -> dict:
@@ -333,6 +333,34 @@ class StudyOutcome:
     def failed(self) -> list[TestResult]:
         return [r for r in self.results if not r.ok]
 
+    @property
+    def outcome_key(self) -> str:
+        """What the job's logged runs say (:func:`outcome_key`): it changes with any test's status."""
+        return outcome_key(self.study.job_key, self.study.timeout, self.results, self.curve, self.curve_measured)
+
+
+def outcome_key(job_key: str, timeout: float | None, results, curve=(), curve_measured=()) -> str:
+    """The identity of a job's outcome: its key, the timeout and each test's key, status and failure stages.
+
+    Two runs of one job (same ``job_key``) with the same outcome key log the same runs; a retry
+    or a rerun with another timeout that changes any test's status changes it, so MLflow's case
+    run (tag ``tbexp.outcome_key``) is replaced rather than reused.
+
+    Parameters
+    ----------
+    job_key : str
+        The job's key (:attr:`Study.job_key`).
+    timeout : float or None
+        The per-test timeout (s).
+    results, curve, curve_measured : iterables of TestResult
+        The tests and the two model curves.
+    """
+    def part(rs):
+        return [[r.key, r.ok, sorted(r.errors)] for r in rs]
+
+    return _hash({"job": job_key, "timeout": timeout, "tests": part(results), "curve": part(curve),
+                  "curve_measured": part(curve_measured)})
+
 
 def reusable(hit: TestResult, study: Study, *, want_figures: bool) -> bool:
     """Whether a cached result stands (its key already covers the record and the analyzers).
@@ -414,7 +442,9 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
             pool.close()
     store.put_job(study.job_key, {"cfg": c, "tests": [r.key for r in results], "curve": [r.key for r in curve],
                                   "curve_measured": [r.key for r in curve_measured],
-                                  "overrides": job_overrides(), "written": time.time()})
+                                  "overrides": job_overrides(), "written": time.time(),
+                                  "outcome_key": outcome_key(study.job_key, study.timeout, results, curve,
+                                                             curve_measured)})
     t_end = time.perf_counter()
     timings = {"tests": t_tests - t_start, "curve": t_end - t_tests}
     for stage in ("load", "analysis", "figures"):

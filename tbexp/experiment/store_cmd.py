@@ -43,8 +43,93 @@ def _check(runs: Path, uri: str | None) -> int:
           + (" (they are recomputed by the next run)" if bad else ""))
     for k, why in bad[:10]:
         print(f"  damaged {store.root / k[:2] / k}: {why}")
-    print(f"jobs recorded for `tbexp store rebuild`: {len(store.jobs())} ({store.jobs_dir})")
+    jobs = store.jobs()
+    print(f"jobs recorded for `tbexp store rebuild`: {len(jobs)} ({store.jobs_dir})")
+    if status == 0 and (db is None or db.exists()):
+        try:
+            found = mismatches(uri, store, jobs)
+        except Exception as exc:  # noqa: BLE001 - a store that cannot be read is a finding, not a crash
+            print(f"MLflow store {uri}: cannot be read ({type(exc).__name__}: {str(exc).splitlines()[0][:300]})")
+            return 2
+        for line in found:
+            print(f"  mismatch: {line}")
+        print(f"MLflow against the result cache: {len(found)} mismatch(es)"
+              + ("; `tbexp store rebuild` relogs every job from the cache" if found else ""))
+        if found:
+            status = 3
     return status
+
+
+def mismatches(uri: str, store, jobs: dict[str, dict]) -> list[str]:
+    """Every way MLflow disagrees with the result cache, one line each.
+
+    For each job recorded in the cache: no complete case run, more than one under one parent,
+    or a case run whose outcome (tag ``tbexp.outcome_key``, metric ``tests_failed``) is not what
+    the cached tests say; and any run, deleted or not, left ``RUNNING``.
+
+    Parameters
+    ----------
+    uri : str
+        The tracking URI.
+    store : ResultStore
+        The result cache.
+    jobs : dict of str to dict
+        The job manifests (:meth:`ResultStore.jobs`).
+    """
+    from mlflow.entities import ViewType
+    from mlflow.tracking import MlflowClient
+
+    from ..tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME
+    from .runner import DEFAULT_TIMEOUT, outcome_key
+
+    client = MlflowClient(uri)
+    eids = [e.experiment_id for e in client.search_experiments(view_type=ViewType.ALL)]
+    every = []
+    for eid in eids:
+        token = None
+        while True:
+            page = client.search_runs([eid], run_view_type=ViewType.ALL, max_results=5000, page_token=token)
+            every.extend(page)
+            token = page.token
+            if not token:
+                break
+    out = [f"run {r.info.run_id} ({r.data.tags.get(TAG_KIND, '?')}, {r.info.lifecycle_stage}) is left RUNNING"
+           for r in every if r.info.status == "RUNNING"]
+    cases: dict[str, list] = {}
+    for r in every:
+        if (r.info.lifecycle_stage == "active" and r.data.tags.get(TAG_KIND) == "case"
+                and r.data.tags.get(TAG_COMPLETE) == "true"):
+            cases.setdefault(r.data.tags.get(TAG_JOB_KEY, ""), []).append(r)
+    for job_key, man in sorted(jobs.items()):
+        name = f"job {man.get('cfg', {}).get('case', {}).get('name', '?')} ({job_key[:12]})"
+        runs = cases.get(job_key, [])
+        if not runs:
+            out.append(f"{name}: in the cache, no complete case run in MLflow")
+            continue
+        parents: dict = {}
+        for r in runs:
+            parents.setdefault(r.data.tags.get("mlflow.parentRunId"), []).append(r.info.run_id)
+        for par, ids in parents.items():
+            if len(ids) > 1:
+                out.append(f"{name}: logged {len(ids)} times under {par or 'the top level'}: {', '.join(ids)}")
+        results = [store.get(k) for k in man.get("tests", [])]
+        curve = [store.get(k) for k in man.get("curve", [])]
+        curve_measured = [store.get(k) for k in man.get("curve_measured", [])]
+        if any(r is None for r in results + curve):
+            out.append(f"{name}: some of its tests are no longer in the cache")
+            continue
+        want = outcome_key(job_key, man.get("cfg", {}).get("timeout", DEFAULT_TIMEOUT), results, curve,
+                           [r for r in curve_measured if r is not None])
+        failed = sum(not r.ok for r in results)
+        for r in runs:
+            have = r.data.tags.get(TAG_OUTCOME)
+            logged_failed = r.data.metrics.get("tests_failed")
+            if have != want or logged_failed != failed:
+                out.append(f"{name}: case run {r.info.run_id} says tests_failed={logged_failed:g}, the cache "
+                           f"{failed} of {len(results)}" if logged_failed is not None and logged_failed != failed
+                           else f"{name}: case run {r.info.run_id} has another outcome than the cache "
+                                f"(a retry or rerun it does not show)")
+    return out
 
 
 def _rebuild(runs: Path, uri: str | None, experiment: str | None) -> int:
@@ -110,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit code (0 ok, 2 a store could not be used).
+        The exit code (0 ok, 2 a store could not be used, 3 ``check`` found MLflow and the cache disagree).
     """
     p = argparse.ArgumentParser(prog="tbexp store", description="check the stores of a study, or rebuild its "
                                 "MLflow store from the result cache")

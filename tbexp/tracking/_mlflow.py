@@ -14,10 +14,12 @@ from ..errors import StoreError
 
 __all__ = ["TrackingUnavailable", "default_tracking_uri", "resolve_tracking_uri", "cached_client",
            "check_reachable", "prepare_store", "flatten", "git_commit", "retry", "EXPERIMENT_KIND",
-           "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_KIND", "TAG_SWEEP_KEY", "TAG_SUMMARY"]
+           "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_KIND", "TAG_SWEEP_KEY", "TAG_SUMMARY", "TAG_OUTCOME", "TAG_SUPERSEDED"]
 
 TAG_JOB_KEY = "tbexp.job_key"
 TAG_COMPLETE = "tbexp.complete"
+TAG_OUTCOME = "tbexp.outcome_key"  # what the job's runs say (changes with any test's status)
+TAG_SUPERSEDED = "tbexp.superseded_by"  # on a replaced case run: the run that replaced it
 TAG_KIND = "tbexp.kind"
 TAG_SWEEP_KEY = "tbexp.sweep_key"
 TAG_SUMMARY = "tbexp.summary_key"

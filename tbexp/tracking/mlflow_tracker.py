@@ -34,7 +34,8 @@ from .artifacts import read_csv_text, to_png, write_artifacts
 from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
 from .probe import SqliteProbe
 from .bulk import PreparedRun, batches, insert_runs_api, insert_runs_sqlalchemy, new_run_id, supports_bulk
-from ._mlflow import (EXPERIMENT_KIND, TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_SUMMARY, TAG_SWEEP_KEY, TrackingUnavailable,
+from ._mlflow import (EXPERIMENT_KIND, TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME, TAG_SUMMARY, TAG_SUPERSEDED,
+                    TAG_SWEEP_KEY, TrackingUnavailable,
                     cached_client, check_reachable, default_tracking_uri, flatten, git_commit, prepare_store,
                     resolve_tracking_uri, retry)
 
@@ -52,7 +53,7 @@ __all__ = [
     "flatten",
     "git_commit",
     "TrackingUnavailable",
-    "TAG_KIND", "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_SWEEP_KEY", "TAG_SUMMARY",
+    "TAG_KIND", "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_SWEEP_KEY", "TAG_SUMMARY", "TAG_OUTCOME", "TAG_SUPERSEDED",
 ]
 
 PARAM_MAX, TAG_MAX = 6000, 8000
@@ -274,8 +275,15 @@ class MlflowTracker:
         """Delete a job's runs: its root and every run tagged with it (or below it)."""
         rid = root.info.run_id
         for r in self._search(f"tags.`tbexp.case_run` = '{rid}'", 50000):
-            self.delete_tree(r.info.run_id)
-        self.delete_tree(rid)
+            self.delete_tree(r.info.run_id, r)
+        self.delete_tree(rid, root)
+
+    def supersede(self, old_run_id: str, new_run_id: str) -> None:
+        """Replace a job's case run: the old one is tagged with its successor, then it and its runs are
+        deleted (MLflow's soft delete: kept as history, restorable with ``mlflow runs restore``)."""
+        retry(self.client.set_tag, old_run_id, TAG_SUPERSEDED, new_run_id)
+        retry(self.client.set_tag, new_run_id, "tbexp.replaces", old_run_id)
+        self.delete_job(self.client.get_run(old_run_id))
 
     def find_sweep(self, sweep_key: str) -> str | None:
         if self.probe:
@@ -289,10 +297,21 @@ class MlflowTracker:
     def reopen(self, run_id: str) -> None:
         retry(self.client.update_run, run_id, status="RUNNING")
 
-    def delete_tree(self, run_id: str) -> None:
-        """Delete a run and all its descendants."""
+    def delete_tree(self, run_id: str, run=None) -> None:
+        """Delete a run and all its descendants; one still RUNNING (a killed job's) is closed KILLED first.
+
+        Parameters
+        ----------
+        run_id : str
+            The run.
+        run : mlflow.entities.Run, optional
+            The run as already read (its status); read from the store when not given.
+        """
         for k in self._search(f"tags.`mlflow.parentRunId` = '{run_id}'", 50000):
-            self.delete_tree(k.info.run_id)
+            self.delete_tree(k.info.run_id, k)
+        status = run.info.status if run is not None else self.get_status(run_id)
+        if status == "RUNNING":  # never a deleted run that still says RUNNING
+            retry(self.client.set_terminated, run_id, "KILLED")
         retry(self.client.delete_run, run_id)
 
     def children(self, run_id: str, kind: str | None = None) -> list:

@@ -1,0 +1,86 @@
+"""Issue 27 (trust): MLflow follows a retry, one writer per job, faults as one-line errors, nothing left RUNNING.
+
+Every test runs the real ``tbexp`` command in a separate process against a real SQLite MLflow store,
+with real plugins (``tests/fixtures``, installed as distribution metadata on ``PYTHONPATH``).
+"""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mlflow.entities import ViewType
+from mlflow.tracking import MlflowClient
+
+from fixtures.plugin_packages import write_dist_info
+from helpers import subprocess_env
+
+pytestmark = pytest.mark.integration
+
+TESTS = Path(__file__).resolve().parent
+JOB = ["case=case2", "case.angles_deg=[8.6]", "repeats=2", "source.duration=40", "figures.curve_points=2",
+       "figures.enabled=false", "progress=false", "tracking.experiment=trust"]
+
+
+def _site(tmp_path: Path) -> Path:
+    site = tmp_path / "site"
+    write_dist_info(site, "tbexp-fixtures", "0.4", {n: f"fixtures.plugin_analyzers:{n}" for n in ("flaky",)})
+    return site
+
+
+def _tbexp(args, tmp_path, *, env=None, timeout=600):
+    e = subprocess_env(**(env or {}))
+    e["PYTHONPATH"] = os.pathsep.join([str(_site(tmp_path)), str(TESTS), e.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return subprocess.run([sys.executable, "-m", "tbexp.cli", *args], cwd=tmp_path, env=e, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def _runs(runs: Path, kind: str, view=ViewType.ACTIVE_ONLY):
+    client = MlflowClient(tracking_uri=f"sqlite:///{runs / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("trust")
+    return client.search_runs([exp.experiment_id], f"tags.`tbexp.kind` = '{kind}'", run_view_type=view,
+                              max_results=5000)
+
+
+def test_a_retry_that_changes_the_outcome_replaces_the_case_run_in_mlflow(tmp_path):
+    runs, marker = tmp_path / "runs", tmp_path / "flaky-fails"
+    marker.write_text("")
+    args = [*JOB, "analyzers.run=[flaky]", f"runs_dir={runs}", f"hydra.run.dir={tmp_path / 'h'}"]
+    first = _tbexp(args, tmp_path, env={"FLAKY_MARKER": str(marker)})
+    assert first.returncode == 3, first.stderr[-3000:]
+    (old,) = _runs(runs, "case")
+    assert old.data.metrics["tests_failed"] == 2
+    marker.unlink()
+    again = _tbexp([*args, "retry_failed=true"], tmp_path, env={"FLAKY_MARKER": str(marker)})
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "already logged: reused" not in again.stdout and f"replaces run {old.info.run_id}" in again.stdout
+    (new,) = _runs(runs, "case")
+    assert new.info.run_id != old.info.run_id and new.data.metrics["tests_failed"] == 0
+    tests = _runs(runs, "test")
+    assert len(tests) == 2 and {t.info.status for t in tests} == {"FINISHED"}
+    assert {t.data.tags["tbexp.case_run"] for t in tests} == {new.info.run_id}
+    (gone,) = [r for r in _runs(runs, "case", ViewType.DELETED_ONLY) if r.info.run_id == old.info.run_id]
+    assert gone.data.tags["tbexp.superseded_by"] == new.info.run_id and gone.info.status == "FINISHED"
+    check = _tbexp(["store", "check", "--runs-dir", str(runs)], tmp_path)
+    assert check.returncode == 0 and "0 mismatch" in check.stdout, check.stdout
+
+
+def test_store_check_reports_a_case_run_the_cache_contradicts_and_rebuild_fixes_it(tmp_path):
+    runs, marker = tmp_path / "runs", tmp_path / "flaky-fails"
+    marker.write_text("")
+    args = [*JOB, "analyzers.run=[flaky]", f"runs_dir={runs}", f"hydra.run.dir={tmp_path / 'h'}"]
+    assert _tbexp(args, tmp_path, env={"FLAKY_MARKER": str(marker)}).returncode == 3
+    marker.unlink()
+    # the cache is retried without MLflow: the logged case run now says what no longer holds
+    fixed = _tbexp([*args, "retry_failed=true", "tracking.enabled=false"], tmp_path)
+    assert fixed.returncode == 0, fixed.stderr[-3000:]
+    check = _tbexp(["store", "check", "--runs-dir", str(runs)], tmp_path)
+    assert check.returncode == 3, check.stdout
+    assert "says tests_failed=2, the cache 0 of 2" in check.stdout and "1 mismatch(es)" in check.stdout
+    rebuilt = _tbexp(["store", "rebuild", "--runs-dir", str(runs)], tmp_path)
+    assert rebuilt.returncode == 0, rebuilt.stdout + rebuilt.stderr[-2000:]
+    check = _tbexp(["store", "check", "--runs-dir", str(runs)], tmp_path)
+    assert check.returncode == 0 and "0 mismatch" in check.stdout, check.stdout
+    (case,) = _runs(runs, "case")
+    assert case.data.metrics["tests_failed"] == 0
