@@ -13,7 +13,8 @@ import numpy as np
 
 from .base import AnalyzerError, AnalyzerResult, declared_metrics
 
-__all__ = ["read_only_record", "freeze_result", "check_result", "describe_failure", "location", "ResultError"]
+__all__ = ["read_only_record", "sealed_record", "sealed_result", "array_sums", "changed_arrays", "freeze_result",
+           "check_result", "describe_failure", "location", "ResultError", "InputModified"]
 
 
 def _ro(a: Any) -> Any:
@@ -50,6 +51,116 @@ def read_only_record(record: Any) -> Any:
         elif f.name == "meta" and isinstance(v, dict):
             changes[f.name] = types.MappingProxyType(v)
     return dataclasses.replace(record, **changes) if changes else record
+
+
+def _sealed(a: Any) -> Any:
+    """A copy of an array in memory that cannot be made writable (its base is an immutable ``bytes``)."""
+    if isinstance(a, np.ndarray) and a.dtype != object:
+        return np.frombuffer(np.ascontiguousarray(a).tobytes(), dtype=a.dtype).reshape(a.shape)
+    return a
+
+
+def _sealed_deep(obj: Any, depth: int = 0) -> Any:
+    if isinstance(obj, np.ndarray):
+        return _sealed(obj)
+    if depth < 3 and dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        try:
+            return dataclasses.replace(obj, **{f.name: _sealed_deep(getattr(obj, f.name), depth + 1)
+                                               for f in dataclasses.fields(obj) if f.init})
+        except (TypeError, ValueError):  # a dataclass that cannot be rebuilt from its fields: as it is
+            return obj
+    if depth < 3 and isinstance(obj, tuple) and not hasattr(obj, "_fields"):
+        return tuple(_sealed_deep(x, depth + 1) for x in obj)
+    if depth < 3 and isinstance(obj, list):
+        return [_sealed_deep(x, depth + 1) for x in obj]
+    return obj
+
+
+def sealed_record(record: Any) -> Any:
+    """The record with copies of its arrays whose memory cannot be made writable, and a read-only ``meta``.
+
+    Unlike :func:`read_only_record`'s views, ``arr.setflags(write=True)`` fails on these (and on
+    their ``base``): what a third-party analyzer is given, it cannot write through.
+
+    Examples
+    --------
+    >>> import numpy as np, tbexp
+    >>> t = np.linspace(0, 1, 5)
+    >>> rec = sealed_record(tbexp.Record(t=t, theta=t, omega=t, alpha=t))
+    >>> try:
+    ...     rec.omega.setflags(write=True)
+    ... except ValueError:
+    ...     print("refused")
+    refused
+    """
+    if not dataclasses.is_dataclass(record) or isinstance(record, type):
+        return record
+    changes: dict[str, Any] = {}
+    for f in dataclasses.fields(record):
+        if not f.init:
+            continue
+        v = getattr(record, f.name)
+        if isinstance(v, np.ndarray) or (f.name == "energies" and dataclasses.is_dataclass(v)):
+            changes[f.name] = _sealed_deep(v)
+        elif f.name == "meta" and isinstance(v, (dict, types.MappingProxyType)):
+            changes[f.name] = types.MappingProxyType(dict(v))
+    return dataclasses.replace(record, **changes) if changes else record
+
+
+def sealed_result(res: AnalyzerResult) -> AnalyzerResult:
+    """An upstream result for a third-party analyzer: its arrays as sealed copies (see :func:`sealed_record`)."""
+    try:
+        return dataclasses.replace(res, arrays={k: _sealed_deep(v) for k, v in res.arrays.items()})
+    except (TypeError, ValueError):  # pragma: no cover - an AnalyzerResult always rebuilds
+        return res
+
+
+_NOT_WALKED = ("events", "model")  # exact events (many small dataclasses, no arrays) and the model: not data
+
+
+def _walk_arrays(obj: Any, name: str, out: dict, depth: int = 0) -> None:
+    if obj is None or isinstance(obj, (str, bytes, numbers.Number)):
+        return
+    if isinstance(obj, np.ndarray):
+        if obj.dtype != object:
+            out[name] = obj
+    elif depth < 3 and dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        for f in dataclasses.fields(obj):
+            if f.name not in _NOT_WALKED:
+                _walk_arrays(getattr(obj, f.name, None), f"{name}.{f.name}", out, depth + 1)
+    elif depth < 3 and isinstance(obj, (list, tuple)):
+        for i, x in enumerate(obj):
+            _walk_arrays(x, f"{name}[{i}]", out, depth + 1)
+    elif depth < 3 and isinstance(obj, (dict, types.MappingProxyType)):
+        for k, x in obj.items():
+            _walk_arrays(x, f"{name}[{k!r}]", out, depth + 1)
+
+
+def array_sums(obj: Any, name: str) -> dict[str, bytes]:
+    """A checksum (CRC-32 and the shape) of every array in ``obj`` (a record, a result), by its path.
+
+    Parameters
+    ----------
+    obj : Any
+        A record, an :class:`AnalyzerResult`, or anything holding arrays (dataclasses, lists, dicts).
+    name : str
+        The path prefix (``record``, ``envelope``…).
+    """
+    import zlib
+
+    found: dict[str, np.ndarray] = {}
+    _walk_arrays(obj, name, found)
+    return {k: zlib.crc32(np.ascontiguousarray(a).view(np.uint8).data if a.size else b"").to_bytes(4, "little")
+            + str((a.shape, a.dtype.str)).encode() for k, a in found.items()}
+
+
+def changed_arrays(before: dict[str, bytes], after: dict[str, bytes]) -> list[str]:
+    """The paths whose checksum changed (or that appeared or vanished) between two :func:`array_sums`."""
+    return sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
+
+
+class InputModified(AnalyzerError):
+    """A third-party analyzer changed memory it was given to read (found by the checksums around it)."""
 
 
 def _freeze(obj: Any, depth: int = 0) -> None:

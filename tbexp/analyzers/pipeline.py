@@ -9,6 +9,13 @@ Isolation: every analyzer sees the record through read-only views of its arrays,
 results' arrays are made read-only once their analyzer returns, and each analyzer's metrics
 live in its own namespace (``<analyzer>.<metric>``; the built-in analyzers keep their flat
 names ``bandwidth``, ``storage_time`` … as aliases).
+
+A third-party analyzer (not built in) cannot reach around that: it is given copies of the
+record and of its upstream results whose memory cannot be made writable (``setflags(write=True)``
+fails, on the array and on its ``base``), and a checksum of every array of the record and of
+every result so far is taken before and after it; a change (through ``ctypes``, ``gc``, the
+original record) fails that analyzer by name, and the analyzers after it get the record's
+pristine copy. The built-in analyzers are trusted.
 """
 
 from __future__ import annotations
@@ -19,7 +26,8 @@ from typing import Any, Mapping, Sequence
 
 from ..errors import ConfigError
 from .base import AnalyzerResult, default_params, declared_metrics, validate_params
-from .checks import check_result, describe_failure, freeze_result, read_only_record
+from .checks import (InputModified, array_sums, changed_arrays, check_result, describe_failure, freeze_result,
+                     read_only_record, sealed_record, sealed_result)
 from .registry import Entry, Registry, is_builtin, registry
 
 __all__ = ["DEFAULT_ANALYZERS", "AnalysisPlan", "Analysis", "analyze", "metric_key"]
@@ -193,8 +201,10 @@ class AnalysisPlan:
         metrics = {} if metrics is None else metrics
         errors: dict[str, str] = {}
         tracebacks: dict[str, str] = {}
-        view = read_only_record(record)
         all_deps = self.deps or tuple({d: d for d in an.requires} for an in self.analyzers)
+        guarded = not all(is_builtin(an) for an in self.analyzers)
+        guard = _Guard(record) if guarded else None
+        view = guard.view if guard is not None else read_only_record(record)
         for key, an, deps in zip(self.names, self.analyzers, all_deps, strict=False):
             failed = [d for d, k in deps.items() if k not in results]
             if failed:
@@ -203,8 +213,13 @@ class AnalysisPlan:
             if current is not None:
                 current["analyzer"] = key
             builtin = is_builtin(an)
+            if guard is not None:
+                view = guard.view  # a fresh copy after an analyzer that changed the shared one
             try:
-                res = an(view, {d: results[k] for d, k in deps.items()}, self.params[key])
+                if guard is None or builtin:
+                    res = an(view, {d: results[k] for d, k in deps.items()}, self.params[key])
+                else:
+                    res = guard.call(key, an, {d: results[k] for d, k in deps.items()}, self.params[key], results)
                 check_result(key, an, res)
                 new = {metric_key(key, m, builtin): float(v) for m, v in res.metrics.items()}
                 clash = sorted(set(new) & set(metrics))
@@ -218,9 +233,68 @@ class AnalysisPlan:
             freeze_result(res)
             results[key] = res
             metrics.update(new)
+            if guard is not None:
+                guard.add(key, res)
         if current is not None:
             current.pop("analyzer", None)
         return Analysis(metrics=metrics, results=results, errors=errors, tracebacks=tracebacks)
+
+
+class _Guard:
+    """The checksummed, sealed inputs of the third-party analyzers of one record.
+
+    ``pristine`` is a private sealed copy of the record; ``view`` another one, which the
+    built-in analyzers share; each third-party analyzer gets a copy of its own. The checksums
+    of the record (as loaded and both copies) and of every result are compared after each
+    third-party analyzer.
+    """
+
+    def __init__(self, record: Any):
+        self.record = record
+        self.pristine = sealed_record(record)
+        self.view = read_only_record(sealed_record(self.pristine))
+        self.ref = array_sums(self.pristine, "record")
+        self.results: dict[str, dict[str, bytes]] = {}
+
+    def add(self, key: str, res: AnalyzerResult) -> None:
+        self.results[key] = array_sums(res, key)
+
+    def _changed(self, results: Mapping[str, AnalyzerResult]) -> list[str]:
+        changed: set[str] = set()
+        for obj in (self.record, self.view):  # the private copy is checked only when one of these changed
+            changed.update(changed_arrays(self.ref, array_sums(obj, "record")))
+        for k, r in results.items():
+            if k in self.results:
+                changed.update(changed_arrays(self.results[k], array_sums(r, k)))
+        return sorted(changed)
+
+    def call(self, key: str, an: Any, upstream: Mapping[str, AnalyzerResult], params: Any,
+             results: Mapping[str, AnalyzerResult]) -> AnalyzerResult:
+        mine = read_only_record(sealed_record(self.view))
+        try:
+            res = an(mine, {d: sealed_result(r) for d, r in upstream.items()}, params)
+        except Exception as exc:  # the culprit is named whatever it raised (a timeout or Ctrl-C passes on)
+            self._check(key, results, exc)
+            raise
+        self._check(key, results, None)
+        return res
+
+    def _check(self, key: str, results: Mapping[str, AnalyzerResult], exc: BaseException | None) -> None:
+        changed = self._changed(results)
+        if changed:
+            self._renew()
+            shown = ", ".join(changed[:4]) + (f" and {len(changed) - 4} more" if len(changed) > 4 else "")
+            raise InputModified(f"analyzer {key!r} modified memory it was given to read ({shown}): "
+                                "record arrays and upstream results are read-only; copy first, "
+                                "e.g. np.array(record.omega)") from exc
+
+    def _renew(self) -> None:
+        """The analyzers after a culprit get a fresh copy from whichever of the originals is intact."""
+        for src in (self.pristine, self.record):
+            if not changed_arrays(self.ref, array_sums(src, "record")):
+                self.pristine = sealed_record(src)
+                self.view = read_only_record(sealed_record(self.pristine))
+                return
 
 
 def analyze(
