@@ -5,8 +5,10 @@ with real plugins (``tests/fixtures``, installed as distribution metadata on ``P
 """
 
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -14,7 +16,9 @@ from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
 from fixtures.plugin_packages import write_dist_info
-from helpers import subprocess_env
+from conftest import default_sigint, descendants, kill_group, wait_until
+from helpers import cached_count, subprocess_env
+from tbexp.experiment.results import ResultStore
 
 pytestmark = pytest.mark.integration
 
@@ -25,13 +29,18 @@ JOB = ["case=case2", "case.angles_deg=[8.6]", "repeats=2", "source.duration=40",
 
 def _site(tmp_path: Path) -> Path:
     site = tmp_path / "site"
-    write_dist_info(site, "tbexp-fixtures", "0.4", {n: f"fixtures.plugin_analyzers:{n}" for n in ("flaky",)})
+    write_dist_info(site, "tbexp-fixtures", "0.4", {n: f"fixtures.plugin_analyzers:{n}" for n in ("flaky", "swallows")})
     return site
 
 
-def _tbexp(args, tmp_path, *, env=None, timeout=600):
+def _env(tmp_path, env=None):
     e = subprocess_env(**(env or {}))
     e["PYTHONPATH"] = os.pathsep.join([str(_site(tmp_path)), str(TESTS), e.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return e
+
+
+def _tbexp(args, tmp_path, *, env=None, timeout=600):
+    e = _env(tmp_path, env)
     return subprocess.run([sys.executable, "-m", "tbexp.cli", *args], cwd=tmp_path, env=e, capture_output=True,
                           text=True, timeout=timeout)
 
@@ -84,3 +93,44 @@ def test_store_check_reports_a_case_run_the_cache_contradicts_and_rebuild_fixes_
     assert check.returncode == 0 and "0 mismatch" in check.stdout, check.stdout
     (case,) = _runs(runs, "case")
     assert case.data.metrics["tests_failed"] == 0
+
+
+def _cached(runs: Path) -> list:
+    store = ResultStore(runs / "cache" / "tests")
+    return [store.get(k) for k in store.keys()]
+
+
+def test_a_plugin_that_swallows_the_timeout_is_stopped_at_the_deadline_and_the_curves_do_not_run_it(tmp_path):
+    runs = tmp_path / "runs"
+    out = _tbexp([*JOB, "repeats=1", "analyzers.run=[swallows,bandwidth,storage_time,tb_product,input_energy]",
+                  "timeout=3", "tracking.enabled=false", "figures.enabled=true", "figures.per_angle=false",
+                  f"runs_dir={runs}", f"hydra.run.dir={tmp_path / 'h'}"],
+                 tmp_path)
+    assert out.returncode == 3, out.stderr[-3000:]
+    results = _cached(runs)
+    (test,) = [r for r in results if r.theta0_deg == 8.6]
+    curve = [r for r in results if r is not test]
+    assert "timeout of 3 s while analyzer 'swallows' was running" in test.errors["timeout"]
+    assert "swallows" in test.tracebacks["timeout"]  # where it was stopped
+    assert set(test.errors) == {"timeout"}
+    assert len(curve) == 4 and all(r.ok for r in curve)  # two curves of 2 points, without the plugin
+    assert not any(k.startswith("swallows") for r in curve for k in r.metrics)
+
+
+def test_ctrl_c_ends_the_study_even_when_a_plugin_swallows_it(tmp_path):
+    runs = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "tbexp.cli", *JOB, "repeats=2", "analyzers.run=[swallows]", "tracking.enabled=false",
+           f"runs_dir={runs}", f"hydra.run.dir={tmp_path / 'h'}"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True, preexec_fn=default_sigint)
+    try:
+        t0 = time.monotonic()
+        # the test's own process (tbexp forks it); today's main has none: interrupt after a while anyway
+        wait_until(lambda: descendants(proc.pid) or time.monotonic() > t0 + 90 or proc.poll() is not None)
+        assert proc.poll() is None, proc.stderr.read()[-3000:]
+        os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole foreground group
+        _, err = proc.communicate(timeout=600)
+    finally:
+        kill_group(proc)
+    assert proc.returncode == 130, err[-3000:]
+    assert cached_count(runs) == 0  # the swallowed interrupt did not let the plugin finish a test

@@ -8,7 +8,7 @@ from ..sources.base import TestSpec, make_source
 from ..sources.simulated import shipped_defaults
 from .runner import Study
 
-__all__ = ["curve_specs", "curve_study", "measured_curve_study"]
+__all__ = ["curve_specs", "curve_study", "measured_curve_study", "curve_plan", "CURVE_ANALYZERS"]
 
 
 def curve_specs(study: Study) -> list[TestSpec]:
@@ -46,8 +46,50 @@ def curve_study(study: Study) -> Study:
     scfg["render"] = False
     scfg["differentiate"] = "never"
     src = make_source(scfg, study.cfg["case"], repeats=1, seed=0)
-    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
-                 analysis_key=study.analysis_key)
+    plan, key = curve_plan(study)
+    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=plan,
+                 analysis_key=key)
+
+
+#: the analyzers whose metrics the model curves draw (Fig. 4: Δω, Δt, the product, the input energy)
+CURVE_ANALYZERS = ("bandwidth", "storage_time", "tb_product", "input_energy")
+
+
+def curve_plan(study: Study):
+    """The analysis of the model curves: only the analyzers Fig. 4 needs, with the job's parameters.
+
+    The curves' hidden tests never run a plugin (nor any analyzer Fig. 4 does not draw), so
+    a hanging or failing plugin costs nothing there. When the job's plan has none of
+    :data:`CURVE_ANALYZERS` (a plan of plugins only), the job's plan is kept.
+
+    Parameters
+    ----------
+    study : Study
+        The job.
+
+    Returns
+    -------
+    plan : AnalysisPlan
+        The curves' plan.
+    analysis_key : dict
+        Its part of the curves' cache keys.
+    """
+    import dataclasses
+
+    from ..analyzers.pipeline import AnalysisPlan
+    from .fingerprint import plugin_versions
+    from .runner import code_version
+
+    names = [n for n in CURVE_ANALYZERS if n in study.plan.names]
+    if not names:
+        return study.plan, study.analysis_key
+    keys = AnalysisPlan.build(names, table=study.plan.registry).names  # with their dependencies
+    plan = AnalysisPlan.build(names, {k: dataclasses.asdict(p) for k, p in study.plan.params.items() if k in keys},
+                              table=study.plan.registry)
+    if plan.names == study.plan.names:
+        return study.plan, study.analysis_key
+    return plan, {"analyzers": plugin_versions(plan), "params": {n: repr(p) for n, p in plan.params.items()},
+                  "code": code_version()}
 
 
 def measured_curve_study(study: Study) -> Study:
@@ -68,5 +110,5 @@ def measured_curve_study(study: Study) -> Study:
     scfg = {**cs.cfg["source"], "differentiate": "always",
             "cutoff": float(own.get("cutoff", 10.0)), "order": int(own.get("order", 3))}
     src = make_source(scfg, study.cfg["case"], repeats=1, seed=0)
-    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=study.plan,
-                 analysis_key=study.analysis_key)
+    return Study(cfg={**study.cfg, "source": scfg}, runs_dir=study.runs_dir, source=src, plan=cs.plan,
+                 analysis_key=cs.analysis_key)

@@ -150,6 +150,13 @@ def summary_text(outcome: StudyOutcome) -> str:
         from .results import failure_summary
 
         lines.append(failure_summary(outcome.results))
+    for what, curve in (("model curve", outcome.curve), ("model curve as measured", outcome.curve_measured)):
+        bad = [r for r in curve if not r.ok]
+        if bad:
+            from .results import failure_summary
+
+            lines.append(f"{what}: {len(bad)} of its {len(curve)} points failed (missing from Fig. 4): "
+                         + failure_summary(curve).replace("\n", "; "))
     return "\n".join(lines)
 
 

@@ -102,6 +102,13 @@ class Study:
         return _hash({"source": self.source.fingerprint(spec), "analysis": self.analysis_key})
 
     @property
+    def plan_trusted(self) -> bool:
+        """Whether every analyzer of the plan is built in (else each test runs in a child process)."""
+        from ..analyzers.registry import is_builtin
+
+        return all(is_builtin(an) for an in self.plan.analyzers)
+
+    @property
     def job_key(self) -> str:
         """Hash of everything that determines this job's results."""
         # the analyzers enter through analysis_key (running ones, resolved parameters, versions)
@@ -249,6 +256,8 @@ def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestRes
     if spec.path:
         res.info["path"] = spec.path
     res.info["timeout_s"] = study.timeout
+    if not study.plan_trusted:  # a third-party analyzer runs: in a child process, killed at the deadline
+        return _execute_isolated(study, spec, res, want_figures)
     current: dict[str, str] = {}
     t0 = time.perf_counter()
     try:
@@ -263,6 +272,138 @@ def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestRes
         res.tracebacks["timeout"] = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
     res.figures = _safe_figure_names(res)
     return res
+
+
+class _Reporting(dict):
+    """The child's ``current`` (stage, analyzer): each change is sent to the parent with the metrics so far."""
+
+    def __init__(self, conn, res: TestResult):
+        super().__init__()
+        self.conn, self.res = conn, res
+
+    def _send(self) -> None:
+        try:
+            self.conn.send(("running", dict(self), dict(self.res.metrics)))
+        except (OSError, ValueError):  # the parent is gone: nothing to tell
+            pass
+
+    def __setitem__(self, key, value):
+        super().__setitem__(key, value)
+        self._send()
+
+    def pop(self, key, *default):
+        out = super().pop(key, *default)
+        self._send()
+        return out
+
+
+def _execute_isolated(study: Study, spec: TestSpec, res: TestResult, want_figures: bool) -> TestResult:
+    """Run one test in a forked child the parent kills at the deadline, or on Ctrl-C/SIGTERM.
+
+    A third-party analyzer cannot swallow either: the deadline is kept by this (parent)
+    process, outside the analyzer's frame, and the child ignores SIGINT (the parent, which
+    gets it, kills the child). What the child computed before it was killed (the metrics of
+    the analyzers that completed) is kept.
+    """
+    import os
+    import pickle
+    import traceback
+    from multiprocessing.connection import Pipe
+
+    import faulthandler
+    import tempfile
+
+    rx, tx = Pipe(duplex=False)
+    stack = tempfile.TemporaryFile()  # where the child's stack is dumped at the deadline (faulthandler, from C)
+    parent = os.getpid()
+    pid = os.fork()
+    if pid == 0:  # the child: the test, its result through the pipe, then out without any cleanup
+        code = 0
+        try:
+            rx.close()
+            faulthandler.register(signal.SIGUSR1, file=stack, all_threads=False)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            from .locks import die_with_parent
+
+            die_with_parent(parent)
+            _execute(study, spec, res, want_figures, _Reporting(tx, res))
+            tx.send(("done", res))
+        except BaseException as exc:  # noqa: BLE001 - reported to the parent, which records it
+            code = 1
+            try:
+                tx.send(("crashed", f"{type(exc).__name__}: {exc}",
+                         "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))))
+            except BaseException:  # noqa: BLE001
+                pass
+        finally:
+            os._exit(code)
+    tx.close()
+    t0 = time.perf_counter()
+    current: dict = {}
+    timeout = study.timeout
+    end = None if not timeout else time.monotonic() + float(timeout)
+    done = None
+    try:
+        while done is None:
+            left = None if end is None else max(0.0, end - time.monotonic())
+            if left == 0.0 or not rx.poll(left if left is not None else 1.0):
+                if left is None:
+                    continue
+                res.tracebacks["timeout"] = _stack_of(pid, stack)
+                break  # the deadline: the child is killed below
+            try:
+                msg = rx.recv()
+            except (EOFError, OSError, pickle.UnpicklingError):
+                done = ("crashed", "the test's process ended without a result", "")
+                break
+            if msg[0] == "running":
+                current, metrics = msg[1], msg[2]
+                res.metrics.update(metrics)
+            else:
+                done = msg
+    finally:  # the deadline, Ctrl-C, SIGTERM, an error here: the child goes, whatever it is doing
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        os.waitpid(pid, 0)
+        rx.close()
+        stack.close()
+    if done is None:
+        running = current.get("analyzer")
+        where = f"while analyzer {running!r} was running" if running else f"while {current.get('stage', 'loading')}"
+        res.errors["timeout"] = (f"exceeded the per-test timeout of {timeout:g} s {where} "
+                                 f"(after {time.perf_counter() - t0:.1f} s; stopped from outside the analyzer)")
+    elif done[0] == "done":
+        res = done[1]
+    else:
+        res.errors["crash"] = f"the test's process failed: {done[1]}"
+        if done[2]:
+            res.tracebacks["crash"] = done[2]
+    res.figures = _safe_figure_names(res)
+    return res
+
+
+def _stack_of(pid: int, stack) -> str:
+    """The child's Python stack where it is stuck (SIGUSR1: faulthandler dumps it into ``stack``)."""
+    import os
+
+    try:
+        os.kill(pid, signal.SIGUSR1)
+    except ProcessLookupError:
+        return ""
+    size, stable = -1, 0
+    for _ in range(40):  # up to 2 s: the dump is written from C, in one go
+        time.sleep(0.05)
+        now = os.fstat(stack.fileno()).st_size
+        stable = stable + 1 if now == size and now > 0 else 0
+        size = now
+        if stable >= 2:
+            break
+    stack.seek(0)
+    return "stopped at the deadline in:\n" + stack.read().decode(errors="replace")
 
 
 def _safe_figure_names(res: TestResult) -> dict[str, bytes]:
