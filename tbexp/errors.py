@@ -1,6 +1,6 @@
 """The tbexp error hierarchy (each maps to an exit code of the ``tbexp`` command)."""
 
-__all__ = ["TbexpError", "ConfigError", "SourceError", "AnalyzerError", "TrackingError", "StoreError"]
+__all__ = ["TbexpError", "ConfigError", "SourceError", "AnalyzerError", "TrackingError", "StoreError", "JobBusy"]
 
 
 class TbexpError(Exception):
@@ -25,3 +25,7 @@ class TrackingError(TbexpError):
 
 class StoreError(TbexpError):
     """The result store or the MLflow store is unusable."""
+
+
+class JobBusy(StoreError):
+    """Another live process is running and logging this job on this store: skipped here (exit 5)."""

@@ -134,3 +134,30 @@ def test_ctrl_c_ends_the_study_even_when_a_plugin_swallows_it(tmp_path):
         kill_group(proc)
     assert proc.returncode == 130, err[-3000:]
     assert cached_count(runs) == 0  # the swallowed interrupt did not let the plugin finish a test
+
+
+def test_two_identical_sweeps_at_once_log_every_job_once_and_a_sweep_that_skipped_one_exits_5(tmp_path):
+    runs = tmp_path / "runs"
+    # the same command twice, from one folder, at once: the same Hydra sweep folder when started in one second
+    cmd = [sys.executable, "-m", "tbexp.cli", "-m", *JOB, "case.angles_deg=[3.3,8.6]", "seed=0,1",
+           f"runs_dir={runs}"]
+    procs = [subprocess.Popen(cmd, cwd=tmp_path, env=_env(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, start_new_session=True) for _ in range(2)]
+    try:
+        outs = [p.communicate(timeout=900) for p in procs]
+    finally:
+        for p in procs:
+            kill_group(p)
+    for p, (out, err) in zip(procs, outs, strict=True):
+        assert p.returncode in (0, 5), (out[-2000:], err[-3000:])
+        skipped = "is being run and logged to" in out + err
+        assert (p.returncode == 5) == skipped  # never 0 for a job it did not run
+        if skipped:  # it says which job it skipped, and why
+            assert "skipped (exit 5): job case2" in out + err
+    cases = _runs(runs, "case")
+    assert sorted(c.data.params["seed"] for c in cases) == ["0", "1"]  # each job exactly once
+    assert len({c.data.tags["mlflow.parentRunId"] for c in cases}) == 1  # under one sweep run
+    tests = _runs(runs, "test")
+    assert len(tests) == 8 and len({(t.data.tags["tbexp.case_run"], t.data.tags["tbexp.test_key"]) for t in tests}) == 8
+    every = _runs(runs, "case") + tests + _runs(runs, "sweep")
+    assert not [r for r in every if r.info.status == "RUNNING"]

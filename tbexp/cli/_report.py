@@ -23,6 +23,7 @@ EXIT_CODES = {
     2: "could not start (usage, config or validation error, unusable store): nothing ran",
     3: "finished, but some tests failed (results kept)",
     4: "tracking/MLflow failed after the tests (results kept in the cache)",
+    5: "skipped: another live process is running this job on the same store (rerun after it ends)",
     130: "interrupted (results so far kept)",
 }
 
@@ -61,8 +62,10 @@ def exit_code(exc: BaseException) -> int:
     """The exit code of the contract for an exception that ended the command."""
     if isinstance(exc, KeyboardInterrupt):
         return 130
-    from ..errors import AnalyzerError, ConfigError, SourceError, StoreError, TrackingError
+    from ..errors import AnalyzerError, ConfigError, JobBusy, SourceError, StoreError, TrackingError
 
+    if isinstance(exc, JobBusy):
+        return 5
     if isinstance(exc, TrackingError):
         return 4
     if isinstance(exc, (ConfigError, SourceError, StoreError, AnalyzerError)) or _is_config_exception(exc):
@@ -129,6 +132,6 @@ def report(exc: BaseException, *, debug: bool, stream=None) -> int:
         return code
     if debug or code == 1:
         traceback.print_exception(type(exc), exc, exc.__traceback__, file=stream)
-    kind = "internal error" if code == 1 else "error"
+    kind = {1: "internal error", 5: "skipped (exit 5)"}.get(code, "error")
     print(f"tbexp: {kind}: {one_line(exc)}", file=stream)
     return code

@@ -46,7 +46,7 @@ log = logging.getLogger("tbexp")
 OUTCOME_FILE = "tbexp_outcome.json"
 LAUNCH_ENV = "TBEXP_LAUNCH_ID"
 #: the order in which one job's code wins over another's in a multirun
-_SEVERITY = (130, 1, 2, 4, 3, 0)
+_SEVERITY = (130, 1, 2, 4, 5, 3, 0)
 
 _OUTCOMES: list[dict] = []  # outcomes of the jobs run in this process
 _SWEEP: dict[str, Any] = {}  # set by OutcomeCallback in the launching process
@@ -216,11 +216,25 @@ def _job_dir() -> Path | None:
 
 
 def _record(outcome: dict) -> None:
+    """Keep a job's outcome (in this process, and in its Hydra job folder for other launchers).
+
+    Besides ``tbexp_outcome.json``, a copy named after the launch is written: two launches that
+    share a sweep folder (two identical sweeps started in the same second) overwrite each
+    other's ``tbexp_outcome.json``, never that copy. A folder that cannot be written (a full
+    disk) is one warning: it never hides the job's own error.
+    """
     _OUTCOMES.append(outcome)
     d = _job_dir()
     if d is not None:
-        d.mkdir(parents=True, exist_ok=True)
-        (d / OUTCOME_FILE).write_text(json.dumps(outcome))
+        text = json.dumps(outcome)
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            (d / OUTCOME_FILE).write_text(text)
+            if outcome.get("launch"):
+                (d / f".{OUTCOME_FILE}.{outcome['launch']}").write_text(text)
+        except OSError as exc:
+            log.warning("tbexp: could not write the job's outcome into %s (%s); exit code %s", d,
+                        exc.strerror or exc, outcome.get("code"))
 
 
 def _overrides() -> list[str]:
@@ -260,7 +274,7 @@ def task(cfg: Any) -> Any:
         code = exit_code(exc)
         if code == 1 or os.environ.get(DEBUG_ENV):
             log.error("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip())
-        log.error("tbexp: %s: %s", "internal error" if code == 1 else "error", one_line(exc))
+        log.error("tbexp: %s: %s", {1: "internal error", 5: "skipped (exit 5)"}.get(code, "error"), one_line(exc))
         _record({**base, "code": code, "error": one_line(exc), "failed": None})
         return None
     failed = int(result.get("failed", 0) or 0)
@@ -344,7 +358,7 @@ class OutcomeCallback(Callback):
 
 
 def combine_codes(codes: Sequence[int]) -> int:
-    """One exit code for several jobs: the most severe (130, 1, 2, 4, 3, then 0)."""
+    """One exit code for several jobs: the most severe (130, 1, 2, 4, 5, 3, then 0)."""
     for code in _SEVERITY:
         if code in codes:
             return code
@@ -356,7 +370,7 @@ def _sweep_outcomes(launch: str) -> list[dict]:
     if d is None:
         return []
     out = []
-    for f in sorted(Path(d).glob(f"**/{OUTCOME_FILE}")):
+    for f in sorted(Path(d).glob(f"**/.{OUTCOME_FILE}.{launch}")) or sorted(Path(d).glob(f"**/{OUTCOME_FILE}")):
         try:
             o = json.loads(f.read_text())
         except (OSError, ValueError):

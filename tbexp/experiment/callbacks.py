@@ -114,18 +114,22 @@ class TrackingCallback(Callback):
         key = sweep_key(config)
         # a rerun of the same sweep resumes its run (its jobs are found and reused: nothing is logged
         # twice); it is closed again at the end only if something changed
-        run_id = None if config.get("force", False) else tracker.find_sweep(key)
-        if run_id is None:
-            run_id = tracker.start_run(
-                f"{config.get('study', '')}: {' '.join(o for o in overrides if o.split('=')[0] in swept_keys(overrides))}"
-                [:240],
-                {TAG_KIND: "sweep", TAG_SWEEP_KEY: key, "overrides": " ".join(overrides)[:4900],
-                 "seed": config.get("seed", 0)},
-            )
         from ..tracking.store import write_sweep_state
+        from .locks import job_lock
         from .runner import resolve_runs_dir
 
         runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
+        # two identical sweeps started at once share one sweep run (found under this lock), so their
+        # jobs share a parent and the job locks let each job be logged once
+        with job_lock(runs_dir, tracker.uri, f"sweep-{key}", wait=600.0, label="sweep run creation"):
+            run_id = None if config.get("force", False) else tracker.find_sweep(key)
+            if run_id is None:
+                run_id = tracker.start_run(
+                    f"{config.get('study', '')}: "
+                    f"{' '.join(o for o in overrides if o.split('=')[0] in swept_keys(overrides))}"[:240],
+                    {TAG_KIND: "sweep", TAG_SWEEP_KEY: key, "overrides": " ".join(overrides)[:4900],
+                     "seed": config.get("seed", 0)},
+                )
         self._sweep_file = write_sweep_state(runs_dir, tracker.uri, _sweep_dir(config), run_id,
                                              extra={"swept": swept_keys(overrides)})
         self._tracker, self._run_id, self._closed = tracker, run_id, False

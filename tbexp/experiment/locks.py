@@ -37,7 +37,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-from ..errors import StoreError
+from ..errors import JobBusy, StoreError
 
 __all__ = ["job_lock", "lock_file", "lock_holder", "die_with_parent", "sigterm_as_interrupt", "interrupts_as_keyboard_interrupt",
            "in_worker_process", "RECEIVED"]
@@ -94,8 +94,8 @@ def job_lock(runs_dir: str | Path, store: str, job_key: str, *, wait: float = 0.
 
     Raises
     ------
-    StoreError
-        When another live process still holds the job after ``wait`` seconds.
+    JobBusy
+        When another live process still holds the job after ``wait`` seconds (a :class:`StoreError`).
     """
     f = lock_file(runs_dir, store, job_key)
     try:
@@ -114,7 +114,7 @@ def job_lock(runs_dir: str | Path, store: str, job_key: str, *, wait: float = 0.
                 h = lock_holder(f)
                 who = f"process {h.get('pid', '?')} on {h.get('host', '?')} (since {h.get('since', '?')})"
                 if time.monotonic() >= deadline:
-                    raise StoreError(
+                    raise JobBusy(
                         f"job {label or job_key[:12]} is being run and logged to {store} by {who}; lock {f}. "
                         "Wait for it to finish (lock_wait=<seconds> waits) or stop it; a rerun after it ends "
                         "resumes from the cache and logs every test once") from None
