@@ -161,3 +161,89 @@ def test_two_identical_sweeps_at_once_log_every_job_once_and_a_sweep_that_skippe
     assert len(tests) == 8 and len({(t.data.tags["tbexp.case_run"], t.data.tags["tbexp.test_key"]) for t in tests}) == 8
     every = _runs(runs, "case") + tests + _runs(runs, "sweep")
     assert not [r for r in every if r.info.status == "RUNNING"]
+
+
+def _mount_tmpfs(path: Path, opts: str) -> bool:
+    path.mkdir(parents=True, exist_ok=True)
+    return subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(path)], capture_output=True).returncode == 0
+
+
+def _fill(d: Path) -> None:
+    """Write into ``d`` until its file system is full."""
+    with open(d / "filler", "wb", buffering=0) as fh:
+        for size in (65536, 512, 1):
+            try:
+                while True:
+                    fh.write(b"\0" * size)
+            except OSError:
+                pass
+
+
+def _one_error_line(out) -> str:
+    """The run's error: exactly one line saying ``tbexp: error:``, no traceback, no internal error."""
+    text = out.stdout + out.stderr
+    assert "internal error" not in text and "Traceback" not in text, text[-3000:]
+    lines = [ln for ln in text.splitlines() if "tbexp: error:" in ln]
+    assert len(lines) == 1, text[-3000:]
+    return lines[0]
+
+
+def test_a_read_only_runs_dir_is_one_line_and_exit_2(tmp_path):
+    ro = tmp_path / "ro"
+    if not _mount_tmpfs(ro, "ro,size=1m"):
+        pytest.skip("needs permission to mount a read-only tmpfs")
+    try:  # Hydra's own folder is under runs_dir too (the default): the first write is Hydra's
+        out = _tbexp([*JOB, f"runs_dir={ro / 'runs'}"], tmp_path)
+        assert out.returncode == 2
+        assert "Read-only file system" in _one_error_line(out)
+    finally:
+        subprocess.run(["umount", "-l", str(ro)])
+
+
+def test_a_tracking_uri_mlflow_cannot_use_is_one_line_naming_it_and_exit_2(tmp_path):
+    out = _tbexp([*JOB, f"runs_dir={tmp_path / 'runs'}", f"hydra.run.dir={tmp_path / 'h'}"], tmp_path,
+                 env={"MLFLOW_TRACKING_URI": "garbage://x"})
+    assert out.returncode == 2
+    assert "MLFLOW_TRACKING_URI='garbage://x': no MLflow store of scheme 'garbage'" in _one_error_line(out)
+    assert cached_count(tmp_path / "runs") == 0  # refused before any test
+
+
+def test_an_explicit_tracking_uri_wins_over_the_environment(tmp_path):
+    uri = f"sqlite:///{tmp_path / 'mine.db'}"
+    out = _tbexp([*JOB, "repeats=1", f"tracking.uri={uri}", f"runs_dir={tmp_path / 'runs'}",
+                  f"hydra.run.dir={tmp_path / 'h'}"], tmp_path, env={"MLFLOW_TRACKING_URI": "garbage://x"})
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert (tmp_path / "mine.db").exists() and f"in {uri}" in out.stdout
+
+
+def test_a_disk_full_while_the_store_is_created_leaves_no_half_store(tmp_path):
+    small = tmp_path / "small"
+    if not _mount_tmpfs(small, "size=64k"):  # room for the probe files, not for a store
+        pytest.skip("needs permission to mount a small tmpfs")
+    try:
+        uri = f"sqlite:///{small / 'mlflow.db'}"
+        args = [*JOB, "repeats=1", f"tracking.uri={uri}", f"runs_dir={tmp_path / 'runs'}",
+                f"hydra.run.dir={tmp_path / 'h'}"]
+        out = _tbexp(args, tmp_path)
+        assert out.returncode == 2, out.stderr[-3000:]
+        assert f"cannot create the MLflow store {small / 'mlflow.db'}" in _one_error_line(out)
+        assert not list(small.iterdir())  # nothing half-made
+        assert cached_count(tmp_path / "runs") == 0
+        subprocess.run(["mount", "-o", "remount,size=64m", str(small)], check=True)  # space freed
+        again = _tbexp(args, tmp_path)
+        assert again.returncode == 0, again.stderr[-3000:]
+    finally:
+        subprocess.run(["umount", "-l", str(small)])
+
+
+def test_a_disk_full_at_job_start_is_one_line_and_exit_2(tmp_path):
+    full = tmp_path / "full"
+    if not _mount_tmpfs(full, "size=256k"):
+        pytest.skip("needs permission to mount a small tmpfs")
+    try:
+        _fill(full)
+        out = _tbexp([*JOB, f"runs_dir={full / 'runs'}"], tmp_path)
+        assert out.returncode == 2
+        assert "No space left on device" in _one_error_line(out)
+    finally:
+        subprocess.run(["umount", "-l", str(full)])

@@ -8,6 +8,7 @@ with ``--debug`` or ``HYDRA_FULL_ERROR=1``. An unexpected error (exit 1) always 
 from __future__ import annotations
 
 import difflib
+import errno
 import sys
 import traceback
 from typing import Iterable
@@ -74,11 +75,17 @@ def exit_code(exc: BaseException) -> int:
         cls = getattr(sys.modules.get(mod), name, None)
         if isinstance(cls, type) and isinstance(exc, cls):
             return 2
+    if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:
+        return 2  # a folder or file that cannot be written (read-only, full): before the work, or it names it
     if isinstance(exc, ValueError) and getattr(exc, "tbexp_stage", None) == "prepare":
         return 2  # raised while validating the job, before any test
     if isinstance(exc, SystemExit) and not isinstance(exc.code, int):
         return 2  # a usage message
     return 1
+
+
+#: errno values of a file system that cannot take a write: read-only, no permission, full, over quota
+_WRITE_ERRNOS = (errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT)
 
 
 def _hydra_message(exc: BaseException) -> str | None:
@@ -117,6 +124,8 @@ def one_line(exc: BaseException) -> str:
             msg = _hydra_message(exc)
         except Exception:  # noqa: BLE001 - fall back to the plain message
             msg = None
+    if msg is None and isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS and exc.filename:
+        msg = f"cannot write {exc.filename}: {exc.strerror} (errno {exc.errno}); nothing more was run"
     if msg is None:
         msg = exc.code if isinstance(exc, SystemExit) else str(exc)
         msg = " ".join(part.strip() for part in str(msg).splitlines() if part.strip()) or type(exc).__name__

@@ -99,7 +99,7 @@ class AnalyzersConfig:
 @dataclass
 class TrackingConfig:
     enabled: bool = True
-    uri: Optional[str] = None  # default: sqlite:///<runs_dir>/mlflow.db; MLFLOW_TRACKING_URI overrides
+    uri: Optional[str] = None  # default: MLFLOW_TRACKING_URI, else sqlite:///<runs_dir>/mlflow.db
     experiment: str = "tbexp-${study}"  # one experiment per study
     log_tests: bool = True  # a child run per test
     batch_size: int = 900

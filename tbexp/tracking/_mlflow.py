@@ -14,7 +14,7 @@ from ..errors import StoreError
 
 __all__ = ["TrackingUnavailable", "default_tracking_uri", "resolve_tracking_uri", "cached_client",
            "check_reachable", "prepare_store", "flatten", "git_commit", "retry", "EXPERIMENT_KIND",
-           "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_KIND", "TAG_SWEEP_KEY", "TAG_SUMMARY", "TAG_OUTCOME", "TAG_SUPERSEDED"]
+           "check_uri_scheme", "URI_SCHEMES", "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_KIND", "TAG_SWEEP_KEY", "TAG_SUMMARY", "TAG_OUTCOME", "TAG_SUPERSEDED"]
 
 TAG_JOB_KEY = "tbexp.job_key"
 TAG_COMPLETE = "tbexp.complete"
@@ -45,7 +45,10 @@ def default_tracking_uri(runs_dir: str | Path) -> str:
 
 
 def resolve_tracking_uri(tracking_cfg: Mapping[str, Any] | None, runs_dir: str | Path) -> str:
-    """``MLFLOW_TRACKING_URI`` if set, else ``tracking.uri``, else ``sqlite:///<runs_dir>/mlflow.db``.
+    """``tracking.uri`` if set, else ``MLFLOW_TRACKING_URI``, else ``sqlite:///<runs_dir>/mlflow.db``.
+
+    An explicit ``tracking.uri=`` (on the command line or in a config) wins over the
+    environment: the environment is the default of a shell, the override is what was asked.
 
     Parameters
     ----------
@@ -54,11 +57,31 @@ def resolve_tracking_uri(tracking_cfg: Mapping[str, Any] | None, runs_dir: str |
     runs_dir : str or pathlib.Path
         The study's ``runs/`` folder.
     """
-    env = os.environ.get("MLFLOW_TRACKING_URI")
-    if env:
-        return env
     uri = (tracking_cfg or {}).get("uri")
-    return uri or default_tracking_uri(runs_dir)
+    if uri:
+        return str(uri)
+    return os.environ.get("MLFLOW_TRACKING_URI") or default_tracking_uri(runs_dir)
+
+
+#: the tracking URI schemes MLflow's client can use (a database URI may name a driver: ``postgresql+psycopg2``)
+URI_SCHEMES = ("file", "sqlite", "http", "https", "postgresql", "postgres", "mysql", "mssql", "databricks",
+               "databricks-uc", "uc")
+
+
+def check_uri_scheme(uri: str) -> None:
+    """Raise :class:`TrackingUnavailable` naming the URI and where it came from, if MLflow cannot use its scheme.
+
+    Parameters
+    ----------
+    uri : str
+        The tracking URI.
+    """
+    scheme = uri.split("://", 1)[0].split("+", 1)[0].lower() if "://" in uri else (
+        uri.split(":", 1)[0].lower() if ":" in uri and not Path(uri).is_absolute() else "")
+    if scheme and scheme not in URI_SCHEMES:
+        origin = ("MLFLOW_TRACKING_URI" if os.environ.get("MLFLOW_TRACKING_URI") == uri else "tracking.uri")
+        raise TrackingUnavailable(f"{origin}={uri!r}: no MLflow store of scheme {scheme!r}; use sqlite:///<file>, "
+                                  "http(s)://<host>:<port>, postgresql://… or file:<folder>")
 
 
 _CLIENTS: dict[str, Any] = {}
@@ -81,11 +104,11 @@ def cached_client(uri: str):
         from mlflow.tracking import MlflowClient
 
         if uri.startswith("sqlite:///"):  # a new store: a copy of an empty one (MLflow's migrations take seconds)
-            from .template import seed_store
+            from .template import create_store
 
             db = Path(uri[len("sqlite:///"):])
             if db.parent.is_dir():
-                seed_store(db)
+                create_store(db)  # complete or not at all (a full disk leaves no half store)
 
         _CLIENTS[uri] = MlflowClient(tracking_uri=uri)
     return _CLIENTS[uri]
@@ -102,6 +125,7 @@ def check_reachable(uri: str, timeout: float = 10.0) -> None:
     timeout : float
         Seconds to wait for a server.
     """
+    check_uri_scheme(uri)
     if uri.startswith("sqlite:///"):
         path = Path(uri[len("sqlite:///"):])
         d = path.parent

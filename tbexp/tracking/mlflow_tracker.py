@@ -430,7 +430,16 @@ def tracker_from_config(tracking_cfg: Mapping[str, Any], runs_dir: str | Path, *
     """
     if not tracking_cfg.get("enabled", True):
         return NullTracker()
+    from ..errors import TbexpError
+
     uri = resolve_tracking_uri(tracking_cfg, runs_dir)
-    return MlflowTracker(uri, tracking_cfg.get("experiment", "tbexp"), runs_dir,
-                         batch_size=tracking_cfg.get("batch_size", 900), description=description,
-                         system_metrics=bool(tracking_cfg.get("system_metrics", False)))
+    try:
+        return MlflowTracker(uri, tracking_cfg.get("experiment", "tbexp"), runs_dir,
+                             batch_size=tracking_cfg.get("batch_size", 900), description=description,
+                             system_metrics=bool(tracking_cfg.get("system_metrics", False)))
+    except TbexpError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - MLflow's own errors (a full disk, a broken URI): one line, exit 2
+        reason = (str(exc).splitlines() or [type(exc).__name__])[0][:400]
+        raise TrackingUnavailable(f"MLflow store {uri} cannot be opened ({type(exc).__name__}: {reason}); "
+                                  "nothing was run") from None

@@ -155,7 +155,11 @@ def preflight(runs_dir: str | Path, tracking_cfg: Mapping[str, Any] | None) -> N
     check_writable_dir(runs / "cache" / "tests", "the result store")
     if not (tracking_cfg or {}).get("enabled", True):
         return
-    db = sqlite_path(resolve_tracking_uri(tracking_cfg, runs))
+    from ._mlflow import check_uri_scheme
+
+    uri = resolve_tracking_uri(tracking_cfg, runs)
+    check_uri_scheme(uri)  # a URI MLflow cannot use: refused before any test
+    db = sqlite_path(uri)
     if db is not None:
         check_writable_dir(db.parent, "the folder of the MLflow store")
         check_sqlite_store(db, runs / "cache")

@@ -27,7 +27,7 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["seed_store", "template_path", "TEMPLATE_ENV"]
+__all__ = ["seed_store", "create_store", "template_path", "TEMPLATE_ENV"]
 
 #: set to a folder to keep the templates elsewhere, or to ``off`` to let MLflow create every store
 TEMPLATE_ENV = "TBEXP_STORE_TEMPLATE_DIR"
@@ -147,3 +147,56 @@ def seed_store(db: str | Path, *, template_dir: Path | None = None) -> bool:
             tmp.unlink()
         except OSError:
             pass
+
+
+def create_store(db: str | Path) -> None:
+    """Create the new SQLite store ``db`` atomically: complete (a copy of the template, or made by
+    MLflow in a folder beside it, then linked into place) or not at all.
+
+    MLflow creating a store in place leaves a half-made file when the disk fills meanwhile (a
+    ``_alembic_tmp_*`` table, or a file refused as not a store); here a failure leaves nothing.
+    An existing ``db`` is left alone.
+
+    Parameters
+    ----------
+    db : str or pathlib.Path
+        The store's file; its folder must exist.
+
+    Raises
+    ------
+    tbexp.errors.StoreError
+        When it cannot be created (a full disk, a read-only folder), naming it.
+    """
+    from ..errors import StoreError
+
+    db = Path(db)
+    if db.exists() or seed_store(db):
+        return
+    try:
+        work = Path(tempfile.mkdtemp(prefix=f".{db.name}.new-", dir=db.parent))
+    except OSError as exc:
+        raise StoreError(f"cannot create the MLflow store {db}: {exc.strerror or exc}; nothing was run") from None
+    try:
+        from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+        new = work / "mlflow.db"
+        store = SqlAlchemyStore(f"sqlite:///{new}", str(work / "mlruns"))
+        store.engine.dispose()
+        con = sqlite3.connect(new)
+        try:  # the Default experiment's artifacts where MLflow puts them for a store made in place
+            from mlflow.utils.uri import append_to_uri_path, resolve_uri_if_local
+
+            con.execute("UPDATE experiments SET artifact_location = ? WHERE experiment_id = 0",
+                        (append_to_uri_path(resolve_uri_if_local("./mlruns"), "0"),))
+            con.commit()
+        finally:
+            con.close()
+        os.link(new, db)
+    except FileExistsError:  # another process created it meanwhile: its store stands
+        pass
+    except Exception as exc:  # noqa: BLE001 - MLflow wraps sqlite3/sqlalchemy errors (a full disk among them)
+        reason = str(exc).splitlines()[0][:300] if str(exc) else type(exc).__name__
+        raise StoreError(f"cannot create the MLflow store {db}: {reason}; nothing was left behind "
+                         "(free space or choose another runs_dir=…, then rerun)") from None
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
