@@ -247,3 +247,26 @@ def test_a_disk_full_at_job_start_is_one_line_and_exit_2(tmp_path):
         assert "No space left on device" in _one_error_line(out)
     finally:
         subprocess.run(["umount", "-l", str(full)])
+
+
+def test_no_run_is_left_running_after_kill_9_and_a_rerun_not_even_a_deleted_one(tmp_path):
+    runs = tmp_path / "runs"
+    args = [*JOB, "case.angles_deg=[3.3,8.6]", "repeats=4", f"runs_dir={runs}", f"hydra.run.dir={tmp_path / 'h'}"]
+    proc = subprocess.Popen([sys.executable, "-m", "tbexp.cli", *args], cwd=tmp_path, env=_env(tmp_path),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        wait_until(lambda: cached_count(runs) >= 1 or proc.poll() is not None)
+        assert proc.poll() is None, "the job finished before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    finally:
+        kill_group(proc)
+    (killed,) = _runs(runs, "case")
+    assert killed.info.status == "RUNNING"  # what kill -9 leaves
+    again = _tbexp(args, tmp_path)
+    assert again.returncode == 0, again.stderr[-3000:]
+    every = _runs(runs, "case", ViewType.ALL) + _runs(runs, "test", ViewType.ALL)
+    assert not [r for r in every if r.info.status == "RUNNING"]
+    (old,) = [r for r in every if r.info.run_id == killed.info.run_id]
+    assert old.info.status == "KILLED" and old.info.lifecycle_stage == "deleted"
+    assert len(_runs(runs, "test")) == 8
