@@ -30,7 +30,9 @@ def describe(disable: list[str] | tuple[str, ...] = ()) -> str:
         lines.append(f"{label}  ({e.dist} {e.dist_version}){state}")
         lines.append(f"    entry point: {e.value}")
         lines.append(f"    version: {e.analyzer.version}   requires: {list(e.analyzer.requires) or '-'}")
-        desc = getattr(e.analyzer, "description", "") or (type(e.analyzer).__doc__ or "").strip().split("\n")[0]
+        own_class = not type(e.analyzer).__module__.startswith("tbexp.")  # not tbexp's wrapper of a function
+        desc = getattr(e.analyzer, "description", "") or (
+            (type(e.analyzer).__doc__ or "").strip().split("\n")[0] if own_class else "")
         if desc:
             lines.append(f"    {desc}")
         cls = getattr(e.analyzer, "params", None)

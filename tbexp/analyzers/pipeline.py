@@ -21,6 +21,7 @@ pristine copy. The built-in analyzers are trusted.
 from __future__ import annotations
 
 import dataclasses
+import time
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -52,6 +53,7 @@ class Analysis:
     results: dict[str, AnalyzerResult]
     errors: dict[str, str] = field(default_factory=dict)  # analyzer -> reason
     tracebacks: dict[str, str] = field(default_factory=dict)  # analyzer -> formatted traceback
+    timings: dict[str, float] = field(default_factory=dict)  # analyzer -> seconds it took (its guard included)
 
     @property
     def ok(self) -> bool:
@@ -201,6 +203,7 @@ class AnalysisPlan:
         metrics = {} if metrics is None else metrics
         errors: dict[str, str] = {}
         tracebacks: dict[str, str] = {}
+        timings: dict[str, float] = {}
         all_deps = self.deps or tuple({d: d for d in an.requires} for an in self.analyzers)
         guarded = not all(is_builtin(an) for an in self.analyzers)
         guard = _Guard(record) if guarded else None
@@ -215,6 +218,7 @@ class AnalysisPlan:
             builtin = is_builtin(an)
             if guard is not None:
                 view = guard.view  # a fresh copy after an analyzer that changed the shared one
+            t0 = time.perf_counter()
             try:
                 if guard is None or builtin:
                     res = an(view, {d: results[k] for d, k in deps.items()}, self.params[key])
@@ -226,10 +230,12 @@ class AnalysisPlan:
                 if clash:
                     raise ValueError(f"analyzer {key!r} returned metric(s) {clash} already set by another analyzer")
             except Exception as exc:
+                timings[key] = time.perf_counter() - t0
                 if raise_errors:
                     raise
                 errors[key], tracebacks[key] = describe_failure(key, exc)
                 continue
+            timings[key] = time.perf_counter() - t0
             freeze_result(res)
             results[key] = res
             metrics.update(new)
@@ -237,7 +243,7 @@ class AnalysisPlan:
                 guard.add(key, res)
         if current is not None:
             current.pop("analyzer", None)
-        return Analysis(metrics=metrics, results=results, errors=errors, tracebacks=tracebacks)
+        return Analysis(metrics=metrics, results=results, errors=errors, tracebacks=tracebacks, timings=timings)
 
 
 class _Guard:

@@ -140,6 +140,8 @@ def summary_text(outcome: StudyOutcome) -> str:
         def ms(m, fmt, r=r):
             if f"{m}_mean" not in r:
                 return "-"
+            if r.get(f"{m}_n") == 1:  # one value has no spread: not ±0
+                return f"{format(r[f'{m}_mean'], fmt)}±n/a"
             return f"{format(r[f'{m}_mean'], fmt)}±{format(r[f'{m}_std'], fmt)}"
 
         lines.append(
@@ -150,6 +152,14 @@ def summary_text(outcome: StudyOutcome) -> str:
         from .results import failure_summary
 
         lines.append(failure_summary(outcome.results))
+    spent: dict[str, list[float]] = {}
+    for res in outcome.results:
+        for k, v in res.timings.items():
+            if k.startswith("analyzer."):
+                spent.setdefault(k.removeprefix("analyzer."), []).append(float(v))
+    if spent:  # which analyzer is slow: mean seconds per test, slowest first
+        top = sorted(((sum(v) / len(v), k) for k, v in spent.items()), reverse=True)[:6]
+        lines.append("analyzers, s per test (slowest first): " + ", ".join(f"{k} {s:.3g}" for s, k in top))
     for what, curve in (("model curve", outcome.curve), ("model curve as measured", outcome.curve_measured)):
         bad = [r for r in curve if not r.ok]
         if bad:

@@ -202,7 +202,8 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
     label = label_of(case, ov, name_keys)
     common_tags = {"case": case, "job": label, "tbexp.case_run": "{case_run}", **({"tbexp.sweep_run": sweep_run} if sweep_run else {})}
     common_params = {"case": case, "source": c["source"].get("name", "simulated"), **swept}
-    compute = {r.key: sum(r.timings.values()) for r in outcome.results}
+    compute = {r.key: sum(v for k, v in r.timings.items() if k in ("load", "analysis", "figures"))
+               for r in outcome.results}  # (the per-analyzer times are inside "analysis")
 
     root = RunLog(key="case", name=label, start_time=started, end_time=ended)
     root.tags = {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": case, "job": label, "source": common_params["source"],
@@ -280,7 +281,8 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
         s.params = {**common_params, "repeat": k + 1}
         for m in FIG4_METRICS:  # at the angle's mean energy: the repeats of one angle share a step (bands)
             pts = [(steps.get(float(t.theta0_deg), theta_step(t.theta0_deg)), t.metrics[m])
-                   for t in sorted(tests, key=lambda t: t.theta0_deg) if _finite(t.metrics.get(m))]
+                   for t in sorted(tests, key=lambda t: t.theta0_deg)
+                   if t.ok and _finite(t.metrics.get(m))]  # a failed test is in no statistic, nor in a series
             if pts:
                 s.series[f"fig4/{m}"] = pts
         runs.append(s)

@@ -446,6 +446,7 @@ def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool, 
     res.timings["analysis"] = t2 - t1
     res.errors.update(analysis.errors)
     res.tracebacks.update(analysis.tracebacks)
+    res.timings.update({f"analyzer.{k}": v for k, v in analysis.timings.items()})  # which analyzer is slow
     if want_figures:
         current["stage"] = "drawing figures"
         dpi = int(study.cfg.get("figures", {}).get("dpi", 110))
