@@ -352,6 +352,14 @@ def _execute_isolated(study: Study, spec: TestSpec, res: TestResult, want_figure
                 if left is None:
                     continue
                 res.tracebacks["timeout"] = _stack_of(pid, stack)
+                try:  # what the child said before the deadline and was not read yet
+                    while rx.poll(0):
+                        msg = rx.recv()
+                        if msg[0] == "running":
+                            current = msg[1]
+                            res.metrics.update(msg[2])
+                except (EOFError, OSError, pickle.UnpicklingError):
+                    pass
                 break  # the deadline: the child is killed below
             try:
                 msg = rx.recv()
