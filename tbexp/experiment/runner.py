@@ -358,6 +358,8 @@ def _execute_isolated(study: Study, spec: TestSpec, res: TestResult, want_figure
                         if msg[0] == "running":
                             current = msg[1]
                             res.metrics.update(msg[2])
+                        else:  # it finished just in time
+                            done = msg
                 except (EOFError, OSError, pickle.UnpicklingError):
                     pass
                 break  # the deadline: the child is killed below
