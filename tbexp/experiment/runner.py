@@ -274,6 +274,39 @@ def execute_test(study: Study, spec: TestSpec, *, want_figures: bool) -> TestRes
     return res
 
 
+_WARM: set[int] = set()  # the plans whose built-in part this process has run once (imports, compiled kernels)
+
+
+def _warm_up(study: Study, spec: TestSpec) -> None:
+    """Once per plan and process: load one record and run the built-in analyzers here, unguarded.
+
+    Each test of a plan with a plugin runs in a forked child: what the parent has imported
+    and compiled, every child has for free, but what only a child loads (SciPy's lazily
+    imported modules, numba's cached kernels) each child would load again, seconds on a busy
+    machine, counted against its timeout. The built-ins are trusted; the record's source is
+    run within the timeout (``SIGALRM``) and any failure here is left for the test to report.
+    """
+    if id(study.plan) in _WARM:
+        return
+    _WARM.add(id(study.plan))
+    import dataclasses
+    import warnings
+
+    from ..analyzers.registry import is_builtin
+
+    try:
+        names = [k for k, an in zip(study.plan.names, study.plan.analyzers, strict=False) if is_builtin(an)]
+        if not names:
+            return
+        sub = AnalysisPlan.build(names, {k: dataclasses.asdict(study.plan.params[k]) for k in names},
+                                 table=study.plan.registry)
+        with warnings.catch_warnings(), deadline(study.timeout):
+            warnings.simplefilter("ignore")
+            sub.run(study.source.load(spec))
+    except (Exception, TestTimeout):  # noqa: BLE001 - the test itself reports what fails
+        pass
+
+
 class _Reporting(dict):
     """The child's ``current`` (stage, analyzer): each change is sent to the parent with the metrics so far."""
 
@@ -313,6 +346,7 @@ def _execute_isolated(study: Study, spec: TestSpec, res: TestResult, want_figure
     import faulthandler
     import tempfile
 
+    _warm_up(study, spec)
     rx, tx = Pipe(duplex=False)
     stack = tempfile.TemporaryFile()  # where the child's stack is dumped at the deadline (faulthandler, from C)
     parent = os.getpid()
