@@ -1,6 +1,6 @@
 """The tbexp error hierarchy (each maps to an exit code of the ``tbexp`` command)."""
 
-__all__ = ["TbexpError", "ConfigError", "SourceError", "AnalyzerError", "TrackingError", "StoreError", "JobBusy"]
+__all__ = ["TbexpError", "ConfigError", "SourceError", "AnalyzerError", "TrackingError", "StoreError"]
 
 
 class TbexpError(Exception):
@@ -28,4 +28,7 @@ class StoreError(TbexpError):
 
 
 class JobBusy(StoreError):
-    """Another live process is running and logging this job on this store: skipped here (exit 5)."""
+    """Another live process is running and logging this job on this store: skipped here (exit 5).
+
+    A :class:`StoreError` (kept out of ``__all__``: the public hierarchy is the six classes above).
+    """
