@@ -25,3 +25,10 @@ class TrackingError(TbexpError):
 
 class StoreError(TbexpError):
     """The result store or the MLflow store is unusable."""
+
+
+class JobBusy(StoreError):
+    """Another live process is running and logging this job on this store: skipped here (exit 5).
+
+    A :class:`StoreError` (kept out of ``__all__``: the public hierarchy is the six classes above).
+    """

@@ -8,6 +8,7 @@ with ``--debug`` or ``HYDRA_FULL_ERROR=1``. An unexpected error (exit 1) always 
 from __future__ import annotations
 
 import difflib
+import errno
 import sys
 import traceback
 from typing import Iterable
@@ -23,6 +24,7 @@ EXIT_CODES = {
     2: "could not start (usage, config or validation error, unusable store): nothing ran",
     3: "finished, but some tests failed (results kept)",
     4: "tracking/MLflow failed after the tests (results kept in the cache)",
+    5: "skipped: another live process is running this job on the same store (rerun after it ends)",
     130: "interrupted (results so far kept)",
 }
 
@@ -61,8 +63,10 @@ def exit_code(exc: BaseException) -> int:
     """The exit code of the contract for an exception that ended the command."""
     if isinstance(exc, KeyboardInterrupt):
         return 130
-    from ..errors import AnalyzerError, ConfigError, SourceError, StoreError, TrackingError
+    from ..errors import AnalyzerError, ConfigError, JobBusy, SourceError, StoreError, TrackingError
 
+    if isinstance(exc, JobBusy):
+        return 5
     if isinstance(exc, TrackingError):
         return 4
     if isinstance(exc, (ConfigError, SourceError, StoreError, AnalyzerError)) or _is_config_exception(exc):
@@ -71,11 +75,17 @@ def exit_code(exc: BaseException) -> int:
         cls = getattr(sys.modules.get(mod), name, None)
         if isinstance(cls, type) and isinstance(exc, cls):
             return 2
+    if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:
+        return 2  # a folder or file that cannot be written (read-only, full): before the work, or it names it
     if isinstance(exc, ValueError) and getattr(exc, "tbexp_stage", None) == "prepare":
         return 2  # raised while validating the job, before any test
     if isinstance(exc, SystemExit) and not isinstance(exc.code, int):
         return 2  # a usage message
     return 1
+
+
+#: errno values of a file system that cannot take a write: read-only, no permission, full, over quota
+_WRITE_ERRNOS = (errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT)
 
 
 def _hydra_message(exc: BaseException) -> str | None:
@@ -114,6 +124,8 @@ def one_line(exc: BaseException) -> str:
             msg = _hydra_message(exc)
         except Exception:  # noqa: BLE001 - fall back to the plain message
             msg = None
+    if msg is None and isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS and exc.filename:
+        msg = f"cannot write {exc.filename}: {exc.strerror} (errno {exc.errno}); nothing more was run"
     if msg is None:
         msg = exc.code if isinstance(exc, SystemExit) else str(exc)
         msg = " ".join(part.strip() for part in str(msg).splitlines() if part.strip()) or type(exc).__name__
@@ -129,6 +141,6 @@ def report(exc: BaseException, *, debug: bool, stream=None) -> int:
         return code
     if debug or code == 1:
         traceback.print_exception(type(exc), exc, exc.__traceback__, file=stream)
-    kind = "internal error" if code == 1 else "error"
+    kind = {1: "internal error", 5: "skipped (exit 5)"}.get(code, "error")
     print(f"tbexp: {kind}: {one_line(exc)}", file=stream)
     return code

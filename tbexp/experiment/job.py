@@ -141,6 +141,8 @@ def summary_text(outcome: StudyOutcome) -> str:
         def ms(m, fmt, r=r):
             if f"{m}_mean" not in r:
                 return "-"
+            if r.get(f"{m}_n") == 1:  # one value has no spread: not ±0
+                return f"{format(r[f'{m}_mean'], fmt)}±n/a"
             return f"{format(r[f'{m}_mean'], fmt)}±{format(r[f'{m}_std'], fmt)}"
 
         lines.append(
@@ -152,6 +154,21 @@ def summary_text(outcome: StudyOutcome) -> str:
         from .results import failure_summary
 
         lines.append(failure_summary(outcome.results))
+    spent: dict[str, list[float]] = {}
+    for res in outcome.results:
+        for k, v in res.timings.items():
+            if k.startswith("analyzer."):
+                spent.setdefault(k.removeprefix("analyzer."), []).append(float(v))
+    if spent:  # which analyzer is slow: mean seconds per test, slowest first
+        top = sorted(((sum(v) / len(v), k) for k, v in spent.items()), reverse=True)[:6]
+        lines.append("analyzers, s per test (slowest first): " + ", ".join(f"{k} {s:.3g}" for s, k in top))
+    for what, curve in (("model curve", outcome.curve), ("model curve as measured", outcome.curve_measured)):
+        bad = [r for r in curve if not r.ok]
+        if bad:
+            from .results import failure_summary
+
+            lines.append(f"{what}: {len(bad)} of its {len(curve)} points failed (missing from Fig. 4): "
+                         + failure_summary(curve).replace("\n", "; "))
     return "\n".join(lines)
 
 
@@ -236,8 +253,18 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     dpi = int(c.get("figures", {}).get("dpi", 110))
     t_prep = time.perf_counter()
     marks: dict[str, float] = {"fig_wait": 0.0}
-    if reused or not tracker.enabled:
+    outcome = None
+    stale = None  # a complete case run of this job whose outcome the rerun changed: replaced below
+    if reused:
+        from ..tracking._mlflow import TAG_OUTCOME
+
         outcome = run_study(cfg, study=study)
+        if tracker.get_tag(run_id, TAG_OUTCOME) != outcome.outcome_key:  # a retry, a new timeout: new outcome
+            stale, run_id, reused = run_id, None, False
+            log.info(f"tbexp: {study.case}: the outcome differs from MLflow run {stale} "
+                     f"({len(outcome.failed)} of {len(outcome.results)} tests failed now): it is replaced")
+    if reused or not tracker.enabled:
+        outcome = outcome or run_study(cfg, study=study)
         marks["run"] = marks["fig"] = time.perf_counter()
     else:
         from ..tracking._mlflow import TAG_JOB_KEY, TAG_KIND
@@ -252,7 +279,7 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
         with tracker.run(name, {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": study.case},
                          parent=parent, start_time=started) as run:  # closed KILLED/FAILED on an interrupt/error
             try:
-                outcome = run_study(cfg, study=study)
+                outcome = outcome or run_study(cfg, study=study)
             except BaseException:
                 close_figure_process(kill=True)  # Ctrl-C, SIGTERM, an error: no helper drawing on
                 raise
@@ -281,6 +308,8 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
                                  extra_tags=study.plan.tags(), extra_params=study.plan.params_flat(),
                                  name_keys=name_keys)
                     run_id = tracker.log_job(jl, parent=parent, root_run_id=run.run_id, late_artifacts=late_figures)
+                    if stale is not None:  # the new case run is complete: the old one becomes history
+                        tracker.supersede(stale, run_id)
             except KeyboardInterrupt:
                 close_figure_process(kill=True)
                 raise
@@ -311,7 +340,8 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     log.info(summary_text(outcome))
     log.info("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     if run_id:
-        log.info(f"MLflow run {run_id} in {tracker.uri}" + (" (already logged: reused)" if reused else ""))
+        log.info(f"MLflow run {run_id} in {tracker.uri}" + (" (already logged: reused)" if reused else "")
+                 + (f" (replaces run {stale}, kept deleted as history)" if stale else ""))
         if parent is None and show:  # a single job: its own views (a sweep's are printed at its end)
             from .callbacks import _print_views
 

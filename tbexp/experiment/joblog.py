@@ -191,7 +191,7 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
     tbexp.tracking.base.JobLog
         The case run first, then angle, series and test runs.
     """
-    from ..tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, flatten
+    from ..tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME, flatten
     from .results import results_table
 
     study = outcome.study
@@ -202,13 +202,16 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
     label = label_of(case, ov, name_keys)
     common_tags = {"case": case, "job": label, "tbexp.case_run": "{case_run}", **({"tbexp.sweep_run": sweep_run} if sweep_run else {})}
     common_params = {"case": case, "source": c["source"].get("name", "simulated"), **swept}
-    compute = {r.key: sum(r.timings.values()) for r in outcome.results}
+    compute = {r.key: sum(v for k, v in r.timings.items() if k in ("load", "analysis", "figures"))
+               for r in outcome.results}  # (the per-analyzer times are inside "analysis")
 
     root = RunLog(key="case", name=label, start_time=started, end_time=ended)
     root.tags = {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": case, "job": label, "source": common_params["source"],
                  "seed": c.get("seed", 0), "tbexp.code_version": study.analysis_key.get("code", ""),
                  "tbexp.overrides": json.dumps(list(overrides)), **(extra_tags or {})}
     root.tags.pop(TAG_COMPLETE, None)
+    if getattr(outcome, "outcome_key", None):  # the case run's identity: a changed outcome replaces it
+        root.tags[TAG_OUTCOME] = outcome.outcome_key
     root.params = {**flatten({k: v for k, v in c.items() if k != "hydra"}),
                    **{k: str(v) for k, v in (extra_params or {}).items()}}  # e.g. resolved analyzer parameters
     root.metrics = {"tests": len(outcome.results), "tests_failed": len(outcome.failed),
@@ -278,7 +281,8 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
         s.params = {**common_params, "repeat": k + 1}
         for m in FIG4_METRICS:  # at the angle's mean energy: the repeats of one angle share a step (bands)
             pts = [(steps.get(float(t.theta0_deg), theta_step(t.theta0_deg)), t.metrics[m])
-                   for t in sorted(tests, key=lambda t: t.theta0_deg) if _finite(t.metrics.get(m))]
+                   for t in sorted(tests, key=lambda t: t.theta0_deg)
+                   if t.ok and _finite(t.metrics.get(m))]  # a failed test is in no statistic, nor in a series
             if pts:
                 s.series[f"fig4/{m}"] = pts
         s.series["fig4/theta0_deg"] = [(steps.get(float(t.theta0_deg), theta_step(t.theta0_deg)), float(t.theta0_deg))
