@@ -131,3 +131,14 @@ def test_process_pool_gives_the_same_numbers_as_serial(tmp_path):
     serial = run_study(compose_cfg(ov, runs_dir=tmp_path / "s"))
     pooled = run_study(compose_cfg(ov + ["workers=2"], runs_dir=tmp_path / "p"))
     assert _metrics(serial) == _metrics(pooled)
+
+
+def test_a_rerun_from_the_cache_reports_no_stage_time_it_did_not_spend(tmp_path):
+    ov = FAST + ["case=case2", "case.angles_deg=[8.6]"]
+    first = run_study(compose_cfg(ov, runs_dir=tmp_path))
+    assert first.cached == 0 and first.timings["sum_load"] > 0 and first.timings["sum_analysis"] > 0
+    again = run_study(compose_cfg(ov, runs_dir=tmp_path))
+    assert again.cached == len(again.results) > 0
+    # the job's timings line sums this run's work: the reused tests' load and analysis were not redone
+    assert again.timings["sum_load"] == 0.0 and again.timings["sum_analysis"] == 0.0
+    assert [r.metrics for r in again.results] == [r.metrics for r in first.results]

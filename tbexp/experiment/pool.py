@@ -198,6 +198,9 @@ def run_batch(study: Any, specs: list, store: Any, *, force: bool, desc: str,
     for i, spec in enumerate(specs):
         hit = None if force else store.get(study.test_key(spec))
         if hit is not None and reusable(hit, study, want_figures=i in figures_for):
+            # reused: its stage timings were spent by the run that computed it, not by this one
+            # (the job's timings line sums this run's work only)
+            hit.timings = {}
             out[i] = hit
             cached += 1
         else:
