@@ -226,7 +226,10 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
             # matplotlib's first figure, on the other core, during the tests; not in a launcher's worker
             # (joblib): the workers keep both cores busy, a helper only moved the figures' CPU time
             figure_process().start(dpi)
-        with tracker.run(name, {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": study.case},
+        from .scheduler import batch_job_tags
+
+        with tracker.run(name, {TAG_KIND: "case", TAG_JOB_KEY: study.job_key, "case": study.case,
+                                **batch_job_tags()},  # a SLURM job: its id and log files
                          parent=parent, start_time=started) as run:  # closed KILLED/FAILED on an interrupt/error
             try:
                 outcome = run_study(cfg, study=study)

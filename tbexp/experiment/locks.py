@@ -192,9 +192,23 @@ def interrupts_as_keyboard_interrupt() -> None:
     sigterm_as_interrupt()
 
 
+def _submitit_bypass(handler) -> bool:
+    """Whether ``handler`` is submitit's ``bypass`` (a submitit job ignores SIGTERM, see below)."""
+    owner = getattr(handler, "__self__", None)
+    return getattr(handler, "__name__", "") == "bypass" and type(owner).__module__.startswith("submitit.")
+
+
 def sigterm_as_interrupt() -> None:
-    """In the main thread: SIGTERM raises KeyboardInterrupt (unless someone else handles SIGTERM)."""
+    """In the main thread: SIGTERM raises KeyboardInterrupt (unless someone else handles SIGTERM).
+
+    submitit's job wrapper ignores SIGTERM (it expects SIGUSR2 before a preemption and requeues
+    checkpointable jobs); a tbexp job has no checkpoint, and ``scancel`` or the end of its time
+    limit sends SIGTERM and then, ``KillWait`` seconds later, SIGKILL. So submitit's handler is
+    replaced too: the job closes its MLflow runs KILLED in that grace time (its completed tests
+    stay cached) instead of being killed with its case run left RUNNING.
+    """
     if threading.current_thread() is not threading.main_thread():
         return
-    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None, _raise_interrupt):
+    current = signal.getsignal(signal.SIGTERM)
+    if current in (signal.SIG_DFL, None, _raise_interrupt) or _submitit_bypass(current):
         signal.signal(signal.SIGTERM, _raise_interrupt)
