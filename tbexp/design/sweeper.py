@@ -10,11 +10,19 @@ sweeper keeps its config shape (``hydra/sweeper=tbexp_optuna``, ``hydra.sweeper.
 Resumption and workers. The study lives in an RDB (default ``sqlite:///<runs>/optuna.db``);
 ``n_trials`` is the study's total. Each trial records its owner (host and pid of the
 sweeper). At start, a RUNNING trial whose owner is dead (same host: the pid is gone; other
-host: started more than ``stale_after`` seconds ago) is marked FAIL (tag ``tbexp.stale``)
-and its parameters are enqueued once, so a kill -9 loses no trial and the rerun runs it
-again (its tests come from the result cache). Several sweepers (processes, submitit
-jobs) may share the study: each counts the trials finished or running in the storage
-before asking for more.
+host: started more than ``stale_after`` seconds ago; a sweeper that ran as a SLURM job: that
+job is no longer in ``squeue``) is marked FAIL (tag ``tbexp.stale``) and its parameters are
+enqueued once, so a kill -9 or a ``scancel`` loses no trial and the rerun runs it again (its
+tests come from the result cache); a running sweeper looks again every ``STALE_CHECK_S``
+seconds, so the study goes on without the dead worker. Several sweepers (processes, submitit jobs, SLURM jobs on
+several nodes with the study in PostgreSQL) may share the study: each counts the trials
+finished or running in the storage before asking for more.
+
+Storage: ``hydra.sweeper.storage``, else the environment's ``TBEXP_OPTUNA_STORAGE`` (one
+setting for every worker of a cluster, like ``MLFLOW_TRACKING_URI``), else
+``sqlite:///<runs_dir>/optuna.db``. Workers of a job array (``SLURM_ARRAY_TASK_ID``) offset the
+sampler's seed by their task id, so that workers that start together do not draw the same
+random start-up designs.
 """
 
 from __future__ import annotations
@@ -34,6 +42,9 @@ log = logging.getLogger("tbexp")
 __all__ = ["OptunaSweeperImpl", "distribution_from_override", "stale_trials", "remaining_trials"]
 
 OWNER = "tbexp.owner"
+SLURM_JOB = "tbexp.slurm_job"  # the SLURM job of the trial's sweeper (its owner on a cluster)
+STORAGE_ENV = "TBEXP_OPTUNA_STORAGE"
+STALE_CHECK_S = 30.0  # s between two looks for dead workers' trials during a sweep (one squeue per such trial)
 STALE = "tbexp.stale"
 RETRY_OF = "tbexp.retry_of"
 
@@ -81,9 +92,28 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def slurm_job_gone(job_id: str) -> bool | None:
+    """Whether SLURM job ``job_id`` has left the queue (None: cannot tell, no ``squeue`` here)."""
+    import shutil
+    import subprocess
+
+    if not shutil.which("squeue"):
+        return None
+    try:
+        out = subprocess.run(["squeue", "-h", "-o", "%T", "-j", job_id], capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return "Invalid job id" in out.stderr or None  # finished long ago; other errors: cannot tell
+    return out.stdout.strip() in ("", "COMPLETED", "CANCELLED", "FAILED", "TIMEOUT", "NODE_FAIL", "PREEMPTED",
+                                  "OUT_OF_MEMORY", "BOOT_FAIL", "DEADLINE")
+
+
 def stale_trials(study, *, stale_after: float) -> list:
     """RUNNING trials whose sweeper is gone (see the module docstring)."""
     from optuna.trial import TrialState
+
+    from tbexp.experiment.scheduler import slurm_job_id
 
     host = socket.gethostname()
     now = time.time()
@@ -91,6 +121,13 @@ def stale_trials(study, *, stale_after: float) -> list:
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         owner = str(t.user_attrs.get(OWNER, ""))
         h, _, pid = owner.rpartition(":")
+        job = t.user_attrs.get(SLURM_JOB)
+        if job and str(job) != slurm_job_id():  # another SLURM job's trial: stale once that job is gone
+            gone = slurm_job_gone(str(job))
+            if gone is not None:
+                if gone:
+                    out.append(t)
+                continue
         if h == host and pid.isdigit():
             if not _alive(int(pid)):
                 out.append(t)
@@ -174,6 +211,8 @@ class OptunaSweeperImpl(Sweeper):
     def _storage_url(self) -> str:
         if self.storage:
             return str(self.storage)
+        if os.environ.get(STORAGE_ENV):
+            return os.environ[STORAGE_ENV]
         from tbexp.experiment.runner import resolve_runs_dir
 
         rd = resolve_runs_dir({"runs_dir": self.config.get("runs_dir")})
@@ -198,8 +237,10 @@ class OptunaSweeperImpl(Sweeper):
                 return self.sampler_cfg
             raw = self.sampler_cfg
         raw = OmegaConf.to_container(raw, resolve=True) if OmegaConf.is_config(raw) else dict(raw)
-        if n_stored and raw.get("seed") is not None:
-            raw["seed"] = int(raw["seed"]) + n_stored
+        task = os.environ.get("SLURM_ARRAY_TASK_ID", "")
+        if raw.get("seed") is not None and (n_stored or task.isdigit()):
+            # a worker of a job array: its own random start-up designs (task 0 draws a lone worker's)
+            raw["seed"] = int(raw["seed"]) + n_stored + (1000 * int(task) if task.isdigit() else 0)
         return instantiate(raw)
 
     def _split(self, arguments: Sequence[str]):
@@ -229,7 +270,10 @@ class OptunaSweeperImpl(Sweeper):
         dists, fixed = self._split(arguments)
         directions = self._directions()
         url = self._storage_url()
-        storage = RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 120}} if url.startswith("sqlite") else {})
+        # SQLite: wait for the file lock; a database server: check pooled connections before use
+        # (a worker's connection may sit idle through a long trial and be closed by the server)
+        storage = RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 120}} if url.startswith("sqlite")
+                             else {"pool_pre_ping": True})
         name = self.study_name or f"tbexp-{self.config.get('study', 'optimize')}"
         try:
             n_stored = len(optuna.load_study(study_name=name, storage=storage).trials)
@@ -240,16 +284,27 @@ class OptunaSweeperImpl(Sweeper):
         if list(study.directions) != [optuna.study.StudyDirection[d.upper()] for d in directions]:
             raise ValueError(f"optuna study {name!r} in {url} has other directions; use another study_name")
         requeue_stale(study, stale_after=self.stale_after)
-        print(f"optuna study {name!r} in {url}: {len(study.trials)} trial(s) stored, n_trials={self.n_trials}")
+        checked = time.monotonic()
+        from tbexp.tracking._mlflow import masked
+
+        print(f"optuna study {name!r} in {masked(url)}: {len(study.trials)} trial(s) stored, n_trials={self.n_trials}")
         failures = launched = 0
         while True:
+            if time.monotonic() - checked > STALE_CHECK_S:  # a worker that died meanwhile: its trial goes on here
+                requeue_stale(study, stale_after=self.stale_after)
+                checked = time.monotonic()
             left = remaining_trials(study, self.n_trials)
             if left <= 0:
                 break
             batch = [study.ask(fixed_distributions=dists) for _ in range(min(left, self.n_jobs))]
             overrides = []
+            from tbexp.experiment.scheduler import slurm_job_id
+
+            job = slurm_job_id()
             for t in batch:
                 t.set_user_attr(OWNER, _owner())
+                if job:
+                    t.set_user_attr(SLURM_JOB, job)
                 vals = [f"{k}={_fmt(t.params[k])}" for k in dists]
                 overrides.append(tuple(fixed + vals + [f"objective.trial={t.number}", f"objective.study={name}"]))
             self.validate_batch_is_legal(overrides)

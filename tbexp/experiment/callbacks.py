@@ -105,6 +105,15 @@ class TrackingCallback(Callback):
             os.environ[SWEEP_INVALID_ENV] = str(exc)
             return
         os.environ.pop(SWEEP_INVALID_ENV, None)
+        self._jobs_ended = False
+        target = str(config.hydra.launcher.get("_target_", "")) if "launcher" in config.hydra else ""
+        if "hydra_submitit_launcher" in target:  # its jobs die with the sweep (Ctrl-C, SIGTERM, an error)
+            from omegaconf import OmegaConf
+
+            from .scheduler import submitit_folder
+
+            folder = submitit_folder(OmegaConf.select(config, "hydra.launcher.submitit_folder"), _sweep_dir(config))
+            atexit.register(self._cancel_submitit_jobs, "slurm" if "Slurm" in target else "local", folder)
         tracker = _tracking(config)  # creates the store and the experiment once, here
         if not tracker.enabled:
             return
@@ -132,6 +141,21 @@ class TrackingCallback(Callback):
         atexit.register(self._close_killed)
         log.info("tbexp sweep run %s (%s)", run_id, tracker.uri)
 
+    def _cancel_submitit_jobs(self, executor: str, folder: Path) -> None:
+        """At exit without ``on_multirun_end``: cancel the sweep's SLURM jobs / stop its local ones."""
+        if getattr(self, "_jobs_ended", True):
+            return
+        from .scheduler import cancel_submitit_jobs
+
+        try:
+            which = cancel_submitit_jobs(executor, folder)
+        except Exception as exc:  # pragma: no cover - never hide why the sweep stopped
+            log.warning("tbexp: could not cancel the sweep's submitit jobs: %s: %s", type(exc).__name__, exc)
+            return
+        if which:
+            log.warning("tbexp: sweep interrupted: %s submitit job(s) %s", "cancelled SLURM" if executor == "slurm"
+                        else "stopped local", " ".join(which))
+
     def _close_killed(self) -> None:
         """At exit without ``on_multirun_end`` (Ctrl-C, SIGTERM, a failing job): KILLED, not RUNNING."""
         if not self._closed:
@@ -142,6 +166,7 @@ class TrackingCallback(Callback):
                 pass
 
     def on_multirun_end(self, config, **kwargs) -> None:
+        self._jobs_ended = True  # every job returned: nothing to cancel at exit
         if getattr(self, "_sweep_file", None) is None:
             return
         tracker, run_id = self._tracker, self._run_id

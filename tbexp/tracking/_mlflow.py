@@ -13,7 +13,7 @@ from typing import Any, Mapping
 from ..errors import StoreError
 
 __all__ = ["TrackingUnavailable", "default_tracking_uri", "resolve_tracking_uri", "cached_client",
-           "check_reachable", "prepare_store", "flatten", "git_commit", "retry", "EXPERIMENT_KIND",
+           "check_reachable", "prepare_store", "is_database_uri", "masked", "flatten", "git_commit", "retry", "EXPERIMENT_KIND",
            "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_KIND", "TAG_SWEEP_KEY", "TAG_SUMMARY"]
 
 TAG_JOB_KEY = "tbexp.job_key"
@@ -89,6 +89,32 @@ def cached_client(uri: str):
     return _CLIENTS[uri]
 
 
+#: SQLAlchemy database URIs MLflow stores runs in directly (besides SQLite): a group's shared database
+DATABASE_SCHEMES = ("postgresql", "mysql", "mssql")
+
+
+def is_database_uri(uri: str) -> bool:
+    """``postgresql://``, ``postgresql+psycopg2://``, ``mysql+pymysql://``…: a database server MLflow
+    writes to directly (tbexp's one-transaction bulk path, like SQLite).
+
+    Parameters
+    ----------
+    uri : str
+        The tracking store.
+    """
+    scheme = uri.split("://", 1)[0] if "://" in uri else ""
+    return scheme.split("+", 1)[0] in DATABASE_SCHEMES
+
+
+def masked(uri: str) -> str:
+    """``uri`` with the password (``user:secret@``) replaced by ``***``."""
+    if "://" not in uri or "@" not in uri.split("://", 1)[1].split("/", 1)[0]:
+        return uri
+    scheme, rest = uri.split("://", 1)
+    cred, host = rest.split("@", 1)
+    return f"{scheme}://{cred.split(':', 1)[0]}{':***' if ':' in cred else ''}@{host}"
+
+
 def check_reachable(uri: str, timeout: float = 10.0) -> None:
     """Raise :class:`TrackingUnavailable` (fast, with the URI) if the store cannot be used.
 
@@ -109,6 +135,20 @@ def check_reachable(uri: str, timeout: float = 10.0) -> None:
             raise TrackingUnavailable(f"MLflow store {uri}: cannot create {d}: {exc}") from exc
         if not os.access(d, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
             raise TrackingUnavailable(f"MLflow store {uri}: {d} is not writable")
+        return
+    if is_database_uri(uri):
+        try:
+            import sqlalchemy
+
+            args = {"connect_timeout": int(timeout)} if uri.startswith(("postgresql", "mysql")) else {}
+            engine = sqlalchemy.create_engine(uri, connect_args=args, poolclass=sqlalchemy.pool.NullPool)
+            with engine.connect():
+                pass
+            engine.dispose()
+        except Exception as exc:
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise TrackingUnavailable(f"MLflow database {masked(uri)} is unreachable ({first}); start it or "
+                                      "unset MLFLOW_TRACKING_URI / tracking.uri") from exc
         return
     if uri.startswith(("http://", "https://")):
         import urllib.error
@@ -153,6 +193,9 @@ def prepare_store(uri: str, experiment: str, runs_dir: str | Path | None = None,
             # artifacts next to the store: MLflow's default (./mlruns of the working dir) scatters them
             root = Path(runs_dir) if runs_dir is not None else Path(uri[len("sqlite:///"):]).parent
             loc = (root.resolve() / "mlartifacts" / experiment).as_uri()
+        elif is_database_uri(uri) and runs_dir is not None:
+            # a database server holds the runs, runs_dir (a shared filesystem on a cluster) the artifacts
+            loc = (Path(runs_dir).resolve() / "mlartifacts" / experiment).as_uri()
         tags = {"mlflow.experimentKind": EXPERIMENT_KIND}
         if description:
             tags["mlflow.note.content"] = description
