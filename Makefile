@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run paper test test-all bench clean
+.PHONY: setup run paper test test-all test-cluster bench clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -26,6 +26,11 @@ test: $(STAMP)
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""
+
+# the cluster tier (root): a one-node SLURM cluster, PostgreSQL and mlflow server, started and
+# stopped by the tests themselves (docs/cluster.md); installs Debian's packages if missing
+test-cluster: $(STAMP)
+	$(BIN)/python -m pytest -q -m cluster tests/test_cluster.py tests/test_cluster_optuna.py tests/test_cluster_hygiene.py
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
