@@ -192,7 +192,9 @@ def test_a_cancelled_slurm_job_then_the_same_command_logs_every_test_once_and_no
         if sweep.poll() is None:
             os.killpg(sweep.pid, signal.SIGKILL)
             sweep.wait()
-    assert rc != 0  # a job of the sweep was cancelled
+    assert rc == 130  # a job of the sweep was cancelled: interrupted, in one line naming the job and its log
+    err = [ln for ln in (tmp_path / "first.log").read_text().splitlines() if ln.startswith("tbexp: interrupted")]
+    assert err and f"job {jid} ended without a result (state: CANCELLED" in err[-1] and "_log.err" in err[-1]
     killed = client.get_run(victim.info.run_id)
     assert killed.info.status == "KILLED"  # the job closed its run in scancel's grace time
     assert wait_for(lambda: not _squeue(_env(env)), what="an empty queue")

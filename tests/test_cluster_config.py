@@ -69,3 +69,25 @@ def test_workers_of_a_job_array_draw_their_own_start_up_designs(monkeypatch):
     assert _first_design(sw._sampler(0)) == lone  # task 0 draws a lone worker's designs
     monkeypatch.setenv("SLURM_ARRAY_TASK_ID", "1")
     assert _first_design(sw._sampler(0)) != lone
+
+
+def test_a_cancelled_slurm_job_ends_the_sweep_as_interrupted_in_one_line_naming_its_log():
+    import io
+
+    from submitit.core.utils import UncompletedJobError
+
+    from tbexp.cli._report import report
+
+    # the message submitit 1.5 raises when a job leaves the queue without a result
+    exc = UncompletedJobError("Job 4_0 (task: 0) with path /s/.submitit/4_0/4_0_0_result.pkl\n"
+                              "has not produced any output (state: CANCELLED by 0)\nError stream produced:\n"
+                              "----\nTraceback (most recent call last):\n  File ...\nKeyboardInterrupt")
+    out = io.StringIO()
+    assert report(exc, debug=False, stream=out) == 130
+    (line,) = out.getvalue().splitlines()
+    assert line == ("tbexp: interrupted: job 4_0 ended without a result (state: CANCELLED by 0); its log: "
+                    "/s/.submitit/4_0/4_0_0_log.err; completed tests are kept (rerun the same command to resume)")
+    oom = UncompletedJobError("Job 7 (task: 0) with path /s/7/7_0_result.pkl\nhas not produced any output "
+                              "(state: OUT_OF_MEMORY)")
+    out = io.StringIO()
+    assert report(oom, debug=False, stream=out) == 1 and out.getvalue().startswith("tbexp: error: job 7 ended")

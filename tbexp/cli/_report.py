@@ -57,10 +57,33 @@ def _is_config_exception(exc: BaseException) -> bool:
     return mod.startswith(("hydra.", "omegaconf."))
 
 
+def _uncompleted_job(exc: BaseException) -> tuple[str, str, str] | None:
+    """``(job id, state, log file)`` when ``exc`` is submitit's "job produced no result" (a SLURM job
+    cancelled, timed out, preempted or killed); None otherwise."""
+    cls = getattr(sys.modules.get("submitit.core.utils"), "UncompletedJobError", None)
+    if not (isinstance(cls, type) and isinstance(exc, cls)):
+        return None
+    import re
+
+    text = str(exc)
+    job = re.search(r"Job (\S+)", text)
+    state = re.search(r"\(state: ([^)]*)\)", text)
+    pkl = re.search(r"with path (\S+)_result\.pkl", text)
+    return (job.group(1) if job else "?", state.group(1).strip() if state else "unknown",
+            f"{pkl.group(1)}_log.err" if pkl else "")
+
+
+#: SLURM states of a job that was stopped from outside (not a failure of its work)
+STOPPED_STATES = ("CANCELLED", "TIMEOUT", "PREEMPTED", "DEADLINE")
+
+
 def exit_code(exc: BaseException) -> int:
     """The exit code of the contract for an exception that ended the command."""
     if isinstance(exc, KeyboardInterrupt):
         return 130
+    job = _uncompleted_job(exc)
+    if job is not None and job[1].startswith(STOPPED_STATES):
+        return 130  # scancel, the time limit: interrupted, like Ctrl-C
     from ..errors import AnalyzerError, ConfigError, SourceError, StoreError, TrackingError
 
     if isinstance(exc, TrackingError):
@@ -124,6 +147,12 @@ def report(exc: BaseException, *, debug: bool, stream=None) -> int:
     """Print ``exc`` as the command's error (one line; the traceback if debugging or unexpected)."""
     stream = stream or sys.stderr
     code = exit_code(exc)
+    job = _uncompleted_job(exc)
+    if job is not None:  # a SLURM job ended without a result: which, why, where its log is
+        log = f"; its log: {job[2]}" if job[2] else ""
+        print(f"tbexp: {'interrupted' if code == 130 else 'error'}: job {job[0]} ended without a result "
+              f"(state: {job[1]}){log}; completed tests are kept (rerun the same command to resume)", file=stream)
+        return code
     if code == 130:
         print("tbexp: interrupted; completed tests are kept (rerun the same command to resume)", file=stream)
         return code
