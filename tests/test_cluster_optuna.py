@@ -106,12 +106,17 @@ def test_two_slurm_workers_finish_one_postgresql_study_with_every_trial_once_and
         assert len(done) == n and len(ts) == n, [(t.number, t.state) for t in ts]
         assert len({tuple(sorted(t.params.items())) for t in done}) == n  # no design evaluated twice
         best[study] = max(t.value for t in done)
-    owners = {t.user_attrs["tbexp.slurm_job"] for t in trials(services["optuna"], "two")}
+    two = trials(services["optuna"], "two")
+    owners = {t.user_attrs["tbexp.slurm_job"] for t in two}
     assert len(owners) == 2  # both workers pulled trials
-    # Optuna's noise: with 8 trials TPE is still in its random start-up (10 trials); the lone
-    # worker (task 0) draws exactly the designs of a local run, the second worker other ones. The
-    # best of eight random designs of this space lies in [0.85, 1.0] of the best value found
-    # (measured: docs/performance.md); two studies of the same size agree within that.
+    # With 8 trials TPE is still in its random start-up (10 trials): task 0 of the array draws
+    # the lone worker's designs (the same seed), task 1 others (seed + 1000). So task 0's designs
+    # are the lone worker's first ones, with the same values to the last bit...
+    one = sorted(trials(services["optuna"], "one"), key=lambda t: t.number)
+    task0 = sorted((t for t in two if t.user_attrs["tbexp.slurm_job"].endswith("_0")), key=lambda t: t.number)
+    assert task0 and [(t.params, t.value) for t in task0] == [(t.params, t.value) for t in one[:len(task0)]]
+    # ...and the best values differ only by what each study found in its other designs (Optuna's
+    # noise here: which random designs were drawn; measured 0.9995 vs 1.0216: docs/performance.md)
     assert abs(best["two"] - best["one"]) <= 0.15 * max(best.values()), best
 
 

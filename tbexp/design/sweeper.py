@@ -21,8 +21,9 @@ finished or running in the storage before asking for more.
 Storage: ``hydra.sweeper.storage``, else the environment's ``TBEXP_OPTUNA_STORAGE`` (one
 setting for every worker of a cluster, like ``MLFLOW_TRACKING_URI``), else
 ``sqlite:///<runs_dir>/optuna.db``. Workers of a job array (``SLURM_ARRAY_TASK_ID``) offset the
-sampler's seed by their task id, so that workers that start together do not draw the same
-random start-up designs.
+sampler's seed by 1000 × their task id, so that workers that start together do not draw the
+same random start-up designs; the offset by the trials already stored counts only those of
+earlier sessions (not the sibling tasks'), so task 0 of a new array draws a lone worker's designs.
 """
 
 from __future__ import annotations
@@ -276,7 +277,8 @@ class OptunaSweeperImpl(Sweeper):
                              else {"pool_pre_ping": True})
         name = self.study_name or f"tbexp-{self.config.get('study', 'optimize')}"
         try:
-            n_stored = len(optuna.load_study(study_name=name, storage=storage).trials)
+            n_stored = len([t for t in optuna.load_study(study_name=name, storage=storage).trials
+                            if not _sibling_trial(t)])
         except KeyError:  # a new study
             n_stored = 0
         study = optuna.create_study(storage=storage, study_name=name, sampler=self._sampler(n_stored),
@@ -341,6 +343,20 @@ class OptunaSweeperImpl(Sweeper):
         (d / "optimization_results.txt").write_text(text + "\n")
         if self.figures:
             log_study(study, self.config, sweep_dir=d, top_k=self.top_k)
+
+
+def _sibling_trial(t) -> bool:
+    """A trial of another task of this worker's own SLURM job array (or one that was just asked
+    for and has no owner yet): not a previous session's, so it does not offset the seed (task 0
+    of a new array then draws a lone worker's designs, whichever task asked first)."""
+    from optuna.trial import TrialState
+
+    array = os.environ.get("SLURM_ARRAY_JOB_ID")
+    if not array:
+        return False
+    if str(t.user_attrs.get(SLURM_JOB, "")).split("_")[0] == array:
+        return True
+    return t.state == TrialState.RUNNING and OWNER not in t.user_attrs
 
 
 def _fmt(v: Any) -> str:
