@@ -12,7 +12,7 @@ PYTEST := $(BIN)/python -m pytest
 # both cores (pytest-xdist); tests that share a service get it once per worker
 XDIST ?= -n 2
 
-.PHONY: setup run paper test test-integration test-slow test-lowest test-all lock bench clean
+.PHONY: setup run paper test test-integration test-slow test-lowest test-cluster test-all lock bench clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	@tools/setup.sh $(VENV) $(LOCK) $(EXTRAS) $(PY)
@@ -27,24 +27,29 @@ paper: $(STAMP)
 	$(BIN)/tbexp paper
 
 test: $(STAMP)
-	$(PYTEST) -q $(XDIST) -m "not slow and not integration"
+	$(PYTEST) -q $(XDIST) -m "not slow and not integration and not cluster"
 
 test-integration: $(STAMP)
-	$(PYTEST) -q $(XDIST) -m "integration"
+	$(PYTEST) -q $(XDIST) -m "integration and not cluster"
 
 test-slow: $(STAMP)
-	$(PYTEST) -q $(XDIST) -m "slow and not integration"
+	$(PYTEST) -q $(XDIST) -m "slow and not integration and not cluster"
 
 # The lowest versions of the core dependencies that pyproject allows (requirements/lowest.txt),
 # in their own venv, on the default tier.
 test-lowest:
 	@tools/setup.sh .venv-lowest requirements/lowest.txt test $(PY)
-	.venv-lowest/bin/python -m pytest -q $(XDIST) -m "not slow and not integration" -p no:cacheprovider
+	.venv-lowest/bin/python -m pytest -q $(XDIST) -m "not slow and not integration and not cluster" -p no:cacheprovider
 
-test-all: test test-integration test-slow
+test-all: test test-integration test-slow test-cluster
 
 lock:
 	tools/lock.sh
+
+# the cluster tier (root): a one-node SLURM cluster, PostgreSQL and mlflow server, started and
+# stopped by the tests themselves (docs/cluster.md); installs Debian's packages if missing
+test-cluster: $(STAMP)
+	$(BIN)/python -m pytest -q -m cluster tests/test_cluster.py tests/test_cluster_optuna.py tests/test_cluster_hygiene.py
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
