@@ -120,7 +120,11 @@ def insert_runs_sqlalchemy(store: Any, experiment_id: str, artifact_root: str, r
             if old is None or (step, ts, val) > (old["step"], old["timestamp"], old["value"]):
                 latest[key] = m
         rows[SqlLatestMetric] += latest.values()
-    with store.ManagedSessionMaker(read_only=False) as session:
+    try:
+        session_maker = store.ManagedSessionMaker(read_only=False)
+    except TypeError:  # an older MLflow (3.9 has no read_only): every session writes
+        session_maker = store.ManagedSessionMaker()
+    with session_maker as session:
         for model, values in rows.items():  # parents (runs) first: the others reference them
             if values:
                 session.execute(model.__table__.insert(), values)

@@ -225,5 +225,5 @@ def track_by_motion(fp, det, n_stills: int = 4):
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc), times_ms=np.asarray(tms),
         brightness=np.asarray(bright), detection=det, factor=f,
         template=template if template is not None else np.zeros((1, 1), np.float32),
-        research=np.zeros(0, int), stills=stills, localisation="motion",
+        research=np.zeros(0, int), stills=stills, localisation="motion", stream=fp.stream,
     )

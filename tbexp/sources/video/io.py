@@ -127,10 +127,15 @@ def _quiet_raw_plane_warning() -> None:
     """
     if os.environ.get("OPENCV_LOG_LEVEL"):
         return
-    from cv2.utils import logging as cv_logging
+    try:
+        from cv2.utils import logging as cv_logging
 
-    if cv_logging.getLogLevel() == cv_logging.LOG_LEVEL_WARNING:
-        cv_logging.setLogLevel(cv_logging.LOG_LEVEL_ERROR)
+        get_level, set_level = cv_logging.getLogLevel, cv_logging.setLogLevel
+        warning, error = cv_logging.LOG_LEVEL_WARNING, cv_logging.LOG_LEVEL_ERROR
+    except ImportError:  # OpenCV before 4.9: the same calls on cv2 itself, levels 3 (warning) and 2 (error)
+        get_level, set_level, warning, error = cv2.getLogLevel, cv2.setLogLevel, 3, 2
+    if get_level() == warning:
+        set_level(error)
 
 
 def probe_video(path: str | os.PathLike) -> VideoInfo:
