@@ -225,3 +225,20 @@ def test_an_identification_run_logs_through_the_tracker(tmp_path, monkeypatch):
     assert run.info.status == "FINISHED"
     assert abs(run.data.metrics["omega0"] / 2.8247 - 1) < 5e-4
     assert not (tmp_path / "mlruns").exists()
+
+
+def test_an_mlflow_without_the_private_pieces_logs_through_the_public_client(tmp_path, monkeypatch):
+    # the one adapter to MLflow's private API (tracking/bulk.py) says no when a piece is gone,
+    # and the job goes through the public client: the same runs
+    from tbexp.tracking import bulk
+
+    ref = MlflowTracker(_store(tmp_path, "ref"), "e")
+    ref.log_job(_job())
+    monkeypatch.setattr(bulk, "_private_api", lambda: None)
+    assert not bulk.supports_bulk(bulk.tracking_store(ref.client))
+    public = MlflowTracker(_store(tmp_path, "public"), "e")
+    public.log_job(_job())
+    a, b = _snapshot(ref, ref.experiment_id), _snapshot(public, public.experiment_id)
+    assert a.keys() == b.keys() and len(a) == 7
+    for name in a:
+        assert repr(a[name]) == repr(b[name]), name

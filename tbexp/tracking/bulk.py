@@ -23,7 +23,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
-__all__ = ["PreparedRun", "batches", "new_run_id", "supports_bulk", "insert_runs_sqlalchemy", "insert_runs_api"]
+__all__ = ["PreparedRun", "batches", "new_run_id", "tracking_store", "supports_bulk", "insert_runs_sqlalchemy",
+           "insert_runs_api"]
 
 MAX_PARAMS, MAX_TAGS, MAX_ENTRIES = 100, 100, 1000  # MLflow's log_batch limits
 
@@ -48,19 +49,48 @@ class PreparedRun:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+def tracking_store(client: Any) -> Any | None:
+    """The tracking store behind an ``MlflowClient`` (a private attribute), or ``None``.
+
+    This module is tbexp's one adapter to MLflow's private API (the store, its ORM models,
+    its validators): where an MLflow release moves or renames any of them, :func:`supports_bulk`
+    says no and the runs go through the public client (:func:`insert_runs_api`) instead.
+    """
+    try:
+        return client._tracking_client.store
+    except AttributeError:
+        return None
+
+
+def _private_api() -> type | None:
+    """MLflow's SQLAlchemy store class if every private piece the one-transaction path uses exists."""
+    try:
+        from mlflow.store.tracking.dbmodels.models import (  # noqa: F401 - presence checked
+            SqlLatestMetric,
+            SqlMetric,
+            SqlParam,
+            SqlRun,
+            SqlTag,
+        )
+        from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+        from mlflow.utils.validation import _validate_metric, _validate_param, _validate_tag  # noqa: F401
+    except ImportError:
+        return None
+    if not hasattr(SqlAlchemyStore, "ManagedSessionMaker"):
+        return None
+    return SqlAlchemyStore
+
+
 def supports_bulk(store: Any) -> bool:
-    """Whether ``store`` is MLflow's SQLAlchemy store (the one-transaction path).
+    """Whether ``store`` is MLflow's SQLAlchemy store and this MLflow has what the one-transaction path uses.
 
     Parameters
     ----------
     store : Any
-        The client's tracking store.
+        The client's tracking store (:func:`tracking_store`), or ``None``.
     """
-    try:
-        from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
-    except ImportError:  # pragma: no cover
-        return False
-    return isinstance(store, SqlAlchemyStore)
+    cls = _private_api()
+    return cls is not None and store is not None and isinstance(store, cls)
 
 
 def insert_runs_sqlalchemy(store: Any, experiment_id: str, artifact_root: str, runs: Sequence[PreparedRun]) -> None:

@@ -33,7 +33,15 @@ from typing import Any, Callable, Iterator, Mapping
 from .artifacts import read_csv_text, to_png, write_artifacts
 from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
 from .probe import SqliteProbe
-from .bulk import PreparedRun, batches, insert_runs_api, insert_runs_sqlalchemy, new_run_id, supports_bulk
+from .bulk import (
+    PreparedRun,
+    batches,
+    insert_runs_api,
+    insert_runs_sqlalchemy,
+    new_run_id,
+    supports_bulk,
+    tracking_store,
+)
 from ._mlflow import (EXPERIMENT_KIND, TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME, TAG_SUMMARY, TAG_SUPERSEDED,
                     TAG_SWEEP_KEY, TrackingUnavailable,
                     cached_client, check_reachable, default_tracking_uri, flatten, git_commit, prepare_store,
@@ -365,7 +373,7 @@ class MlflowTracker:
                 retry(self.client.log_batch, root_run_id, metrics=bm, params=bp, tags=bt)
                 self.store_calls += 1
             prepared = prepared[1:]
-        store = self.client._tracking_client.store
+        store = tracking_store(self.client)
         uris: dict[str, str] = {}  # run id -> artifact URI, where the store is written here
         if prepared and supports_bulk(store):
             loc = self.client.get_experiment(self.experiment_id).artifact_location
