@@ -60,6 +60,18 @@ def short_arc_message(arc: ArcFit, path: str) -> str | None:
             "scale_px_per_m or ball_diameter")
 
 
+def _rod_pivot_or_raise(trk: AutoTrack, exc: ValueError):
+    """The pivot from the rod's lines (:mod:`._rod`) when the arc is too flat to fit; else ``exc`` again."""
+    if "too flat" not in str(exc):
+        raise exc
+    from ._rod import rod_pivot
+
+    rod = rod_pivot(trk)
+    if rod is None:
+        raise ValueError(f"{exc}; no rod line shows the pivot either") from None
+    return rod
+
+
 def _candidate(m) -> dict:
     """A mover of the detection look (:class:`~._movers.Mover`) as plain numbers."""
     return {"start_px": m.start, "pivot_px": m.pivot, "arm_px": m.arm, "swing_px": m.swing, "arc_rms_px": m.arc_rms,
@@ -108,16 +120,34 @@ def record_from_track(
             arc_method, arc_rms, sagitta = "given pivot", float("nan"), float("nan")
             arm_sigma, arm_bias = 0.0, 0.0
         else:
-            arc = fit_arc(x, y, radius_px=known_r)
-            pivot, arm, arc_method, arc_rms, sagitta = arc.pivot, arc.radius, arc.method, arc.rms_residual, arc.sagitta
-            arm_sigma, arm_bias = arc.radius_sigma, arc.radius_bias_per_px
-            msg = short_arc_message(arc, path)
-            if msg:
-                warnings.warn(msg, stacklevel=2)
+            try:
+                arc = fit_arc(x, y, radius_px=known_r)
+            except ValueError as exc:
+                rod = _rod_pivot_or_raise(trk, exc)  # too flat an arc: the rod's lines may still show the pivot
+                pivot = rod.pivot
+                arm = float(np.median(np.hypot(x - pivot[0], y - pivot[1])))
+                arc_method, arc_rms, sagitta = "rod lines", rod.rms_px, float("nan")
+                arm_sigma, arm_bias = float(rod.sigma[1]), 0.0
+            else:
+                pivot, arm, arc_method, arc_rms, sagitta = arc.pivot, arc.radius, arc.method, arc.rms_residual, arc.sagitta
+                arm_sigma, arm_bias = arc.radius_sigma, arc.radius_bias_per_px
+                msg = short_arc_message(arc, path)
+                if msg:
+                    warnings.warn(msg, stacklevel=2)
     except ValueError as exc:
         raise CalibrationError(str(exc), path=path, frame=last) from None
 
     theta_v = angles_about(x, y, pivot)
+    angle_frame = "scene" if trk.camera is not None else "frame"
+    if arc_method == "rod lines" and trk.camera is not None and trk.x_image is not None:
+        # the bob and the rod's pivot in the same frame: the pivot carried into each frame by the camera path
+        # (its translation), the angle then free of the camera's roll estimate (a plain background's is noisy)
+        from ._rod import pivot_in_frames
+
+        pxf, pyf = pivot_in_frames(pivot, trk.camera)
+        if np.all(np.isfinite(pxf)):
+            theta_v = angles_about(_fill_gaps(t_raw, trk.x_image), _fill_gaps(t_raw, trk.y_image), (pxf, pyf))
+            angle_frame = "frame, about the pivot carried by the camera path"
     if rest_px is not None:
         th_rest, rest_method = float(angles_about([rest_px[0]], [rest_px[1]], pivot)[0]), "given"
     else:
@@ -173,6 +203,7 @@ def record_from_track(
         "arc_method": arc_method,
         "arc_rms_px": arc_rms,
         "arc_sagitta_px": sagitta,
+        "angle_measured_in": angle_frame,
         "arm_sigma_px": float(arm_sigma),
         "arm_rel_error_per_px_bias": float(arm_bias),
         "background_changed_fraction": trk.detection.changed_fraction,
