@@ -71,6 +71,9 @@ def compare(path: str, **options) -> dict:
 
         rec = record_from_track(trk, figures=False)
         out["period_tbexp_s"] = float(rec.meta["period"])
+        out["period_tbexp_error"] = out["period_tbexp_s"] / p_ref - 1.0
+        out["pivot_method"] = rec.meta["quality"]["arc_method"].replace(" ", "_")
+        out["pivot_tbexp"] = "{:.1f},{:.1f}".format(*rec.meta["pivot_px"])
         if rec.theta.size == trk.frames.size and good.any():
             tt = np.asarray(trk.times_ms, float) / 1000.0
             th = np.interp(rt[inside], tt, np.degrees(rec.theta))

@@ -72,19 +72,19 @@ def test_a_flat_arc_gets_its_pivot_from_the_rod_and_the_angle_follows_the_drawn_
     q = rec.meta["quality"]
     assert q["arc_method"] == "rod lines" and q["camera_followed"]
     # the scene's pivot: the drawn one, where the camera put it in the first frame
-    assert rec.meta["pivot_px"] == pytest.approx((RIGHT[0], RIGHT[1]), abs=3.0)
+    assert rec.meta["pivot_px"] == pytest.approx((RIGHT[0], RIGHT[1]), abs=2.5)
     rms, period_error = _accuracy(rec, RIGHT)
     assert rms < math.radians(0.12)  # of a ±4° swing
-    assert abs(period_error) < 0.005
+    assert abs(period_error) < 0.002
 
 
 def test_the_other_rod_pendulum_gets_its_pivot_from_its_rod(rod_pendulums):
     rec = record_from_track(track_auto(rod_pendulums, bob=2), figures=False)
     assert rec.meta["quality"]["arc_method"] == "rod lines"
-    assert rec.meta["pivot_px"] == pytest.approx((LEFT[0], LEFT[1]), abs=3.0)
+    assert rec.meta["pivot_px"] == pytest.approx((LEFT[0], LEFT[1]), abs=2.5)
     rms, period_error = _accuracy(rec, LEFT)
     assert rms < math.radians(0.12)  # of a ±3° swing
-    assert abs(period_error) < 0.005
+    assert abs(period_error) < 0.002
 
 
 def test_a_flat_arc_without_a_rod_is_one_line_saying_so(tmp_path):

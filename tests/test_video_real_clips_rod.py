@@ -1,0 +1,43 @@
+"""The shared two-rod-pendulum clip end to end, no hints: the record (θ about the pivot from the rods).
+
+The arcs are too flat for a circle fit (sagittae 0.5-1.6 px); the pivot comes from the rods'
+lines (:mod:`tbexp.sources.video._rod`). tbexp's θ is compared with the independent
+reference's ``theta_deg`` / ``theta2_deg`` in time by ``scripts/real_clips_accuracy.py``.
+Skipped where the folder (or the clip) is absent.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+
+import pytest
+
+CLIPS = Path(os.environ.get("TBEXP_REAL_CLIPS", "/work/shared/real-clips"))
+CLIP = CLIPS / "two-rod-pendulums-iphone-30fps.mov"
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "real_clips_accuracy.py"
+
+pytestmark = pytest.mark.skipif(not CLIP.exists(), reason=f"{CLIP} is absent")
+
+
+def _compare(**options):
+    spec = importlib.util.spec_from_file_location("real_clips_accuracy", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.compare(str(CLIP), frame_count_tolerance=1000, **options)
+
+
+def _recorded_accurately(r, bob):
+    assert "record_error" not in r, r.get("record_error")
+    assert r["bob"] == bob and r["pivot_method"] == "rod_lines"
+    assert r["corr_theta_tbexp"] >= 0.998
+    assert abs(r["period_tbexp_error"]) <= 0.01
+
+
+def test_the_right_rod_pendulum_is_recorded_end_to_end_with_its_pivot_from_the_rod():
+    _recorded_accurately(_compare(), "x")
+
+
+def test_the_left_rod_pendulum_is_recorded_end_to_end_when_asked():
+    _recorded_accurately(_compare(bob=2), "x2")
