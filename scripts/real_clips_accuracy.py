@@ -78,6 +78,10 @@ def compare(path: str, **options) -> dict:
             tt = np.asarray(trk.times_ms, float) / 1000.0
             th = np.interp(rt[inside], tt, np.degrees(rec.theta))
             out["corr_theta_tbexp"] = abs(float(np.corrcoef(th[good], th_ref[good])[0, 1]))
+            if rec.meta.get("theta_frame") is not None:  # the same angle in the frame (with the camera's roll)
+                thf = np.interp(rt[inside], tt, np.degrees(rec.meta["theta_frame"]))
+                out["corr_theta_tbexp_frame"] = abs(float(np.corrcoef(thf[good], th_ref[good])[0, 1]))
+                out["camera_roll_deg"] = float(rec.meta["quality"]["camera_roll_deg"])
     except Exception as exc:  # noqa: BLE001 - reported, the track's numbers stand
         out["record_error"] = str(exc).replace(" ", "_")[:80]
     out["camera_shift_px"] = trk.camera_shift_px

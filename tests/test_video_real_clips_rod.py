@@ -31,12 +31,15 @@ def _compare(**options):
 def _recorded_accurately(r, bob):
     assert "record_error" not in r, r.get("record_error")
     assert r["bob"] == bob and r["pivot_method"] == "rod_lines"
-    assert r["corr_theta_tbexp"] >= 0.998
+    # the reference's angle is measured in the frame: it carries the camera's roll (0.4° peak to peak here)
+    assert r["corr_theta_tbexp_frame"] >= 0.998
     assert abs(r["period_tbexp_error"]) <= 0.01
 
 
 def test_the_right_rod_pendulum_is_recorded_end_to_end_with_its_pivot_from_the_rod():
-    _recorded_accurately(_compare(), "x")
+    r = _compare()
+    _recorded_accurately(r, "x")
+    assert r["corr_theta_tbexp"] >= 0.998  # the scene's angle too
 
 
 def test_the_left_rod_pendulum_is_recorded_end_to_end_when_asked():

@@ -87,6 +87,14 @@ def test_the_other_rod_pendulum_gets_its_pivot_from_its_rod(rod_pendulums):
     assert abs(period_error) < 0.002
 
 
+def test_without_a_camera_roll_the_angle_in_the_frame_is_the_scenes(rod_pendulums):
+    rec = track_video(rod_pendulums, figures=False)
+    assert rec.meta["quality"]["camera_roll_deg"] < 0.1  # the drawn camera only translates (the estimate: 0.05°)
+    rms = float(np.sqrt(np.mean((rec.meta["theta_frame"] - rec.theta) ** 2)))
+    print(f"frame vs scene: {math.degrees(rms):.4f} deg rms")
+    assert rms < math.radians(0.02)
+
+
 def test_a_flat_arc_without_a_rod_is_one_line_saying_so(tmp_path):
     path = _write(tmp_path / "no_rod.avi", [RIGHT], rods=False)
     with pytest.raises(CalibrationError) as e:

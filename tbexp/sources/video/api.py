@@ -138,16 +138,15 @@ def record_from_track(
         raise CalibrationError(str(exc), path=path, frame=last) from None
 
     theta_v = angles_about(x, y, pivot)
-    angle_frame = "scene" if trk.camera is not None else "frame"
-    if arc_method == "rod lines" and trk.camera is not None and trk.x_image is not None:
-        # the bob and the rod's pivot in the same frame: the pivot carried into each frame by the camera path
-        # (its translation), the angle then free of the camera's roll estimate (a plain background's is noisy)
+    theta_frame = None
+    if trk.camera is not None and trk.x_image is not None:
+        # the same angle measured in each frame, about the pivot carried there by the camera path: it differs
+        # from the scene's by the camera's roll (kept for comparison with references made in the frame)
         from ._rod import pivot_in_frames
 
         pxf, pyf = pivot_in_frames(pivot, trk.camera)
         if np.all(np.isfinite(pxf)):
-            theta_v = angles_about(_fill_gaps(t_raw, trk.x_image), _fill_gaps(t_raw, trk.y_image), (pxf, pyf))
-            angle_frame = "frame, about the pivot carried by the camera path"
+            theta_frame = angles_about(_fill_gaps(t_raw, trk.x_image), _fill_gaps(t_raw, trk.y_image), (pxf, pyf))
     if rest_px is not None:
         th_rest, rest_method = float(angles_about([rest_px[0]], [rest_px[1]], pivot)[0]), "given"
     else:
@@ -156,6 +155,8 @@ def record_from_track(
         except ValueError as exc:
             raise CalibrationError(str(exc), path=path, frame=last) from None
     theta = theta_v - th_rest
+    if theta_frame is not None:
+        theta_frame = theta_frame - th_rest
     if mirror:
         theta = -theta
 
@@ -203,7 +204,8 @@ def record_from_track(
         "arc_method": arc_method,
         "arc_rms_px": arc_rms,
         "arc_sagitta_px": sagitta,
-        "angle_measured_in": angle_frame,
+        "camera_roll_deg": 0.0 if trk.camera is None else float(np.degrees(np.ptp(np.arctan2(trk.camera[:, 1, 0],
+                                                                                            trk.camera[:, 0, 0])))),
         "arm_sigma_px": float(arm_sigma),
         "arm_rel_error_per_px_bias": float(arm_bias),
         "background_changed_fraction": trk.detection.changed_fraction,
@@ -243,6 +245,7 @@ def record_from_track(
         "x_px": x,
         "y_px": y,
         "t_frames": t_raw,
+        "theta_frame": None if theta_frame is None else (-theta_frame if mirror else theta_frame),
     }
     rec = Record(t=t, theta=theta_u, omega=np.asarray(omega), alpha=np.asarray(alpha), meta=meta)
     if figures:
