@@ -110,8 +110,10 @@ def _rod_line(gray: np.ndarray, bx: float, by: float, size: float) -> tuple[np.n
         return None
     _, ang = best
     xs = bx - x0 + np.tan(ang) * (ys - by)
-    # refined row by row: the black-hat's centroid within ±(k) px of the first line
-    cx, cy, wt = [], [], []
+    # refined row by row: the black-hat's peak (a parabola through its top three px) within ±k px of the first line
+    cx: list[float] = []
+    cy: list[float] = []
+    wt: list[float] = []
     for j in range(ys.size):
         c = int(round(xs[j]))
         lo, hi = max(0, c - k), min(x1 - x0, c + k + 1)
@@ -126,15 +128,15 @@ def _rod_line(gray: np.ndarray, bx: float, by: float, size: float) -> tuple[np.n
         den = a - 2 * b0 + c2
         off = 0.5 * (a - c2) / den if den < 0 else 0.0
         cx.append(lo + m + off + x0)
-        cy.append(ys[j])
+        cy.append(float(ys[j]))
         wt.append(peak)
     if len(cx) < MIN_ROW_FRACTION * ys.size:
         return None
-    cx, cy, wt = np.asarray(cx), np.asarray(cy), np.asarray(wt)
-    strong = wt >= 0.35 * float(np.median(wt))  # rows where the rod is hidden (a strut, a shadow) drop out
+    px, py, pk = np.asarray(cx), np.asarray(cy), np.asarray(wt)
+    strong = pk >= 0.35 * float(np.median(pk))  # rows where the rod is hidden (a strut, a shadow) drop out
     if strong.sum() < MIN_ROW_FRACTION * ys.size:
         return None
-    return cx[strong], cy[strong]
+    return px[strong], py[strong]
 
 
 def _fit_line(x: np.ndarray, y: np.ndarray, y_ref: float) -> tuple[float, float, float] | None:

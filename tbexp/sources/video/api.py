@@ -72,6 +72,14 @@ def _rod_pivot_or_raise(trk: AutoTrack, exc: ValueError):
     return rod
 
 
+def _camera_roll_deg(camera: np.ndarray | None) -> float:
+    """Peak-to-peak of the camera path's rotation (deg; 0 for a fixed camera)."""
+    if camera is None or not len(camera):
+        return 0.0
+    return float(np.degrees(np.nanmax(np.arctan2(camera[:, 1, 0], camera[:, 0, 0]))
+                            - np.nanmin(np.arctan2(camera[:, 1, 0], camera[:, 0, 0]))))
+
+
 def _candidate(m) -> dict:
     """A mover of the detection look (:class:`~._movers.Mover`) as plain numbers."""
     return {"start_px": m.start, "pivot_px": m.pivot, "arm_px": m.arm, "swing_px": m.swing, "arc_rms_px": m.arc_rms,
@@ -139,14 +147,14 @@ def record_from_track(
 
     theta_v = angles_about(x, y, pivot)
     theta_frame = None
-    if trk.camera is not None and trk.x_image is not None:
+    if trk.camera is not None and trk.x_image is not None and trk.y_image is not None:
         # the same angle measured in each frame, about the pivot carried there by the camera path: it differs
         # from the scene's by the camera's roll (kept for comparison with references made in the frame)
         from ._rod import pivot_in_frames
 
         pxf, pyf = pivot_in_frames(pivot, trk.camera)
         if np.all(np.isfinite(pxf)):
-            theta_frame = angles_about(_fill_gaps(t_raw, trk.x_image), _fill_gaps(t_raw, trk.y_image), (pxf, pyf))
+            theta_frame = np.arctan2(_fill_gaps(t_raw, trk.x_image) - pxf, _fill_gaps(t_raw, trk.y_image) - pyf)
     if rest_px is not None:
         th_rest, rest_method = float(angles_about([rest_px[0]], [rest_px[1]], pivot)[0]), "given"
     else:
@@ -204,8 +212,7 @@ def record_from_track(
         "arc_method": arc_method,
         "arc_rms_px": arc_rms,
         "arc_sagitta_px": sagitta,
-        "camera_roll_deg": 0.0 if trk.camera is None else float(np.degrees(np.ptp(np.arctan2(trk.camera[:, 1, 0],
-                                                                                            trk.camera[:, 0, 0])))),
+        "camera_roll_deg": _camera_roll_deg(trk.camera),
         "arm_sigma_px": float(arm_sigma),
         "arm_rel_error_per_px_bias": float(arm_bias),
         "background_changed_fraction": trk.detection.changed_fraction,
