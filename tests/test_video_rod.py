@@ -9,6 +9,7 @@ written and decoded by OpenCV (MJPG). The truth is the drawn angle.
 from __future__ import annotations
 
 import math
+import warnings
 
 import cv2
 import numpy as np
@@ -93,6 +94,20 @@ def test_without_a_camera_roll_the_angle_in_the_frame_is_the_scenes(rod_pendulum
     rms = float(np.sqrt(np.mean((rec.meta["theta_frame"] - rec.theta) ** 2)))
     print(f"frame vs scene: {math.degrees(rms):.4f} deg rms")
     assert rms < math.radians(0.02)
+
+
+def test_a_short_arc_with_a_rod_takes_its_pivot_from_the_rod_without_a_warning(tmp_path):
+    """A 9° swing on the 200 px arm: the circle fits (sagitta 2.5 px) but is short; the rod fixes the pivot."""
+    wide = (RIGHT[0], RIGHT[1], math.radians(9.0), RIGHT[3], RIGHT[4])
+    path = _write(tmp_path / "short_arc.avi", [wide])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the short arc's warning would fail here
+        rec = track_video(path, figures=False)
+    assert rec.meta["quality"]["arc_method"] == "rod lines"
+    assert rec.meta["pivot_px"] == pytest.approx((wide[0], wide[1]), abs=2.5)
+    rms, period_error = _accuracy(rec, wide)
+    assert rms < math.radians(0.12)
+    assert abs(period_error) < 0.002
 
 
 def test_a_flat_arc_without_a_rod_is_one_line_saying_so(tmp_path):

@@ -12,8 +12,9 @@ gives the pivot (least squares, with outlying frames rejected). The spread of th
 (the swing itself) fixes the height of the pivot; too small a swing, too few rod lines, or
 lines that do not meet in one point give no pivot (``None``).
 
-Only used when the arc is too flat (:func:`~.api.record_from_track`): the lab clips' arcs
-are fitted as before, and this costs them nothing.
+Only used when the arc is too flat to fit, or short (sagitta < 5 px: a second cue, better
+than the circle there; :func:`~.api.record_from_track`): the lab clips' long arcs are fitted
+as before, and this costs them nothing.
 """
 
 from __future__ import annotations

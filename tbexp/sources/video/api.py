@@ -4,7 +4,8 @@
 
 1. the bob is found and followed (:mod:`.detect`, :mod:`.track`);
 2. a circle fitted to its path gives the pivot (also out of the frame) and the arm (px);
-   a path that is not a circle is rejected (:mod:`.geometry`);
+   a path that is not a circle is rejected (:mod:`.geometry`); an arc too flat or too short
+   for the fit takes the pivot from the rod's lines if a rod shows (:mod:`._rod`);
 3. θ = atan2 about the pivot, minus the rest point's angle (settled tail, swing symmetry,
    or the image vertical, in that order of preference; see :func:`~.geometry.rest_angle`);
 4. time comes from the container's timestamps; a variable frame rate is detected and θ is
@@ -128,20 +129,29 @@ def record_from_track(
             arc_method, arc_rms, sagitta = "given pivot", float("nan"), float("nan")
             arm_sigma, arm_bias = 0.0, 0.0
         else:
+            rod = None
             try:
                 arc = fit_arc(x, y, radius_px=known_r)
             except ValueError as exc:
                 rod = _rod_pivot_or_raise(trk, exc)  # too flat an arc: the rod's lines may still show the pivot
+                sagitta = float("nan")
+            else:
+                msg = short_arc_message(arc, path)
+                if msg:  # a short arc: a rod's lines, if they show, fix the pivot better (second cue)
+                    from ._rod import rod_pivot
+
+                    rod = rod_pivot(trk)
+                    if rod is None:
+                        warnings.warn(msg, stacklevel=2)
+                sagitta = arc.sagitta
+            if rod is not None:
                 pivot = rod.pivot
                 arm = float(np.median(np.hypot(x - pivot[0], y - pivot[1])))
-                arc_method, arc_rms, sagitta = "rod lines", rod.rms_px, float("nan")
+                arc_method, arc_rms = "rod lines", rod.rms_px
                 arm_sigma, arm_bias = float(rod.sigma[1]), 0.0
             else:
-                pivot, arm, arc_method, arc_rms, sagitta = arc.pivot, arc.radius, arc.method, arc.rms_residual, arc.sagitta
+                pivot, arm, arc_method, arc_rms = arc.pivot, arc.radius, arc.method, arc.rms_residual
                 arm_sigma, arm_bias = arc.radius_sigma, arc.radius_bias_per_px
-                msg = short_arc_message(arc, path)
-                if msg:
-                    warnings.warn(msg, stacklevel=2)
     except ValueError as exc:
         raise CalibrationError(str(exc), path=path, frame=last) from None
 
