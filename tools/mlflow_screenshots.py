@@ -43,23 +43,40 @@ STUDY = ["repeats=3", "source.duration=60", "figures.curve_points=4", "progress=
 FIG4 = ("fig4/bandwidth", "fig4/storage_time", "fig4/tb_product_normalized", "fig4/input_energy")
 
 
-def tbexp(args: list[str], runs: Path, cwd: Path, timeout: float = 1800) -> None:
+def tbexp(args: list[str], runs: Path, cwd: Path, timeout: float = 1800) -> str:
+    """Run ``tbexp`` on ``runs``; its stdout (the printed links)."""
     env = dict(os.environ)
     env.pop("MLFLOW_TRACKING_URI", None)
     out = subprocess.run([sys.executable, "-m", "tbexp.cli", *args, f"runs_dir={runs}"], cwd=cwd, env=env,
                          capture_output=True, text=True, timeout=timeout)
     if out.returncode != 0:
         raise RuntimeError(f"tbexp {' '.join(args)} failed:\n{out.stderr[-3000:]}")
+    return out.stdout
 
 
-def make_study(runs: Path, study: str = "ui") -> str:
-    """The three cases and a restitution sweep of Case 2 in one experiment; its name."""
+def printed_links(stdout: str) -> dict[str, str]:
+    """``{view name: link}`` from the lines ``  <name>: http://…`` that a sweep prints at its end."""
+    out = {}
+    for line in stdout.splitlines():
+        name, sep, link = line.strip().partition(": http")
+        if sep and line.startswith("  "):
+            out[name] = "http" + link
+    return out
+
+
+def make_study(runs: Path, study: str = "ui") -> tuple[str, dict[str, dict[str, str]]]:
+    """The three cases and a restitution sweep of Case 2 in one experiment; its name and each sweep's links."""
     cwd = runs.parent
-    tbexp(["-m", "case=case1,case2,case3", f"study={study}", *STUDY, f"hydra.sweep.dir={cwd / 'sweep-cases'}"],
-          runs, cwd)
-    tbexp(["-m", "case=case2", "case.barrier.restitution=0.5,0.7", f"study={study}", *STUDY,
-           f"hydra.sweep.dir={cwd / 'sweep-restitution'}"], runs, cwd)
-    return f"tbexp-{study}"
+    links = {}
+    if (cwd / "links.json").exists():
+        return f"tbexp-{study}", json.loads((cwd / "links.json").read_text())
+    links["cases"] = printed_links(tbexp(["-m", "case=case1,case2,case3", f"study={study}", *STUDY,
+                                          f"hydra.sweep.dir={cwd / 'sweep-cases'}"], runs, cwd))
+    links["restitution"] = printed_links(tbexp(["-m", "case=case2", "case.barrier.restitution=0.5,0.7",
+                                                f"study={study}", *STUDY, f"hydra.sweep.dir={cwd / 'sweep-restitution'}"],
+                                               runs, cwd))
+    (cwd / "links.json").write_text(json.dumps(links, indent=1, ensure_ascii=False))
+    return f"tbexp-{study}", links
 
 
 def free_port() -> int:
@@ -138,102 +155,159 @@ def rest_check(url: str, experiment: str) -> dict:
     return out
 
 
-def _open(ctx, url: str, flt: str, wait_text: str):
-    """A new page on the experiment's runs, in the UI's model-training mode, with a search filter."""
+#: What a line chart shows, read from its Plotly element: the x axis type, and per trace its name,
+#: fill (a band is a trace filled to its neighbour) and points.
+_PLOTS_JS = """() => Array.from(document.querySelectorAll('.js-plotly-plot')).map(el => {
+  let card = el;
+  for (let i = 0; i < 12 && card.parentElement; i++) {
+    card = card.parentElement;
+    if (card.innerText && card.innerText.includes(' (fig4/') && card.querySelector('[title]')) break;
+  }
+  const title = card.querySelector('[title]') ? card.querySelector('[title]').getAttribute('title') : '';
+  const scroller = e => { for (let p = e.parentElement; p; p = p.parentElement) {
+      const o = getComputedStyle(p).overflowY; if (o === 'auto' || o === 'scroll' || o === 'hidden') return p; }
+    return null; };
+  const legend = Array.from(card.querySelectorAll('span, div')).filter(e => e.children.length === 0
+      && / \\(fig4\\//.test(e.innerText || '')).map(e => {
+    const r = e.getBoundingClientRect(), s = scroller(e), b = s ? s.getBoundingClientRect() : r;
+    return {label: e.innerText.trim(), shown: r.height > 0 && r.top >= b.top - 1 && r.bottom <= b.bottom + 1};
+  });
+  const fl = el._fullLayout || {};
+  const box = el.getBoundingClientRect();
+  return {title, xtype: fl.xaxis ? fl.xaxis.type : null,
+          xtitle: fl.xaxis && fl.xaxis.title ? fl.xaxis.title.text : null, visible: box.width > 0 && box.height > 0,
+          legend,
+          traces: (el.data || []).map(t => ({name: t.name || '', fill: t.fill || 'none', n: (t.x || []).length,
+                                            x: Array.from(t.x || []), y: Array.from(t.y || [])}))};
+})"""
+
+
+def case_means(url: str, experiment_id: str) -> dict:
+    """``{job: {fig4/<metric>: {step: (mean, std)}}}`` from the case runs' ``fig4/<metric>`` and ``_std`` series."""
+    runs = _api(url, "runs/search", {"experiment_ids": [experiment_id], "filter": "tags.`tbexp.kind` = 'case'",
+                                     "max_results": 1000}).get("runs", [])
+    out: dict = {}
+    for r in runs:
+        job = {t["key"]: t["value"] for t in r["data"].get("tags", [])}.get("job", r["info"]["run_name"])
+        for key in FIG4[:3]:
+            hist = {}
+            for suffix in ("", "_std"):
+                got = _api(url, "metrics/get-history", params={"run_id": r["info"]["run_id"], "metric_key": key + suffix})
+                hist[suffix] = {int(m["step"]): float(m["value"]) for m in got.get("metrics", [])}
+            out.setdefault(job, {})[key] = {s: (v, hist["_std"].get(s, 0.0)) for s, v in hist[""].items()}
+    return out
+
+
+def _local(link: str, url: str) -> str:
+    """The printed link (``mlflow ui``'s default address) on the server the check started."""
+    parts = urllib.parse.urlsplit(link)
+    return url.rstrip("/") + link[len(f"{parts.scheme}://{parts.netloc}"):]
+
+
+def workflow_mode(page) -> dict:
+    """Which mode the UI shows, read from its GenAI / Model-training switch (top left) and the sidebar.
+
+    The switch (``mlflow.sidebar.workflow_switch`` in 3.18) slides a highlight under the chosen
+    option: 39 % of its width under *GenAI* on the left, 67 % under *Model training* (shifted
+    right). ``highlight`` is its width fraction and ``shifted`` whether it is moved right.
+    """
+    return page.evaluate("""() => {
+      const btn = Array.from(document.querySelectorAll('[role=button]'))
+        .find(e => (e.innerText || '').trim() === 'Model training');
+      let highlight = null, shifted = null;
+      if (btn) {
+        const box = btn.parentElement, h = box.firstElementChild;
+        highlight = h.getBoundingClientRect().width / box.getBoundingClientRect().width;
+        shifted = h.getBoundingClientRect().left > box.getBoundingClientRect().left + 5;
+      }
+      const nav = Array.from(document.querySelectorAll('a')).map(a => (a.innerText || '').trim()).filter(t => t);
+      return {highlight, shifted, stored: window.localStorage.getItem('mlflow.workflowType_v1'), nav};
+    }""")
+
+
+def open_view(ctx, link: str, url: str, wait_text: str):
+    """A new page on a printed link: no click, no typing."""
     page = ctx.new_page()
-    page.set_default_timeout(180_000)
-    page.goto(f"{url}/runs", wait_until="domcontentloaded", timeout=600_000)
-    mode = page.get_by_text("Model training", exact=True)
-    mode.wait_for(timeout=600_000)
-    mode.click()
-    page.wait_for_selector("text=matching runs", timeout=600_000)
+    page.set_default_timeout(600_000)
+    page.goto(_local(link, url), wait_until="domcontentloaded", timeout=600_000)
+    page.wait_for_selector(f"text={wait_text}", timeout=600_000)
     close = page.get_by_role("button", name="Close")
     if close.count() and close.first.is_visible():
-        close.first.click()  # the assistant panel
-    box = page.locator("input[placeholder*='metrics.']").first
-    box.fill(flt)
-    box.press("Enter")
-    page.wait_for_selector(f"text={wait_text}", timeout=600_000)
+        close.first.click()  # the assistant panel, if it opens
     return page
 
 
-def _group_by(page, key: str) -> None:
-    import re
+def plots(page, want: int, x_title: str | None = None, budget_ms: int = 600_000) -> list[dict]:
+    """The drawn line charts (with ``x_title`` as their x axis' title, if given), once ``want`` are drawn.
 
-    page.get_by_text("Group by", exact=True).click()
-    page.get_by_role("menuitemcheckbox").filter(has_text=re.compile(f"^{re.escape(key)}$")).first.click()
-    page.keyboard.press("Escape")
+    MLflow draws a chart card only when it is scrolled into view: the caller scrolls first.
+    """
+    def drawn():
+        got = [p for p in page.evaluate(_PLOTS_JS) if p["traces"] and p["visible"]]
+        return [p for p in got if x_title is None or p["xtitle"] == x_title]
 
-
-def _beside(page, anchor, left: bool) -> list:
-    """Visible buttons on the anchor's row, left (or right) of it, sorted by x."""
-    a = anchor.bounding_box()
-    cy = a["y"] + a["height"] / 2
-    out = []
-    for el in page.locator("button, label, [role=radio]").all():
-        bb = el.bounding_box() if el.is_visible() else None
-        if not bb or abs(bb["y"] + bb["height"] / 2 - cy) > 15:
-            continue
-        if (left and bb["x"] + bb["width"] <= a["x"] + 2) or (not left and bb["x"] >= a["x"] + a["width"] - 2):
-            out.append((bb["x"], el))
-    return [el for _, el in sorted(out, key=lambda t: t[0])]
+    deadline = time.time() + budget_ms / 1000
+    got: list[dict] = []
+    while time.time() < deadline:
+        got = drawn()
+        if len(got) >= want:
+            page.wait_for_timeout(3000)  # the last traces and the legends
+            return drawn()
+        page.wait_for_timeout(2000)
+    return got
 
 
-def _chart_view(page) -> None:
-    """The middle one of the three view toggles left of the search box (table | chart | artifacts)."""
-    _beside(page, page.locator("input[placeholder*='metrics.']").first, left=True)[1].click()
-    page.wait_for_selector("text=fig4/tb_product_normalized", timeout=600_000)
+def _scroll_to(page, text: str) -> None:
+    """Scroll (no click) until the section titled ``text`` is at the top of the charts."""
+    page.get_by_text(text, exact=False).first.evaluate("e => e.scrollIntoView({block: 'start'})")
+    page.wait_for_timeout(1500)
 
 
-def _count(page) -> dict:
-    return {
-        "groups": page.locator("text=/^Group: /").count(),
-        "traces": page.locator(".js-plotly-plot .scatterlayer .trace").count(),
-        "bands": page.locator(".js-plotly-plot .scatterlayer .trace path.js-fill").count(),
-        "charts": page.locator(".js-plotly-plot").count(),
-    }
+def screenshots(url: str, links: dict[str, dict[str, str]], out: Path, user_data: Path) -> dict:
+    """Open the printed links in a fresh profile, read their charts and table, save screenshots.
 
+    - ``mlflow_fig4_energy.png``: the cases sweep's Fig. 4 link as it opens (against input energy, log x);
+    - ``mlflow_fig4_theta0.png``: the same page scrolled to its θ0 section (a scroll, no click);
+    - ``mlflow_restitution.png``: the restitution sweep's Fig. 4 link (0.5 and 0.7 on one chart);
+    - ``mlflow_angles_table.png``: the cases sweep's angle-table link.
 
-def screenshots(url: str, experiment_id: str, out: Path, user_data: Path) -> dict:
-    """Screenshots of the runs table and the Fig. 4 chart views; what the DOM shows.
-
-    - ``mlflow_runs_table.png``: the angle runs (flat, filterable) with their params;
-    - ``mlflow_fig4_chart.png``: the series runs grouped by ``job`` (Case 1/2/3 and the two
-      restitutions of Case 2), x axis = ``fig4/input_energy``: mean line and min–max band per
-      group;
-    - ``mlflow_restitution_chart.png``: Case 2 only (restitution 0.5, 0.6, 0.7).
+    Returns what the pages showed: ``mode`` (:func:`workflow_mode`), ``genai_page`` (the GenAI
+    placeholder's count), the charts (``energy``, ``theta0``, ``restitution``: :data:`_PLOTS_JS`)
+    and the table's ``table_headers`` and ``table_rows``.
     """
     from playwright.sync_api import sync_playwright
+
+    from tbexp.tracking.views import ENERGY_SECTION, THETA_SECTION
 
     out.mkdir(parents=True, exist_ok=True)
     found: dict = {}
     with sync_playwright() as p:
         ctx = p.chromium.launch_persistent_context(
             str(user_data), executable_path=CHROMIUM, headless=True,
-            args=[a for a in CHROMIUM_ARGS if a != "--headless"], viewport={"width": 1600, "height": 1100})
-        base = f"{url}/#/experiments/{experiment_id}"
+            args=[a for a in CHROMIUM_ARGS if a != "--headless"], viewport={"width": 1500, "height": 1650})
         page = None
         try:
-            page = _open(ctx, base, "tags.`tbexp.kind` = 'angle'", "θ0=")
-            page.wait_for_timeout(3000)
-            page.screenshot(path=str(out / "mlflow_runs_table.png"))
+            fig4 = next(v for k, v in links["cases"].items() if k.startswith("Fig. 4"))
+            page = open_view(ctx, fig4, url, ENERGY_SECTION[:40])
+            found["mode"] = workflow_mode(page)
+            found["genai_page"] = page.locator("text=/Send your first trace/i").count()
+            found["energy"] = plots(page, 3, "Step")
+            page.screenshot(path=str(out / "mlflow_fig4_energy.png"))
+            _scroll_to(page, THETA_SECTION[:30])
+            found["theta0"] = plots(page, 3, "fig4/theta0_deg")
+            page.screenshot(path=str(out / "mlflow_fig4_theta0.png"))
+            rest = next(v for k, v in links["restitution"].items() if k.startswith("Fig. 4"))
+            page = open_view(ctx, rest, url, ENERGY_SECTION[:40])
+            found["restitution"] = plots(page, 3, "Step")
+            page.screenshot(path=str(out / "mlflow_restitution.png"))
+            angles = next(v for k, v in links["cases"].items() if k.startswith("angles"))
+            page = open_view(ctx, angles, url, "θ0=")
+            page.wait_for_timeout(4000)
+            found["table_headers"] = page.evaluate(
+                "() => Array.from(document.querySelectorAll('.ag-header-cell'))"
+                ".map(e => (e.innerText || '').trim() || e.getAttribute('col-id') || '')")
             found["table_rows"] = page.locator("text=/θ0=/").count()
-            page = _open(ctx, base, "tags.`tbexp.kind` = 'series'", "repeat 1")
-            _group_by(page, "job")
-            _chart_view(page)
-            found["x_axis"] = "step = input energy (µJ kg⁻¹ m⁻²)"  # the fig4/* steps are the energies
-            page.wait_for_timeout(8000)
-            page.screenshot(path=str(out / "mlflow_fig4_chart.png"))
-            found.update(_count(page))
-            try:  # Case 2 alone: restitution 0.5, 0.6, 0.7 (the same groups are in the chart above)
-                page = _open(ctx, base, "tags.`tbexp.kind` = 'series' and tags.case = 'case2'", "repeat 1")
-                _group_by(page, "job")
-                _chart_view(page)
-                page.wait_for_timeout(8000)
-                page.screenshot(path=str(out / "mlflow_restitution_chart.png"))
-                found["restitution"] = _count(page)
-            except Exception as exc:
-                found["restitution"] = f"not captured: {type(exc).__name__}"
+            page.screenshot(path=str(out / "mlflow_angles_table.png"))
         except Exception:
             if page is not None:
                 page.screenshot(path=str(out / "mlflow_failure.png"))
@@ -251,18 +325,20 @@ def main(argv=None) -> int:
     tmp = a.keep or Path(tempfile.mkdtemp(prefix="tbexp-ui-"))
     tmp.mkdir(parents=True, exist_ok=True)
     runs = tmp / "runs"
-    if not (runs / "mlflow.db").exists():
-        make_study(runs)
+    experiment, links = make_study(runs)
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     log = tmp / "mlflow-ui.log"
     proc = start_ui(f"sqlite:///{runs / 'mlflow.db'}", port, log)
     try:
         wait_ready(url, proc, log)
-        check = rest_check(url, "tbexp-ui")
+        check = rest_check(url, experiment)
         print(json.dumps(check, indent=1))
-        dom = screenshots(url, check["experiment_id"], a.out, tmp / "chromium-profile")
-        print(json.dumps(dom, indent=1))
+        profile = Path(tempfile.mkdtemp(prefix="chromium-profile-", dir=tmp))  # fresh: nothing remembered
+        dom = screenshots(url, links, a.out, profile)
+        (tmp / "dom.json").write_text(json.dumps(dom, indent=1, ensure_ascii=False))
+        print(json.dumps({k: v for k, v in dom.items() if k not in ("energy", "theta0", "restitution")}, indent=1,
+                         ensure_ascii=False))
     finally:
         stop(proc)
         if a.keep is None:

@@ -116,10 +116,11 @@ def study_description(c: dict) -> str:
         "barrier and magnets (Cases 1–3), over a grid of release angles θ0, repeated tests per angle.\n\n"
         "Runs (tag `tbexp.kind`): `sweep` (a multirun: comparison.csv, fig4_comparison.png), `case` (one per "
         "Hydra job; Fig. 4 as step metrics `fig4/*`, step = input energy in µJ kg⁻¹ m⁻²), `angle` (per-angle mean/std/n; params "
-        "case, θ0, input energy and the swept overrides), `series` (one per repeat over the grid: group by case "
-        "for mean and min–max bands), `test` (one per test, under its angle run).\n\n"
-        "Fig. 4 in the Chart view: filter `tags.`tbexp.kind` = 'series'`, group by `case`; the x axis (Step) "
-        "is the input energy in µJ kg⁻¹ m⁻² (log scale in the chart's settings, as the paper). See docs/mlflow.md."
+        "case, θ0, input energy and the swept overrides), `band` (two per job: mean + std and mean − std, grouped by "
+        "job for the mean and a ± std band), `series` (one per repeat over the grid), `test` (one per test, under "
+        "its angle run).\n\n"
+        "Fig. 4: the saved views (top right: \"Fig. 4: …\", \"angles: …\") that each sweep writes and prints a link to; "
+        "against input energy on a log axis (Step = µJ kg⁻¹ m⁻²) and against θ0, one band per job. See docs/mlflow.md."
     )
 
 
@@ -146,11 +147,33 @@ def summary_text(outcome: StudyOutcome) -> str:
             f"{r['theta0_deg']:7.2f} {r.get('input_energy_mean', float('nan')):14.2e} {ms('bandwidth', '.4f'):>17} "
             f"{ms('storage_time', '.2f'):>15} {ms('tb_product_normalized', '.3f'):>15} {r.get('tb_product_normalized_n', 0):3d}"
         )
+    lines += _more_metrics(outcome.rows)
     if outcome.failed:
         from .results import failure_summary
 
         lines.append(failure_summary(outcome.results))
     return "\n".join(lines)
+
+
+#: The metrics of the default analysis (``analyzers=default``): the table above and the impacts.
+DEFAULT_METRICS = frozenset({"input_energy", "bandwidth", "storage_time", "tb_product", "tb_product_normalized",
+                             "envelope_peaks", "envelope_end", "n_impacts", "last_impact_time"})
+
+
+def _more_metrics(rows) -> list[str]:
+    """The per-angle means of the metrics beyond the default analysis (``analyzers=full``: wavelet,
+    harmonics, eq. 4), and where they are logged; nothing for the default analysis."""
+    names = sorted({k[:-5] for r in rows for k in r if k.endswith("_mean")} - DEFAULT_METRICS)
+    if not names:
+        return []
+    width = max(len(n) for n in names)
+    out = [f"{len(names)} more metrics, per-angle means (all in angles.csv; in MLflow as <metric>_mean/_std/_n "
+           "on the angle runs, per test on the test runs):",
+           f"{'θ0 (°)':>{width}} " + " ".join(f"{r['theta0_deg']:>10.2f}" for r in rows)]
+    for n in names:
+        out.append(f"{n:>{width}} " + " ".join(f"{r[f'{n}_mean']:>10.4g}" if f"{n}_mean" in r else f"{'-':>10}"
+                                               for r in rows))
+    return out
 
 
 def run_job(cfg: Any) -> dict:
@@ -289,6 +312,11 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     log.info("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     if run_id:
         log.info(f"MLflow run {run_id} in {tracker.uri}" + (" (already logged: reused)" if reused else ""))
+        if parent is None and show:  # a single job: its own views (a sweep's are printed at its end)
+            from .callbacks import _print_views
+
+            _print_views(tracker, run_id, f"tags.`tbexp.case_run` = '{run_id}'",
+                         label_of(study.case, parse_overrides(overrides), name_keys))
     return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "tests": len(outcome.results),
             "failed": len(outcome.failed), "failures": failure_groups(outcome.results),
             "cfg": to_container(cfg) if not isinstance(cfg, dict) else cfg}

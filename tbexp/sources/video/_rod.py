@@ -167,7 +167,9 @@ def rod_pivot(trk) -> RodPivot | None:
     if idx.size < 10:
         return None
     pick = idx[np.unique(np.linspace(0, idx.size - 1, min(ROD_FRAMES, idx.size)).round().astype(int))]
-    want = {int(frames[i]): i for i in pick}
+    stream = getattr(trk, "stream", None)  # repeated frames dropped: the track's frame k is the file's raw_index[k]
+    raw = np.asarray(stream.raw_index) if stream is not None and len(stream.raw_index) > int(frames[-1]) else None
+    want = {int(frames[i] if raw is None else raw[int(frames[i])]): i for i in pick}
     size = float(trk.detection.size)
     cam = trk.camera
     y_ref = float(np.nanmedian(trk.y_px)) - 2.0 * size

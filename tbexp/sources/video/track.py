@@ -40,7 +40,7 @@ from ..errors import TrackingError
 from ._track_motion import CameraPath, track_by_motion, wants_motion
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
-from .io import FramePass, VideoInfo, with_opencv_threads
+from .io import FramePass, StreamReport, VideoInfo, with_opencv_threads
 from .locate import jitter, silhouette_near
 from .match import Matcher, match_near
 
@@ -109,6 +109,9 @@ class AutoTrack:
         (2x3, px) from the scene (the static background) to the frame; ``x_px, y_px`` are
         then in the scene's px (the bob about a fixed pivot), ``x_image, y_image`` in the
         frame's. ``None``: a fixed camera.
+    stream:
+        The decoded frames against the header (:class:`~.io.StreamReport`: frame count,
+        rate, repeated frames, one line per finding).
     """
 
     info: VideoInfo
@@ -134,6 +137,7 @@ class AutoTrack:
         if self.camera is None or not len(self.camera):
             return 0.0
         return float(np.max(np.hypot(self.camera[:, 0, 2], self.camera[:, 1, 2])))
+    stream: StreamReport | None = None
 
     @property
     def gaps(self) -> list[tuple[int, int]]:
@@ -378,6 +382,8 @@ def track_auto(
     side = max(7, int(round(1.15 * det.size / f)) | 1)
 
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
+    if fp.pattern is not None:  # repeated frames are not delivered
+        n_total //= fp.pattern.repeat
     keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
     frames, xs, ys, sc, tms, bright, research = [], [], [], [], [], [], []
     xr, yr = [], []  # the template match before the silhouette refinement
@@ -468,5 +474,5 @@ def track_auto(
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
         template=template, research=np.asarray(research, int), stills=stills, localisation=localisation,
-        camera=camera, x_image=xi, y_image=yi,
+        camera=camera, x_image=xi, y_image=yi, stream=fp.stream,
     )
