@@ -4,7 +4,8 @@
 
 1. the bob is found and followed (:mod:`.detect`, :mod:`.track`);
 2. a circle fitted to its path gives the pivot (also out of the frame) and the arm (px);
-   a path that is not a circle is rejected (:mod:`.geometry`);
+   a path that is not a circle is rejected (:mod:`.geometry`); an arc too flat or too short
+   for the fit takes the pivot from the rod's lines if a rod shows (:mod:`._rod`);
 3. θ = atan2 about the pivot, minus the rest point's angle (settled tail, swing symmetry,
    or the image vertical, in that order of preference; see :func:`~.geometry.rest_angle`);
 4. time comes from the container's timestamps; a variable frame rate is detected and θ is
@@ -58,6 +59,26 @@ def short_arc_message(arc: ArcFit, path: str) -> str | None:
             f"bottom and the ends of the swing changes the arm ({arc.radius:.0f} ± {arc.radius_sigma:.0f} px) and the "
             f"angle's scale by {50 * arc.radius_bias_per_px:.0f} %; give pivot_px, or the length with "
             "scale_px_per_m or ball_diameter")
+
+
+def _rod_pivot_or_raise(trk: AutoTrack, exc: ValueError):
+    """The pivot from the rod's lines (:mod:`._rod`) when the arc is too flat to fit; else ``exc`` again."""
+    if "too flat" not in str(exc):
+        raise exc
+    from ._rod import rod_pivot
+
+    rod = rod_pivot(trk)
+    if rod is None:
+        raise ValueError(f"{exc}; no rod line shows the pivot either") from None
+    return rod
+
+
+def _camera_roll_deg(camera: np.ndarray | None) -> float:
+    """Peak-to-peak of the camera path's rotation (deg; 0 for a fixed camera)."""
+    if camera is None or not len(camera):
+        return 0.0
+    return float(np.degrees(np.nanmax(np.arctan2(camera[:, 1, 0], camera[:, 0, 0]))
+                            - np.nanmin(np.arctan2(camera[:, 1, 0], camera[:, 0, 0]))))
 
 
 def _candidate(m) -> dict:
@@ -115,16 +136,42 @@ def record_from_track(
             arc_method, arc_rms, sagitta = "given pivot", float("nan"), float("nan")
             arm_sigma, arm_bias = 0.0, 0.0
         else:
-            arc = fit_arc(x, y, radius_px=known_r)
-            pivot, arm, arc_method, arc_rms, sagitta = arc.pivot, arc.radius, arc.method, arc.rms_residual, arc.sagitta
-            arm_sigma, arm_bias = arc.radius_sigma, arc.radius_bias_per_px
-            msg = short_arc_message(arc, path)
-            if msg:
-                warnings.warn(msg, stacklevel=2)
+            rod = None
+            try:
+                arc = fit_arc(x, y, radius_px=known_r)
+            except ValueError as exc:
+                rod = _rod_pivot_or_raise(trk, exc)  # too flat an arc: the rod's lines may still show the pivot
+                sagitta = float("nan")
+            else:
+                msg = short_arc_message(arc, path)
+                if msg:  # a short arc: a rod's lines, if they show, fix the pivot better (second cue)
+                    from ._rod import rod_pivot
+
+                    rod = rod_pivot(trk)
+                    if rod is None:
+                        warnings.warn(msg, stacklevel=2)
+                sagitta = arc.sagitta
+            if rod is not None:
+                pivot = rod.pivot
+                arm = float(np.median(np.hypot(x - pivot[0], y - pivot[1])))
+                arc_method, arc_rms = "rod lines", rod.rms_px
+                arm_sigma, arm_bias = float(rod.sigma[1]), 0.0
+            else:
+                pivot, arm, arc_method, arc_rms = arc.pivot, arc.radius, arc.method, arc.rms_residual
+                arm_sigma, arm_bias = arc.radius_sigma, arc.radius_bias_per_px
     except ValueError as exc:
         raise CalibrationError(str(exc), path=path, frame=last) from None
 
     theta_v = angles_about(x, y, pivot)
+    theta_frame = None
+    if trk.camera is not None and trk.x_image is not None and trk.y_image is not None:
+        # the same angle measured in each frame, about the pivot carried there by the camera path: it differs
+        # from the scene's by the camera's roll (kept for comparison with references made in the frame)
+        from ._rod import pivot_in_frames
+
+        pxf, pyf = pivot_in_frames(pivot, trk.camera)
+        if np.all(np.isfinite(pxf)):
+            theta_frame = np.arctan2(_fill_gaps(t_raw, trk.x_image) - pxf, _fill_gaps(t_raw, trk.y_image) - pyf)
     if rest_px is not None:
         th_rest, rest_method = float(angles_about([rest_px[0]], [rest_px[1]], pivot)[0]), "given"
     else:
@@ -133,6 +180,8 @@ def record_from_track(
         except ValueError as exc:
             raise CalibrationError(str(exc), path=path, frame=last) from None
     theta = theta_v - th_rest
+    if theta_frame is not None:
+        theta_frame = theta_frame - th_rest
     if mirror:
         theta = -theta
 
@@ -180,6 +229,7 @@ def record_from_track(
         "arc_method": arc_method,
         "arc_rms_px": arc_rms,
         "arc_sagitta_px": sagitta,
+        "camera_roll_deg": _camera_roll_deg(trk.camera),
         "arm_sigma_px": float(arm_sigma),
         "arm_rel_error_per_px_bias": float(arm_bias),
         "background_changed_fraction": trk.detection.changed_fraction,
@@ -225,6 +275,7 @@ def record_from_track(
         "x_px": x,
         "y_px": y,
         "t_frames": t_raw,
+        "theta_frame": None if theta_frame is None else (-theta_frame if mirror else theta_frame),
         "frames": (stream.raw_index[trk.frames] if stream is not None and stream.raw_index.size > int(trk.frames[-1])
                    else np.asarray(trk.frames)),  # each frame's number in the file
     }
