@@ -1,7 +1,7 @@
 """The shared two-rod-pendulum clip end to end, no hints: the record (θ about the pivot from the rods).
 
 The arcs are too flat for a circle fit (sagittae 0.5-1.6 px); the pivot comes from the rods'
-lines (:mod:`tbexp.sources.video._rod`). tbexp's θ is compared with the independent
+lines (:mod:`tbexp.sources.video._rod_pivot`). tbexp's θ is compared with the independent
 reference's ``theta_deg`` / ``theta2_deg`` in time by ``scripts/real_clips_accuracy.py``.
 Skipped where the folder (or the clip) is absent.
 """

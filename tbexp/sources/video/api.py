@@ -5,7 +5,7 @@
 1. the bob is found and followed (:mod:`.detect`, :mod:`.track`);
 2. a circle fitted to its path gives the pivot (also out of the frame) and the arm (px);
    a path that is not a circle is rejected (:mod:`.geometry`); an arc too flat or too short
-   for the fit takes the pivot from the rod's lines if a rod shows (:mod:`._rod`);
+   for the fit takes the pivot from the rod's lines if a rod shows (:mod:`._rod_pivot`);
 3. θ = atan2 about the pivot, minus the rest point's angle (settled tail, swing symmetry,
    or the image vertical, in that order of preference; see :func:`~.geometry.rest_angle`);
 4. time comes from the container's timestamps; a variable frame rate is detected and θ is
@@ -62,10 +62,10 @@ def short_arc_message(arc: ArcFit, path: str) -> str | None:
 
 
 def _rod_pivot_or_raise(trk: AutoTrack, exc: ValueError):
-    """The pivot from the rod's lines (:mod:`._rod`) when the arc is too flat to fit; else ``exc`` again."""
+    """The pivot from the rod's lines (:mod:`._rod_pivot`) when the arc is too flat to fit; else ``exc`` again."""
     if "too flat" not in str(exc):
         raise exc
-    from ._rod import rod_pivot
+    from ._rod_pivot import rod_pivot
 
     rod = rod_pivot(trk)
     if rod is None:
@@ -145,7 +145,7 @@ def record_from_track(
             else:
                 msg = short_arc_message(arc, path)
                 if msg:  # a short arc: a rod's lines, if they show, fix the pivot better (second cue)
-                    from ._rod import rod_pivot
+                    from ._rod_pivot import rod_pivot
 
                     rod = rod_pivot(trk)
                     if rod is None:
@@ -167,7 +167,7 @@ def record_from_track(
     if trk.camera is not None and trk.x_image is not None and trk.y_image is not None:
         # the same angle measured in each frame, about the pivot carried there by the camera path: it differs
         # from the scene's by the camera's roll (kept for comparison with references made in the frame)
-        from ._rod import pivot_in_frames
+        from ._rod_pivot import pivot_in_frames
 
         pxf, pyf = pivot_in_frames(pivot, trk.camera)
         if np.all(np.isfinite(pxf)):
