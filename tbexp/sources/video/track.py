@@ -37,6 +37,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
+from ._rod import PivotEstimate, TurningTemplate, bob_on_rod
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
 from .io import FramePass, VideoInfo, with_opencv_threads
@@ -339,8 +340,6 @@ def track_auto(
     except BaseException:
         fp.close()
         raise
-    f = max(1, int(det.size // WORK_DIAMETER))
-    side = max(7, int(round(1.15 * det.size / f)) | 1)
 
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
     keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
@@ -361,16 +360,26 @@ def track_auto(
     extents: list[tuple[float, float]] = []  # the whole silhouette's half extents in the recent frames
     dark = True
     probe: slice | None = None  # a fixed sample of rows for the frame brightness (the flicker report)
+    pivot = PivotEstimate()  # the pivot from the track so far: the predictor along the circle, the template turned with the rod
+    turning: TurningTemplate | None = None
     try:
         for k, frame in fp.frames(det.frame):
             luma = as_luma(frame)
             if matcher is None:
+                det = bob_on_rod(luma, det)  # a bob on a rod: the blob's thickest part, not the blob's centre
+                f = max(1, int(det.size // WORK_DIAMETER))
+                side = max(7, int(round(1.15 * det.size / f)) | 1)
                 matcher, dark = start(luma, det, f, side, mask_scale, path, k)
                 template = matcher.t
+                turning = TurningTemplate(matcher, luma.shape)
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
-                pred = _predict(hist, k)
+                pred = pivot.predict(hist, k) or _predict(hist, k)
+                if pivot.centre is not None:
+                    if turning.angle0 is None:
+                        turning.angle0 = pivot.angle(det.x, det.y)
+                    matcher = turning.at(pivot.angle(pred[0], pred[1]))
                 speed = pred[2]
                 hit = None
                 if mode == "silhouette" and hist and hist[-1][0] == k - 1:
@@ -398,6 +407,7 @@ def track_auto(
                     err = 0.7 * err + 0.3 * e if e < 10 * err + 5 * f else err
                 hist.append((k, hit[0], hit[1]))
                 del hist[:-3]
+                pivot.add(hit[0], hit[1])
                 xs.append(hit[0])
                 ys.append(hit[1])
                 xr.append(raw[0])

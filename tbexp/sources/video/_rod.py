@@ -1,0 +1,194 @@
+"""Rods, visible pivots and large swings (:mod:`.track`).
+
+- :func:`bob_on_rod`: a bob on a rod (or any thin attachment that moves with it) makes one
+  moving blob with the rod; the background model's blob centre then lies on the rod. The bob
+  is the blob's thickest part: the ridge of its distance transform (the inscribed circle),
+  and its diameter is twice that distance;
+- :class:`PivotEstimate`: the pivot found while tracking, from a circle fitted to the track
+  so far, once the arc spans enough of the circle to fix it. With it the predictor runs along
+  the circle (:meth:`PivotEstimate.predict`: constant angular acceleration of the unwrapped
+  angle, the radius kept) instead of a straight line, and the bob's appearance turns with
+  the rod (:class:`TurningTemplate`);
+- :class:`TurningTemplate`: the bob's template turned about its centre by the rod's angle
+  since the template was cut (a rod, a stub of it or a mark on the bob turn with the
+  pendulum), one :class:`~.match.Matcher` per :data:`TURN_STEP_DEG`, made when first needed;
+- a pivot mark (a dot the bob's colour and size) matches the bob's template as well as the
+  bob: it is told from the bob because it does not move. A match within a bob's size of the
+  fitted pivot is never the bob (:meth:`PivotEstimate.is_pivot`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+
+from ..calibration import fit_circle
+from .detect import Detection
+from .look import normalise_brightness
+from .match import Matcher, reduce_block
+
+__all__ = ["ROD_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "bob_on_rod", "PivotEstimate", "TurningTemplate"]
+
+#: The blob's inscribed diameter below this fraction of its area's diameter: a thin part
+#: (a rod) is attached to the bob, and the bob is the blob's thickest part.
+ROD_RATIO = 0.6
+#: The template is turned in steps of this many degrees.
+TURN_STEP_DEG = 3.0
+#: The pivot is taken from the track once the arc spans this many degrees about the fitted centre.
+PIVOT_MIN_SPAN_DEG = 25.0
+#: ... and the points scatter about the circle by less than this fraction of its radius.
+PIVOT_MAX_SCATTER = 0.01
+#: Frames between refits of the pivot.
+PIVOT_REFIT_EVERY = 25
+#: At most this many of the latest points make the fit.
+PIVOT_POINTS = 2000
+
+
+def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
+    """The detection moved to the bob itself if its blob is a bob with a rod; else ``det`` as it is.
+
+    The frame of the detection is reduced and normalised as the detection's frames were,
+    differenced from its background and thresholded at half the blob's strongest difference;
+    of the blob under the detection's centre (or the nearest), the distance transform's ridge
+    (the points within a pixel of its maximum) is the bob's centre, twice the maximum its
+    diameter. Only if that diameter is below :data:`ROD_RATIO` of the detection's size (a
+    round or motion-smeared bob fills its blob) is the detection replaced.
+    """
+    f = det.factor
+    red = normalise_brightness(reduce_block(luma, f))
+    bg = det.background
+    h, w = min(red.shape[0], bg.shape[0]), min(red.shape[1], bg.shape[1])
+    diff = np.abs(red[:h, :w] - bg[:h, :w])
+    cx, cy = (det.x - 0.5 * (f - 1)) / f, (det.y - 0.5 * (f - 1)) / f
+    r0 = max(3, int(round(det.size / f)))
+    ya, yb, xa, xb = max(0, int(cy) - r0), min(h, int(cy) + r0 + 1), max(0, int(cx) - r0), min(w, int(cx) + r0 + 1)
+    if yb <= ya or xb <= xa:
+        return det
+    level = 0.5 * float(diff[ya:yb, xa:xb].max())
+    if not level > 6.0:
+        return det
+    mask = (diff > level).astype(np.uint8)
+    n, lab = cv2.connectedComponents(mask, connectivity=8)
+    near = lab[ya:yb, xa:xb]
+    if n < 2 or not near.any():
+        return det
+    ys, xs = np.nonzero(near)
+    j = int(near[ys, xs][np.argmin(np.hypot(xs + xa - cx, ys + ya - cy))])
+    blob = (lab == j).astype(np.uint8)
+    dist = cv2.distanceTransform(cv2.copyMakeBorder(blob, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0), cv2.DIST_L2, 5)[1:-1, 1:-1]
+    dmax = float(dist.max())
+    diameter = 2.0 * dmax * f
+    if not diameter < ROD_RATIO * det.size or dmax < 1.5:
+        return det
+    ry, rx = np.nonzero(dist >= dmax - 1.0)
+    wts = dist[ry, rx] - (dmax - 1.0) + 1e-3
+    bx, by = float((rx * wts).sum() / wts.sum()), float((ry * wts).sum() / wts.sum())
+    # the bob's silhouette, the ridge's disc: its centre from the blob's pixels within it (sub-pixel)
+    dd = np.hypot(np.arange(w)[None, :] - bx, np.arange(h)[:, None] - by)
+    disc = blob.astype(bool) & (dd <= dmax + 0.5)
+    wd = diff * disc
+    s = float(wd.sum())
+    if s > 0:
+        yy, xx = np.nonzero(disc)
+        bx, by = float((xx * wd[yy, xx]).sum() / s), float((yy * wd[yy, xx]).sum() / s)
+    return dataclasses.replace(det, x=bx * f + 0.5 * (f - 1), y=by * f + 0.5 * (f - 1), size=float(diameter + f))
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class PivotEstimate:
+    """The pivot from the track so far (a circle fit), refitted every :data:`PIVOT_REFIT_EVERY` frames.
+
+    ``centre`` is ``None`` until the arc spans :data:`PIVOT_MIN_SPAN_DEG` with a scatter below
+    :data:`PIVOT_MAX_SCATTER` of the radius, and the centre lies above the arc's lowest
+    point (a hanging pendulum).
+    """
+
+    def __init__(self) -> None:
+        self.centre: tuple[float, float] | None = None
+        self.radius = 0.0
+        self._pts: list[tuple[float, float]] = []
+        self._since = 0
+
+    def add(self, x: float, y: float) -> None:
+        self._pts.append((x, y))
+        self._since += 1
+        if self._since >= PIVOT_REFIT_EVERY and len(self._pts) >= 10:
+            self._since = 0
+            del self._pts[:-PIVOT_POINTS]
+            self._refit()
+
+    def _refit(self) -> None:
+        p = np.asarray(self._pts, float)
+        x, y = p[:, 0], p[:, 1]
+        if float(np.ptp(x)) + float(np.ptp(y)) < 4.0:
+            return
+        try:
+            cx, cy, r = fit_circle(x, y, iterations=10)
+        except (ValueError, np.linalg.LinAlgError):
+            return
+        if not (math.isfinite(cx) and math.isfinite(cy) and r > 0):
+            return
+        ang = np.unwrap(np.arctan2(x - cx, y - cy))
+        span = math.degrees(float(np.ptp(ang)))
+        scatter = float(np.sqrt(np.mean((np.hypot(x - cx, y - cy) - r) ** 2)))
+        if span >= PIVOT_MIN_SPAN_DEG and scatter <= PIVOT_MAX_SCATTER * r + 0.5 and cy < float(np.max(y)):
+            self.centre, self.radius = (float(cx), float(cy)), float(r)
+
+    def angle(self, x: float, y: float) -> float:
+        """The angle about the pivot (rad, zero below it, positive to the image right)."""
+        assert self.centre is not None
+        return math.atan2(x - self.centre[0], y - self.centre[1])
+
+    def predict(self, hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float] | None:
+        """The position at frame ``k`` along the circle (constant angular acceleration of the last three angles), and the speed (px/frame); ``None`` without a pivot or three consecutive frames."""
+        if self.centre is None or len(hist) < 3 or hist[-1][0] - hist[-3][0] != 2 or k - hist[-1][0] != 1:
+            return None
+        cx, cy = self.centre
+        a1, a2, a3 = (self.angle(h[1], h[2]) for h in (hist[-1], hist[-2], hist[-3]))
+        d1, d2 = _wrap(a1 - a2), _wrap(a2 - a3)
+        a = a1 + 2 * d1 - d2  # 3 a1 - 3 a2 + a3, unwrapped
+        r = math.hypot(hist[-1][1] - cx, hist[-1][2] - cy)
+        speed = math.hypot(hist[-1][1] - hist[-2][1], hist[-1][2] - hist[-2][2])
+        return cx + r * math.sin(a), cy + r * math.cos(a), speed
+
+    def is_pivot(self, x: float, y: float, size: float) -> bool:
+        """A place within a bob's ``size`` of the pivot (the pivot mark, which does not move)."""
+        return self.centre is not None and math.hypot(x - self.centre[0], y - self.centre[1]) < size
+
+
+class TurningTemplate:
+    """The bob's :class:`~.match.Matcher` turned with the rod: one per :data:`TURN_STEP_DEG` of the rod's angle since the template was cut."""
+
+    def __init__(self, base: Matcher, shape: tuple[int, int]):
+        self.base = base
+        self.shape = shape
+        self.angle0: float | None = None  # the rod's angle when the template was cut
+        self._turned: dict[int, Matcher] = {0: base}
+
+    def at(self, angle: float | None) -> Matcher:
+        """The matcher for the rod at ``angle`` (rad about the pivot; ``None``: the template as cut)."""
+        if angle is None or self.angle0 is None:
+            return self.base
+        key = int(round(math.degrees(_wrap(angle - self.angle0)) / TURN_STEP_DEG)) % int(round(360 / TURN_STEP_DEG))
+        got = self._turned.get(key)
+        if got is None:
+            got = self._turned[key] = self._turn(key * TURN_STEP_DEG)
+        return got
+
+    def _turn(self, deg: float) -> Matcher:
+        b = self.base
+        side = b.t.shape[0]
+        c = 0.5 * (side - 1)
+        # the angle about the pivot grows counter-clockwise on the screen (x right, y down, θ from
+        # the downward vertical towards +x): the image turns by −θ in OpenCV's sense (+ = counter-clockwise)
+        rot = cv2.getRotationMatrix2D((c, c), deg, 1.0)
+        t = cv2.warpAffine(b.t, rot, (side, side), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        m = None if b.mask is None else cv2.warpAffine(b.mask, rot, (side, side), flags=cv2.INTER_LINEAR,
+                                                       borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return Matcher(np.ascontiguousarray(t, np.float32), b.f, self.shape, None if m is None else np.ascontiguousarray(m, np.float32))
