@@ -30,7 +30,8 @@ from .detect import Detection
 from .look import normalise_brightness
 from .match import Matcher, reduce_block
 
-__all__ = ["ROD_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "bob_on_rod", "PivotEstimate", "TurningTemplate"]
+__all__ = ["ROD_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "LOOKALIKE_SCORE", "bob_on_rod", "static_lookalikes", "PivotEstimate",
+           "TurningTemplate"]
 
 #: The blob's inscribed diameter below this fraction of its area's diameter: a thin part
 #: (a rod) is attached to the bob, and the bob is the blob's thickest part.
@@ -45,6 +46,42 @@ PIVOT_MAX_SCATTER = 0.01
 PIVOT_REFIT_EVERY = 25
 #: At most this many of the latest points make the fit.
 PIVOT_POINTS = 2000
+#: A place of the static background (the detection's median) where the bob's template
+#: correlates at least this well is a look-alike of the bob that does not move (a pivot mark
+#: of the bob's colour and size): the re-detection's searches never take it for the bob.
+LOOKALIKE_SCORE = 0.6
+#: At most this many look-alikes are kept (the best).
+LOOKALIKES = 8
+
+
+def static_lookalikes(det: Detection, matcher: Matcher, score: float = LOOKALIKE_SCORE) -> list[tuple[float, float, float]]:
+    """Places of the static background that look like the bob: ``(x, y, radius)`` full-resolution px, for :meth:`~.match.Matcher.at`'s ``exclude``.
+
+    The template (working scale) is taken to the detection's scale and matched over its median
+    background (the bob, which moves, is not in it); each peak of at least ``score`` is a
+    look-alike, excluded within the bob's diameter.
+    """
+    fd, f = det.factor, matcher.f
+    k = f / fd
+    t = matcher.t if k == 1 else cv2.resize(matcher.t, None, fx=k, fy=k, interpolation=cv2.INTER_AREA)
+    if min(t.shape) < 3:
+        return []
+    bg = np.ascontiguousarray(det.background, np.float32)
+    if bg.shape[0] < t.shape[0] or bg.shape[1] < t.shape[1]:
+        return []
+    res = cv2.matchTemplate(bg, np.ascontiguousarray(t, np.float32), cv2.TM_CCOEFF_NORMED)
+    res[~np.isfinite(res)] = -1.0
+    out: list[tuple[float, float, float]] = []
+    half = 0.5 * (t.shape[0] - 1)
+    for _ in range(LOOKALIKES):
+        _, top, _, (ix, iy) = cv2.minMaxLoc(res)
+        if top < score:
+            break
+        x, y = (ix + half) * fd + 0.5 * (fd - 1), (iy + half) * fd + 0.5 * (fd - 1)
+        out.append((float(x), float(y), float(det.size)))
+        r = int(math.ceil(t.shape[0]))
+        res[max(0, iy - r) : iy + r + 1, max(0, ix - r) : ix + r + 1] = -1.0
+    return out
 
 
 def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:

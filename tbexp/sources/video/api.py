@@ -30,7 +30,7 @@ import numpy as np
 from ...record import Record
 from ...signal.differentiate import velocity_acceleration
 from ..errors import CalibrationError, VideoError
-from .geometry import ArcFit, angles_about, fit_arc, oscillation_period, rest_angle, scale_from_period
+from .geometry import ArcFit, angles_about, fit_arc, oscillation_period, over_the_top, rest_angle, scale_from_period, unwrapped_angles
 from .io import frame_timing, resolve_fps
 from .track import AutoTrack, track_auto
 
@@ -58,6 +58,32 @@ def short_arc_message(arc: ArcFit, path: str) -> str | None:
             f"bottom and the ends of the swing changes the arm ({arc.radius:.0f} ± {arc.radius_sigma:.0f} px) and the "
             f"angle's scale by {50 * arc.radius_bias_per_px:.0f} %; give pivot_px, or the length with "
             "scale_px_per_m or ball_diameter")
+
+
+def _period(t: np.ndarray, theta: np.ndarray, tops: np.ndarray, noise: float) -> tuple[float, int, str]:
+    """The swing's period (:func:`~.geometry.oscillation_period`), after the last full rotation if there were any; ``(period, n, kind)``.
+
+    With full rotations (``tops``: where the angle passes over the top) the swing is measured
+    after the last of them, on the angle taken back to (−π, π]; if it makes no whole swing
+    there, the period is the mean time of a revolution (between passes over the top in the
+    same direction), ``kind = "revolution"``.
+    """
+    if tops.size == 0:
+        amp = float(np.max(np.abs(theta)))
+        period, n = oscillation_period(t, theta, hysteresis=max(5 * noise, 0.05 * amp))
+        return period, n, "swing"
+    after = theta[tops[-1] + 1 :]
+    after = (after + math.pi) % (2 * math.pi) - math.pi
+    if after.size >= 3:
+        amp = float(np.max(np.abs(after)))
+        period, n = oscillation_period(t[tops[-1] + 1 :], after, hysteresis=max(5 * noise, 0.05 * amp))
+        if n >= 1:
+            return period, n, "swing after the last full rotation"
+    sign = np.sign(theta[tops + 1] - theta[tops])
+    same = tops[sign == sign[-1]]
+    if same.size >= 2:
+        return float((t[same[-1]] - t[same[0]]) / (same.size - 1)), int(same.size - 1), "revolution"
+    return float("nan"), 0, "swing"
 
 
 def record_from_track(
@@ -111,7 +137,7 @@ def record_from_track(
     except ValueError as exc:
         raise CalibrationError(str(exc), path=path, frame=last) from None
 
-    theta_v = angles_about(x, y, pivot)
+    theta_v = unwrapped_angles(x, y, pivot)  # continuous through the top: a full rotation adds 2π
     if rest_px is not None:
         th_rest, rest_method = float(angles_about([rest_px[0]], [rest_px[1]], pivot)[0]), "given"
     else:
@@ -119,13 +145,15 @@ def record_from_track(
             th_rest, rest_method = rest_angle(theta_v, timing.rate, mode=rest, settle_seconds=settle_seconds)
         except ValueError as exc:
             raise CalibrationError(str(exc), path=path, frame=last) from None
+    th_rest = float((th_rest + math.pi) % (2 * math.pi) - math.pi)  # a place on the circle: its angle in (−π, π]
     theta = theta_v - th_rest
     if mirror:
         theta = -theta
+    tops = over_the_top(theta)
 
     noise = float(np.median(np.abs(np.diff(theta, 2)))) / math.sqrt(6) * 1.4826
+    period, n_per, period_kind = _period(t_raw, theta, tops, noise)
     amp = float(np.max(np.abs(theta)))
-    period, n_per = oscillation_period(t_raw, theta, hysteresis=max(5 * noise, 0.05 * amp))
     if n_per < min_periods:
         dur = t_raw[-1] - t_raw[0]
         raise VideoError(
@@ -136,8 +164,10 @@ def record_from_track(
         scale, scale_method = arm / float(length), "arm length and the given length"
     if scale is None and blob_scale is not None:
         scale, scale_method = blob_scale, "bob size and the given ball_diameter"
-    if scale is None and math.isfinite(period):
-        t0 = period / (1.0 + amp**2 / 16.0)  # the small-amplitude period
+    if scale is None and math.isfinite(period) and period_kind == "swing" and amp < 0.999 * math.pi:
+        from scipy.special import ellipk
+
+        t0 = period * math.pi / (2.0 * float(ellipk(math.sin(0.5 * amp) ** 2)))  # the small-amplitude period (exact at any amplitude)
         scale, scale_method = scale_from_period(arm, t0), "small-amplitude period (point mass)"
 
     if timing.variable:
@@ -171,6 +201,9 @@ def record_from_track(
         "arm_rel_error_per_px_bias": float(arm_bias),
         "background_changed_fraction": trk.detection.changed_fraction,
         "working_factor": int(trk.factor),
+        "full_rotations": int(tops.size),
+        "full_rotation_frames": [int(trk.frames[k + 1]) for k in tops],
+        "period_kind": period_kind,
     }
     rest_pt = (pivot[0] + arm * math.sin(th_rest), pivot[1] + arm * math.cos(th_rest))
     meta = {

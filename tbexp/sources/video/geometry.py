@@ -21,6 +21,8 @@ __all__ = [
     "ArcFit",
     "fit_arc",
     "angles_about",
+    "unwrapped_angles",
+    "over_the_top",
     "rest_angle",
     "oscillation_period",
     "scale_from_period",
@@ -28,6 +30,10 @@ __all__ = [
 
 #: Standard gravity (m/s²).
 G = 9.80665
+#: A path that spans at least this many degrees about its fitted circle's centre is a large
+#: swing (or rotations): the circle is determined by the path itself, whatever the arc's
+#: orientation; it must reach below the pivot (a hanging pendulum), not lie wholly above it.
+LARGE_SWING_DEG = 100.0
 
 
 @dataclass(frozen=True)
@@ -125,6 +131,9 @@ def fit_arc(
     x, y = np.asarray(x, float)[ok], np.asarray(y, float)[ok]
     if x.size < 10:
         raise ValueError(f"only {x.size} tracked points: too few for the arc")
+    large = _large_swing(x, y, max_residual)
+    if large is not None:
+        return large
     sag, chord, tilt = _sagitta(x, y)
     if chord < 1.0:
         raise ValueError(f"the bob hardly moves (its path is {chord:.2f} px long)")
@@ -158,6 +167,35 @@ def fit_arc(
     return ArcFit((float(cx), float(cy)), float(r), rms, float(sag), method, sigma, 1.0 / max(float(sag), 1e-9))
 
 
+def _large_swing(x: np.ndarray, y: np.ndarray, max_residual: float) -> ArcFit | None:
+    """The circle of a path that spans :data:`LARGE_SWING_DEG` or more about it (a large swing, full rotations), else ``None``.
+
+    Such a path fixes its circle whatever its orientation (a swing past the horizontal runs
+    vertically at its ends; a rotation is the whole circle): the tilt and sagitta tests of
+    a short arc do not apply. It must reach below the pivot by half the radius.
+    """
+    if float(np.ptp(x)) + float(np.ptp(y)) < 10.0:
+        return None
+    try:
+        cx, cy, r = fit_circle(x, y, iterations=20)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    if not (math.isfinite(cx) and math.isfinite(cy) and math.isfinite(r)) or r <= 0:
+        return None
+    span = math.degrees(float(np.ptp(unwrapped_angles(x, y, (cx, cy)))))
+    if span < LARGE_SWING_DEG:
+        return None
+    rms = float(np.sqrt(np.mean((np.hypot(x - cx, y - cy) - r) ** 2)))
+    if rms > max(0.5, max_residual * r):
+        raise ValueError(f"the path is not a circle: the points scatter {rms:.1f} px about the best circle "
+                         f"({100 * rms / r:.1f} % of its radius; a bob on a spring? a camera that moved?)")
+    if not float(np.max(y)) > cy + 0.5 * r:
+        raise ValueError(f"the path never passes below the fitted pivot ({cx:.0f}, {cy:.0f}) px: not a hanging pendulum")
+    sag = r * (1.0 - math.cos(math.radians(min(span, 360.0)) / 2))
+    sigma = _radius_sigma(x, y, cx, cy, r)
+    return ArcFit((float(cx), float(cy)), float(r), rms, float(sag), "circle fit", sigma, 1.0 / max(float(sag), 1e-9))
+
+
 def _radius_sigma(x: np.ndarray, y: np.ndarray, cx: float, cy: float, r: float) -> float:
     """Standard error of a circle fit's radius: (JᵀJ)⁻¹ of the geometric residuals, times their variance."""
     dx, dy = x - cx, y - cy
@@ -175,6 +213,29 @@ def _radius_sigma(x: np.ndarray, y: np.ndarray, cx: float, cy: float, r: float) 
 def angles_about(x: np.ndarray, y: np.ndarray, pivot: tuple[float, float]) -> np.ndarray:
     """θ = atan2(x − x_p, y − y_p) (rad): zero straight below the pivot, positive to the image right."""
     return np.arctan2(np.asarray(x, float) - pivot[0], np.asarray(y, float) - pivot[1])
+
+
+def unwrapped_angles(x: np.ndarray, y: np.ndarray, pivot: tuple[float, float]) -> np.ndarray:
+    """:func:`angles_about`, unwrapped: continuous through the top of the circle (a full rotation adds 2π), from the first angle in (−π, π]."""
+    th = angles_about(x, y, pivot)
+    ok = np.isfinite(th)
+    if ok.sum() >= 2:
+        th = th.copy()
+        th[ok] = np.unwrap(th[ok])
+    return th
+
+
+def over_the_top(theta: np.ndarray) -> np.ndarray:
+    """Indices ``k`` where the unwrapped angle passes over the top of the circle between ``k`` and ``k + 1`` (an odd multiple of π): the full rotations.
+
+    Examples
+    --------
+    >>> over_the_top(np.array([0.0, 2.0, 3.5, 5.0, 9.0, 10.0])).tolist()  # π between 2 and 3.5, 3π between 9 and 10
+    [1, 4]
+    """
+    th = np.asarray(theta, float)
+    turn = np.floor((th + math.pi) / (2 * math.pi))
+    return np.nonzero(np.diff(turn) != 0)[0]
 
 
 def _extrema(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -180,10 +180,12 @@ class Matcher:
     def _full_res(self, m: Match | None, ox: float, oy: float):
         return None if m is None else self._working_to_full(ox + m.x, oy + m.y, m.score, m.on_border)
 
-    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None):
+    def at(self, luma: np.ndarray, cx: float, cy: float, reach: float, *, template=None, mask=None, exclude=()):
         """Best match with the template centre within ``reach`` working px of (cx, cy).
 
         A large region (a re-detection) is searched coarse to fine (:meth:`_coarse_at`).
+        ``exclude``: ``(x, y, radius)`` (full-resolution px) where the template's centre may not
+        be (static look-alikes of the bob: a pivot mark).
         """
         template = self.t if template is None else template
         mask = self.mask if template is self.t else mask
@@ -193,12 +195,28 @@ class Matcher:
         roi, ox, oy = got
         th, tw = template.shape
         if min(roi.shape[0] - th, roi.shape[1] - tw) >= COARSE_PLACES and th >= 2 * COARSE_MIN_SIDE:
-            hit = self._coarse_at(roi, template, mask)
+            hit = self._coarse_at(roi, template, mask, self._excluded(exclude, ox, oy, th, tw))
             if hit is not None:
                 return self._full_res(hit, ox, oy)
-        return self._full_res(match_template(roi, template, mask), ox, oy)
+        if not exclude:
+            return self._full_res(match_template(roi, template, mask), ox, oy)
+        if roi.shape[0] < th or roi.shape[1] < tw:
+            return None
+        res = cv2.matchTemplate(roi, template, cv2.TM_CCOEFF_NORMED, mask=mask) if mask is not None else \
+            cv2.matchTemplate(roi, template, cv2.TM_CCOEFF_NORMED)
+        res[~np.isfinite(res)] = -1.0
+        for ex, ey, er in self._excluded(exclude, ox, oy, th, tw):
+            _blank(res, ex, ey, er)
+        return self._full_res(peak(res, th, tw), ox, oy)
 
-    def _coarse_at(self, roi: np.ndarray, template: np.ndarray, mask: np.ndarray | None) -> Match | None:
+    def _excluded(self, exclude, ox: float, oy: float, th: int, tw: int) -> list[tuple[float, float, float]]:
+        """``exclude`` (full-resolution px) as places of the correlation map of a region whose origin is ``(ox, oy)`` working px."""
+        f = self.f
+        return [((x - 0.5 * (f - 1)) / f - ox - 0.5 * (tw - 1), (y - 0.5 * (f - 1)) / f - oy - 0.5 * (th - 1), r / f)
+                for x, y, r in exclude]
+
+    def _coarse_at(self, roi: np.ndarray, template: np.ndarray, mask: np.ndarray | None,
+                   exclude: list[tuple[float, float, float]] = ()) -> Match | None:
         """The best match over ``roi``, coarse to fine: the whole region at half the working scale, then a climb at full scale from each of the two best coarse places.
 
         OpenCV's masked correlation over a whole frame costs milliseconds; the plain one at half
@@ -213,6 +231,8 @@ class Matcher:
         # over a whole frame); the mask counts in the climbs that follow
         res2 = cv2.matchTemplate(r2, t2, cv2.TM_CCOEFF_NORMED)
         res2[~np.isfinite(res2)] = -1.0
+        for ex, ey, er in exclude:
+            _blank(res2, 0.5 * ex, 0.5 * ey, 0.5 * er + 1.0)
         terms = self._terms if template is self.t else _terms(template, mask)
         res = np.full((roi.shape[0] - th + 1, roi.shape[1] - tw + 1), -2.0, np.float32)
         settled_any = False
@@ -221,7 +241,11 @@ class Matcher:
             iy, ix = min(res.shape[0] - 1, 2 * y2), min(res.shape[1] - 1, 2 * x2)
             settled_any |= bool(climb(roi, 0, 0, th, tw, *terms, res, iy, ix, 8))
             res2[max(0, y2 - half[0] // 2) : y2 + half[0] // 2 + 1, max(0, x2 - half[1] // 2) : x2 + half[1] // 2 + 1] = -2.0
-        return peak(res, th, tw) if settled_any else None
+        if not settled_any:
+            return None
+        for ex, ey, er in exclude:  # a climb that ran onto an excluded place
+            _blank(res, ex, ey, er, -2.0)
+        return peak(res, th, tw)
 
     def _climb_region(self, luma: np.ndarray, cx: float, cy: float, reach: float):
         """The search region of :meth:`_region` and the template place nearest to (cx, cy) in it, where a climb starts; ``None`` if too small.
@@ -271,6 +295,18 @@ class Matcher:
         if not settled:
             return self.at(luma, cx, cy, reach, template=template, mask=mask)
         return self._working_to_full(ox + x, oy + y, score, border)
+
+
+def _blank(res: np.ndarray, x: float, y: float, r: float, value: float = -1.0) -> None:
+    """Set the places of a correlation map within ``r`` of ``(x, y)`` (map px) to ``value``."""
+    h, w = res.shape
+    x0, x1 = max(0, int(math.floor(x - r))), min(w, int(math.ceil(x + r)) + 1)
+    y0, y1 = max(0, int(math.floor(y - r))), min(h, int(math.ceil(y + r)) + 1)
+    if x1 <= x0 or y1 <= y0:
+        return
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    sub = res[y0:y1, x0:x1]
+    sub[(xx - x) ** 2 + (yy - y) ** 2 <= r * r] = value
 
 
 def match_near(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], reach: float,

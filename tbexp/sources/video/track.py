@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._rod import PivotEstimate, TurningTemplate, bob_on_rod
+from ._rod import PivotEstimate, TurningTemplate, bob_on_rod, static_lookalikes
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
 from .io import FramePass, VideoInfo, with_opencv_threads
@@ -149,11 +149,13 @@ def _median(v: list[float]) -> float:
 
 def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], err: float,
             blur_frac: float, scores: tuple[float, float], explore: bool = True,
-            last_score: float = 1.0, offset: tuple[float, float] = (0.0, 0.0)) -> tuple[tuple | None, float, bool]:
+            last_score: float = 1.0, offset: tuple[float, float] = (0.0, 0.0), exclude=()) -> tuple[tuple | None, float, bool]:
     """The template search near the prediction; widened to the predicted motion, then to the whole frame, if the bob is not found.
 
     ``offset``: the template's match less the point the track follows (the silhouette
-    centre), last seen: the search is centred on the prediction plus it. Returns the match,
+    centre), last seen: the search is centred on the prediction plus it. ``exclude``: the
+    static look-alikes of the bob (:func:`~._rod.static_lookalikes`), never taken by the
+    widened searches. Returns the match,
     the motion blur's length and whether the search was widened.
     """
     min_score, redetect_score = scores
@@ -162,11 +164,11 @@ def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, f
     hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac, explore, last_score, offset)
     widened = hit is None or hit[2] < min_score or hit[3]
     if widened:
-        wide = matcher.at(luma, px + offset[0], py + offset[1], (4.0 * speed + 3.0 * err) / f + side)
+        wide = matcher.at(luma, px + offset[0], py + offset[1], (4.0 * speed + 3.0 * err) / f + side, exclude=exclude)
         if wide is not None and (hit is None or wide[2] > hit[2]):
             hit = wide
-        if hit is None or hit[2] < min_score:
-            glob = matcher.at(luma, 0.5 * luma.shape[1], 0.5 * luma.shape[0], 0.5 * max(luma.shape) / f)
+        if hit is None or hit[2] < min_score or hit[3]:  # not found, or on the region's edge (the bob beyond it)
+            glob = matcher.at(luma, 0.5 * luma.shape[1], 0.5 * luma.shape[0], 0.5 * max(luma.shape) / f, exclude=exclude)
             if glob is not None and glob[2] >= redetect_score and (hit is None or glob[2] > hit[2]):
                 hit = glob
     return hit, blur_frac, widened
@@ -362,6 +364,7 @@ def track_auto(
     probe: slice | None = None  # a fixed sample of rows for the frame brightness (the flicker report)
     pivot = PivotEstimate()  # the pivot from the track so far: the predictor along the circle, the template turned with the rod
     turning: TurningTemplate | None = None
+    lookalikes: list[tuple[float, float, float]] = []  # static places that look like the bob (a pivot mark)
     try:
         for k, frame in fp.frames(det.frame):
             luma = as_luma(frame)
@@ -372,6 +375,7 @@ def track_auto(
                 matcher, dark = start(luma, det, f, side, mask_scale, path, k)
                 template = matcher.t
                 turning = TurningTemplate(matcher, luma.shape)
+                lookalikes = static_lookalikes(det, matcher, redetect_score)
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
@@ -389,7 +393,7 @@ def track_auto(
                 if not fast:
                     explore = len(frames) < BLUR_WARMUP_FRAMES or k % BLUR_EXPLORE_EVERY == 0
                     hit, blur_frac, widened = _search(matcher, luma, hist, pred, err, blur_frac, (min_score, redetect_score),
-                                                      explore, sc[-1] if sc else 1.0, offset)
+                                                      explore, sc[-1] if sc else 1.0, offset, lookalikes)
                     if widened:
                         research.append(k)
             frames.append(k)

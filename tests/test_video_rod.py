@@ -1,0 +1,129 @@
+"""Rods, visible pivots and large swings (issue #25): a rod pendulum drawn with plain OpenCV.
+
+The clips are drawn frame by frame from the exact pendulum equation (scipy), as a
+matplotlib animation of a rod pendulum looks: a black bob on a rod from a pivot dot of the
+same colour and size, on a white background, antialiased at sub-pixel positions, written as
+MPEG-4 (OpenCV's ``VideoWriter``). The tracker gets no hints.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.special import ellipk
+
+from tbexp.sources.video import track_video
+from tbexp.sources.video._rod import bob_on_rod
+from tbexp.sources.video.detect import Detection
+from tbexp.sources.video.geometry import fit_arc, over_the_top
+
+FPS = 60.0
+W, H = 640, 480
+PIVOT = (320.0, 230.0)
+ARM = 150.0
+BOB_D = 24.0
+OMEGA0 = 2 * math.pi / 1.0  # small-amplitude angular frequency (rad/s): T0 = 1 s
+
+
+def _pendulum(theta0: float, omega_start: float, n: int, damping: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """θ(t) (rad, unwrapped) at the frame times of θ'' = −ω0² sin θ − γ θ'."""
+    t = np.arange(n) / FPS
+    sol = solve_ivp(lambda _, s: [s[1], -OMEGA0**2 * math.sin(s[0]) - damping * s[1]], (0, t[-1]), [theta0, omega_start],
+                    t_eval=t, rtol=1e-10, atol=1e-12, method="DOP853")
+    return t, sol.y[0]
+
+
+def _draw_clip(path, theta: np.ndarray) -> None:
+    """The rod pendulum at each angle: pivot dot, rod (3 px) and bob, all black, the dot the bob's size."""
+    wr = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), FPS, (W, H))
+    s = 16  # sub-pixel drawing (4 fractional bits)
+    r = int(round(0.5 * BOB_D * s))
+    p = (int(round(PIVOT[0] * s)), int(round(PIVOT[1] * s)))
+    for th in theta:
+        img = np.full((H, W, 3), 255, np.uint8)
+        b = (int(round((PIVOT[0] + ARM * math.sin(th)) * s)), int(round((PIVOT[1] + ARM * math.cos(th)) * s)))
+        cv2.line(img, p, b, (0, 0, 0), 3, cv2.LINE_AA, 4)
+        cv2.circle(img, p, r, (0, 0, 0), -1, cv2.LINE_AA, 4)
+        cv2.circle(img, b, r, (0, 0, 0), -1, cv2.LINE_AA, 4)
+        wr.write(img)
+    wr.release()
+
+
+def _angle_rms_deg(rec, theta_true: np.ndarray) -> float:
+    first = rec.meta["quality"]["first_frame"]
+    th = np.asarray(rec.theta)
+    return float(np.degrees(np.sqrt(np.mean((th - theta_true[first : first + th.size]) ** 2))))
+
+
+def test_rod_pendulum_at_120_deg_with_a_pivot_dot_tracks_angle_and_period(tmp_path):
+    theta0 = math.radians(120.0)
+    t, theta = _pendulum(theta0, 0.0, int(5.2 * FPS * 1.7))
+    path = tmp_path / "rod120.mp4"
+    _draw_clip(path, theta)
+    rec = track_video(path, figures=False)
+    period_true = 4 * float(ellipk(math.sin(0.5 * theta0) ** 2)) / OMEGA0  # exact, 1.7 s at ±120°
+    assert rec.meta["quality"]["interpolated_frames"] == 0
+    assert rec.meta["pivot_px"] == pytest.approx(PIVOT, abs=0.5)
+    assert rec.meta["arm_px"] == pytest.approx(ARM, abs=0.5)
+    assert _angle_rms_deg(rec, theta) < 0.3
+    assert rec.meta["period"] == pytest.approx(period_true, rel=2e-3)
+    assert rec.meta["quality"]["full_rotations"] == 0
+
+
+def test_full_rotations_are_reported_with_the_angle_unwrapped(tmp_path):
+    # started at the bottom fast enough to go over the top twice, then damped into a swing
+    t, theta = _pendulum(0.0, 2.3 * OMEGA0, int(6 * FPS), damping=0.25)
+    tops_true = over_the_top(theta)
+    assert tops_true.size == 2  # the drawn truth: two passes over the top
+    path = tmp_path / "rotation.mp4"
+    _draw_clip(path, theta)
+    # a level camera: the rest straight below the pivot (the swing's centre, from its few
+    # strongly damped swings, is not the subject here)
+    rec = track_video(path, figures=False, rest="vertical")
+    q = rec.meta["quality"]
+    assert q["interpolated_frames"] == 0
+    assert q["full_rotations"] == 2
+    first = q["first_frame"]
+    assert q["full_rotation_frames"] == pytest.approx((tops_true + 1).tolist(), abs=1)
+    assert float(np.max(rec.theta)) > 4 * math.pi  # unwrapped: past two turns
+    assert _angle_rms_deg(rec, theta) < 0.3
+    assert rec.meta["pivot_px"] == pytest.approx(PIVOT, abs=0.5)
+    assert first <= 5
+
+
+def test_bob_on_rod_moves_the_start_from_the_blob_centre_to_the_bob():
+    # the background model's blob of a bob with its rod: its centre lies on the rod
+    img = np.full((H, W), 255, np.uint8)
+    bob = (200.0, 300.0)
+    cv2.line(img, (320 * 16, 230 * 16), (int(bob[0] * 16), int(bob[1] * 16)), 0, 3, cv2.LINE_AA, 4)
+    cv2.circle(img, (int(bob[0] * 16), int(bob[1] * 16)), int(0.5 * BOB_D * 16), 0, -1, cv2.LINE_AA, 4)
+    bg = np.full((H // 2, W // 2), 128.0, np.float32)  # reduced by 2, brightness-normalised: the empty wall
+    det = Detection(frame=0, x=240.0, y=280.0, size=50.0, positions=(), background=bg, factor=2, changed_fraction=0.01)
+    got = bob_on_rod(img, det)
+    assert (got.x, got.y) == pytest.approx(bob, abs=1.0)
+    assert got.size == pytest.approx(BOB_D, abs=3.0)
+
+
+def test_bob_on_rod_keeps_a_round_bob_as_detected():
+    img = np.full((H, W), 255, np.uint8)
+    cv2.circle(img, (200 * 16, 300 * 16), int(0.5 * BOB_D * 16), 0, -1, cv2.LINE_AA, 4)
+    bg = np.full((H // 2, W // 2), 128.0, np.float32)
+    det = Detection(frame=0, x=200.2, y=299.9, size=24.5, positions=(), background=bg, factor=2, changed_fraction=0.01)
+    assert bob_on_rod(img, det) is det
+
+
+def test_fit_arc_of_a_swing_past_the_horizontal_finds_the_pivot():
+    th = np.radians(np.linspace(-150, 150, 400))
+    fit = fit_arc(PIVOT[0] + ARM * np.sin(th), PIVOT[1] + ARM * np.cos(th))
+    assert fit.pivot == pytest.approx(PIVOT, abs=1e-6)
+    assert fit.radius == pytest.approx(ARM, abs=1e-6)
+
+
+def test_fit_arc_rejects_a_large_arc_that_never_passes_below_the_pivot():
+    th = np.radians(np.linspace(110, 250, 400))  # over the top only: a standing, not a hanging pendulum
+    with pytest.raises(ValueError, match="never passes below"):
+        fit_arc(PIVOT[0] + ARM * np.sin(th), PIVOT[1] + ARM * np.cos(th))
