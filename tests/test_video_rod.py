@@ -37,8 +37,8 @@ def _pendulum(theta0: float, omega_start: float, n: int, damping: float = 0.0) -
     return t, sol.y[0]
 
 
-def _draw_clip(path, theta: np.ndarray) -> None:
-    """The rod pendulum at each angle: pivot dot, rod (3 px) and bob, all black, the dot the bob's size."""
+def _draw_clip(path, theta: np.ndarray, rod_px: int = 3) -> None:
+    """The rod pendulum at each angle: pivot dot, rod (``rod_px`` wide) and bob, all black, the dot the bob's size."""
     wr = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), FPS, (W, H))
     s = 16  # sub-pixel drawing (4 fractional bits)
     r = int(round(0.5 * BOB_D * s))
@@ -46,7 +46,7 @@ def _draw_clip(path, theta: np.ndarray) -> None:
     for th in theta:
         img = np.full((H, W, 3), 255, np.uint8)
         b = (int(round((PIVOT[0] + ARM * math.sin(th)) * s)), int(round((PIVOT[1] + ARM * math.cos(th)) * s)))
-        cv2.line(img, p, b, (0, 0, 0), 3, cv2.LINE_AA, 4)
+        cv2.line(img, p, b, (0, 0, 0), rod_px, cv2.LINE_AA, 4)
         cv2.circle(img, p, r, (0, 0, 0), -1, cv2.LINE_AA, 4)
         cv2.circle(img, b, r, (0, 0, 0), -1, cv2.LINE_AA, 4)
         wr.write(img)
@@ -65,13 +65,25 @@ def test_rod_pendulum_at_120_deg_with_a_pivot_dot_tracks_angle_and_period(tmp_pa
     path = tmp_path / "rod120.mp4"
     _draw_clip(path, theta)
     rec = track_video(path, figures=False)
-    period_true = 4 * float(ellipk(math.sin(0.5 * theta0) ** 2)) / OMEGA0  # exact, 1.7 s at ±120°
+    period_true = 4 * float(ellipk(math.sin(0.5 * theta0) ** 2)) / OMEGA0  # exact: 1.373 s at ±120° (1 s small)
     assert rec.meta["quality"]["interpolated_frames"] == 0
     assert rec.meta["pivot_px"] == pytest.approx(PIVOT, abs=0.5)
     assert rec.meta["arm_px"] == pytest.approx(ARM, abs=0.5)
     assert _angle_rms_deg(rec, theta) < 0.3
     assert rec.meta["period"] == pytest.approx(period_true, rel=2e-3)
     assert rec.meta["quality"]["full_rotations"] == 0
+
+
+def test_thick_rod_template_turns_with_the_rod(tmp_path):
+    # a rod a third of the bob's width: the template's stub of it points elsewhere at each
+    # angle; turned with the rod the angle is 0.035° rms, the template as cut gives 0.09°
+    theta0 = math.radians(120.0)
+    t, theta = _pendulum(theta0, 0.0, int(5.2 * FPS * 1.7))
+    path = tmp_path / "thick.mp4"
+    _draw_clip(path, theta, rod_px=8)
+    rec = track_video(path, figures=False)
+    assert rec.meta["quality"]["interpolated_frames"] == 0
+    assert _angle_rms_deg(rec, theta) < 0.06
 
 
 def test_full_rotations_are_reported_with_the_angle_unwrapped(tmp_path):

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..calibration import fit_circle
 from .detect import Detection
+from .locate import fill_holes
 from .look import normalise_brightness
 from .match import Matcher, reduce_block
 
@@ -36,12 +37,23 @@ __all__ = ["ROD_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "LOOKALIKE_SCORE"
 #: The blob's inscribed diameter below this fraction of its area's diameter: a thin part
 #: (a rod) is attached to the bob, and the bob is the blob's thickest part.
 ROD_RATIO = 0.6
+#: The blob is the pixels whose difference from the background exceeds this fraction of its strongest (and 6 noise σ).
+MASK_LEVEL = 0.2
+#: ... and its part beyond the bob is at most this fraction of the bob's radius thick (half its width).
+ROD_THICKNESS = 0.45
+#: ... and at least this many of the bob's radii long.
+ROD_LENGTH = 2.0
+_DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 #: The template is turned in steps of this many degrees.
 TURN_STEP_DEG = 3.0
 #: The pivot is taken from the track once the arc spans this many degrees about the fitted centre.
 PIVOT_MIN_SPAN_DEG = 25.0
 #: ... and the points scatter about the circle by less than this fraction of its radius.
 PIVOT_MAX_SCATTER = 0.01
+#: A template that correlates with itself turned by :data:`SYMMETRY_TURN_DEG` at least this
+#: well looks the same at any angle (a plain ball, a ball with a central mark): it is not turned.
+SYMMETRIC_SCORE = 0.94
+SYMMETRY_TURN_DEG = 30.0
 #: Frames between refits of the pivot.
 PIVOT_REFIT_EVERY = 25
 #: At most this many of the latest points make the fit.
@@ -88,7 +100,8 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
     """The detection moved to the bob itself if its blob is a bob with a rod; else ``det`` as it is.
 
     The frame of the detection is reduced and normalised as the detection's frames were,
-    differenced from its background and thresholded at half the blob's strongest difference;
+    differenced from its background and thresholded at :data:`MASK_LEVEL` of the blob's strongest difference (a highlight, a
+    reflection and a dark rim are all the bob; holes filled);
     of the blob under the detection's centre (or the nearest), the distance transform's ridge
     (the points within a pixel of its maximum) is the bob's centre, twice the maximum its
     diameter. Only if that diameter is below :data:`ROD_RATIO` of the detection's size (a
@@ -104,9 +117,8 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
     ya, yb, xa, xb = max(0, int(cy) - r0), min(h, int(cy) + r0 + 1), max(0, int(cx) - r0), min(w, int(cx) + r0 + 1)
     if yb <= ya or xb <= xa:
         return det
-    level = 0.5 * float(diff[ya:yb, xa:xb].max())
-    if not level > 6.0:
-        return det
+    noise = 6.0 * 1.4826 * float(np.median(diff[::2, ::2]))  # 6 σ of the frame's difference (most of it is background)
+    level = max(6.0, noise, MASK_LEVEL * float(diff[ya:yb, xa:xb].max()))
     mask = (diff > level).astype(np.uint8)
     n, lab = cv2.connectedComponents(mask, connectivity=8)
     near = lab[ya:yb, xa:xb]
@@ -114,8 +126,8 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
         return det
     ys, xs = np.nonzero(near)
     j = int(near[ys, xs][np.argmin(np.hypot(xs + xa - cx, ys + ya - cy))])
-    blob = (lab == j).astype(np.uint8)
-    dist = cv2.distanceTransform(cv2.copyMakeBorder(blob, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0), cv2.DIST_L2, 5)[1:-1, 1:-1]
+    blob = fill_holes(cv2.morphologyEx((lab == j).astype(np.uint8), cv2.MORPH_CLOSE, _DISC3))  # a highlight, reflections: the bob
+    dist = _distance(blob)
     dmax = float(dist.max())
     diameter = 2.0 * dmax * f
     if not diameter < ROD_RATIO * det.size or dmax < 1.5:
@@ -123,15 +135,39 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
     ry, rx = np.nonzero(dist >= dmax - 1.0)
     wts = dist[ry, rx] - (dmax - 1.0) + 1e-3
     bx, by = float((rx * wts).sum() / wts.sum()), float((ry * wts).sum() / wts.sum())
-    # the bob's silhouette, the ridge's disc: its centre from the blob's pixels within it (sub-pixel)
+    # the blob beyond the bob must hold a rod: a long thin piece (a blob that is only a part of a
+    # ball, or pieces as thick as its thickest, is not a bob with a rod)
     dd = np.hypot(np.arange(w)[None, :] - bx, np.arange(h)[:, None] - by)
-    disc = blob.astype(bool) & (dd <= dmax + 0.5)
-    wd = diff * disc
-    s = float(wd.sum())
-    if s > 0:
-        yy, xx = np.nonzero(disc)
-        bx, by = float((xx * wd[yy, xx]).sum() / s), float((yy * wd[yy, xx]).sum() / s)
-    return dataclasses.replace(det, x=bx * f + 0.5 * (f - 1), y=by * f + 0.5 * (f - 1), size=float(diameter + f))
+    rest = (blob.astype(bool) & (dd > 1.5 * dmax + 1.0)).astype(np.uint8)
+    n_rest, lab_rest, stats, _ = cv2.connectedComponentsWithStats(rest, connectivity=8)
+    if n_rest < 2:
+        return det
+    rod = (lab_rest == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
+    pts = cv2.findNonZero(rod)
+    length = max(cv2.minAreaRect(pts)[1])
+    if length < ROD_LENGTH * dmax or float(_distance(rod).max()) > ROD_THICKNESS * dmax:
+        return det
+    # the bob's silhouette, the ridge's disc: its centre from the blob's pixels within it (sub-pixel)
+    # its size: the area of the disc around it, each pixel counted by its difference over the
+    # bob's full contrast (the antialiased or blurred edge in part)
+    disc = dd <= dmax + 2.0
+    inner = dd <= 0.7 * dmax
+    full = float(np.percentile(diff[inner], 90)) if np.any(inner) else 0.0
+    if full > 0:
+        diameter = 2.0 * math.sqrt(float((np.minimum(diff / full, 1.0) * disc).sum()) / math.pi) * f
+    # its centre: the blob's pixels within the ridge's disc, weighted by their difference
+    core = blob.astype(bool) & (dd <= dmax + 0.5)
+    wd = diff * core
+    sw = float(wd.sum())
+    if sw > 0:
+        yy, xx = np.nonzero(core)
+        bx, by = float((xx * wd[yy, xx]).sum() / sw), float((yy * wd[yy, xx]).sum() / sw)
+    return dataclasses.replace(det, x=bx * f + 0.5 * (f - 1), y=by * f + 0.5 * (f - 1), size=float(diameter))
+
+
+def _distance(mask: np.ndarray) -> np.ndarray:
+    """Each pixel's distance to the nearest pixel outside ``mask`` (uint8; beyond the frame's edge is outside)."""
+    return cv2.distanceTransform(cv2.copyMakeBorder(mask, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0), cv2.DIST_L2, 5)[1:-1, 1:-1]
 
 
 def _wrap(a: float) -> float:
@@ -207,10 +243,22 @@ class TurningTemplate:
         self.shape = shape
         self.angle0: float | None = None  # the rod's angle when the template was cut
         self._turned: dict[int, Matcher] = {0: base}
+        self.turns = self._self_correlation(SYMMETRY_TURN_DEG) < SYMMETRIC_SCORE  # else it looks the same at any angle
+
+    def _self_correlation(self, deg: float) -> float:
+        """The masked correlation of the template with itself turned by ``deg``."""
+        b, other = self.base, self._turn(deg)
+        m = np.ones_like(b.t) if b.mask is None else np.minimum(b.mask, other.mask)
+        w = m > 0.5
+        if w.sum() < 9:
+            return 1.0
+        a, c = b.t[w] - b.t[w].mean(), other.t[w] - other.t[w].mean()
+        den = float(np.sqrt((a * a).sum() * (c * c).sum()))
+        return float((a * c).sum() / den) if den > 0 else 1.0
 
     def at(self, angle: float | None) -> Matcher:
         """The matcher for the rod at ``angle`` (rad about the pivot; ``None``: the template as cut)."""
-        if angle is None or self.angle0 is None:
+        if angle is None or self.angle0 is None or not self.turns:
             return self.base
         key = int(round(math.degrees(_wrap(angle - self.angle0)) / TURN_STEP_DEG)) % int(round(360 / TURN_STEP_DEG))
         got = self._turned.get(key)
