@@ -102,6 +102,10 @@ def _track(args) -> None:
         print(f"  confidence min {q['min_confidence']:.2f} median {q['median_confidence']:.2f}, "
               f"{q['interpolated_frames']} frames interpolated, {q['redetected_frames']} re-detected, "
               f"variable frame rate: {'yes (resampled)' if q['variable_frame_rate'] else 'no'}")
+        if q.get("full_rotations"):
+            frames = ", ".join(str(k) for k in q["full_rotation_frames"][:8]) + (" …" if q["full_rotations"] > 8 else "")
+            print(f"  {q['full_rotations']} full rotation(s): over the top at frame(s) {frames}; theta is unwrapped "
+                  f"(past ±180 deg), period from the {q['period_kind']}")
         if args.sheet:
             with open(args.sheet, "wb") as fh:
                 fh.write(mt["figures"]["video_track.png"])
