@@ -56,8 +56,10 @@ SYMMETRIC_SCORE = 0.94
 SYMMETRY_TURN_DEG = 30.0
 #: Frames between refits of the pivot.
 PIVOT_REFIT_EVERY = 25
-#: At most this many of the latest points make the fit.
+#: The latest this many points are kept ...
 PIVOT_POINTS = 2000
+#: ... and about this many of them, evenly spread, make the fit.
+PIVOT_FIT_POINTS = 400
 #: A place of the static background (the detection's median) where the bob's template
 #: correlates at least this well is a look-alike of the bob that does not move (a pivot mark
 #: of the bob's colour and size): the re-detection's searches never take it for the bob.
@@ -197,7 +199,7 @@ class PivotEstimate:
             self._refit()
 
     def _refit(self) -> None:
-        p = np.asarray(self._pts, float)
+        p = np.asarray(self._pts[:: max(1, len(self._pts) // PIVOT_FIT_POINTS)], float)  # a sample along the track
         x, y = p[:, 0], p[:, 1]
         if float(np.ptp(x)) + float(np.ptp(y)) < 4.0:
             return

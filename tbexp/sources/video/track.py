@@ -13,7 +13,11 @@
    normalised cross-correlation (:mod:`.match`, sub-pixel peak; near the prediction by a hill
    climb of the one-place correlation, :meth:`~.match.Matcher.near`); the peak value is the
    frame's confidence. Each match is then moved to the centre of the bob's silhouette
-   (:func:`~.locate.silhouette_near`, on a reduced window of the bob's size);
+   (:func:`~.locate.silhouette_near`, on a reduced window of the bob's size). Rods and
+   large swings (:mod:`._rod`): a bob on a rod starts at the moving blob's thickest part, not
+   its centre; once a circle fitted to the track so far fixes the pivot, the predictor runs
+   along the circle and a template that is not round (a rod's stub) turns with the rod; a
+   static look-alike of the bob (a pivot mark) is never taken by the widened searches;
 3. **one localisation for the rest**: after :data:`WARMUP_FRAMES` frames the frame-to-frame
    jitter of both tracks (template, silhouette) says which one is better; if one is
    clearly better, only it is computed from then on. With the silhouette, a frame is
