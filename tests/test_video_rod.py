@@ -157,3 +157,20 @@ def test_predictor_runs_along_the_circle_once_the_arc_fixes_the_pivot():
     straight = _predict(hist, 30)
     assert math.hypot(on_circle[0] - x[30], on_circle[1] - y[30]) < 1e-6
     assert math.hypot(straight[0] - x[30], straight[1] - y[30]) > 1.0  # the chord's error the circle avoids
+
+
+def test_a_clip_that_ends_rotating_reports_the_revolution_time(tmp_path):
+    from scipy.integrate import quad
+
+    omega_start = 2.5 * OMEGA0  # over the top every revolution, undamped
+    t, theta = _pendulum(0.0, omega_start, int(4 * FPS))
+    path = tmp_path / "revolving.mp4"
+    _draw_clip(path, theta)
+    rec = track_video(path, figures=False, rest="vertical")
+    # the exact revolution time: θ'² = ω_s² − 2 ω0² (1 − cos θ)
+    t_rev = quad(lambda a: 1 / math.sqrt(omega_start**2 - 2 * OMEGA0**2 * (1 - math.cos(a))), 0, 2 * math.pi)[0]
+    q = rec.meta["quality"]
+    assert q["full_rotations"] == over_the_top(theta).size == 8
+    assert q["period_kind"] == "revolution"
+    assert rec.meta["period"] == pytest.approx(t_rev, rel=1e-4)
+    assert _angle_rms_deg(rec, theta) < 0.1

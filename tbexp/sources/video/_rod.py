@@ -36,7 +36,7 @@ __all__ = ["ROD_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "LOOKALIKE_SCORE"
 
 #: The blob's inscribed diameter below this fraction of its area's diameter: a thin part
 #: (a rod) is attached to the bob, and the bob is the blob's thickest part.
-ROD_RATIO = 0.6
+ROD_RATIO = 0.85
 #: The blob is the pixels whose difference from the background exceeds this fraction of its strongest (and 6 noise σ).
 MASK_LEVEL = 0.2
 #: ... and its part beyond the bob is at most this fraction of the bob's radius thick (half its width).

@@ -82,7 +82,11 @@ def _period(t: np.ndarray, theta: np.ndarray, tops: np.ndarray, noise: float) ->
     sign = np.sign(theta[tops + 1] - theta[tops])
     same = tops[sign == sign[-1]]
     if same.size >= 2:
-        return float((t[same[-1]] - t[same[0]]) / (same.size - 1)), int(same.size - 1), "revolution"
+        # each pass's time, interpolated to where the angle crosses the top (an odd multiple of π)
+        a, b = theta[same], theta[same + 1]
+        top = (2.0 * np.floor((np.maximum(a, b) + math.pi) / (2 * math.pi)) - 1.0) * math.pi
+        tc = t[same] + (top - a) / (b - a) * (t[same + 1] - t[same])
+        return float((tc[-1] - tc[0]) / (same.size - 1)), int(same.size - 1), "revolution"
     return float("nan"), 0, "swing"
 
 
