@@ -149,7 +149,7 @@ def test_predictor_runs_along_the_circle_once_the_arc_fixes_the_pivot():
     th = 0.2 * np.arange(40) - 2.0
     x, y = PIVOT[0] + ARM * np.sin(th), PIVOT[1] + ARM * np.cos(th)
     est = PivotEstimate()
-    for a, b in zip(x[:30], y[:30]):
+    for a, b in zip(x[:30], y[:30], strict=True):
         est.add(a, b)
     assert est.centre == pytest.approx(PIVOT, abs=1e-6)
     hist = [(k, x[k], y[k]) for k in (27, 28, 29)]

@@ -250,7 +250,7 @@ class TurningTemplate:
     def _self_correlation(self, deg: float) -> float:
         """The masked correlation of the template with itself turned by ``deg``."""
         b, other = self.base, self._turn(deg)
-        m = np.ones_like(b.t) if b.mask is None else np.minimum(b.mask, other.mask)
+        m = np.ones_like(b.t) if b.mask is None or other.mask is None else np.minimum(b.mask, other.mask)
         w = m > 0.5
         if w.sum() < 9:
             return 1.0

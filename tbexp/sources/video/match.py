@@ -13,6 +13,7 @@ kernels (:mod:`._match_kernels`).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import cv2
 import numpy as np
@@ -216,7 +217,7 @@ class Matcher:
                 for x, y, r in exclude]
 
     def _coarse_at(self, roi: np.ndarray, template: np.ndarray, mask: np.ndarray | None,
-                   exclude: list[tuple[float, float, float]] = ()) -> Match | None:
+                   exclude: Sequence[tuple[float, float, float]] = ()) -> Match | None:
         """The best match over ``roi``, coarse to fine: the whole region at half the working scale, then a climb at full scale from each of the two best coarse places.
 
         OpenCV's masked correlation over a whole frame costs milliseconds; the plain one at half

@@ -384,7 +384,7 @@ def track_auto(
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
                 pred = pivot.predict(hist, k) or _predict(hist, k)
-                if pivot.centre is not None:
+                if pivot.centre is not None and turning is not None:
                     if turning.angle0 is None:
                         turning.angle0 = pivot.angle(det.x, det.y)
                     matcher = turning.at(pivot.angle(pred[0], pred[1]))
