@@ -174,3 +174,16 @@ def test_a_clip_that_ends_rotating_reports_the_revolution_time(tmp_path):
     assert q["period_kind"] == "revolution"
     assert rec.meta["period"] == pytest.approx(t_rev, rel=1e-4)
     assert _angle_rms_deg(rec, theta) < 0.1
+
+
+def test_bob_on_rod_finds_a_small_bob_at_full_resolution():
+    # an 8 px bob on a 2 px rod: 4 px and a fraction of a px in the detection's reduced frame
+    img = np.full((H, W), 255, np.uint8)
+    bob = (450.0, 155.0)
+    cv2.line(img, (320 * 16, 230 * 16), (int(bob[0] * 16), int(bob[1] * 16)), 0, 2, cv2.LINE_AA, 4)
+    cv2.circle(img, (int(bob[0] * 16), int(bob[1] * 16)), 4 * 16, 0, -1, cv2.LINE_AA, 4)
+    bg = np.full((H // 2, W // 2), 128.0, np.float32)
+    det = Detection(frame=0, x=393.0, y=188.0, size=29.0, positions=(), background=bg, factor=2, changed_fraction=0.01)
+    got = bob_on_rod(img, det)
+    assert (got.x, got.y) == pytest.approx(bob, abs=1.0)
+    assert got.size == pytest.approx(8.0, abs=2.0)

@@ -39,8 +39,10 @@ __all__ = ["ROD_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "LOOKALIKE_SCORE"
 ROD_RATIO = 0.85
 #: The blob is the pixels whose difference from the background exceeds this fraction of its strongest (and 6 noise σ).
 MASK_LEVEL = 0.2
-#: ... and its part beyond the bob is at most this fraction of the bob's radius thick (half its width).
+#: ... and its part beyond the bob is at most this fraction of the bob's radius thick (half its mean width).
 ROD_THICKNESS = 0.45
+#: A blob smaller than this (reduced px across) is looked at in the full-resolution frame.
+SMALL_BLOB = 16.0
 #: ... and at least this many of the bob's radii long.
 ROD_LENGTH = 2.0
 _DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
@@ -107,11 +109,21 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
     of the blob under the detection's centre (or the nearest), the distance transform's ridge
     (the points within a pixel of its maximum) is the bob's centre, twice the maximum its
     diameter. Only if that diameter is below :data:`ROD_RATIO` of the detection's size (a
-    round or motion-smeared bob fills its blob) is the detection replaced.
+    round or motion-smeared bob fills its blob), the rest of the blob holds a long thin piece
+    (the rod) and the bob lies a quarter of its diameter or more from the detection's centre
+    (a ball whose string did not pull the blob's centre off it keeps its detection), is the
+    detection replaced. A blob of fewer than :data:`SMALL_BLOB` reduced px is looked at in the
+    full-resolution frame (the detection's background taken to it).
     """
     f = det.factor
-    red = normalise_brightness(reduce_block(luma, f))
-    bg = det.background
+    if f > 1 and det.size / f < SMALL_BLOB:  # a blob of a few reduced px (a small bob's rod is under a px there): at full resolution
+        h0, w0 = det.background.shape
+        red = normalise_brightness(luma)
+        bg = cv2.resize(det.background, (w0 * f, h0 * f), interpolation=cv2.INTER_LINEAR)
+        f = 1
+    else:
+        red = normalise_brightness(reduce_block(luma, f))
+        bg = det.background
     h, w = min(red.shape[0], bg.shape[0]), min(red.shape[1], bg.shape[1])
     diff = np.abs(red[:h, :w] - bg[:h, :w])
     cx, cy = (det.x - 0.5 * (f - 1)) / f, (det.y - 0.5 * (f - 1)) / f
@@ -147,7 +159,8 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
     rod = (lab_rest == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
     pts = cv2.findNonZero(rod)
     length = max(cv2.minAreaRect(pts)[1])
-    if length < ROD_LENGTH * dmax or float(_distance(rod).max()) > ROD_THICKNESS * dmax:
+    width = float(np.count_nonzero(rod)) / max(length, 1.0)  # its mean width (the junctions, a blurred end do not count much)
+    if length < ROD_LENGTH * dmax or width > 2.0 * ROD_THICKNESS * dmax:
         return det
     # the bob's silhouette, the ridge's disc: its centre from the blob's pixels within it (sub-pixel)
     # its size: the area of the disc around it, each pixel counted by its difference over the
@@ -164,7 +177,10 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
     if sw > 0:
         yy, xx = np.nonzero(core)
         bx, by = float((xx * wd[yy, xx]).sum() / sw), float((yy * wd[yy, xx]).sum() / sw)
-    return dataclasses.replace(det, x=bx * f + 0.5 * (f - 1), y=by * f + 0.5 * (f - 1), size=float(diameter))
+    x, y = bx * f + 0.5 * (f - 1), by * f + 0.5 * (f - 1)
+    if math.hypot(x - det.x, y - det.y) < 0.25 * diameter:  # the detection is on the bob already (a ball on a string)
+        return det
+    return dataclasses.replace(det, x=x, y=y, size=float(diameter))
 
 
 def _distance(mask: np.ndarray) -> np.ndarray:
