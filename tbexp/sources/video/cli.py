@@ -258,6 +258,10 @@ def _track(args) -> int:
               f"variable frame rate: {'yes (resampled)' if q['variable_frame_rate'] else 'no'}")
         for line in q.get("container", []):
             print(f"  container: {line}")
+        if q.get("full_rotations"):
+            frames = ", ".join(str(k) for k in q["full_rotation_frames"][:8]) + (" …" if q["full_rotations"] > 8 else "")
+            print(f"  {q['full_rotations']} full rotation(s): over the top at frame(s) {frames}; theta is unwrapped "
+                  f"(past ±180 deg), period from the {q['period_kind']}")
         if args.sheet:
             with open(args.sheet, "wb") as fh:
                 fh.write(mt["figures"]["video_track.png"])

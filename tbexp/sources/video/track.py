@@ -13,7 +13,11 @@
    normalised cross-correlation (:mod:`.match`, sub-pixel peak; near the prediction by a hill
    climb of the one-place correlation, :meth:`~.match.Matcher.near`); the peak value is the
    frame's confidence. Each match is then moved to the centre of the bob's silhouette
-   (:func:`~.locate.silhouette_near`, on a reduced window of the bob's size);
+   (:func:`~.locate.silhouette_near`, on a reduced window of the bob's size). Rods and
+   large swings (:mod:`._rod`): a bob on a rod starts at the moving blob's thickest part, not
+   its centre; once a circle fitted to the track so far fixes the pivot, the predictor runs
+   along the circle and a template that is not round (a rod's stub) turns with the rod; a
+   static look-alike of the bob (a pivot mark) is never taken by the widened searches;
 3. **one localisation for the rest**: after :data:`WARMUP_FRAMES` frames the frame-to-frame
    jitter of both tracks (template, silhouette) says which one is better; if one is
    clearly better, only it is computed from then on. With the silhouette, a frame is
@@ -38,6 +42,7 @@ import numpy as np
 
 from ..errors import TrackingError
 from ._track_motion import CameraPath, track_by_motion, wants_motion
+from ._rod import PivotEstimate, TurningTemplate, bob_on_rod, static_lookalikes
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
 from .io import FramePass, StreamReport, VideoInfo, with_opencv_threads
@@ -169,11 +174,13 @@ def _median(v: list[float]) -> float:
 
 def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, float, float], err: float,
             blur_frac: float, scores: tuple[float, float], explore: bool = True,
-            last_score: float = 1.0, offset: tuple[float, float] = (0.0, 0.0)) -> tuple[tuple | None, float, bool]:
+            last_score: float = 1.0, offset: tuple[float, float] = (0.0, 0.0), exclude=()) -> tuple[tuple | None, float, bool]:
     """The template search near the prediction; widened to the predicted motion, then to the whole frame, if the bob is not found.
 
     ``offset``: the template's match less the point the track follows (the silhouette
-    centre), last seen: the search is centred on the prediction plus it. Returns the match,
+    centre), last seen: the search is centred on the prediction plus it. ``exclude``: the
+    static look-alikes of the bob (:func:`~._rod.static_lookalikes`), never taken by the
+    widened searches. Returns the match,
     the motion blur's length and whether the search was widened.
     """
     min_score, redetect_score = scores
@@ -182,11 +189,11 @@ def _search(matcher: Matcher, luma: np.ndarray, hist: list, pred: tuple[float, f
     hit, blur_frac = match_near(matcher, luma, hist, pred, 3.0 * err / f + 2.0, blur_frac, explore, last_score, offset)
     widened = hit is None or hit[2] < min_score or hit[3]
     if widened:
-        wide = matcher.at(luma, px + offset[0], py + offset[1], (4.0 * speed + 3.0 * err) / f + side)
+        wide = matcher.at(luma, px + offset[0], py + offset[1], (4.0 * speed + 3.0 * err) / f + side, exclude=exclude)
         if wide is not None and (hit is None or wide[2] > hit[2]):
             hit = wide
-        if hit is None or hit[2] < min_score:
-            glob = matcher.at(luma, 0.5 * luma.shape[1], 0.5 * luma.shape[0], 0.5 * max(luma.shape) / f)
+        if hit is None or hit[2] < min_score or hit[3]:  # not found, or on the region's edge (the bob beyond it)
+            glob = matcher.at(luma, 0.5 * luma.shape[1], 0.5 * luma.shape[0], 0.5 * max(luma.shape) / f, exclude=exclude)
             if glob is not None and glob[2] >= redetect_score and (hit is None or glob[2] > hit[2]):
                 hit = glob
     return hit, blur_frac, widened
@@ -378,8 +385,6 @@ def track_auto(
         trk = track_by_motion(fp, det, n_stills)
         _check_lost(trk.x_px, trk.frames, min_score, path)
         return trk
-    f = max(1, int(det.size // WORK_DIAMETER))
-    side = max(7, int(round(1.15 * det.size / f)) | 1)
 
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
     if fp.pattern is not None:  # repeated frames are not delivered
@@ -403,16 +408,28 @@ def track_auto(
     dark = True
     probe: slice | None = None  # a fixed sample of rows for the frame brightness (the flicker report)
     cam = CameraPath(det) if CameraPath.wanted(det) else None  # a moving camera: followed frame by frame
+    pivot = PivotEstimate()  # the pivot from the track so far: the predictor along the circle, the template turned with the rod
+    turning: TurningTemplate | None = None
+    lookalikes: list[tuple[float, float, float]] = []  # static places that look like the bob (a pivot mark)
     try:
         for k, frame in fp.frames(det.frame):
             luma = as_luma(frame)
             if matcher is None:
+                det = bob_on_rod(luma, det)  # a bob on a rod: the blob's thickest part, not the blob's centre
+                f = max(1, int(det.size // WORK_DIAMETER))
+                side = max(7, int(round(1.15 * det.size / f)) | 1)
                 matcher, dark = start(luma, det, f, side, mask_scale, path, k)
                 template = matcher.t
+                turning = TurningTemplate(matcher, luma.shape)
+                lookalikes = static_lookalikes(det, matcher, redetect_score)
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
-                pred = _predict(hist, k)
+                pred = pivot.predict(hist, k) or _predict(hist, k)
+                if pivot.centre is not None and turning is not None:
+                    if turning.angle0 is None:
+                        turning.angle0 = pivot.angle(det.x, det.y)
+                    matcher = turning.at(pivot.angle(pred[0], pred[1]))
                 speed = pred[2]
                 hit = None
                 if mode == "silhouette" and hist and hist[-1][0] == k - 1:
@@ -422,7 +439,7 @@ def track_auto(
                 if not fast:
                     explore = len(frames) < BLUR_WARMUP_FRAMES or k % BLUR_EXPLORE_EVERY == 0
                     hit, blur_frac, widened = _search(matcher, luma, hist, pred, err, blur_frac, (min_score, redetect_score),
-                                                      explore, sc[-1] if sc else 1.0, offset)
+                                                      explore, sc[-1] if sc else 1.0, offset, lookalikes)
                     if widened:
                         research.append(k)
             frames.append(k)
@@ -442,6 +459,7 @@ def track_auto(
                     err = 0.7 * err + 0.3 * e if e < 10 * err + 5 * f else err
                 hist.append((k, hit[0], hit[1]))
                 del hist[:-3]
+                pivot.add(hit[0], hit[1])
                 xs.append(hit[0])
                 ys.append(hit[1])
                 xr.append(raw[0])
