@@ -81,3 +81,16 @@ def interrupt_after_first_result(cmd: list[str], cwd: Path, runs: Path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     return proc, err
+
+
+def real_clips_dir():
+    """The real clips with reference tracks: ``$TBEXP_REAL_CLIPS``, else ``../shared/real-clips``
+    beside the checkout (where CI puts its copy), else ``/work/shared/real-clips``; ``None`` if none is there."""
+    import os
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    for p in (os.environ.get("TBEXP_REAL_CLIPS"), root.parent / "shared" / "real-clips", "/work/shared/real-clips"):
+        if p and Path(p).is_dir():
+            return Path(p)
+    return None

@@ -13,6 +13,7 @@ import fractions
 import cv2
 import numpy as np
 import pytest
+from helpers import real_clips_dir
 
 import tbexp
 from tbexp.sources import VideoError, render_video, track_video
@@ -221,12 +222,7 @@ def test_repeated_frames_finds_none_in_a_swing_that_slows_at_its_turning_points(
 
 
 def _real_clips():
-    from pathlib import Path
-
-    for p in (Path("/work/shared/real-clips"), Path(__file__).resolve().parents[2] / "shared" / "real-clips"):
-        if p.is_dir():
-            return p
-    return None
+    return real_clips_dir()
 
 
 @pytest.mark.skipif(_real_clips() is None, reason="no real-clips folder (../shared/real-clips) here")

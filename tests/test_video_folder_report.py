@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import real_clips_dir
 
 from tbexp.sources.video.cli import REPORT_COLUMNS
 from tbexp.sources.video.cli import main as video_main
@@ -143,11 +144,8 @@ def test_the_accuracy_script_fails_a_track_on_the_wrong_time_base(referenced, tm
     assert tool.main([str(dst)]) == 1
 
 
-def _real_clips() -> Path | None:
-    for p in (Path("/work/shared/real-clips"), ROOT.parent / "shared" / "real-clips"):
-        if p.is_dir() and any(p.glob("*.truth.npz")):
-            return p
-    return None
+def _real_clips():
+    return real_clips_dir()
 
 
 @pytest.mark.slow

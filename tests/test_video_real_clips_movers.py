@@ -1,7 +1,7 @@
 """The shared real clips with several movers or a moving camera, with no hints (skipped where the folder is absent).
 
 Each track is compared with the clip's independent reference track in time (interpolated
-onto its timestamps), by ``scripts/real_clips_accuracy.py``: correlation of the horizontal
+onto its timestamps), by ``tools/real_clip_compare.py``: correlation of the horizontal
 position (and of the angle about the reference's per-frame pivot) and the period.
 """
 
@@ -12,11 +12,12 @@ import os
 from pathlib import Path
 
 import pytest
+from helpers import real_clips_dir
 
-CLIPS = Path(os.environ.get("TBEXP_REAL_CLIPS", "/work/shared/real-clips"))
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "real_clips_accuracy.py"
+CLIPS = real_clips_dir() or Path("/nonexistent/real-clips")
+SCRIPT = Path(__file__).resolve().parents[1] / "tools" / "real_clip_compare.py"
 
-pytestmark = pytest.mark.skipif(not CLIPS.is_dir(), reason=f"{CLIPS} is absent")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not CLIPS.is_dir(), reason=f"{CLIPS} is absent")]
 
 
 def _compare(name, **options):

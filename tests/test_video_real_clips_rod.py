@@ -2,7 +2,7 @@
 
 The arcs are too flat for a circle fit (sagittae 0.5-1.6 px); the pivot comes from the rods'
 lines (:mod:`tbexp.sources.video._rod_pivot`). tbexp's θ is compared with the independent
-reference's ``theta_deg`` / ``theta2_deg`` in time by ``scripts/real_clips_accuracy.py``.
+reference's ``theta_deg`` / ``theta2_deg`` in time by ``tools/real_clip_compare.py``.
 Skipped where the folder (or the clip) is absent.
 """
 
@@ -13,12 +13,13 @@ import os
 from pathlib import Path
 
 import pytest
+from helpers import real_clips_dir
 
-CLIPS = Path(os.environ.get("TBEXP_REAL_CLIPS", "/work/shared/real-clips"))
+CLIPS = real_clips_dir() or Path("/nonexistent/real-clips")
 CLIP = CLIPS / "two-rod-pendulums-iphone-30fps.mov"
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "real_clips_accuracy.py"
+SCRIPT = Path(__file__).resolve().parents[1] / "tools" / "real_clip_compare.py"
 
-pytestmark = pytest.mark.skipif(not CLIP.exists(), reason=f"{CLIP} is absent")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not CLIP.exists(), reason=f"{CLIP} is absent")]
 
 
 def _compare(**options):

@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import real_clips_dir
 
-CLIPS = Path(os.environ.get("TBEXP_REAL_CLIPS", "/work/shared/real-clips"))
+CLIPS = real_clips_dir() or Path("/nonexistent/real-clips")
 CLIP = CLIPS / "animation-100fps-large-swing.mp4"
 
 pytestmark = [

@@ -1,8 +1,10 @@
-"""Accuracy of ``method="auto"`` on the real clips against their reference tracks.
+"""One real clip against its reference track, in detail, with hints if given (the folder table is
+``tools/real_clips_accuracy.py``): which pendulum was tracked, the pivot's method and place, the
+angle in the scene's and in the frame's axes, the camera's motion.
 
 ::
 
-    python scripts/real_clips_accuracy.py [/work/shared/real-clips] [--bob N] [--start X,Y] [clip ...]
+    python tools/real_clip_compare.py [FOLDER] [--bob N] [--start X,Y] [clip ...]
 
 For each clip with a ``<clip>.truth.npz``: the track (no hints unless given), interpolated onto
 the reference's timestamps, and its correlation with the reference's horizontal position and
