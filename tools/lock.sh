@@ -20,6 +20,6 @@ echo "lock: resolving tbexp[$EXTRAS] in a fresh venv (about 2 minutes)..."
   echo "# The resolved environment that CI tested: tools/lock.sh (make lock) writes it; do not edit."
   echo "# $("$tmp/venv/bin/python" -c 'import platform,sys; print(f"CPython {platform.python_version()} on {sys.platform}-{platform.machine()}")'), extras: $EXTRAS"
   echo "pip==$("$tmp/venv/bin/python" -m pip --version | awk '{print $2}')"
-  "$tmp/venv/bin/python" -m pip freeze --all --exclude-editable | grep -viE '^(tbexp|pip)==' | LC_ALL=C sort -f
+  "$tmp/venv/bin/python" -m pip freeze --all --exclude-editable | grep -viE '^(tbexp|pip)( @|==)' | LC_ALL=C sort -f
 } > requirements/lock.txt
 echo "lock: wrote requirements/lock.txt ($(grep -vc '^#' requirements/lock.txt) packages)"
