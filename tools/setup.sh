@@ -8,12 +8,17 @@ venv=$1 lock=$2 extras=$3 py=${4:-python3}
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 n=$(grep -c '^[A-Za-z0-9]' "$lock")
+tty=0; [ -t 1 ] && tty=1  # a counter on a terminal, a line every 25 packages in a log
 pip_step() {  # pip_step WHAT ARGS...: run pip, showing a count of the packages it has handled
   local what=$1; shift
   if ! "$venv/bin/python" -m pip --disable-pip-version-check --no-input "$@" 2>&1 | tee "$log" \
-      | awk -v what="$what" -v n="$n" '
-          /^(Collecting|Requirement already satisfied|Obtaining)/ { k++; printf "\rsetup: %s: %d of ~%d packages", what, k, n; fflush() }
-          END { if (k) printf "\n" }'; then
+      | awk -v what="$what" -v n="$n" -v tty="$tty" '
+          /^(Collecting|Requirement already satisfied|Obtaining)/ {
+            k++
+            if (tty) { printf "\rsetup: %s: %d of ~%d packages", what, k, n; fflush() }
+            else if (k % 25 == 0) { printf "setup: %s: %d of ~%d packages\n", what, k, n; fflush() }
+          }
+          END { if (k && tty) printf "\n" }'; then
     echo "setup: pip failed while $what; its output:" >&2
     cat "$log" >&2
     exit 1
