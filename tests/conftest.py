@@ -236,7 +236,17 @@ _CORE = ("numpy", "scipy", "pandas", "hydra-core", "omegaconf", "mlflow", "openc
          "matplotlib", "numba", "magpylib", "optuna", "pytest", "pytest-xdist", "ruff", "mypy")
 
 
-def pytest_report_header(config):
+def pytest_sessionstart(session):
+    """Print the versions this run tests, even under ``-q`` (pytest's own header is quiet there)."""
+    if hasattr(session.config, "workerinput"):  # an xdist worker: the controller prints them
+        return
+    tr = session.config.pluginmanager.get_plugin("terminalreporter")
+    if tr is not None:
+        for line in _versions():
+            tr.write_line(line)
+
+
+def _versions() -> list[str]:
     """The versions this run tests, and whether they are the lock's (requirements/lock.txt)."""
     from importlib.metadata import PackageNotFoundError, distributions, version
 
