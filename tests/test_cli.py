@@ -49,7 +49,7 @@ def test_help_names_the_app_tbexp_and_lists_every_subcommand(tmp_path):
 
 def test_simulate_help_gives_the_unit_of_every_argument(capsys):
     with pytest.raises(SystemExit) as ex:
-        from tbexp.cli.simulate import main as simulate_main
+        from tbexp.cli.commands.simulate import main as simulate_main
 
         simulate_main(["--help"])
     assert ex.value.code == 0

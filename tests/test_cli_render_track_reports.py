@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from tbexp.sources.video.cli import main
+from tbexp.cli.commands.video import main
 
 
 def test_render_shows_progress_and_reports_size_and_codec(tmp_path, capsys):

@@ -14,7 +14,7 @@ import tbexp.identify
 import tbexp.model
 import tbexp.signal
 
-SKIP = {"tbexp.identify.cli", "tbexp.identify.figures"}  # command line and matplotlib: no examples
+SKIP = {"tbexp.identify.figures"}  # matplotlib: no examples
 
 
 def _modules():

@@ -7,7 +7,7 @@ import math
 import pytest
 import yaml
 
-from tbexp.identify.cli import main
+from tbexp.cli.commands.identify import main
 from tbexp.model import PendulumModel
 
 

@@ -92,7 +92,7 @@ def test_case3_second_harmonic_gains_energy_and_normalisation():
 
 @pytest.mark.slow
 def test_paper_command_quick(tmp_path):
-    from tbexp.paper import main
+    from tbexp.cli.commands.paper import main
 
     assert main(["--quick", "--runs-dir", str(tmp_path)]) == 0
     figs = sorted(p.name for p in (tmp_path / "paper" / "figures").glob("*.png"))

@@ -6,7 +6,7 @@ import pytest
 
 from fixtures.plugin_packages import on_path, write_dist_info
 from helpers import SMALL, compose_cfg
-from tbexp.analyzers.cli import describe
+from tbexp.cli.commands.analyzers import describe
 from tbexp.experiment.job import summary_text
 from tbexp.experiment.joblog import job_log
 from tbexp.experiment.runner import run_study

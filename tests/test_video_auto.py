@@ -188,7 +188,7 @@ def test_partial_occlusion_by_a_magnet_is_bridged(tmp_path):
 def test_overlay_video_and_sheet_from_the_command_line(tmp_path, capsys):
     import cv2
 
-    from tbexp.sources.video import main
+    from tbexp.cli.commands.video import main
 
     sim = tbexp.simulate("case1", 8.0, duration=5.0, rate=240.0)
     clip = tmp_path / "clip.mp4"

@@ -16,7 +16,7 @@ import pytest
 
 import tbexp
 from tbexp.sources import VideoError, render_video, track_video
-from tbexp.sources.video.cli import main as video_main
+from tbexp.cli.commands.video import main as video_main
 from tbexp.sources.video.geometry import oscillation_period
 from tbexp.sources.video.io import FramePass, inspect_stream, probe_video, repeated_frames
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbexp.sources.video.cli import REPORT_COLUMNS
-from tbexp.sources.video.cli import main as video_main
+from tbexp.cli.commands.video import REPORT_COLUMNS
+from tbexp.cli.commands.video import main as video_main
 
 from test_video_containers import FPS, _encode, _faststart, _cut, rendered  # noqa: F401 - the module's fixture
 

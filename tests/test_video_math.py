@@ -20,7 +20,8 @@ from tbexp.sources.calibration import (
     pivot_from_rest,
     pixel_to_angle,
 )
-from tbexp.sources.video import locate_point, main, smooth_window
+from tbexp.cli.commands.video import main
+from tbexp.sources.video import locate_point, smooth_window
 
 
 def _disc(shape, cx, cy, r, inside, outside):

@@ -210,7 +210,7 @@ def test_the_sheet_and_overlay_show_each_candidate_and_why_the_bob_was_chosen(tw
 
 
 def test_tbexp_track_lists_the_candidates_and_tracks_the_one_named(two_pendulums, capsys):
-    from tbexp.sources.video.cli import main
+    from tbexp.cli.commands.video import main
 
     assert main(["track", two_pendulums, "--bob", "2"]) == 0
     out = capsys.readouterr().out

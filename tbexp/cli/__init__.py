@@ -11,8 +11,9 @@
     tbexp store check|rebuild                check the MLflow store / relog it from the result cache
     tbexp paper [--quick]                    the paper's figures and numbers
 
-Every subcommand lives in its own module of this package (``main(argv) -> int``) and is
-imported only when it runs, so ``tbexp --help`` stays fast. ``main()`` is the only place
+Every subcommand's code lives in a module of :mod:`tbexp.cli.commands` (``main(argv) -> int``;
+``track`` and ``render`` share :mod:`~tbexp.cli.commands.video`), imported only when it runs, so
+``tbexp --help`` stays fast; the domain packages below hold library functions only. ``main()`` is the only place
 that turns an error into an exit code (the contract, also in ``tbexp --help``):
 
 ====  =====================================================================
@@ -37,19 +38,21 @@ from typing import Sequence
 from ._report import DEBUG_ENV, EXIT_CODES, exit_code, report
 
 __all__ = ["main", "SUBCOMMANDS", "EXIT_CODES", "INFO_FLAGS", "exit_code", "run_subcommand", "debug_requested",
-           "starts_jobs", "memo_candidate", "rerun_memo"]
+           "starts_jobs", "memo_candidate", "rerun_memo", "NAMED_FIRST"]
 
 #: name -> (module with ``main(argv) -> int``, one line for ``tbexp --help``)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "simulate": ("tbexp.cli.simulate", "one simulated release and its T-B metrics (θ0 in deg; outputs with units)"),
-    "analyzers": ("tbexp.cli.analyzers", "list the installed analyzers: origin, version, parameters, metrics with units"),
-    "new-analyzer": ("tbexp.cli.new_analyzer", "create an analyzer plugin package from a template (NAME)"),
-    "track": ("tbexp.cli.track", "track one video into θ(t) in rad, ω in rad/s (docs/video.md)"),
-    "render": ("tbexp.cli.render", "render a synthetic video of a simulated release (fps in Hz, θ0 in deg)"),
-    "identify": ("tbexp.cli.identify", "identify ω0 (rad/s), λ (1/s), μ (rad/s²), r from a record"),
-    "store": ("tbexp.cli.store", "check the MLflow store, or rebuild it from the result cache (check|rebuild)"),
-    "paper": ("tbexp.cli.paper", "reproduce the paper's figures and numbers (Fig. 3, Fig. 4, Table 1)"),
+    "simulate": ("tbexp.cli.commands.simulate", "one simulated release and its T-B metrics (θ0 in deg; outputs with units)"),
+    "analyzers": ("tbexp.cli.commands.analyzers", "list the installed analyzers: origin, version, parameters, metrics with units"),
+    "new-analyzer": ("tbexp.cli.commands.new_analyzer", "create an analyzer plugin package from a template (NAME)"),
+    "track": ("tbexp.cli.commands.video", "track one video into θ(t) in rad, ω in rad/s (docs/video.md)"),
+    "render": ("tbexp.cli.commands.video", "render a synthetic video of a simulated release (fps in Hz, θ0 in deg)"),
+    "identify": ("tbexp.cli.commands.identify", "identify ω0 (rad/s), λ (1/s), μ (rad/s²), r from a record"),
+    "store": ("tbexp.cli.commands.store", "check the MLflow store, or rebuild it from the result cache (check|rebuild)"),
+    "paper": ("tbexp.cli.commands.paper", "reproduce the paper's figures and numbers (Fig. 3, Fig. 4, Table 1)"),
 }
+#: subcommands whose module parses several commands: its ``main`` gets the name first (``track ARGS``)
+NAMED_FIRST = frozenset({"track", "render", "identify"})
 
 
 def debug_requested(argv: Sequence[str]) -> bool:
@@ -104,7 +107,7 @@ def run_subcommand(name: str, argv: list[str]) -> int:
     import importlib
 
     module = importlib.import_module(SUBCOMMANDS[name][0])
-    return int(module.main(argv) or 0)
+    return int(module.main([name, *argv] if name in NAMED_FIRST else argv) or 0)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

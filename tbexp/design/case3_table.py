@@ -19,7 +19,8 @@ __all__ = ["case3_report"]
 def case3_report(case: str = "case3_magpylib") -> str:
     from ..model import landscape as L
     from ..model.cases import case_model, load_case
-    from ..paper import case3_claims, noise_free
+    from ..paper.numbers import case3_claims
+    from ..paper.studies import noise_free
 
     m3, m1 = case_model(case), case_model("case1")
     ls = L.landscape(m3)

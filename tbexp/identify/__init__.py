@@ -8,7 +8,8 @@
 
 Modules: ``fit`` (the least squares), ``guess`` (its starting point), ``validate``,
 ``export`` (case config), ``restitution``/``restitution_fit`` (eq. 6), ``response`` (the
-model's θ(t) and shared helpers), ``figures``, ``cli``.
+model's θ(t) and shared helpers), ``figures``; the command ``tbexp identify`` is
+:mod:`tbexp.cli.commands.identify`.
 """
 
 import sys

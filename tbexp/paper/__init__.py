@@ -1,4 +1,6 @@
-"""``tbexp paper``: reproduce the paper's figures and numbers from scratch.
+"""The paper's figures and numbers: the studies, the science on their records, the table.
+
+The command ``tbexp paper`` (:mod:`tbexp.cli.commands.paper`) reproduces them from scratch:
 
     tbexp paper [--runs-dir runs] [--out runs/paper] [--repeats 8] [--quick] [--case3 case3] [--workers 1] [--force]
 
@@ -13,8 +15,8 @@ MLflow run (experiment ``tbexp-paper-figures``, in the study's store
 
 Modules: :mod:`.studies` (the framework's studies and noise-free runs), :mod:`.numbers`
 (pure science on records and models: :func:`at_energy`, :func:`case3_claims`,
-:func:`ambiguities`, …), :mod:`.table` (the side-by-side table) and :mod:`.cli` (the command:
-figures, files, the MLflow run).
+:func:`ambiguities`, …), :mod:`.table` (the side-by-side table); the command (figures, files, the MLflow run)
+is :mod:`tbexp.cli.commands.paper`.
 
 References
 ----------
@@ -23,7 +25,6 @@ A1 (Case 2: Δω 0.22 rad/s, Δt 2.4 s, mean decay rate 0.24 1/s at ~1e-2; Case 
 0.18 1/s), A4 (normalisation 1.75, R² 0.9967, r ≈ 0.6).
 """
 
-from .cli import main, reproduce
 from .numbers import (
     FIG3_ANGLES,
     FRICTION_LIMIT,
@@ -56,9 +57,7 @@ __all__ = [
     "compose_case",
     "harmonic_analysis",
     "identification",
-    "main",
     "noise_free",
-    "reproduce",
     "restitution",
     "run_cases",
     "wavelet_and_ridge",

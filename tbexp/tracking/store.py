@@ -1,4 +1,4 @@
-"""The stores of a study, checked before anything uses them (``tbexp store``: :mod:`tbexp.experiment.store_cmd`).
+"""The stores of a study, checked before anything uses them (``tbexp store``: :mod:`tbexp.cli.commands.store`).
 
 A study writes two stores under ``runs_dir``: the result cache (``cache/``, the truth:
 every completed test) and the MLflow store (``mlflow.db`` + ``mlartifacts/``, a view of

@@ -1,7 +1,6 @@
 """``tbexp analyzers``: what is installed, from where, with which parameters and metrics.
 
-``tbexp new-analyzer NAME`` (a ready-to-install plugin package) is :func:`new_analyzer`,
-from :mod:`tbexp.analyzers.template`.
+``tbexp new-analyzer NAME`` (a ready-to-install plugin package) is :mod:`tbexp.cli.commands.new_analyzer`.
 """
 
 from __future__ import annotations
@@ -9,12 +8,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from .base import declared_metrics
-from .registry import registry
-from .template import main as new_analyzer
-from .template import write_template
+from ...analyzers.base import declared_metrics
+from ...analyzers.registry import registry
 
-__all__ = ["main", "describe", "new_analyzer", "write_template"]
+__all__ = ["main", "describe"]
 
 
 def describe(disable: list[str] | tuple[str, ...] = ()) -> str:

@@ -1,13 +1,14 @@
 """Command line: identify the model of your rig from a video, a csv file or a simulation.
 
-    python -m tbexp.identify.cli identify --csv FILE | --video FILE | --simulate case1:6
+    tbexp identify --csv FILE | --video FILE | --simulate case1:6
         [--validate SOURCE] [--restitution SOURCE] [--out-case conf/case/mycase.yaml]
         [--tracking-uri URI] [--fit-offset] [--figures DIR]
 
 A SOURCE for ``--validate``/``--restitution`` is a ``.csv`` file, a video file, or
 ``caseN:ANGLE`` (simulated). Simulated records get ``--noise-deg`` rms Gaussian noise on θ
 (default 0.005°, fixed ``--seed``) and θ', θ'' recomputed by the measurement chain.
-The I/O lives here; the science is in :mod:`tbexp.identify` (``fit``, ``validate``,
+The I/O (and the study's loading of a test, :func:`study_test`) lives here, in the command;
+the science is in :mod:`tbexp.identify` (``fit``, ``validate``,
 ``restitution``, ``export``).
 """
 
@@ -19,14 +20,14 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import ConfigError, TbexpError
-from ..model.apparatus import FRAME_RATE, LENGTH
+from ...errors import ConfigError, TbexpError
+from ...model.apparatus import FRAME_RATE, LENGTH
 
 VIDEO_EXT = {".mp4", ".avi", ".mov", ".mkv", ".m4v", ".mpg", ".mpeg", ".wmv"}
 
 
 def _simulated(spec: str, *, noise_deg: float, seed: int, duration: float, rate: float):
-    from .response import noisy_simulation
+    from ...identify.response import noisy_simulation
 
     try:
         case, angle = spec.split(":")
@@ -37,13 +38,13 @@ def _simulated(spec: str, *, noise_deg: float, seed: int, duration: float, rate:
 
 
 def _read_csv(path: str, length: float):
-    from ..sources.csvfile import read_csv_record
+    from ...sources.csvfile import read_csv_record
 
     return read_csv_record(path, length=length)
 
 
 def _read_video(path: str, length: float):
-    from .. import track_video
+    from ...sources.video import track_video
 
     return track_video(path, length=length)
 
@@ -57,9 +58,9 @@ def study_test(test_id: str, overrides: list[str]):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from ..experiment.runner import prepare
-    from ..experiment.schema import register_schemas
-    from ..model.cases import conf_dir
+    from ...experiment.runner import prepare
+    from ...experiment.schema import register_schemas
+    from ...model.cases import conf_dir
 
     case = test_id.split("/", 1)[0]
     register_schemas()
@@ -90,8 +91,8 @@ def _fmt(name, val, sd, unit):
 
 
 def cmd_identify(args) -> int:
-    from . import case_yaml, identify, validate
-    from .figures import fit_figure, restitution_figure, validation_figure
+    from ...identify import case_yaml, identify, validate
+    from ...identify.figures import fit_figure, restitution_figure, validation_figure
 
     sources = [s for s in (args.csv, args.video, args.simulate, args.study_test) if s]
     if len(sources) != 1:
@@ -128,7 +129,7 @@ def cmd_identify(args) -> int:
     rest = rfit = None
     barrier = None
     if args.restitution:
-        from . import fit_restitution, restitution_from_impacts
+        from ...identify import fit_restitution, restitution_from_impacts
 
         rrec = load_source(args.restitution, args, seed_offset=2)
         rest = restitution_from_impacts(rrec, params=ident)
@@ -157,8 +158,8 @@ def cmd_identify(args) -> int:
         for k, fig in figures.items():
             fig.savefig(os.path.join(args.figures, f"{k}.png"), dpi=110)
     if not args.no_mlflow:
-        from ..tracking.identification import log_identification
-        from ..tracking.mlflow_tracker import resolve_tracking_uri
+        from ...tracking.identification import log_identification
+        from ...tracking.mlflow_tracker import resolve_tracking_uri
 
         uri = args.tracking_uri or resolve_tracking_uri(None, Path.cwd() / "runs")
         rid = log_identification(
@@ -177,7 +178,7 @@ def cmd_identify(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m tbexp.identify.cli", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="tbexp", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("identify", help="identify omega0, lambda, mu from a record")
     p.add_argument("--csv", help="csv record (tbexp.sources.csvfile)")
@@ -215,9 +216,3 @@ def main(argv=None) -> int:
         print(f"tbexp identify: {exc}", file=sys.stderr)
         return 2
 
-
-if __name__ == "__main__":  # pragma: no cover
-    import matplotlib
-
-    matplotlib.use("Agg")
-    sys.exit(main())

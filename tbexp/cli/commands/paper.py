@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
-from .numbers import (
+from ...paper.numbers import (
     FIG3_ANGLES,
     FRICTION_LIMIT,
     REFERENCE_ENERGY,
@@ -23,8 +23,8 @@ from .numbers import (
     restitution,
     wavelet_and_ridge,
 )
-from .studies import noise_free, run_cases
-from .table import (
+from ...paper.studies import noise_free, run_cases
+from ...paper.table import (
     TABLE_COLS,
     claims_text,
     comparison_table,
@@ -40,11 +40,11 @@ __all__ = ["reproduce", "main"]
 
 def _figures(studies, models, repeats: int) -> dict[str, Any]:
     """Figs. 3 and 4 from the studies (one noisy repeat per case for Fig. 3)."""
-    from ..experiment.results import results_table
-    from ..figures.paper import Fig3Panel, fig3_figure
-    from ..figures.tb import tb_energy_figure
-    from ..signal import envelope
-    from ..sources.base import TestSpec
+    from ...experiment.results import results_table
+    from ...figures.paper import Fig3Panel, fig3_figure
+    from ...figures.tb import tb_energy_figure
+    from ...signal import envelope
+    from ...sources.base import TestSpec
 
     figs: dict[str, Any] = {}
     figs["fig4_tb_energy"] = tb_energy_figure(
@@ -65,7 +65,7 @@ def _figures(studies, models, repeats: int) -> dict[str, Any]:
 
 def _harmonic_figures(models) -> tuple[dict[str, Any], dict[str, Any]]:
     """Extended Data Figs. 1-4 near 1e-2 and the numbers behind them."""
-    from ..figures.paper import decay_rates_figure, harmonic_separation_figure
+    from ...figures.paper import decay_rates_figure, harmonic_separation_figure
 
     figs: dict[str, Any] = {}
     at = {}
@@ -84,9 +84,9 @@ def _harmonic_figures(models) -> tuple[dict[str, Any], dict[str, Any]]:
 def reproduce(out: Path, *, repeats: int = 8, quick: bool = False, case3: str = "case3", workers: int = 1,
               force: bool = False, log=print) -> dict[str, Any]:
     """Run everything (studies cached under ``out/cache``); return the figures, the results and the studies."""
-    from ..identify.figures import validation_figure
-    from ..model.cases import case_model, load_case
-    from ..model.landscape import impact_onset, landscape
+    from ...identify.figures import validation_figure
+    from ...model.cases import case_model, load_case
+    from ...model.landscape import impact_onset, landscape
 
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
@@ -136,7 +136,7 @@ PAPER_EXPERIMENT = "tbexp-paper-figures"  # beside the study's tbexp-paper, in t
 
 def _log_mlflow(runs_dir: Path, figs, res, text: str, table_csv: str, *, repeats: int, quick: bool, case3: str,
                 dpi: int) -> None:
-    from ..tracking.mlflow_tracker import Tracker, git_commit, resolve_tracking_uri
+    from ...tracking.mlflow_tracker import Tracker, git_commit, resolve_tracking_uri
 
     tr = Tracker(resolve_tracking_uri(None, runs_dir), PAPER_EXPERIMENT, runs_dir)
     rid = tr.start_run("paper", tags={"tbexp.kind": "paper", "repeats": repeats, "quick": quick,

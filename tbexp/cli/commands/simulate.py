@@ -6,8 +6,8 @@ import argparse
 import math
 from typing import Sequence
 
-from ..errors import ConfigError
-from ._report import did_you_mean
+from ...errors import ConfigError
+from .._report import did_you_mean
 
 __all__ = ["main", "build_parser", "UNITS", "known_cases", "format_metrics"]
 
@@ -27,7 +27,7 @@ UNITS = {
 
 def known_cases() -> list[str]:
     """Names of the shipped case configs."""
-    from ..model.cases import conf_dir
+    from ...model.cases import conf_dir
 
     return sorted(p.stem for p in (conf_dir() / "case").glob("*.yaml") if not p.stem.startswith("_"))
 
@@ -60,7 +60,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, value, unit in (("--duration", a.duration, "s"), ("--rate", a.rate, "Hz")):
         if not math.isfinite(value) or value <= 0:
             raise ConfigError(f"{name} = {value:g}: must be a positive number ({unit})")
-    from .. import analyze, simulate
+    from ... import analyze, simulate
 
     rec = simulate(a.case, a.theta0_deg, duration=a.duration, rate=a.rate)
     print(f"{a.case}, θ0 = {a.theta0_deg:g} deg, {a.duration:g} s at {a.rate:g} Hz")

@@ -18,6 +18,7 @@ import sys
 from typing import Sequence
 
 import numpy as np
+
 from ...model.apparatus import BALL_DIAMETER, LENGTH
 
 __all__ = ["main", "VIDEO_SUFFIXES", "REPORT_COLUMNS", "report_row"]
@@ -166,7 +167,7 @@ def report_row(name: str, rec=None, error: BaseException | None = None, stream=N
 
 def _stream_or_none(path: str):
     """What a clip's frames are (:func:`~.io.inspect_stream`), ``None`` if they do not decode."""
-    from .io import inspect_stream
+    from ...sources.video.io import inspect_stream
 
     try:
         return inspect_stream(path)
@@ -176,8 +177,8 @@ def _stream_or_none(path: str):
 
 def _track_folder(args) -> int:
     """Every clip of the folder ``args.path``: one line each, one report row each; 1 if any failed."""
-    from ..errors import VideoError
-    from .api import track_video
+    from ...sources.errors import VideoError
+    from ...sources.video.api import track_video
 
     folder = args.path
     clips = sorted(f for f in os.listdir(folder) if f.lower().endswith(VIDEO_SUFFIXES)
@@ -219,7 +220,7 @@ def _track_folder(args) -> int:
 
 
 def _track(args) -> int:
-    from .api import track_video
+    from ...sources.video.api import track_video
 
     if os.path.isdir(args.path):
         return _track_folder(args)
@@ -263,13 +264,13 @@ def _track(args) -> int:
                 fh.write(mt["figures"]["video_track.png"])
             print(f"  wrote {args.sheet}")
         if args.overlay:
-            from .overlay import write_overlay
+            from ...sources.video.overlay import write_overlay
 
             print(f"  wrote {write_overlay(rec, args.overlay)}")
     else:
         print(f"  min contrast {mt['tracking_min_contrast']:.1f}")
     if args.out:
-        from ..csvfile import write_csv_record
+        from ...sources.csvfile import write_csv_record
 
         write_csv_record(rec, args.out)
         print(f"  wrote {args.out}")
@@ -278,7 +279,7 @@ def _track(args) -> int:
 
 def _render(args) -> None:
     from ...model.simulate import simulate
-    from ..render import BALLS, DEFAULT_SCALE_PX_PER_M, jittered_times, render_video
+    from ...sources.render import BALLS, DEFAULT_SCALE_PX_PER_M, jittered_times, render_video
 
     rec = simulate(args.case, args.theta0, duration=args.duration, rate=max(args.fps, 240.0))
     ball = dict(BALLS[args.ball]) if args.ball in BALLS else dict(BALLS["white"], ball_color=_bgr(args.ball),
@@ -344,6 +345,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     return 0
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

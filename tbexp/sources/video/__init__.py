@@ -14,7 +14,8 @@ are against the header: :func:`~.io.inspect_stream`), :mod:`.locate`
 (sub-pixel localisation), :mod:`.detect` (the moving bob), :mod:`.match` (the template match), :mod:`.track`
 (the tracking loop and predictor), :mod:`.geometry` (circle fit, pivot, θ, rest, scale, period),
 :mod:`.paper` (appendix A3), :mod:`.api` (:func:`track_video`), :mod:`.overlay` (contact
-sheet, overlay video), :mod:`.cli` (``tbexp track``, ``tbexp render``).
+sheet, overlay video). The commands ``tbexp track`` and ``tbexp render`` are
+:mod:`tbexp.cli.commands.video`.
 
 Every bad input raises a :class:`~tbexp.sources.errors.SourceError` (a ``ValueError``)
 naming the file and, where it applies, the frame.
@@ -23,7 +24,6 @@ naming the file and, where it applies, the frame.
 from __future__ import annotations
 
 from .api import METHODS, record_from_track, track_video
-from .cli import main
 from .detect import Detection, detect_bob
 from .geometry import ArcFit, angles_about, fit_arc, oscillation_period, rest_angle, scale_from_period
 from .io import FPS_TOLERANCE, FrameTiming, StreamReport, VideoInfo, frame_timing, inspect_stream, probe_video
@@ -53,7 +53,6 @@ __all__ = [
     "match_template",
     "contact_sheet",
     "write_overlay",
-    "main",
     "FPS_TOLERANCE",
     "VideoInfo",
     "FrameTiming",

@@ -1,7 +1,0 @@
-"""``python -m tbexp.sources.video {track,render} ...``."""
-
-import sys
-
-from .cli import main
-
-sys.exit(main())
