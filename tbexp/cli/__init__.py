@@ -36,24 +36,10 @@ import sys
 from typing import Sequence
 
 from ._report import DEBUG_ENV, EXIT_CODES, exit_code, report
+from .commands import NAMED_FIRST, SUBCOMMANDS
 
 __all__ = ["main", "SUBCOMMANDS", "EXIT_CODES", "INFO_FLAGS", "exit_code", "run_subcommand", "debug_requested",
            "starts_jobs", "memo_candidate", "rerun_memo", "NAMED_FIRST"]
-
-#: name -> (module with ``main(argv) -> int``, one line for ``tbexp --help``)
-SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "simulate": ("tbexp.cli.commands.simulate", "one simulated release and its T-B metrics (θ0 in deg; outputs with units)"),
-    "analyzers": ("tbexp.cli.commands.analyzers", "list the installed analyzers: origin, version, parameters, metrics with units"),
-    "new-analyzer": ("tbexp.cli.commands.new_analyzer", "create an analyzer plugin package from a template (NAME)"),
-    "track": ("tbexp.cli.commands.video", "track one video into θ(t) in rad, ω in rad/s (docs/video.md)"),
-    "render": ("tbexp.cli.commands.video", "render a synthetic video of a simulated release (fps in Hz, θ0 in deg)"),
-    "identify": ("tbexp.cli.commands.identify", "identify ω0 (rad/s), λ (1/s), μ (rad/s²), r from a record"),
-    "store": ("tbexp.cli.commands.store", "check the MLflow store, or rebuild it from the result cache (check|rebuild)"),
-    "paper": ("tbexp.cli.commands.paper", "reproduce the paper's figures and numbers (Fig. 3, Fig. 4, Table 1)"),
-}
-#: subcommands whose module parses several commands: its ``main`` gets the name first (``track ARGS``)
-NAMED_FIRST = frozenset({"track", "render", "identify"})
-
 
 def debug_requested(argv: Sequence[str]) -> bool:
     """``--debug`` on the command line or ``HYDRA_FULL_ERROR`` set: show tracebacks."""
@@ -142,6 +128,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         interrupts_as_keyboard_interrupt()
         try:
+            from ._completion import complete, is_query
+
+            if is_query(args):  # tab completion: Hydra's words and the subcommands
+                return complete(args)
             from .app import run_app
 
             code = run_app(args, debug=debug, startup=startup, memo=snap)

@@ -22,7 +22,7 @@ def is_query(args: Sequence[str]) -> bool:
 
 def subcommand_choices(line: str) -> tuple[list[str], bool]:
     """``(names, only)``: subcommands that complete ``line``; ``only`` when Hydra has nothing to add."""
-    from . import SUBCOMMANDS
+    from .commands import SUBCOMMANDS
 
     words = line.split()[1:]  # without the program name
     if words and words[0] in SUBCOMMANDS and (len(words) > 1 or line.endswith(" ")):

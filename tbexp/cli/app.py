@@ -76,7 +76,7 @@ def config_groups() -> dict[str, list[str]]:
 
 def help_config() -> dict:
     """The ``hydra/help=tbexp`` node: subcommands, config groups, config, flags, exit codes."""
-    from . import SUBCOMMANDS
+    from .commands import SUBCOMMANDS
 
     subs = "\n".join(f"  {name:10s} {text}" for name, (_, text) in SUBCOMMANDS.items())
     groups = "\n".join(f"{group}: {', '.join(options)}" for group, options in config_groups().items())
@@ -407,10 +407,6 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None, memo
     ``memo`` is the :class:`~tbexp.experiment.memo.Snapshot` of a multirun taken at start:
     a multirun in which everything succeeded writes its rerun memo.
     """
-    from ._completion import complete, is_query
-
-    if is_query(args):
-        return complete(args)
     register()
     if startup is not None:
         _STATUS.append(startup)

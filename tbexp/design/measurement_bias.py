@@ -62,7 +62,7 @@ def _source(case: str, release: float, restitution: float, camera: float, veloci
 def chain_step(case: str, theta0_deg: float, step: tuple[float, float, float, str], *, repeats: int = 8, seed: int = 0,
                duration: float = 300.0, settle: float | None = 5.0) -> StepResult:
     """The normalised product of ``repeats`` tests through one configuration of the chain."""
-    from .. import analyze
+    from ..analyzers.pipeline import analyze
     from ..sources.base import TestSpec
 
     release, restitution, camera, velocity = step[:4]

@@ -182,11 +182,10 @@ def noisy_simulation(case: Any, theta0_deg: float, *, duration: float, noise_deg
     Events and energies are dropped (a measurement has none); ``noise_deg = 0`` returns the
     exact simulation.
     """
-    import tbexp
-
+    from ..model.simulate import simulate
     from ..signal import velocity_acceleration
 
-    rec = tbexp.simulate(case, theta0_deg, duration=duration, rate=rate)
+    rec = simulate(case, theta0_deg, duration=duration, rate=rate)
     if noise_deg <= 0:
         return rec
     rng = np.random.default_rng(seed)

@@ -160,8 +160,7 @@ def _captured(model3, record) -> bool:
 
 def case3_claims(model3, model1, angles_deg: Sequence[float]) -> list[Case3Claim]:
     """The paper's Case 3 claim at each grid angle, from the noise-free model."""
-    import tbexp
-
+    from ..model.simulate import simulate
     from .studies import simulated_defaults
 
     out = []
@@ -174,7 +173,7 @@ def case3_claims(model3, model1, angles_deg: Sequence[float]) -> list[Case3Claim
             p3, n3, e3 = math.nan, -1, float(model3.input_energy(math.radians(a)))
         _, m1 = noise_free(model1, a)
         if rec3 is None:
-            rec3 = tbexp.simulate(model3, a, **simulated_defaults())
+            rec3 = simulate(model3, a, **simulated_defaults())
         out.append(Case3Claim(a, e3, n3, p3, float(m1["tb_product_normalized"]), _captured(model3, rec3)))
     return out
 

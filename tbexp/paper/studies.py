@@ -61,11 +61,11 @@ def noise_free(model, theta0_deg: float, *, envelope: Mapping[str, Any] | None =
     analyzers' arrays are then in ``Analysis.results``). The analyzers run through
     :class:`~tbexp.analyzers.pipeline.AnalysisPlan`, as in a study.
     """
-    import tbexp
+    from ..model.simulate import simulate
 
     from ..analyzers.pipeline import DEFAULT_ANALYZERS, AnalysisPlan
 
-    rec = tbexp.simulate(model, theta0_deg, **simulated_defaults())
+    rec = simulate(model, theta0_deg, **simulated_defaults())
     ps = dict(params or {})
     if envelope:
         ps["envelope"] = {**ps.get("envelope", {}), **dict(envelope)}

@@ -60,7 +60,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, value, unit in (("--duration", a.duration, "s"), ("--rate", a.rate, "Hz")):
         if not math.isfinite(value) or value <= 0:
             raise ConfigError(f"{name} = {value:g}: must be a positive number ({unit})")
-    from ... import analyze, simulate
+    from ...analyzers.pipeline import analyze
+    from ...model.simulate import simulate
 
     rec = simulate(a.case, a.theta0_deg, duration=a.duration, rate=a.rate)
     print(f"{a.case}, θ0 = {a.theta0_deg:g} deg, {a.duration:g} s at {a.rate:g} Hz")
