@@ -1,10 +1,13 @@
-"""The import graph, read from the AST: the science layer imports nothing above it.
+"""The import graph, read from the AST: one-way layers, commands only at the edge, no circle.
 
-``tbexp.signal`` (pure functions on arrays), ``tbexp.record`` (the data every source returns)
-and ``tbexp.model`` (the pendulum and its solvers) are the bottom of the graph
-conf → sources → record → analyzers → aggregate → tracking. Every import statement counts,
-also those inside functions (a lazy import is still an arrow). ``tbexp.errors`` is a leaf
-every layer may use.
+The layers (docs/architecture.md draws the same table): a study flows
+conf → sources → record → analyzers → aggregate → tracking, and the imports run the other
+way, down to ``tbexp.signal`` (pure functions on arrays), ``tbexp.record`` (the data every
+source returns) and ``tbexp.model`` (the pendulum and its solvers) at the bottom.
+:data:`MAY_IMPORT` lists, for every package, what it may import; ``tbexp.cli`` (every
+command) is the edge: it may import anything and nothing imports it. Every import statement
+counts, also those inside functions (a lazy import is still an arrow). ``tbexp.errors`` is a
+leaf every layer may use.
 """
 
 from __future__ import annotations
@@ -16,11 +19,44 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "tbexp"
 
-ALLOWED = {
-    "tbexp.signal": ("tbexp.signal", "tbexp.errors"),
-    "tbexp.record": ("tbexp.record", "tbexp.errors"),
-    "tbexp.model": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
+#: what each package may import (besides itself): the one-way graph of docs/architecture.md
+MAY_IMPORT: dict[str, tuple[str, ...]] = {
+    "tbexp.errors": (),
+    "tbexp.progress": (),
+    "tbexp.signal": ("tbexp.errors",),
+    "tbexp.record": ("tbexp.errors",),
+    "tbexp.model": ("tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.figures": ("tbexp.signal", "tbexp.errors"),
+    "tbexp.tracking": ("tbexp.errors",),
+    "tbexp.sources": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.analyzers": ("tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.identify": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.testing": ("tbexp.analyzers", "tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.experiment": ("tbexp.sources", "tbexp.analyzers", "tbexp.tracking", "tbexp.figures", "tbexp.model",
+                         "tbexp.progress", "tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.paper": ("tbexp.experiment", "tbexp.identify", "tbexp.sources", "tbexp.analyzers", "tbexp.tracking",
+                    "tbexp.figures", "tbexp.model", "tbexp.progress", "tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.design": ("tbexp.paper", "tbexp.experiment", "tbexp.identify", "tbexp.sources", "tbexp.analyzers",
+                     "tbexp.tracking", "tbexp.figures", "tbexp.model", "tbexp.progress", "tbexp.signal",
+                     "tbexp.record", "tbexp.errors"),
+    # the package face (`import tbexp`: simulate, analyze, track_video, identify)
+    "tbexp": ("tbexp.identify", "tbexp.sources", "tbexp.analyzers", "tbexp.model", "tbexp.signal", "tbexp.record"),
 }
+#: the edge: every command; it may import every package above, and nothing imports it
+EDGE = "tbexp.cli"
+
+ALLOWED = {layer: (layer, *MAY_IMPORT[layer]) for layer in ("tbexp.signal", "tbexp.record", "tbexp.model")}
+
+#: research scripts run as ``python -m tbexp.design.X`` (argparse, ``__main__``): not ``tbexp`` subcommands yet
+KNOWN_SCRIPTS = {"tbexp/design/case3_table.py", "tbexp/design/measurement_bias.py", "tbexp/design/sensitivity.py"}
+
+#: import circles not yet taken apart (issue 29: experiment/ into subpackages; the video tracker's
+#: motion-followed track); a new circle, or a larger one, fails
+KNOWN_CIRCLES = [
+    {"tbexp.experiment.curves", "tbexp.experiment.pool", "tbexp.experiment.runner", "tbexp.experiment.validate"},
+    {"tbexp.experiment.callbacks", "tbexp.experiment.job"},
+    {"tbexp.sources.video._track_motion", "tbexp.sources.video.track"},
+]
 
 
 def _module_name(path: Path) -> str:
@@ -93,3 +129,203 @@ def test_tracking_does_not_import_experiment():
         bad += [f"{path.relative_to(PKG.parent)}:{line} imports {mod}"
                 for line, mod in _imports(path) if mod == "tbexp.experiment" or mod.startswith("tbexp.experiment.")]
     assert not bad, "\n".join(bad)
+
+
+def test_identify_does_not_import_experiment():
+    bad = []
+    for path in _files("tbexp.identify"):
+        bad += [f"{path.relative_to(PKG.parent)}:{line} imports {mod}"
+                for line, mod in _imports(path) if mod == "tbexp.experiment" or mod.startswith("tbexp.experiment.")]
+    assert not bad, "\n".join(bad)
+
+
+def _package(module: str) -> str:
+    """The layer a module belongs to: ``tbexp`` (the face) or ``tbexp.X``."""
+    return ".".join(module.split(".")[:2])
+
+
+def _all_files(root: Path) -> list[Path]:
+    return sorted(p for p in root.rglob("*.py") if "conf" not in p.relative_to(root).parts[:1])
+
+
+def _layer_violations(root: Path) -> list[str]:
+    bad = []
+    for path in _all_files(root):
+        src = _package(_module_name(path))
+        for line, mod in _imports(path):
+            dst = _package(mod)
+            where = f"{path.relative_to(root.parent)}:{line} imports {mod}"
+            if dst == src or src == EDGE:
+                continue
+            if src not in MAY_IMPORT:
+                bad.append(f"{where}: {src} is not in the layers (MAY_IMPORT, docs/architecture.md)")
+            elif dst not in MAY_IMPORT[src]:
+                bad.append(f"{where}: {src} may import only {', '.join(MAY_IMPORT[src]) or 'nothing of tbexp'}")
+    return bad
+
+
+def test_the_layers_are_one_way():
+    order: list[str] = []  # a topological order exists iff the table has no circle
+    todo = dict(MAY_IMPORT)
+    while todo:
+        ready = [p for p, deps in todo.items() if all(d in order for d in deps)]
+        assert ready, f"the layers have a circle among {sorted(todo)}"
+        order += sorted(ready)
+        for p in ready:
+            del todo[p]
+    assert EDGE not in {d for deps in MAY_IMPORT.values() for d in deps}
+
+
+def test_every_package_imports_only_the_layers_below_it():
+    bad = _layer_violations(PKG)
+    assert not bad, "\n".join(bad)
+
+
+def test_an_import_of_the_edge_from_a_layer_is_found(tmp_path, monkeypatch):
+    monkeypatch.setattr(__import__(__name__), "PKG", tmp_path / "tbexp")
+    fake = tmp_path / "tbexp" / "paper"
+    fake.mkdir(parents=True)
+    (fake / "bad.py").write_text("def f():\n    from ..cli.commands import paper\n")
+    assert _layer_violations(tmp_path / "tbexp") == [
+        "tbexp/paper/bad.py:2 imports tbexp.cli.commands: tbexp.paper may import only " + ", ".join(MAY_IMPORT["tbexp.paper"])]
+
+
+def _is_command(path: Path) -> bool:
+    """A module that is a command: a top-level ``main``, argparse, or ``if __name__ == "__main__"``."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name == "main":
+            return True
+        if (isinstance(node, ast.If) and isinstance(node.test, ast.Compare)
+                and isinstance(node.test.left, ast.Name) and node.test.left.id == "__name__"):
+            return True
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import) and any(a.name == "argparse" for a in node.names):
+            return True
+        if isinstance(node, ast.ImportFrom) and node.module == "argparse":
+            return True
+    return False
+
+
+def _commands_outside_the_edge(root: Path) -> set[str]:
+    edge = root / "cli"
+    return {str(p.relative_to(root.parent)) for p in _all_files(root)
+            if edge not in p.parents and _is_command(p)}
+
+
+def test_every_command_lives_in_cli():
+    found = _commands_outside_the_edge(PKG)
+    assert not found - KNOWN_SCRIPTS, f"commands outside tbexp/cli/: {sorted(found - KNOWN_SCRIPTS)}"
+    assert not KNOWN_SCRIPTS - found, f"no longer scripts: delete from KNOWN_SCRIPTS: {sorted(KNOWN_SCRIPTS - found)}"
+
+
+def test_a_command_outside_cli_is_found(tmp_path, monkeypatch):
+    monkeypatch.setattr(__import__(__name__), "PKG", tmp_path / "tbexp")
+    fake = tmp_path / "tbexp" / "identify"
+    fake.mkdir(parents=True)
+    (fake / "fit.py").write_text("def fit():\n    return 1\n")
+    (fake / "tool.py").write_text("import argparse\n")
+    (fake / "run.py").write_text("import sys\n\nif __name__ == '__main__':\n    sys.exit(0)\n")
+    (tmp_path / "tbexp" / "cli").mkdir()
+    (tmp_path / "tbexp" / "cli" / "identify.py").write_text("import argparse\n\ndef main(argv):\n    return 0\n")
+    assert _commands_outside_the_edge(tmp_path / "tbexp") == {"tbexp/identify/tool.py", "tbexp/identify/run.py"}
+
+
+def _import_graph(root: Path) -> dict[str, set[str]]:
+    """module -> the tbexp modules it imports (``from P import x``: P.x if that is a module, else P).
+
+    Importing ``a.b.c`` also runs ``a.b``'s ``__init__`` first; that implicit arrow to a parent
+    package is not drawn (every package's face imports its own modules).
+    """
+    files = {_module_name(p): p for p in _all_files(root)}
+
+    def resolve(target: str) -> str | None:
+        while target not in files:
+            if "." not in target:
+                return None
+            target = target.rsplit(".", 1)[0]
+        return target
+
+    graph: dict[str, set[str]] = {m: set() for m in files}
+    for name, path in files.items():
+        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+        targets = []
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Import):
+                targets += [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".")
+                    mod = ".".join(base[: len(base) - (node.level - 1)] + ([node.module] if node.module else []))
+                else:
+                    mod = node.module or ""
+                targets += [f"{mod}.{a.name}" if f"{mod}.{a.name}" in files else mod for a in node.names]
+        for target in targets:
+            r = resolve(target) if target == "tbexp" or target.startswith("tbexp.") else None
+            if r is not None and r != name:
+                graph[name].add(r)
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[set[str]]:
+    """The strongly connected components with more than one module (Tarjan, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[set[str]] = []
+    for start in sorted(graph):
+        if start in index:
+            continue
+        work = [(start, iter(sorted(graph[start])))]
+        index[start] = low[start] = len(index)
+        stack.append(start)
+        on_stack.add(start)
+        while work:
+            v, edges = work[-1]
+            w = next(edges, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on_stack.add(w)
+                    work.append((w, iter(sorted(graph[w]))))
+                elif w in on_stack:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = set()
+                while True:
+                    w = stack.pop()
+                    on_stack.discard(w)
+                    comp.add(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    out.append(comp)
+    return out
+
+
+def test_no_import_circle_but_the_known_ones():
+    circles = _circles(_import_graph(PKG))
+    new = [sorted(c) for c in circles if not any(c <= known for known in KNOWN_CIRCLES)]
+    assert not new, f"import circles: {new}"
+    gone = [sorted(k) for k in KNOWN_CIRCLES if not any(c <= k for c in circles)]
+    assert not gone, f"no longer circles: delete from KNOWN_CIRCLES: {gone}"
+
+
+def test_an_import_circle_is_found(tmp_path, monkeypatch):
+    monkeypatch.setattr(__import__(__name__), "PKG", tmp_path / "tbexp")
+    fake = tmp_path / "tbexp" / "sources"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("from .a import x\n")
+    (fake / "a.py").write_text("from . import b\nx = 1\n")
+    (fake / "b.py").write_text("def f():\n    from .c import y\n")
+    (fake / "c.py").write_text("from tbexp.sources.a import x as y\n")
+    (fake / "d.py").write_text("from . import a\n")
+    graph = _import_graph(tmp_path / "tbexp")
+    assert graph["tbexp.sources.a"] == {"tbexp.sources.b"}
+    assert _circles(graph) == [{"tbexp.sources.a", "tbexp.sources.b", "tbexp.sources.c"}]
