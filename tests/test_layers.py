@@ -329,3 +329,16 @@ def test_an_import_circle_is_found(tmp_path, monkeypatch):
     graph = _import_graph(tmp_path / "tbexp")
     assert graph["tbexp.sources.a"] == {"tbexp.sources.b"}
     assert _circles(graph) == [{"tbexp.sources.a", "tbexp.sources.b", "tbexp.sources.c"}]
+
+
+def test_the_architecture_page_draws_these_layers():
+    import re
+
+    page = (PKG.parent / "docs" / "architecture.md").read_text()
+    table = page[page.index("| package | may import |"):].split("\n\n", 1)[0]
+    drawn = {}
+    for row in table.splitlines()[2:]:
+        package, allowed = (cell.strip() for cell in row.strip("|").split("|"))
+        drawn[package.strip("`")] = tuple(re.findall(r"`([\w.]+)`", allowed))
+    assert drawn.pop(EDGE) == ()  # "everything (the edge; nothing imports it)"
+    assert drawn == MAY_IMPORT
