@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from helpers import real_clips_dir
 
-from tbexp.sources.video.cli import REPORT_COLUMNS
-from tbexp.sources.video.cli import main as video_main
+from tbexp.cli.commands.video import REPORT_COLUMNS
+from tbexp.cli.commands.video import main as video_main
 
 from test_video_containers import FPS, _encode, _faststart, _cut, rendered  # noqa: F401 - the module's fixture
 
