@@ -233,6 +233,7 @@ def test_an_mlflow_without_the_private_pieces_logs_through_the_public_client(tmp
     from tbexp.tracking import bulk
 
     ref = MlflowTracker(_store(tmp_path, "ref"), "e")
+    assert bulk.supports_bulk(bulk.tracking_store(ref.client))  # this MLflow has them: one transaction
     ref.log_job(_job())
     monkeypatch.setattr(bulk, "_private_api", lambda: None)
     assert not bulk.supports_bulk(bulk.tracking_store(ref.client))

@@ -76,8 +76,6 @@ def _private_api() -> type | None:
         from mlflow.utils.validation import _validate_metric, _validate_param, _validate_tag  # noqa: F401
     except ImportError:
         return None
-    if not hasattr(SqlAlchemyStore, "ManagedSessionMaker"):
-        return None
     return SqlAlchemyStore
 
 
@@ -90,7 +88,8 @@ def supports_bulk(store: Any) -> bool:
         The client's tracking store (:func:`tracking_store`), or ``None``.
     """
     cls = _private_api()
-    return cls is not None and store is not None and isinstance(store, cls)
+    # the session maker is set on the instance (SqlAlchemyStore.__init__)
+    return cls is not None and isinstance(store, cls) and callable(getattr(store, "ManagedSessionMaker", None))
 
 
 def insert_runs_sqlalchemy(store: Any, experiment_id: str, artifact_root: str, runs: Sequence[PreparedRun]) -> None:
