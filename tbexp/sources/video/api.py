@@ -373,6 +373,12 @@ def track_video(path: str | os.PathLike, *, method: str = "auto", **options) -> 
         raise ValueError(f"method must be 'auto' or 'paper', got {method!r}")
     track_keys = {"start_px", "bob", "min_score", "frame_count_tolerance", "decoder_threads"}
     ignored = {"window", "sigma", "settle_px", "min_sagitta_px", "min_contrast"}  # paper-only knobs
+    if options.get("fps") is not None and not options.get("confirm_fps"):
+        # a given rate is checked against the decoded frames' before tracking: a wrong one is bad
+        # input, found first (one more decoding pass, only when a rate is given unconfirmed)
+        from .io import inspect_stream, probe_video
+
+        resolve_fps(probe_video(path), options["fps"], False, inspect_stream(path).content_fps)
     trk = track_auto(path, **{k: v for k, v in options.items() if k in track_keys})
     rec_opts = {k: v for k, v in options.items() if k not in track_keys | ignored}
     return record_from_track(trk, **rec_opts)
