@@ -2,8 +2,9 @@
 
 The reference is :func:`~tbexp.sources.video.locate.silhouette_centre` and
 :func:`~tbexp.sources.video.locate.silhouette_near` as they were before the fused kernel
-(tbexp 2c90607): two smaller numba kernels around ``cv2.resize``, ``cv2.floodFill``,
-``cv2.morphologyEx``, ``cv2.dilate``, ``cv2.erode`` and ``cv2.boundingRect``, kept here verbatim.
+(tbexp 2c90607), on the package's plain reference :func:`tbexp.sources.video._reference.silhouette`
+(NumPy around ``cv2.floodFill``, ``cv2.morphologyEx``, ``cv2.dilate``, ``cv2.erode``, and
+``cv2.resize`` here).
 The fused kernel must give the same silhouette (1e-6 px) on hundreds of random windows of the
 kinds the tracker sees, and its binary steps the same pixels as OpenCV's.
 """
@@ -14,10 +15,10 @@ import functools
 import math
 
 import cv2
-import numba
 import numpy as np
 import pytest
 
+from tbexp.sources.video import _reference as R
 from tbexp.sources.video._silhouette import _bright_range as bright_range
 from tbexp.sources.video._silhouette import flood_flat, frame, morph_flat, select
 from tbexp.sources.video.locate import _span, silhouette_centre, silhouette_near
@@ -26,125 +27,17 @@ _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 _SQUARE3 = np.ones((3, 3), np.uint8)
 
 
-def _soft_levels(win, dark):
-    h, w = win.shape
-    if h * w > 2500:
-        flat = win[::3, ::3].copy().ravel()
-    else:
-        flat = win.copy().ravel()
-    n = flat.size
-    k_lo, k_hi = int(0.03 * (n - 1)), int(0.8 * (n - 1))
-    if not dark:
-        k_lo, k_hi = n - 1 - k_lo, n - 1 - k_hi
-    k1, k2 = min(k_lo, k_hi), max(k_lo, k_hi)
-    v2 = select(flat, k2, 0, n - 1)
-    v1 = select(flat, k1, 0, k2) if k1 < k2 else v2
-    hi, lo = (v2, v1) if k_hi == k2 else (v1, v2)
-    outside = np.ones((h + 2, w + 2), np.uint8)
-    if not abs(np.float64(hi) - np.float64(lo)) > 4.0:
-        return False, 0.0, 0.0, outside, (h, -1, w, -1)
-    scale = np.float32(1.0 / (np.float64(hi) - np.float64(lo)))
-    half = np.float32(0.5)
-    dark_col = np.zeros(w, np.uint8)
-    dark_row = np.zeros(h, np.uint8)
-    for y in range(h):
-        acc = np.uint8(0)
-        for x in range(w):
-            out = np.uint8((hi - win[y, x]) * scale <= half)
-            outside[y + 1, x + 1] = out
-            dark_col[x] |= 1 - out
-            acc |= 1 - out
-        dark_row[y] = acc
-    y0, y1, x0, x1 = h, -1, w, -1
-    for y in range(h):
-        if dark_row[y]:
-            y0, y1 = min(y0, y), y
-    for x in range(w):
-        if dark_col[x]:
-            x0, x1 = min(x0, x), x
-    return True, np.float64(hi), np.float64(scale), outside, (y0, y1, x0, x1)
-
-
-def _top3_mean(v):
-    if v.size < 3:
-        return v.max()
-    a = b = c = -np.inf
-    for t in v:
-        if t > a:
-            a, b, c = t, a, b
-        elif t > b:
-            b, c = t, b
-        elif t > c:
-            c = t
-    return (a + b + c) / 3.0
-
-
-def _moments(win, y0, x0, hi, scale, flooded, filled, ring, inner, box):
-    h, w = filled.shape
-    hi32, scale32 = np.float32(hi), np.float32(scale)
-    zero, one = np.float32(0.0), np.float32(1.0)
-    col = np.zeros(w)
-    row = np.zeros(h)
-    bx0, bx1, by0, by1 = w, -1, h, -1
-    for y in range(box[1], box[1] + box[3]):
-        for x in range(box[0], box[0] + box[2]):
-            f = filled[y, x]
-            if f:
-                bx0, bx1, by0, by1 = min(bx0, x), max(bx1, x), min(by0, y), max(by1, y)
-            if inner[y, x]:
-                v = 1.0
-            elif ring[y, x] and (f or flooded[y + 1, x + 1] != 0):
-                v = np.float64(min(max((hi32 - win[y + y0, x + x0]) * scale32, zero), one))
-            else:
-                continue
-            col[x] += v
-            row[y] += v
-    s = col.sum()
-    sx = 0.0
-    for x in range(w):
-        sx += col[x] * x
-    sy = 0.0
-    for y in range(h):
-        sy += row[y] * y
-    return (sx / s, sy / s, s, bx0, bx1, by0, by1, 0.5 * _top3_mean(row), 0.5 * _top3_mean(col))
-
-
-_top3_mean = numba.njit(_top3_mean)  # compiled at the first call
-_soft_levels = numba.njit(_soft_levels)
-_moments = numba.njit(_moments)
-
-
 def reference_centre(window, *, dark=True, open_px=5, cut=(False, False, False, False), half_extent=None, ring_px=5):
-    """``(x, y, area, clipped, half_extent)`` by the former silhouette_centre, or ``None``."""
+    """``(x, y, area, clipped, half_extent)`` by the former silhouette_centre (the package's plain reference), or ``None``."""
     win = np.ascontiguousarray(window, np.float32)
     h, w = win.shape
-    ok, hi, scale, outside, (y0, y1, x0, x1) = _soft_levels(win, dark)
-    if not ok or y1 < 0:
+    el = _DISC5 if open_px == 5 else (cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px)) if open_px > 1
+                                      else np.ones((1, 1), np.uint8))
+    found, x, y, s, bx0, bx1, by0, by1, ex, ey = R.silhouette(win, 0, h, 0, w, dark, False, el,
+                                                             _DISC5 if ring_px >= 5 else _SQUARE3, max(open_px // 2, 2) + 1)
+    if not found:
         return None
-    m = max(open_px // 2, 2) + 1
-    y0, y1, x0, x1 = max(0, y0 - m), min(h, y1 + m + 1), max(0, x0 - m), min(w, x1 + m + 1)
-    outside = np.ascontiguousarray(outside[y0 : y1 + 2, x0 : x1 + 2])
-    cv2.floodFill(outside, None, (0, 0), 2)
-    core = (outside[1:-1, 1:-1] != 2).view(np.uint8)
-    if open_px > 1:
-        disc = _DISC5 if open_px == 5 else cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px))
-        core = cv2.morphologyEx(core, cv2.MORPH_OPEN, disc)
-    cy, cx = h // 2 - y0, w // 2 - x0
-    if not (0 <= cy < y1 - y0 and 0 <= cx < x1 - x0 and core[cy, cx]):
-        ys, xs = np.nonzero(core)
-        if not ys.size:
-            return None
-        i = int(np.argmin((xs - cx) ** 2 + (ys - cy) ** 2))
-        cy, cx = int(ys[i]), int(xs[i])
-    flood_mask = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.uint8)
-    cv2.floodFill(core, flood_mask, (cx, cy), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
-    filled = flood_mask[1:-1, 1:-1]
-    ring = cv2.dilate(filled, _DISC5 if ring_px >= 5 else _SQUARE3)
-    inner = cv2.erode(filled, _SQUARE3, borderType=cv2.BORDER_REPLICATE)
-    x, y, s, bx0, bx1, by0, by1, ex, ey = _moments(win, y0, x0, hi, scale, outside, filled, ring, inner,
-                                                   cv2.boundingRect(ring))
-    x, y = x + x0, y + y0
-    clipped = (bx0 + x0 == 0, bx1 + x0 == w - 1, by0 + y0 == 0, by1 + y0 == h - 1)
+    clipped = (bx0 == 0, bx1 == w - 1, by0 == 0, by1 == h - 1)
     extent = (float(ex), float(ey))
     if half_extent is not None:
         if cut[0] and clipped[0] and not clipped[1]:

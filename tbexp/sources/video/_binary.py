@@ -14,9 +14,8 @@ loop from being vectorised.
 from __future__ import annotations
 
 import numpy as np
-from numba import uintp
 
-from ...signal._jit import jit
+from ._switch import jit, uintp
 
 __all__ = ["SQUARE3", "DISC5", "frame", "row_extents", "fill_holes_flat", "component8", "nearest", "flood_flat",
            "morph_into", "morph_flat"]

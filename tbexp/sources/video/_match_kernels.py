@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...signal._jit import jit
+from ._switch import jit
 
 __all__ = ["correlation_at", "masked_correlation", "climb", "peak_of", "climb_peak", "shifts", "smear", "kernel_terms"]
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...signal._jit import jit
+from ._switch import jit
 
 __all__ = ["closed_filled"]
 

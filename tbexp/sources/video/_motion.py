@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...signal._jit import jit
+from ._switch import jit
 
 __all__ = ["reduce_sums_into", "median_background", "sorting_network", "median_network", "sample_median", "count_at_most",
            "motion_boxes", "opened_motion", "abs_difference", "rescale_to_uint8"]

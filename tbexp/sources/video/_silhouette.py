@@ -24,7 +24,7 @@ import hashlib
 
 import numpy as np
 
-from ...signal._jit import jit
+from ._switch import jit
 from . import _binary
 from ._binary import SQUARE3, component8, fill_holes_flat, flood_flat, frame, morph_flat, morph_into, nearest, row_extents
 

@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from ...signal._jit import jit
-from ._motion import rescale_to_uint8
+from ._kernels import rescale_to_uint8
 
 __all__ = ["CameraMotion", "SceneFollower", "camera_motion", "invert_points", "lk_texture", "scene_motion", "to_full_resolution"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._motion import reduce_sums_into
+from ._kernels import reduce_sums_into
 from .match import reduce_block
 
 __all__ = ["LookFrames", "normalise_brightness"]

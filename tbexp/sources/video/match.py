@@ -17,7 +17,7 @@ import math
 import cv2
 import numpy as np
 
-from ._match_kernels import climb, climb_peak, kernel_terms, masked_correlation, shifts, smear
+from ._kernels import climb, climb_peak, kernel_terms, masked_correlation, shifts, smear
 from .locate import Match, match_template, peak
 
 __all__ = ["BLUR_CACHE", "BLUR_QUANTUM", "BLUR_STEP", "COARSE_MIN_SIDE", "COARSE_PLACES", "EXPLORE_DROP", "Matcher", "match_near", "reduce_block"]
