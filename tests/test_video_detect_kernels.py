@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from tbexp.sources.video import _motion as M
+from tbexp.sources.video import _reference as R
 from tbexp.sources.video.detect import _DISC3, LookFrames, _percentile, detect_bob, normalise_brightness
 from tbexp.sources.video.match import reduce_block
 
@@ -48,6 +49,19 @@ def test_fused_reduction_equals_reduce_block_then_normalise_brightness(factor):
     assert look.value_range == (float(old.min()), float(old.max()))
     np.testing.assert_array_equal(look[3], old[3])
     np.testing.assert_array_equal(look.crop(2, 10, 40, 5, 77), old[2, 10:40, 5:77])
+
+
+@pytest.mark.parametrize("factor", [1, 2, 3, 4, 5])
+def test_block_sums_and_scale_equal_the_reference(factor):
+    rng = np.random.default_rng(10 + factor)
+    for f in _frames(rng, 3, (97 * factor + factor - 1, 131 * factor + 1)):
+        h, w = f.shape[0] // factor, f.shape[1] // factor
+        got, want = np.empty((h, w), np.uint16), np.empty((h, w), np.uint16)
+        a = M.reduce_sums_into(f, factor, got)
+        b = R.reduce_sums_into(f, factor, want)
+        np.testing.assert_array_equal(got, want)
+        assert (float(a[0]), int(a[1]), int(a[2])) == (float(b[0]), int(b[1]), int(b[2]))
+        np.testing.assert_array_equal(want, f[: h * factor, : w * factor].reshape(h, factor, w, factor).sum(axis=(1, 3)))
 
 
 def test_fused_reduction_is_within_half_a_level_of_the_float_path_on_a_dark_clip():
@@ -83,14 +97,15 @@ def test_median_background_and_noise_equal_numpy(n_frames):
     rng = np.random.default_rng(n_frames)
     stack = (np.round(rng.random((n_frames, 23, 41)) * 40) * np.float32(1.3)).astype(np.float32)
     step = max(1, n_frames // 16)
-    sample = np.sort(stack[::step], axis=0)
-    mid = sample.shape[0] // 2
-    want = (sample[mid] if sample.shape[0] % 2 else 0.5 * (sample[mid - 1] + sample[mid])).astype(np.float32)
+    pairs = M.sorting_network(len(range(0, n_frames, step)))
+    want = np.empty(stack.shape[1:], np.float32)
+    want_noise = R.median_background(stack, np.float32(1), np.ones(n_frames, np.float32), step, pairs, want)
+    np.testing.assert_array_equal(want, np.median(stack[::step], axis=0))  # the reference is numpy's median
     bg = np.empty(stack.shape[1:], np.float32)
-    noise = M.median_background(stack, np.float32(1), np.ones(n_frames, np.float32), step,
-                                M.sorting_network(sample.shape[0]), bg)
+    noise = M.median_background(stack, np.float32(1), np.ones(n_frames, np.float32), step, pairs, bg)
     np.testing.assert_array_equal(bg, want)
-    assert M.sample_median(noise) == np.median(np.abs(stack - bg[None])[::step, ::3, ::3])
+    assert np.sort(noise).tolist() == np.sort(want_noise).tolist()
+    assert M.sample_median(noise) == R.sample_median(want_noise) == np.median(np.abs(stack - bg[None])[::step, ::3, ::3])
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -99,7 +114,9 @@ def test_sample_median_equals_numpy_median(seed):
     v = (rng.random(int(rng.integers(1, 5000))) * rng.choice([1, 10, 1000])).astype(np.float32)
     if seed % 2:
         v = np.round(v)  # many ties
-    assert M.sample_median(v) == np.median(v)
+    assert M.sample_median(v) == R.sample_median(v) == np.median(v)
+    t = np.float32(np.median(v))
+    assert M.count_at_most(v, t) == R.count_at_most(v, t) == np.count_nonzero(v <= t)
 
 
 def test_percentile_equals_numpy_percentile():
@@ -121,11 +138,16 @@ def test_motion_boxes_equal_the_thresholded_differences():
     thr = np.float32(9.0)
     counts, boxes = np.empty(6, np.int64), np.empty((6, 4), np.int64)
     M.motion_boxes(look.stack, look.inv, look.scales, bg, thr, counts, boxes)
-    for i in range(6):
+    want_counts, want_boxes = np.empty(6, np.int64), np.empty((6, 4), np.int64)
+    R.motion_boxes(look.stack, look.inv, look.scales, bg, thr, want_counts, want_boxes)
+    np.testing.assert_array_equal(counts, want_counts)
+    np.testing.assert_array_equal(boxes, want_boxes)
+    for i in range(6):  # the reference is the thresholded difference's count and bounding box
         m = (np.abs(stack[i] - bg) > thr).view(np.uint8)
-        assert counts[i] == np.count_nonzero(m)
+        assert want_counts[i] == np.count_nonzero(m)
         x, y, w, h = cv2.boundingRect(m)
-        assert tuple(boxes[i]) == ((x, y, x + w, y + h) if w else (0, 0, 0, 0))
+        assert tuple(want_boxes[i]) == ((x, y, x + w, y + h) if w else (0, 0, 0, 0))
+    assert want_counts.min() > 0
 
 
 def test_opened_motion_equals_opencvs_opening_of_the_whole_mask():
@@ -143,6 +165,9 @@ def test_opened_motion_equals_opencvs_opening_of_the_whole_mask():
         x0, y0 = max(0, xs.min() - 1), max(0, ys.min() - 1)
         x1, y1 = min(w, xs.max() + 2), min(h, ys.max() + 2)
         m, bx, by, bw, bh = M.opened_motion(frame, np.float32(1), np.float32(1), bg, thr, x0, y0, x1, y1)
+        rm, *rbox = R.opened_motion(frame, np.float32(1), np.float32(1), bg, thr, x0, y0, x1, y1)
+        np.testing.assert_array_equal(m, rm)
+        assert [bx, by, bw, bh] == rbox
         got = np.zeros((h, w), np.uint8)
         got[y0:y1, x0:x1] = m
         np.testing.assert_array_equal(got, want)
@@ -157,6 +182,7 @@ def test_rescale_to_uint8_equals_clip_and_truncate():
     f = (rng.random((57, 91)) * 320 - 20).astype(np.float32)
     want = np.clip((f - 3.5) * (255 / 290.0), 0, 255).astype(np.uint8)
     np.testing.assert_array_equal(M.rescale_to_uint8(f, 3.5, 255 / 290.0), want)
+    np.testing.assert_array_equal(R.rescale_to_uint8(f, 3.5, 255 / 290.0), want)
 
 
 def test_detection_of_the_look_equals_that_of_its_float_frames():

@@ -24,6 +24,7 @@ import pytest
 from tbexp.sources import TrackingError
 from tbexp.sources.render import make_background
 from tbexp.sources.video import _motion as M
+from tbexp.sources.video import _reference as R
 from tbexp.sources.video._morphology import closed_filled
 from tbexp.sources.video import camera as C
 from tbexp.sources.video import detect as D
@@ -278,7 +279,8 @@ def test_closed_filled_equals_closing_then_fill_holes():
             cv2.circle(m, (int(rng.integers(0, w)), int(rng.integers(0, h))), int(rng.integers(1, 30)), 1, -1)
             cv2.circle(m, (int(rng.integers(0, w)), int(rng.integers(0, h))), int(rng.integers(1, 6)), 0, -1)
             m[rng.random((h, w)) < 0.05] = 0
-        want = fill_holes(cv2.morphologyEx(m, cv2.MORPH_CLOSE, D._DISC5)) > 0
+        want = R.closed_filled(m, D._DISC5)
+        np.testing.assert_array_equal(want, fill_holes(cv2.morphologyEx(m, cv2.MORPH_CLOSE, D._DISC5)) > 0)
         np.testing.assert_array_equal(closed_filled(m, D._DISC5), want)
 
 
@@ -287,7 +289,8 @@ def test_abs_difference_equals_numpy():
     frame = rng.integers(0, 1020, (50, 70)).astype(np.uint16)
     bg = (rng.random((50, 70)) * 255).astype(np.float32)
     inv, sc = np.float32(0.25), np.float32(1.0371)
-    want = np.abs((frame[7:33, 11:60].astype(np.float32) * inv) * sc - bg[7:33, 11:60])
+    want = R.abs_difference(frame, inv, sc, bg, 7, 33, 11, 60)
+    np.testing.assert_array_equal(want, np.abs((frame[7:33, 11:60].astype(np.float32) * inv) * sc - bg[7:33, 11:60]))
     np.testing.assert_array_equal(M.abs_difference(frame, inv, sc, bg, 7, 33, 11, 60), want)
 
 
