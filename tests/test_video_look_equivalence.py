@@ -202,21 +202,10 @@ def test_the_shortcuts_are_taken(kind, gftt_calls, monkeypatch):
 
 
 def _plain_texture(gray, mask, win=15, min_eig=1e-3):
-    """Where ``lk_texture`` sets a pixel, from whole-frame window sums (numpy, exact integers)."""
-    g = gray.astype(np.int64)
-    ix = cv2.Scharr(gray, cv2.CV_16S, 1, 0).astype(np.int64)
-    iy = cv2.Scharr(gray, cv2.CV_16S, 0, 1).astype(np.int64)
-    r = win // 2
-
-    def window(a):
-        p = np.pad(a, r)
-        c = np.zeros((p.shape[0] + 1, p.shape[1] + 1), np.int64)
-        c[1:, 1:] = p.cumsum(0).cumsum(1)
-        return (c[win:, win:] - c[:-win, win:] - c[win:, :-win] + c[:-win, :-win])[: g.shape[0], : g.shape[1]]
-
-    a, b, c = window(ix * ix) / 2**20, window(iy * iy) / 2**20, window(ix * iy) / 2**20
-    two_lmin = a + b - np.sqrt((a - b) ** 2 + 4 * c * c)
-    return (two_lmin + 5e-5 * (a + b) >= 2 * min_eig * win * win * (1 - 1e-4)) & (mask > 0)
+    """Where ``lk_texture`` sets a pixel, by the package's plain reference (whole-frame window sums, exact integers)."""
+    out = np.empty(gray.shape, np.uint8)
+    R.lk_texture(gray, mask, win, min_eig, 10**9, out)
+    return out.astype(bool)
 
 
 def _frames_for_texture():
@@ -262,6 +251,8 @@ def test_lk_texture_counts_cells_of_six_pixels_and_stops():
     ys, xs = np.nonzero(got)
     assert n_all == len(set(zip((ys // 6).tolist(), (xs // 6).tolist())))
     assert C.lk_texture(gray, mask, 15, 1e-3, 12, got) == 12
+    assert R.lk_texture(gray, mask, 15, 1e-3, 10**9, got) == n_all
+    assert R.lk_texture(gray, mask, 15, 1e-3, 12, got) == 12
     plain = np.full((120, 160), 128, np.uint8)
     assert C.lk_texture(plain, np.full(plain.shape, 255, np.uint8), 15, 1e-3, 12, got[:120, :160].copy()) == 0
 

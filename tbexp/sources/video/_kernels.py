@@ -15,10 +15,11 @@ if COMPILED:
     from ._motion import (abs_difference, count_at_most, median_background, motion_boxes, opened_motion, reduce_sums_into,
                           rescale_to_uint8, sample_median)
     from ._silhouette import silhouette
+    from ._texture import lk_texture
 else:
-    from ._reference import (abs_difference, closed_filled, count_at_most, median_background, motion_boxes,  # type: ignore[assignment]
-                             opened_motion, reduce_sums_into, rescale_to_uint8, sample_median, silhouette)
+    from ._reference import (abs_difference, closed_filled, count_at_most, lk_texture, median_background,  # type: ignore[assignment]
+                             motion_boxes, opened_motion, reduce_sums_into, rescale_to_uint8, sample_median, silhouette)
 
-__all__ = ["KERNELS", "abs_difference", "climb", "climb_peak", "closed_filled", "count_at_most", "kernel_terms",
+__all__ = ["KERNELS", "abs_difference", "climb", "climb_peak", "closed_filled", "count_at_most", "kernel_terms", "lk_texture",
            "masked_correlation", "median_background", "median_network", "motion_boxes", "opened_motion",
            "reduce_sums_into", "rescale_to_uint8", "sample_median", "shifts", "silhouette", "smear"]

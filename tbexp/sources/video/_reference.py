@@ -3,7 +3,7 @@
 Each function here takes the arguments of the compiled kernel of the same name and returns
 what it returns, computed the way its docstring states it (whole-array NumPy and OpenCV
 calls, float32 where the kernel works in float32): ``_motion``'s per-pixel passes,
-``_morphology.closed_filled`` and ``_silhouette.silhouette`` (the OpenCV path the fused kernel
+``_texture.lk_texture`` (Lucas–Kanade's texture bound), ``_morphology.closed_filled`` and ``_silhouette.silhouette`` (the OpenCV path the fused kernel
 replaced: ``cv2.floodFill``, ``cv2.morphologyEx``, ``cv2.dilate``, ``cv2.erode``,
 ``cv2.boundingRect``). They are the video's kernels when ``TBEXP_VIDEO_KERNELS=plain``
 (:mod:`._switch`, :mod:`._kernels`) and what the equivalence tests compare the compiled
@@ -20,7 +20,8 @@ import cv2
 import numpy as np
 
 __all__ = ["reduce_sums_into", "median_background", "count_at_most", "sample_median", "motion_boxes", "abs_difference",
-           "rescale_to_uint8", "opened_motion", "closed_filled", "silhouette", "soft_levels", "moments", "top3_mean"]
+           "rescale_to_uint8", "opened_motion", "closed_filled", "silhouette", "soft_levels", "moments", "top3_mean",
+           "lk_texture"]
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))  # the 3 px disc: a cross
 
@@ -224,3 +225,35 @@ def silhouette(img: np.ndarray, wy0: int, wy1: int, wx0: int, wx1: int, dark: bo
     inner = cv2.erode(filled, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
     x, y, s, bx0, bx1, by0, by1, ex, ey = moments(win, y0, x0, hi, scale, outside, filled, ring, inner)
     return True, x + x0, y + y0, s, bx0 + x0, bx1 + x0, by0 + y0, by1 + y0, ex, ey
+
+
+# -- Lucas–Kanade's texture bound (camera) -----------------------------------------------------
+
+
+def lk_texture(gray: np.ndarray, mask: np.ndarray, win: int, min_eig: float, stop_cells: int, out: np.ndarray) -> int:
+    """``out`` = where Lucas–Kanade's eigenvalue test could pass (``_texture.lk_texture``), from whole-frame window sums.
+
+    The unscaled Scharr derivatives (``cv2.Scharr``, ``CV_16S``), their products summed over
+    the ``win`` x ``win`` window (exact integers, 0 beyond the frame), ``2 λmin + 5e-5 (A11 + A22)
+    >= 2 min_eig win² (1 - 1e-4)`` (float64), where ``mask`` is set. Returns how many 6 x 6 px
+    cells hold a set pixel, at most ``stop_cells`` (``out`` is complete here, where the
+    compiled kernel stops filling it).
+    """
+    ix = cv2.Scharr(gray, cv2.CV_16S, 1, 0).astype(np.int64)
+    iy = cv2.Scharr(gray, cv2.CV_16S, 0, 1).astype(np.int64)
+    r = win // 2
+    h, w = gray.shape
+
+    def window(a: np.ndarray) -> np.ndarray:
+        p = np.pad(a, r)
+        c = np.zeros((p.shape[0] + 1, p.shape[1] + 1), np.int64)
+        c[1:, 1:] = p.cumsum(0).cumsum(1)
+        return (c[win:, win:] - c[:-win, win:] - c[win:, :-win] + c[:-win, :-win])[:h, :w]
+
+    a, b, c = window(ix * ix) / 2**20, window(iy * iy) / 2**20, window(ix * iy) / 2**20
+    two_lmin = a + b - np.sqrt((a - b) ** 2 + 4 * c * c)
+    passes = (two_lmin + 5e-5 * (a + b) >= 2 * min_eig * win * win * (1 - 1e-4)) & (mask > 0)
+    out[:] = passes
+    ys, xs = np.nonzero(passes)
+    cells = np.unique((ys // 6) * (w // 6 + 1) + xs // 6).size
+    return int(min(cells, stop_cells))
