@@ -35,6 +35,12 @@ silhouette centre and the one-place correlation are compiled (first use on a mac
 seconds) or loaded from numba's cache (every later process, ~0.15 s CPU) before the
 timing, which so measures the per-frame cost (``--cold`` reports that once-per-process load).
 
+``--kernels both`` also times ``track auto`` with the plain kernels (``TBEXP_VIDEO_KERNELS=plain``,
+docs/performance.md): the switch holds for a whole process, so each repetition runs one child
+process on the same file (its own untimed run first, then one timed) right after this
+process's own repetition, and the table gives ``plain / compiled``, the median of the
+repetitions' ratios. ``--kernels plain`` runs everything here on the plain path.
+
 ``--file`` adds your own recordings (any file OpenCV decodes; ``--clips ''`` for only
 them): the same three measurements on each.
 
@@ -42,6 +48,7 @@ Usage::
 
     .venv/bin/python benchmarks/bench_video.py [--seconds 10] [--repeat 3] [--clips white1080,white540,steel540,red360,phone] [--cold]
     .venv/bin/python benchmarks/bench_video.py --clips '' --file my_pendulum.mp4
+    .venv/bin/python benchmarks/bench_video.py --seconds 4 --clips red360,phone --kernels both
 """
 
 from __future__ import annotations
@@ -49,6 +56,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -119,6 +127,25 @@ def make_clip(name: str, tmp: str, seconds: float) -> tuple[str, int]:
     return path, out.n_frames
 
 
+def plain_track_seconds(path: str) -> float:
+    """CPU seconds of one ``track auto`` of ``path`` in a child process with the plain kernels (after its own untimed run)."""
+    env = dict(os.environ, TBEXP_VIDEO_KERNELS="plain")
+    out = subprocess.run([sys.executable, os.path.abspath(__file__), "--time-track", path], env=env, check=True,
+                         capture_output=True, text=True)
+    return float(out.stdout.split()[-1])
+
+
+def time_track(path: str) -> int:
+    """The child of :func:`plain_track_seconds`: one untimed run, then print one timed run's CPU seconds."""
+    from tbexp.sources.video import _switch
+
+    track_auto(path, decoder_threads=1)
+    c0 = time.process_time()
+    track_auto(path, decoder_threads=1)
+    print(_switch.KERNELS, time.process_time() - c0)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="clip length (s)")
@@ -126,7 +153,18 @@ def main(argv=None) -> int:
     ap.add_argument("--clips", default=",".join(CLIPS), help="clips to measure: " + ", ".join(CLIPS))
     ap.add_argument("--cold", action="store_true", help="also report the first silhouette call's CPU time (numba cache load)")
     ap.add_argument("--file", action="append", default=[], help="also measure this video file (repeatable)")
+    ap.add_argument("--kernels", choices=["compiled", "plain", "both"], default="compiled",
+                    help="the video kernels (TBEXP_VIDEO_KERNELS); both: also time track auto with the plain ones")
+    ap.add_argument("--time-track", metavar="PATH", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.time_track:
+        return time_track(args.time_track)
+    from tbexp.sources.video import _switch
+
+    if args.kernels != "both" and _switch.KERNELS != args.kernels:
+        print(f"--kernels {args.kernels}: set TBEXP_VIDEO_KERNELS={args.kernels} (read at import)", file=sys.stderr)
+        return 2
+    print(f"video kernels: {_switch.KERNELS}" + (" (and plain in child processes)" if args.kernels == "both" else ""))
     if args.cold:
         print(f"numba kernels loaded (or compiled) in {cold_start():.3f} s CPU")
     print(f"cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
@@ -154,11 +192,15 @@ def main(argv=None) -> int:
             for fn in fns.values():  # warm-up, untimed: the file in the OS cache, numba's kernels loaded
                 fn()
             times: dict[str, list[float]] = {k: [] for k in fns}
+            if args.kernels == "both":
+                times["track auto, plain kernels"] = []
             for _ in range(args.repeat):
                 for key, fn in fns.items():
                     c0 = time.process_time()
                     fn()
                     times[key].append(time.process_time() - c0)
+                if args.kernels == "both":
+                    times["track auto, plain kernels"].append(plain_track_seconds(path))
             rows.append((label, n_frames, times))
     print(f"\nload average at the end {os.getloadavg()[0]:.2f} (CPU time, median of {args.repeat}, 1 decoder thread)\n")
     # the ratio of each repetition's pair (decoding, then this, one after the other: the same
@@ -170,6 +212,10 @@ def main(argv=None) -> int:
             ratios = [d / c for d, c in zip(times["decode"], v, strict=True)]
             print(f"| {label} | {n} | {key} | {1e3 * statistics.median(v) / n:.3f} | {statistics.median(ratios):.3f} "
                   f"| {min(ratios):.2f}–{max(ratios):.2f} |")
+        if "track auto, plain kernels" in times:
+            slow = [p / c for p, c in zip(times["track auto, plain kernels"], times["track auto"], strict=True)]
+            print(f"| {label} | {n} | plain / compiled kernels (track auto) | | {statistics.median(slow):.2f} "
+                  f"| {min(slow):.2f}–{max(slow):.2f} |")
     return 0
 
 
