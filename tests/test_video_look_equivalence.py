@@ -249,7 +249,7 @@ def test_lk_texture_counts_cells_of_six_pixels_and_stops():
     got = np.empty(gray.shape, np.uint8)
     n_all = C.lk_texture(gray, mask, 15, 1e-3, 10**9, got)
     ys, xs = np.nonzero(got)
-    assert n_all == len(set(zip((ys // 6).tolist(), (xs // 6).tolist())))
+    assert n_all == len(set(zip((ys // 6).tolist(), (xs // 6).tolist(), strict=True)))
     assert C.lk_texture(gray, mask, 15, 1e-3, 12, got) == 12
     assert R.lk_texture(gray, mask, 15, 1e-3, 10**9, got) == n_all
     assert R.lk_texture(gray, mask, 15, 1e-3, 12, got) == 12

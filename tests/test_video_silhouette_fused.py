@@ -20,7 +20,7 @@ import pytest
 
 from tbexp.sources.video import _reference as R
 from tbexp.sources.video._silhouette import _bright_range as bright_range
-from tbexp.sources.video._silhouette import flood_flat, frame, morph_flat, select
+from tbexp.sources.video._silhouette import flood_flat, frame, morph_flat
 from tbexp.sources.video.locate import _span, silhouette_centre, silhouette_near
 
 _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))

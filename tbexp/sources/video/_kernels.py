@@ -17,7 +17,7 @@ if COMPILED:
     from ._silhouette import silhouette
     from ._texture import lk_texture
 else:
-    from ._reference import (abs_difference, closed_filled, count_at_most, lk_texture, median_background,  # type: ignore[assignment]
+    from ._reference import (abs_difference, closed_filled, count_at_most, lk_texture, median_background,
                              motion_boxes, opened_motion, reduce_sums_into, rescale_to_uint8, sample_median, silhouette)
 
 __all__ = ["KERNELS", "abs_difference", "climb", "climb_peak", "closed_filled", "count_at_most", "kernel_terms", "lk_texture",

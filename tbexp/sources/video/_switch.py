@@ -51,10 +51,12 @@ def _read() -> str:
 KERNELS: str = _read()
 COMPILED: bool = KERNELS == "compiled"
 
+#: The kernels' unsigned index type: numba's on the compiled path, NumPy's on the plain one.
+uintp: Any = np.uintp
 if COMPILED:
-    from numba import uintp
-else:
-    uintp = np.uintp
+    import numba
+
+    uintp = numba.uintp
 
 
 def jit(fn: Callable[..., Any], **options: Any) -> Any:
