@@ -63,3 +63,31 @@ def test_near_reports_a_peak_on_the_region_border():
     near, full = matcher.near(luma, 40.0, 40.0, 4.0), matcher.at(luma, 40.0, 40.0, 4.0)
     assert near[3] and full[3]
     assert near[0] == pytest.approx(full[0], abs=1e-3)
+
+
+@pytest.mark.parametrize("masked", [True, False])
+def test_correlation_kernels_equal_the_packages_reference(masked):
+    from tbexp.sources.video import _match_kernels as K
+    from tbexp.sources.video import _reference as R
+
+    rng = np.random.default_rng(8)
+    t = (rng.random((17, 13)) * 200).astype(np.float32)
+    msk = (rng.random((17, 13)) > 0.4).astype(np.float32) if masked else np.zeros((0, 0), np.float32)
+    terms, want_terms = K.kernel_terms(t, msk), R.kernel_terms(t, msk)
+    for got, want in zip(terms, want_terms, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-9)
+    a, m, m2, sm, sm2, sa, sat = want_terms
+    roi = (rng.random((60, 70)) * 255).astype(np.float32)
+    roi[20:37, 30:43] = t + rng.normal(0, 2, t.shape)  # the template, noisy, at (20, 30)
+    for y0, x0 in [(0, 0), (20, 30), (60 - 17, 70 - 13), (5, 41)]:
+        assert K.correlation_at(roi, y0, x0, 17, 13, a, m, m2, sm, sm2, sa, sat) == pytest.approx(
+            R.correlation_at(roi, y0, x0, 17, 13, a, m, m2, sm, sm2, sa, sat), abs=1e-9)
+    patch = np.ascontiguousarray(roi[20:37, 30:43])
+    assert K.masked_correlation(patch, a, m, m2, sm, sm2, sa, sat) == pytest.approx(
+        R.masked_correlation(patch, a, m, m2, sm, sm2, sa, sat), abs=1e-9)
+    res_k, res_r = np.empty((60 - 16, 70 - 12)), np.empty((60 - 16, 70 - 12))
+    got = K.climb_peak(roi, 0, 0, 17, 13, a, m, m2, sm, sm2, sa, sat, res_k, 19, 29, 20)
+    want = R.climb_peak(roi, 0, 0, 17, 13, a, m, m2, sm, sm2, sa, sat, res_r, 19, 29, 20)
+    assert got[0] == want[0] is True and got[4] == want[4]
+    assert got[1:4] == pytest.approx(want[1:4], abs=1e-9)
+    assert want[1:3] == pytest.approx((30 + 6, 20 + 8), abs=0.5)  # one place off: the climb ends on the template's place

@@ -45,3 +45,23 @@ def test_short_motion_leaves_the_template_as_it_is():
     m = Matcher(t, 1, (100, 100))
     got, mask = m.smeared(0.5, 0.3)
     assert got is t and mask is None
+
+
+@pytest.mark.parametrize("v", [(3.3, -1.7), (12.4, 5.1), (-0.9, 0.5), (0.0, -7.77), (30.2, 0.1)])
+@pytest.mark.parametrize("masked", [True, False])
+def test_smear_kernel_equals_the_packages_reference(v, masked):
+    from tbexp.sources.video import _match_kernels as K
+    from tbexp.sources.video import _reference as R
+
+    rng = np.random.default_rng(4)
+    t = (rng.random((33, 41)) * 200).astype(np.float32)
+    matcher = Matcher(t, 1, (360, 640), (rng.random((33, 41)) > 0.3).astype(np.float32) if masked else None)
+    tp, mp, pad = matcher._padded(*v)
+    sx, sy = K.shifts(*v)
+    got, got_m = np.empty_like(t), np.empty_like(t)
+    want, want_m = np.empty_like(t), np.empty_like(t)
+    K.smear(tp, mp, pad, sx, sy, got, got_m)
+    R.smear(tp, mp, pad, sx, sy, want, want_m)
+    assert np.abs(got - want).max() < 1e-4  # gray levels: numba's reassociated sums
+    np.testing.assert_allclose(got_m, want_m, atol=1e-6)
+    assert (want_m.max() > 0.5) == masked

@@ -3,13 +3,14 @@
 Each function here takes the arguments of the compiled kernel of the same name and returns
 what it returns, computed the way its docstring states it (whole-array NumPy and OpenCV
 calls, float32 where the kernel works in float32): ``_motion``'s per-pixel passes,
-``_texture.lk_texture`` (Lucas–Kanade's texture bound), ``_morphology.closed_filled`` and ``_silhouette.silhouette`` (the OpenCV path the fused kernel
-replaced: ``cv2.floodFill``, ``cv2.morphologyEx``, ``cv2.dilate``, ``cv2.erode``,
-``cv2.boundingRect``). They are the video's kernels when ``TBEXP_VIDEO_KERNELS=plain``
+``_texture.lk_texture`` (Lucas–Kanade's texture bound), ``_morphology.closed_filled``,
+``_silhouette.silhouette`` (the OpenCV path the fused kernel replaced: ``cv2.floodFill``,
+``cv2.morphologyEx``, ``cv2.dilate``, ``cv2.erode``, ``cv2.boundingRect``) and the template
+match's (``_match_kernels``: the masked correlation as float64 dot products, the smear one
+whole-array step per shift). They are the video's kernels when ``TBEXP_VIDEO_KERNELS=plain``
 (:mod:`._switch`, :mod:`._kernels`) and what the equivalence tests compare the compiled
-kernels with. The template match's kernels (``_match_kernels``) and the binary steps
-(``_binary``) have no separate reference: on the plain path they run their own source
-under the interpreter.
+kernels with. The binary steps inside the fused silhouette (``_binary``) have no separate
+reference here: :func:`silhouette` stands for the whole fused kernel.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 
 __all__ = ["reduce_sums_into", "median_background", "count_at_most", "sample_median", "motion_boxes", "abs_difference",
            "rescale_to_uint8", "opened_motion", "closed_filled", "silhouette", "soft_levels", "moments", "top3_mean",
-           "lk_texture"]
+           "lk_texture", "correlation_at", "masked_correlation", "climb", "peak_of", "climb_peak", "smear", "kernel_terms"]
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))  # the 3 px disc: a cross
 
@@ -257,3 +258,107 @@ def lk_texture(gray: np.ndarray, mask: np.ndarray, win: int, min_eig: float, sto
     ys, xs = np.nonzero(passes)
     cells = np.unique((ys // 6) * (w // 6 + 1) + xs // 6).size
     return int(min(cells, stop_cells))
+
+
+# -- the template match (match.Matcher) ----------------------------------------------------------
+
+
+def correlation_at(img: np.ndarray, y0: int, x0: int, th: int, tw: int, a: np.ndarray, m: np.ndarray, m2: np.ndarray,
+                   sm: float, sm2: float, sa: float, var_t: float) -> float:
+    """OpenCV's masked ``TM_CCOEFF_NORMED`` of the ``th × tw`` template at ``img[y0:, x0:]`` (``_match_kernels.correlation_at``): float64 dot products."""
+    off = np.float64(img[y0 + th // 2, x0 + tw // 2])
+    v = img[y0 : y0 + th, x0 : x0 + tw].astype(np.float64).ravel() - off
+    m64, m264 = m[: th * tw].astype(np.float64), m2[: th * tw].astype(np.float64)
+    s_m, s_vm2, s_m2, s_a = float(v @ m64), float(v @ m264), float((v * v) @ m264), float(v @ a[: th * tw].astype(np.float64))
+    mean = s_m / sm
+    var_i = s_m2 - 2.0 * mean * s_vm2 + mean * mean * sm2
+    if not var_i > 1e-6 * sm2 or not var_t > 0:
+        return -1.0
+    return float((s_a - mean * sa) / np.sqrt(var_i * var_t))
+
+
+def masked_correlation(patch: np.ndarray, a: np.ndarray, m: np.ndarray, m2: np.ndarray, sm: float, sm2: float,
+                       sa: float, var_t: float) -> float:
+    """:func:`correlation_at` of a whole patch (the template's size)."""
+    return correlation_at(patch, 0, 0, patch.shape[0], patch.shape[1], a, m, m2, sm, sm2, sa, var_t)
+
+
+def climb(roi: np.ndarray, ry: int, rx: int, th: int, tw: int, a: np.ndarray, m: np.ndarray, m2: np.ndarray, sm: float,
+          sm2: float, sa: float, var_t: float, res: np.ndarray, iy: int, ix: int, max_steps: int) -> bool:
+    """The hill-climb of ``_match_kernels.climb`` on :func:`correlation_at`: the best of the 3×3 places around the current one, until it is the current one."""
+    h, w = res.shape
+    for _ in range(max_steps):
+        by, bx = iy, ix
+        for y in range(max(0, iy - 1), min(h, iy + 2)):
+            for x in range(max(0, ix - 1), min(w, ix + 2)):
+                if res[y, x] < -1.5:
+                    res[y, x] = correlation_at(roi, ry + y, rx + x, th, tw, a, m, m2, sm, sm2, sa, var_t)
+                if res[y, x] > res[by, bx]:
+                    by, bx = y, x
+        if by == iy and bx == ix:
+            return True
+        iy, ix = by, bx
+    return False
+
+
+def _parabola_offset(fm: float, f0: float, fp: float) -> float:
+    den = np.float64(fm) - 2.0 * np.float64(f0) + np.float64(fp)
+    if not den < 0:
+        return 0.0
+    return min(0.5, max(-0.5, 0.5 * (np.float64(fm) - np.float64(fp)) / den))
+
+
+def peak_of(res: np.ndarray, th: int, tw: int) -> tuple[float, float, np.float64, bool]:
+    """:func:`~.locate.peak` of a correlation map: ``(x, y, score, on_border)`` of its first maximum in row order (``np.argmax``)."""
+    h, w = res.shape
+    iy, ix = divmod(int(np.argmax(res)), w)
+    dx = _parabola_offset(res[iy, ix - 1], res[iy, ix], res[iy, ix + 1]) if 0 < ix < w - 1 else 0.0
+    dy = _parabola_offset(res[iy - 1, ix], res[iy, ix], res[iy + 1, ix]) if 0 < iy < h - 1 else 0.0
+    border = (ix == 0 or iy == 0 or ix == w - 1 or iy == h - 1) and (w > 1 or h > 1)
+    return ix + dx + 0.5 * (tw - 1), iy + dy + 0.5 * (th - 1), np.float64(res[iy, ix]), border
+
+
+def climb_peak(roi: np.ndarray, ry: int, rx: int, th: int, tw: int, a: np.ndarray, m: np.ndarray, m2: np.ndarray,
+               sm: float, sm2: float, sa: float, var_t: float, res: np.ndarray, iy: int, ix: int,
+               max_steps: int) -> tuple[bool, float, float, np.float64, bool]:
+    """:func:`climb` over a fresh ``res``, then :func:`peak_of`: ``(settled, x, y, score, on_border)``."""
+    res[:] = -2.0
+    settled = climb(roi, ry, rx, th, tw, a, m, m2, sm, sm2, sa, var_t, res, iy, ix, max_steps)
+    x, y, score, border = peak_of(res, th, tw)
+    return settled, x, y, score, border
+
+
+def smear(tp: np.ndarray, mp: np.ndarray, pad: int, sx: np.ndarray, sy: np.ndarray, out: np.ndarray,
+          mout: np.ndarray) -> None:
+    """The mean of the padded template ``tp`` and the maximum of its mask ``mp`` (size 0: none) over the shifts ``(sx[i], sy[i])``, bilinear (``_match_kernels.smear``), each shift one whole-array step."""
+    h, w = out.shape
+    out[:] = 0.0
+    mout[:] = 0.0
+    for i in range(sx.size):
+        u, v = -sx[i], -sy[i]
+        ix, iy = int(np.floor(u)), int(np.floor(v))
+        fx, fy = np.float32(u - ix), np.float32(v - iy)
+        one = np.float64(1.0)  # numba's 1 - float32: float64
+        w00, w01 = (one - fx) * (one - fy), fx * (one - fy)
+        w10, w11 = (one - fx) * fy, fx * fy
+        y0, x0 = iy + pad, ix + pad
+        r0, r1 = tp[y0 : y0 + h + 1, x0 : x0 + w + 1], tp[y0 + 1 : y0 + h + 2, x0 : x0 + w + 1]
+        out += w00 * r0[:h, :w] + w01 * r0[:h, 1 : w + 1] + w10 * r1[:h, :w] + w11 * r1[:h, 1 : w + 1]
+        if mp.shape[0]:
+            q0, q1 = mp[y0 : y0 + h + 1, x0 : x0 + w + 1], mp[y0 + 1 : y0 + h + 2, x0 : x0 + w + 1]
+            np.maximum(mout, w00 * q0[:h, :w] + w01 * q0[:h, 1 : w + 1] + w10 * q1[:h, :w] + w11 * q1[:h, 1 : w + 1],
+                       out=mout, casting="same_kind")
+    out /= np.float32(sx.size)
+
+
+def kernel_terms(t: np.ndarray, msk: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float]:
+    """The template terms of ``_match_kernels.kernel_terms``: ``(a, m, m2, Σm, Σm², Σa, Σa·(t - mean))`` (float64 sums)."""
+    tf = t.ravel()
+    m = msk.ravel().astype(np.float32) if msk.shape[0] > 0 else np.ones(tf.size, np.float32)
+    m2 = m * m
+    m64 = m.astype(np.float64)
+    sm, sm2, smt = float(m64.sum()), float(m2.astype(np.float64).sum()), float(m64 @ tf.astype(np.float64))
+    mean = np.float32(smt / sm)
+    tc = tf - mean
+    a = (m2 * tc).astype(np.float32)
+    return a, m, m2, sm, sm2, float(a.astype(np.float64).sum()), float((a * tc).astype(np.float64).sum())
