@@ -1,12 +1,13 @@
 """The one switch between the compiled video kernels and their plain path: ``TBEXP_VIDEO_KERNELS``.
 
 ``compiled`` (the default): the kernels of ``_binary``, ``_silhouette``, ``_morphology``,
-``_motion`` and ``_match_kernels`` are numba-compiled (:func:`tbexp.signal._jit.jit`).
-``plain``: no numba. The whole-frame passes and the silhouette centre are their NumPy/OpenCV
-references (:mod:`._reference`), and the other kernels (the template match's, the binary
-steps) run their own Python source under the interpreter: for debugging (a breakpoint in a
-kernel stops there) and for platforms without numba. If numba cannot be imported, the plain
-path is taken with one warning. The variable is read here, once, at the first import of
+``_motion``, ``_texture`` and ``_match_kernels`` are numba-compiled (:func:`tbexp.signal._jit.jit`).
+``plain``: no numba. :mod:`._kernels` hands out the NumPy/OpenCV references of
+:mod:`._reference` instead, and :func:`jit` leaves the kernel modules' functions as Python
+(what little of them still runs, e.g. the smear's shifts, runs under the interpreter). For
+debugging and for platforms without numba: if numba cannot be imported, the plain path is
+taken with one warning. Any other value is refused (:class:`~tbexp.sources.errors.VideoError`,
+one line). The variable is read here, once, at the first import of
 :mod:`tbexp.sources.video`; a change needs a new process.
 """
 
