@@ -14,7 +14,9 @@ are against the header: :func:`~.io.inspect_stream`), :mod:`.locate`
 (sub-pixel localisation), :mod:`.detect` (the moving bob), :mod:`.match` (the template match), :mod:`.track`
 (the tracking loop and predictor), :mod:`.geometry` (circle fit, pivot, θ, rest, scale, period),
 :mod:`.paper` (appendix A3), :mod:`.api` (:func:`track_video`), :mod:`.overlay` (contact
-sheet, overlay video), :mod:`.cli` (``tbexp track``, ``tbexp render``).
+sheet, overlay video), :mod:`.cli` (``tbexp track``, ``tbexp render``). The per-pixel
+kernels are numba-compiled or their NumPy/OpenCV references (:mod:`._kernels`, chosen by
+``TBEXP_VIDEO_KERNELS=compiled|plain``, docs/video.md §8).
 
 Every bad input raises a :class:`~tbexp.sources.errors.SourceError` (a ``ValueError``)
 naming the file and, where it applies, the frame.
