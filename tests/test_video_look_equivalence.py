@@ -24,6 +24,7 @@ import pytest
 from tbexp.sources import TrackingError
 from tbexp.sources.render import make_background
 from tbexp.sources.video import _motion as M
+from tbexp.sources.video import _reference as R
 from tbexp.sources.video._morphology import closed_filled
 from tbexp.sources.video import camera as C
 from tbexp.sources.video import detect as D
@@ -201,21 +202,10 @@ def test_the_shortcuts_are_taken(kind, gftt_calls, monkeypatch):
 
 
 def _plain_texture(gray, mask, win=15, min_eig=1e-3):
-    """Where ``lk_texture`` sets a pixel, from whole-frame window sums (numpy, exact integers)."""
-    g = gray.astype(np.int64)
-    ix = cv2.Scharr(gray, cv2.CV_16S, 1, 0).astype(np.int64)
-    iy = cv2.Scharr(gray, cv2.CV_16S, 0, 1).astype(np.int64)
-    r = win // 2
-
-    def window(a):
-        p = np.pad(a, r)
-        c = np.zeros((p.shape[0] + 1, p.shape[1] + 1), np.int64)
-        c[1:, 1:] = p.cumsum(0).cumsum(1)
-        return (c[win:, win:] - c[:-win, win:] - c[win:, :-win] + c[:-win, :-win])[: g.shape[0], : g.shape[1]]
-
-    a, b, c = window(ix * ix) / 2**20, window(iy * iy) / 2**20, window(ix * iy) / 2**20
-    two_lmin = a + b - np.sqrt((a - b) ** 2 + 4 * c * c)
-    return (two_lmin + 5e-5 * (a + b) >= 2 * min_eig * win * win * (1 - 1e-4)) & (mask > 0)
+    """Where ``lk_texture`` sets a pixel, by the package's plain reference (whole-frame window sums, exact integers)."""
+    out = np.empty(gray.shape, np.uint8)
+    R.lk_texture(gray, mask, win, min_eig, 10**9, out)
+    return out.astype(bool)
 
 
 def _frames_for_texture():
@@ -259,8 +249,10 @@ def test_lk_texture_counts_cells_of_six_pixels_and_stops():
     got = np.empty(gray.shape, np.uint8)
     n_all = C.lk_texture(gray, mask, 15, 1e-3, 10**9, got)
     ys, xs = np.nonzero(got)
-    assert n_all == len(set(zip((ys // 6).tolist(), (xs // 6).tolist())))
+    assert n_all == len(set(zip((ys // 6).tolist(), (xs // 6).tolist(), strict=True)))
     assert C.lk_texture(gray, mask, 15, 1e-3, 12, got) == 12
+    assert R.lk_texture(gray, mask, 15, 1e-3, 10**9, got) == n_all
+    assert R.lk_texture(gray, mask, 15, 1e-3, 12, got) == 12
     plain = np.full((120, 160), 128, np.uint8)
     assert C.lk_texture(plain, np.full(plain.shape, 255, np.uint8), 15, 1e-3, 12, got[:120, :160].copy()) == 0
 
@@ -278,7 +270,8 @@ def test_closed_filled_equals_closing_then_fill_holes():
             cv2.circle(m, (int(rng.integers(0, w)), int(rng.integers(0, h))), int(rng.integers(1, 30)), 1, -1)
             cv2.circle(m, (int(rng.integers(0, w)), int(rng.integers(0, h))), int(rng.integers(1, 6)), 0, -1)
             m[rng.random((h, w)) < 0.05] = 0
-        want = fill_holes(cv2.morphologyEx(m, cv2.MORPH_CLOSE, D._DISC5)) > 0
+        want = R.closed_filled(m, D._DISC5)
+        np.testing.assert_array_equal(want, fill_holes(cv2.morphologyEx(m, cv2.MORPH_CLOSE, D._DISC5)) > 0)
         np.testing.assert_array_equal(closed_filled(m, D._DISC5), want)
 
 
@@ -287,7 +280,8 @@ def test_abs_difference_equals_numpy():
     frame = rng.integers(0, 1020, (50, 70)).astype(np.uint16)
     bg = (rng.random((50, 70)) * 255).astype(np.float32)
     inv, sc = np.float32(0.25), np.float32(1.0371)
-    want = np.abs((frame[7:33, 11:60].astype(np.float32) * inv) * sc - bg[7:33, 11:60])
+    want = R.abs_difference(frame, inv, sc, bg, 7, 33, 11, 60)
+    np.testing.assert_array_equal(want, np.abs((frame[7:33, 11:60].astype(np.float32) * inv) * sc - bg[7:33, 11:60]))
     np.testing.assert_array_equal(M.abs_difference(frame, inv, sc, bg, 7, 33, 11, 60), want)
 
 
