@@ -31,12 +31,15 @@ from .locate import fill_holes
 from .look import normalise_brightness
 from .match import Matcher, reduce_block
 
-__all__ = ["ROD_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "LOOKALIKE_SCORE", "bob_on_rod", "static_lookalikes", "PivotEstimate",
+__all__ = ["ROD_RATIO", "MIN_BOB_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "LOOKALIKE_SCORE", "bob_on_rod", "static_lookalikes", "PivotEstimate",
            "TurningTemplate"]
 
 #: The blob's inscribed diameter below this fraction of its area's diameter: a thin part
 #: (a rod) is attached to the bob, and the bob is the blob's thickest part.
 ROD_RATIO = 0.85
+#: ... and above this (a "bob" under it is a part of the bob: a centre dot, a rim the threshold
+#: cut out of a disc bob on a thin rod, measured 0.37; a ball on a long rod measured 0.51)
+MIN_BOB_RATIO = 0.45
 #: The blob is the pixels whose difference from the background exceeds this fraction of its strongest (and 6 noise σ).
 MASK_LEVEL = 0.2
 #: ... and its part beyond the bob is at most this fraction of the bob's radius thick (half its mean width).
@@ -144,7 +147,7 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
     dist = _distance(blob)
     dmax = float(dist.max())
     diameter = 2.0 * dmax * f
-    if not diameter < ROD_RATIO * det.size or dmax < 1.5:
+    if not MIN_BOB_RATIO * det.size <= diameter < ROD_RATIO * det.size or dmax < 1.5:
         return det
     ry, rx = np.nonzero(dist >= dmax - 1.0)
     wts = dist[ry, rx] - (dmax - 1.0) + 1e-3
