@@ -66,7 +66,7 @@ def _run(installed, *args: str) -> subprocess.CompletedProcess:
 
 
 def test_wheel_ships_the_configs_and_the_version(installed):
-    bin_dir, work, env = installed
+    bin_dir, work, env, _ = installed
     code = ("import tbexp, importlib.metadata as m; from tbexp.model.cases import conf_dir, case_names;"
             "print(tbexp.__version__ == m.version('tbexp'), conf_dir(), ' '.join(case_names()))")
     out = subprocess.run([str(bin_dir / "python"), "-c", code], cwd=work, capture_output=True, text=True,

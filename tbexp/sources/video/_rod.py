@@ -31,15 +31,16 @@ from .locate import fill_holes
 from .look import normalise_brightness
 from .match import Matcher, reduce_block
 
-__all__ = ["ROD_RATIO", "MIN_BOB_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "LOOKALIKE_SCORE", "bob_on_rod", "static_lookalikes", "PivotEstimate",
+__all__ = ["ROD_RATIO", "ROD_SHIFT_RATIO", "TURN_STEP_DEG", "PIVOT_MIN_SPAN_DEG", "LOOKALIKE_SCORE", "bob_on_rod", "static_lookalikes", "PivotEstimate",
            "TurningTemplate"]
 
 #: The blob's inscribed diameter below this fraction of its area's diameter: a thin part
 #: (a rod) is attached to the bob, and the bob is the blob's thickest part.
 ROD_RATIO = 0.85
-#: ... and above this (a "bob" under it is a part of the bob: a centre dot, a rim the threshold
-#: cut out of a disc bob on a thin rod, measured 0.37; a ball on a long rod measured 0.51)
-MIN_BOB_RATIO = 0.45
+#: The rod pulls the detection off the bob by at least this fraction of the detection's size
+#: (measured: 1.8 and 2.3 for balls on long rods); a shorter move is within the bob itself (a
+#: disc bob on a texture that cut its blob in patches: 0.56) and the detection stays.
+ROD_SHIFT_RATIO = 0.75
 #: The blob is the pixels whose difference from the background exceeds this fraction of its strongest (and 6 noise σ).
 MASK_LEVEL = 0.2
 #: ... and its part beyond the bob is at most this fraction of the bob's radius thick (half its mean width).
@@ -147,7 +148,7 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
     dist = _distance(blob)
     dmax = float(dist.max())
     diameter = 2.0 * dmax * f
-    if not MIN_BOB_RATIO * det.size <= diameter < ROD_RATIO * det.size or dmax < 1.5:
+    if not diameter < ROD_RATIO * det.size or dmax < 1.5:
         return det
     ry, rx = np.nonzero(dist >= dmax - 1.0)
     wts = dist[ry, rx] - (dmax - 1.0) + 1e-3
@@ -181,7 +182,8 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
         yy, xx = np.nonzero(core)
         bx, by = float((xx * wd[yy, xx]).sum() / sw), float((yy * wd[yy, xx]).sum() / sw)
     x, y = bx * f + 0.5 * (f - 1), by * f + 0.5 * (f - 1)
-    if math.hypot(x - det.x, y - det.y) < 0.25 * diameter:  # the detection is on the bob already (a ball on a string)
+    shift = math.hypot(x - det.x, y - det.y)
+    if shift < 0.25 * diameter or shift < ROD_SHIFT_RATIO * det.size:  # on the bob already (a ball on a string)
         return det
     return dataclasses.replace(det, x=x, y=y, size=float(diameter))
 
