@@ -78,7 +78,8 @@ def static_lookalikes(det: Detection, matcher: Matcher, score: float = LOOKALIKE
     """Places of the static background that look like the bob: ``(x, y, radius)`` full-resolution px, for :meth:`~.match.Matcher.at`'s ``exclude``.
 
     The template (working scale) is taken to the detection's scale and matched over its median
-    background (the bob, which moves, is not in it); each peak of at least ``score`` is a
+    background (the bob, which moves, is not in it); each peak of at least ``score`` away from
+    the bob's own path in the look (a small swing leaves the bob in the median) is a
     look-alike, excluded within the bob's diameter.
     """
     fd, f = det.factor, matcher.f
@@ -98,7 +99,9 @@ def static_lookalikes(det: Detection, matcher: Matcher, score: float = LOOKALIKE
         if top < score:
             break
         x, y = (ix + half) * fd + 0.5 * (fd - 1), (iy + half) * fd + 0.5 * (fd - 1)
-        out.append((float(x), float(y), float(det.size)))
+        # not on the bob's own path: a small swing leaves the bob itself in the median background
+        if not any(math.hypot(x - px, y - py) < det.size for _, px, py in det.positions):
+            out.append((float(x), float(y), float(det.size)))
         r = int(math.ceil(t.shape[0]))
         res[max(0, iy - r) : iy + r + 1, max(0, ix - r) : ix + r + 1] = -1.0
     return out
