@@ -62,7 +62,9 @@ def test_a_bad_kernels_setting_is_refused_in_one_line(clip):
     run = subprocess.run([sys.executable, "-m", "tbexp.cli", "track", str(clip)], capture_output=True, text=True,
                          env=subprocess_env(TBEXP_VIDEO_KERNELS="fast"), timeout=300)
     assert run.returncode != 0
-    assert run.stderr.strip() == "tbexp: error: TBEXP_VIDEO_KERNELS='fast': expected one of compiled, plain"
+    # one line, in the command's own error format ("error: ..." from tbexp track)
+    (line,) = run.stderr.strip().splitlines()
+    assert line.endswith("error: TBEXP_VIDEO_KERNELS='fast': expected one of compiled, plain")
 
 
 def test_without_numba_the_plain_kernels_are_used_with_one_warning():
