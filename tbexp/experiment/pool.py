@@ -15,6 +15,8 @@ worker time per worker per pool, more than the tests themselves. So:
 
 from __future__ import annotations
 
+import dataclasses
+
 import multiprocessing
 import os
 import signal
@@ -200,8 +202,7 @@ def run_batch(study: Any, specs: list, store: Any, *, force: bool, desc: str,
         if hit is not None and reusable(hit, study, want_figures=i in figures_for):
             # reused: its stage timings were spent by the run that computed it, not by this one
             # (the job's timings line sums this run's work only)
-            hit.timings = {}
-            out[i] = hit
+            out[i] = dataclasses.replace(hit, timings={})
             cached += 1
         else:
             todo.append(i)
