@@ -30,8 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-from cluster_services import (cluster_unavailable, create_database, mlflow_server_on,  # noqa: E402
-                              postgres_server, slurm_cluster)
+from cluster_services import cluster_unavailable, create_database, mlflow_server_on, postgres_server, slurm_cluster  # noqa: E402
 
 
 def _job(args: list[str], cwd: Path, env_extra: dict | None = None) -> tuple[float, dict[str, float]]:
@@ -68,9 +67,8 @@ def bench_logging(pg_uri: str, url: str, tmp: Path, repeat: int) -> None:
 
 
 def bench_optuna(services: dict, tmp: Path, n_trials: int, workers: list[int]) -> None:
-    from test_cluster_optuna import by_state, run_workers, trials
-
     import optuna
+    from test_cluster_optuna import by_state, run_workers, trials
 
     print(f"\n## the design study, {n_trials} trials, N SLURM workers (2 CPUs)")
     print("| workers | wall (s) | trials complete | best value |")

@@ -7,8 +7,9 @@ rad/s²; energies are per unit inertia (J kg⁻¹ m⁻², the paper's axes).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -183,7 +184,7 @@ class Record:
         """The barrier impacts, in time order."""
         return tuple(e for e in self.events if e.kind == "impact")
 
-    def replace(self, **changes: Any) -> "Record":
+    def replace(self, **changes: Any) -> Record:
         """A copy with some fields changed (``meta`` is merged, not replaced).
 
         A typed field named in the new ``meta`` (e.g. ``meta={"source": "simulated+noise"}``)
@@ -199,7 +200,7 @@ class Record:
                     changes[name] = new[name]
         return dataclasses.replace(self, **changes)
 
-    def until(self, t_end: float) -> "Record":
+    def until(self, t_end: float) -> Record:
         """The record cut at ``t_end`` (samples with t ≤ t_end; later events dropped)."""
         import dataclasses
 

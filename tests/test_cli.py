@@ -9,9 +9,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import compose_cfg
 from omegaconf import OmegaConf
 
-from helpers import compose_cfg
 from tbexp import errors
 from tbexp.cli import SUBCOMMANDS, main
 from tbexp.cli._keys import check_keys

@@ -14,10 +14,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from mlflow.tracking import MlflowClient
-
 from conftest import READY_BUDGET
 from helpers import USER_CASE, subprocess_env
+from mlflow.tracking import MlflowClient
+
 from tbexp.cli import memo_candidate
 from tbexp.experiment.memo import guess_runs_dir
 

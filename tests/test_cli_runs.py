@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from helpers import cached_count, interrupt_after_first_result
 from test_cli import error_lines, tbexp
 

@@ -18,8 +18,16 @@ import time
 from pathlib import Path
 
 import pytest
-from cluster_services import (cluster_unavailable, mlflow_server_on, postgres_pid, postgres_server, slurm_cluster,
-                              slurm_daemons_alive, wait_for, create_database)
+from cluster_services import (
+    cluster_unavailable,
+    create_database,
+    mlflow_server_on,
+    postgres_pid,
+    postgres_server,
+    slurm_cluster,
+    slurm_daemons_alive,
+    wait_for,
+)
 from conftest import READY_BUDGET, alive
 from mlflow.tracking import MlflowClient
 

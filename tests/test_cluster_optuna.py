@@ -18,8 +18,15 @@ from pathlib import Path
 
 import optuna
 import pytest
-from cluster_services import (cluster_unavailable, create_database, postgres_pid, postgres_server, slurm_cluster,
-                              slurm_daemons_alive, wait_for)
+from cluster_services import (
+    cluster_unavailable,
+    create_database,
+    postgres_pid,
+    postgres_server,
+    slurm_cluster,
+    slurm_daemons_alive,
+    wait_for,
+)
 from conftest import READY_BUDGET, alive
 
 pytestmark = [pytest.mark.integration, pytest.mark.cluster]
@@ -137,7 +144,20 @@ def test_a_worker_cancelled_mid_trial_loses_no_trial_and_a_rerun_counts_none_twi
                 if t.user_attrs.get("tbexp.slurm_job") == f"{job}_1"]
         return mine[0] if mine else None
 
-    killed = wait_for(victim, budget=3 * READY_BUDGET, poll=0.2, what="a running trial of worker 1")
+    def frozen_victim():  # worker 1 stopped (SIGSTOP) while its trial is still RUNNING in the storage
+        t = victim()
+        if t is None:
+            return None
+        subprocess.run(["scancel", "--full", "--signal=STOP", f"{job}_1"], env=env, check=True)
+        time.sleep(2.0)  # a commit already on its way to PostgreSQL lands before we look
+        now = trials(storage, study)[t.number]
+        if now.state == optuna.trial.TrialState.RUNNING:
+            return t
+        subprocess.run(["scancel", "--full", "--signal=CONT", f"{job}_1"], env=env, check=True)
+        return None  # the trial ended between the look and the stop: try the next one
+
+    # A trial takes well under a second: stopping the worker first makes sure it dies mid-trial.
+    killed = wait_for(frozen_victim, budget=3 * READY_BUDGET, poll=0.2, what="a running trial of worker 1")
     subprocess.run(["scancel", f"{job}_1"], env=env, check=True)
     wait_for(lambda: not queue(env, job), budget=3 * READY_BUDGET, what="the workers to end")
     # the same command again (one worker): it finds the dead worker's trial if the survivor did not

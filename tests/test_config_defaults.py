@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 import yaml
+from helpers import compose_cfg
 from omegaconf import OmegaConf
 
-from helpers import compose_cfg
 from tbexp.experiment import schema
 from tbexp.model.apparatus import BALL_DIAMETER, BARRIER_SIDE, CLEARANCE, FRAME_RATE, LENGTH, MAGNET_ARM, RESTITUTION
 from tbexp.model.cases import base_case, case_names, conf_dir, load_case

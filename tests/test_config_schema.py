@@ -3,10 +3,10 @@
 import shutil
 
 import pytest
-from omegaconf import OmegaConf
-from tbexp.errors import ConfigError
-
 from helpers import compose_cfg
+from omegaconf import OmegaConf
+
+from tbexp.errors import ConfigError
 from tbexp.experiment.runner import prepare, to_container
 from tbexp.model.cases import conf_dir, load_case
 

@@ -22,8 +22,8 @@ from tbexp.identify import (
     restitution_from_impacts,
     validate,
 )
-from tbexp.signal import velocity_acceleration
 from tbexp.model import PendulumModel
+from tbexp.signal import velocity_acceleration
 
 OMEGA0, LAM, MU = 2.8247, 0.0056, 0.0056
 NOISE_DEG = 0.005

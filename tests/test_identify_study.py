@@ -2,10 +2,9 @@
 
 import pytest
 
+from tbexp.cli.commands.identify import study_test
 from tbexp.errors import ConfigError
 from tbexp.identify import identify
-from tbexp.errors import ConfigError
-from tbexp.cli.commands.identify import study_test
 
 
 def test_a_study_test_is_identified_with_the_papers_parameters():

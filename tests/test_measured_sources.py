@@ -7,10 +7,10 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import compose_cfg
 from mlflow.tracking import MlflowClient
 
 import tbexp
-from helpers import compose_cfg
 from tbexp.experiment.runner import run_study
 from tbexp.sources import render_video, write_csv_record
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fixtures.plugin_packages import on_path, write_dist_info
 
 import tbexp
-from fixtures.plugin_packages import on_path, write_dist_info
 from tbexp.analyzers import AnalysisPlan, Registry, available_analyzers, load_analyzers
 from tbexp.analyzers.registry import discover
 from tbexp.errors import ConfigError

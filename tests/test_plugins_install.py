@@ -9,9 +9,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from mlflow.tracking import MlflowClient
-
 from fixtures.plugin_packages import pip_install, write_package
+from mlflow.tracking import MlflowClient
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = ["case=case1", "case.angles_deg=[6.0]", "repeats=2", "source.duration=40", "figures.enabled=false",

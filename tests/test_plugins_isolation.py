@@ -3,9 +3,9 @@
 import warnings
 
 import pytest
+from fixtures.plugin_packages import on_path, write_dist_info
 
 import tbexp
-from fixtures.plugin_packages import on_path, write_dist_info
 from tbexp.analyzers.pipeline import AnalysisPlan
 
 BUILTINS = ["envelope", "bandwidth", "storage_time", "tb_product", "impacts"]

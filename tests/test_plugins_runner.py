@@ -4,9 +4,9 @@ tracebacks in the result store, parameters from Hydra (issue 15: P1, P2, P6, P7,
 import warnings
 
 import pytest
-
 from fixtures.plugin_packages import on_path, write_dist_info
 from helpers import SMALL, compose_cfg
+
 from tbexp.errors import ConfigError
 from tbexp.experiment.results import ResultStore, TestResult, aggregate, failure_groups, failure_summary
 from tbexp.experiment.runner import DEFAULT_TIMEOUT, prepare, run_study

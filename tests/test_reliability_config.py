@@ -5,8 +5,8 @@ import subprocess
 import sys
 
 import pytest
-
 from helpers import SMALL, compose_cfg
+
 from tbexp.errors import ConfigError
 from tbexp.experiment.job import run_job, summary_text
 from tbexp.experiment.runner import prepare, run_study

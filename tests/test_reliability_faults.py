@@ -9,8 +9,6 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from mlflow.tracking import MlflowClient
-
 from conftest import (
     READY_BUDGET,
     alive,
@@ -21,8 +19,8 @@ from conftest import (
     start_mlflow_server,
     wait_until,
 )
-
 from helpers import cached_count, subprocess_env
+from mlflow.tracking import MlflowClient
 
 pytestmark = pytest.mark.integration
 

@@ -6,8 +6,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from helpers import compose_cfg
+
 from tbexp.errors import ConfigError
 from tbexp.experiment.results import ResultStore, TestResult
 from tbexp.experiment.runner import _safe_figure_names, prepare

@@ -10,9 +10,9 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from conftest import READY_BUDGET, alive, descendants, group_members, kill_group, start_mlflow_server, wait_until
 from mlflow.tracking import MlflowClient
 
-from conftest import READY_BUDGET, alive, descendants, group_members, kill_group, start_mlflow_server, wait_until
 from tbexp.errors import StoreError
 from tbexp.experiment.locks import job_lock, lock_file
 

@@ -3,9 +3,9 @@
 import warnings
 
 import pytest
-
 from fixtures.plugin_packages import on_path, write_dist_info
 from helpers import SMALL, compose_cfg
+
 from tbexp.cli.commands.analyzers import describe
 from tbexp.experiment.job import summary_text
 from tbexp.experiment.joblog import job_log

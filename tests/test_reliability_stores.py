@@ -9,9 +9,9 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from helpers import SMALL, compose_cfg
 from mlflow.tracking import MlflowClient
 
-from helpers import SMALL, compose_cfg
 from tbexp.errors import StoreError
 from tbexp.experiment.results import ResultStore
 from tbexp.experiment.runner import prepare, run_study

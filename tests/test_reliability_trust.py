@@ -12,12 +12,12 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import default_sigint, descendants, kill_group, wait_until
+from fixtures.plugin_packages import write_dist_info
+from helpers import cached_count, subprocess_env
 from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
-from fixtures.plugin_packages import write_dist_info
-from conftest import default_sigint, descendants, kill_group, wait_until
-from helpers import cached_count, subprocess_env
 from tbexp.experiment.results import ResultStore
 
 pytestmark = pytest.mark.integration

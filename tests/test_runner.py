@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from helpers import SMALL, compose_cfg
 
 import tbexp
-from helpers import SMALL, compose_cfg
 from tbexp.experiment.results import TestResult, aggregate
 from tbexp.experiment.runner import prepare, run_study
 from tbexp.sources.simulated import SimulatedSource

@@ -1,7 +1,7 @@
 """The full T-B chain on simulated records: linear oscillator, Case 1, Case 2."""
 
 import math
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import numpy as np
 import pytest
@@ -26,7 +26,7 @@ def duration_for(theta0_deg: float) -> float:
     return 1.2 * half_swings * math.pi / OMEGA0 + 10.0
 
 
-@lru_cache(maxsize=None)
+@cache
 def analysed(case: str, theta0_deg: float):
     rec = tbexp.simulate(case, theta0_deg, duration=duration_for(theta0_deg), rate=240.0)
     return rec, time_bandwidth(rec.t, rec.omega)

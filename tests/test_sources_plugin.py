@@ -12,9 +12,9 @@ import warnings
 from pathlib import Path
 
 import pytest
-
 from fixtures.plugin_packages import write_dist_info
 from helpers import SMALL, compose_cfg, subprocess_env
+
 from tbexp.errors import ConfigError
 from tbexp.experiment.runner import prepare, run_study
 from tbexp.sources.registry import registry

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import SMALL, compose_cfg, subprocess_env
 
 import tbexp
-from helpers import SMALL, compose_cfg, subprocess_env
 from tbexp.errors import ConfigError
 from tbexp.experiment.runner import prepare, run_study
 from tbexp.sources import write_csv_record

@@ -10,10 +10,10 @@ from importlib.metadata import EntryPoint
 from pathlib import Path
 
 import pytest
+from conftest import READY_BUDGET, free_port, kill_group, start_mlflow_server, wait_until
+from helpers import SMALL, cached_count, compose_cfg, subprocess_env
 from mlflow.tracking import MlflowClient
 
-from conftest import READY_BUDGET, free_port, kill_group, start_mlflow_server, wait_until
-from helpers import SMALL, compose_cfg, cached_count, subprocess_env
 from tbexp.analyzers import AnalysisPlan, available_analyzers, load_analyzers
 from tbexp.errors import StoreError
 from tbexp.experiment.runner import prepare, run_study

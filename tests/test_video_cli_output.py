@@ -5,10 +5,10 @@ from __future__ import annotations
 import subprocess
 import sys
 
+from helpers import subprocess_env
+
 import tbexp
 from tbexp.sources import render_video
-
-from helpers import subprocess_env
 
 
 def test_track_prints_no_opencv_warning_about_the_luma_plane(tmp_path):

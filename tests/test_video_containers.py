@@ -16,8 +16,8 @@ import pytest
 from helpers import real_clips_dir
 
 import tbexp
-from tbexp.sources import VideoError, render_video, track_video
 from tbexp.cli.commands.video import main as video_main
+from tbexp.sources import VideoError, render_video, track_video
 from tbexp.sources.video.geometry import oscillation_period
 from tbexp.sources.video.io import FramePass, inspect_stream, probe_video, repeated_frames
 

@@ -11,11 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers import real_clips_dir
+from test_video_containers import FPS, _cut, _encode, _faststart, rendered  # noqa: F401 - the module's fixture
 
 from tbexp.cli.commands.video import REPORT_COLUMNS
 from tbexp.cli.commands.video import main as video_main
-
-from test_video_containers import FPS, _encode, _faststart, _cut, rendered  # noqa: F401 - the module's fixture
 
 av = pytest.importorskip("av")
 

@@ -25,9 +25,9 @@ from tbexp.sources import TrackingError
 from tbexp.sources.render import make_background
 from tbexp.sources.video import _motion as M
 from tbexp.sources.video import _reference as R
-from tbexp.sources.video._morphology import closed_filled
 from tbexp.sources.video import camera as C
 from tbexp.sources.video import detect as D
+from tbexp.sources.video._morphology import closed_filled
 from tbexp.sources.video.locate import fill_holes
 from tbexp.sources.video.look import LookFrames, normalise_brightness
 from tbexp.sources.video.match import reduce_block

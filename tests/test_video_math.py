@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import tbexp
+from tbexp.cli.commands.video import main
 from tbexp.record import Record
 from tbexp.sources import read_csv_record, render_video, track_video
 from tbexp.sources.calibration import (
@@ -20,7 +21,6 @@ from tbexp.sources.calibration import (
     pivot_from_rest,
     pixel_to_angle,
 )
-from tbexp.cli.commands.video import main
 from tbexp.sources.video import locate_point, smooth_window
 
 

@@ -16,9 +16,9 @@ import cv2
 import numpy as np
 import pytest
 
+from tbexp.sources.video._match_kernels import kernel_terms
 from tbexp.sources.video.io import FramePass, opencv_threads, probe_video
 from tbexp.sources.video.locate import match_template
-from tbexp.sources.video._match_kernels import kernel_terms
 from tbexp.sources.video.match import BLUR_CACHE, BLUR_QUANTUM, BLUR_STEP, Matcher, match_near
 
 

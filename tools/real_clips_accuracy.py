@@ -38,8 +38,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tbexp.sources.video import track_video
 from tbexp.cli.commands.video import VIDEO_SUFFIXES
+from tbexp.sources.video import track_video
 from tbexp.sources.video.io import inspect_stream
 
 __all__ = ["Accuracy", "MIN_CORRELATION", "MAX_PERIOD_ERROR", "compare", "clips_with_reference", "accuracy_table", "main"]

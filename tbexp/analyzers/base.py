@@ -28,8 +28,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from ..errors import AnalyzerError as _TbexpAnalyzerError
 
@@ -135,7 +136,7 @@ class AnalyzerResult:
 
     metrics: Mapping[str, float] = field(default_factory=dict)
     arrays: Mapping[str, Any] = field(default_factory=dict)
-    figures: Mapping[str, "FigureRequest | Callable[[], Any]"] = field(default_factory=dict)
+    figures: Mapping[str, FigureRequest | Callable[[], Any]] = field(default_factory=dict)
     info: Mapping[str, Any] = field(default_factory=dict)
 
 

@@ -22,13 +22,23 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from ..errors import ConfigError
-from .base import AnalyzerResult, default_params, declared_metrics, validate_params
-from .checks import (InputModified, array_sums, changed_arrays, check_result, describe_failure, freeze_result,
-                     read_only_record, sealed_record, sealed_result)
+from .base import AnalyzerResult, declared_metrics, default_params, validate_params
+from .checks import (
+    InputModified,
+    array_sums,
+    changed_arrays,
+    check_result,
+    describe_failure,
+    freeze_result,
+    read_only_record,
+    sealed_record,
+    sealed_result,
+)
 from .registry import Entry, Registry, is_builtin, registry
 
 __all__ = ["DEFAULT_ANALYZERS", "AnalysisPlan", "Analysis", "analyze", "metric_key"]
@@ -124,7 +134,7 @@ class AnalysisPlan:
         params: Mapping[str, Mapping[str, Any]] | None = None,
         table: Mapping[str, Any] | Registry | None = None,
         disable: Sequence[str] = (),
-    ) -> "AnalysisPlan":
+    ) -> AnalysisPlan:
         """Resolve, order and validate; :class:`~tbexp.errors.ConfigError` names what is wrong.
 
         ``params`` may hold entries for analyzers that do not run (the config carries every

@@ -14,10 +14,11 @@ Built-in analyzers register through the same group as third-party ones (see
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache, lru_cache
 from importlib.metadata import entry_points
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from ..errors import ConfigError
 
@@ -63,7 +64,7 @@ def is_builtin(an: Any) -> bool:
     return _module_of(an).startswith("tbexp.analyzers.")
 
 
-@lru_cache(maxsize=None)
+@cache
 def _dist_version(dist: str) -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -113,7 +114,7 @@ class Registry:
     failed: dict[str, str] = field(default_factory=dict)  # entry-point name -> reason
 
     @classmethod
-    def from_table(cls, table: Mapping[str, Any]) -> "Registry":
+    def from_table(cls, table: Mapping[str, Any]) -> Registry:
         """A registry of ready analyzer objects (tests, ``tbexp.testing``)."""
         out = []
         for key, an in table.items():

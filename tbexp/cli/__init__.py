@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import os
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from ._report import DEBUG_ENV, EXIT_CODES, exit_code, report
 from .commands import NAMED_FIRST, SUBCOMMANDS

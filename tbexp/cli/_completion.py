@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-from typing import Sequence
+from collections.abc import Sequence
 
 __all__ = ["is_query", "complete", "subcommand_choices"]
 

@@ -11,7 +11,7 @@ import difflib
 import errno
 import sys
 import traceback
-from typing import Iterable
+from collections.abc import Iterable
 
 __all__ = ["DEBUG_ENV", "EXIT_CODES", "exit_code", "one_line", "report", "did_you_mean", "schema_fields"]
 

@@ -28,8 +28,9 @@ import os
 import sys
 import traceback
 import uuid
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import OmegaConf

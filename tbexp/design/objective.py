@@ -20,8 +20,9 @@ every real design, so the sampler learns to avoid it, and never a NaN that would
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 __all__ = ["ObjectiveSpec", "product_at_energy", "objective_values", "objective_from_job", "target_angles",
            "with_target_angles"]
@@ -52,7 +53,7 @@ class ObjectiveSpec:
                 raise ValueError(f"objective.{key}: a positive energy (J kg^-1 m^-2), got {v!r}")
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> "ObjectiveSpec":
+    def from_config(cls, cfg: Mapping[str, Any]) -> ObjectiveSpec:
         known = {"kind", "energy", "energy_above", "penalty_sub", "penalty_above", "stack_setback"}
         ignored = {"trial", "study"}  # set by the sweeper for bookkeeping
         unknown = sorted(set(cfg) - known - ignored)
@@ -80,7 +81,7 @@ class ObjectiveSpec:
                 "range": ("maximize", "minimize")}[self.kind]
 
 
-def target_angles(case: Mapping[str, Any], spec: "ObjectiveSpec") -> list[float]:
+def target_angles(case: Mapping[str, Any], spec: ObjectiveSpec) -> list[float]:
     """Release angles (degrees, rounded to 1e-6) whose input energies are the targets.
 
     The app adds them to the job's grid (:func:`with_target_angles`), so the objective reads

@@ -33,8 +33,9 @@ import math
 import os
 import socket
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from hydra.plugins.sweeper import Sweeper
 

@@ -79,9 +79,8 @@ def _tracking(config):
     from omegaconf import OmegaConf
 
     from ..tracking.mlflow_tracker import tracker_from_config
-    from .runner import resolve_runs_dir
-
     from ..tracking.store import preflight
+    from .runner import resolve_runs_dir
 
     tcfg = OmegaConf.to_container(config.tracking, resolve=True)
     runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})

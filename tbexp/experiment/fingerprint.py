@@ -4,7 +4,7 @@ tbexp's figure code. Part of the cache keys of :mod:`tbexp.experiment.runner`.""
 from __future__ import annotations
 
 import hashlib
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +58,7 @@ def plugin_versions(plan: Any) -> dict[str, str]:
     return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def figure_code_version() -> str:
     """Hash of tbexp's figure code: a cached test's figures are redrawn when it changes."""
     return tree_hash({Path(__file__).resolve().parents[1] / "figures"})

@@ -20,8 +20,9 @@ import json
 import os
 import re
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from .memo_key import RERUN_ENV, Snapshot, _sha, _stat, code_digest, configs_digest, key, outputs_state
 

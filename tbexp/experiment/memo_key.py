@@ -11,9 +11,10 @@ import os
 import re
 import sys
 import time
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 __all__ = ["RERUN_ENV", "ENV_PREFIXES", "ENV_NAMES", "ENV_IGNORED", "Snapshot", "env_names", "code_roots",
            "configs_digest", "code_digest", "package_roots", "key", "outputs_state"]
@@ -49,7 +50,7 @@ class Snapshot:
     extra: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def take(cls, args: Sequence[str]) -> "Snapshot":
+    def take(cls, args: Sequence[str]) -> Snapshot:
         """The snapshot of this process now (``--debug`` dropped from ``args``)."""
         return cls(args=[a for a in args if a != "--debug"], cwd=os.getcwd(), env=dict(os.environ),
                    sys_path=list(sys.path), started_ns=time.time_ns())

@@ -16,7 +16,6 @@ worker time per worker per pool, more than the tests themselves. So:
 from __future__ import annotations
 
 import dataclasses
-
 import multiprocessing
 import os
 import signal

@@ -16,12 +16,12 @@ import re
 import signal
 import threading
 import time
+from collections.abc import Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
-from typing import Any, Mapping
-
+from typing import Any
 
 from ..analyzers.pipeline import AnalysisPlan
 from ..sources.base import TestSpec, make_source
@@ -51,7 +51,7 @@ def to_container(cfg: Any) -> dict:
     return json.loads(json.dumps(dict(cfg), default=str))
 
 
-@lru_cache(maxsize=None)
+@cache
 def code_version() -> str:
     """Hash of the science and analyzer code (part of every cache key)."""
     root = Path(__file__).resolve().parents[1]
@@ -338,13 +338,12 @@ def _execute_isolated(study: Study, spec: TestSpec, res: TestResult, want_figure
     gets it, kills the child). What the child computed before it was killed (the metrics of
     the analyzers that completed) is kept.
     """
+    import faulthandler
     import os
     import pickle
+    import tempfile
     import traceback
     from multiprocessing.connection import Pipe
-
-    import faulthandler
-    import tempfile
 
     _warm_up(study, spec)
     rx, tx = Pipe(duplex=False)

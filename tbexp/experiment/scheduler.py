@@ -13,8 +13,8 @@ joblib and basic launchers' workers die with their sweep.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Mapping
 
 __all__ = ["batch_job_tags", "slurm_job_id", "under_submitit", "submitit_folder", "cancel_submitit_jobs"]
 

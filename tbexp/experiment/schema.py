@@ -43,33 +43,33 @@ class MagnetsConfig:
 
     model: str = "none"  # none | dipole | inverse_cube | gaussian | magpylib
     # dipole (docs/physics.md §5)
-    strength: Optional[float] = None
-    offset: Optional[float] = None
-    lateral: Optional[float] = None
-    vertical: Optional[float] = None
-    arm: Optional[float] = None
-    stacks: Optional[int] = None
-    ball_moment: Optional[str] = None
+    strength: float | None = None
+    offset: float | None = None
+    lateral: float | None = None
+    vertical: float | None = None
+    arm: float | None = None
+    stacks: int | None = None
+    ball_moment: str | None = None
     # inverse_cube: strength / ((x - position)^2 + height^2)^(3/2)
-    position: Optional[float] = None
-    height: Optional[float] = None
-    length: Optional[float] = None
+    position: float | None = None
+    height: float | None = None
+    length: float | None = None
     # gaussian: height * exp(-(theta - centre)^2 / (2 width^2))
-    centre: Optional[float] = None
-    width: Optional[float] = None
+    centre: float | None = None
+    width: float | None = None
     # magpylib (finite magnets; also offset, lateral, vertical, arm, stacks, ball_moment)
-    shape: Optional[str] = None
-    stack_diameter: Optional[float] = None
-    stack_height: Optional[float] = None
-    stack_count: Optional[int] = None
-    stack_polarization: Optional[float] = None
-    ball_diameter: Optional[float] = None
-    ball_height: Optional[float] = None
-    ball_polarization: Optional[float] = None
-    inertia: Optional[float] = None
-    span: Optional[float] = None
-    table_points: Optional[int] = None
-    meshing: Optional[int] = None
+    shape: str | None = None
+    stack_diameter: float | None = None
+    stack_height: float | None = None
+    stack_count: int | None = None
+    stack_polarization: float | None = None
+    ball_diameter: float | None = None
+    ball_height: float | None = None
+    ball_polarization: float | None = None
+    inertia: float | None = None
+    span: float | None = None
+    table_points: int | None = None
+    meshing: int | None = None
 
 
 @dataclass
@@ -83,23 +83,23 @@ class CaseConfig:
     length: float = MISSING  # m
     barrier: BarrierConfig = field(default_factory=BarrierConfig)
     magnets: MagnetsConfig = field(default_factory=MagnetsConfig)
-    angles_deg: List[float] = MISSING
+    angles_deg: list[float] = MISSING
 
 
 @dataclass
 class AnalyzersConfig:
-    run: List[str] = field(
+    run: list[str] = field(
         default_factory=lambda: ["envelope", "bandwidth", "storage_time", "tb_product", "input_energy", "impacts"]
     )
-    disable: List[str] = field(default_factory=list)  # analyzers switched off (bare or dist:name)
+    disable: list[str] = field(default_factory=list)  # analyzers switched off (bare or dist:name)
     # starts from every installed analyzer's defaults (register_schemas), validated in prepare()
-    params: Dict[str, Any] = field(default_factory=dict)
+    params: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
 class TrackingConfig:
     enabled: bool = True
-    uri: Optional[str] = None  # default: MLFLOW_TRACKING_URI, else sqlite:///<runs_dir>/mlflow.db
+    uri: str | None = None  # default: MLFLOW_TRACKING_URI, else sqlite:///<runs_dir>/mlflow.db
     experiment: str = "tbexp-${study}"  # one experiment per study
     log_tests: bool = True  # a child run per test
     batch_size: int = 900
@@ -126,14 +126,14 @@ class TbexpConfig:
     repeats: int = 8
     seed: int = 0
     study: str = "paper"
-    runs_dir: Optional[str] = None  # default: <launch dir>/runs
+    runs_dir: str | None = None  # default: <launch dir>/runs
     workers: int = 1  # process pool inside one job
     force: bool = False  # recompute cached tests
-    timeout: Optional[float] = 300.0  # s per test (source + analyzers); null: no limit
+    timeout: float | None = 300.0  # s per test (source + analyzers); null: no limit
     retry_failed: bool = False  # recompute cached failed tests
     lock_wait: float = 0.0  # s to wait for a live process holding this job on this store (0: refuse at once)
     progress: bool = True
-    objective: Dict[str, Any] = field(default_factory=dict)  # design objective (tbexp.design.objective): the app returns it
+    objective: dict[str, Any] = field(default_factory=dict)  # design objective (tbexp.design.objective): the app returns it
 
 
 def register_schemas() -> None:

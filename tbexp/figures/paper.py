@@ -14,8 +14,9 @@ Mojahed, Tsakmakidis, Bergman & Vakakis, Figs. 3 and 4, Extended Data Figs. 1–
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from .style import CURVE_COLOR, case_style
 from ..signal.product import PAPER_NORMALIZATION
+from .style import CURVE_COLOR, case_style
 
 PANELS = (
     ("bandwidth", "bandwidth Δω (rad/s)", "(a)"),

@@ -1,5 +1,8 @@
 """The physical model of the pendulum and its solvers (pure: numpy in, numpy out)."""
 
+from .cases import case_model, load_case
+from .exact import solve_exact
+from .fast import solve_fast
 from .forces import (
     CoulombFriction,
     DipoleMagnets,
@@ -9,13 +12,10 @@ from .forces import (
     PendulumStiffness,
     ViscousDamping,
 )
-from .pendulum import Barrier, PendulumModel
-from .cases import case_model, load_case
-from .exact import solve_exact
 from .general import solve_general
-from .fast import solve_fast
-from .solution import Solution, SolverOptions
+from .pendulum import Barrier, PendulumModel
 from .simulate import simulate
+from .solution import Solution, SolverOptions
 
 __all__ = [
     "Barrier",

@@ -11,7 +11,7 @@ order, ``_self_`` where it stands), so ``tbexp.simulate("case2", …)`` and
 from __future__ import annotations
 
 import os
-from functools import lru_cache
+from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -99,7 +99,7 @@ def _compose(name: str, chain: tuple[str, ...] = ()):
     return OmegaConf.merge(*parts)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _read_case(name: str) -> dict:
     from omegaconf import OmegaConf
     from omegaconf.errors import MissingMandatoryValue

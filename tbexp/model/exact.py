@@ -21,7 +21,7 @@ import numpy as np
 
 from ..record import Event
 from .pendulum import PendulumModel
-from .solution import Solution, SolverOptions, solver_keywords, sample_times
+from .solution import Solution, SolverOptions, sample_times, solver_keywords
 
 __all__ = ["solve_exact", "sample_times"]
 

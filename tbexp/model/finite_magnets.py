@@ -174,7 +174,7 @@ class FiniteMagnets:
             tz = tz + T[:, 2]
         return tz / self.inertia
 
-    def table(self) -> "_Table":
+    def table(self) -> _Table:
         """The cached torque table of this configuration."""
         return _table(self)
 

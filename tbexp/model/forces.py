@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from .apparatus import MAGNET_ARM
 
 __all__ = [

@@ -9,13 +9,15 @@ impacts θ'⁺ = −r θ'⁻ at the barrier angle (paper eq. 6).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from .apparatus import LENGTH
+from .finite_magnets import FiniteMagnets
 from .forces import (
     MAGNET_TERMS,
     CoulombFriction,
@@ -28,7 +30,6 @@ from .forces import (
     _non_negative,
     _positive,
 )
-from .finite_magnets import FiniteMagnets
 
 __all__ = ["Barrier", "PendulumModel", "MAGNET_MODELS"]
 
@@ -175,7 +176,7 @@ class PendulumModel:
         chatter_velocity: float = 1e-6,
         magnets: Any = (),
         name: str = "custom",
-    ) -> "PendulumModel":
+    ) -> PendulumModel:
         """Build a model from parameter names (``clearance=None``: no barrier)."""
         stiff: LinearStiffness | PendulumStiffness
         if stiffness == "linear":
@@ -211,7 +212,7 @@ class PendulumModel:
         )
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> "PendulumModel":
+    def from_config(cls, cfg: Mapping[str, Any]) -> PendulumModel:
         """Build a model from a case config mapping (``conf/case/*.yaml``)."""
         cfg = dict(cfg)
         barrier = dict(cfg.get("barrier") or {})
@@ -236,7 +237,7 @@ class PendulumModel:
             name=str(cfg.get("name", "custom")),
         )
 
-    def with_params(self, **changes: Any) -> "PendulumModel":
+    def with_params(self, **changes: Any) -> PendulumModel:
         """A copy with parameters changed by name (``viscous=0.01``, ``restitution=0.5``…)."""
         params = self.params()
         mags = list(self.magnets)
@@ -374,7 +375,7 @@ class PendulumModel:
 
 
 @lru_cache(maxsize=256)
-def _equilibria(model: "PendulumModel", span: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+def _equilibria(model: PendulumModel, span: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     from scipy import optimize  # lazy: keep `import tbexp` light
 
     lo, hi = -span, span

@@ -7,8 +7,9 @@ run through :class:`~tbexp.analyzers.pipeline.AnalysisPlan` with the paper's par
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 

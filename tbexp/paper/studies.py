@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 __all__ = ["compose_case", "run_cases", "noise_free", "simulated_defaults"]
 
@@ -61,9 +62,8 @@ def noise_free(model, theta0_deg: float, *, envelope: Mapping[str, Any] | None =
     analyzers' arrays are then in ``Analysis.results``). The analyzers run through
     :class:`~tbexp.analyzers.pipeline.AnalysisPlan`, as in a study.
     """
-    from ..model.simulate import simulate
-
     from ..analyzers.pipeline import DEFAULT_ANALYZERS, AnalysisPlan
+    from ..model.simulate import simulate
 
     rec = simulate(model, theta0_deg, **simulated_defaults())
     ps = dict(params or {})

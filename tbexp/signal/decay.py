@@ -29,8 +29,8 @@ A. Mojahed, L. A. Bergman, A. F. Vakakis (2021), MSSP 156, 107691.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._grid import check_grid
-
 from .wavelet import WaveletSpectrum, _inverse_terms, wavelet_spectrum
 
 __all__ = [

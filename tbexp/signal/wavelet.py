@@ -46,11 +46,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pywt
 
 from ._grid import check_grid
-
 from ._lazy import scipy_fft as sfft
-import pywt
 
 __all__ = [
     "WaveletSpectrum",

@@ -18,9 +18,10 @@ Sources are discovered through the ``tbexp.sources`` entry-point group
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Protocol
+from typing import Any, Protocol
 
 from .registry import GROUP as SOURCE_GROUP
 

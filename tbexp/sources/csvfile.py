@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
+from ..model.apparatus import LENGTH
 from ..record import Record
 from ..signal.differentiate import velocity_acceleration
 from .errors import CsvError
-from ..model.apparatus import LENGTH
 
 __all__ = ["read_csv_record", "write_csv_record", "ANGLE_COLUMN_NAMES", "POSITION_COLUMN_NAMES"]
 

@@ -13,8 +13,9 @@ import dataclasses
 import os
 import sys
 import warnings
+from collections.abc import Mapping
 from functools import lru_cache
-from typing import Any, Mapping
+from typing import Any
 
 from ..model.cases import case_model
 from ..record import Record

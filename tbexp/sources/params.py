@@ -22,8 +22,9 @@ ValueError: solver must be one of auto | exact | fast | dop853 | general, got 'r
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any, Dict, Iterable, Optional
+from typing import Any, Dict, Optional
 
 from ..model.apparatus import FRAME_RATE
 from ..model.simulate import SOLVERS
@@ -46,7 +47,7 @@ def check_choice(name: str, value: Any, options: Iterable[Any]) -> None:
         raise ValueError(f"{name} must be one of {' | '.join(map(str, opts))}, got {value!r}{hint}")
 
 
-def check_keys_of(name: str, mapping: Dict[str, Any], allowed: Iterable[str]) -> None:
+def check_keys_of(name: str, mapping: dict[str, Any], allowed: Iterable[str]) -> None:
     """Raise ``ValueError("<name>.<key>: unknown key …")`` for a key of ``mapping`` not in ``allowed``."""
     import difflib
 
@@ -85,8 +86,8 @@ class VirtualExperimentOptions:
     """With ``render: true``: the keywords of :func:`~tbexp.sources.render_video` and of
     :func:`~tbexp.sources.track_video` (``+source.options.render.resolution=[1280,320]``)."""
 
-    render: Dict[str, Any] = field(default_factory=dict)
-    track: Dict[str, Any] = field(default_factory=dict)
+    render: dict[str, Any] = field(default_factory=dict)
+    track: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
         if self.render:  # the renderer's keywords (the record and the path are the source's)
@@ -104,7 +105,7 @@ class SimulatedParams:
     """The simulated source: :func:`tbexp.simulate` with realistic scatter and camera noise."""
 
     duration: float = 300.0  # s; with settle set, the longest record
-    settle: Optional[float] = 5.0  # s after the pendulum comes to rest (null: the fixed duration)
+    settle: float | None = 5.0  # s after the pendulum comes to rest (null: the fixed duration)
     rate: float = FRAME_RATE  # Hz, the camera's frame rate
     solver: str = "auto"  # auto | exact | fast | dop853 (general = dop853)
     noise: NoiseParams = field(default_factory=NoiseParams)
@@ -130,7 +131,7 @@ class MeasuredParams:
     cutoff: float = 10.0  # Hz, the paper's Butterworth low-pass (appendix A3)
     order: int = 3
     # keys of the dataset's sidecar ROOT/tbexp.yaml that override it (+source.calibration.<key>=…)
-    calibration: Dict[str, Any] = field(default_factory=dict)
+    calibration: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
         check_choice("unsettled", self.unsettled, UNSETTLED)
@@ -147,7 +148,7 @@ class MeasuredParams:
 class VideoParams(MeasuredParams):
     """Videos (and csv files) under ``root``, tracked with :func:`~tbexp.sources.track_video`."""
 
-    fps: Optional[float] = None  # override of the file's frame rate (phones store playback rates)
+    fps: float | None = None  # override of the file's frame rate (phones store playback rates)
     confirm_fps: bool = False  # accept an fps that disagrees with the file's
 
 

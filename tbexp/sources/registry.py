@@ -29,9 +29,10 @@ import dataclasses
 import difflib
 import typing
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
-from typing import Any, Mapping
+from functools import cache, lru_cache
+from typing import Any
 
 from ..errors import ConfigError
 
@@ -143,7 +144,7 @@ def _entry(source: Any) -> tuple[str, type]:
 
 
 # --- the structured-config node ----------------------------------------------------------
-@lru_cache(maxsize=None)
+@cache
 def _twin(cls: type, name: str | None = None) -> type:
     """A mutable copy of a (possibly frozen) params dataclass, nested ones too, for OmegaConf."""
     hints = typing.get_type_hints(cls)

@@ -24,16 +24,16 @@ import math
 import os
 import queue
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import cv2
 import numpy as np
 
+from ..model.apparatus import BALL_DIAMETER, LENGTH
 from ..record import Record
 from .scene import BALLS, make_background
 from .video_writer import FrameWriter, jittered_times
-from ..model.apparatus import BALL_DIAMETER, LENGTH
 
 __all__ = ["RenderedVideo", "render_video", "make_background", "jittered_times", "BALLS", "DEFAULT_SCALE_PX_PER_M"]
 

@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import signal
 import threading
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping, Protocol, Sequence, Union
+from typing import Any, Protocol, Union
 
 __all__ = [
     "Artifact",

@@ -19,9 +19,10 @@ name their parent before it exists in the store.
 from __future__ import annotations
 
 import uuid
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 __all__ = ["PreparedRun", "batches", "new_run_id", "tracking_store", "supports_bulk", "insert_runs_sqlalchemy",
            "insert_runs_api"]

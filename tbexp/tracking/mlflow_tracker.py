@@ -26,13 +26,32 @@ import os
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping
+from typing import Any
 
+from ._mlflow import (
+    EXPERIMENT_KIND,
+    TAG_COMPLETE,
+    TAG_JOB_KEY,
+    TAG_KIND,
+    TAG_OUTCOME,
+    TAG_SUMMARY,
+    TAG_SUPERSEDED,
+    TAG_SWEEP_KEY,
+    TrackingUnavailable,
+    cached_client,
+    check_reachable,
+    default_tracking_uri,
+    flatten,
+    git_commit,
+    prepare_store,
+    resolve_tracking_uri,
+    retry,
+)
 from .artifacts import read_csv_text, to_png, write_artifacts
 from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
-from .probe import SqliteProbe
 from .bulk import (
     PreparedRun,
     batches,
@@ -42,10 +61,7 @@ from .bulk import (
     supports_bulk,
     tracking_store,
 )
-from ._mlflow import (EXPERIMENT_KIND, TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME, TAG_SUMMARY, TAG_SUPERSEDED,
-                    TAG_SWEEP_KEY, TrackingUnavailable,
-                    cached_client, check_reachable, default_tracking_uri, flatten, git_commit, prepare_store,
-                    resolve_tracking_uri, retry)
+from .probe import SqliteProbe
 
 __all__ = [
     "MlflowTracker",
@@ -94,7 +110,7 @@ def _user() -> str:
 
 
 class _Handle:
-    def __init__(self, tracker: "MlflowTracker", run_id: str):
+    def __init__(self, tracker: MlflowTracker, run_id: str):
         self.tracker, self.run_id = tracker, run_id
 
     def log(self, metrics=None, params=None, tags=None) -> None:
@@ -438,7 +454,7 @@ Tracker = MlflowTracker
 
 
 def tracker_from_config(tracking_cfg: Mapping[str, Any], runs_dir: str | Path, *, description: str | None = None
-                        ) -> "MlflowTracker | NullTracker":
+                        ) -> MlflowTracker | NullTracker:
     """The tracker a ``tracking`` config asks for (a :class:`NullTracker` when disabled).
 
     Parameters

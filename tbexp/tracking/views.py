@@ -19,7 +19,8 @@ from __future__ import annotations
 import json
 import time
 import urllib.parse
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 __all__ = ["SHARED_VIEW_PREFIX", "FIG4_CHARTS", "ENERGY_SECTION", "THETA_SECTION", "UNITS", "TB_METRICS", "fig4_view", "angles_view", "envelope",
            "view_link", "ui_base_url", "save_views", "sweep_views"]

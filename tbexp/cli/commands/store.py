@@ -21,8 +21,8 @@ __all__ = ["main"]
 
 # --- tbexp store check | rebuild ------------------------------------------------------------------
 def _check(runs: Path, uri: str | None) -> int:
-    from ...tracking.mlflow_tracker import default_tracking_uri
     from ...experiment.results import ResultStore
+    from ...tracking.mlflow_tracker import default_tracking_uri
 
     uri = uri or default_tracking_uri(runs)
     status = 0
@@ -79,8 +79,8 @@ def mismatches(uri: str, store, jobs: dict[str, dict]) -> list[str]:
     from mlflow.entities import ViewType
     from mlflow.tracking import MlflowClient
 
-    from ...tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME
     from ...experiment.runner import DEFAULT_TIMEOUT, outcome_key
+    from ...tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME
 
     client = MlflowClient(uri)
     eids = [e.experiment_id for e in client.search_experiments(view_type=ViewType.ALL)]
@@ -133,11 +133,11 @@ def mismatches(uri: str, store, jobs: dict[str, dict]) -> list[str]:
 
 
 def _rebuild(runs: Path, uri: str | None, experiment: str | None) -> int:
-    from ...tracking.mlflow_tracker import MlflowTracker, default_tracking_uri
     from ...experiment.job import case_figures, study_description
     from ...experiment.joblog import job_log
     from ...experiment.results import ResultStore, aggregate
     from ...experiment.runner import StudyOutcome, prepare
+    from ...tracking.mlflow_tracker import MlflowTracker, default_tracking_uri
 
     uri = uri or default_tracking_uri(runs)
     db = sqlite_path(uri)

@@ -24,9 +24,19 @@ import hashlib
 
 import numpy as np
 
-from ._switch import jit
 from . import _binary
-from ._binary import SQUARE3, component8, fill_holes_flat, flood_flat, frame, morph_flat, morph_into, nearest, row_extents
+from ._binary import (
+    SQUARE3,
+    component8,
+    fill_holes_flat,
+    flood_flat,
+    frame,
+    morph_flat,
+    morph_into,
+    nearest,
+    row_extents,
+)
+from ._switch import jit
 
 __all__ = ["silhouette", "select", "frame", "flood_flat", "morph_flat"]
 

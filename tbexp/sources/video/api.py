@@ -31,7 +31,16 @@ import numpy as np
 from ...record import Record
 from ...signal.differentiate import velocity_acceleration
 from ..errors import CalibrationError, VideoError
-from .geometry import ArcFit, angles_about, fit_arc, oscillation_period, over_the_top, rest_angle, scale_from_period, unwrapped_angles
+from .geometry import (
+    ArcFit,
+    angles_about,
+    fit_arc,
+    oscillation_period,
+    over_the_top,
+    rest_angle,
+    scale_from_period,
+    unwrapped_angles,
+)
 from .io import frame_timing, resolve_fps
 from .track import AutoTrack, track_auto
 

@@ -40,8 +40,16 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._kernels import closed_filled
-from ._kernels import abs_difference, count_at_most, median_background, median_network, motion_boxes, opened_motion, sample_median
+from ._kernels import (
+    abs_difference,
+    closed_filled,
+    count_at_most,
+    median_background,
+    median_network,
+    motion_boxes,
+    opened_motion,
+    sample_median,
+)
 from .camera import camera_motion
 from .locate import fill_holes
 from .look import LookFrames, normalise_brightness

@@ -25,9 +25,10 @@ import functools
 import inspect
 import math
 import os
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Callable, Iterator, TypeVar
+from typing import TypeVar
 
 import cv2
 import numpy as np

@@ -41,8 +41,8 @@ import cv2
 import numpy as np
 
 from ..errors import TrackingError
-from ._track_motion import CameraPath, track_by_motion, wants_motion
 from ._rod import PivotEstimate, TurningTemplate, bob_on_rod, static_lookalikes
+from ._track_motion import CameraPath, track_by_motion, wants_motion
 from ._track_start import as_luma, look, start
 from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
 from .io import FramePass, StreamReport, VideoInfo, with_opencv_threads
