@@ -12,7 +12,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 OWN = ["tbexp/model/cases.py", "tbexp/model/apparatus.py", "tbexp/record.py", "tbexp/signal/_fitting.py",

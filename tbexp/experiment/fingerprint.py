@@ -4,7 +4,7 @@ tbexp's figure code. Part of the cache keys of :mod:`tbexp.experiment.runner`.""
 from __future__ import annotations
 
 import hashlib
-from functools import cache, lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 

@@ -12,7 +12,7 @@ own node, generated from the source's params dataclass and stored as
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any
 
 from omegaconf import MISSING
 

@@ -31,7 +31,7 @@ import typing
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cache, lru_cache
+from functools import cache
 from typing import Any
 
 from ..errors import ConfigError
