@@ -25,7 +25,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 __all__ = ["stage", "Status", "FileCountBar"]
@@ -103,10 +103,8 @@ def stage(name: str, desc: str, *, enabled: bool = True, after: float = 2.0) -> 
         yield
     except BaseException as exc:
         if getattr(exc, "tbexp_stage", None) is None:
-            try:
+            with suppress(AttributeError):  # exceptions with __slots__
                 exc.tbexp_stage = name  # type: ignore[attr-defined]
-            except AttributeError:  # pragma: no cover - exceptions with __slots__
-                pass
         raise
     finally:
         if status is not None:

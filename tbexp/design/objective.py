@@ -173,10 +173,8 @@ def objective_from_job(result: Mapping[str, Any], cfg: Any) -> float | tuple[flo
     c = to_container(cfg) if not isinstance(cfg, dict) else cfg
     ocfg = dict(c.get("objective") or {})
     spec = ObjectiveSpec.from_config(ocfg)
-    if spec.feasible(c.get("case", {})):
-        values = objective_values(result["rows"], spec)
-    else:  # infeasible: the penalties (the study learns the constraint)
-        values = objective_values([], spec)
+    # infeasible: the penalties (the study learns the constraint)
+    values = objective_values(result["rows"] if spec.feasible(c.get("case", {})) else [], spec)
     run_id = result.get("run_id")
     if run_id:
         from ..tracking.mlflow_tracker import tracker_from_config

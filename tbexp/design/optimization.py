@@ -22,7 +22,7 @@ def best_trials(study, k: int = 5) -> list:
     """The ``k`` best completed trials (single objective), or the Pareto front (several)."""
     from optuna.trial import TrialState
 
-    done = [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))]
+    done = list(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
     if len(study.directions) > 1:
         return sorted(study.best_trials, key=lambda t: t.number)
     sign = -1.0 if study.direction.name == "MAXIMIZE" else 1.0

@@ -162,9 +162,8 @@ def remaining_trials(study, n_trials: int) -> int:
 
     used = 0
     for t in study.get_trials(deepcopy=False):
-        if t.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING):
-            used += 1
-        elif t.state == TrialState.FAIL and not t.user_attrs.get(STALE):
+        counted = t.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)
+        if counted or (t.state == TrialState.FAIL and not t.user_attrs.get(STALE)):
             used += 1
     return n_trials - used
 
@@ -325,10 +324,9 @@ class OptunaSweeperImpl(Sweeper):
                     failures += 1
                     log.error("optuna trial %d failed: %s: %s", t.number, type(exc).__name__, exc)
                     study.tell(t, state=optuna.trial.TrialState.FAIL)
-            if failures > self.max_failure_rate * max(1, launched) and failures:
-                if self.max_failure_rate < 1.0:
-                    raise RuntimeError(f"optuna: {failures} of {launched} trial(s) failed "
-                                       f"(hydra.sweeper.max_failure_rate={self.max_failure_rate})")
+            if failures and failures > self.max_failure_rate * max(1, launched) and self.max_failure_rate < 1.0:
+                raise RuntimeError(f"optuna: {failures} of {launched} trial(s) failed "
+                                   f"(hydra.sweeper.max_failure_rate={self.max_failure_rate})")
         self._report(study, dists)
         return study
 

@@ -306,7 +306,7 @@ def identify(
     r2 = 1.0 - ss / sstot if sstot > 0 else float("nan")
     ac = float(np.corrcoef(r[:-1], r[1:])[0, 1]) if n > 3 and np.std(r) > 0 else 0.0
     vals = unpack(x)
-    stds = {k: 0.0 for k in _ORDER}
+    stds = dict.fromkeys(_ORDER, 0.0)
     stds.update({k: float(s) for k, s in zip(names, sd, strict=True)})
     return Identification(
         omega0=float(vals["omega0"]),

@@ -171,10 +171,7 @@ def initial_guess(
     else:
         thresh = max(stop_factor * band, floor)
         small = np.nonzero(amps < thresh)[0]
-        if small.size and small[0] >= 3:
-            t_end = float(amp_t[small[0] - 1])
-        else:
-            t_end = float(t[-1])
+        t_end = float(amp_t[small[0] - 1]) if small.size and small[0] >= 3 else float(t[-1])
         win = (0.0, t_end)
     if share > 0.7:
         shape = "exponential"

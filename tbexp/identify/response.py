@@ -115,24 +115,25 @@ def _response_of(t: np.ndarray, p: dict[str, Any], **changes: Any) -> np.ndarray
 
 def _params_of(params) -> dict[str, Any]:
     if hasattr(params, "stiffness") and hasattr(params, "offset") and hasattr(params, "omega0"):  # Identification
-        return dict(
-            omega0=params.omega0,
-            viscous=params.viscous,
-            friction=params.friction,
-            offset=params.offset,
-            stiffness=params.stiffness,
-        )
+        return {
+            "omega0": params.omega0,
+            "viscous": params.viscous,
+            "friction": params.friction,
+            "offset": params.offset,
+            "stiffness": params.stiffness,
+        }
     if isinstance(params, PendulumModel):
         d = params.params()
-        return dict(omega0=d["omega0"], viscous=d["viscous"], friction=d["friction"], offset=0.0, stiffness=d["stiffness"])
+        return {"omega0": d["omega0"], "viscous": d["viscous"], "friction": d["friction"], "offset": 0.0,
+                "stiffness": d["stiffness"]}
     if isinstance(params, Mapping):
-        return dict(
-            omega0=float(params["omega0"]),
-            viscous=float(params["viscous"]),
-            friction=float(params["friction"]),
-            offset=float(params.get("offset", 0.0)),
-            stiffness=str(params.get("stiffness", "linear")),
-        )
+        return {
+            "omega0": float(params["omega0"]),
+            "viscous": float(params["viscous"]),
+            "friction": float(params["friction"]),
+            "offset": float(params.get("offset", 0.0)),
+            "stiffness": str(params.get("stiffness", "linear")),
+        }
     raise TypeError(f"params must be an Identification, a PendulumModel or a mapping, got {type(params).__name__}")
 
 

@@ -281,10 +281,7 @@ def restitution_from_impacts(
             return _val(cl, w, tau) - _val(cr, w, tau)
 
         a, b = -(ng + 2) * dt - guard, (ng + 2) * dt + guard
-        if f(a) * f(b) < 0:
-            tau_x = optimize.brentq(f, a, b, xtol=1e-12)
-        else:
-            tau_x = 0.0
+        tau_x = optimize.brentq(f, a, b, xtol=1e-12) if f(a) * f(b) < 0 else 0.0
         first.append((tm, hgt, cl, Cl, cr, Cr, s2, tau_x))
     if not first:
         raise ValueError("impacts found but too close to the record's ends to fit both sides")

@@ -142,10 +142,7 @@ def _initial_step(y, f, t0, t_bound, rtol, atol, s, lam, mu, stiff, w02, tab, lo
         sc = atol + abs(y[c]) * rtol
         d2 += ((K[15, c] - f[c]) / sc) ** 2
     d2 = math.sqrt(d2 / 3.0) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    h1 = max(1e-6, h0 * 1e-3) if d1 <= 1e-15 and d2 <= 1e-15 else (0.01 / max(d1, d2)) ** (1.0 / 8.0)
     return min(100.0 * h0, h1, t_bound - t0)
 
 
@@ -259,15 +256,9 @@ def solve(ts, t_stop, th0, v0, lam, mu, mu_stick, has_bar, thc, side, rest, chat
                         a3 += K[j, c] * E3[j]
                     e5 += (a5 / sc) ** 2
                     e3 += (a3 / sc) ** 2
-                if e5 == 0.0 and e3 == 0.0:
-                    err = 0.0
-                else:
-                    err = h * e5 / math.sqrt((e5 + 0.01 * e3) * 3.0)
+                err = 0.0 if e5 == 0.0 and e3 == 0.0 else h * e5 / math.sqrt((e5 + 0.01 * e3) * 3.0)
                 if err < 1.0:
-                    if err == 0.0:
-                        factor = MAX_FACTOR
-                    else:
-                        factor = min(MAX_FACTOR, SAFETY * err ** (-1.0 / 8.0))
+                    factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err ** (-1.0 / 8.0))
                     if rejected:
                         factor = min(1.0, factor)
                     h_abs *= factor

@@ -11,7 +11,7 @@ order, ``_self_`` where it stands), so ``tbexp.simulate("case2", …)`` and
 from __future__ import annotations
 
 import os
-from functools import cache, lru_cache
+from functools import cache
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any

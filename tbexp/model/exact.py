@@ -64,7 +64,7 @@ def _viscous_work_scalar(lam, C, D, a, wd, tau):
 
 
 @solver_keywords(tolerances=False)
-def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution:
+def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution:  # noqa: C901 - one event loop
     """Solve eq. (5) with a one-sided barrier (eq. 6) exactly.
 
     Parameters

@@ -32,7 +32,7 @@ __all__ = ["solve_general"]
 
 
 @solver_keywords()
-def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Solution:
+def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Solution:  # noqa: C901 - one event loop
     """Solve the non-smooth model with arbitrary conservative force terms.
 
     The reference path: scipy's DOP853 between events, each event located by

@@ -363,13 +363,12 @@ class PendulumModel:
     def check_release(self, theta0: float) -> None:
         """Raise ValueError unless θ0 is a valid release angle for this model."""
         _finite("theta0", theta0)
-        if self.barrier is not None:
-            if theta0 == 0 or np.sign(theta0) == self.barrier.side:
-                raise ValueError(
-                    f"theta0 = {math.degrees(theta0):.4g}° puts the barrier on the release side: "
-                    f"the barrier is on the {'negative' if self.barrier.side < 0 else 'positive'} side, "
-                    "release on the other side"
-                )
+        if self.barrier is not None and (theta0 == 0 or np.sign(theta0) == self.barrier.side):
+            raise ValueError(
+                f"theta0 = {math.degrees(theta0):.4g}° puts the barrier on the release side: "
+                f"the barrier is on the {'negative' if self.barrier.side < 0 else 'positive'} side, "
+                "release on the other side"
+            )
         if abs(theta0) >= math.pi / 2:
             raise ValueError(f"theta0 = {math.degrees(theta0):.4g}° must be within ±90°")
 

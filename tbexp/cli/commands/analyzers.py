@@ -35,7 +35,7 @@ def describe(disable: list[str] | tuple[str, ...] = ()) -> str:
         cls = getattr(e.analyzer, "params", None)
         fields = dataclasses.fields(cls) if cls is not None and dataclasses.is_dataclass(cls) else ()
         if fields:
-            lines.append("    parameters (analyzers.params.%s.<name>=…):" % e.name)
+            lines.append(f"    parameters (analyzers.params.{e.name}.<name>=…):")
             for f in fields:
                 d = f.default if f.default is not dataclasses.MISSING else (
                     "<factory>" if f.default_factory is not dataclasses.MISSING else "<required>")

@@ -97,8 +97,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _options(args) -> dict:
-    opts = dict(method=args.method, fps=args.fps, confirm_fps=args.confirm_fps, scale_px_per_m=args.scale,
-                rest_px=args.rest, pivot_px=args.pivot, start_px=args.start, cutoff=args.cutoff, mirror=args.mirror)
+    opts = {"method": args.method, "fps": args.fps, "confirm_fps": args.confirm_fps, "scale_px_per_m": args.scale,
+            "rest_px": args.rest, "pivot_px": args.pivot, "start_px": args.start, "cutoff": args.cutoff,
+            "mirror": args.mirror}
     if args.method == "paper":
         opts.update(window=args.window, sigma=args.sigma, length=args.length or LENGTH,
                     ball_diameter=args.ball_diameter or BALL_DIAMETER, rest=args.rest_mode if args.rest_mode != "symmetry" else "auto")
