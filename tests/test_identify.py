@@ -17,10 +17,10 @@ import tbexp
 from tbexp.identify import (
     case_yaml,
     fit_restitution,
+    goodness_of_fit,
     identify,
     initial_guess,
     restitution_from_impacts,
-    validate,
 )
 from tbexp.model import PendulumModel
 from tbexp.signal import velocity_acceleration
@@ -135,7 +135,7 @@ def test_offset_is_identified_when_requested():
 
 
 def test_validation_r2_on_15_degrees(ident6, rec15):
-    assert validate(ident6, rec15).r2 >= 0.99
+    assert goodness_of_fit(ident6, rec15).r2 >= 0.99
 
 
 def test_validation_figure_is_a_figure_with_time_and_spectrum_panels(ident6, rec15, tmp_path):
@@ -143,7 +143,7 @@ def test_validation_figure_is_a_figure_with_time_and_spectrum_panels(ident6, rec
 
     from tbexp.identify.figures import validation_figure
 
-    fig = validation_figure(validate(ident6, rec15), wavelet=False)
+    fig = validation_figure(goodness_of_fit(ident6, rec15), wavelet=False)
     assert isinstance(fig, Figure)
     assert len(fig.axes) >= 2
     fig.savefig(tmp_path / "v.png")

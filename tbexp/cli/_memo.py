@@ -58,6 +58,8 @@ def memo_info(config: Any, jobs: int | None) -> dict:
     try:
         hc = config.hydra
         unresolved = OmegaConf.to_container(config, resolve=False)
+        if not isinstance(unresolved, dict):
+            raise TypeError(f"the multirun's config is not a mapping: {type(unresolved).__name__}")
         unresolved.pop("hydra", None)
         for part in ("sweeper", "launcher", "job"):
             unresolved[f"hydra.{part}"] = OmegaConf.to_container(hc[part], resolve=False)

@@ -150,8 +150,8 @@ def one_line(exc: BaseException) -> str:
     if msg is None and isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS and exc.filename:
         msg = f"cannot write {exc.filename}: {exc.strerror} (errno {exc.errno}); nothing more was run"
     if msg is None:
-        msg = exc.code if isinstance(exc, SystemExit) else str(exc)
-        msg = " ".join(part.strip() for part in str(msg).splitlines() if part.strip()) or type(exc).__name__
+        text = exc.code if isinstance(exc, SystemExit) else str(exc)
+        msg = " ".join(part.strip() for part in str(text).splitlines() if part.strip()) or type(exc).__name__
     return str(msg)
 
 

@@ -24,6 +24,8 @@ def case3_report(case: str = "case3_magpylib") -> str:
 
     m3, m1 = case_model(case), case_model("case1")
     ls = L.landscape(m3)
+    if ls.critical_energy is None:
+        raise ValueError(f"{case}: neither a barrier nor a hill in front of it: not a Case 3 config")
     onset = L.impact_onset(m3)
     lines = [f"## {case} (noise-free)", ""]
     mag = m3.magnets[0]

@@ -177,10 +177,10 @@ def objective_from_job(result: Mapping[str, Any], cfg: Any) -> float | tuple[flo
     values = objective_values(result["rows"] if spec.feasible(c.get("case", {})) else [], spec)
     run_id = result.get("run_id")
     if run_id:
-        from ..tracking.mlflow_tracker import tracker_from_config
+        from ..tracking.mlflow_tracker import MlflowTracker, tracker_from_config
 
         tracker = tracker_from_config(c.get("tracking", {}), resolve_runs_dir(c))
-        if tracker.enabled:
+        if isinstance(tracker, MlflowTracker):  # else tracking is off
             names = ["objective"] + [f"objective_{i}" for i in range(1, len(values))]
             tags = {"tbexp.objective": spec.kind}
             if ocfg.get("trial") is not None:

@@ -101,12 +101,16 @@ def log_study(study, config, *, sweep_dir: Path, top_k: int = 5) -> None:
 
     from ..experiment.runner import resolve_runs_dir
     from ..tracking.base import csv_text as _csv
-    from ..tracking.mlflow_tracker import read_csv_text, tracker_from_config
+    from ..tracking.mlflow_tracker import MlflowTracker, read_csv_text, tracker_from_config
 
-    tcfg = OmegaConf.to_container(config.tracking, resolve=True)
+    container = OmegaConf.to_container(config.tracking, resolve=True)
+    if not isinstance(container, dict):
+        raise TypeError(f"the sweep's tracking config is not a mapping: {container!r}")
+    tcfg = {str(k): v for k, v in container.items()}
     runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
-    tracker = tracker_from_config(tcfg, runs_dir)
-    run_id = _sweep_run(runs_dir, tracker.uri, sweep_dir) if tracker.enabled else None
+    on = tracker_from_config(tcfg, runs_dir)
+    tracker = on if isinstance(on, MlflowTracker) else None  # None: tracking is off
+    run_id = _sweep_run(runs_dir, tracker.uri, sweep_dir) if tracker is not None else None
     if run_id is None:
         tracker = None
     figs = study_figures(study)
@@ -118,7 +122,7 @@ def log_study(study, config, *, sweep_dir: Path, top_k: int = 5) -> None:
             row["objective" if i == 0 else f"objective_{i}"] = v
         row.update({k: v for k, v in t.user_attrs.items() if isinstance(v, (int, float, str, bool))})
         rows.append(row)
-    if tracker is None:
+    if tracker is None or run_id is None:
         for name, fig in figs.items():
             fig.savefig(sweep_dir / name, dpi=110)
             plt.close(fig)

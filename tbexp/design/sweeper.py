@@ -37,7 +37,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from hydra.plugins.launcher import Launcher
 from hydra.plugins.sweeper import Sweeper
+from omegaconf import DictConfig
 
 log = logging.getLogger("tbexp")
 
@@ -200,6 +202,12 @@ class OptunaSweeperImpl(Sweeper):
             config=config, hydra_context=hydra_context, task_function=task_function
         )
 
+    def _set_up(self) -> tuple[DictConfig, Launcher]:
+        """The config and launcher :meth:`setup` was given (Hydra calls it before :meth:`sweep`)."""
+        if self.config is None or self.launcher is None:
+            raise RuntimeError("the optuna sweeper was not set up: Hydra calls setup() before sweep()")
+        return self.config, self.launcher
+
     # --- configuration --------------------------------------------------------------------
     def _directions(self) -> list[str]:
         d = self.direction
@@ -216,7 +224,8 @@ class OptunaSweeperImpl(Sweeper):
             return os.environ[STORAGE_ENV]
         from tbexp.experiment.runner import resolve_runs_dir
 
-        rd = resolve_runs_dir({"runs_dir": self.config.get("runs_dir")})
+        config, _ = self._set_up()
+        rd = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
         rd.mkdir(parents=True, exist_ok=True)
         return f"sqlite:///{rd / 'optuna.db'}"
 
@@ -238,6 +247,8 @@ class OptunaSweeperImpl(Sweeper):
                 return self.sampler_cfg
             raw = self.sampler_cfg
         raw = OmegaConf.to_container(raw, resolve=True) if OmegaConf.is_config(raw) else dict(raw)
+        if not isinstance(raw, dict):
+            raise TypeError(f"hydra.sweeper.sampler must be a mapping, got {raw!r}")
         task = os.environ.get("SLURM_ARRAY_TASK_ID", "")
         if raw.get("seed") is not None and (n_stored or task.isdigit()):
             # a worker of a job array: its own random start-up designs (task 0 draws a lone worker's)
@@ -249,7 +260,8 @@ class OptunaSweeperImpl(Sweeper):
 
         parser = OverridesParser.create()
         lines = [f"{k}={v}" for k, v in self.params.items() if v is not None] + list(arguments)
-        dists, fixed = {}, []
+        dists: dict[str, Any] = {}
+        fixed: list[str] = []
         for ov in parser.parse_overrides(lines):
             key = ov.get_key_element()
             d = distribution_from_override(ov)
@@ -275,14 +287,16 @@ class OptunaSweeperImpl(Sweeper):
         # (a worker's connection may sit idle through a long trial and be closed by the server)
         storage = RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 120}} if url.startswith("sqlite")
                              else {"pool_pre_ping": True})
-        name = self.study_name or f"tbexp-{self.config.get('study', 'optimize')}"
+        config, launcher = self._set_up()
+        name = self.study_name or f"tbexp-{config.get('study', 'optimize')}"
         try:
             n_stored = len([t for t in optuna.load_study(study_name=name, storage=storage).trials
                             if not _sibling_trial(t)])
         except KeyError:  # a new study
             n_stored = 0
         study = optuna.create_study(storage=storage, study_name=name, sampler=self._sampler(n_stored),
-                                    directions=directions, load_if_exists=True)
+                                    directions=[optuna.study.StudyDirection[d.upper()] for d in directions],
+                                    load_if_exists=True)
         if list(study.directions) != [optuna.study.StudyDirection[d.upper()] for d in directions]:
             raise ValueError(f"optuna study {name!r} in {url} has other directions; use another study_name")
         requeue_stale(study, stale_after=self.stale_after)
@@ -307,10 +321,10 @@ class OptunaSweeperImpl(Sweeper):
                 t.set_user_attr(OWNER, _owner())
                 if job:
                     t.set_user_attr(SLURM_JOB, job)
-                vals = [f"{k}={_fmt(t.params[k])}" for k in dists]
-                overrides.append(tuple(fixed + vals + [f"objective.trial={t.number}", f"objective.study={name}"]))
+                chosen = [f"{k}={_fmt(t.params[k])}" for k in dists]
+                overrides.append(tuple(fixed + chosen + [f"objective.trial={t.number}", f"objective.study={name}"]))
             self.validate_batch_is_legal(overrides)
-            returns = self.launcher.launch(overrides, initial_job_idx=self.job_idx)
+            returns = launcher.launch(overrides, initial_job_idx=self.job_idx)
             self.job_idx += len(returns)
             launched += len(returns)
             for t, ret in zip(batch, returns, strict=False):
@@ -335,13 +349,14 @@ class OptunaSweeperImpl(Sweeper):
 
         text = study_summary(study)
         print(text)
-        d = Path(self.config.hydra.sweep.dir)
+        config, _ = self._set_up()
+        d = Path(config.hydra.sweep.dir)
         if not d.is_absolute():
-            d = Path(self.config.hydra.runtime.cwd) / d
+            d = Path(config.hydra.runtime.cwd) / d
         d.mkdir(parents=True, exist_ok=True)
         (d / "optimization_results.txt").write_text(text + "\n")
         if self.figures:
-            log_study(study, self.config, sweep_dir=d, top_k=self.top_k)
+            log_study(study, config, sweep_dir=d, top_k=self.top_k)
 
 
 def _sibling_trial(t) -> bool:

@@ -1,12 +1,12 @@
 """System identification of the pendulum model (paper eq. 5 and 6, appendix A4).
 
 - :func:`identify` — ω0, λ, μ (and an optional angle offset) from a measured θ(t);
-- :func:`validate` — R² of θ(t) of identified parameters on another record;
+- :func:`goodness_of_fit` — R² of θ(t) of identified parameters on another record;
 - :func:`restitution_from_impacts` — r per impact of a Case 2 record (eq. 6);
 - :func:`fit_restitution` — r (and the barrier angle) by least squares of the full response;
 - :func:`case_config`, :func:`case_yaml` — the identified values as a case config.
 
-Modules: ``fit`` (the least squares), ``guess`` (its starting point), ``validate``,
+Modules: ``fit`` (the least squares), ``guess`` (its starting point), ``goodness``,
 ``export`` (case config), ``restitution``/``restitution_fit`` (eq. 6), ``response`` (the
 model's θ(t) and shared helpers), ``figures``; the command ``tbexp identify`` is
 :mod:`tbexp.cli.commands.identify`.
@@ -17,25 +17,25 @@ import types
 
 from .export import case_config, case_yaml
 from .fit import Identification, identify
+from .goodness import GoodnessOfFit, goodness_of_fit
 from .guess import InitialGuess, initial_guess
 from .restitution import Impact, Restitution, restitution_from_impacts
 from .restitution_fit import RestitutionFit, fit_restitution
-from .validate import Validation, validate
 
 __all__ = [
+    "GoodnessOfFit",
     "Identification",
     "Impact",
     "InitialGuess",
     "Restitution",
     "RestitutionFit",
-    "Validation",
     "case_config",
     "case_yaml",
     "fit_restitution",
+    "goodness_of_fit",
     "identify",
     "initial_guess",
     "restitution_from_impacts",
-    "validate",
 ]
 
 

@@ -51,7 +51,7 @@ def validation_figure(validation, *, title: str | None = None, fmax: float = 3.0
     Parameters
     ----------
     validation:
-        A :class:`~tbexp.identify.validate.Validation` (its ``t``, ``theta_measured``,
+        A :class:`~tbexp.identify.goodness.GoodnessOfFit` (its ``t``, ``theta_measured``,
         ``theta_model``, ``r2``).
     title:
         Figure title (default: the R²).

@@ -11,7 +11,7 @@ from scipy import optimize
 
 from ..model.apparatus import BARRIER_SIDE, LENGTH
 from .response import _covariance, _jacobian, _params_of, _response_of, _uniform, _window, release_angle
-from .restitution import restitution_from_impacts
+from .restitution import Restitution, restitution_from_impacts
 
 __all__ = ["RestitutionFit", "fit_restitution"]
 
@@ -54,6 +54,13 @@ class RestitutionFit:
     residual_rms: float
     n: int
     window: tuple[float, float]
+
+
+def _estimated(est: Restitution | None) -> Restitution:
+    """The impact-by-impact estimate, made whenever one of its numbers is needed."""
+    if est is None:  # pragma: no cover - fit_restitution makes it whenever it leaves a number out
+        raise RuntimeError("fit_restitution: no impact estimate was made")
+    return est
 
 
 def fit_restitution(
@@ -106,12 +113,12 @@ def fit_restitution(
     est = None
     if restitution is None or barrier_angle is None or window is None:
         est = restitution_from_impacts(record, barrier_angle=barrier_angle, params=params, side=side)
-    r0 = float(restitution) if restitution is not None else est.mean
-    thc0 = float(barrier_angle) if barrier_angle is not None else est.barrier_angle
+    r0 = float(restitution) if restitution is not None else _estimated(est).mean
+    thc0 = float(barrier_angle) if barrier_angle is not None else _estimated(est).barrier_angle
     if thc0 * side <= 0:
         raise ValueError(f"barrier angle {thc0!r} rad is not on the barrier side {side}")
     if window is None:
-        t1 = min(float(t[-1]), est.impacts[-1].time + 3 * 2 * math.pi / p["omega0"])
+        t1 = min(float(t[-1]), _estimated(est).impacts[-1].time + 3 * 2 * math.pi / p["omega0"])
         window = (0.0, t1)
     i0, i1, tt, yy = _window(t, y, window)
     th0 = release_angle(t, y, p["omega0"], p["offset"])

@@ -14,9 +14,11 @@ import os
 from functools import cache
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 if TYPE_CHECKING:
+    from omegaconf import DictConfig
+
     from .pendulum import PendulumModel
 
 __all__ = ["conf_dir", "load_case", "base_case", "case_model", "case_names", "CASE_NAMES"]
@@ -65,7 +67,7 @@ def _read_yaml(path: Path) -> dict:
     return data
 
 
-def _compose(name: str, chain: tuple[str, ...] = ()):
+def _compose(name: str, chain: tuple[str, ...] = ()) -> DictConfig:
     """The case ``name`` merged over its defaults list (an OmegaConf ``DictConfig``)."""
     from omegaconf import OmegaConf
 
@@ -96,7 +98,7 @@ def _compose(name: str, chain: tuple[str, ...] = ()):
             raise ConfigError(f"{path}: defaults entry {entry!r}: only names of case files and _self_ are supported")
     if "_self_" not in defaults:  # Hydra appends _self_ when it is not listed
         parts.append(OmegaConf.create(data))
-    return OmegaConf.merge(*parts)
+    return cast("DictConfig", OmegaConf.merge(*parts))  # mappings merged: a DictConfig
 
 
 @cache

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..record import Event
-from .pendulum import PendulumModel
+from .pendulum import Barrier, PendulumModel
 from .solution import Solution, SolverOptions, sample_times, solver_keywords
 
 __all__ = ["solve_exact", "sample_times"]
@@ -28,7 +28,7 @@ __all__ = ["solve_exact", "sample_times"]
 _EPS = np.finfo(float).eps
 
 
-def _impact(bar, t: float, th: float, v_minus: float, imp: float, events: list) -> tuple[float, float, bool]:
+def _impact(bar: Barrier, t: float, th: float, v_minus: float, imp: float, events: list) -> tuple[float, float, bool]:
     """Apply one barrier impact (eq. 6) at ``(t, th)`` arriving with ``v_minus``.
 
     Appends the ``impact`` event, and the ``contact`` event when the rebound is below
@@ -48,7 +48,7 @@ def _impact(bar, t: float, th: float, v_minus: float, imp: float, events: list) 
     return v_plus, imp, False
 
 
-def _viscous_work_scalar(lam, C, D, a, wd, tau):
+def _viscous_work_scalar(lam: float, C: float, D: float, a: float, wd: float, tau: float) -> float:
     """λ ∫_0^τ v(s)² ds for v = e^{−as}(C cos ω_d s + D sin ω_d s) (math only, for the event loop)."""
     if lam == 0.0:
         return 0.0
@@ -118,7 +118,7 @@ def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution
     v = float(opts.omega_init)
     fric = imp = visc = 0.0
 
-    def push_rest(t_, th_):
+    def push_rest(t_: float, th_: float) -> None:
         seg_t.append(t_)
         seg_c.append(th_)
         seg_A.append(0.0)
@@ -175,7 +175,7 @@ def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution
             assert bar is not None and thc is not None
             target = thc - centre
 
-            def g(tau, A=A, B=B, target=target):
+            def g(tau: float, A: float = A, B: float = B, target: float = target) -> float:
                 return math.exp(-a * tau) * (A * math.cos(wd * tau) + B * math.sin(wd * tau)) - target
 
             from scipy import optimize
@@ -233,7 +233,7 @@ def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution
     nseg_move = len(st) - (1 if k_move < n else 0)
     cnt = counts[:nseg_move]
 
-    def per_segment(values):
+    def per_segment(values: list[float]) -> np.ndarray:
         return np.asarray(values[:nseg_move], dtype=float)
 
     theta = np.empty(n)
@@ -262,7 +262,7 @@ def solve_exact(model: PendulumModel, theta0: float, **options: Any) -> Solution
         sC, sD = per_segment(seg_C), per_segment(seg_D)
         m_idx = np.arange(k) - np.repeat(s_k, cnt)
 
-        def rep(values):  # segment constants at their samples
+        def rep(values: np.ndarray) -> np.ndarray:  # segment constants at their samples
             return np.repeat(values, cnt)
 
         ec_m = Ec[m_idx]

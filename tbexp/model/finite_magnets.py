@@ -28,12 +28,14 @@ magnets are more than ~30 magnet sizes apart and the two agree to better than 1e
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
-from .forces import DipoleMagnets, _check_fields, _choice, _finite, _integer
+from .forces import Angles, DipoleMagnets, _check_fields, _choice, _finite, _integer
 
 __all__ = ["FiniteMagnets", "MU0", "magnet_volume"]
 
@@ -140,7 +142,7 @@ class FiniteMagnets:
                              ball_moment=self.ball_moment)
 
     # --- the magpylib computation -------------------------------------------------------
-    def compute_torque(self, theta) -> np.ndarray:
+    def compute_torque(self, theta: Angles) -> np.ndarray:
         """τ(θ) (rad/s²) straight from magpylib, without the table (slow; vectorised)."""
         import magpylib as magpy
         from scipy.spatial.transform import Rotation
@@ -148,7 +150,7 @@ class FiniteMagnets:
         th = np.atleast_1d(np.asarray(theta, dtype=float))
         up = Rotation.from_euler("x", 90, degrees=True)  # local z (the magnet's axis) -> -y
 
-        def magnet(d, h, pol, **kw):
+        def magnet(d: float, h: float, pol: float, **kw: Any) -> Any:  # a magpylib magnet
             if self.shape == "cylinder":
                 return magpy.magnet.Cylinder(dimension=(d, h), polarization=(0, 0, pol), **kw)
             return magpy.magnet.Cuboid(dimension=(d, d, h), polarization=(0, 0, pol), **kw)
@@ -179,20 +181,20 @@ class FiniteMagnets:
         return _table(self)
 
     # --- the force-term interface ---------------------------------------------------------
-    def potential(self, theta):
+    def potential(self, theta: Angles) -> Angles:
         return self.table().potential(theta)
 
-    def torque(self, theta):
+    def torque(self, theta: Angles) -> Angles:
         return self.table().torque(theta)
 
-    def stiffness(self, theta):
+    def stiffness(self, theta: Angles) -> Angles:
         """d(−torque)/dθ from the spline (continuous: the spline is C⁴)."""
         return self.table().stiffness(theta)
 
     def torque_scalar(self, theta: float) -> float:
         return self.table().scalar(theta)
 
-    def torque_function(self):
+    def torque_function(self) -> Callable[[float], float]:
         """A scalar θ ↦ torque closure (the ODE's hot path): Horner on the table's quintic."""
         return self.table().scalar
 
@@ -238,11 +240,11 @@ class _Table:
         self._n1 = n - 1
         self._dip = self.dipole.torque_function()
 
-    def _split(self, theta):
+    def _split(self, theta: Angles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         th = np.asarray(theta, dtype=float)
         return th, th < self.lo, th > self.hi
 
-    def torque(self, theta):
+    def torque(self, theta: Angles) -> Angles:
         th, below, above = self._split(theta)
         out = self.spline(np.clip(th, self.lo, self.hi))
         if below.any() or above.any():
@@ -250,7 +252,7 @@ class _Table:
             out = np.where(below, dip + self.t_shift_lo, np.where(above, dip + self.t_shift_hi, out))
         return out if out.ndim else float(out)
 
-    def potential(self, theta):
+    def potential(self, theta: Angles) -> Angles:
         th, below, above = self._split(theta)
         out = self.v_lo - (self.anti(np.clip(th, self.lo, self.hi)) - self.a_lo)
         if below.any() or above.any():
@@ -261,7 +263,7 @@ class _Table:
             out = np.where(below, lo, np.where(above, hi, out))
         return out if out.ndim else float(out)
 
-    def stiffness(self, theta):
+    def stiffness(self, theta: Angles) -> Angles:
         th, below, above = self._split(theta)
         out = -self.spline(np.clip(th, self.lo, self.hi), 1)
         if below.any() or above.any():
@@ -280,7 +282,7 @@ class _Table:
         return self._dip(theta) + (self.t_shift_lo if theta < self.lo else self.t_shift_hi)
 
 
-def _deriv(f, x: float, order: int, h: float = 1e-4) -> float:
+def _deriv(f: Callable[[float], Angles], x: float, order: int, h: float = 1e-4) -> float:
     """Central finite difference of order 1 or 2 (the dipole tail is smooth on this scale)."""
     if order == 1:
         return float((f(x + h) - f(x - h)) / (2 * h))

@@ -15,12 +15,16 @@ exactly.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 
 from .apparatus import MAGNET_ARM
+
+#: an angle θ (rad) or an array of them; a force term's value has the same shape
+Angles: TypeAlias = "float | np.ndarray"
 
 __all__ = [
     "LinearStiffness",
@@ -101,13 +105,13 @@ class LinearStiffness(_Restoring):
         Natural angular frequency ω0 (rad/s, > 0).
     """
 
-    def potential(self, theta):
+    def potential(self, theta: Angles) -> Angles:
         return 0.5 * self.omega0**2 * np.square(theta)
 
-    def torque(self, theta):
+    def torque(self, theta: Angles) -> Angles:
         return -(self.omega0**2) * theta
 
-    def stiffness(self, theta):
+    def stiffness(self, theta: Angles) -> Angles:
         """d(−torque)/dθ."""
         return self.omega0**2 + 0.0 * np.asarray(theta)
 
@@ -122,14 +126,14 @@ class PendulumStiffness(_Restoring):
         Small-angle natural angular frequency ω0 = √(g/L_eff) (rad/s, > 0).
     """
 
-    def potential(self, theta):
+    def potential(self, theta: Angles) -> Angles:
         # 1 - cos θ = 2 sin²(θ/2), accurate for small angles
         return 2.0 * self.omega0**2 * np.square(np.sin(0.5 * np.asarray(theta)))
 
-    def torque(self, theta):
+    def torque(self, theta: Angles) -> Angles:
         return -(self.omega0**2) * np.sin(theta)
 
-    def stiffness(self, theta):
+    def stiffness(self, theta: Angles) -> Angles:
         return self.omega0**2 * np.cos(theta)
 
 
@@ -211,11 +215,15 @@ class DipoleMagnets:
         if self.stacks == 1 and self.lateral == 0 and self.vertical == 0:
             raise ValueError("magnets: one stack with lateral = vertical = 0 is singular at its position")
 
-    def _energy_and_derivative(self, s, c):
+    def _energy_and_derivative(self, s: Angles, c: Angles) -> tuple[Angles, Angles]:
         """U(θ) and dU/dθ from sin θ and cos θ (works on floats and arrays)."""
         L = self.arm
         px, py = L * s, -L * c
         dpx, dpy = L * c, L * s
+        mbx: Angles
+        mby: Angles
+        dmbx: Angles
+        dmby: Angles
         if self.ball_moment == "vertical":
             mbx, mby, dmbx, dmby = 0.0, -1.0, 0.0, 0.0
         else:
@@ -241,20 +249,20 @@ class DipoleMagnets:
         dU = self.stacks * self.strength * (dnum / q52 - 2.5 * num * dq / (q52 * q))
         return U, dU
 
-    def potential(self, theta):
+    def potential(self, theta: Angles) -> Angles:
         U, _ = self._energy_and_derivative(np.sin(theta), np.cos(theta))
         return U
 
-    def torque(self, theta):
+    def torque(self, theta: Angles) -> Angles:
         _, dU = self._energy_and_derivative(np.sin(theta), np.cos(theta))
         return -dU
 
     def torque_scalar(self, theta: float) -> float:
         """Fast path for the ODE right-hand side."""
         _, dU = self._energy_and_derivative(math.sin(theta), math.cos(theta))
-        return -dU
+        return -float(dU)
 
-    def torque_function(self):
+    def torque_function(self) -> Callable[[float], float]:
         """A scalar θ ↦ torque closure with the constants folded in (the ODE's hot path).
 
         For the default vertical moments the dipole formula reduces to
@@ -313,11 +321,11 @@ class InverseCubeMagnets:
     def __post_init__(self) -> None:
         _check_fields(self, "magnets.", finite=("strength", "position"), positive=("height", "length"))
 
-    def potential(self, theta):
+    def potential(self, theta: Angles) -> Angles:
         x = self.length * np.sin(theta)
         return self.strength / ((x - self.position) ** 2 + self.height**2) ** 1.5
 
-    def torque(self, theta):
+    def torque(self, theta: Angles) -> Angles:
         x = self.length * np.sin(theta)
         d = x - self.position
         dVdx = -3.0 * self.strength * d / (d * d + self.height**2) ** 2.5
@@ -351,11 +359,11 @@ class GaussianHill:
     def __post_init__(self) -> None:
         _check_fields(self, "magnets.", finite=("height", "centre"), positive=("width",))
 
-    def potential(self, theta):
+    def potential(self, theta: Angles) -> Angles:
         u = (np.asarray(theta) - self.centre) / self.width
         return self.height * np.exp(-0.5 * u * u)
 
-    def torque(self, theta):
+    def torque(self, theta: Angles) -> Angles:
         u = (np.asarray(theta) - self.centre) / self.width
         return self.height * u / self.width * np.exp(-0.5 * u * u)
 

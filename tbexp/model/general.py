@@ -89,7 +89,7 @@ def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Soluti
     fric = imp = visc = 0.0
     n_events = 0
 
-    def fill_rest(t_from: float, th_rest: float, v_rest: float = 0.0):
+    def fill_rest(t_from: float, th_rest: float, v_rest: float = 0.0) -> None:
         nonlocal filled
         k = filled
         theta[k:] = th_rest
@@ -114,11 +114,11 @@ def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Soluti
 
         f_s = mu * s
 
-        def rhs(_t, y, f_s=f_s):
+        def rhs(_t: float, y: np.ndarray, f_s: float = f_s) -> list[float]:
             th_, v_ = y.tolist()[:2]
             return [v_, torque(th_) - lam * v_ - f_s, lam * v_ * v_]
 
-        def ev_vzero(_t, y):
+        def ev_vzero(_t: float, y: np.ndarray) -> float:
             return y[1]
 
         ev_vzero.terminal = True  # type: ignore[attr-defined]
@@ -127,7 +127,7 @@ def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Soluti
         toward = thc is not None and s == side
         if toward:
 
-            def ev_bar(_t, y):
+            def ev_bar(_t: float, y: np.ndarray) -> float:
                 return y[0] - thc
 
             ev_bar.terminal = True  # type: ignore[attr-defined]
@@ -209,7 +209,7 @@ def solve_general(model: PendulumModel, theta0: float, **options: Any) -> Soluti
     if filled < n:  # ended exactly at an event at the end of the record
         fill_rest(t, th, v)
 
-    tq = model.static_torque(theta)
-    alpha = np.where(sgn_s != 0, -lam * omega + tq - mu * sgn_s, 0.0)
+    tq_s = model.static_torque(theta)
+    alpha = np.where(sgn_s != 0, -lam * omega + tq_s - mu * sgn_s, 0.0)
     return Solution.from_motion(ts, theta, omega, alpha, events, potential=np.asarray(model.potential(theta), dtype=float),
                                 dissipated=(visc_s, fric_s, imp_s), solver="dop853")

@@ -205,7 +205,7 @@ def _half_time(model: PendulumModel, eq: float, end: float, energy: float, v0: f
     """∫ dθ / θ' from θ_eq to a turning point (or the barrier), θ = θ_eq + (end − θ_eq) sin φ."""
     a = end - eq
 
-    def g(phi):
+    def g(phi: float) -> float:
         th = eq + a * math.sin(phi)
         ke = energy - (float(model.potential(th)) - v0)
         if ke <= 0:
@@ -248,7 +248,7 @@ def frequency_at_energy(model: PendulumModel, energy: float) -> float:
     return 1.0 / conservative_period(model, energy)
 
 
-def frequency_energy_curve(model: PendulumModel, energies) -> np.ndarray:
+def frequency_energy_curve(model: PendulumModel, energies: float | np.ndarray) -> np.ndarray:
     """:func:`frequency_at_energy` (Hz) on an array of energies (the backbone curve)."""
     return np.array([frequency_at_energy(model, float(e)) for e in np.atleast_1d(energies)])
 

@@ -9,7 +9,7 @@ impacts θ'⁺ = −r θ'⁻ at the barrier angle (paper eq. 6).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
 from typing import Any
@@ -20,6 +20,7 @@ from .apparatus import LENGTH
 from .finite_magnets import FiniteMagnets
 from .forces import (
     MAGNET_TERMS,
+    Angles,
     CoulombFriction,
     InverseCubeMagnets,
     LinearStiffness,
@@ -287,21 +288,21 @@ class PendulumModel:
         return d
 
     # --- conservative part --------------------------------------------------------
-    def potential(self, theta):
+    def potential(self, theta: Angles) -> Angles:
         """Total conservative potential V(θ) per unit inertia (stiffness + magnets)."""
         v = self.stiffness.potential(theta)
         for m in self.magnets:
             v = v + m.potential(theta)
         return v
 
-    def static_torque(self, theta):
+    def static_torque(self, theta: Angles) -> Angles:
         """Total conservative torque −V'(θ) per unit inertia (rad/s²)."""
         tq = self.stiffness.torque(theta)
         for m in self.magnets:
             tq = tq + m.torque(theta)
         return tq
 
-    def torque_function(self):
+    def torque_function(self) -> Callable[[float], float]:
         """A fast scalar closure θ ↦ static torque (same values as :meth:`static_torque`)."""
         w02 = self.omega0**2
         mags = tuple(getattr(m, "torque_function", lambda m=m: m.torque_scalar)() for m in self.magnets)
@@ -404,7 +405,7 @@ def _equilibria(model: PendulumModel, span: float, n: int) -> tuple[np.ndarray, 
     return np.array(sorted(stable)), np.array(sorted(unstable))
 
 
-def magnets_from_config(cfg: dict, *, length: float):
+def magnets_from_config(cfg: Mapping[str, Any], *, length: float) -> Any:
     """Build a magnet term from its config (``model: dipole | inverse_cube | gaussian | magpylib | none``)."""
     cfg = dict(cfg)
     model = cfg.pop("model", "dipole")

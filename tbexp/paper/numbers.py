@@ -210,11 +210,11 @@ def ambiguities(models: Mapping[str, Any], energy: float = REFERENCE_ENERGY) -> 
 
 def identification(*, noise_deg: float = 0.005, seed: int = 6, duration: float = 120.0):
     """Identify eq. (5) on a noisy simulated 6° Case 1 record, validate on 15° (Ext. Data Fig. 6)."""
-    from ..identify import identify, validate
+    from ..identify import goodness_of_fit, identify
     from ..identify.response import noisy_simulation
 
     ident = identify(noisy_simulation("case1", 6.0, duration=duration, noise_deg=noise_deg, seed=seed))
-    val = validate(ident, noisy_simulation("case1", 15.0, duration=duration, noise_deg=noise_deg, seed=seed + 1))
+    val = goodness_of_fit(ident, noisy_simulation("case1", 15.0, duration=duration, noise_deg=noise_deg, seed=seed + 1))
     return ident, val
 
 

@@ -112,7 +112,7 @@ def jsonable(o):
     """``json.dumps`` default: dataclasses, numpy scalars and arrays, else ``str``."""
     from dataclasses import asdict, is_dataclass
 
-    if is_dataclass(o):
+    if is_dataclass(o) and not isinstance(o, type):
         return asdict(o)
     if isinstance(o, (np.floating, np.integer)):
         return o.item()

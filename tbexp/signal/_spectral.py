@@ -18,7 +18,8 @@ from ._jit import jit
 
 
 @jit
-def spectral_forms(xhat, x0, xl, n, m, g0, g1):
+def spectral_forms(xhat: np.ndarray, x0: float, xl: float, n: int, m: int, g0: np.ndarray,
+                   g1: np.ndarray) -> tuple[float, float]:
     """(Σ_f w_f R0^H K0 R0, Σ_f w_f R1^H K1 R1) / M for the rfft ``xhat`` of length m//2 + 1."""
     nf = xhat.shape[0]
     # K_ij(f) = G_ij(0) + (G_ij(-1) + G_ij(1)) cos θ + i (G_ij(1) − G_ij(-1)) sin θ, with the

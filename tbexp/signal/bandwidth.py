@@ -42,9 +42,16 @@ A third, slow evaluation with every correlation from ``scipy.signal.correlate``
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._lazy import scipy_fft as _fft
+
+if TYPE_CHECKING:
+    from .envelope import Envelope
 
 __all__ = ["rms_bandwidth", "rms_bandwidth_moments"]
 
@@ -61,7 +68,7 @@ _G1_PAIRS = (("A", "C"), ("A", "D"), ("B", "C"), ("B", "D"))  # x ⋆ x' -> g'
 _SHIFTS = np.arange(-1, 2)  # the kernels live on [-1, 1]: lags -1, 0, 1 overlap
 
 
-def _kernel(pair, s: float) -> float:
+def _kernel(pair: tuple[str, str], s: float) -> float:
     """K_XY(s) = ∫ F_X(u) F_Y(u + s) du, support s in [-1, 1]."""
     fx = _FUNCS[pair[0]]
     if pair[1] == "D":  # ∫ F_X(u) δ(u + s) du = F_X(-s) for -s in [0, 1)
@@ -99,7 +106,7 @@ def _gram_by_quadrature(which: int) -> np.ndarray:
     return out
 
 
-def _table(rows) -> np.ndarray:
+def _table(rows: Sequence[Sequence[Sequence[str]]]) -> np.ndarray:
     from fractions import Fraction
 
     out = np.array([[[float(Fraction(v)) for v in cell] for cell in row] for row in rows])
@@ -146,7 +153,7 @@ def _sequences(x: np.ndarray) -> dict[str, np.ndarray]:
     return {"A": p, "B": q, "C": q - p, "D": jumps}
 
 
-def _check(envelope, dt):
+def _check(envelope: ArrayLike | Envelope, dt: float | None) -> tuple[np.ndarray, float]:
     from .envelope import Envelope
 
     if isinstance(envelope, Envelope):
@@ -207,7 +214,7 @@ def _forms_autocorrelation(x: np.ndarray) -> tuple[float, float]:
     m = _fft().next_fast_len(2 * n + 2, real=True)
     ps, qs = _spectra_pq(x, m)
 
-    def corr(a, b):  # Σ_n a_n b_{n+k} for k = -(n-1)..(n-1)
+    def corr(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # Σ_n a_n b_{n+k} for k = -(n-1)..(n-1)
         c = _fft().irfft(np.conj(a) * b, m)
         return np.concatenate([c[m - (n - 1):], c[:n]])
 
@@ -216,7 +223,7 @@ def _forms_autocorrelation(x: np.ndarray) -> tuple[float, float]:
     seq = _sequences(x)
     zeros = np.zeros(n - 1)
 
-    def corr_jumps(a):  # Σ_n a_n D_{n+k}, D = x_0 at node 0 and -x_{N-1} at node N-1
+    def corr_jumps(a: np.ndarray) -> np.ndarray:  # Σ_n a_n D_{n+k}, D = x_0 at node 0 and -x_{N-1} at node N-1
         rev = a[::-1]
         return x[0] * np.concatenate([rev, zeros]) - x[-1] * np.concatenate([zeros, rev])
 
@@ -237,7 +244,7 @@ def _forms_reference(x: np.ndarray) -> tuple[float, float]:
     return _forms_from_correlations(*corrs)
 
 
-def _spectra_pq(x: np.ndarray, m: int):
+def _spectra_pq(x: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
     """rfft (length m) of p_k = x_k and q_k = x_{k+1} (k = 0..N-2, zero at k = N-1)."""
     n = x.size
     nf = m // 2 + 1
@@ -299,7 +306,8 @@ def _have_numba() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-def rms_bandwidth_moments(envelope, dt=None, *, method: str = "spectral", pad: int = 2):
+def rms_bandwidth_moments(envelope: ArrayLike | Envelope, dt: float | None = None, *, method: str = "spectral",
+                          pad: int = 2) -> tuple[float, float]:
     """The two integrals of eq. (2): ``(∫ E² dω / 2π, ∫ ω² E² dω / 2π)``.
 
     Parameters
@@ -340,7 +348,8 @@ def rms_bandwidth_moments(envelope, dt=None, *, method: str = "spectral", pad: i
     return dt**3 * q0, dt * q1
 
 
-def rms_bandwidth(envelope, dt=None, *, method: str = "spectral", pad: int = 2) -> float:
+def rms_bandwidth(envelope: ArrayLike | Envelope, dt: float | None = None, *, method: str = "spectral",
+                  pad: int = 2) -> float:
     """RMS bandwidth Δω of an envelope (rad/s), paper eq. (2).
 
     Δω = 2 sqrt( ∫ ω² E(ω)² dω / ∫ E(ω)² dω ), E(ω) = |F{⟨θ'⟩}(ω)|², both integrals over the

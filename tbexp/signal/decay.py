@@ -31,10 +31,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ._grid import check_grid
+
+if TYPE_CHECKING:
+    from .envelope import Envelope
+    from .harmonics import HarmonicSeparation
 
 __all__ = [
     "HarmonicDecay",
@@ -269,7 +274,7 @@ def component_envelopes(
     return out
 
 
-def _on_grid(n: int, env) -> np.ndarray:
+def _on_grid(n: int, env: Envelope | None) -> np.ndarray:
     v = np.zeros(n)
     if env is not None:
         m = min(n, len(env.values))
@@ -327,7 +332,7 @@ class HarmonicDecay:
 
 
 def harmonic_decay(
-    separation,
+    separation: HarmonicSeparation,
     *,
     smoothing: float = 1.0,
     floor: float = 1e-3,

@@ -9,8 +9,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
 
 from ._grid import check_grid
 
@@ -174,7 +179,7 @@ def _quadratic_roots(a: float, b: float, c: float) -> list[complex]:
     return [complex(q / a), complex(c / q)]
 
 
-def _akima(x: np.ndarray, y: np.ndarray):
+def _akima(x: np.ndarray, y: np.ndarray) -> PPoly:
     """``scipy.interpolate.Akima1DInterpolator(x, y, extrapolate=True)`` for 1-D ``y``, ≥ 3 points.
 
     The same slopes and Hermite coefficients, operation for operation, handed to
@@ -248,7 +253,7 @@ def velocity_maxima(
     return _maxima(t, omega, dt, min_separation, min_height, refine)
 
 
-def _check_input(t, omega) -> tuple[np.ndarray, np.ndarray, float]:
+def _check_input(t: ArrayLike, omega: ArrayLike) -> tuple[np.ndarray, np.ndarray, float]:
     t = np.asarray(t, dtype=float)
     omega = np.asarray(omega, dtype=float)
     if omega.shape != t.shape:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -110,7 +111,7 @@ def time_bandwidth(
     *,
     normalization: float = PAPER_NORMALIZATION,
     method: str = "spectral",
-    **envelope_options,
+    **envelope_options: Any,
 ) -> TBResult:
     """Envelope, bandwidth, storage time and T-B product of a velocity record.
 

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .envelope import Envelope
 
 __all__ = ["storage_time"]
 
 
-def storage_time(t, envelope=None) -> float:
+def storage_time(t: ArrayLike | Envelope, envelope: ArrayLike | Envelope | None = None) -> float:
     """The storage time Δt: when the squared envelope first falls to 1/e of its maximum.
 
     Between samples the envelope is taken as linear (the same piecewise-linear function
@@ -51,9 +57,9 @@ def storage_time(t, envelope=None) -> float:
     if isinstance(t, Envelope):
         if envelope is not None:
             raise TypeError("storage_time(Envelope) takes no second argument")
-        t, envelope = t.t, t.values
+        envelope, t = t.values, t.t
     elif isinstance(envelope, Envelope):
-        envelope = envelope.values[: len(t)] if len(envelope.values) >= len(t) else envelope.values
+        envelope = envelope.values[: len(np.asarray(t))]
     t = np.asarray(t, dtype=float)
     x = np.asarray(envelope, dtype=float)
     if t.shape != x.shape or t.ndim != 1:

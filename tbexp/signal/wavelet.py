@@ -307,7 +307,7 @@ def reconstruction_constant(bandwidth: float, center: float) -> float:
     """
     B, C = bandwidth, center
 
-    def f(u):  # ξ = e^u, dξ/ξ = du
+    def f(u: float) -> float:  # ξ = e^u, dξ/ξ = du
         return math.exp(-math.pi**2 * B * (math.exp(u) - C) ** 2)
 
     width = 1.0 / (math.pi * math.sqrt(2 * B) * C)

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 
 __all__ = ["BALLS", "make_background"]
 
 #: Ready-made bobs (keyword arguments of :func:`render_video`).
-BALLS = {
+BALLS: dict[str, dict[str, Any]] = {
     "white": {"ball_level": 235.0, "point_diameter": 0.006},
     "steel": {"ball_level": 150.0, "shading": 0.55, "highlight": 140.0, "point_diameter": 0.0},
     "red": {"ball_color": (40.0, 35.0, 200.0), "shading": 0.3, "highlight": 40.0, "point_diameter": 0.0},

@@ -67,7 +67,7 @@ def log_identification(
         The experiment to log into.
     run_name : str, optional
         The run's name (default ``identification``).
-    validation : tbexp.identify.Validation, optional
+    validation : tbexp.identify.GoodnessOfFit, optional
         The fit checked on another record (``validation_*`` metrics).
     restitution : tbexp.identify.Restitution, optional
         The restitution estimated from the impacts (``restitution_*``, ``barrier_angle*``).

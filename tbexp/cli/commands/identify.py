@@ -8,7 +8,7 @@ A SOURCE for ``--validate``/``--restitution`` is a ``.csv`` file, a video file, 
 ``caseN:ANGLE`` (simulated). Simulated records get ``--noise-deg`` rms Gaussian noise on θ
 (default 0.005°, fixed ``--seed``) and θ', θ'' recomputed by the measurement chain.
 The I/O (and the study's loading of a test, :func:`study_test`) lives here, in the command;
-the science is in :mod:`tbexp.identify` (``fit``, ``validate``,
+the science is in :mod:`tbexp.identify` (``fit``, ``goodness``,
 ``restitution``, ``export``).
 """
 
@@ -91,7 +91,7 @@ def _fmt(name, val, sd, unit):
 
 
 def cmd_identify(args) -> int:
-    from ...identify import case_yaml, identify, validate
+    from ...identify import case_yaml, goodness_of_fit, identify
     from ...identify.figures import fit_figure, restitution_figure, validation_figure
 
     sources = [s for s in (args.csv, args.video, args.simulate, args.study_test) if s]
@@ -123,7 +123,7 @@ def cmd_identify(args) -> int:
     val = None
     if args.validate:
         vrec = load_source(args.validate, args, seed_offset=1)
-        val = validate(ident, vrec)
+        val = goodness_of_fit(ident, vrec)
         print(f"validation on {args.validate}: R² = {val.r2:.6f} (paper: 0.9967)")
         figures["validation"] = validation_figure(val)
     rest = rfit = None

@@ -42,8 +42,8 @@ __all__ = ["reproduce", "main"]
 def _figures(studies, models, repeats: int) -> dict[str, Any]:
     """Figs. 3 and 4 from the studies (one noisy repeat per case for Fig. 3)."""
     from ...experiment.results import results_table
-    from ...figures.paper import Fig3Panel, fig3_figure
     from ...figures.tb import tb_energy_figure
+    from ...figures.wavelet import Fig3Panel, fig3_figure
     from ...signal import envelope
     from ...sources.base import TestSpec
 
@@ -66,7 +66,7 @@ def _figures(studies, models, repeats: int) -> dict[str, Any]:
 
 def _harmonic_figures(models) -> tuple[dict[str, Any], dict[str, Any]]:
     """Extended Data Figs. 1-4 near 1e-2 and the numbers behind them."""
-    from ...figures.paper import decay_rates_figure, harmonic_separation_figure
+    from ...figures.wavelet import decay_rates_figure, harmonic_separation_figure
 
     figs: dict[str, Any] = {}
     at = {}

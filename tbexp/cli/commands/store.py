@@ -12,6 +12,7 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 from ...errors import StoreError
 from ...tracking.store import check_sqlite_store, sqlite_path
@@ -84,7 +85,7 @@ def mismatches(uri: str, store, jobs: dict[str, dict]) -> list[str]:
 
     client = MlflowClient(uri)
     eids = [e.experiment_id for e in client.search_experiments(view_type=ViewType.ALL)]
-    every = []
+    every: list[Any] = []  # mlflow Runs
     for eid in eids:
         token = None
         while True:
@@ -156,9 +157,11 @@ def _rebuild(runs: Path, uri: str | None, experiment: str | None) -> int:
         cfg = dict(man["cfg"])
         cfg["runs_dir"] = str(runs)
         study = prepare(cfg, preflight=False)
-        results = [store.get(k) for k in man["tests"]]
-        curve = [store.get(k) for k in man.get("curve", [])]
-        missing = sum(r is None for r in results + curve)
+        got = [store.get(k) for k in man["tests"]]
+        got_curve = [store.get(k) for k in man.get("curve", [])]
+        missing = sum(r is None for r in got + got_curve)
+        results = [r for r in got if r is not None]
+        curve = [r for r in got_curve if r is not None]
         if missing:
             print(f"job {study.case} ({job_key[:12]}): {missing} of its tests are not (or no longer) in the cache: "
                   "skipped; rerun its command to recompute them")

@@ -15,7 +15,8 @@ import csv
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -287,8 +288,8 @@ def _render(args) -> None:
     from ...sources.render import BALLS, DEFAULT_SCALE_PX_PER_M, jittered_times, render_video
 
     rec = simulate(args.case, args.theta0, duration=args.duration, rate=max(args.fps, 240.0))
-    ball = dict(BALLS[args.ball]) if args.ball in BALLS else dict(BALLS["white"], ball_color=_bgr(args.ball),
-                                                                    point_diameter=0.0)
+    ball: dict[str, Any] = (dict(BALLS[args.ball]) if args.ball in BALLS
+                            else {**BALLS["white"], "ball_color": _bgr(args.ball), "point_diameter": 0.0})
     times = jittered_times(args.duration, args.fps, args.jitter, seed=args.seed) if args.jitter else None
     bg = float(args.background) if args.background.replace(".", "", 1).isdigit() else args.background
     codec = _default_codec() if args.codec == "auto" else args.codec
@@ -299,17 +300,12 @@ def _render(args) -> None:
         bar = tqdm(total=None, desc=f"rendering {args.path}", unit="frame", file=sys.stderr, mininterval=1.0,
                    leave=False)
 
-    def progress(done: int, total: int) -> None:
-        if bar.total is None:
-            bar.reset(total=total)
-        bar.update(done - bar.n)
-
     try:
         out = render_video(
             rec, args.path, scale_px_per_m=args.scale or DEFAULT_SCALE_PX_PER_M,
             resolution=(int(args.resolution[0]), int(args.resolution[1])), fps=args.fps, frame_times=times,
             noise=args.noise, codec=codec, background=bg, flicker=args.flicker, rotation=args.rotation,
-            seed=args.seed, progress=progress if bar is not None else None, **ball,
+            seed=args.seed, progress=_bar_progress(bar) if bar is not None else None, **ball,
         )
     finally:
         if bar is not None:
@@ -317,6 +313,17 @@ def _render(args) -> None:
     print(f"wrote {out.path}: {out.n_frames} frames {out.resolution[0]}x{out.resolution[1]} at {out.fps:g} Hz, "
           f"scale {out.scale_px_per_m:g} px/m, rest point ({out.rest_px[0]:.2f}, {out.rest_px[1]:.2f}) px, "
           f"{os.path.getsize(out.path) / 1e6:.1f} MB ({codec})")
+
+
+def _bar_progress(bar: Any) -> Callable[[int, int], None]:
+    """render_video's ``progress(done, total)`` on a tqdm bar (its total set on the first call)."""
+
+    def progress(done: int, total: int) -> None:
+        if bar.total is None:
+            bar.reset(total=total)
+        bar.update(done - bar.n)
+
+    return progress
 
 
 def _default_codec() -> str:

@@ -1,4 +1,4 @@
-"""Validation of identified parameters on another record: R² of θ(t) (paper appendix A4)."""
+"""The goodness of fit of identified parameters on another record: R² of θ(t) (paper appendix A4)."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ import numpy as np
 
 from .response import _params_of, _response_of, _uniform, release_angle
 
-__all__ = ["Validation", "validate"]
+__all__ = ["GoodnessOfFit", "goodness_of_fit"]
 
 
 @dataclass(frozen=True, eq=False)
-class Validation:
+class GoodnessOfFit:
     """Identified parameters checked against another record (paper appendix A4).
 
     Attributes
@@ -40,7 +40,7 @@ class Validation:
     theta_model: np.ndarray
 
 
-def validate(params, record, *, theta0: float | None = None) -> Validation:
+def goodness_of_fit(params, record, *, theta0: float | None = None) -> GoodnessOfFit:
     """Predict a record with identified parameters and score it by R² (paper appendix A4).
 
     Parameters
@@ -56,7 +56,7 @@ def validate(params, record, *, theta0: float | None = None) -> Validation:
 
     Returns
     -------
-    Validation
+    GoodnessOfFit
         R² = 1 − SS_res/SS_tot of θ(t) over the whole record, rms residual, the series.
 
     References
@@ -67,7 +67,7 @@ def validate(params, record, *, theta0: float | None = None) -> Validation:
     --------
     >>> import tbexp
     >>> from tbexp.model import case_model
-    >>> v = validate(case_model("case1"), tbexp.simulate("case1", 6.0, duration=60.0))
+    >>> v = goodness_of_fit(case_model("case1"), tbexp.simulate("case1", 6.0, duration=60.0))
     >>> bool(v.r2 > 0.999999)
     True
     """
@@ -80,7 +80,7 @@ def validate(params, record, *, theta0: float | None = None) -> Validation:
     sstot = float(np.sum((y - y.mean()) ** 2))
     if sstot <= 0:
         raise ValueError("validation record is constant: R² undefined")
-    return Validation(
+    return GoodnessOfFit(
         r2=1.0 - ss / sstot,
         residual_rms=math.sqrt(ss / len(y)),
         n=len(y),

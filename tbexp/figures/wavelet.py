@@ -1,4 +1,4 @@
-"""The paper's figures as functions returning matplotlib Figures (no I/O).
+"""The paper's wavelet figures (spectra, harmonics, decay rates) as functions returning matplotlib Figures (no I/O).
 
 - :func:`fig3_figure` — Fig. 3: per case, θ' with its envelope and the normalised wavelet
   spectrum with the fundamental ridge (log frequency axis);
