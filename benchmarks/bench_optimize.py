@@ -43,16 +43,18 @@ def main(argv=None) -> int:
 
     t0 = time.perf_counter()
     if not a.skip_optimize:
-        rc = subprocess.run([exe, "-m", "+experiment=optimize_case3", f"hydra.sweeper.n_trials={a.trials}",
-                             f"runs_dir={runs}", "progress=false"], cwd=runs,
-                            stdout=open(runs / "optimize.log", "w"), stderr=subprocess.STDOUT).returncode
+        with open(runs / "optimize.log", "w") as out:
+            rc = subprocess.run([exe, "-m", "+experiment=optimize_case3", f"hydra.sweeper.n_trials={a.trials}",
+                                 f"runs_dir={runs}", "progress=false"], cwd=runs,
+                                stdout=out, stderr=subprocess.STDOUT).returncode
         if rc not in (0, 3):  # 3: some trials had failed tests (e.g. a design captured on the block)
             raise SystemExit(f"optimisation failed with exit {rc}: see {runs / 'optimize.log'}")
     t1 = time.perf_counter()
-    subprocess.run([exe, "-m", "+experiment=design", "hydra/launcher=joblib", f"case.angles_deg={angles}",
-                    obj_override, f"runs_dir={runs}", "progress=false", "tracking.experiment=tbexp-design-bench",
-                    "hydra.sweep.subdir=${hydra.job.num}"],
-                   cwd=runs, stdout=open(runs / "design.log", "w"), stderr=subprocess.STDOUT)
+    with open(runs / "design.log", "w") as out:
+        subprocess.run([exe, "-m", "+experiment=design", "hydra/launcher=joblib", f"case.angles_deg={angles}",
+                        obj_override, f"runs_dir={runs}", "progress=false", "tracking.experiment=tbexp-design-bench",
+                        "hydra.sweep.subdir=${hydra.job.num}"],
+                       cwd=runs, stdout=out, stderr=subprocess.STDOUT)
     t2 = time.perf_counter()
 
     import optuna

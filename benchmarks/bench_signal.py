@@ -87,7 +87,7 @@ def main(argv=None) -> int:
             peak = peak_bytes(lambda: tbexp.analyze(rec))
             rows.append((rate, duration, n, support, cpu, peak, record_bytes(rec)))
     per_sample = [r[4] / r[2] for r in rows]
-    for (rate, duration, n, support, cpu, peak, rb), ps in zip(rows, per_sample):
+    for (rate, duration, n, support, cpu, peak, rb), ps in zip(rows, per_sample, strict=False):
         print(f"{rate:7.0f} {duration:8.0f} {n:8d} {support / n:7.2f}× | {1e3 * cpu:8.1f} "
               f"{1e9 * ps:9.0f} {ps / min(per_sample):5.2f} | {peak / 1e6:8.1f} "
               f"{peak / n:8.1f} {peak / rb:8.2f}")

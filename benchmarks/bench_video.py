@@ -146,7 +146,7 @@ def time_track(path: str) -> int:
     return 0
 
 
-def main(argv=None) -> int:
+def main(argv=None) -> int:  # noqa: C901 - one report, section by section
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="clip length (s)")
     ap.add_argument("--repeat", type=int, default=3, help="median of N (CPU time)")

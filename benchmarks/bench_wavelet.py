@@ -48,9 +48,9 @@ def main(argv=None):
         x = rec.omega
         scale = np.abs(x).max()
         for label, kw in (
-            ("scalogram 0.05-20 Hz cmor1.5-1.0", dict()),
-            ("scalogram 0.2-4 Hz cmor10-1.0", dict(wavelet="cmor10-1.0", fmin=0.2, fmax=4.0)),
-            ("separation spectrum 0.01-115 Hz cmor8-1.0", dict(wavelet="cmor8-1.0", fmin=0.01, fmax=115.0)),
+            ("scalogram 0.05-20 Hz cmor1.5-1.0", {}),
+            ("scalogram 0.2-4 Hz cmor10-1.0", {"wavelet": "cmor10-1.0", "fmin": 0.2, "fmax": 4.0}),
+            ("separation spectrum 0.01-115 Hz cmor8-1.0", {"wavelet": "cmor8-1.0", "fmin": 0.01, "fmax": 115.0}),
         ):
             sf = wavelet_spectrum(rec.t, x, engine="fft", **kw)
             name = kw.get("wavelet", "cmor1.5-1.0")

@@ -17,7 +17,7 @@ import subprocess
 import sys
 import time
 import urllib.request
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 import numpy as np
@@ -91,16 +91,12 @@ def wait_until(cond, budget: float = READY_BUDGET, poll: float = 0.05) -> None:
 def kill_group(proc: subprocess.Popen, grace: float = 20.0) -> None:
     """SIGTERM the process group of ``proc``, SIGKILL what is left, reap, wait until it is empty."""
     for sig, wait in ((signal.SIGTERM, grace), (signal.SIGKILL, READY_BUDGET)):
-        try:
+        with suppress(ProcessLookupError):
             os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            pass
         end = time.monotonic() + wait
         while time.monotonic() < end:
-            try:
+            with suppress(subprocess.TimeoutExpired):
                 proc.wait(timeout=0.2)
-            except subprocess.TimeoutExpired:
-                pass
             if proc.poll() is not None and not group_members(proc.pid):
                 return
 
@@ -281,10 +277,8 @@ def pytest_sessionfinish(session, exitstatus):
         except OSError:
             continue
     for pid in left:
-        try:
+        with suppress(OSError):
             os.kill(pid, signal.SIGKILL)
-        except OSError:
-            pass
     if lines:
         sys.stderr.write("\nthe test suite left child processes behind (killed now):\n  " + "\n  ".join(lines) + "\n")
         session.exitstatus = 1

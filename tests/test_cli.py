@@ -181,9 +181,8 @@ def test_each_error_class_maps_to_its_exit_code(exc, code):
 
 
 def test_a_value_error_raised_while_preparing_the_job_is_a_start_error():
-    with pytest.raises(ValueError) as ex:
-        with stage("prepare", "validating", enabled=False):
-            raise ValueError("case.angles_deg: empty angle grid")
+    with pytest.raises(ValueError) as ex, stage("prepare", "validating", enabled=False):
+        raise ValueError("case.angles_deg: empty angle grid")
     assert exit_code(ex.value) == 2
     assert one_line(ex.value) == "case.angles_deg: empty angle grid"
 

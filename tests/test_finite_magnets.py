@@ -10,7 +10,7 @@ from tbexp.model.cases import load_case
 from tbexp.model.finite_magnets import MU0, FiniteMagnets
 from tbexp.model.pendulum import PendulumModel
 
-PAIR = dict(ball_diameter=0.0127, ball_height=0.00635)  # the case3_magpylib magnets
+PAIR = {"ball_diameter": 0.0127, "ball_height": 0.00635}  # the case3_magpylib magnets
 
 
 def distances(m: FiniteMagnets, theta):

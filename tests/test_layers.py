@@ -103,7 +103,7 @@ def _violations(layer: str, allowed: tuple[str, ...]) -> list[str]:
 
 
 def test_relative_imports_resolve_to_absolute_names():
-    imports = dict((m, line) for line, m in _imports(PKG / "model" / "simulate.py"))
+    imports = {m: line for line, m in _imports(PKG / "model" / "simulate.py")}
     assert {"tbexp.record", "tbexp.model.cases", "tbexp.model.exact"} <= set(imports)
 
 

@@ -48,6 +48,7 @@ COMPLEX_KNOWN = {
     "tbexp/sources: camera_motion",
     "tbexp/sources: track_point",
     "tbexp/sources: track_auto",
+    "benchmarks: main",  # bench_video: one report, section by section
 }
 
 

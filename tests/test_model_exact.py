@@ -74,7 +74,7 @@ def test_exact_matches_scipy_dop853_reference_to_1e_8(reference, case, th_deg):
     # same event sequence (kinds), event times to 1e-7 s
     kinds = [e.kind for e in rec.events]
     assert kinds == [e[0] for e in ev_ref]
-    assert max(abs(e.time - r[1]) for e, r in zip(rec.events, ev_ref)) <= 1e-7
+    assert max(abs(e.time - r[1]) for e, r in zip(rec.events, ev_ref, strict=False)) <= 1e-7
 
 
 def test_exact_with_initial_velocity_matches_reference(reference):

@@ -11,7 +11,6 @@ import os
 import subprocess
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,7 +28,7 @@ def _agree(model, th_deg, duration=120.0, **kw):
     fa = solve_fast(model, th0, duration=duration, **kw)
     ref = solve_general(model, th0, duration=duration, rtol=1e-10, atol=1e-12, **kw)
     assert [e.kind for e in fa.events] == [e.kind for e in ref.events]
-    dt = max((abs(a.time - b.time) for a, b in zip(fa.events, ref.events)), default=0.0)
+    dt = max((abs(a.time - b.time) for a, b in zip(fa.events, ref.events, strict=False)), default=0.0)
     return float(np.max(np.abs(fa.theta - ref.theta))), dt
 
 

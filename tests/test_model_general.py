@@ -25,7 +25,7 @@ def test_general_agrees_with_exact_on_case2_to_1e_8(th_deg):
     ge = tbexp.simulate("case2", th_deg, solver="general")
     assert np.max(np.abs(ex.theta - ge.theta)) <= 1e-8
     assert [e.kind for e in ex.events] == [e.kind for e in ge.events]
-    assert max(abs(a.time - b.time) for a, b in zip(ex.events, ge.events)) <= 1e-8
+    assert max(abs(a.time - b.time) for a, b in zip(ex.events, ge.events, strict=False)) <= 1e-8
 
 
 def test_general_with_initial_velocity_agrees_with_exact():

@@ -55,7 +55,7 @@ def test_target_angles_release_at_the_target_energies():
 
     spec = ObjectiveSpec(energy=1e-2, energy_above=3e-2)
     model = case_model("case3")
-    for angle, e in zip(target_angles(load_case("case3"), spec), (1e-2, 3e-2)):
+    for angle, e in zip(target_angles(load_case("case3"), spec), (1e-2, 3e-2), strict=False):
         assert model.input_energy(math.radians(angle)) == pytest.approx(e, rel=1e-6)
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from tbexp.experiment.results import results_table
-from tbexp.figures.wavelet import Fig3Panel, decay_rates_figure, fig3_figure, harmonic_separation_figure
 from tbexp.figures.tb import tb_energy_figure
+from tbexp.figures.wavelet import Fig3Panel, decay_rates_figure, fig3_figure, harmonic_separation_figure
 from tbexp.model.cases import case_model
 from tbexp.paper import FRICTION_LIMIT, at_energy, case3_claims, noise_free, run_cases, wavelet_and_ridge
 from tbexp.signal import envelope

@@ -56,7 +56,7 @@ def test_the_example_plugin_readme_commands_work_verbatim(tmp_path):
                 for c in commands]
     finally:
         subprocess.run([str(ROOT / ".venv" / "bin" / "pip"), "uninstall", "-y", "tbexp-logdec"], capture_output=True)
-    for c, out in zip(commands, outs):
+    for c, out in zip(commands, outs, strict=False):
         assert out.returncode == 0, f"{c}\n{out.stderr[-3000:]}"
     assert "log_decrement  (tbexp-logdec 0.1.0)" in outs[1].stdout
     assert "log_decrement.q_factor  [1]" in outs[1].stdout and "max_peaks = 12" in outs[1].stdout

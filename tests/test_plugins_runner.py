@@ -2,6 +2,7 @@
 tracebacks in the result store, parameters from Hydra (issue 15: P1, P2, P6, P7, P8, P9, P10)."""
 
 import warnings
+from pathlib import Path
 
 import pytest
 from fixtures.plugin_packages import on_path, write_dist_info
@@ -159,7 +160,7 @@ def test_mlflow_gets_the_plugin_versions_its_parameters_and_the_traceback_of_eac
     for t in tests:
         assert t.data.metrics["peak_velocity.peak_velocity"] > 0 and "bandwidth" in t.data.metrics
         text = client.download_artifacts(t.info.run_id, "traceback.txt", str(tmp_path))
-        assert "RuntimeError: this analyzer always fails" in open(text).read()
+        assert "RuntimeError: this analyzer always fails" in Path(text).read_text()
 
 
 def test_cached_figures_drawn_by_other_figure_code_are_redrawn(tmp_path, monkeypatch):

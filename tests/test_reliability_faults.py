@@ -160,7 +160,7 @@ def test_two_sweeps_sharing_a_hydra_sweep_dir_keep_their_stores_apart(tmp_path):
         procs[name] = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                        text=True, start_new_session=True)
     try:
-        for name, p in procs.items():
+        for p in procs.values():
             _, err = p.communicate(timeout=READY_BUDGET)
             assert p.returncode == 0, err[-3000:]
     finally:

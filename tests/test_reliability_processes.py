@@ -32,11 +32,10 @@ def _cached(runs: Path) -> int:
 @pytest.mark.integration
 def test_a_failing_server_fixture_kills_the_whole_process_group(tmp_path):
     """The issue: a fixture that timed out killed only the parent; 10 mlflow children ran on for 55 minutes."""
-    with pytest.raises(RuntimeError, match="the test body failed"):
-        with start_mlflow_server(tmp_path) as (_, proc):
-            pgid = proc.pid
-            assert len(group_members(pgid)) >= 2  # mlflow server + uvicorn (+ job runner, huey consumers)
-            raise RuntimeError("the test body failed")
+    with pytest.raises(RuntimeError, match="the test body failed"), start_mlflow_server(tmp_path) as (_, proc):
+        pgid = proc.pid
+        assert len(group_members(pgid)) >= 2  # mlflow server + uvicorn (+ job runner, huey consumers)
+        raise RuntimeError("the test body failed")
     assert group_members(pgid) == []
 
 
@@ -56,9 +55,9 @@ def _holder(runs: Path, store: str, key: str) -> subprocess.Popen:
 def test_a_job_held_by_a_live_process_is_refused_naming_that_process(tmp_path):
     p = _holder(tmp_path, "sqlite:///s.db", "jobkey")
     try:
-        with pytest.raises(StoreError, match=rf"is being run and logged to sqlite:///s.db by process {p.pid} "):
-            with job_lock(tmp_path, "sqlite:///s.db", "jobkey", label="case2"):
-                pass
+        with (pytest.raises(StoreError, match=rf"is being run and logged to sqlite:///s.db by process {p.pid} "),
+              job_lock(tmp_path, "sqlite:///s.db", "jobkey", label="case2")):
+            pass
         with job_lock(tmp_path, "sqlite:///other.db", "jobkey"):  # the same job on another store: free
             pass
     finally:
@@ -165,7 +164,7 @@ def test_two_processes_running_the_same_job_never_log_it_twice(tmp_path):
             kill_group(p)
     codes = [p.returncode for p in procs]
     assert 0 in codes
-    for p, (_, err) in zip(procs, outs):
+    for p, (_, err) in zip(procs, outs, strict=False):
         if p.returncode != 0:  # refused while the other held the job, naming it
             assert "is being run and logged to" in err and "by process" in err, err[-2000:]
     tests, angles, cases, every = _tests_logged(runs, "twice")

@@ -75,7 +75,7 @@ def test_motion_blur_smears_the_point(tmp_path):
     t = np.arange(4) / 240.0
     theta = 0.5 * t  # 0.5 rad/s: 9.5 px per frame
     rec = Record(t, theta, 0 * t + 0.5, 0 * t, meta={"rate": 240.0})
-    kw = dict(scale_px_per_m=3900.0, resolution=(480, 360), rest_px=(240.0, 200.0), noise=0.0, codec="MJPG")
+    kw = {"scale_px_per_m": 3900.0, "resolution": (480, 360), "rest_px": (240.0, 200.0), "noise": 0.0, "codec": "MJPG"}
     sharp = list(_frames(render_video(rec, tmp_path / "s.avi", exposure=0.0, **kw).path))[2]
     blur = list(_frames(render_video(rec, tmp_path / "b.avi", exposure=1.0, **kw).path))[2]
 

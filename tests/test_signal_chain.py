@@ -1,7 +1,7 @@
 """The full T-B chain on simulated records: linear oscillator, Case 1, Case 2."""
 
 import math
-from functools import cache, lru_cache
+from functools import cache
 
 import numpy as np
 import pytest

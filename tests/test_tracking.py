@@ -134,11 +134,10 @@ def test_a_complete_job_is_found_and_not_logged_twice(tmp_path):
                                          (KeyboardInterrupt(), "KILLED")])
 def test_a_run_context_closes_the_run_with_the_status_of_what_happened(tmp_path, exc, status):
     tr = MlflowTracker(_store(tmp_path), "e")
-    with pytest.raises(type(exc)) if exc else _nothing():
-        with tr.run("r", {"k": "v"}) as run:
-            rid = run.run_id
-            if exc:
-                raise exc
+    with pytest.raises(type(exc)) if exc else _nothing(), tr.run("r", {"k": "v"}) as run:
+        rid = run.run_id
+        if exc:
+            raise exc
     got = tr.client.get_run(rid)
     assert got.info.status == status
     if status == "FAILED":

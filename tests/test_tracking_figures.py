@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import sqlite3
 
@@ -119,10 +120,8 @@ def test_ctrl_c_with_the_figure_process_running_exits_130_keeps_the_tests_and_le
             assert time.monotonic() < deadline, "a process of the run outlived it"
             time.sleep(0.2)
     finally:
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
     con = sqlite3.connect(tmp_path / "runs" / "mlflow.db")
     try:
         assert con.execute("SELECT status FROM runs").fetchall() == [("KILLED",)]  # the case run, closed

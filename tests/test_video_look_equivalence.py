@@ -140,15 +140,15 @@ def _assert_same(new, old):
 
 
 CLIPS = {
-    "plain wall": dict(kind="plain"),
-    "textured wall": dict(kind="texture"),
-    "wall with patches": dict(kind="patches"),
-    "faint texture": dict(kind="faint", noise=1.0),
-    "noisy wall": dict(kind="plain", noise=9.0),
-    "large bob": dict(kind="texture", r=50),  # its core wider than 64 px: closed and filled by OpenCV
-    "small frames": dict(kind="texture", shape=(270, 480)),
-    "longer look": dict(kind="patches", n=75),
-    "every frame": dict(kind="texture", n=40),  # 40 frames: the median of every second one
+    "plain wall": {"kind": "plain"},
+    "textured wall": {"kind": "texture"},
+    "wall with patches": {"kind": "patches"},
+    "faint texture": {"kind": "faint", "noise": 1.0},
+    "noisy wall": {"kind": "plain", "noise": 9.0},
+    "large bob": {"kind": "texture", "r": 50},  # its core wider than 64 px: closed and filled by OpenCV
+    "small frames": {"kind": "texture", "shape": (270, 480)},
+    "longer look": {"kind": "patches", "n": 75},
+    "every frame": {"kind": "texture", "n": 40},  # 40 frames: the median of every second one
 }
 
 
@@ -165,10 +165,10 @@ def test_detection_is_the_previous_one(name, monkeypatch):
 
 
 @pytest.mark.parametrize("name, clip, message", [
-    ("panning camera", dict(kind="texture", pan=1.0), "the camera moves"),
-    ("two objects", dict(kind="texture", bobs=lambda k: [_swing(k, 180.0), _swing(k + 9, 470.0, period=0.9)]),
+    ("panning camera", {"kind": "texture", "pan": 1.0}, "the camera moves"),
+    ("two objects", {"kind": "texture", "bobs": lambda k: [_swing(k, 180.0), _swing(k + 9, 470.0, period=0.9)]},
      "two moving objects"),
-    ("nothing moves", dict(kind="patches", bobs=lambda k: [(320.0, 200.0)]), "no moving object"),
+    ("nothing moves", {"kind": "patches", "bobs": lambda k: [(320.0, 200.0)]}, "no moving object"),
 ])
 def test_errors_are_the_previous_ones(name, clip, message, monkeypatch):
     frames, _ = _look(_clip(**clip), 2)

@@ -74,8 +74,9 @@ def _agrees(trk, truth_x, fps, period):
 
 FPS = 30.0
 N = 120
-A = dict(x0=170.0, amp=0.13, period=1.0)  # the larger swing (182 px)
-B = dict(x0=370.0, amp=0.07, period=1.3, phase=1.0)  # the smaller one (98 px), 25 px beyond the first one's reach
+A = {"x0": 170.0, "amp": 0.13, "period": 1.0}  # the larger swing (182 px)
+# the smaller one (98 px), 25 px beyond the first one's reach
+B = {"x0": 370.0, "amp": 0.07, "period": 1.3, "phase": 1.0}
 
 
 def _two_pendulums(t):
@@ -174,7 +175,8 @@ def test_a_15px_blurred_bob_at_25fps_follows_the_arc(tmp_path, hand):
     template and silhouette path.
     """
     fps, n = 25.0, 100
-    big = dict(x0=240.0, amp=0.35, period=1.33, pivot_y=-400.0, arm=620.0)  # about 7 bob sizes a frame at the bottom
+    # about 7 bob sizes a frame at the bottom
+    big = {"x0": 240.0, "amp": 0.35, "period": 1.33, "pivot_y": -400.0, "arm": 620.0}
 
     def scene(t):
         bob = [(*_swing(t, **big), 7.5, 235.0)]

@@ -8,7 +8,6 @@ position (and of the angle about the reference's per-frame pivot) and the period
 from __future__ import annotations
 
 import importlib.util
-import os
 from pathlib import Path
 
 import pytest

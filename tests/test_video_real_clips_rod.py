@@ -9,7 +9,6 @@ Skipped where the folder (or the clip) is absent.
 from __future__ import annotations
 
 import importlib.util
-import os
 from pathlib import Path
 
 import pytest

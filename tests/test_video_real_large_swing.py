@@ -9,7 +9,6 @@ interpolated onto the reference's timestamps), its period with ``period_s``.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
