@@ -15,6 +15,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -91,6 +92,15 @@ def test_mypy_reads_every_module_of_tbexp(mypy_run):
     counted = re.search(r"(?:in|checked) (\d+) source files?", mypy_run.stdout)
     assert counted, mypy_run.stdout[-2000:]
     assert int(counted.group(1)) == len(_python_files("tbexp")), mypy_run.stdout[-2000:]
+
+
+def test_the_science_layer_and_the_record_are_typed_in_full():
+    overrides = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]["overrides"]
+    strict = [o for o in overrides if o.get("disallow_untyped_defs")]
+    assert strict, "no [[tool.mypy.overrides]] with disallow_untyped_defs"
+    modules = {m for o in strict for m in o["module"]}
+    assert {"tbexp.signal.*", "tbexp.model.*", "tbexp.record"} <= modules
+    assert all(o.get("disallow_incomplete_defs") for o in strict)
 
 
 def _complex_functions(*noqa: str) -> set[str]:
