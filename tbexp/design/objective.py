@@ -173,16 +173,14 @@ def objective_from_job(result: Mapping[str, Any], cfg: Any) -> float | tuple[flo
     c = to_container(cfg) if not isinstance(cfg, dict) else cfg
     ocfg = dict(c.get("objective") or {})
     spec = ObjectiveSpec.from_config(ocfg)
-    if spec.feasible(c.get("case", {})):
-        values = objective_values(result["rows"], spec)
-    else:  # infeasible: the penalties (the study learns the constraint)
-        values = objective_values([], spec)
+    # infeasible: the penalties (the study learns the constraint)
+    values = objective_values(result["rows"] if spec.feasible(c.get("case", {})) else [], spec)
     run_id = result.get("run_id")
     if run_id:
-        from ..tracking.mlflow_tracker import tracker_from_config
+        from ..tracking.mlflow_tracker import MlflowTracker, tracker_from_config
 
         tracker = tracker_from_config(c.get("tracking", {}), resolve_runs_dir(c))
-        if tracker.enabled:
+        if isinstance(tracker, MlflowTracker):  # else tracking is off
             names = ["objective"] + [f"objective_{i}" for i in range(1, len(values))]
             tags = {"tbexp.objective": spec.kind}
             if ocfg.get("trial") is not None:
