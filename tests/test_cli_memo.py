@@ -69,6 +69,7 @@ def test_an_unchanged_rerun_prints_the_summary_and_runs_nothing(tmp_path):
     assert sorted((tmp_path / "runs" / "hydra" / "multirun").rglob("multirun.yaml")) == sweeps  # no job ran
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_tbexp_rerun_full_takes_the_normal_path_and_logs_nothing_twice(tmp_path):
     first_run(tmp_path)
     runs = run_count(tmp_path)
@@ -88,6 +89,7 @@ def test_a_hit_imports_neither_numpy_nor_hydra_nor_mlflow(tmp_path):
     assert HIT in out.stdout and "HEAVY []" in out.stdout
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_editing_a_case_in_the_config_dir_reruns(tmp_path):
     conf = tmp_path / "myconf"
     (conf / "case").mkdir(parents=True)
@@ -100,6 +102,7 @@ def test_editing_a_case_in_the_config_dir_reruns(tmp_path):
     assert "mine: 2 tests (0 cached, 0 failed)" in out.stdout  # the edit reached the job
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_another_override_is_another_command(tmp_path):
     first_run(tmp_path)
     out = tbexp(tmp_path, "seed=1")
@@ -107,11 +110,13 @@ def test_another_override_is_another_command(tmp_path):
     assert "case1: 2 tests (0 cached, 0 failed)" in out.stdout
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_a_changed_environment_variable_reruns(tmp_path):
     first_run(tmp_path)
     normal_path(tbexp(tmp_path, env={"TBEXP_SOMETHING": "1"}), "the environment changed")
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_a_deleted_mlflow_store_reruns_and_relogs(tmp_path):
     first_run(tmp_path)
     runs = run_count(tmp_path)
@@ -121,6 +126,7 @@ def test_a_deleted_mlflow_store_reruns_and_relogs(tmp_path):
     assert run_count(tmp_path) == runs  # logged again from the cache
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_a_cleared_result_cache_reruns(tmp_path):
     first_run(tmp_path)
     shutil.rmtree(tmp_path / "runs" / "cache")
@@ -129,6 +135,7 @@ def test_a_cleared_result_cache_reruns(tmp_path):
     assert "case1: 2 tests (0 cached, 0 failed)" in out.stdout
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_one_removed_cache_entry_reruns(tmp_path):
     first_run(tmp_path)
     entry = next((tmp_path / "runs" / "cache" / "tests").glob("*/*/result.json")).parent
@@ -136,6 +143,7 @@ def test_one_removed_cache_entry_reruns(tmp_path):
     normal_path(tbexp(tmp_path), "the stores changed")
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_a_touched_figure_module_reruns(tmp_path):
     import tbexp.figures.tb as module
 
@@ -149,6 +157,7 @@ def test_a_touched_figure_module_reruns(tmp_path):
         os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_a_sweep_with_a_failed_job_writes_no_memo(tmp_path):
     ov = ["source.duration=40,0.5"]  # a 0.5 s record has too few envelope maxima: its tests fail (exit 3)
     out = tbexp(tmp_path, *ov)
@@ -159,12 +168,14 @@ def test_a_sweep_with_a_failed_job_writes_no_memo(tmp_path):
     assert "rerun memo: no memo" in again.stderr
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_the_joblib_launcher_writes_a_memo_and_a_rerun_hits(tmp_path):
     ov = ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
     first_run(tmp_path, *ov)
     assert HIT in tbexp(tmp_path, *ov).stdout
 
 
+@pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
 def test_the_optuna_sweeper_writes_no_memo(tmp_path):
     cmd = [sys.executable, "-m", "tbexp.cli", "--debug", "-m", "+experiment=optimize_case3",
            "hydra.sweeper.n_trials=1", "hydra/launcher=basic", "hydra.sweeper.n_jobs=1",

@@ -134,6 +134,7 @@ def completed(url: str, name: str = "optimize_case3"):
     return study, [t for t in study.get_trials() if t.state == optuna.trial.TrialState.COMPLETE]
 
 
+@pytest.mark.integration  # whole sweeps in worker processes, MLflow imported in each (docs/testing.md)
 def test_tiny_study_runs_logs_and_returns_objectives(tmp_path):
     out = subprocess.run(tbexp_cmd(tmp_path, 3), cwd=tmp_path, capture_output=True, text=True, timeout=1200)
     assert out.returncode == 0, out.stderr[-3000:]

@@ -129,6 +129,7 @@ def test_ctrl_c_with_the_figure_process_running_exits_130_keeps_the_tests_and_le
         con.close()
 
 
+@pytest.mark.integration  # whole sweeps in worker processes, MLflow imported in each (docs/testing.md)
 def test_a_joblib_multirun_with_figures_ends_and_logs_every_fig4(tmp_path):
     # the loky workers draw their figures themselves (no idle core for a helper there)
     import os
