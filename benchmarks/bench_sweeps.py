@@ -38,7 +38,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TBEXP = [sys.executable, "-m", "tbexp.cli"]
-HIT = "nothing changed since"  # the rerun memo's line (tbexp.experiment.memo)
+HIT = "nothing changed since"  # the rerun memo's line (tbexp.experiment.cache.memo)
 CONFIGS = {
     "serial": [],
     "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
@@ -91,7 +91,7 @@ for name in WRITES:
     setattr(SqlAlchemyStore, name, wrap)
 sys.path.insert(0, sys.argv[1])
 from helpers import compose_cfg
-from tbexp.experiment.job import run_job
+from tbexp.experiment.jobs.job import run_job
 cfg = compose_cfg(["case=case2", "progress=false", "tracking.experiment=count"], runs_dir=Path(tempfile.mkdtemp()))
 run_job(cfg)
 import json

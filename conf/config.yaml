@@ -28,4 +28,4 @@ hydra:
     chdir: false
   callbacks:
     tracking:
-      _target_: tbexp.experiment.callbacks.TrackingCallback
+      _target_: tbexp.experiment.jobs.callbacks.TrackingCallback

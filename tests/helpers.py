@@ -8,7 +8,7 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
-from tbexp.experiment.schema import register_schemas
+from tbexp.experiment.config.schema import register_schemas
 from tbexp.model.cases import conf_dir
 
 SMALL = [

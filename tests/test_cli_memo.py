@@ -19,7 +19,7 @@ from helpers import USER_CASE, subprocess_env
 from mlflow.tracking import MlflowClient
 
 from tbexp.cli import memo_candidate
-from tbexp.experiment.memo import guess_runs_dir
+from tbexp.experiment.cache.memo import guess_runs_dir
 
 SWEEP = ["-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2", "source.duration=40",
          "figures.curve_points=2", "progress=false", "tracking.experiment=memo"]

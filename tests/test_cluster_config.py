@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tbexp.experiment.scheduler import batch_job_tags, slurm_job_id, submitit_folder
+from tbexp.experiment.jobs.scheduler import batch_job_tags, slurm_job_id, submitit_folder
 from tbexp.tracking._mlflow import is_database_uri, masked
 
 pytestmark = pytest.mark.integration

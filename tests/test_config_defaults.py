@@ -19,7 +19,7 @@ import yaml
 from helpers import compose_cfg
 from omegaconf import OmegaConf
 
-from tbexp.experiment import schema
+from tbexp.experiment.config import schema
 from tbexp.model.apparatus import BALL_DIAMETER, BARRIER_SIDE, CLEARANCE, FRAME_RATE, LENGTH, MAGNET_ARM, RESTITUTION
 from tbexp.model.cases import base_case, case_names, conf_dir, load_case
 from tbexp.signal import PAPER_NORMALIZATION

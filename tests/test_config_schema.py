@@ -7,7 +7,7 @@ from helpers import compose_cfg
 from omegaconf import OmegaConf
 
 from tbexp.errors import ConfigError
-from tbexp.experiment.runner import prepare, to_container
+from tbexp.experiment.run.study import prepare, to_container
 from tbexp.model.cases import conf_dir, load_case
 
 PAPER_GRID_CASE2 = [0.7, 1.0, 1.2, 1.5, 3.3, 5.1, 6.9, 8.6, 9.6, 11.2]
@@ -120,7 +120,7 @@ def test_sweep_jobs_are_hydras_basic_sweeper_jobs():
     # Override API; where the private one exists, the two agree job for job
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from tbexp.experiment.validate import sweep_jobs
+    from tbexp.experiment.jobs.sweep import sweep_jobs
 
     parser = OverridesParser.create()
     for args in (["case=case1,case2,case3"], ["case=case2", "seed=0,1", "case.barrier.restitution=0.5,0.6,0.7"],
@@ -139,7 +139,7 @@ def test_sweep_jobs_refuse_an_interval_sweep_in_one_line():
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     from tbexp.errors import ConfigError
-    from tbexp.experiment.validate import sweep_jobs
+    from tbexp.experiment.jobs.sweep import sweep_jobs
 
     with pytest.raises(ConfigError, match=r"^x: interval sweep needs a sweeper"):
         sweep_jobs(OverridesParser.create().parse_overrides(["x=interval(0,1)"]))

@@ -1,6 +1,6 @@
 """The job's printed summary: ``analyzers=full`` says where its extra metrics are and prints their per-angle means."""
 
-from tbexp.experiment.job import _more_metrics
+from tbexp.experiment.jobs.job import _more_metrics
 
 BASE = {"input_energy_mean": 1e-2, "bandwidth_mean": 0.26, "bandwidth_std": 0.0, "storage_time_mean": 1.4,
         "tb_product_mean": 0.37, "tb_product_normalized_mean": 0.21, "n_impacts_mean": 9.0}

@@ -50,11 +50,9 @@ ALLOWED = {layer: (layer, *MAY_IMPORT[layer]) for layer in ("tbexp.signal", "tbe
 #: research scripts run as ``python -m tbexp.design.X`` (argparse, ``__main__``): not ``tbexp`` subcommands yet
 KNOWN_SCRIPTS = {"tbexp/design/case3_table.py", "tbexp/design/measurement_bias.py", "tbexp/design/sensitivity.py"}
 
-#: import circles not yet taken apart (issue 29: experiment/ into subpackages; the video tracker's
-#: motion-followed track); a new circle, or a larger one, fails
+#: import circles not yet taken apart (the video tracker's motion-followed track); a new circle,
+#: or a larger one, fails
 KNOWN_CIRCLES = [
-    {"tbexp.experiment.curves", "tbexp.experiment.pool", "tbexp.experiment.runner", "tbexp.experiment.validate"},
-    {"tbexp.experiment.callbacks", "tbexp.experiment.job"},
     {"tbexp.sources.video._track_motion", "tbexp.sources.video.track"},
 ]
 

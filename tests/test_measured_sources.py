@@ -11,7 +11,7 @@ from helpers import compose_cfg
 from mlflow.tracking import MlflowClient
 
 import tbexp
-from tbexp.experiment.runner import run_study
+from tbexp.experiment.run.runner import run_study
 from tbexp.sources import render_video, write_csv_record
 
 OV = ["progress=false", "tracking.enabled=false", "figures.curve_points=2"]

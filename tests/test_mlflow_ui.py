@@ -30,7 +30,7 @@ ROWS = [{"theta0_deg": a, "input_energy_mean": e, "input_energy_std": 0.1 * e, "
 
 
 def _bands():
-    from tbexp.experiment.joblog import _angle_steps, _band_runs
+    from tbexp.experiment.jobs.joblog import _angle_steps, _band_runs
 
     steps = _angle_steps(ROWS)
     runs = _band_runs(ROWS, steps, "case2 restitution=0.5", {"case": "case2", "job": "case2 restitution=0.5"},

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from tbexp.experiment.results import results_table
+from tbexp.experiment.cache.results import results_table
 from tbexp.figures.paper import Fig3Panel, decay_rates_figure, fig3_figure, harmonic_separation_figure
 from tbexp.figures.tb import tb_energy_figure
 from tbexp.model.cases import case_model

@@ -8,8 +8,9 @@ from fixtures.plugin_packages import on_path, write_dist_info
 from helpers import SMALL, compose_cfg
 
 from tbexp.errors import ConfigError
-from tbexp.experiment.results import ResultStore, TestResult, aggregate, failure_groups, failure_summary
-from tbexp.experiment.runner import DEFAULT_TIMEOUT, prepare, run_study
+from tbexp.experiment.cache.results import ResultStore, TestResult, aggregate, failure_groups, failure_summary
+from tbexp.experiment.run.runner import run_study
+from tbexp.experiment.run.study import DEFAULT_TIMEOUT, prepare
 
 FAST = SMALL + ["tracking.enabled=false", "figures.enabled=false", "case=case2", "case.angles_deg=[8.6]"]
 ENTRIES = {n: f"fixtures.plugin_analyzers:{n}" for n in ("sleeps", "always_fails", "hangs", "peak_velocity")}
@@ -128,7 +129,7 @@ def test_failures_are_grouped_by_reason_with_counts_and_first_test_ids():
 def test_a_job_whose_tests_all_fail_reports_the_count_and_the_reasons(fixture_plugins, tmp_path, caplog):
     import logging
 
-    from tbexp.experiment.job import run_job
+    from tbexp.experiment.jobs.job import run_job
 
     with caplog.at_level(logging.INFO, logger="tbexp"):
         out = run_job(compose_cfg(FAST + ["analyzers.run=[always_fails]"], runs_dir=tmp_path))
@@ -141,7 +142,7 @@ def test_mlflow_gets_the_plugin_versions_its_parameters_and_the_traceback_of_eac
     # P12 and P10: versions as tags, resolved parameters as params, tracebacks on the test runs
     from mlflow.tracking import MlflowClient
 
-    from tbexp.experiment.job import run_job
+    from tbexp.experiment.jobs.job import run_job
 
     ov = [o for o in FAST if o != "tracking.enabled=false"] + [
         "analyzers.run=[tb_product,peak_velocity,always_fails]", "analyzers.params.peak_velocity.scale=3",
@@ -164,13 +165,13 @@ def test_mlflow_gets_the_plugin_versions_its_parameters_and_the_traceback_of_eac
 
 def test_cached_figures_drawn_by_other_figure_code_are_redrawn(tmp_path, monkeypatch):
     # issue 13: the figure code is part of what a cached figure depends on
-    from tbexp.experiment import runner
+    from tbexp.experiment.run import execute
 
     ov = [o for o in FAST if o != "figures.enabled=false"] + ["figures.curve_points=0", "figures.per_angle=true"]
     first = run_study(compose_cfg(ov, runs_dir=tmp_path))
-    assert first.results[0].figures and first.results[0].info["figure_code"] == runner.figure_code_version()
+    assert first.results[0].figures and first.results[0].info["figure_code"] == execute.figure_code_version()
     assert run_study(compose_cfg(ov, runs_dir=tmp_path)).cached == 2
-    monkeypatch.setattr(runner, "figure_code_version", lambda: "other figure code")
+    monkeypatch.setattr(execute, "figure_code_version", lambda: "other figure code")
     again = run_study(compose_cfg(ov, runs_dir=tmp_path))
     assert again.cached == 1  # the repeat with figures is redone, the other one stands
     assert again.results[0].info["figure_code"] == "other figure code"

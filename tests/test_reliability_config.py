@@ -8,9 +8,10 @@ import pytest
 from helpers import SMALL, compose_cfg
 
 from tbexp.errors import ConfigError
-from tbexp.experiment.job import run_job, summary_text
-from tbexp.experiment.runner import prepare, run_study
-from tbexp.experiment.validate import validate_config
+from tbexp.experiment.config.validate import validate_config
+from tbexp.experiment.jobs.job import run_job, summary_text
+from tbexp.experiment.run.runner import run_study
+from tbexp.experiment.run.study import prepare
 
 FAST = SMALL + ["tracking.enabled=false", "figures.enabled=false"]
 

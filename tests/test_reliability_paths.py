@@ -9,8 +9,9 @@ import pytest
 from helpers import compose_cfg
 
 from tbexp.errors import ConfigError
-from tbexp.experiment.results import ResultStore, TestResult
-from tbexp.experiment.runner import _safe_figure_names, prepare
+from tbexp.experiment.cache.results import ResultStore, TestResult
+from tbexp.experiment.run.execute import _safe_figure_names
+from tbexp.experiment.run.study import prepare
 
 
 @pytest.mark.parametrize("override", ["case.name=../../x", "case.name=/etc/x", "case.name=a/b", "study=../up",

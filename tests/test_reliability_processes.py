@@ -14,7 +14,7 @@ from conftest import READY_BUDGET, alive, descendants, group_members, kill_group
 from mlflow.tracking import MlflowClient
 
 from tbexp.errors import StoreError
-from tbexp.experiment.locks import job_lock, lock_file
+from tbexp.experiment.cache.locks import job_lock, lock_file
 
 TESTS = Path(__file__).resolve().parent
 
@@ -43,7 +43,7 @@ def test_a_failing_server_fixture_kills_the_whole_process_group(tmp_path):
 def _holder(runs: Path, store: str, key: str) -> subprocess.Popen:
     code = textwrap.dedent(f"""
         import sys, time
-        from tbexp.experiment.locks import job_lock
+        from tbexp.experiment.cache.locks import job_lock
         with job_lock({str(runs)!r}, {store!r}, {key!r}):
             print("held", flush=True)
             time.sleep(3600)
@@ -92,7 +92,7 @@ def test_pool_workers_die_with_their_parent(tmp_path):
         import sys
         sys.path.insert(0, {str(TESTS)!r})
         from helpers import compose_cfg
-        from tbexp.experiment.runner import run_study
+        from tbexp.experiment.run.runner import run_study
         run_study(compose_cfg(["case=case3", "case.angles_deg=[3.3,6.9]", "repeats=40", "source.duration=120",
                                "workers=2", "tracking.enabled=false", "figures.enabled=false", "progress=false"],
                               runs_dir={str(tmp_path / 'runs')!r}))

@@ -7,9 +7,9 @@ from fixtures.plugin_packages import on_path, write_dist_info
 from helpers import SMALL, compose_cfg
 
 from tbexp.cli.commands.analyzers import describe
-from tbexp.experiment.job import summary_text
-from tbexp.experiment.joblog import job_log
-from tbexp.experiment.runner import run_study
+from tbexp.experiment.jobs.job import summary_text
+from tbexp.experiment.jobs.joblog import job_log
+from tbexp.experiment.run.runner import run_study
 
 FAST = SMALL + ["tracking.enabled=false", "figures.enabled=false", "case=case2", "case.angles_deg=[8.6]"]
 

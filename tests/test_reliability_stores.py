@@ -13,8 +13,9 @@ from helpers import SMALL, compose_cfg
 from mlflow.tracking import MlflowClient
 
 from tbexp.errors import StoreError
-from tbexp.experiment.results import ResultStore
-from tbexp.experiment.runner import prepare, run_study
+from tbexp.experiment.cache.results import ResultStore
+from tbexp.experiment.run.runner import run_study
+from tbexp.experiment.run.study import prepare
 from tbexp.tracking.store import check_sqlite_store
 
 FAST = SMALL + ["tracking.enabled=false", "figures.enabled=false"]

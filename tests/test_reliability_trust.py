@@ -18,7 +18,7 @@ from helpers import cached_count, subprocess_env
 from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
-from tbexp.experiment.results import ResultStore
+from tbexp.experiment.cache.results import ResultStore
 
 pytestmark = pytest.mark.integration
 

@@ -7,8 +7,9 @@ import pytest
 from helpers import SMALL, compose_cfg
 
 import tbexp
-from tbexp.experiment.results import TestResult, aggregate
-from tbexp.experiment.runner import prepare, run_study
+from tbexp.experiment.cache.results import TestResult, aggregate
+from tbexp.experiment.run.runner import run_study
+from tbexp.experiment.run.study import prepare
 from tbexp.sources.simulated import SimulatedSource
 
 FAST = SMALL + ["tracking.enabled=false", "figures.enabled=false"]

@@ -16,7 +16,8 @@ from fixtures.plugin_packages import write_dist_info
 from helpers import SMALL, compose_cfg, subprocess_env
 
 from tbexp.errors import ConfigError
-from tbexp.experiment.runner import prepare, run_study
+from tbexp.experiment.run.runner import run_study
+from tbexp.experiment.run.study import prepare
 from tbexp.sources.registry import registry
 
 TESTS = Path(__file__).resolve().parent

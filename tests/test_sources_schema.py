@@ -15,7 +15,8 @@ from helpers import SMALL, compose_cfg, subprocess_env
 
 import tbexp
 from tbexp.errors import ConfigError
-from tbexp.experiment.runner import prepare, run_study
+from tbexp.experiment.run.runner import run_study
+from tbexp.experiment.run.study import prepare
 from tbexp.sources import write_csv_record
 from tbexp.sources.registry import build_params, discover, registry
 

@@ -16,7 +16,8 @@ from mlflow.tracking import MlflowClient
 
 from tbexp.analyzers import AnalysisPlan, available_analyzers, load_analyzers
 from tbexp.errors import StoreError
-from tbexp.experiment.runner import prepare, run_study
+from tbexp.experiment.run.runner import run_study
+from tbexp.experiment.run.study import prepare
 
 FAST = SMALL + ["tracking.enabled=false", "figures.enabled=false"]
 
@@ -78,7 +79,7 @@ def _test_runs(runs: Path, name: str):
 PAUSED_SWEEP = r"""
 import sys, time
 from pathlib import Path
-from tbexp.experiment.results import ResultStore
+from tbexp.experiment.cache.results import ResultStore
 marker, after = Path(sys.argv[1]), int(sys.argv[2])
 put, count = ResultStore.put, [0]
 def put_then_pause(self, result):

@@ -8,8 +8,8 @@ import sqlite3
 import pytest
 from helpers import SMALL, cached_count, compose_cfg, interrupt_after_first_result
 
-from tbexp.experiment import figure_process as fp_mod
-from tbexp.experiment.figure_process import FigureProcess, close_figure_process, draw_png, figure_process
+from tbexp.experiment.jobs import figure_process as fp_mod
+from tbexp.experiment.jobs.figure_process import FigureProcess, close_figure_process, draw_png, figure_process
 
 ROWS = [{"theta0_deg": a, "input_energy_mean": e, "input_energy_std": 0.1 * e, "bandwidth_mean": 0.2 + a / 50,
          "bandwidth_std": 0.01, "storage_time_mean": 5.0 - a / 5, "storage_time_std": 0.2,
@@ -64,8 +64,8 @@ def _case_run(db):
 
 
 def test_the_job_logs_the_figure_process_png_as_its_fig4(tmp_path):
-    from tbexp.experiment.job import case_figure_data, run_job
-    from tbexp.experiment.runner import run_study
+    from tbexp.experiment.jobs.job import case_figure_data, run_job
+    from tbexp.experiment.run.runner import run_study
 
     cfg = compose_cfg([*SMALL, "case=case2", "case.angles_deg=[1.0,8.6]"], runs_dir=tmp_path)
     out = run_job(cfg)
@@ -79,7 +79,7 @@ def test_the_job_logs_the_figure_process_png_as_its_fig4(tmp_path):
 
 
 def test_a_failing_fig4_is_reported_and_the_jobs_runs_are_kept(tmp_path, monkeypatch, caplog):
-    from tbexp.experiment.job import run_job
+    from tbexp.experiment.jobs.job import run_job
 
     close_figure_process()  # the next helper is forked with the broken figure below
     monkeypatch.setitem(fp_mod.FIGURES, "tb_energy", ("tbexp.figures.no_such_module", "f"))

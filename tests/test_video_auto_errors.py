@@ -97,7 +97,7 @@ def test_a_clean_clip_of_the_same_kind_tracks(tmp_path):
 def test_a_video_dataset_keeps_going_past_a_failed_clip(tmp_path):
     from helpers import compose_cfg
 
-    from tbexp.experiment.runner import run_study
+    from tbexp.experiment.run.runner import run_study
 
     root = tmp_path / "videos"
     d = root / "case2" / "8deg"

@@ -1,6 +1,6 @@
 """The default ``analyzers.params`` config node: every installed analyzer's parameters.
 
-The structured-config schema (``tbexp.experiment.schema``) starts ``analyzers.params`` from
+The structured-config schema (``tbexp.experiment.config.schema``) starts ``analyzers.params`` from
 this node, so ``analyzers.params.<name>.<key>=v`` works without ``+`` for every installed
 analyzer, plugins included; a misspelt key is still refused by Hydra, and the values are
 validated against each analyzer's dataclass before any test runs.

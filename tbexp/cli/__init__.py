@@ -56,7 +56,7 @@ def starts_jobs(args: Sequence[str]) -> bool:
 
 
 def memo_candidate(args: Sequence[str]) -> bool:
-    """Whether ``tbexp ARGS`` is a multirun whose rerun memo may answer it (:mod:`tbexp.experiment.memo`)."""
+    """Whether ``tbexp ARGS`` is a multirun whose rerun memo may answer it (:mod:`tbexp.experiment.cache.memo`)."""
     return (starts_jobs(args) and any(a in ("-m", "--multirun") for a in args)
             and not any(a.lstrip("+~").startswith("hydra.verbose") or a.startswith("--experimental-rerun")
                         for a in args))
@@ -69,7 +69,7 @@ def rerun_memo(args: Sequence[str], *, debug: bool):
     skips the check (the normal path, which writes a new memo when it succeeds).
     """
     from ..errors import ConfigError
-    from ..experiment import memo
+    from ..experiment.cache import memo
 
     try:
         mode = memo.rerun_mode()
@@ -124,7 +124,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             startup = Status("starting (importing, composing the config)", after=2.0)
             startup.start()
-        from ..experiment.locks import RECEIVED, interrupts_as_keyboard_interrupt
+        from ..experiment.cache.locks import RECEIVED, interrupts_as_keyboard_interrupt
 
         interrupts_as_keyboard_interrupt()
         try:

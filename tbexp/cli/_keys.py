@@ -3,7 +3,7 @@
 Hydra's ``+key=value`` adds a key even inside a structured node, so a misspelt
 ``+case.barrier.restitutoin=0.5`` would run with the default restitution and an unused
 extra key. :func:`check_keys` walks the composed config against the schema dataclasses
-(:class:`~tbexp.experiment.schema.TbexpConfig`) and reports every key the schema does not
+(:class:`~tbexp.experiment.config.schema.TbexpConfig`) and reports every key the schema does not
 know, naming the nearest valid key by its full path. Free-form mappings (``Dict[str, Any]``
 fields such as ``analyzers.params``) are not descended into.
 """
@@ -69,7 +69,7 @@ def check_keys(cfg: Any, schema: type | None = None) -> None:
     from omegaconf import DictConfig, OmegaConf
 
     if schema is None:
-        from ..experiment.schema import TbexpConfig
+        from ..experiment.config.schema import TbexpConfig
 
         schema = TbexpConfig
     if isinstance(cfg, DictConfig):

@@ -1,4 +1,4 @@
-"""The multirun's side of the rerun memo (:mod:`tbexp.experiment.memo`): what its config says, writing it."""
+"""The multirun's side of the rerun memo (:mod:`tbexp.experiment.cache.memo`): what its config says, writing it."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def _config_dirs(sources: Any) -> list[str] | None:
 def job_store(c: Any) -> dict:
     """Where a job's results went (its ``runs_dir`` and tracking store): the memo covers one of each."""
     try:
-        from ..experiment.runner import resolve_runs_dir
+        from ..experiment.run.study import resolve_runs_dir
         from ..tracking._mlflow import resolve_tracking_uri
 
         rd = resolve_runs_dir(c)
@@ -54,7 +54,7 @@ def job_store(c: Any) -> dict:
 
 
 def memo_info(config: Any, jobs: int | None) -> dict:
-    """What the rerun memo (:mod:`tbexp.experiment.memo`) needs to know of the multirun's config."""
+    """What the rerun memo (:mod:`tbexp.experiment.cache.memo`) needs to know of the multirun's config."""
     try:
         hc = config.hydra
         unresolved = OmegaConf.to_container(config, resolve=False)
@@ -65,7 +65,7 @@ def memo_info(config: Any, jobs: int | None) -> dict:
         runs_dir = Path(str(rd)).expanduser().resolve() if rd else (Path(str(hc.runtime.cwd)) / "runs").resolve()
         dirs = _config_dirs(hc.runtime.config_sources)
         dirs = None if dirs is None else [str(Path(d).resolve()) for d in dirs]
-        from ..experiment.memo import configs_digest
+        from ..experiment.cache.memo import configs_digest
 
         configs = configs_digest(dirs) if dirs is not None else None  # the memo is written if unchanged at the end
         return {"sweeper": str(OmegaConf.select(hc, "sweeper._target_", default="")),
@@ -80,7 +80,7 @@ def memo_info(config: Any, jobs: int | None) -> dict:
 
 def write_memo(snap: Any, info: dict | None, outcomes: list[dict], debug: bool) -> None:
     """After a multirun: the rerun memo if every condition holds, else remove any (never fails the run)."""
-    from ..experiment import memo
+    from ..experiment.cache import memo
 
     info = dict(info or {})
     try:

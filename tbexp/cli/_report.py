@@ -32,7 +32,7 @@ EXIT_CODES = {
 #: predate :mod:`tbexp.errors` (looked up only if their module is loaded: no import here).
 _START_ERRORS = (
     ("tbexp.tracking.mlflow_tracker", "TrackingUnavailable"),
-    ("tbexp.experiment.results", "StoreError"),
+    ("tbexp.experiment.cache.results", "StoreError"),
     ("tbexp.analyzers.base", "AnalyzerError"),
     ("tbexp.analyzers.registry", "DuplicateAnalyzerError"),
     ("tbexp.sources.errors", "SourceError"),

@@ -141,7 +141,7 @@ def register() -> None:
     """Store the schemas and the help/logging configs (idempotent)."""
     from hydra.core.config_store import ConfigStore
 
-    from ..experiment.schema import register_schemas
+    from ..experiment.config.schema import register_schemas
 
     register_schemas()
     cs = ConfigStore.instance()
@@ -250,7 +250,7 @@ def _overrides() -> list[str]:
 def task(cfg: Any) -> Any:
     """The Hydra task function: one job; records its outcome and never raises an ``Exception``.
 
-    Returns what :func:`~tbexp.experiment.job.run_job` returns (a sweeper may use it), or
+    Returns what :func:`~tbexp.experiment.jobs.job.run_job` returns (a sweeper may use it), or
     ``None`` when the job failed: its error is logged as one line (with the traceback if it
     is unexpected or ``--debug`` is on) and its exit code is in ``tbexp_outcome.json``.
     """
@@ -259,7 +259,7 @@ def task(cfg: Any) -> Any:
     base = {"launch": os.environ.get(LAUNCH_ENV), "overrides": _overrides(), "job_dir": str(_job_dir() or ""),
             "source": source_name(cfg)}
     try:
-        from ..experiment.job import run_job
+        from ..experiment.jobs.job import run_job
 
         check_keys(cfg)
         objective = bool(cfg.get("objective"))
@@ -405,7 +405,7 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None, memo
     """Run the Hydra app with ``args``; the exit code of all its jobs (errors propagate).
 
     ``startup`` is a running status line, stopped when the first job (or the multirun) starts.
-    ``memo`` is the :class:`~tbexp.experiment.memo.Snapshot` of a multirun taken at start:
+    ``memo`` is the :class:`~tbexp.experiment.cache.memo.Snapshot` of a multirun taken at start:
     a multirun in which everything succeeded writes its rerun memo.
     """
     register()
@@ -423,7 +423,7 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None, memo
     sys.argv = [saved_argv[0] if saved_argv else "tbexp", *hydra_argv(args, injected_overrides(args))]
     _OUTCOMES.clear()
     _SWEEP.clear()
-    from ..experiment.memo import SWEEP_END
+    from ..experiment.cache.memo import SWEEP_END
 
     SWEEP_END.clear()
     try:
@@ -445,7 +445,7 @@ def run_app(args: list[str], *, debug: bool, startup: Status | None = None, memo
         _summarise(outcomes)
     code = combine_codes([int(o["code"]) for o in outcomes])
     if memo is not None:
-        from ..experiment.locks import RECEIVED
+        from ..experiment.cache.locks import RECEIVED
 
         if code == 0 and not RECEIVED:
             from ._memo import write_memo

@@ -105,7 +105,7 @@ def with_target_angles(cfg: Any) -> Any:
     """A copy of the job config with the objective's target angles added to ``case.angles_deg``."""
     from omegaconf import OmegaConf
 
-    from ..experiment.runner import to_container
+    from ..experiment.run.study import to_container
 
     c = to_container(cfg) if not isinstance(cfg, dict) else cfg
     spec = ObjectiveSpec.from_config(c.get("objective") or {})
@@ -168,7 +168,7 @@ def objective_from_job(result: Mapping[str, Any], cfg: Any) -> float | tuple[flo
     Also logs the value(s) as metrics ``objective`` (``objective_1``…) and the trial number as
     a tag into the job's MLflow run, when it has one.
     """
-    from ..experiment.runner import resolve_runs_dir, to_container
+    from ..experiment.run.study import resolve_runs_dir, to_container
 
     c = to_container(cfg) if not isinstance(cfg, dict) else cfg
     ocfg = dict(c.get("objective") or {})

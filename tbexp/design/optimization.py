@@ -99,7 +99,7 @@ def log_study(study, config, *, sweep_dir: Path, top_k: int = 5) -> None:
     import matplotlib.pyplot as plt
     from omegaconf import OmegaConf
 
-    from ..experiment.runner import resolve_runs_dir
+    from ..experiment.run.study import resolve_runs_dir
     from ..tracking.base import csv_text as _csv
     from ..tracking.mlflow_tracker import read_csv_text, tracker_from_config
 

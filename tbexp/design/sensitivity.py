@@ -25,7 +25,7 @@ def _compose(experiment: str, overrides: list[str]):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from ..experiment.schema import register_schemas
+    from ..experiment.config.schema import register_schemas
     from ..model.cases import conf_dir
 
     register_schemas()
@@ -40,7 +40,8 @@ def evaluate(experiment: str, point: dict[str, Any], runs_dir: Path) -> float:
     """The (first) objective of one design point, tracking off (results cached in runs_dir)."""
     from omegaconf import OmegaConf
 
-    from ..experiment.runner import run_study, to_container
+    from ..experiment.run.runner import run_study
+    from ..experiment.run.study import to_container
     from .objective import ObjectiveSpec, objective_values, with_target_angles
 
     ov = [f"{k}={v!r}" if isinstance(v, float) else f"{k}={v}" for k, v in point.items()]

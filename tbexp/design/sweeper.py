@@ -115,7 +115,7 @@ def stale_trials(study, *, stale_after: float) -> list:
     """RUNNING trials whose sweeper is gone (see the module docstring)."""
     from optuna.trial import TrialState
 
-    from tbexp.experiment.scheduler import slurm_job_id
+    from tbexp.experiment.jobs.scheduler import slurm_job_id
 
     host = socket.gethostname()
     now = time.time()
@@ -215,7 +215,7 @@ class OptunaSweeperImpl(Sweeper):
             return str(self.storage)
         if os.environ.get(STORAGE_ENV):
             return os.environ[STORAGE_ENV]
-        from tbexp.experiment.runner import resolve_runs_dir
+        from tbexp.experiment.run.study import resolve_runs_dir
 
         rd = resolve_runs_dir({"runs_dir": self.config.get("runs_dir")})
         rd.mkdir(parents=True, exist_ok=True)
@@ -301,7 +301,7 @@ class OptunaSweeperImpl(Sweeper):
                 break
             batch = [study.ask(fixed_distributions=dists) for _ in range(min(left, self.n_jobs))]
             overrides = []
-            from tbexp.experiment.scheduler import slurm_job_id
+            from tbexp.experiment.jobs.scheduler import slurm_job_id
 
             job = slurm_job_id()
             for t in batch:

@@ -15,7 +15,7 @@ def compose_case(case: str, overrides: Sequence[str] = (), *, runs_dir: Path | N
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from ..experiment.schema import register_schemas
+    from ..experiment.config.schema import register_schemas
     from ..model.cases import conf_dir
 
     register_schemas()
@@ -40,7 +40,7 @@ def run_cases(runs_dir: Path, *, repeats: int = 8, curve_points: int = 24, worke
 
     Returns ``{"case1": StudyOutcome, "case2": …, "case3": …, "case1_at_case3": …}``.
     """
-    from ..experiment.runner import run_study
+    from ..experiment.run.runner import run_study
     from ..model.cases import load_case
 
     common = [f"repeats={repeats}", "progress=false", "tracking=none", f"workers={workers}",

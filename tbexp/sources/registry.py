@@ -7,7 +7,7 @@ A source class names its parameter dataclass in ``params`` (as an analyzer does)
   ``schema/source/<name>`` (and as ``source/<name>`` for a source that ships no YAML), so
   Hydra refuses ``source.duraton=30`` or ``source.duration=abc`` while composing;
 - :func:`build_params` turns any mapping (a composed config, a dict given to
-  :func:`~tbexp.experiment.runner.prepare`) into an instance, with one-line errors naming
+  :func:`~tbexp.experiment.run.study.prepare`) into an instance, with one-line errors naming
   ``source.<key>`` and the nearest valid key; :func:`make_source` builds the source with it.
 
 A plugin that fails to import is skipped with one warning naming it; asking for it then

@@ -190,7 +190,7 @@ class Tracker(Protocol):
         Parameters
         ----------
         sweep_key : str
-            The sweep's key (:func:`tbexp.experiment.callbacks.sweep_key`).
+            The sweep's key (:func:`tbexp.experiment.jobs.callbacks.sweep_key`).
         """
 
     def get_tag(self, run_id: str, key: str) -> str | None:
@@ -261,6 +261,9 @@ class NullTracker:
         return "FINISHED"
 
     def set_run_status(self, run_id, status):
+        pass
+
+    def supersede(self, old_run_id, new_run_id):
         pass
 
 

@@ -90,7 +90,7 @@ def fig4_view(search: str) -> dict:
     """
     energy, theta = "tbexp-fig4-energy", "tbexp-fig4-theta0"
     # MLflow 3.18 draws a log x axis only against Step (a metric x axis is always linear): the
-    # fig4/* steps are the input energy in µJ kg⁻¹ m⁻² (:func:`tbexp.experiment.joblog.energy_step`)
+    # fig4/* steps are the input energy in µJ kg⁻¹ m⁻² (:func:`tbexp.experiment.jobs.joblog.energy_step`)
     charts = [_line(f"tbexp-energy-{m}", energy, f"fig4/{m}", f"{t} ({UNITS[m]}) vs input energy (log)", "", True)
               for m, t in FIG4_CHARTS]
     for c in charts:

@@ -58,8 +58,8 @@ def study_test(test_id: str, overrides: list[str]):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from ...experiment.runner import prepare
-    from ...experiment.schema import register_schemas
+    from ...experiment.config.schema import register_schemas
+    from ...experiment.run.study import prepare
     from ...model.cases import conf_dir
 
     case = test_id.split("/", 1)[0]

@@ -41,7 +41,7 @@ __all__ = ["reproduce", "main"]
 
 def _figures(studies, models, repeats: int) -> dict[str, Any]:
     """Figs. 3 and 4 from the studies (one noisy repeat per case for Fig. 3)."""
-    from ...experiment.results import results_table
+    from ...experiment.cache.results import results_table
     from ...figures.paper import Fig3Panel, fig3_figure
     from ...figures.tb import tb_energy_figure
     from ...signal import envelope

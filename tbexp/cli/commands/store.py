@@ -21,7 +21,7 @@ __all__ = ["main"]
 
 # --- tbexp store check | rebuild ------------------------------------------------------------------
 def _check(runs: Path, uri: str | None) -> int:
-    from ...experiment.results import ResultStore
+    from ...experiment.cache.results import ResultStore
     from ...tracking.mlflow_tracker import default_tracking_uri
 
     uri = uri or default_tracking_uri(runs)
@@ -79,7 +79,8 @@ def mismatches(uri: str, store, jobs: dict[str, dict]) -> list[str]:
     from mlflow.entities import ViewType
     from mlflow.tracking import MlflowClient
 
-    from ...experiment.runner import DEFAULT_TIMEOUT, outcome_key
+    from ...experiment.run.runner import outcome_key
+    from ...experiment.run.study import DEFAULT_TIMEOUT
     from ...tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME
 
     client = MlflowClient(uri)
@@ -133,10 +134,11 @@ def mismatches(uri: str, store, jobs: dict[str, dict]) -> list[str]:
 
 
 def _rebuild(runs: Path, uri: str | None, experiment: str | None) -> int:
-    from ...experiment.job import case_figures, study_description
-    from ...experiment.joblog import job_log
-    from ...experiment.results import ResultStore, aggregate
-    from ...experiment.runner import StudyOutcome, prepare
+    from ...experiment.cache.results import ResultStore, aggregate
+    from ...experiment.jobs.job import case_figures, study_description
+    from ...experiment.jobs.joblog import job_log
+    from ...experiment.run.runner import StudyOutcome
+    from ...experiment.run.study import prepare
     from ...tracking.mlflow_tracker import MlflowTracker, default_tracking_uri
 
     uri = uri or default_tracking_uri(runs)

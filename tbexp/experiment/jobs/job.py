@@ -9,10 +9,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import TrackingError
-from ..progress import stage
-from .hydra_context import hydra_job_dir, hydra_job_num, job_overrides, multirun, sweep_dir
-from .runner import StudyOutcome, prepare, run_study, to_container
+from ...errors import TrackingError
+from ...progress import stage
+from ..config.hydra_context import hydra_job_dir, hydra_job_num, job_overrides, multirun, sweep_dir
+from ..run.runner import StudyOutcome, run_study
+from ..run.study import prepare, to_container
 
 __all__ = ["run_job", "summary_text", "case_figures", "case_figure_data", "study_description", "sweep_info", "sweep_parent",
            "job_overrides"]
@@ -34,7 +35,7 @@ def sweep_info(runs_dir: str | Path, uri: str) -> dict:
         d = sweep_dir()
         if d is None:
             return {}
-        from ..tracking.store import read_sweep_info
+        from ...tracking.store import read_sweep_info
 
         return read_sweep_info(runs_dir, uri, d)
     except Exception:  # pragma: no cover - never block a job on this
@@ -60,7 +61,7 @@ def normalization(c: dict) -> float:
     c : dict
         The resolved config.
     """
-    from ..signal.product import PAPER_NORMALIZATION as NORMALIZATION
+    from ...signal.product import PAPER_NORMALIZATION as NORMALIZATION
 
     params = (c.get("analyzers", {}).get("params") or {}).get("tb_product") or {}
     try:
@@ -74,10 +75,10 @@ def case_figure_data(outcome: StudyOutcome) -> dict[str, dict[str, Any]]:
 
     Parameters
     ----------
-    outcome : tbexp.experiment.runner.StudyOutcome
+    outcome : tbexp.experiment.run.runner.StudyOutcome
         The finished job.
     """
-    from .results import results_table
+    from ..cache.results import results_table
 
     case = outcome.study.case
     return {f"fig4_{case}.png": {
@@ -93,7 +94,7 @@ def case_figures(outcome: StudyOutcome, dpi: int = 110) -> dict[str, bytes]:
 
     Parameters
     ----------
-    outcome : tbexp.experiment.runner.StudyOutcome
+    outcome : tbexp.experiment.run.runner.StudyOutcome
         The finished job.
     dpi : int
         Resolution of the PNGs.
@@ -129,7 +130,7 @@ def summary_text(outcome: StudyOutcome) -> str:
 
     Parameters
     ----------
-    outcome : tbexp.experiment.runner.StudyOutcome
+    outcome : tbexp.experiment.run.runner.StudyOutcome
         The finished job.
     """
     norm = normalization(outcome.study.cfg)
@@ -151,7 +152,7 @@ def summary_text(outcome: StudyOutcome) -> str:
         )
     lines += _more_metrics(outcome.rows)
     if outcome.failed:
-        from .results import failure_summary
+        from ..cache.results import failure_summary
 
         lines.append(failure_summary(outcome.results))
     spent: dict[str, list[float]] = {}
@@ -165,7 +166,7 @@ def summary_text(outcome: StudyOutcome) -> str:
     for what, curve in (("model curve", outcome.curve), ("model curve as measured", outcome.curve_measured)):
         bad = [r for r in curve if not r.ok]
         if bad:
-            from .results import failure_summary
+            from ..cache.results import failure_summary
 
             lines.append(f"{what}: {len(bad)} of its {len(curve)} points failed (missing from Fig. 4): "
                          + failure_summary(curve).replace("\n", "; "))
@@ -204,9 +205,9 @@ def run_job(cfg: Any) -> dict:
     cfg : omegaconf.DictConfig or dict
         The composed config of the job.
     """
-    from ..errors import ConfigError
-    from .locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt
-    from .validate import SWEEP_INVALID_ENV
+    from ...errors import ConfigError
+    from ..cache.locks import die_with_parent, in_worker_process, job_lock, sigterm_as_interrupt
+    from .sweep import SWEEP_INVALID_ENV
 
     if os.environ.get(SWEEP_INVALID_ENV) and multirun():  # set by the multirun callback: a job is invalid
         raise ConfigError(os.environ[SWEEP_INVALID_ENV])
@@ -220,7 +221,7 @@ def run_job(cfg: Any) -> dict:
     with stage("prepare", "validating the job", enabled=show):
         study = prepare(cfg)  # validation and store checks: nothing runs before this passes
     c = study.cfg
-    from ..tracking.mlflow_tracker import resolve_tracking_uri
+    from ...tracking.mlflow_tracker import resolve_tracking_uri
 
     tcfg = c.get("tracking", {})
     store_id = resolve_tracking_uri(tcfg, study.runs_dir) if tcfg.get("enabled", True) else "no-tracking"
@@ -232,10 +233,10 @@ def run_job(cfg: Any) -> dict:
 def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id: str, show: bool) -> dict:
     from omegaconf import OmegaConf
 
-    from ..tracking.mlflow_tracker import tracker_from_config
+    from ...tracking.mlflow_tracker import tracker_from_config
+    from ..cache.locks import job_lock
+    from ..cache.results import failure_groups
     from .joblog import JOB_FILE, job_log, job_summary, label_of, parse_overrides
-    from .locks import job_lock
-    from .results import failure_groups
 
     c = study.cfg
     with stage("store", "opening the MLflow store", enabled=show), \
@@ -255,8 +256,8 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     marks: dict[str, float] = {"fig_wait": 0.0}
     outcome = None
     stale = None  # a complete case run of this job whose outcome the rerun changed: replaced below
-    if reused:
-        from ..tracking._mlflow import TAG_OUTCOME
+    if run_id is not None:  # reused
+        from ...tracking import TAG_OUTCOME
 
         outcome = run_study(cfg, study=study)
         if tracker.get_tag(run_id, TAG_OUTCOME) != outcome.outcome_key:  # a retry, a new timeout: new outcome
@@ -267,9 +268,9 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
         outcome = outcome or run_study(cfg, study=study)
         marks["run"] = marks["fig"] = time.perf_counter()
     else:
-        from ..tracking._mlflow import TAG_JOB_KEY, TAG_KIND
+        from ...tracking import TAG_JOB_KEY, TAG_KIND
+        from ..cache.locks import in_worker_process
         from .figure_process import close_figure_process, figure_process
-        from .locks import in_worker_process
 
         name = label_of(study.case, parse_overrides(overrides), name_keys)
         if fig_on and not in_worker_process():
@@ -346,9 +347,9 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
         log.info(f"MLflow run {run_id} in {tracker.uri}" + (" (already logged: reused)" if reused else "")
                  + (f" (replaces run {stale}, kept deleted as history)" if stale else ""))
         if parent is None and show:  # a single job: its own views (a sweep's are printed at its end)
-            from .callbacks import _print_views
+            from .joblog import print_views
 
-            _print_views(tracker, run_id, f"tags.`tbexp.case_run` = '{run_id}'",
+            print_views(tracker, run_id, f"tags.`tbexp.case_run` = '{run_id}'",
                          label_of(study.case, parse_overrides(overrides), name_keys))
     return {"run_id": run_id, "rows": outcome.rows, "timings": timings, "tests": len(outcome.results),
             "failed": len(outcome.failed), "failures": failure_groups(outcome.results),

@@ -9,7 +9,7 @@ job's Fig. 4 used to be drawn by the parent after its tests, before its logging.
   core while the parent runs the job's tests;
 - after the tests the parent hands the figure's data (plain rows) to the helper and writes
   the job's runs; it waits for the PNG only when it logs it, as the last artifact of the
-  case run (:func:`tbexp.experiment.job.run_job` counts that wait in ``case_figures``);
+  case run (:func:`tbexp.experiment.jobs.job.run_job` counts that wait in ``case_figures``);
 - the helper lives on for the next jobs of the sweep (and the sweep summary's figure);
 - a figure that raises is reported (the job's runs are kept, the PNG is missing); a helper
   that died or cannot be reached is replaced by drawing in the parent.
@@ -18,7 +18,7 @@ The helper ignores Ctrl-C (the parent handles it and tears it down) and dies wit
 
 Examples
 --------
->>> from tbexp.experiment.figure_process import FigureProcess
+>>> from tbexp.experiment.jobs.figure_process import FigureProcess
 >>> fp = FigureProcess()
 >>> fp.started
 False
@@ -69,7 +69,7 @@ def draw_png(kind: str, dpi: int, kwargs: dict[str, Any]) -> bytes:
 
 
 def _child_init(parent: int) -> None:
-    from .locks import die_with_parent
+    from ..cache.locks import die_with_parent
 
     die_with_parent(parent)  # never outlive the job that started it
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent tears down
@@ -205,9 +205,10 @@ class FigureProcess:
             Its :meth:`~PendingFigure.result` is the PNG.
         """
         future = None
-        if self.started:
+        pool = self._pool if self.started else None
+        if pool is not None:
             try:
-                future = self._pool.submit(_child_draw, kind, int(dpi), kwargs)
+                future = pool.submit(_child_draw, kind, int(dpi), kwargs)
             except Exception:  # a broken helper: draw here
                 future = None
         return PendingFigure(kind, int(dpi), kwargs, future)

@@ -16,6 +16,7 @@ The module uses the standard library only (it runs before Hydra and numpy are im
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -156,10 +157,8 @@ def forget(snap: Snapshot) -> None:
     """Remove this command's memo (the normal path runs: only its own success writes a new one)."""
     f = memo_file(snap.args, snap.cwd)
     if f is not None:
-        try:
+        with contextlib.suppress(OSError):
             f.unlink()
-        except OSError:
-            pass
 
 
 def hit_text(doc: Mapping[str, Any]) -> str:
@@ -228,7 +227,7 @@ def _cache_keys(runs_dir: Path, since_ns: int, jobs: int) -> list[str] | None:
     return sorted(set(keys)) if found == jobs else None
 
 
-def why_not(sweep: Mapping[str, Any], outcomes: Sequence[Mapping[str, Any]], snap: Snapshot) -> str | None:
+def why_not(sweep: Mapping[str, Any], outcomes: Sequence[Mapping[str, Any]], snap: Snapshot) -> str | None:  # noqa: C901
     """Why this run writes no memo (``None``: it may). ``sweep`` is what the multirun's start recorded."""
     if not sweep:
         return "not a multirun"

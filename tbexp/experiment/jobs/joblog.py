@@ -20,6 +20,7 @@ Hydra job folder: the sweep summary is built from these local files.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -27,9 +28,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..tracking.base import DatasetLog, JobLog, RunLog, csv_text
+from ...tracking.base import DatasetLog, JobLog, RunLog, csv_text
 
-__all__ = ["FIG4_METRICS", "energy_step", "theta_step", "job_log", "job_summary", "label_of", "parse_overrides", "JOB_FILE"]
+__all__ = ["FIG4_METRICS", "energy_step", "theta_step", "job_log", "job_summary", "label_of", "parse_overrides", "JOB_FILE", "print_views"]
 
 FIG4_METRICS = ("bandwidth", "storage_time", "tb_product_normalized", "tb_product", "input_energy")
 JOB_FILE = "tbexp_job.json"
@@ -151,14 +152,12 @@ def _specs(study) -> list:
     cache = getattr(study, "_tbexp_specs", None)
     if cache is None:
         cache = study.source.tests()
-        try:
+        with contextlib.suppress(AttributeError):
             study._tbexp_specs = cache
-        except AttributeError:  # pragma: no cover
-            pass
     return cache
 
 
-def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: float, ended: float,
+def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: float, ended: float,  # noqa: C901
             figures: Mapping[str, Any] | None = None, hydra_dir: Path | None = None, log_tests: bool = True,
             sweep_run: str | None = None, extra_tags: Mapping[str, Any] | None = None,
             extra_params: Mapping[str, Any] | None = None, name_keys: Sequence[str] | None = None) -> JobLog:
@@ -166,7 +165,7 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
 
     Parameters
     ----------
-    outcome : tbexp.experiment.runner.StudyOutcome
+    outcome : tbexp.experiment.run.runner.StudyOutcome
         The finished job.
     overrides : sequence of str
         The job's Hydra overrides.
@@ -192,8 +191,9 @@ def job_log(outcome, *, overrides: Sequence[str], config_yaml: str, started: flo
     tbexp.tracking.base.JobLog
         The case run first, then angle, series and test runs.
     """
-    from ..tracking._mlflow import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME, flatten
-    from .results import results_table
+    from ...tracking import TAG_COMPLETE, TAG_JOB_KEY, TAG_KIND, TAG_OUTCOME
+    from ...tracking._mlflow import flatten
+    from ..cache.results import results_table
 
     study = outcome.study
     c = study.cfg
@@ -301,7 +301,7 @@ def _band_runs(rows, steps: Mapping[float, int], label: str, common_tags: Mappin
     mean (their average) and a band from mean − std to mean + std (MLflow shades a group's
     min–max): Fig. 4's error bands, natively, with one legend entry per job.
     """
-    from ..tracking._mlflow import TAG_KIND
+    from ...tracking import TAG_KIND
 
     out = []
     for sign, name in ((1.0, "mean+std"), (-1.0, "mean-std")):
@@ -331,7 +331,7 @@ def job_summary(outcome, *, overrides: Sequence[str], run_id: str | None, sweep_
 
     Parameters
     ----------
-    outcome, overrides : tbexp.experiment.runner.StudyOutcome, sequence of str
+    outcome, overrides : tbexp.experiment.run.runner.StudyOutcome, sequence of str
         As in :func:`job_log`.
     run_id : str, optional
         The case run's id.
@@ -346,9 +346,39 @@ def job_summary(outcome, *, overrides: Sequence[str], run_id: str | None, sweep_
         ``case``, ``label``, ``overrides``, ``run_id``, ``sweep_run``, ``job_key``, the
         per-angle ``rows`` and the model ``curve``.
     """
-    from .results import results_table
+    from ..cache.results import results_table
 
     ov = parse_overrides(overrides)
     return {"case": outcome.study.case, "label": label_of(outcome.study.case, ov, name_keys), "overrides": ov,
             "run_id": run_id, "sweep_run": sweep_run, "job_key": outcome.study.job_key, "rows": outcome.rows,
             "curve": [dict(r) for r in results_table(outcome.curve)]}
+
+
+def print_views(tracker, run_id: str, search: str, label: str) -> list[str]:
+    """Save the UI views of a sweep (or a job) and print their links (the lines printed); a failure is one line.
+
+    Parameters
+    ----------
+    tracker : tbexp.tracking.mlflow_tracker.MlflowTracker
+        The tracker the runs are logged to.
+    run_id : str
+        The sweep's (or the job's) run.
+    search : str
+        The MLflow search filter of the views.
+    label : str
+        The views' name.
+    """
+    try:
+        links = tracker.save_views(label, run_id, search)
+    except Exception as exc:  # the runs are logged: the views are a convenience
+        lines = [f"tbexp: MLflow UI views not saved ({type(exc).__name__}: {str(exc)[:300]})"]
+    else:
+        from ...tracking.views import ui_base_url
+
+        serve = "" if tracker.uri.startswith(("http://", "https://")) else (
+            f" (start it with: mlflow ui --backend-store-uri {tracker.uri} --host 127.0.0.1 --port 5000 --workers 1)")
+        lines = [f"tbexp: MLflow UI at {ui_base_url(tracker.uri)}{serve}:"]
+        lines += [f"  {name}: {link}" for name, link in links.items()]
+    for line in lines:
+        print(line)
+    return lines

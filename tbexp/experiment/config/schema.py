@@ -12,7 +12,7 @@ own node, generated from the source's params dataclass and stored as
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any
 
 from omegaconf import MISSING
 
@@ -141,13 +141,13 @@ def register_schemas() -> None:
     from hydra.core.config_store import ConfigStore
     from omegaconf import OmegaConf
 
-    from ..analyzers.config import installed_params
+    from ...analyzers.config import installed_params
 
     cs = ConfigStore.instance()
     node = OmegaConf.structured(TbexpConfig)
     node.analyzers = AnalyzersConfig(params=installed_params())  # every installed analyzer's defaults
     cs.store(name="tbexp_schema", node=node)
-    from ..model.cases import conf_dir
-    from ..sources.registry import register_source_schemas
+    from ...model.cases import conf_dir
+    from ...sources.registry import register_source_schemas
 
     register_source_schemas(cs, shipped={p.stem for p in (conf_dir() / "source").glob("*.yaml")})

@@ -6,7 +6,7 @@ kernels and the lazily imported scipy modules on its first test, cost about 2–
 worker time per worker per pool, more than the tests themselves. So:
 
 - one pool per job, shared by its three batches (:class:`JobPool`); a worker builds each
-  batch's :class:`~tbexp.experiment.runner.Study` once, from the job's config;
+  batch's :class:`~tbexp.experiment.run.study.Study` once, from the job's config;
 - with the ``fork`` start method (Linux), the runner computes the first pending test in
   the parent before the pool starts (:meth:`JobPool.wants_warm_up`): the workers are
   forked with its imports and compiled kernels already loaded, so none of them pays for
@@ -15,6 +15,7 @@ worker time per worker per pool, more than the tests themselves. So:
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import multiprocessing
 import os
@@ -24,7 +25,7 @@ from typing import Any
 
 __all__ = ["JobPool", "BATCHES", "run_batch"]
 
-#: the batches of one job, each a :class:`~tbexp.experiment.runner.Study` derived from its config
+#: the batches of one job, each a :class:`~tbexp.experiment.run.study.Study` derived from its config
 BATCHES = ("tests", "curve", "curve_measured")
 
 _WORKER: dict[str, Any] = {}
@@ -33,7 +34,7 @@ _WORKER: dict[str, Any] = {}
 def _worker_init(cfg: dict, parent: int) -> None:
     import warnings
 
-    from .locks import die_with_parent
+    from ..cache.locks import die_with_parent
 
     die_with_parent(parent)  # no orphan computes on after its job was killed
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent tears down
@@ -46,7 +47,7 @@ def _study(batch: str):
     """The worker's study of ``batch``, built on first use (as the parent built it)."""
     if batch not in _WORKER:
         from .curves import curve_study, measured_curve_study
-        from .runner import prepare
+        from .study import prepare
 
         if "tests" not in _WORKER:
             _WORKER["tests"] = prepare(_WORKER["cfg"], preflight=False)
@@ -63,7 +64,7 @@ def _study(batch: str):
 
 
 def _worker_run(batch: str, spec: Any, want_figures: bool):
-    from .runner import execute_test
+    from .execute import execute_test
 
     return execute_test(_study(batch), spec, want_figures=want_figures)
 
@@ -122,7 +123,7 @@ class JobPool:
         Returns
         -------
         concurrent.futures.Future
-            Resolves to the test's :class:`~tbexp.experiment.results.TestResult`.
+            Resolves to the test's :class:`~tbexp.experiment.cache.results.TestResult`.
         """
         if self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_worker_init,
@@ -137,15 +138,11 @@ class JobPool:
         procs = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
         for p in procs:
-            try:
+            with contextlib.suppress(OSError, ValueError, AttributeError):
                 p.kill()
-            except (OSError, ValueError, AttributeError):
-                pass
         for p in procs:
-            try:
+            with contextlib.suppress(OSError, ValueError, AttributeError, AssertionError):
                 p.join(timeout=600)
-            except (OSError, ValueError, AttributeError, AssertionError):
-                pass
 
     def close(self) -> None:
         """Shut the pool down, waiting for its workers to exit."""
@@ -191,7 +188,7 @@ def run_batch(study: Any, specs: list, store: Any, *, force: bool, desc: str,
     """
     from tqdm.auto import tqdm
 
-    from .runner import execute_test, reusable
+    from .execute import execute_test, reusable
 
     out: list[Any] = [None] * len(specs)
     todo = []

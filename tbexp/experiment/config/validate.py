@@ -8,7 +8,7 @@ and what is allowed; all problems are reported at once in one :class:`~tbexp.err
 
 Examples
 --------
->>> from tbexp.experiment.validate import check_name, suggest
+>>> from tbexp.experiment.config.validate import check_name, suggest
 >>> check_name("case.name", "case2") is None
 True
 >>> check_name("case.name", "../../x")
@@ -23,15 +23,13 @@ import dataclasses
 import difflib
 import math
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
-from ..errors import ConfigError
+from ...errors import ConfigError
 
-SWEEP_INVALID_ENV = "TBEXP_SWEEP_INVALID"  # the problems of a multirun's jobs, found before it started
-
-__all__ = ["validate_config", "validate_sweep", "SWEEP_INVALID_ENV", "check_name", "suggest", "NAME_PATTERN", "unknown_keys"]
+__all__ = ["validate_config", "check_name", "suggest", "NAME_PATTERN", "unknown_keys"]
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
 _NAME_RULE = "a name that becomes a path must match [A-Za-z0-9_.-]+ without '..'"
@@ -97,13 +95,13 @@ def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list
             continue
         t = hints.get(k)
         if prefix == "" and k == "source":  # the selected source's own node (tbexp.sources.registry)
-            from ..sources.registry import schema_of
+            from ...sources.registry import schema_of
 
             t = schema_of(v)
-        if dataclasses.is_dataclass(t) and isinstance(v, Mapping):
+        if isinstance(t, type) and dataclasses.is_dataclass(t) and isinstance(v, Mapping):
             out.extend(unknown_keys(v, t, f"{prefix}{k}."))
         elif get_origin(t) is not None and any(dataclasses.is_dataclass(a) for a in get_args(t)):
-            sub = next(a for a in get_args(t) if dataclasses.is_dataclass(a))
+            sub = next(a for a in get_args(t) if isinstance(a, type) and dataclasses.is_dataclass(a))
             if isinstance(v, Mapping):
                 out.extend(unknown_keys(v, sub, f"{prefix}{k}."))
     return out
@@ -150,7 +148,7 @@ class _Checker:
             return None
         return x
 
-    def choice(self, path: str, options: Iterable[str], default: Any = None) -> Any:
+    def choice(self, path: str, options: Iterable[Any], default: Any = None) -> Any:
         v = self.get(path, default)
         opts = list(options)
         if v not in opts:
@@ -225,7 +223,7 @@ def _check_case(ck: _Checker) -> None:
 
 
 def _check_source(ck: _Checker) -> None:
-    from ..sources.registry import build_params, registry
+    from ...sources.registry import build_params, registry
 
     reg = registry()
     name = ck.choice("source.name", sorted(set(reg.entries) | set(reg.failed)), default="simulated")
@@ -267,8 +265,8 @@ def _check_source(ck: _Checker) -> None:
 
 
 def _check_analyzers(ck: _Checker) -> None:
-    from ..analyzers.registry import registry
-    from ..errors import ConfigError
+    from ...analyzers.registry import registry
+    from ...errors import ConfigError
 
     reg = registry()
     disable = ck.get("analyzers.disable") or ()
@@ -326,7 +324,7 @@ def validate_config(cfg: Mapping[str, Any]) -> None:
 
     Examples
     --------
-    >>> from tbexp.experiment.validate import validate_config
+    >>> from tbexp.experiment.config.validate import validate_config
     >>> cfg = {"case": {"name": "c", "omega0": 4.0, "viscous": 0.01, "friction": 0.0,
     ...                 "length": 0.5, "angles_deg": [3.0]},
     ...        "source": {"name": "simulated", "duration": -1},
@@ -354,124 +352,3 @@ def validate_config(cfg: Mapping[str, Any]) -> None:
     _check_figures(ck)
     if ck.errors:
         raise ConfigError("\n".join(ck.errors))
-
-
-def validate_sweep(config: Any, limit: int = 64) -> None:
-    """Validate the jobs of a basic-sweeper multirun before its sweep run or store is created.
-
-    Composes each job's config the way Hydra will (up to ``limit`` jobs; the rest are checked
-    when they start) and runs :func:`~tbexp.experiment.runner.prepare` on it without touching
-    any store. Other sweepers (Optuna) choose their jobs as they go: nothing to check ahead.
-
-    Parameters
-    ----------
-    config : omegaconf.DictConfig
-        The multirun's primary config (with its ``hydra`` node).
-    limit : int
-        The most jobs composed ahead.
-
-    Raises
-    ------
-    ConfigError
-        ``job <n> (<overrides>): <problem>``, one line per problem of every bad job.
-    """
-    from hydra.core.global_hydra import GlobalHydra
-    from omegaconf import OmegaConf, open_dict
-
-    from .runner import prepare
-
-    if not str(OmegaConf.select(config, "hydra.sweeper._target_") or "").endswith("BasicSweeper"):
-        return
-    gh = GlobalHydra.instance()
-    if not gh.is_initialized():
-        return
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    loader = gh.config_loader()
-    compose_once(loader, limit)
-    params = OmegaConf.select(config, "hydra.sweeper.params") or {}
-    args = [f"{k}={v}" for k, v in params.items()] + list(config.hydra.overrides.task)
-    jobs = sweep_jobs(OverridesParser.create(config_loader=loader).parse_overrides(args))
-    problems: list[str] = []
-    for i, overrides in enumerate(jobs[:limit]):
-        try:
-            job = loader.load_sweep_config(config, list(overrides))
-            with open_dict(job):
-                job.pop("hydra", None)
-            prepare(job, preflight=False)
-        except ConfigError as exc:
-            problems.extend(f"job {i} ({' '.join(overrides)}): {line}" for line in str(exc).splitlines())
-        except Exception:  # noqa: BLE001 - anything else is the job's own error, reported when it runs
-            continue
-    if problems:
-        raise ConfigError("\n".join(problems))
-
-
-def sweep_jobs(overrides: Sequence[Any]) -> list[list[str]]:
-    """Each job's overrides of a basic-sweeper multirun, in the order Hydra launches them.
-
-    What Hydra's ``BasicSweeper.split_arguments`` (a private module) computes, through the
-    public ``Override`` API: the cartesian product of every discrete sweep's values, with the
-    plain overrides in every job (``tests/test_config_schema.py`` compares the two).
-
-    Parameters
-    ----------
-    overrides : sequence of hydra.core.override_parser.types.Override
-        The parsed command-line overrides.
-
-    Raises
-    ------
-    ConfigError
-        A range or interval sweep (the basic sweeper runs discrete sweeps only).
-    """
-    import itertools
-
-    lists: list[list[str]] = []
-    for o in overrides:
-        key = o.get_key_element()
-        if not o.is_sweep_override():
-            lists.append([f"{key}={o.get_value_element_as_str()}"])
-        elif o.is_discrete_sweep():
-            lists.append([f"{key}={v}" for v in o.sweep_string_iterator()])
-        else:
-            raise ConfigError(f"{key}: {o.value_type.name.lower().replace('_', ' ')} needs a sweeper that samples it "
-                              "(e.g. hydra/sweeper=tbexp_optuna); the basic sweeper runs discrete values only")
-    return [list(job) for job in itertools.product(*lists)]
-
-
-def compose_once(loader: Any, limit: int = 64) -> None:
-    """Make Hydra compose each job's config of a multirun once instead of three times.
-
-    A basic-sweeper multirun composes every job's config in :func:`validate_sweep`, again
-    when the sweeper checks its batch (``validate_batch_is_legal``) and again when the
-    launcher runs the job: 0.3–0.5 s each on a loaded 2-core machine, most of a cached
-    rerun's wall time. The composition depends only on the primary config and the job's
-    overrides, so ``loader.load_sweep_config`` is memoised on those (up to ``limit``
-    configs), returning a deep copy each time (the launcher writes into it).
-
-    Parameters
-    ----------
-    loader : hydra.core.config_loader.ConfigLoader
-        The loader of this Hydra run (``GlobalHydra.instance().config_loader()``).
-    limit : int
-        The most compositions kept.
-    """
-    import copy
-
-    if getattr(loader, "_tbexp_compose_once", False):
-        return
-    compose = loader.load_sweep_config
-    memo: dict[tuple, tuple[Any, Any]] = {}
-
-    def load_sweep_config(master_config: Any, sweep_overrides: list[str]) -> Any:
-        key = (id(master_config), tuple(sweep_overrides))
-        hit = memo.get(key)
-        if hit is None or hit[0] is not master_config:
-            cfg = compose(master_config, sweep_overrides)
-            if len(memo) < limit:
-                memo[key] = (master_config, cfg)
-            return copy.deepcopy(cfg)
-        return copy.deepcopy(hit[1])
-
-    loader.load_sweep_config = load_sweep_config
-    loader._tbexp_compose_once = True

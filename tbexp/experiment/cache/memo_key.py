@@ -1,6 +1,6 @@
 """The rerun memo's key: what a rerun of the same command depends on, and the state of the stores.
 
-Standard library only: :mod:`tbexp.experiment.memo` computes it before anything heavy is imported.
+Standard library only: :mod:`tbexp.experiment.cache.memo` computes it before anything heavy is imported.
 """
 
 from __future__ import annotations
@@ -193,7 +193,7 @@ def package_roots(modules: Iterable[str], *, mark_missing: bool = False) -> set[
 
 def code_roots(sys_path: Sequence[str]) -> list[Path]:
     """tbexp, the packages of every ``tbexp.*`` plugin and every ``hydra_plugins`` folder."""
-    tbexp_root = Path(__file__).resolve().parents[1]
+    tbexp_root = Path(__file__).resolve().parents[2]
     modules = {value.split(":")[0] for _, _, value in _entry_points(sys_path)}
     modules.add("hydra_plugins")
     roots = {tbexp_root, *package_roots((m for m in modules if m.split(".")[0] != "tbexp"), mark_missing=True)}

@@ -14,7 +14,7 @@
 Examples
 --------
 >>> import tempfile
->>> from tbexp.experiment.locks import job_lock, lock_holder
+>>> from tbexp.experiment.cache.locks import job_lock, lock_holder
 >>> with tempfile.TemporaryDirectory() as d:
 ...     with job_lock(d, "sqlite:///x.db", "0123abcd") as f:
 ...         lock_holder(f)["pid"] == os.getpid()
@@ -37,7 +37,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import JobBusy, StoreError
+from ...errors import JobBusy, StoreError
 
 __all__ = ["job_lock", "lock_file", "lock_holder", "die_with_parent", "sigterm_as_interrupt", "interrupts_as_keyboard_interrupt",
            "in_worker_process", "RECEIVED"]
@@ -57,7 +57,7 @@ def lock_file(runs_dir: str | Path, store: str, job_key: str) -> Path:
     store : str
         The tracking store's URI (or ``no-tracking``).
     job_key : str
-        The job's key (:attr:`~tbexp.experiment.runner.Study.job_key`).
+        The job's key (:attr:`~tbexp.experiment.run.study.Study.job_key`).
     """
     return Path(runs_dir) / "locks" / hashlib.sha256(store.encode()).hexdigest()[:16] / f"{job_key}.lock"
 

@@ -1,16 +1,32 @@
-"""Fingerprints of code that results depend on: plugin packages (whole top-level package) and
-tbexp's figure code. Part of the cache keys of :mod:`tbexp.experiment.runner`."""
+"""Fingerprints of code that results depend on: tbexp's science code, plugin packages (whole
+top-level package) and tbexp's figure code. Part of the cache keys of :mod:`tbexp.experiment.run`."""
 
 from __future__ import annotations
 
 import hashlib
-from functools import cache, lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 from .memo_key import package_roots
 
-__all__ = ["plugin_versions", "figure_code_version", "tree_hash"]
+__all__ = ["code_version", "plugin_versions", "figure_code_version", "tree_hash"]
+
+#: the tbexp package folder
+PACKAGE = Path(__file__).resolve().parents[2]
+
+
+@cache
+def code_version() -> str:
+    """Hash of the science and analyzer code (part of every cache key)."""
+    h = hashlib.sha256()
+    for sub in ("model", "signal", "sources", "analyzers", "record.py"):
+        p = PACKAGE / sub
+        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
+        for f in files:
+            h.update(str(f.relative_to(PACKAGE)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def tree_hash(paths: set[Path]) -> str:
@@ -61,4 +77,4 @@ def plugin_versions(plan: Any) -> dict[str, str]:
 @cache
 def figure_code_version() -> str:
     """Hash of tbexp's figure code: a cached test's figures are redrawn when it changes."""
-    return tree_hash({Path(__file__).resolve().parents[1] / "figures"})
+    return tree_hash({PACKAGE / "figures"})

@@ -14,6 +14,7 @@ already there. A sweep interrupted before its end is closed KILLED at exit.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import hashlib
 import json
 import logging
@@ -24,7 +25,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 
 from .job import study_description
-from .joblog import JOB_FILE
+from .joblog import JOB_FILE, print_views
 
 log = logging.getLogger("tbexp")
 
@@ -46,9 +47,10 @@ def sweep_key(config) -> str:
     """
     from omegaconf import OmegaConf
 
-    from .runner import code_version
+    from ..cache.fingerprint import code_version
 
     c = OmegaConf.to_container(config, resolve=False)
+    assert isinstance(c, dict)  # a DictConfig's container is a dict
     c.pop("hydra", None)
     for k in ("progress", "workers", "force", "tracking"):
         c.pop(k, None)
@@ -78,11 +80,13 @@ def _tracking(config):
     """The tracker of the sweep's (base) config (a NullTracker when tracking is disabled)."""
     from omegaconf import OmegaConf
 
-    from ..tracking.mlflow_tracker import tracker_from_config
-    from ..tracking.store import preflight
-    from .runner import resolve_runs_dir
+    from ...tracking.mlflow_tracker import tracker_from_config
+    from ...tracking.store import preflight
+    from ..run.study import resolve_runs_dir
 
-    tcfg = OmegaConf.to_container(config.tracking, resolve=True)
+    node = OmegaConf.to_container(config.tracking, resolve=True)
+    assert isinstance(node, dict)  # the tracking node is a mapping (the schema's TrackingConfig)
+    tcfg = {str(k): v for k, v in node.items()}
     runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
     preflight(runs_dir, tcfg)  # read-only runs_dir, a damaged mlflow.db: refused before any client is built
     return tracker_from_config(tcfg, runs_dir,
@@ -91,9 +95,9 @@ def _tracking(config):
 
 class TrackingCallback(Callback):
     def on_multirun_start(self, config, **kwargs) -> None:
-        from ..errors import ConfigError
-        from .locks import sigterm_as_interrupt
-        from .validate import SWEEP_INVALID_ENV, validate_sweep
+        from ...errors import ConfigError
+        from ..cache.locks import sigterm_as_interrupt
+        from .sweep import SWEEP_INVALID_ENV, validate_sweep
 
         sigterm_as_interrupt()  # SIGTERM to the launcher: like Ctrl-C (its jobs' workers die with it)
         try:
@@ -116,15 +120,15 @@ class TrackingCallback(Callback):
         tracker = _tracking(config)  # creates the store and the experiment once, here
         if not tracker.enabled:
             return
-        from ..tracking._mlflow import TAG_KIND, TAG_SWEEP_KEY
+        from ...tracking import TAG_KIND, TAG_SWEEP_KEY
 
         overrides = sorted(config.hydra.overrides.task)
         key = sweep_key(config)
         # a rerun of the same sweep resumes its run (its jobs are found and reused: nothing is logged
         # twice); it is closed again at the end only if something changed
-        from ..tracking.store import write_sweep_state
-        from .locks import job_lock
-        from .runner import resolve_runs_dir
+        from ...tracking.store import write_sweep_state
+        from ..cache.locks import job_lock
+        from ..run.study import resolve_runs_dir
 
         runs_dir = resolve_runs_dir({"runs_dir": config.get("runs_dir")})
         # two identical sweeps started at once share one sweep run (found under this lock), so their
@@ -163,10 +167,8 @@ class TrackingCallback(Callback):
         """At exit without ``on_multirun_end`` (Ctrl-C, SIGTERM, a failing job): KILLED, not RUNNING."""
         if not self._closed:
             self._closed = True
-            try:
+            with contextlib.suppress(Exception):  # the store is gone
                 self._tracker.finish(self._run_id, "KILLED")
-            except Exception:  # pragma: no cover - the store is gone
-                pass
 
     def on_multirun_end(self, config, **kwargs) -> None:
         self._jobs_ended = True  # every job returned: nothing to cancel at exit
@@ -181,11 +183,11 @@ class TrackingCallback(Callback):
             line = f"tbexp: sweep summary of {n} job(s) in MLflow run {run_id} ({tracker.uri})"
             print(line)
             _sweep_logged(tracker, line)
-            from .memo import SWEEP_END
+            from ..cache.memo import SWEEP_END
 
             # printed again by a rerun that the memo answers
             SWEEP_END.setdefault("lines", []).extend(
-                _print_views(tracker, run_id, f"tags.`tbexp.sweep_run` = '{run_id}'", _sweep_label(config)))
+                print_views(tracker, run_id, f"tags.`tbexp.sweep_run` = '{run_id}'", _sweep_label(config)))
         except BaseException as exc:
             log.error("tbexp: sweep summary failed: %s: %s", type(exc).__name__, exc)
             self._closed = True
@@ -200,29 +202,11 @@ def _sweep_label(config) -> str:
     return f"{config.get('study', '')}: {' '.join(o for o in overrides if o.split('=')[0] in keys)}"[:240]
 
 
-def _print_views(tracker, run_id: str, search: str, label: str) -> list[str]:
-    """Save the UI views of a sweep (or a job) and print their links (the lines printed); a failure is one line."""
-    try:
-        links = tracker.save_views(label, run_id, search)
-    except Exception as exc:  # the runs are logged: the views are a convenience
-        lines = [f"tbexp: MLflow UI views not saved ({type(exc).__name__}: {str(exc)[:300]})"]
-    else:
-        from ..tracking.views import ui_base_url
-
-        serve = "" if tracker.uri.startswith(("http://", "https://")) else (
-            f" (start it with: mlflow ui --backend-store-uri {tracker.uri} --host 127.0.0.1 --port 5000 --workers 1)")
-        lines = [f"tbexp: MLflow UI at {ui_base_url(tracker.uri)}{serve}:"]
-        lines += [f"  {name}: {link}" for name, link in links.items()]
-    for line in lines:
-        print(line)
-    return lines
-
-
 def _sweep_logged(tracker, line: str) -> None:
-    """Tell the rerun memo (:mod:`tbexp.experiment.memo`) that the sweep summary is logged, and where."""
+    """Tell the rerun memo (:mod:`tbexp.experiment.cache.memo`) that the sweep summary is logged, and where."""
     import sqlite3
 
-    from .memo import SWEEP_END
+    from ..cache.memo import SWEEP_END
 
     artifacts = None
     if tracker.uri.startswith("sqlite:///"):  # read-only, without importing MLflow (a cached rerun does not)
@@ -297,8 +281,8 @@ def summarize_sweep(tracker, sweep_run_id: str, sweep_dir: Path) -> int:
     sweep_dir : pathlib.Path
         The Hydra sweep folder.
     """
-    from ..tracking._mlflow import TAG_SUMMARY
-    from ..tracking.base import csv_text
+    from ...tracking import TAG_SUMMARY
+    from ...tracking.base import csv_text
 
     jobs = read_jobs(sweep_dir, sweep_run_id)
     if not jobs:
@@ -328,7 +312,7 @@ def summarize_sweep(tracker, sweep_run_id: str, sweep_dir: Path) -> int:
         pts = [r for r in table if all(r.get(o) == v for o, v in fixed.items())]
         if pts:
             def land(pts=pts, k=k, fixed=fixed):
-                from ..figures.landscape import tb_landscape_figure
+                from ...figures.landscape import tb_landscape_figure
 
                 return tb_landscape_figure(pts, k, fixed=fixed)
 

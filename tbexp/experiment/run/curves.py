@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sources.base import TestSpec, make_source
-from ..sources.simulated import shipped_defaults
-from .runner import Study
+from ...sources.base import TestSpec, make_source
+from ...sources.simulated import shipped_defaults
+from .study import Study
 
 __all__ = ["curve_specs", "curve_study", "measured_curve_study", "curve_plan", "CURVE_ANALYZERS"]
 
@@ -76,9 +76,8 @@ def curve_plan(study: Study):
     """
     import dataclasses
 
-    from ..analyzers.pipeline import AnalysisPlan
-    from .fingerprint import plugin_versions
-    from .runner import code_version
+    from ...analyzers.pipeline import AnalysisPlan
+    from ..cache.fingerprint import code_version, plugin_versions
 
     names = [n for n in CURVE_ANALYZERS if n in study.plan.names]
     if not names:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -16,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import StoreError as _StoreError
+from ...errors import StoreError as _StoreError
 
 __all__ = ["TestResult", "ResultStore", "StoreError", "aggregate", "failure_groups", "failure_summary", "STAT_SUFFIXES"]
 
@@ -226,10 +227,8 @@ def _atomic_write(path: Path, data: bytes) -> None:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
-        except OSError:
-            pass
         raise
 
 
@@ -353,7 +352,7 @@ def failure_summary(results: Iterable[TestResult], first: int = 3, max_reasons: 
     return "\n".join(lines)
 
 
-def results_table(results: Iterable[TestResult]) -> list[Mapping[str, Any]]:
+def results_table(results: Iterable[TestResult]) -> list[dict[str, Any]]:
     """Flat rows, one per test: identity, ok, metrics and the first error.
 
     Parameters
@@ -363,7 +362,7 @@ def results_table(results: Iterable[TestResult]) -> list[Mapping[str, Any]]:
     """
     rows = []
     for r in sorted(results, key=lambda r: (r.case, r.theta0_deg, r.repeat)):
-        row = {"case": r.case, "theta0_deg": r.theta0_deg, "repeat": r.repeat + 1, "ok": r.ok}
+        row: dict[str, Any] = {"case": r.case, "theta0_deg": r.theta0_deg, "repeat": r.repeat + 1, "ok": r.ok}
         row.update({k: v for k, v in r.info.items()
                     if (isinstance(v, (int, float, str, bool)) or v is None) and k != "figure_code"})
         row.update(r.metrics)
