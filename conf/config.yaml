@@ -7,16 +7,10 @@ defaults:
   - tracking: mlflow
   - _self_
 
-repeats: 8                # tests per angle (the paper: eight)
-seed: 0                   # one seed determines a simulated sweep completely
-study: paper              # the MLflow experiment is tbexp-<study> unless tracking.experiment is set
-runs_dir: null            # default: <launch directory>/runs
-workers: 1                # process pool for the tests of one job
-force: false              # recompute tests even when cached
-timeout: 300              # s per test (source + analyzers); a test past it is recorded as failed; null: no limit
-retry_failed: false       # recompute the failed tests found in the cache
-lock_wait: 0              # s to wait for a live process that holds this job on this store (0: refuse at once)
-progress: true
+# Every other top-level key (repeats, seed, study, runs_dir, workers, force, timeout, retry_failed,
+# lock_wait, progress, figures) takes its default from the schema, where each is stated and
+# explained once: tbexp/experiment/config/schema.py (TbexpConfig). Override any on the command
+# line (`tbexp repeats=4`) or here.
 
 hydra:
   run:

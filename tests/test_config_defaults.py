@@ -1,10 +1,11 @@
-"""One place per default: the case files, the schema, the shipped YAML and the code agree.
+"""One place per default (issue #29): each is written once, and every other layer reads it there.
 
-Where a value is written in several places (the structured schema in
-``tbexp/experiment/schema.py``, the shipped YAML in ``conf/``, a signature default in the
-code), the tests below compare them. A disagreement that lives in a file of another part of
-the project is marked ``xfail(strict=True)`` with the file and line in the reason: when it
-is fixed the test passes, strict xfail reports it, and the marker goes.
+The top-level keys, tracking and figures: the structured schema
+(``tbexp/experiment/config/schema.py``), which ``conf/`` does not repeat. The barrier: the
+model (:func:`tbexp.model.pendulum.barrier_defaults`, from :mod:`tbexp.model.apparatus`), which
+the schema and ``conf/case/_base.yaml`` read. The tests below check that a default is written
+once, and that each reader gets it from there; the sources' nodes and the analyzers' parameters
+(other parts) are still compared with their YAML.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import inspect
+import re
 from pathlib import Path
 
 import pytest
@@ -22,6 +24,7 @@ from omegaconf import OmegaConf
 from tbexp.experiment.config import schema
 from tbexp.model.apparatus import BALL_DIAMETER, BARRIER_SIDE, CLEARANCE, FRAME_RATE, LENGTH, MAGNET_ARM, RESTITUTION
 from tbexp.model.cases import base_case, case_names, conf_dir, load_case
+from tbexp.model.pendulum import Barrier, PendulumModel, barrier_defaults
 from tbexp.signal import PAPER_NORMALIZATION
 
 PKG = Path(__file__).resolve().parents[1] / "tbexp"
@@ -61,18 +64,31 @@ def test_each_case_states_only_its_deltas_over_the_base(case):
         assert base["barrier"].get(key) != value, f"{case}.yaml repeats barrier.{key} of _base.yaml"
 
 
-def test_base_case_is_the_apparatus():
-    base = base_case()
-    assert base["length"] == LENGTH
-    assert base["barrier"]["clearance"] == CLEARANCE
-    assert base["barrier"]["restitution"] == RESTITUTION
-    assert base["barrier"]["side"] == BARRIER_SIDE
+def test_the_base_states_no_barrier_default():
+    assert "barrier" not in _yaml("case", "_base.yaml")
 
 
-def test_schema_barrier_defaults_are_the_base():
-    base = base_case()["barrier"]
-    for key, value in base.items():
-        assert _field_default(schema.BarrierConfig, key) == value, key
+def test_a_case_without_barrier_values_gets_the_models():
+    assert base_case()["barrier"] == barrier_defaults()
+    assert load_case("case2")["barrier"] == {**barrier_defaults(), "enabled": True}
+
+
+def test_the_model_barrier_is_the_apparatus():
+    assert (Barrier.restitution, Barrier.side) == (RESTITUTION, BARRIER_SIDE)
+    assert barrier_defaults()["clearance"] == CLEARANCE
+    sig = inspect.signature(PendulumModel.from_params).parameters
+    assert (sig["restitution"].default, sig["barrier_side"].default, sig["chatter_velocity"].default) == (
+        Barrier.restitution, Barrier.side, Barrier.chatter_velocity)
+
+
+def test_schema_barrier_defaults_are_the_models():
+    assert {f.name: _field_default(schema.BarrierConfig, f.name) for f in dataclasses.fields(schema.BarrierConfig)} \
+        == barrier_defaults()
+
+
+def test_the_composed_barrier_is_the_models(tmp_path):
+    composed = OmegaConf.to_container(compose_cfg(["case=case1"], runs_dir=tmp_path).case.barrier)
+    assert composed == barrier_defaults()
 
 
 def test_a_case_missing_its_grid_names_the_key(tmp_path, monkeypatch):
@@ -161,13 +177,50 @@ def test_the_schema_has_no_catch_all_source_node():
 # --- tracking ---------------------------------------------------------------------------
 
 
-def test_tracking_experiment_schema_matches_yaml():
-    assert _field_default(schema.TrackingConfig, "experiment") == _yaml("tracking", "mlflow.yaml")["experiment"]
+def test_the_tracking_yaml_states_no_default():
+    assert not _yaml("tracking", "mlflow.yaml")
 
 
-@pytest.mark.parametrize("key", ["enabled", "uri", "log_tests", "batch_size"])
-def test_tracking_schema_matches_yaml(key):
-    assert _field_default(schema.TrackingConfig, key) == _yaml("tracking", "mlflow.yaml")[key]
+def test_composed_tracking_is_the_schema(tmp_path):
+    composed = OmegaConf.to_container(compose_cfg(["study=paper"], runs_dir=tmp_path).tracking, resolve=True)
+    want = schema.defaults(schema.TrackingConfig)
+    want["experiment"] = "tbexp-paper"
+    assert composed == want
+
+
+TOP_LEVEL = ("repeats", "seed", "study", "runs_dir", "workers", "force", "timeout", "retry_failed", "lock_wait",
+             "progress")
+
+
+def test_config_yaml_states_no_top_level_default():
+    assert not set(TOP_LEVEL) & set(_yaml("config.yaml"))
+
+
+@pytest.mark.parametrize("key", TOP_LEVEL)
+def test_composed_top_level_keys_are_the_schema(key, tmp_path):
+    composed = compose_cfg([], runs_dir=tmp_path if key != "runs_dir" else None)
+    assert composed[key] == _field_default(schema.TbexpConfig, key)
+
+
+def test_prepare_completes_a_config_from_the_schema(tmp_path):
+    from tbexp.experiment.run.study import prepare, to_container
+
+    c = to_container(compose_cfg(["case.angles_deg=[3.0]"], runs_dir=tmp_path))
+    for key in ("repeats", "seed", "timeout", "figures"):
+        c.pop(key)
+    c["case"]["barrier"].pop("restitution")
+    got = prepare(c, preflight=False).cfg
+    assert (got["repeats"], got["seed"], got["timeout"]) == (8, 0, 300.0)
+    assert got["figures"] == schema.defaults(schema.FiguresConfig)
+    assert got["case"]["barrier"]["restitution"] == RESTITUTION
+
+
+def test_the_validation_reads_the_schema_defaults():
+    from tbexp.experiment.config.validate import _Checker
+
+    ck = _Checker({"case": {}})
+    assert ck.get("repeats") == 8 and ck.get("case.barrier.restitution") == RESTITUTION
+    assert ck.get("figures.dpi") == schema.FiguresConfig.dpi and ck.get("case.name") is None
 
 
 def test_composed_experiment_name_follows_the_study(tmp_path):
@@ -261,3 +314,46 @@ def test_length_defaults_in_signatures_are_the_apparatus():
     for fn in (model_response, fit_restitution, PendulumModel.from_params):
         assert inspect.signature(fn).parameters["length"].default == LENGTH, fn.__qualname__
     assert _field_default(PendulumModel, "length") == LENGTH
+
+
+# --- restitution and repeats: one literal each ------------------------------------------
+
+REPO = PKG.parent
+
+
+def _code_hits(value, word: str) -> list[str]:
+    """``file:line`` of every literal ``value`` in tbexp/ on a line that names ``word`` (not in strings)."""
+    hits = []
+    for path in sorted(PKG.rglob("*.py")):
+        if "conf" in path.relative_to(PKG).parts:
+            continue
+        lines = path.read_text().splitlines()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Constant) and type(node.value) is type(value) and node.value == value
+                    and word in lines[node.lineno - 1].lower()):
+                hits.append(f"{path.relative_to(REPO)}:{node.lineno}")
+    return hits
+
+
+def _yaml_hits(pattern: str) -> list[str]:
+    rx = re.compile(pattern)
+    return [f"{p.relative_to(REPO)}:{i}" for p in sorted((REPO / "conf").rglob("*.yaml"))
+            for i, line in enumerate(p.read_text().splitlines(), 1) if rx.search(line.split("#")[0])]
+
+
+def test_restitution_is_written_once():
+    assert [h.split(":")[0] for h in _code_hits(RESTITUTION, "restitution")] == ["tbexp/model/apparatus.py"]
+    assert _yaml_hits(r"^\s*restitution:\s*0\.6\s*$") == []
+
+
+def test_repeats_is_written_once():
+    assert [h.split(":")[0] for h in _code_hits(8, "repeats")] == ["tbexp/experiment/config/schema.py"]
+    assert _yaml_hits(r"^repeats:\s*8\s*$") == []  # an experiment may set its own
+
+
+def test_the_timeout_default_is_the_schemas():
+    from tbexp.experiment.run.study import DEFAULT_TIMEOUT
+
+    assert DEFAULT_TIMEOUT == schema.TbexpConfig.timeout
+    assert [h.split(":")[0] for h in _code_hits(300.0, "timeout") if "figure_process" not in h] == [
+        "tbexp/experiment/config/schema.py"]

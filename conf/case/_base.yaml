@@ -10,12 +10,8 @@ omega0: 2.8247           # rad/s, linear natural frequency
 viscous: 0.0056          # lambda, 1/s
 friction: 0.0056         # mu, rad/s^2 (Coulomb)
 length: 1.168            # m, pivot to ball centre (tbexp.model.apparatus.LENGTH)
-barrier:
-  enabled: false
-  clearance: 0.03        # m, delta
-  restitution: 0.6       # r, eq. (6)
-  side: -1               # the block is on the negative side; release on the positive side
-  chatter_velocity: 1.0e-6   # rad/s, rebound speed below which the ball stays on the block
+# barrier: off by default; its clearance delta, restitution r (eq. 6), side and chatter velocity
+# default to the model's (tbexp.model.pendulum.barrier_defaults, from tbexp.model.apparatus)
 magnets:
   model: none
 angles_deg: ???

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from ..experiment.config.schema import TbexpConfig
+
 __all__ = ["STEPS", "StepResult", "chain_step", "measurement_bias", "format_table", "grid_check"]
 
 # name: (release rms °, restitution rms, camera noise °, velocity: exact | gradient | chain)
@@ -35,6 +37,8 @@ STEPS: dict[str, tuple[float, float, float, str]] = {
     "scatter (release + restitution) + chain": (0.05, 0.02, 0.0, "chain"),
     "full chain (the simulated measurements)": (0.05, 0.02, 0.005, "chain"),
 }
+
+REPEATS = TbexpConfig.repeats  # tests per angle, as `tbexp paper` (the config's default)
 
 
 @dataclass(frozen=True)
@@ -59,7 +63,7 @@ def _source(case: str, release: float, restitution: float, camera: float, veloci
     return make_source(cfg, load_case(case), repeats=repeats, seed=seed)
 
 
-def chain_step(case: str, theta0_deg: float, step: tuple[float, float, float, str], *, repeats: int = 8, seed: int = 0,
+def chain_step(case: str, theta0_deg: float, step: tuple[float, float, float, str], *, repeats: int = REPEATS, seed: int = 0,
                duration: float = 300.0, settle: float | None = 5.0) -> StepResult:
     """The normalised product of ``repeats`` tests through one configuration of the chain."""
     from ..analyzers.pipeline import analyze
@@ -90,7 +94,7 @@ def chain_step(case: str, theta0_deg: float, step: tuple[float, float, float, st
                       bandwidth=float(np.mean(extra["bandwidth"])))
 
 
-def measurement_bias(case: str = "case2", theta0_deg: float = 11.2, *, repeats: int = 8, seed: int = 0,
+def measurement_bias(case: str = "case2", theta0_deg: float = 11.2, *, repeats: int = REPEATS, seed: int = 0,
                      **kw: Any) -> list[StepResult]:
     """Every step of :data:`STEPS` at one angle (the paper run's seeds)."""
     out = []
@@ -110,7 +114,7 @@ def format_table(results: list[StepResult], ideal: float | None = None) -> str:
     return "\n".join(lines)
 
 
-def grid_check(case: str, angles=None, *, repeats: int = 8, seed: int = 0) -> list[dict[str, float]]:
+def grid_check(case: str, angles=None, *, repeats: int = REPEATS, seed: int = 0) -> list[dict[str, float]]:
     """Per grid angle: the repeats' mean ± std (full chain), the ideal model and the model as measured.
 
     ``inside`` is 1 when the model-as-measured value lies within the repeats' error bar
@@ -134,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m tbexp.design.measurement_bias", description=__doc__.split("\n")[0])
     p.add_argument("--case", default="case2")
     p.add_argument("--angle", type=float, action="append", help="release angle(s) in degrees (default 11.2)")
-    p.add_argument("--repeats", type=int, default=8)
+    p.add_argument("--repeats", type=int, default=REPEATS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--grid", action="store_true", help="also check the Case 1 and Case 2 grids (Fig. 4 like-for-like)")
     a = p.parse_args(argv)

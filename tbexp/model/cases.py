@@ -99,6 +99,16 @@ def _compose(name: str, chain: tuple[str, ...] = ()):
     return OmegaConf.merge(*parts)
 
 
+def _with_barrier_defaults(cfg: Any) -> Any:
+    """The composed case with the model's barrier defaults under its barrier block (the base states none)."""
+    from omegaconf import OmegaConf
+
+    from .pendulum import barrier_defaults
+
+    cfg.barrier = OmegaConf.merge(barrier_defaults(), cfg.get("barrier") or {})
+    return cfg
+
+
 @cache
 def _read_case(name: str) -> dict:
     from omegaconf import OmegaConf
@@ -107,7 +117,7 @@ def _read_case(name: str) -> dict:
     from ..errors import ConfigError
 
     try:
-        return OmegaConf.to_container(_compose(name), resolve=True, throw_on_missing=True)  # type: ignore[return-value]
+        return OmegaConf.to_container(_with_barrier_defaults(_compose(name)), resolve=True, throw_on_missing=True)  # type: ignore[return-value]
     except MissingMandatoryValue as err:
         raise ConfigError(f"case {name!r}: missing value for case.{err.full_key}") from err
 
@@ -156,7 +166,7 @@ def base_case() -> dict[str, Any]:
 
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.to_container(_compose("_base"), resolve=True, throw_on_missing=False)
+    cfg = OmegaConf.to_container(_with_barrier_defaults(_compose("_base")), resolve=True, throw_on_missing=False)
     assert isinstance(cfg, dict)
     return copy.deepcopy({str(k): v for k, v in cfg.items() if v != "???"})
 

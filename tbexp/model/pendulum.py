@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .apparatus import LENGTH
+from .apparatus import BARRIER_SIDE, CLEARANCE, LENGTH, RESTITUTION
 from .finite_magnets import FiniteMagnets
 from .forces import (
     MAGNET_TERMS,
@@ -31,7 +31,7 @@ from .forces import (
     _positive,
 )
 
-__all__ = ["Barrier", "PendulumModel", "MAGNET_MODELS"]
+__all__ = ["Barrier", "PendulumModel", "MAGNET_MODELS", "barrier_defaults"]
 
 MAGNET_MODELS = {**MAGNET_TERMS, "magpylib": FiniteMagnets}
 
@@ -67,8 +67,8 @@ class Barrier:
 
     clearance: float
     length: float
-    restitution: float = 0.6
-    side: int = -1
+    restitution: float = RESTITUTION
+    side: int = BARRIER_SIDE
     chatter_velocity: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -83,6 +83,22 @@ class Barrier:
     def angle(self) -> float:
         """Barrier angle θc (rad), signed."""
         return self.side * math.asin(self.clearance / self.length)
+
+
+def barrier_defaults() -> dict[str, Any]:
+    """The barrier block of a case config where it says nothing: off, at the apparatus's clearance.
+
+    The one statement of these defaults (``conf/case/_base.yaml`` states none of them; the
+    structured schema, :class:`tbexp.experiment.config.schema.BarrierConfig`, reads them here).
+
+    Examples
+    --------
+    >>> from tbexp.model.pendulum import barrier_defaults
+    >>> barrier_defaults()["restitution"], barrier_defaults()["enabled"]
+    (0.6, False)
+    """
+    return {"enabled": False, "clearance": CLEARANCE, "restitution": Barrier.restitution, "side": Barrier.side,
+            "chatter_velocity": Barrier.chatter_velocity}
 
 
 @dataclass(frozen=True)
@@ -171,9 +187,9 @@ class PendulumModel:
         length: float = LENGTH,
         stiffness: str = "linear",
         clearance: float | None = None,
-        restitution: float = 0.6,
-        barrier_side: int = -1,
-        chatter_velocity: float = 1e-6,
+        restitution: float = Barrier.restitution,
+        barrier_side: int = Barrier.side,
+        chatter_velocity: float = Barrier.chatter_velocity,
         magnets: Any = (),
         name: str = "custom",
     ) -> PendulumModel:
@@ -230,9 +246,9 @@ class PendulumModel:
             length=cfg.get("length", LENGTH),
             stiffness=cfg.get("stiffness", "linear"),
             clearance=barrier.get("clearance") if enabled else None,
-            restitution=barrier.get("restitution", 0.6),
-            barrier_side=barrier.get("side", -1),
-            chatter_velocity=barrier.get("chatter_velocity", 1e-6),
+            restitution=barrier.get("restitution", Barrier.restitution),
+            barrier_side=barrier.get("side", Barrier.side),
+            chatter_velocity=barrier.get("chatter_velocity", Barrier.chatter_velocity),
             magnets=magnets,
             name=str(cfg.get("name", "custom")),
         )
@@ -269,9 +285,9 @@ class PendulumModel:
             "length": self.length,
             "stiffness": "linear" if isinstance(self.stiffness, LinearStiffness) else "sin",
             "clearance": None if b is None else b.clearance,
-            "restitution": 0.6 if b is None else b.restitution,
-            "barrier_side": -1 if b is None else b.side,
-            "chatter_velocity": 1e-6 if b is None else b.chatter_velocity,
+            "restitution": Barrier.restitution if b is None else b.restitution,
+            "barrier_side": Barrier.side if b is None else b.side,
+            "chatter_velocity": Barrier.chatter_velocity if b is None else b.chatter_velocity,
             "name": self.name,
         }
 

@@ -34,18 +34,20 @@ def simulated_defaults() -> Mapping[str, Any]:
     return {"duration": float(cfg.source.duration), "settle": float(cfg.source.settle)}
 
 
-def run_cases(runs_dir: Path, *, repeats: int = 8, curve_points: int = 24, workers: int = 1, force: bool = False,
-              case3: str = "case3", extra: Sequence[str] = ()) -> dict[str, Any]:
+def run_cases(runs_dir: Path, *, repeats: int | None = None, curve_points: int | None = None, workers: int = 1,
+              force: bool = False, case3: str = "case3", extra: Sequence[str] = ()) -> dict[str, Any]:
     """``run_study`` for Cases 1, 2, 3 and for Case 1 at the Case 3 angles.
+
+    ``repeats`` and ``curve_points`` (``None``: the config's defaults) are overrides.
 
     Returns ``{"case1": StudyOutcome, "case2": …, "case3": …, "case1_at_case3": …}``.
     """
     from ..experiment.run.runner import run_study
     from ..model.cases import load_case
 
-    common = [f"repeats={repeats}", "progress=false", "tracking=none", f"workers={workers}",
-              f"force={str(bool(force)).lower()}", "figures.per_angle=false", *extra]
-    curve = [f"figures.curve_points={curve_points}"]
+    common = [*([f"repeats={repeats}"] if repeats is not None else []), "progress=false", "tracking=none",
+              f"workers={workers}", f"force={str(bool(force)).lower()}", "figures.per_angle=false", *extra]
+    curve = [f"figures.curve_points={curve_points}"] if curve_points is not None else []
     out = {key: run_study(compose_case(case, common + curve, runs_dir=runs_dir))
            for key, case in (("case1", "case1"), ("case2", "case2"), ("case3", case3))}
     angles = ",".join(str(a) for a in load_case(case3)["angles_deg"])

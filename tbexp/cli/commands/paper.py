@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ...experiment.config.schema import FiguresConfig, TbexpConfig
 from ...paper.numbers import (
     FIG3_ANGLES,
     FRICTION_LIMIT,
@@ -82,7 +83,7 @@ def _harmonic_figures(models) -> tuple[dict[str, Any], dict[str, Any]]:
     return figs, at
 
 
-def reproduce(out: Path, *, repeats: int = 8, quick: bool = False, case3: str = "case3", workers: int = 1,
+def reproduce(out: Path, *, repeats: int = TbexpConfig.repeats, quick: bool = False, case3: str = "case3", workers: int = 1,
               force: bool = False, log=print) -> dict[str, Any]:
     """Run everything (studies cached under ``out/cache``); return the figures, the results and the studies."""
     from ...identify.figures import validation_figure
@@ -91,7 +92,7 @@ def reproduce(out: Path, *, repeats: int = 8, quick: bool = False, case3: str = 
 
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
-    studies = run_cases(out, repeats=repeats, curve_points=10 if quick else 24, workers=workers, force=force,
+    studies = run_cases(out, repeats=repeats, curve_points=10 if quick else FiguresConfig.curve_points, workers=workers, force=force,
                         case3=case3)
     timings["studies"] = time.perf_counter() - t0
     log(f"tbexp paper: studies done in {timings['studies']:.1f} s")
@@ -171,7 +172,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--runs-dir", default="runs",
                    help="the runs folder whose MLflow store gets the run (default runs: runs/mlflow.db, as the study's)")
     p.add_argument("--out", default=None, help="output folder for the figures and tables (default <runs-dir>/paper)")
-    p.add_argument("--repeats", type=int, default=None, help="repeats per angle (default 8; --quick: 2)")
+    p.add_argument("--repeats", type=int, default=None, help=f"repeats per angle (default {TbexpConfig.repeats}; --quick: 2)")
     p.add_argument("--quick", action="store_true", help="a reduced reproduction: 2 repeats, 10-point model curves")
     p.add_argument("--case3", default="case3", help="Case 3 config (case3, case3_hill_in_front, …)")
     p.add_argument("--workers", type=int, default=1, help="processes for the tests of each case")
@@ -179,7 +180,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--dpi", type=int, default=100)
     p.add_argument("--no-mlflow", action="store_true", help="do not log an MLflow run")
     a = p.parse_args(list(argv) if argv is not None else None)
-    repeats = a.repeats if a.repeats is not None else (2 if a.quick else 8)
+    repeats = a.repeats if a.repeats is not None else (2 if a.quick else TbexpConfig.repeats)
     if repeats < 1:
         p.error("--repeats must be at least 1")
     runs_dir = Path(a.runs_dir).expanduser().resolve()

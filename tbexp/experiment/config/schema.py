@@ -11,10 +11,15 @@ own node, generated from the source's params dataclass and stored as
 
 from __future__ import annotations
 
+import dataclasses
+import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from omegaconf import MISSING
+
+from ...model.pendulum import barrier_defaults
 
 __all__ = [
     "BarrierConfig",
@@ -25,16 +30,22 @@ __all__ = [
     "FiguresConfig",
     "TbexpConfig",
     "register_schemas",
+    "defaults",
+    "default_of",
+    "with_defaults",
 ]
+
+
+_BARRIER = barrier_defaults()  # the model states them (tbexp.model.pendulum.Barrier, tbexp.model.apparatus)
 
 
 @dataclass
 class BarrierConfig:
-    enabled: bool = False
-    clearance: float = 0.03  # m, delta
-    restitution: float = 0.6  # r (eq. 6)
-    side: int = -1  # the block's side; release is on the other side
-    chatter_velocity: float = 1.0e-6  # rad/s
+    enabled: bool = _BARRIER["enabled"]
+    clearance: float = _BARRIER["clearance"]  # m, delta
+    restitution: float = _BARRIER["restitution"]  # r (eq. 6)
+    side: int = _BARRIER["side"]  # the block's side; release is on the other side
+    chatter_velocity: float = _BARRIER["chatter_velocity"]  # rad/s
 
 
 @dataclass
@@ -136,6 +147,72 @@ class TbexpConfig:
     objective: dict[str, Any] = field(default_factory=dict)  # design objective (tbexp.design.objective): the app returns it
 
 
+def defaults(schema: type = TbexpConfig) -> dict[str, Any]:
+    """The schema's defaults as a nested dict (required keys, ``???``, left out).
+
+    Parameters
+    ----------
+    schema : type
+        A schema dataclass (default: the whole config).
+
+    Examples
+    --------
+    >>> from tbexp.experiment.config.schema import defaults
+    >>> d = defaults()
+    >>> d["repeats"], d["case"]["barrier"]["restitution"], "name" in d["case"]
+    (8, 0.6, False)
+    """
+    out: dict[str, Any] = {}
+    hints = typing.get_type_hints(schema)
+    for f in dataclasses.fields(schema):
+        value = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            value = defaults(type(value))
+        elif value is MISSING or value is dataclasses.MISSING:
+            sub = hints.get(f.name)
+            if not (isinstance(sub, type) and dataclasses.is_dataclass(sub)):
+                continue
+            value = defaults(sub)
+        out[f.name] = value
+    return out
+
+
+def default_of(path: str) -> Any:
+    """The schema's default of one key path (``"case.barrier.restitution"``), ``None`` if it has none.
+
+    Parameters
+    ----------
+    path : str
+        Dot-separated key path from the top of the config.
+    """
+    node: Any = _DEFAULTS
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def with_defaults(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """A resolved config with every key it leaves out at the schema's default.
+
+    The sections a config group supplies (``case``, ``analyzers``, ``tracking``) are completed
+    where present, not added; what Hydra composes already has every key.
+
+    Parameters
+    ----------
+    cfg : mapping of str to Any
+        A resolved, validated config (plain data).
+    """
+    from omegaconf import OmegaConf
+
+    base = {k: v for k, v in _DEFAULTS.items() if k in cfg or k not in _SECTIONS}
+    merged = OmegaConf.merge(OmegaConf.create(base), OmegaConf.create(dict(cfg)))
+    out = OmegaConf.to_container(merged, resolve=True)
+    assert isinstance(out, dict)
+    return {str(k): v for k, v in out.items()}
+
+
 def register_schemas() -> None:
     """Store the schemas in Hydra's ConfigStore (the primary config extends ``tbexp_schema``)."""
     from hydra.core.config_store import ConfigStore
@@ -151,3 +228,8 @@ def register_schemas() -> None:
     from ...sources.registry import register_source_schemas
 
     register_source_schemas(cs, shipped={p.stem for p in (conf_dir() / "source").glob("*.yaml")})
+
+
+_DEFAULTS = defaults()
+#: the top-level sections a config group supplies (required in the schema)
+_SECTIONS = {f.name for f in dataclasses.fields(TbexpConfig) if f.default is MISSING}

@@ -28,11 +28,13 @@ from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
 from ...errors import ConfigError
+from .schema import TbexpConfig, default_of
 
 __all__ = ["validate_config", "check_name", "suggest", "NAME_PATTERN", "unknown_keys"]
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
 _NAME_RULE = "a name that becomes a path must match [A-Za-z0-9_.-]+ without '..'"
+_ABSENT = object()
 _MAX_SAMPLES = 5e7  # samples per record (duration × rate): beyond this a record does not fit in memory
 
 
@@ -115,10 +117,11 @@ class _Checker:
         self.errors: list[str] = []
 
     def get(self, path: str, default: Any = None) -> Any:
+        """The value at ``path``; where the config has none, ``default``, else the schema's default."""
         node: Any = self.cfg
         for part in path.split("."):
             if not isinstance(node, Mapping) or part not in node:
-                return default
+                return default_of(path) if default is None else default
             node = node[part]
         return node
 
@@ -156,8 +159,10 @@ class _Checker:
             return None
         return v
 
-    def name(self, path: str, default: Any = None) -> None:
-        v = self.get(path, default)
+    def name(self, path: str) -> None:
+        if self.get(path, _ABSENT) is _ABSENT and default_of(path) is not None:
+            return  # the schema's default (tracking.experiment: tbexp-${study}, the study checked itself)
+        v = self.get(path)
         if v is None or str(v) == "":
             self.errors.append(f"{path}: missing value")
             return
@@ -178,12 +183,12 @@ def _range_text(lo, hi, lo_open, hi_open, unit, integer) -> str:
 
 
 def _check_top(ck: _Checker) -> None:
-    ck.number("repeats", lo=1, hi=100000, integer=True, default=8)
-    ck.number("seed", lo=0, hi=2**32 - 1, integer=True, default=0)
-    ck.number("workers", lo=1, hi=512, integer=True, default=1)
+    ck.number("repeats", lo=1, hi=100000, integer=True)
+    ck.number("seed", lo=0, hi=2**32 - 1, integer=True)
+    ck.number("workers", lo=1, hi=512, integer=True)
     ck.number("timeout", lo=0, lo_open=True, unit="s", nullable=True)
-    ck.number("lock_wait", lo=0, unit="s", default=0.0)
-    ck.name("study", default="paper")
+    ck.number("lock_wait", lo=0, unit="s")
+    ck.name("study")
     rd = ck.get("runs_dir")
     if rd is not None and str(rd).strip() == "":
         ck.errors.append("runs_dir = '': an empty path; use null for <launch directory>/runs")
@@ -191,15 +196,15 @@ def _check_top(ck: _Checker) -> None:
 
 def _check_case(ck: _Checker) -> None:
     ck.name("case.name")
-    ck.choice("case.stiffness", ("linear", "sin"), default="linear")
+    ck.choice("case.stiffness", ("linear", "sin"))
     ck.number("case.omega0", lo=0, lo_open=True, hi=1e4, unit="rad/s")
     ck.number("case.viscous", lo=0, unit="1/s")
     ck.number("case.friction", lo=0, unit="rad/s^2")
     ck.number("case.length", lo=0, lo_open=True, hi=100, unit="m")
-    ck.number("case.barrier.clearance", lo=0, lo_open=True, unit="m", default=0.03)
-    ck.number("case.barrier.restitution", lo=0, hi=1, default=0.6)
-    ck.choice("case.barrier.side", (-1, 1), default=-1)
-    ck.number("case.barrier.chatter_velocity", lo=0, unit="rad/s", default=1e-6)
+    ck.number("case.barrier.clearance", lo=0, lo_open=True, unit="m")
+    ck.number("case.barrier.restitution", lo=0, hi=1)
+    ck.choice("case.barrier.side", (-1, 1))
+    ck.number("case.barrier.chatter_velocity", lo=0, unit="rad/s")
     angles = ck.get("case.angles_deg")
     if angles is None:
         ck.errors.append("case.angles_deg: missing value")
@@ -300,13 +305,13 @@ def _check_tracking(ck: _Checker) -> None:
     if uri is not None and not re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", str(uri)):
         ck.errors.append(f"tracking.uri = {uri!r}: expected sqlite:///<absolute path>, http(s)://host:port "
                          "or file:///<path>")
-    ck.name("tracking.experiment", default="tbexp")
-    ck.number("tracking.batch_size", lo=1, hi=1000, integer=True, default=900)
+    ck.name("tracking.experiment")
+    ck.number("tracking.batch_size", lo=1, hi=1000, integer=True)
 
 
 def _check_figures(ck: _Checker) -> None:
-    ck.number("figures.curve_points", lo=0, hi=10000, integer=True, default=24)
-    ck.number("figures.dpi", lo=10, hi=1200, integer=True, default=110)
+    ck.number("figures.curve_points", lo=0, hi=10000, integer=True)
+    ck.number("figures.dpi", lo=10, hi=1200, integer=True)
 
 
 def validate_config(cfg: Mapping[str, Any]) -> None:
@@ -335,8 +340,6 @@ def validate_config(cfg: Mapping[str, Any]) -> None:
     ...     print(exc)
     source.duration = -1 s: must be a finite number > 0 s and ≤ 1e+06 s
     """
-    from .schema import TbexpConfig
-
     ck = _Checker(cfg)
     for key in ("case", "source", "analyzers"):
         if not isinstance(cfg.get(key), Mapping):

@@ -12,6 +12,7 @@ from typing import Any
 from ...errors import TrackingError
 from ...progress import stage
 from ..config.hydra_context import hydra_job_dir, hydra_job_num, job_overrides, multirun, sweep_dir
+from ..config.schema import FiguresConfig
 from ..run.runner import StudyOutcome, run_study
 from ..run.study import prepare, to_container
 
@@ -89,7 +90,7 @@ def case_figure_data(outcome: StudyOutcome) -> dict[str, dict[str, Any]]:
         "normalization": normalization(outcome.study.cfg)}}
 
 
-def case_figures(outcome: StudyOutcome, dpi: int = 110) -> dict[str, bytes]:
+def case_figures(outcome: StudyOutcome, dpi: int = FiguresConfig.dpi) -> dict[str, bytes]:
     """The case run's figures as PNG bytes (Fig. 4 of this case, the model curve ideal and as measured).
 
     Parameters
@@ -225,7 +226,7 @@ def run_job(cfg: Any) -> dict:
 
     tcfg = c.get("tracking", {})
     store_id = resolve_tracking_uri(tcfg, study.runs_dir) if tcfg.get("enabled", True) else "no-tracking"
-    with job_lock(study.runs_dir, store_id, study.job_key, wait=float(c.get("lock_wait") or 0.0),
+    with job_lock(study.runs_dir, store_id, study.job_key, wait=float(c["lock_wait"]),
                   label=f"{study.case} ({study.job_key[:12]})"):
         return _run_locked(cfg, study, t0, started, tcfg, store_id, show)
 
@@ -250,8 +251,8 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
     force = bool(c.get("force"))
     run_id = tracker.find_job(study.job_key, parent, force=force) if tracker.enabled else None
     reused = run_id is not None
-    fig_on = bool(c.get("figures", {}).get("enabled", True))
-    dpi = int(c.get("figures", {}).get("dpi", 110))
+    fig_on = bool(c["figures"]["enabled"])
+    dpi = int(c["figures"]["dpi"])
     t_prep = time.perf_counter()
     marks: dict[str, float] = {"fig_wait": 0.0}
     outcome = None

@@ -24,7 +24,7 @@ def curve_specs(study: Study) -> list[TestSpec]:
     list of TestSpec
         ``figures.curve_points`` angles from 0.8× the smallest to 1.05× the largest grid angle.
     """
-    n = int(study.cfg.get("figures", {}).get("curve_points", 24))
+    n = int(study.cfg["figures"]["curve_points"])
     angs = [float(a) for a in study.cfg["case"]["angles_deg"]]
     lo, hi = 0.8 * min(angs), 1.05 * max(angs)
     grid = np.geomspace(lo, hi, n) if n > 1 else np.array([hi])

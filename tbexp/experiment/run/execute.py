@@ -328,7 +328,7 @@ def _execute(study: Study, spec: TestSpec, res: TestResult, want_figures: bool, 
     res.timings.update({f"analyzer.{k}": v for k, v in analysis.timings.items()})  # which analyzer is slow
     if want_figures:
         current["stage"] = "drawing figures"
-        dpi = int(study.cfg.get("figures", {}).get("dpi", 110))
+        dpi = int(study.cfg["figures"]["dpi"])
         for name, png in dict(meta.get("figures") or {}).items():  # figures a source asks to log
             res.figures[name.removesuffix(".png")] = bytes(png)
         for name, factory in analysis.figures().items():

@@ -88,13 +88,13 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
         from ...errors import SourceError
 
         raise SourceError(f"source {study.source.name!r}: no tests found for case {study.case!r}")
-    fig_on = bool(c.get("figures", {}).get("enabled", True)) and bool(c.get("figures", {}).get("per_angle", True))
+    fig_on = bool(c["figures"]["enabled"]) and bool(c["figures"]["per_angle"])
     first: dict[float, int] = {}
     for i, s in enumerate(specs):
         first.setdefault(s.theta0_deg, i)
     figures_for = set(first.values()) if fig_on else set()
-    workers = max(1, int(c.get("workers", 1)))
-    progress = bool(c.get("progress", True))
+    workers = max(1, int(c["workers"]))
+    progress = bool(c["progress"])
     pool = JobPool(c, workers) if workers > 1 else None  # one pool for the tests and both curves
     try:
         results, cached = run_batch(study, specs, store, force=bool(c.get("force")), desc=study.case,
@@ -102,7 +102,7 @@ def run_study(cfg: Any, *, study: Study | None = None) -> StudyOutcome:
         t_tests = time.perf_counter()
         curve: list[TestResult] = []
         curve_measured: list[TestResult] = []
-        if c.get("figures", {}).get("enabled", True) and int(c.get("figures", {}).get("curve_points", 24)) > 0:
+        if c["figures"]["enabled"] and int(c["figures"]["curve_points"]) > 0:
             curve, _ = run_batch(curve_study(study), curve_specs(study), store, force=bool(c.get("force")),
                                   desc=f"{study.case} curve", figures_for=set(), pool=pool, batch="curve",
                                   progress=progress)

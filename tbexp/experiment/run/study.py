@@ -17,6 +17,7 @@ from typing import Any
 from ...analyzers.pipeline import AnalysisPlan
 from ...sources.base import TestSpec, make_source
 from ..cache.fingerprint import code_version, plugin_versions
+from ..config.schema import TbexpConfig, with_defaults
 
 __all__ = ["Study", "prepare", "to_container", "resolve_runs_dir", "DEFAULT_TIMEOUT"]
 
@@ -39,7 +40,7 @@ def to_container(cfg: Any) -> dict:
     return json.loads(json.dumps(dict(cfg), default=str))
 
 
-DEFAULT_TIMEOUT = 300.0  # s per test (record loading + analyzers), when the config does not say
+DEFAULT_TIMEOUT = TbexpConfig.timeout  # s per test (record loading + analyzers), when the config does not say
 
 
 def _hash(obj: Any) -> str:
@@ -62,7 +63,7 @@ class Study:
 
     @property
     def timeout(self) -> float | None:
-        """Seconds per test (``timeout`` in the config; default 300 s; null: no limit)."""
+        """Seconds per test (``timeout`` in the config, :data:`DEFAULT_TIMEOUT` if it has none; null: no limit)."""
         return self.cfg.get("timeout", DEFAULT_TIMEOUT)
 
     def test_key(self, spec: TestSpec) -> str:
@@ -143,8 +144,9 @@ def prepare(cfg: Any, *, preflight: bool = True) -> Study:
         key = getattr(exc, "full_key", None)
         raise ConfigError(f"{key or 'config'}: {str(exc).splitlines()[0]}") from None
     validate_config(c)
+    c = with_defaults(c)
     try:
-        source = make_source(c["source"], c["case"], repeats=int(c.get("repeats", 8)), seed=int(c.get("seed", 0)))
+        source = make_source(c["source"], c["case"], repeats=int(c["repeats"]), seed=int(c["seed"]))
     except (ValueError, TypeError, KeyError) as exc:
         raise ConfigError(f"case/source config: {exc}") from None
     an = c["analyzers"]
