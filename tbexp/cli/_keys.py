@@ -2,17 +2,14 @@
 
 Hydra's ``+key=value`` adds a key even inside a structured node, so a misspelt
 ``+case.barrier.restitutoin=0.5`` would run with the default restitution and an unused
-extra key. :func:`check_keys` walks the composed config against the schema dataclasses
-(:class:`~tbexp.experiment.config.schema.TbexpConfig`) and reports every key the schema does not
-know, naming the nearest valid key by its full path. Free-form mappings (``Dict[str, Any]``
-fields such as ``analyzers.params``) are not descended into.
+extra key. :func:`check_keys` reports every key the schema does not know, naming the nearest
+valid key by its full path: the walk is the validation's own
+(:func:`tbexp.experiment.config.validate.unknown_key_paths`); this module words it for the
+command line, all in one line.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import typing
-from collections.abc import Mapping
 from typing import Any
 
 from ..errors import ConfigError
@@ -21,36 +18,13 @@ from ._report import did_you_mean
 __all__ = ["check_keys", "unknown_keys"]
 
 
-def _node_schema(hint: Any) -> type | None:
-    """The dataclass of a field's type (``X``, ``Optional[X]``), else None."""
-    if dataclasses.is_dataclass(hint):
-        return hint
-    for arg in typing.get_args(hint):
-        if dataclasses.is_dataclass(arg):
-            return arg
-    return None
+def unknown_keys(cfg: Any, schema: type | None = None) -> list[str]:
+    """One line per key of ``cfg`` (recursively) that ``schema`` (default: the whole config's) does not define."""
+    from ..experiment.config.schema import TbexpConfig
+    from ..experiment.config.validate import unknown_key_paths
 
-
-def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list[str]:
-    """One line per key of ``cfg`` (recursively) that ``schema`` does not define."""
-    hints = typing.get_type_hints(schema)
-    names = [f.name for f in dataclasses.fields(schema)]
-    out = []
-    for key in cfg:
-        if prefix == "" and key == "hydra":
-            continue
-        if key not in hints:
-            out.append(f"{prefix}{key}: unknown config key{did_you_mean(str(key), names, prefix=prefix)}")
-            continue
-        sub = _node_schema(hints[key])
-        value = cfg[key]
-        if prefix == "" and key == "source":  # the selected source's own node (tbexp.sources.registry)
-            from ..sources.registry import schema_of
-
-            sub = schema_of(value)
-        if sub is not None and isinstance(value, Mapping):
-            out.extend(unknown_keys(value, sub, f"{prefix}{key}."))
-    return out
+    return [f"{prefix}{key}: unknown config key{did_you_mean(key, known, prefix=prefix)}"
+            for prefix, key, known in unknown_key_paths(cfg, schema or TbexpConfig)]
 
 
 def check_keys(cfg: Any, schema: type | None = None) -> None:
@@ -68,10 +42,6 @@ def check_keys(cfg: Any, schema: type | None = None) -> None:
     """
     from omegaconf import DictConfig, OmegaConf
 
-    if schema is None:
-        from ..experiment.config.schema import TbexpConfig
-
-        schema = TbexpConfig
     if isinstance(cfg, DictConfig):
         cfg = OmegaConf.to_container(cfg, resolve=False)
     problems = unknown_keys(cfg, schema)

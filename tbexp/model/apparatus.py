@@ -1,7 +1,8 @@
 """The apparatus of the paper's experiment: the constants every layer shares, stated once.
 
-The case configs (``conf/case/_base.yaml``) carry the same values as data; a test
-(``tests/test_config_defaults.py``) asserts that the two agree. The paper's normalisation of
+The model's barrier (:class:`tbexp.model.pendulum.Barrier`, :func:`~tbexp.model.pendulum.barrier_defaults`)
+takes its clearance, restitution and side from here, and the structured schema and the case
+configs read them there (``conf/case/_base.yaml`` does not repeat them). The paper's normalisation of
 the product, 1.75, is an analysis constant: :data:`tbexp.signal.PAPER_NORMALIZATION`.
 
 References

@@ -4,6 +4,11 @@ Hydra merges the config files into these dataclasses (the primary config extends
 ``tbexp_schema``), so a misspelt key, a wrong type or a missing value is reported
 with its full key path (``case.barrier.restitutio``) before any test runs.
 
+Each default is stated here once (the barrier's come from the model,
+:func:`tbexp.model.pendulum.barrier_defaults`): ``conf/`` does not repeat them, and the run
+code reads them through :func:`with_defaults`. The range or choices of a field are stated
+with it (:func:`checked`), and the one validation pass (:mod:`.validate`) reads them here.
+
 The ``source`` node has no class here: each installed source (built-in or plugin) has its
 own node, generated from the source's params dataclass and stored as
 ``schema/source/<name>`` (:func:`tbexp.sources.registry.register_source_schemas`).
@@ -33,7 +38,17 @@ __all__ = [
     "defaults",
     "default_of",
     "with_defaults",
+    "checked",
 ]
+
+
+def checked(default: Any = MISSING, **rule: Any) -> Any:
+    """A schema field with the rule the validation checks it by (:mod:`.validate`, one pass).
+
+    ``rule`` is ``number={lo, hi, lo_open, hi_open, unit, integer, nullable}``, ``choice=(…)``
+    or ``name=True`` (a name that becomes part of a path).
+    """
+    return field(default=default, metadata={"check": rule})
 
 
 _BARRIER = barrier_defaults()  # the model states them (tbexp.model.pendulum.Barrier, tbexp.model.apparatus)
@@ -42,10 +57,10 @@ _BARRIER = barrier_defaults()  # the model states them (tbexp.model.pendulum.Bar
 @dataclass
 class BarrierConfig:
     enabled: bool = _BARRIER["enabled"]
-    clearance: float = _BARRIER["clearance"]  # m, delta
-    restitution: float = _BARRIER["restitution"]  # r (eq. 6)
-    side: int = _BARRIER["side"]  # the block's side; release is on the other side
-    chatter_velocity: float = _BARRIER["chatter_velocity"]  # rad/s
+    clearance: float = checked(_BARRIER["clearance"], number={"lo": 0, "lo_open": True, "unit": "m"})  # delta
+    restitution: float = checked(_BARRIER["restitution"], number={"lo": 0, "hi": 1})  # r (eq. 6)
+    side: int = checked(_BARRIER["side"], choice=(-1, 1))  # the block's side; release is on the other side
+    chatter_velocity: float = checked(_BARRIER["chatter_velocity"], number={"lo": 0, "unit": "rad/s"})
 
 
 @dataclass
@@ -85,13 +100,13 @@ class MagnetsConfig:
 
 @dataclass
 class CaseConfig:
-    name: str = MISSING
+    name: str = checked(name=True)
     description: str = ""
-    stiffness: str = "linear"  # linear | sin
-    omega0: float = MISSING  # rad/s
-    viscous: float = MISSING  # lambda, 1/s
-    friction: float = MISSING  # mu, rad/s^2
-    length: float = MISSING  # m
+    stiffness: str = checked("linear", choice=("linear", "sin"))
+    omega0: float = checked(number={"lo": 0, "lo_open": True, "hi": 1e4, "unit": "rad/s"})
+    viscous: float = checked(number={"lo": 0, "unit": "1/s"})  # lambda
+    friction: float = checked(number={"lo": 0, "unit": "rad/s^2"})  # mu
+    length: float = checked(number={"lo": 0, "lo_open": True, "hi": 100, "unit": "m"})
     barrier: BarrierConfig = field(default_factory=BarrierConfig)
     magnets: MagnetsConfig = field(default_factory=MagnetsConfig)
     angles_deg: list[float] = MISSING
@@ -111,9 +126,9 @@ class AnalyzersConfig:
 class TrackingConfig:
     enabled: bool = True
     uri: str | None = None  # default: MLFLOW_TRACKING_URI, else sqlite:///<runs_dir>/mlflow.db
-    experiment: str = "tbexp-${study}"  # one experiment per study
+    experiment: str = checked("tbexp-${study}", name=True)  # one experiment per study
     log_tests: bool = True  # a child run per test
-    batch_size: int = 900
+    batch_size: int = checked(900, number={"lo": 1, "hi": 1000, "integer": True})
     system_metrics: bool = False  # MLflow system metrics (CPU, memory) on the case runs; needs psutil
 
 
@@ -121,8 +136,8 @@ class TrackingConfig:
 class FiguresConfig:
     enabled: bool = True
     per_angle: bool = False  # Fig. 3 style figures of the first repeat of each angle (figures.per_angle=true)
-    curve_points: int = 24  # noise-free simulated curve in Fig. 4
-    dpi: int = 110
+    curve_points: int = checked(24, number={"lo": 0, "hi": 10000, "integer": True})  # noise-free curve in Fig. 4
+    dpi: int = checked(110, number={"lo": 10, "hi": 1200, "integer": True})
 
 
 @dataclass
@@ -134,15 +149,17 @@ class TbexpConfig:
     analyzers: AnalyzersConfig = MISSING
     tracking: TrackingConfig = MISSING
     figures: FiguresConfig = field(default_factory=FiguresConfig)
-    repeats: int = 8
-    seed: int = 0
-    study: str = "paper"
+    repeats: int = checked(8, number={"lo": 1, "hi": 100000, "integer": True})  # tests per angle (the paper: eight)
+    seed: int = checked(0, number={"lo": 0, "hi": 2**32 - 1, "integer": True})  # determines a simulated sweep
+    study: str = checked("paper", name=True)  # the MLflow experiment is tbexp-<study> unless tracking.experiment is set
     runs_dir: str | None = None  # default: <launch dir>/runs
-    workers: int = 1  # process pool inside one job
+    workers: int = checked(1, number={"lo": 1, "hi": 512, "integer": True})  # process pool inside one job
     force: bool = False  # recompute cached tests
-    timeout: float | None = 300.0  # s per test (source + analyzers); null: no limit
+    # s per test (source + analyzers); a test past it is recorded as failed; null: no limit
+    timeout: float | None = checked(300.0, number={"lo": 0, "lo_open": True, "unit": "s", "nullable": True})
     retry_failed: bool = False  # recompute cached failed tests
-    lock_wait: float = 0.0  # s to wait for a live process holding this job on this store (0: refuse at once)
+    # s to wait for a live process holding this job on this store (0: refuse at once)
+    lock_wait: float = checked(0.0, number={"lo": 0, "unit": "s"})
     progress: bool = True
     objective: dict[str, Any] = field(default_factory=dict)  # design objective (tbexp.design.objective): the app returns it
 

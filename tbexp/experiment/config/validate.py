@@ -1,6 +1,7 @@
 """Validation of a whole resolved config, before any test and any MLflow call.
 
-:func:`validate_config` checks every key a job reads: the case (its physical parameters and
+:func:`validate_config` checks every key a job reads, by the rules the schema states with each
+field (:func:`~tbexp.experiment.config.schema.checked`) and its defaults: the case (its physical parameters and
 its angle grid), the source (every numeric parameter finite, in range and in its unit), the
 analyzers (installed, "did you mean" for a misspelt name), tracking, figures and every
 name that becomes part of a path. Each problem is one line naming the key path, the value
@@ -25,12 +26,15 @@ import math
 import re
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, get_args, get_origin, get_type_hints
+from typing import Any, get_args, get_type_hints
 
 from ...errors import ConfigError
-from .schema import TbexpConfig, default_of
+from .schema import CaseConfig, FiguresConfig, TbexpConfig, TrackingConfig, default_of
 
-__all__ = ["validate_config", "check_name", "suggest", "NAME_PATTERN", "unknown_keys"]
+#: the top-level sections, each checked by its own step (case, source, analyzers, tracking, figures)
+_SECTIONS = ("case", "source", "analyzers", "tracking", "figures")
+
+__all__ = ["validate_config", "check_name", "suggest", "NAME_PATTERN", "unknown_keys", "unknown_key_paths"]
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
 _NAME_RULE = "a name that becomes a path must match [A-Za-z0-9_.-]+ without '..'"
@@ -68,14 +72,46 @@ def check_name(path: str, value: Any) -> str | None:
     return None
 
 
-def _fields(cls) -> dict[str, Any]:
-    return {f.name: f for f in dataclasses.fields(cls)}
+def unknown_key_paths(cfg: Mapping[str, Any], schema: type = TbexpConfig,
+                      prefix: str = "") -> list[tuple[str, str, list[str]]]:
+    """``(prefix, key, known keys)`` of every key of ``cfg`` (recursively) that ``schema`` does not know.
+
+    The one walk of a config against the structured schema (the selected source's own node
+    for ``source``); free-form mappings (``analyzers.params``) are not descended into.
+    :func:`unknown_keys` and the command line's key check (``tbexp.cli._keys``) word its lines.
+
+    Parameters
+    ----------
+    cfg : mapping of str to Any
+        The config (or one of its sections); a ``hydra`` node is skipped.
+    schema : type
+        The structured-config dataclass of ``cfg``.
+    prefix : str
+        The key path of ``cfg``.
+    """
+    out: list[tuple[str, str, list[str]]] = []
+    hints = get_type_hints(schema)
+    known = [f.name for f in dataclasses.fields(schema)]
+    for k, v in cfg.items():
+        if k == "hydra" and prefix == "":
+            continue
+        if k not in hints:
+            out.append((prefix, str(k), known))
+            continue
+        t: Any = hints[k]
+        if prefix == "" and k == "source":  # the selected source's own node (tbexp.sources.registry)
+            from ...sources.registry import schema_of
+
+            t = schema_of(v)
+        sub = t if isinstance(t, type) and dataclasses.is_dataclass(t) else next(
+            (a for a in get_args(t) if isinstance(a, type) and dataclasses.is_dataclass(a)), None)
+        if sub is not None and isinstance(v, Mapping):
+            out.extend(unknown_key_paths(v, sub, f"{prefix}{k}."))
+    return out
 
 
-def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list[str]:
-    """Keys of ``cfg`` that the structured-config ``schema`` does not know, with suggestions.
-
-    Free-form mappings (``analyzers.params``) are not descended into.
+def unknown_keys(cfg: Mapping[str, Any], schema: type = TbexpConfig, prefix: str = "") -> list[str]:
+    """One line per key of ``cfg`` that the structured-config ``schema`` does not know, with a suggestion.
 
     Parameters
     ----------
@@ -86,27 +122,7 @@ def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list
     prefix : str
         The key path of ``cfg`` (for the messages).
     """
-    out = []
-    hints = get_type_hints(schema)
-    known = _fields(schema)
-    for k, v in cfg.items():
-        if k == "hydra":
-            continue
-        if k not in known:
-            out.append(f"{prefix}{k}: unknown key{suggest(k, known)}")
-            continue
-        t = hints.get(k)
-        if prefix == "" and k == "source":  # the selected source's own node (tbexp.sources.registry)
-            from ...sources.registry import schema_of
-
-            t = schema_of(v)
-        if isinstance(t, type) and dataclasses.is_dataclass(t) and isinstance(v, Mapping):
-            out.extend(unknown_keys(v, t, f"{prefix}{k}."))
-        elif get_origin(t) is not None and any(dataclasses.is_dataclass(a) for a in get_args(t)):
-            sub = next(a for a in get_args(t) if isinstance(a, type) and dataclasses.is_dataclass(a))
-            if isinstance(v, Mapping):
-                out.extend(unknown_keys(v, sub, f"{prefix}{k}."))
-    return out
+    return [f"{p}{k}: unknown key{suggest(k, known)}" for p, k, known in unknown_key_paths(cfg, schema, prefix)]
 
 
 class _Checker:
@@ -182,29 +198,33 @@ def _range_text(lo, hi, lo_open, hi_open, unit, integer) -> str:
     return kind + (" " + " and ".join(parts) if parts else "")
 
 
+def _check_fields(ck: _Checker, schema: type, prefix: str = "") -> None:
+    """Every field of ``schema`` with a rule (:func:`~.schema.checked`), in the schema's order, nested too."""
+    for f in dataclasses.fields(schema):
+        path = f"{prefix}{f.name}"
+        rule = f.metadata.get("check")
+        if rule is None:
+            sub = get_type_hints(schema).get(f.name)
+            # a nested node, checked in place; a top-level section is checked in its own step
+            if isinstance(sub, type) and dataclasses.is_dataclass(sub) and (prefix or f.name not in _SECTIONS):
+                _check_fields(ck, sub, f"{path}.")
+        elif "number" in rule:
+            ck.number(path, **rule["number"])
+        elif "choice" in rule:
+            ck.choice(path, rule["choice"])
+        elif rule.get("name"):
+            ck.name(path)
+
+
 def _check_top(ck: _Checker) -> None:
-    ck.number("repeats", lo=1, hi=100000, integer=True)
-    ck.number("seed", lo=0, hi=2**32 - 1, integer=True)
-    ck.number("workers", lo=1, hi=512, integer=True)
-    ck.number("timeout", lo=0, lo_open=True, unit="s", nullable=True)
-    ck.number("lock_wait", lo=0, unit="s")
-    ck.name("study")
+    _check_fields(ck, TbexpConfig)
     rd = ck.get("runs_dir")
     if rd is not None and str(rd).strip() == "":
         ck.errors.append("runs_dir = '': an empty path; use null for <launch directory>/runs")
 
 
 def _check_case(ck: _Checker) -> None:
-    ck.name("case.name")
-    ck.choice("case.stiffness", ("linear", "sin"))
-    ck.number("case.omega0", lo=0, lo_open=True, hi=1e4, unit="rad/s")
-    ck.number("case.viscous", lo=0, unit="1/s")
-    ck.number("case.friction", lo=0, unit="rad/s^2")
-    ck.number("case.length", lo=0, lo_open=True, hi=100, unit="m")
-    ck.number("case.barrier.clearance", lo=0, lo_open=True, unit="m")
-    ck.number("case.barrier.restitution", lo=0, hi=1)
-    ck.choice("case.barrier.side", (-1, 1))
-    ck.number("case.barrier.chatter_velocity", lo=0, unit="rad/s")
+    _check_fields(ck, CaseConfig, "case.")
     angles = ck.get("case.angles_deg")
     if angles is None:
         ck.errors.append("case.angles_deg: missing value")
@@ -305,13 +325,11 @@ def _check_tracking(ck: _Checker) -> None:
     if uri is not None and not re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", str(uri)):
         ck.errors.append(f"tracking.uri = {uri!r}: expected sqlite:///<absolute path>, http(s)://host:port "
                          "or file:///<path>")
-    ck.name("tracking.experiment")
-    ck.number("tracking.batch_size", lo=1, hi=1000, integer=True)
+    _check_fields(ck, TrackingConfig, "tracking.")
 
 
 def _check_figures(ck: _Checker) -> None:
-    ck.number("figures.curve_points", lo=0, hi=10000, integer=True)
-    ck.number("figures.dpi", lo=10, hi=1200, integer=True)
+    _check_fields(ck, FiguresConfig, "figures.")
 
 
 def validate_config(cfg: Mapping[str, Any]) -> None:

@@ -30,7 +30,8 @@ from typing import Any
 
 from ...tracking.base import DatasetLog, JobLog, RunLog, csv_text
 
-__all__ = ["FIG4_METRICS", "energy_step", "theta_step", "job_log", "job_summary", "label_of", "parse_overrides", "JOB_FILE", "print_views"]
+__all__ = ["FIG4_METRICS", "energy_step", "theta_step", "job_log", "job_summary", "label_of", "parse_overrides", "JOB_FILE",
+           "print_views"]
 
 FIG4_METRICS = ("bandwidth", "storage_time", "tb_product_normalized", "tb_product", "input_energy")
 JOB_FILE = "tbexp_job.json"
