@@ -293,11 +293,12 @@ def summarize_sweep(tracker, sweep_run_id: str, sweep_dir: Path) -> int:
         return len(jobs)  # a rerun that changed nothing: the summary is already there
     artifacts: dict[str, Any] = {"comparison.csv": csv_text(table)}
     if len(cases) <= 8:
+        from ..config.schema import FiguresConfig
         from .figure_process import figure_process
 
         # drawn by the jobs' figure process when this process has one (warm), else here
         artifacts["fig4_comparison.png"] = figure_process().submit(
-            "tb_energy", getattr(tracker, "dpi", 110), cases=cases,
+            "tb_energy", getattr(tracker, "dpi", FiguresConfig.dpi), cases=cases,
             title="T-B characteristics across the sweep (mean ± std of the repeats; model curves)").png
     overrides = [j["overrides"] for j in jobs]
     keys = sorted({k for o in overrides for k in o})

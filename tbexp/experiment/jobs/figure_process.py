@@ -37,6 +37,8 @@ import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
 
+from ..config.schema import FiguresConfig
+
 __all__ = ["FigureProcess", "PendingFigure", "draw_png", "figure_process", "close_figure_process", "FIGURES"]
 
 #: seconds to wait for one figure from the helper before drawing it here instead (it takes < 1 s)
@@ -166,7 +168,7 @@ class FigureProcess:
         """Whether the helper exists (in this process: a forked child does not inherit it)."""
         return self._pool is not None and self._pid == os.getpid()
 
-    def start(self, dpi: int = 110) -> None:
+    def start(self, dpi: int = FiguresConfig.dpi) -> None:
         """Start the helper if needed; it draws a throw-away figure at once (matplotlib's first-figure cost).
 
         Parameters
