@@ -95,7 +95,7 @@ def register() -> None:
     """Store the schemas and the help/logging configs (idempotent)."""
     from hydra.core.config_store import ConfigStore
 
-    from ..experiment.schema import register_schemas
+    from ..experiment.config.schema import register_schemas
 
     register_schemas()
     cs = ConfigStore.instance()

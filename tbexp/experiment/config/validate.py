@@ -1,6 +1,7 @@
 """Validation of a whole resolved config, before any test and any MLflow call.
 
-:func:`validate_config` checks every key a job reads: the case (its physical parameters and
+:func:`validate_config` checks every key a job reads, by the rules the schema states with each
+field (:func:`~tbexp.experiment.config.schema.checked`) and its defaults: the case (its physical parameters and
 its angle grid), the source (every numeric parameter finite, in range and in its unit), the
 analyzers (installed, "did you mean" for a misspelt name), tracking, figures and every
 name that becomes part of a path. Each problem is one line naming the key path, the value
@@ -8,7 +9,7 @@ and what is allowed; all problems are reported at once in one :class:`~tbexp.err
 
 Examples
 --------
->>> from tbexp.experiment.validate import check_name, suggest
+>>> from tbexp.experiment.config.validate import check_name, suggest
 >>> check_name("case.name", "case2") is None
 True
 >>> check_name("case.name", "../../x")
@@ -23,18 +24,21 @@ import dataclasses
 import difflib
 import math
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, get_args, get_origin, get_type_hints
+from typing import Any, get_args, get_type_hints
 
-from ..errors import ConfigError
+from ...errors import ConfigError
+from .schema import CaseConfig, FiguresConfig, TbexpConfig, TrackingConfig, default_of
 
-SWEEP_INVALID_ENV = "TBEXP_SWEEP_INVALID"  # the problems of a multirun's jobs, found before it started
+#: the top-level sections, each checked by its own step (case, source, analyzers, tracking, figures)
+_SECTIONS = ("case", "source", "analyzers", "tracking", "figures")
 
-__all__ = ["validate_config", "validate_sweep", "SWEEP_INVALID_ENV", "check_name", "suggest", "NAME_PATTERN", "unknown_keys"]
+__all__ = ["validate_config", "check_name", "suggest", "NAME_PATTERN", "unknown_keys", "unknown_key_paths"]
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
 _NAME_RULE = "a name that becomes a path must match [A-Za-z0-9_.-]+ without '..'"
+_ABSENT = object()
 _MAX_SAMPLES = 5e7  # samples per record (duration × rate): beyond this a record does not fit in memory
 
 
@@ -68,14 +72,46 @@ def check_name(path: str, value: Any) -> str | None:
     return None
 
 
-def _fields(cls) -> dict[str, Any]:
-    return {f.name: f for f in dataclasses.fields(cls)}
+def unknown_key_paths(cfg: Mapping[str, Any], schema: type = TbexpConfig,
+                      prefix: str = "") -> list[tuple[str, str, list[str]]]:
+    """``(prefix, key, known keys)`` of every key of ``cfg`` (recursively) that ``schema`` does not know.
+
+    The one walk of a config against the structured schema (the selected source's own node
+    for ``source``); free-form mappings (``analyzers.params``) are not descended into.
+    :func:`unknown_keys` and the command line's key check (``tbexp.cli._keys``) word its lines.
+
+    Parameters
+    ----------
+    cfg : mapping of str to Any
+        The config (or one of its sections); a ``hydra`` node is skipped.
+    schema : type
+        The structured-config dataclass of ``cfg``.
+    prefix : str
+        The key path of ``cfg``.
+    """
+    out: list[tuple[str, str, list[str]]] = []
+    hints = get_type_hints(schema)
+    known = [f.name for f in dataclasses.fields(schema)]
+    for k, v in cfg.items():
+        if k == "hydra" and prefix == "":
+            continue
+        if k not in hints:
+            out.append((prefix, str(k), known))
+            continue
+        t: Any = hints[k]
+        if prefix == "" and k == "source":  # the selected source's own node (tbexp.sources.registry)
+            from ...sources.registry import schema_of
+
+            t = schema_of(v)
+        sub = t if isinstance(t, type) and dataclasses.is_dataclass(t) else next(
+            (a for a in get_args(t) if isinstance(a, type) and dataclasses.is_dataclass(a)), None)
+        if sub is not None and isinstance(v, Mapping):
+            out.extend(unknown_key_paths(v, sub, f"{prefix}{k}."))
+    return out
 
 
-def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list[str]:
-    """Keys of ``cfg`` that the structured-config ``schema`` does not know, with suggestions.
-
-    Free-form mappings (``analyzers.params``) are not descended into.
+def unknown_keys(cfg: Mapping[str, Any], schema: type = TbexpConfig, prefix: str = "") -> list[str]:
+    """One line per key of ``cfg`` that the structured-config ``schema`` does not know, with a suggestion.
 
     Parameters
     ----------
@@ -86,27 +122,7 @@ def unknown_keys(cfg: Mapping[str, Any], schema: type, prefix: str = "") -> list
     prefix : str
         The key path of ``cfg`` (for the messages).
     """
-    out = []
-    hints = get_type_hints(schema)
-    known = _fields(schema)
-    for k, v in cfg.items():
-        if k == "hydra":
-            continue
-        if k not in known:
-            out.append(f"{prefix}{k}: unknown key{suggest(k, known)}")
-            continue
-        t = hints.get(k)
-        if prefix == "" and k == "source":  # the selected source's own node (tbexp.sources.registry)
-            from ..sources.registry import schema_of
-
-            t = schema_of(v)
-        if dataclasses.is_dataclass(t) and isinstance(v, Mapping):
-            out.extend(unknown_keys(v, t, f"{prefix}{k}."))
-        elif get_origin(t) is not None and any(dataclasses.is_dataclass(a) for a in get_args(t)):
-            sub = next(a for a in get_args(t) if dataclasses.is_dataclass(a))
-            if isinstance(v, Mapping):
-                out.extend(unknown_keys(v, sub, f"{prefix}{k}."))
-    return out
+    return [f"{p}{k}: unknown key{suggest(k, known)}" for p, k, known in unknown_key_paths(cfg, schema, prefix)]
 
 
 class _Checker:
@@ -117,10 +133,11 @@ class _Checker:
         self.errors: list[str] = []
 
     def get(self, path: str, default: Any = None) -> Any:
+        """The value at ``path``; where the config has none, ``default``, else the schema's default."""
         node: Any = self.cfg
         for part in path.split("."):
             if not isinstance(node, Mapping) or part not in node:
-                return default
+                return default_of(path) if default is None else default
             node = node[part]
         return node
 
@@ -150,7 +167,7 @@ class _Checker:
             return None
         return x
 
-    def choice(self, path: str, options: Iterable[str], default: Any = None) -> Any:
+    def choice(self, path: str, options: Iterable[Any], default: Any = None) -> Any:
         v = self.get(path, default)
         opts = list(options)
         if v not in opts:
@@ -158,8 +175,10 @@ class _Checker:
             return None
         return v
 
-    def name(self, path: str, default: Any = None) -> None:
-        v = self.get(path, default)
+    def name(self, path: str) -> None:
+        if self.get(path, _ABSENT) is _ABSENT and default_of(path) is not None:
+            return  # the schema's default (tracking.experiment: tbexp-${study}, the study checked itself)
+        v = self.get(path)
         if v is None or str(v) == "":
             self.errors.append(f"{path}: missing value")
             return
@@ -179,29 +198,33 @@ def _range_text(lo, hi, lo_open, hi_open, unit, integer) -> str:
     return kind + (" " + " and ".join(parts) if parts else "")
 
 
+def _check_fields(ck: _Checker, schema: type, prefix: str = "") -> None:
+    """Every field of ``schema`` with a rule (:func:`~.schema.checked`), in the schema's order, nested too."""
+    for f in dataclasses.fields(schema):
+        path = f"{prefix}{f.name}"
+        rule = f.metadata.get("check")
+        if rule is None:
+            sub = get_type_hints(schema).get(f.name)
+            # a nested node, checked in place; a top-level section is checked in its own step
+            if isinstance(sub, type) and dataclasses.is_dataclass(sub) and (prefix or f.name not in _SECTIONS):
+                _check_fields(ck, sub, f"{path}.")
+        elif "number" in rule:
+            ck.number(path, **rule["number"])
+        elif "choice" in rule:
+            ck.choice(path, rule["choice"])
+        elif rule.get("name"):
+            ck.name(path)
+
+
 def _check_top(ck: _Checker) -> None:
-    ck.number("repeats", lo=1, hi=100000, integer=True, default=8)
-    ck.number("seed", lo=0, hi=2**32 - 1, integer=True, default=0)
-    ck.number("workers", lo=1, hi=512, integer=True, default=1)
-    ck.number("timeout", lo=0, lo_open=True, unit="s", nullable=True)
-    ck.number("lock_wait", lo=0, unit="s", default=0.0)
-    ck.name("study", default="paper")
+    _check_fields(ck, TbexpConfig)
     rd = ck.get("runs_dir")
     if rd is not None and str(rd).strip() == "":
         ck.errors.append("runs_dir = '': an empty path; use null for <launch directory>/runs")
 
 
 def _check_case(ck: _Checker) -> None:
-    ck.name("case.name")
-    ck.choice("case.stiffness", ("linear", "sin"), default="linear")
-    ck.number("case.omega0", lo=0, lo_open=True, hi=1e4, unit="rad/s")
-    ck.number("case.viscous", lo=0, unit="1/s")
-    ck.number("case.friction", lo=0, unit="rad/s^2")
-    ck.number("case.length", lo=0, lo_open=True, hi=100, unit="m")
-    ck.number("case.barrier.clearance", lo=0, lo_open=True, unit="m", default=0.03)
-    ck.number("case.barrier.restitution", lo=0, hi=1, default=0.6)
-    ck.choice("case.barrier.side", (-1, 1), default=-1)
-    ck.number("case.barrier.chatter_velocity", lo=0, unit="rad/s", default=1e-6)
+    _check_fields(ck, CaseConfig, "case.")
     angles = ck.get("case.angles_deg")
     if angles is None:
         ck.errors.append("case.angles_deg: missing value")
@@ -225,7 +248,7 @@ def _check_case(ck: _Checker) -> None:
 
 
 def _check_source(ck: _Checker) -> None:
-    from ..sources.registry import build_params, registry
+    from ...sources.registry import build_params, registry
 
     reg = registry()
     name = ck.choice("source.name", sorted(set(reg.entries) | set(reg.failed)), default="simulated")
@@ -267,8 +290,8 @@ def _check_source(ck: _Checker) -> None:
 
 
 def _check_analyzers(ck: _Checker) -> None:
-    from ..analyzers.registry import registry
-    from ..errors import ConfigError
+    from ...analyzers.registry import registry
+    from ...errors import ConfigError
 
     reg = registry()
     disable = ck.get("analyzers.disable") or ()
@@ -302,13 +325,11 @@ def _check_tracking(ck: _Checker) -> None:
     if uri is not None and not re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", str(uri)):
         ck.errors.append(f"tracking.uri = {uri!r}: expected sqlite:///<absolute path>, http(s)://host:port "
                          "or file:///<path>")
-    ck.name("tracking.experiment", default="tbexp")
-    ck.number("tracking.batch_size", lo=1, hi=1000, integer=True, default=900)
+    _check_fields(ck, TrackingConfig, "tracking.")
 
 
 def _check_figures(ck: _Checker) -> None:
-    ck.number("figures.curve_points", lo=0, hi=10000, integer=True, default=24)
-    ck.number("figures.dpi", lo=10, hi=1200, integer=True, default=110)
+    _check_fields(ck, FiguresConfig, "figures.")
 
 
 def validate_config(cfg: Mapping[str, Any]) -> None:
@@ -326,7 +347,7 @@ def validate_config(cfg: Mapping[str, Any]) -> None:
 
     Examples
     --------
-    >>> from tbexp.experiment.validate import validate_config
+    >>> from tbexp.experiment.config.validate import validate_config
     >>> cfg = {"case": {"name": "c", "omega0": 4.0, "viscous": 0.01, "friction": 0.0,
     ...                 "length": 0.5, "angles_deg": [3.0]},
     ...        "source": {"name": "simulated", "duration": -1},
@@ -337,8 +358,6 @@ def validate_config(cfg: Mapping[str, Any]) -> None:
     ...     print(exc)
     source.duration = -1 s: must be a finite number > 0 s and ≤ 1e+06 s
     """
-    from .schema import TbexpConfig
-
     ck = _Checker(cfg)
     for key in ("case", "source", "analyzers"):
         if not isinstance(cfg.get(key), Mapping):
@@ -354,124 +373,3 @@ def validate_config(cfg: Mapping[str, Any]) -> None:
     _check_figures(ck)
     if ck.errors:
         raise ConfigError("\n".join(ck.errors))
-
-
-def validate_sweep(config: Any, limit: int = 64) -> None:
-    """Validate the jobs of a basic-sweeper multirun before its sweep run or store is created.
-
-    Composes each job's config the way Hydra will (up to ``limit`` jobs; the rest are checked
-    when they start) and runs :func:`~tbexp.experiment.runner.prepare` on it without touching
-    any store. Other sweepers (Optuna) choose their jobs as they go: nothing to check ahead.
-
-    Parameters
-    ----------
-    config : omegaconf.DictConfig
-        The multirun's primary config (with its ``hydra`` node).
-    limit : int
-        The most jobs composed ahead.
-
-    Raises
-    ------
-    ConfigError
-        ``job <n> (<overrides>): <problem>``, one line per problem of every bad job.
-    """
-    from hydra.core.global_hydra import GlobalHydra
-    from omegaconf import OmegaConf, open_dict
-
-    from .runner import prepare
-
-    if not str(OmegaConf.select(config, "hydra.sweeper._target_") or "").endswith("BasicSweeper"):
-        return
-    gh = GlobalHydra.instance()
-    if not gh.is_initialized():
-        return
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    loader = gh.config_loader()
-    compose_once(loader, limit)
-    params = OmegaConf.select(config, "hydra.sweeper.params") or {}
-    args = [f"{k}={v}" for k, v in params.items()] + list(config.hydra.overrides.task)
-    jobs = sweep_jobs(OverridesParser.create(config_loader=loader).parse_overrides(args))
-    problems: list[str] = []
-    for i, overrides in enumerate(jobs[:limit]):
-        try:
-            job = loader.load_sweep_config(config, list(overrides))
-            with open_dict(job):
-                job.pop("hydra", None)
-            prepare(job, preflight=False)
-        except ConfigError as exc:
-            problems.extend(f"job {i} ({' '.join(overrides)}): {line}" for line in str(exc).splitlines())
-        except Exception:  # noqa: BLE001 - anything else is the job's own error, reported when it runs
-            continue
-    if problems:
-        raise ConfigError("\n".join(problems))
-
-
-def sweep_jobs(overrides: Sequence[Any]) -> list[list[str]]:
-    """Each job's overrides of a basic-sweeper multirun, in the order Hydra launches them.
-
-    What Hydra's ``BasicSweeper.split_arguments`` (a private module) computes, through the
-    public ``Override`` API: the cartesian product of every discrete sweep's values, with the
-    plain overrides in every job (``tests/test_config_schema.py`` compares the two).
-
-    Parameters
-    ----------
-    overrides : sequence of hydra.core.override_parser.types.Override
-        The parsed command-line overrides.
-
-    Raises
-    ------
-    ConfigError
-        A range or interval sweep (the basic sweeper runs discrete sweeps only).
-    """
-    import itertools
-
-    lists: list[list[str]] = []
-    for o in overrides:
-        key = o.get_key_element()
-        if not o.is_sweep_override():
-            lists.append([f"{key}={o.get_value_element_as_str()}"])
-        elif o.is_discrete_sweep():
-            lists.append([f"{key}={v}" for v in o.sweep_string_iterator()])
-        else:
-            raise ConfigError(f"{key}: {o.value_type.name.lower().replace('_', ' ')} needs a sweeper that samples it "
-                              "(e.g. hydra/sweeper=tbexp_optuna); the basic sweeper runs discrete values only")
-    return [list(job) for job in itertools.product(*lists)]
-
-
-def compose_once(loader: Any, limit: int = 64) -> None:
-    """Make Hydra compose each job's config of a multirun once instead of three times.
-
-    A basic-sweeper multirun composes every job's config in :func:`validate_sweep`, again
-    when the sweeper checks its batch (``validate_batch_is_legal``) and again when the
-    launcher runs the job: 0.3–0.5 s each on a loaded 2-core machine, most of a cached
-    rerun's wall time. The composition depends only on the primary config and the job's
-    overrides, so ``loader.load_sweep_config`` is memoised on those (up to ``limit``
-    configs), returning a deep copy each time (the launcher writes into it).
-
-    Parameters
-    ----------
-    loader : hydra.core.config_loader.ConfigLoader
-        The loader of this Hydra run (``GlobalHydra.instance().config_loader()``).
-    limit : int
-        The most compositions kept.
-    """
-    import copy
-
-    if getattr(loader, "_tbexp_compose_once", False):
-        return
-    compose = loader.load_sweep_config
-    memo: dict[tuple, tuple[Any, Any]] = {}
-
-    def load_sweep_config(master_config: Any, sweep_overrides: list[str]) -> Any:
-        key = (id(master_config), tuple(sweep_overrides))
-        hit = memo.get(key)
-        if hit is None or hit[0] is not master_config:
-            cfg = compose(master_config, sweep_overrides)
-            if len(memo) < limit:
-                memo[key] = (master_config, cfg)
-            return copy.deepcopy(cfg)
-        return copy.deepcopy(hit[1])
-
-    loader.load_sweep_config = load_sweep_config
-    loader._tbexp_compose_once = True

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sources.base import TestSpec, make_source
-from ..sources.simulated import shipped_defaults
-from .runner import Study
+from ...sources.base import TestSpec, make_source
+from ...sources.simulated import shipped_defaults
+from .study import Study
 
 __all__ = ["curve_specs", "curve_study", "measured_curve_study", "curve_plan", "CURVE_ANALYZERS"]
 
@@ -24,7 +24,7 @@ def curve_specs(study: Study) -> list[TestSpec]:
     list of TestSpec
         ``figures.curve_points`` angles from 0.8× the smallest to 1.05× the largest grid angle.
     """
-    n = int(study.cfg.get("figures", {}).get("curve_points", 24))
+    n = int(study.cfg["figures"]["curve_points"])
     angs = [float(a) for a in study.cfg["case"]["angles_deg"]]
     lo, hi = 0.8 * min(angs), 1.05 * max(angs)
     grid = np.geomspace(lo, hi, n) if n > 1 else np.array([hi])
@@ -76,9 +76,8 @@ def curve_plan(study: Study):
     """
     import dataclasses
 
-    from ..analyzers.pipeline import AnalysisPlan
-    from .fingerprint import plugin_versions
-    from .runner import code_version
+    from ...analyzers.pipeline import AnalysisPlan
+    from ..cache.fingerprint import code_version, plugin_versions
 
     names = [n for n in CURVE_ANALYZERS if n in study.plan.names]
     if not names:
