@@ -36,7 +36,6 @@ COMPLEX_KNOWN = {
     "tbexp/model: solve_general",
     "tbexp/experiment: job_log",
     "tbexp/experiment: why_not",
-    "tbexp/experiment: _execute_isolated",
     "tbexp/sources: read_csv_record",
     "tbexp/sources: scan",
     "tbexp/sources: render_video",
