@@ -108,7 +108,7 @@ def _percentile(vals: np.ndarray, q: float) -> float:
     """
     n = vals.size
     qq = q / 100
-    vi = n * qq + (1 + qq * (1 - 1 - 1)) - 1  # numpy's virtual index for alpha = beta = 1
+    vi = (n - 1) * qq  # numpy's virtual index of the linear method (numpy 1.26 and 2.x alike)
     if vi >= n - 1:
         return float(vals.max())
     lo = 0 if vi < 0 else int(np.floor(vi))

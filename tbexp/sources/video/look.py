@@ -69,6 +69,7 @@ class LookFrames:
                 raise ValueError("the look's frames change depth: all must be uint8 luma or none")
             scale, s_min, s_max = reduce_sums_into(luma if luma.flags.c_contiguous else np.ascontiguousarray(luma), f, out)
             self.scales[self._n] = scale
+            scale = self.scales[self._n]  # float32, as the frames use it (numba returns a Python float)
             lo, hi = (np.float32(s_min) * self.inv) * scale, (np.float32(s_max) * self.inv) * scale
         else:  # another depth: the two steps as they are
             out[...] = normalise_brightness(reduce_block(luma, f))
