@@ -295,8 +295,10 @@ def _render(args) -> None:
     if args.progress:  # frames drawn, on stderr (a live bar on a terminal, a line every few seconds otherwise)
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=None, desc=f"rendering {args.path}", unit="frame", file=sys.stderr, mininterval=1.0,
-                   leave=False)
+        # the file's name, not its path: where tqdm takes the line as 80 columns (4.66 off a terminal),
+        # a long path cut the frame count off the line; the path is in the "wrote" line after
+        bar = tqdm(total=None, desc=f"rendering {os.path.basename(args.path)}", unit="frame", file=sys.stderr,
+                   mininterval=1.0, leave=False)
 
     def progress(done: int, total: int) -> None:
         if bar.total is None:
