@@ -36,9 +36,10 @@ test-slow: $(STAMP)
 	$(PYTEST) -q $(XDIST) -m "slow and not integration and not cluster"
 
 # The lowest versions of the core dependencies that pyproject allows (requirements/lowest.txt),
-# in their own venv, on the default tier.
+# in their own venv with the test and cluster extras (the default tier runs hydra-submitit-launcher's
+# submitit_local), on the default tier.
 test-lowest:
-	@tools/setup.sh .venv-lowest requirements/lowest.txt test $(PY)
+	@tools/setup.sh .venv-lowest requirements/lowest.txt test,cluster $(PY)
 	.venv-lowest/bin/python -m pytest -q $(XDIST) -m "not slow and not integration and not cluster" -p no:cacheprovider
 
 test-all: test test-integration test-slow test-cluster

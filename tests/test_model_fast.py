@@ -159,7 +159,7 @@ def test_jit_falls_back_when_no_cache_dir_is_writable(monkeypatch, tmp_path):
 
     from tbexp.signal import _jit
 
-    # numba's NUMBA_CACHE_DIR locator alone (numba 0.59 names it _UserProvidedCacheLocator)
+    # numba's NUMBA_CACHE_DIR locator alone (numba 0.60, the floor, names it _UserProvidedCacheLocator)
     user_provided = getattr(caching, "UserProvidedCacheLocator", None) or caching._UserProvidedCacheLocator
     monkeypatch.setattr(caching.CacheImpl, "_locator_classes", [user_provided])
     monkeypatch.setattr(config, "CACHE_DIR", "/proc/tbexp-unwritable")

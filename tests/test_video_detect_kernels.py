@@ -125,7 +125,8 @@ def test_percentile_equals_numpy_percentile():
         v = (rng.random(int(rng.integers(8, 3000))) * 100).astype(np.float32)
         if rng.random() < 0.5:
             v = np.round(v)
-        assert _percentile(v, 95) == np.percentile(v, 95)
+        # numpy's percentile of the values as float64 (its rounding for float32 data differs by release)
+        assert _percentile(v, 95) == np.percentile(v.astype(np.float64), 95)
 
 
 def test_motion_boxes_equal_the_thresholded_differences():

@@ -102,21 +102,23 @@ _NOISE_AT_MOST_6 = _largest_median_at_6()
 
 
 def _percentile(vals: np.ndarray, q: float) -> float:
-    """``np.percentile(vals, q)`` (its linear method, the same float arithmetic) by one partition, without its overhead.
+    """``np.percentile(vals.astype(np.float64), q)`` (its linear method, the same float64 arithmetic) by one partition.
 
-    ``vals``: float32, one dimension, no NaN.
+    ``vals``: float32, one dimension, no NaN. Interpolated in float64 like numpy does for
+    float64 data: numpy's own rounding for float32 data changed between releases (1.26
+    interpolates in float64, 2.0-2.3 with ``q`` cast to float32, 2.4 rounds to float32), so
+    this threshold is the same on every numpy that tbexp allows.
     """
     n = vals.size
-    qq = q / 100
-    vi = (n - 1) * qq  # numpy's virtual index of the linear method (numpy 1.26 and 2.x alike)
+    vi = (n - 1) * (q / 100)  # numpy's virtual index of the linear method
     if vi >= n - 1:
         return float(vals.max())
     lo = 0 if vi < 0 else int(np.floor(vi))
     part = np.partition(vals, (lo, lo + 1))
-    a, b = part[lo], part[lo + 1]
+    a, b = float(part[lo]), float(part[lo + 1])
     t = vi - lo
     d = b - a
-    return float(b - d * (1 - t) if t >= 0.5 else a + d * t)
+    return b - d * (1 - t) if t >= 0.5 else a + d * t
 
 
 @dataclass(frozen=True)
