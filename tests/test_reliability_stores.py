@@ -115,7 +115,7 @@ def test_store_check_and_rebuild_relog_every_cached_test_into_a_fresh_store(logg
         ("3.3", "1"): 1, ("3.3", "2"): 1, ("8.6", "1"): 1, ("8.6", "2"): 1}
     # the relogged numbers are the cached ones
     cached = {(r.theta0_deg, r.repeat + 1): r.metrics["bandwidth"] for r in
-              (ResultStore(runs / "cache" / "tests").get(k) for k in ResultStore(runs / "cache" / "tests"))
+              (ResultStore(runs / "cache" / "tests").get(k) for k in ResultStore(runs / "cache" / "tests").keys())  # noqa: SIM118 (not a dict)
               if not r.info.get("curve") and r.case == "case2" and "bandwidth" in r.metrics}
     for t in tests:
         key = (float(t.data.tags["theta0_deg"]), int(t.data.tags["repeat"]))

@@ -97,7 +97,7 @@ def test_store_check_reports_a_case_run_the_cache_contradicts_and_rebuild_fixes_
 
 def _cached(runs: Path) -> list:
     store = ResultStore(runs / "cache" / "tests")
-    return [store.get(k) for k in store]
+    return [store.get(k) for k in store.keys()]  # noqa: SIM118 (a ResultStore, not a dict)
 
 
 def test_a_plugin_that_swallows_the_timeout_is_stopped_at_the_deadline_and_the_curves_do_not_run_it(tmp_path):
