@@ -171,7 +171,7 @@ def test_every_shipped_config_passes_the_key_check(overrides):
     (errors.SourceError("bad.mp4: truncated"), 2),
     (errors.StoreError("runs/cache: read-only"), 2),
     (errors.AnalyzerError("unknown analyzer"), 2),
-    (errors.TrackingError("MLflow logging failed"), 4),
+    (errors.MLflowError("MLflow logging failed"), 4),
     (KeyboardInterrupt(), 130),
     (RuntimeError("a bug"), 1),
     (ValueError("a bug outside validation"), 1),
@@ -199,12 +199,28 @@ def test_the_multirun_exit_code_is_the_most_severe_of_its_jobs():
 
 
 def test_the_error_classes_share_the_tbexp_root_and_keep_value_error_where_specified():
-    for cls in (errors.ConfigError, errors.SourceError, errors.AnalyzerError, errors.TrackingError,
+    for cls in (errors.ConfigError, errors.SourceError, errors.AnalyzerError, errors.MLflowError,
                 errors.StoreError):
         assert issubclass(cls, errors.TbexpError)
     assert issubclass(errors.ConfigError, ValueError) and issubclass(errors.SourceError, ValueError)
     assert sorted(errors.__all__) == sorted(["TbexpError", "ConfigError", "SourceError", "AnalyzerError",
-                                             "TrackingError", "StoreError"])
+                                             "MLflowError", "StoreError"])
+
+
+def test_each_error_name_is_one_class_and_the_old_names_warn():
+    import tbexp.analyzers
+    import tbexp.sources
+    import tbexp.sources.errors
+
+    assert tbexp.sources.SourceError is errors.SourceError is tbexp.sources.errors.SourceError
+    assert tbexp.analyzers.AnalyzerError is errors.AnalyzerError
+    assert issubclass(tbexp.sources.TrackLostError, errors.SourceError)
+    assert not issubclass(tbexp.sources.TrackLostError, errors.MLflowError)
+    with pytest.warns(DeprecationWarning, match=r"tbexp\.errors\.TrackingError is deprecated: use tbexp\.errors\.MLflowError"):
+        assert errors.TrackingError is errors.MLflowError
+    for module in (tbexp.sources, tbexp.sources.errors):
+        with pytest.warns(DeprecationWarning, match=r"TrackingError is deprecated: use .*TrackLostError"):
+            assert module.TrackingError is tbexp.sources.TrackLostError
 
 
 # --- completion, progress, job count -----------------------------------------------------------

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import tbexp
-from tbexp.sources import CalibrationError, TrackingError, VideoError, render_video, track_video
+from tbexp.sources import CalibrationError, TrackLostError, VideoError, render_video, track_video
 from tbexp.sources.render import BALLS, make_background
 
 W, H, FPS = 480, 270, 60.0
@@ -46,7 +46,7 @@ def _swing(k, x0=240.0, pivot_y=-600.0, arm=800.0, amp=0.12, period=2.0):
 
 def test_no_moving_object(tmp_path):
     path = _write(tmp_path / "still.avi", _frames(120, lambda k: [(240.0, 150.0)]))
-    with pytest.raises(TrackingError, match="no moving object") as exc:
+    with pytest.raises(TrackLostError, match="no moving object") as exc:
         track_video(path)
     assert exc.value.path == str(path) and exc.value.frame == 0 and "frame 0" in str(exc.value)
 
@@ -62,7 +62,7 @@ def test_a_moving_camera_without_a_stable_background_is_refused():
         x, y = _swing(k)
         cv2.circle(img, (int(round(x * 16)), int(round(y * 16))), 12 * 16, 230.0, -1, cv2.LINE_AA, shift=4)
         look.add(np.clip(img, 0, 255).astype(np.uint8))
-    with pytest.raises(TrackingError, match="the camera moves and no stable background was found") as exc:
+    with pytest.raises(TrackLostError, match="the camera moves and no stable background was found") as exc:
         detect_bob(look, list(range(40)), 1, path="shaken.avi", movers="camera")
     assert exc.value.path == "shaken.avi" and exc.value.frame == 0 and "\n" not in str(exc.value)
 

@@ -9,7 +9,7 @@ import tbexp
 from tbexp.record import Record
 from tbexp.sources import (
     FrameRateError,
-    TrackingError,
+    TrackLostError,
     VideoError,
     render_video,
     track_video,
@@ -90,7 +90,7 @@ def test_point_jumping_out_of_the_window_names_the_frame(tmp_path):
     path = tmp_path / "jump.mp4"
     render_video(_record(theta), path, scale_px_per_m=SCALE, resolution=RES, rest_px=(200.0, 200.0),
                  exposure=0.0, seed=3)
-    with pytest.raises(TrackingError) as exc:
+    with pytest.raises(TrackLostError) as exc:
         track_video(path, method="paper", scale_px_per_m=SCALE, rest_px=(200.0, 200.0))
     assert exc.value.frame == 30 and exc.value.path == str(path)
     assert "window" in str(exc.value)
@@ -101,7 +101,7 @@ def test_point_leaving_the_frame_names_the_frame(tmp_path):
     theta = np.linspace(0.0, 0.09, n)  # drifts right: 0.09 rad ≈ 410 px
     path = tmp_path / "exit.mp4"
     truth = render_video(_record(theta), path, scale_px_per_m=SCALE, resolution=RES, rest_px=(150.0, 200.0), seed=4)
-    with pytest.raises(TrackingError, match="left the frame") as exc:
+    with pytest.raises(TrackLostError, match="left the frame") as exc:
         track_video(path, method="paper", scale_px_per_m=SCALE, rest_px=(150.0, 200.0))
     # the 60 px window (plus the smoothing margin) reaches the right edge
     k = exc.value.frame
@@ -112,6 +112,6 @@ def test_point_leaving_the_frame_names_the_frame(tmp_path):
 def test_no_ball_in_the_first_frame(tmp_path):
     path = tmp_path / "empty.mp4"
     render_video(_record(np.zeros(20)), path, scale_px_per_m=SCALE, resolution=RES, rest_px=(-500.0, 200.0), seed=5)
-    with pytest.raises(TrackingError) as exc:
+    with pytest.raises(TrackLostError) as exc:
         track_video(path, method="paper")
     assert exc.value.frame == 0 and str(path) in str(exc.value)

@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tbexp.sources import TrackingError
+from tbexp.sources import TrackLostError
 from tbexp.sources.render import make_background
 from tbexp.sources.video import _motion as M
 from tbexp.sources.video import _reference as R
@@ -89,7 +89,7 @@ def _detect(frames, factor, **kw):
         look.add(f)
     try:
         return D.detect_bob(look, list(range(len(frames))), factor, path="clip.avi", **kw)
-    except TrackingError as exc:
+    except TrackLostError as exc:
         return str(exc)
 
 
@@ -123,7 +123,7 @@ def _detect_previous(frames, factor, monkeypatch, **kw):
         floats = [normalise_brightness(reduce_block(f, factor)) for f in frames]
         try:
             return D.detect_bob(LookFrames.of(floats), list(range(len(frames))), factor, path="clip.avi", **kw)
-        except TrackingError as exc:
+        except TrackLostError as exc:
             return str(exc)
 
 

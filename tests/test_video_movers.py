@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tbexp.sources import TrackingError, track_video
+from tbexp.sources import TrackLostError, track_video
 from tbexp.sources.render import make_background
 from tbexp.sources.video.track import track_auto
 
@@ -115,7 +115,7 @@ def test_the_start_hint_is_honoured(two_pendulums):
 
 
 def test_a_bob_number_beyond_the_candidates_is_one_line_listing_them(two_pendulums):
-    with pytest.raises(TrackingError, match=r"bob 9: there are \d candidates \(1: near") as exc:
+    with pytest.raises(TrackLostError, match=r"bob 9: there are \d candidates \(1: near") as exc:
         track_auto(two_pendulums, bob=9)
     assert "\n" not in str(exc.value) and exc.value.path == two_pendulums
 
@@ -138,7 +138,7 @@ def test_no_pendulum_is_an_error_listing_the_candidates_whose_hint_works(tmp_pat
         return [(120.0 + 30.0 * t, 130.0, 14, 235.0), (380.0, 60.0 + 25.0 * t, 14, 20.0)]
 
     path = _write(tmp_path / "drift.avi", _clip(None, N, FPS, scene), FPS)
-    with pytest.raises(TrackingError, match="no moving object swings like a pendulum") as exc:
+    with pytest.raises(TrackLostError, match="no moving object swings like a pendulum") as exc:
         track_auto(path)
     msg = str(exc.value)
     assert "\n" not in msg and "1: near (" in msg and "2: near (" in msg

@@ -32,7 +32,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
-from ..errors import AnalyzerError as _TbexpAnalyzerError
+from ..errors import AnalyzerError
 
 __all__ = [
     "AnalyzerResult",
@@ -46,10 +46,6 @@ __all__ = [
     "declared_metrics",
     "metric_declared",
 ]
-
-
-class AnalyzerError(_TbexpAnalyzerError, ValueError):
-    """An analyzer could not produce its result for this record (recorded, the sweep goes on)."""
 
 
 @dataclass(frozen=True)

@@ -86,11 +86,11 @@ def exit_code(exc: BaseException) -> int:
     job = _uncompleted_job(exc)
     if job is not None and job[1].startswith(STOPPED_STATES):
         return 130  # scancel, the time limit: interrupted, like Ctrl-C
-    from ..errors import AnalyzerError, ConfigError, JobBusy, SourceError, StoreError, TrackingError
+    from ..errors import AnalyzerError, ConfigError, JobBusy, MLflowError, SourceError, StoreError
 
     if isinstance(exc, JobBusy):
         return 5
-    if isinstance(exc, TrackingError):
+    if isinstance(exc, MLflowError):
         return 4
     if isinstance(exc, (ConfigError, SourceError, StoreError, AnalyzerError)) or _is_config_exception(exc):
         return 2

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import TrackingError
+from ..errors import MLflowError
 from ..progress import stage
 from .hydra_context import hydra_job_dir, hydra_job_num, job_overrides, multirun, sweep_dir
 from .runner import StudyOutcome, prepare, run_study, to_container
@@ -317,7 +317,7 @@ def _run_locked(cfg: Any, study, t0: float, started: float, tcfg: dict, store_id
                 close_figure_process(kill=True)
                 raise
             except Exception as exc:
-                raise TrackingError(
+                raise MLflowError(
                     f"MLflow logging to {tracker.uri} failed ({type(exc).__name__}: {str(exc)[:500]}); "
                     f"every test is kept in {study.runs_dir / 'cache'}: rerun the same command to log them "
                     "without recomputing"

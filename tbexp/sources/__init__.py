@@ -10,7 +10,8 @@
 - :func:`get_source`, :func:`build_params` — the installed sources (``tbexp.sources`` entry
   points, :mod:`tbexp.sources.registry`) and their parameters, validated from a config.
 
-Every bad input raises a :class:`SourceError` (a ``ValueError``) naming the file and frame.
+Every bad input raises a :class:`SourceError` (a ``ValueError``, :class:`tbexp.errors.SourceError`)
+naming the file and frame.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from .errors import CsvError as CsvError
 from .errors import DatasetError as DatasetError
 from .errors import FrameRateError as FrameRateError
 from .errors import SourceError as SourceError
-from .errors import TrackingError as TrackingError
+from .errors import TrackLostError as TrackLostError
 from .errors import VideoError as VideoError
 
 _LAZY = {  # OpenCV and the readers load on first use: `import tbexp.sources.base` stays light
@@ -39,6 +40,9 @@ def __getattr__(name):
         import importlib
 
         return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    deprecated = _errors.deprecated_name(__name__, name)  # TrackingError: now TrackLostError
+    if deprecated is not None:
+        return deprecated
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -1,21 +1,21 @@
 """Errors raised by the data sources (video, csv, dataset).
 
-Every bad input is a :class:`SourceError`, a subclass of :class:`tbexp.errors.SourceError`
-(a :class:`ValueError`) that carries
+Every bad input is a :class:`~tbexp.errors.SourceError` (a :class:`ValueError`) that carries
 the file (``path``) and, where it applies, the frame number (``frame``), so a study runner
-can catch it per test, record it and go on.
+can catch it per test, record it and go on. ``TrackingError`` (the old name of
+:class:`TrackLostError`) is a deprecated alias that warns.
 """
 
 from __future__ import annotations
 
-import os
+import warnings
 
-from ..errors import SourceError as _SourceError
+from ..errors import SourceError
 
 __all__ = [
     "SourceError",
     "VideoError",
-    "TrackingError",
+    "TrackLostError",
     "FrameRateError",
     "CalibrationError",
     "CsvError",
@@ -23,37 +23,13 @@ __all__ = [
 ]
 
 
-class SourceError(_SourceError):
-    """A source could not turn a file into a record.
-
-    Parameters
-    ----------
-    message:
-        What went wrong (the path and frame are appended).
-    path:
-        The file or folder concerned.
-    frame:
-        The frame number (0-based) where it happened, if it applies.
-    """
-
-    def __init__(self, message: str, *, path: str | os.PathLike | None = None, frame: int | None = None):
-        self.path = None if path is None else os.fspath(path)
-        self.frame = None if frame is None else int(frame)
-        self.reason = message
-        where = []
-        if self.path is not None:
-            where.append(f"file {self.path!r}")
-        if self.frame is not None:
-            where.append(f"frame {self.frame}")
-        super().__init__(f"{message} ({', '.join(where)})" if where else message)
-
-
 class VideoError(SourceError):
     """The file is not a readable video, or it is truncated / fails to decode mid-way."""
 
 
-class TrackingError(VideoError):
-    """The tracking point was lost: it left the window or the frame, or lost its contrast."""
+class TrackLostError(VideoError):
+    """The object could not be tracked: none found, or it was lost (it left the window or the frame,
+    or lost its contrast)."""
 
 
 class FrameRateError(VideoError):
@@ -70,3 +46,22 @@ class CsvError(SourceError):
 
 class DatasetError(SourceError):
     """A dataset folder is missing, empty or badly laid out, or its sidecar is invalid."""
+
+
+_DEPRECATED = {"TrackingError": ("TrackLostError", TrackLostError)}
+
+
+def deprecated_name(module: str, name: str):
+    """The class a deprecated name of :mod:`tbexp.sources` stands for, with a warning (else None)."""
+    if name not in _DEPRECATED:
+        return None
+    new, cls = _DEPRECATED[name]
+    warnings.warn(f"{module}.{name} is deprecated: use {module}.{new}", DeprecationWarning, stacklevel=3)
+    return cls
+
+
+def __getattr__(name: str):
+    cls = deprecated_name(__name__, name)
+    if cls is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return cls

@@ -31,7 +31,7 @@ from .geometry import ArcFit, angles_about, fit_arc, oscillation_period, rest_an
 from .io import FPS_TOLERANCE, FrameTiming, StreamReport, VideoInfo, frame_timing, inspect_stream, probe_video
 from .locate import Match, PointLocation, locate_point, match_template, smooth_window
 from .overlay import contact_sheet, write_overlay
-from .paper import PointTrack, TrackQuality, track_point, track_video_paper
+from .point_track import PointTrack, TrackQuality, track_point, track_video_paper
 from .track import AutoTrack, track_auto
 
 __all__ = [

@@ -13,7 +13,7 @@ import math
 import cv2
 import numpy as np
 
-from ..errors import TrackingError
+from ..errors import TrackLostError
 from .detect import DETECT_FRAMES, DETECT_SECONDS_LONG, CameraMoves, Detection, LookFrames, SeveralMovers, detect_bob
 from .io import FramePass, VideoInfo, to_gray
 from .match import Matcher, reduce_block
@@ -39,7 +39,7 @@ def start(luma: np.ndarray, det: Detection, f: int, side: int, mask_scale: float
         red = cv2.copyMakeBorder(red, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
     template = np.ascontiguousarray(red[y0 + pad : y0 + pad + side, x0 + pad : x0 + pad + side])
     if float(template.std()) < 1.0:
-        raise TrackingError("the moving object has no contrast in the luma (a colour the camera "
+        raise TrackLostError("the moving object has no contrast in the luma (a colour the camera "
                             "records as gray as the background?)", path=path, frame=k)
     mask = np.zeros((side, side), np.float32)
     r_bob = 0.5 * det.size / f
@@ -92,7 +92,7 @@ def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px, bob: 
             if movers:
                 raise
             movers, n_detect = ("camera" if isinstance(exc, CameraMoves) else True), n_long
-        except TrackingError as exc:
+        except TrackLostError as exc:
             if attempt or "no moving object" not in str(exc) or (0 < info.n_frames <= n_detect):
                 raise
             n_detect = n_long

@@ -344,7 +344,7 @@ def track_video(path: str | os.PathLike, *, method: str = "auto", **options) -> 
         ``"auto"`` (default): any ordinary recording, no hints (see the module docstring
         and docs/video.md). ``"paper"``: paper appendix A3 exactly (white ball with a
         black point, 60×60 window, σ = 2 px, darkness centroid); its options are those of
-        :func:`~tbexp.sources.video.paper.track_video_paper`. ``"centroid"`` and
+        :func:`~tbexp.sources.video.point_track.track_video_paper`. ``"centroid"`` and
         ``"quadratic"`` (the paper's sub-pixel methods, the old meaning of ``method``)
         select ``"paper"`` with that sub-pixel method.
     **options : dict
@@ -362,7 +362,7 @@ def track_video(path: str | os.PathLike, *, method: str = "auto", **options) -> 
     Raises
     ------
     VideoError
-        Every bad input, naming the file and the frame (subclasses: TrackingError,
+        Every bad input, naming the file and the frame (subclasses: TrackLostError,
         FrameRateError, CalibrationError).
 
     Examples
@@ -375,7 +375,7 @@ def track_video(path: str | os.PathLike, *, method: str = "auto", **options) -> 
         options["method"] = method
         method = "paper"
     if method == "paper":
-        from .paper import track_video_paper
+        from .point_track import track_video_paper
 
         return track_video_paper(path, **options)
     if method != "auto":

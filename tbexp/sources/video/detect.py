@@ -16,7 +16,7 @@ longer side is at most :data:`DETECT_SIZE` px:
 
 Whatever its colour or material (dark, white, coloured, shiny steel) and whatever the
 static background (plain, textured, cluttered, a barrier and magnets in view), the bob is
-what moves. Bad clips get a :class:`~tbexp.sources.errors.TrackingError` naming the file
+what moves. Bad clips get a :class:`~tbexp.sources.errors.TrackLostError` naming the file
 and a frame: nothing moves; two objects move; the whole picture moves (a moving camera).
 
 The per-pixel work is done in fused passes (:mod:`._motion`, numba): each frame is reduced
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..errors import TrackingError
+from ..errors import TrackLostError
 from ._kernels import (
     abs_difference,
     closed_filled,
@@ -157,11 +157,11 @@ class Detection:
     camera_measured: bool = False
 
 
-class CameraMoves(TrackingError):
+class CameraMoves(TrackLostError):
     """The background moves in the first look: the look is repeated, longer, registered on the background (:func:`~.camera.scene_motion`)."""
 
 
-class SeveralMovers(TrackingError):
+class SeveralMovers(TrackLostError):
     """More than one object moves in the first look: the look is repeated, longer, to tell the movers apart (:mod:`._movers`)."""
 
 
@@ -208,7 +208,7 @@ def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, b
     cam_shift = float(np.nanmax(shifts)) * factor if np.isfinite(shifts).any() else 0.0
     stable = n_feat >= MIN_STABLE_FEATURES and float(np.isfinite(shifts).mean()) >= 0.8
     if camera and not stable:
-        raise TrackingError(
+        raise TrackLostError(
             f"the camera moves and no stable background was found to measure its motion by (corners followed in "
             f"{int(np.isfinite(shifts).sum())} of {len(shifts)} frames): fix the camera (a tripod), or film "
             "the pendulum in front of a textured, static background", path=path, frame=indices[0])
@@ -228,13 +228,13 @@ def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, b
         cams = np.broadcast_to(np.eye(2, 3), (len(frames), 2, 3))
     movers = find_movers(frames, indices, factor, bg, thr, min_size_px)
     if not movers:
-        raise TrackingError(
+        raise TrackLostError(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
             f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",
             path=path, frame=indices[0])
     if bob is not None:
         if not 1 <= bob <= len(movers):
-            raise TrackingError(f"bob {bob}: there are {len(movers)} candidates ({_candidates_text(movers)})",
+            raise TrackLostError(f"bob {bob}: there are {len(movers)} candidates ({_candidates_text(movers)})",
                                 path=path, frame=indices[0])
         k, choice = bob - 1, f"candidate {bob}, as asked (bob={bob})"
     elif start_px is not None:
@@ -245,7 +245,7 @@ def _among_movers(look, indices, factor, bg, thr, changed_med, path, start_px, b
         pend = [j for j, m in enumerate(movers) if m.is_pendulum]
         if not pend:
             best = movers[0]
-            raise TrackingError(
+            raise TrackLostError(
                 f"no moving object swings like a pendulum (periodic motion along a circular arc); the candidates: "
                 f"{_candidates_text(movers)}: name the bob with --bob N (bob=N) or --start X,Y (start_px), e.g. "
                 f"--start {best.start[0]:.0f},{best.start[1]:.0f}",
@@ -479,7 +479,7 @@ def detect_bob(
 
     Raises
     ------
-    TrackingError
+    TrackLostError
         No moving object; several moving objects (:class:`SeveralMovers`) or the camera moves
         (:class:`CameraMoves`), which the caller answers with a longer look (``movers``); in
         that look, a bob number beyond the candidates, or no candidate that swings like a
@@ -532,7 +532,7 @@ def detect_bob(
             two.append((i, (x * factor, y * factor), (second[1] * factor, second[2] * factor)))
     _check_camera(look, found, areas, factor, indices, path, value_range)
     if len(found) < max(3, 0.2 * len(look)) or len({f[0] for f in found}) < 3:
-        raise TrackingError(
+        raise TrackLostError(
             f"no moving object in frames {indices[0]}-{indices[-1]} (nothing differs from the static background "
             f"by more than {thr:.0f} gray levels): is the pendulum swinging at the start of the clip?",
             path=path, frame=indices[0])

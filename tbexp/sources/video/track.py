@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ..errors import TrackingError
+from ..errors import TrackLostError
 from ._rod import PivotEstimate, TurningTemplate, bob_on_rod, static_lookalikes
 from ._track_motion import CameraPath, track_by_motion, wants_motion
 from ._track_start import as_luma, look, start
@@ -301,7 +301,7 @@ def _check_lost(x: np.ndarray, frames, min_score: float, path: str) -> None:
     n_ok = int(np.isfinite(x).sum())
     if n_ok < 0.8 * x.size:
         first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
-        raise TrackingError(
+        raise TrackLostError(
             f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
             f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
 
@@ -366,7 +366,7 @@ def track_auto(
 
     Raises
     ------
-    VideoError, TrackingError
+    VideoError, TrackLostError
         Not a video or truncated; nothing or two objects moving; a moving camera; the bob
         lost for good (names the frame).
     """

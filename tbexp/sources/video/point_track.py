@@ -32,7 +32,7 @@ from ..calibration import (
     pivot_from_rest,
     pixel_to_angle,
 )
-from ..errors import CalibrationError, TrackingError, VideoError
+from ..errors import CalibrationError, TrackLostError, VideoError
 from .io import VideoInfo, open_video, probe_video, read_frames, resolve_fps, to_gray
 from .locate import locate_point, smooth_window
 
@@ -143,7 +143,7 @@ def track_point(
 
     Raises
     ------
-    VideoError, TrackingError
+    VideoError, TrackLostError
         Not a video, truncated, the point lost / out of the window / out of the frame.
     """
     path = os.fspath(path)
@@ -173,7 +173,7 @@ def track_point(
                         fit0 = measure_ball(gray0, centre, r_coarse)
                         px, py = find_dark_blob(gray0, (fit0.cx, fit0.cy), fit0.radius)
                     except ValueError as exc:
-                        raise TrackingError(f"cannot find the ball and its tracking point: {exc}", path=path, frame=0) from exc
+                        raise TrackLostError(f"cannot find the ball and its tracking point: {exc}", path=path, frame=0) from exc
                     ball_r = fit0.radius
                     ball_offset = (fit0.cx - px, fit0.cy - py)
                 else:
@@ -199,7 +199,7 @@ def track_point(
                 x0 = int(round(cx)) - half
                 y0 = int(round(cy)) - half
                 if x0 - m < 0 or y0 - m < 0 or x0 + window + m > fw or y0 + window + m > fh:
-                    raise TrackingError(
+                    raise TrackLostError(
                         f"the tracking point left the frame (near x={cx:.1f}, y={cy:.1f} px in a {fw}x{fh} frame)",
                         path=path,
                         frame=k,
@@ -216,13 +216,13 @@ def track_point(
                 moved = True
                 cx, cy = nx, ny
             if loc is None or (c_ref is not None and loc.contrast < lost_contrast * c_ref):
-                raise TrackingError(
+                raise TrackLostError(
                     "the tracking point was lost: no dark point in the window (it left the window, or is hidden)",
                     path=path,
                     frame=k,
                 )
             if loc.touches_border:
-                raise TrackingError("the tracking point left the window (it moved too far in one frame)", path=path, frame=k)
+                raise TrackLostError("the tracking point left the window (it moved too far in one frame)", path=path, frame=k)
             if c_ref is None:
                 c_ref = loc.contrast
             xs.append(x0 + loc.x)
