@@ -23,13 +23,14 @@ PKG = Path(__file__).resolve().parents[1] / "tbexp"
 MAY_IMPORT: dict[str, tuple[str, ...]] = {
     "tbexp.errors": (),
     "tbexp.progress": (),
+    "tbexp.plugins": (),  # the entry-point registry mechanism of sources and analyzers
     "tbexp.signal": ("tbexp.errors",),
     "tbexp.record": ("tbexp.errors",),
     "tbexp.model": ("tbexp.signal", "tbexp.record", "tbexp.errors"),
     "tbexp.figures": ("tbexp.signal", "tbexp.errors"),
     "tbexp.tracking": ("tbexp.errors",),
-    "tbexp.sources": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
-    "tbexp.analyzers": ("tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.sources": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.plugins", "tbexp.errors"),
+    "tbexp.analyzers": ("tbexp.signal", "tbexp.record", "tbexp.plugins", "tbexp.errors"),
     "tbexp.identify": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
     "tbexp.testing": ("tbexp.analyzers", "tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
     "tbexp.experiment": ("tbexp.sources", "tbexp.analyzers", "tbexp.tracking", "tbexp.figures", "tbexp.model",
@@ -50,12 +51,11 @@ ALLOWED = {layer: (layer, *MAY_IMPORT[layer]) for layer in ("tbexp.signal", "tbe
 #: research scripts run as ``python -m tbexp.design.X`` (argparse, ``__main__``): not ``tbexp`` subcommands yet
 KNOWN_SCRIPTS = {"tbexp/design/case3_table.py", "tbexp/design/measurement_bias.py", "tbexp/design/sensitivity.py"}
 
-#: import circles not yet taken apart (issue 29: experiment/ into subpackages; the video tracker's
-#: motion-followed track); a new circle, or a larger one, fails
+#: import circles not yet taken apart (issue 29: experiment/ into subpackages); a new circle, or a
+#: larger one, fails
 KNOWN_CIRCLES = [
     {"tbexp.experiment.curves", "tbexp.experiment.pool", "tbexp.experiment.runner", "tbexp.experiment.validate"},
     {"tbexp.experiment.callbacks", "tbexp.experiment.job"},
-    {"tbexp.sources.video._track_motion", "tbexp.sources.video.track"},
 ]
 
 
@@ -342,3 +342,25 @@ def test_the_architecture_page_draws_these_layers():
         drawn[package.strip("`")] = tuple(re.findall(r"`([\w.]+)`", allowed))
     assert drawn.pop(EDGE) == ()  # "everything (the edge; nothing imports it)"
     assert drawn == MAY_IMPORT
+
+
+#: the longest a module of tbexp/ may be (issue 29: a longer one is split along its seams)
+MAX_LINES = 450
+
+
+def _long_modules(root: Path) -> list[str]:
+    return [f"{p.relative_to(root.parent)}: {n} lines" for p in sorted(root.rglob("*.py"))
+            if (n := len(p.read_text().splitlines())) > MAX_LINES]
+
+
+def test_no_module_is_over_450_lines():
+    long = _long_modules(PKG)
+    assert not long, f"modules over {MAX_LINES} lines (split them along their seams): {long}"
+
+
+def test_a_long_module_is_found(tmp_path):
+    fake = tmp_path / "tbexp" / "signal"
+    fake.mkdir(parents=True)
+    (fake / "short.py").write_text("x = 1\n" * MAX_LINES)
+    (fake / "long.py").write_text("x = 1\n" * (MAX_LINES + 1))
+    assert _long_modules(tmp_path / "tbexp") == [f"tbexp/signal/long.py: {MAX_LINES + 1} lines"]

@@ -19,7 +19,8 @@ import pytest
 
 from tbexp.sources.video import _motion as M
 from tbexp.sources.video import _reference as R
-from tbexp.sources.video.detect import _DISC3, LookFrames, _percentile, detect_bob, normalise_brightness
+from tbexp.sources.video._blobs import DISC3, percentile
+from tbexp.sources.video.detect import LookFrames, detect_bob, normalise_brightness
 from tbexp.sources.video.match import reduce_block
 
 
@@ -125,7 +126,7 @@ def test_percentile_equals_numpy_percentile():
         v = (rng.random(int(rng.integers(8, 3000))) * 100).astype(np.float32)
         if rng.random() < 0.5:
             v = np.round(v)
-        assert _percentile(v, 95) == np.percentile(v, 95)
+        assert percentile(v, 95) == np.percentile(v, 95)
 
 
 def test_motion_boxes_equal_the_thresholded_differences():
@@ -161,7 +162,7 @@ def test_opened_motion_equals_opencvs_opening_of_the_whole_mask():
         ys, xs = np.nonzero(full)
         if not len(ys):
             continue
-        want = cv2.morphologyEx(full, cv2.MORPH_OPEN, _DISC3)  # OpenCV's default border
+        want = cv2.morphologyEx(full, cv2.MORPH_OPEN, DISC3)  # OpenCV's default border
         x0, y0 = max(0, xs.min() - 1), max(0, ys.min() - 1)
         x1, y1 = min(w, xs.max() + 2), min(h, ys.max() + 2)
         m, bx, by, bw, bh = M.opened_motion(frame, np.float32(1), np.float32(1), bg, thr, x0, y0, x1, y1)

@@ -23,6 +23,7 @@ import pytest
 
 from tbexp.sources import TrackLostError
 from tbexp.sources.render import make_background
+from tbexp.sources.video import _blobs as B
 from tbexp.sources.video import _motion as M
 from tbexp.sources.video import _reference as R
 from tbexp.sources.video import camera as C
@@ -99,7 +100,7 @@ def _detect_previous(frames, factor, monkeypatch, **kw):
     with monkeypatch.context() as mp:
         mp.setattr(C, "_too_plain", lambda *a: False)
         mp.setattr(C, "_too_few_pass", lambda *a: False)
-        mp.setattr(D, "_noise_threshold", lambda s: max(6.0 * (1.4826 * float(M.sample_median(s))), 6.0))
+        mp.setattr(D, "noise_threshold", lambda s: max(6.0 * (1.4826 * float(M.sample_median(s))), 6.0))
         mp.setattr(D, "median_network", M.sorting_network)
 
         def median_then_boxes(stack, inv, scales, step, pairs, out, guess, counts, boxes):
@@ -109,17 +110,18 @@ def _detect_previous(frames, factor, monkeypatch, **kw):
             return noise
 
         mp.setattr(D, "median_background", median_then_boxes)
-        mp.setattr(D, "closed_filled", lambda core, el: fill_holes(cv2.morphologyEx(core, cv2.MORPH_CLOSE, el)) > 0)
-        mp.setattr(D, "abs_difference", lambda fr, inv, sc, bg, y0, y1, x0, x1:
+        mp.setattr(B, "closed_filled", lambda core, el: fill_holes(cv2.morphologyEx(core, cv2.MORPH_CLOSE, el)) > 0)
+        mp.setattr(B, "abs_difference", lambda fr, inv, sc, bg, y0, y1, x0, x1:
                    np.abs((fr[y0:y1, x0:x1].astype(np.float32) * inv) * sc - bg[y0:y1, x0:x1]))
-        whole_circle = D._blob_circle
+        whole_circle = B.blob_circle
 
         def circle_on_the_whole_frame(region, offset):
             full = np.zeros(shape, np.uint8)
             full[offset[1] : offset[1] + region.shape[0], offset[0] : offset[0] + region.shape[1]] = region
             return whole_circle(full)
 
-        mp.setattr(D, "_blob_circle", circle_on_the_whole_frame)
+        mp.setattr(D, "blob_circle", circle_on_the_whole_frame)  # the bob's circle in detect_bob
+        mp.setattr(B, "blob_circle", circle_on_the_whole_frame)  # and the start circle among movers
         floats = [normalise_brightness(reduce_block(f, factor)) for f in frames]
         try:
             return D.detect_bob(LookFrames.of(floats), list(range(len(frames))), factor, path="clip.avi", **kw)
@@ -192,7 +194,7 @@ def test_the_shortcuts_are_taken(kind, gftt_calls, monkeypatch):
 
     monkeypatch.setattr(C.cv2, "goodFeaturesToTrack", counted("gftt", gftt))
     monkeypatch.setattr(C.cv2, "calcOpticalFlowPyrLK", counted("lk", lk))
-    monkeypatch.setattr(D, "sample_median", counted("median", median))
+    monkeypatch.setattr(B, "sample_median", counted("median", median))
     assert not isinstance(_detect(frames, 2), str)
     assert calls["lk"] == 0 and calls["median"] == 0
     assert calls["gftt"] == 0 if gftt_calls == 0 else calls["gftt"] > 0
@@ -270,9 +272,9 @@ def test_closed_filled_equals_closing_then_fill_holes():
             cv2.circle(m, (int(rng.integers(0, w)), int(rng.integers(0, h))), int(rng.integers(1, 30)), 1, -1)
             cv2.circle(m, (int(rng.integers(0, w)), int(rng.integers(0, h))), int(rng.integers(1, 6)), 0, -1)
             m[rng.random((h, w)) < 0.05] = 0
-        want = R.closed_filled(m, D._DISC5)
-        np.testing.assert_array_equal(want, fill_holes(cv2.morphologyEx(m, cv2.MORPH_CLOSE, D._DISC5)) > 0)
-        np.testing.assert_array_equal(closed_filled(m, D._DISC5), want)
+        want = R.closed_filled(m, B.DISC5)
+        np.testing.assert_array_equal(want, fill_holes(cv2.morphologyEx(m, cv2.MORPH_CLOSE, B.DISC5)) > 0)
+        np.testing.assert_array_equal(closed_filled(m, B.DISC5), want)
 
 
 def test_abs_difference_equals_numpy():
@@ -320,11 +322,11 @@ def test_median_pass_finds_the_same_boxes_as_motion_boxes(n_frames):
 
 def test_noise_threshold_equals_the_formula():
     rng = np.random.default_rng(2)
-    edge = float(D._NOISE_AT_MOST_6)
+    edge = float(B._NOISE_AT_MOST_6)
     for k in range(400):
         n = int(rng.integers(1, 300))
         centre = rng.choice([0.2, edge, np.nextafter(np.float32(edge), np.float32(1)), 0.9, 2.0])
         v = np.abs(centre + rng.normal(0, rng.choice([0.0, 1e-7, 0.05]), n)).astype(np.float32)
         if k % 5 == 0:
             v[: n // 2 + 1] = np.float32(edge)
-        assert D._noise_threshold(v) == max(6.0 * (1.4826 * float(np.median(v))), 6.0)
+        assert B.noise_threshold(v) == max(6.0 * (1.4826 * float(np.median(v))), 6.0)

@@ -143,7 +143,7 @@ def test_fit_arc_rejects_a_large_arc_that_never_passes_below_the_pivot():
 
 def test_predictor_runs_along_the_circle_once_the_arc_fixes_the_pivot():
     from tbexp.sources.video._rod import PivotEstimate
-    from tbexp.sources.video.track import _predict
+    from tbexp.sources.video._trajectory import predict
 
     # a bob 150 px from its pivot, 0.2 rad a frame (a fast, strongly curved path)
     th = 0.2 * np.arange(40) - 2.0
@@ -154,7 +154,7 @@ def test_predictor_runs_along_the_circle_once_the_arc_fixes_the_pivot():
     assert est.centre == pytest.approx(PIVOT, abs=1e-6)
     hist = [(k, x[k], y[k]) for k in (27, 28, 29)]
     on_circle = est.predict(hist, 30)
-    straight = _predict(hist, 30)
+    straight = predict(hist, 30)
     assert math.hypot(on_circle[0] - x[30], on_circle[1] - y[30]) < 1e-6
     assert math.hypot(straight[0] - x[30], straight[1] - y[30]) > 1.0  # the chord's error the circle avoids
 

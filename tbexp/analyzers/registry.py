@@ -1,7 +1,8 @@
 """Analyzer discovery through the ``tbexp.analyzers`` entry-point group.
 
 Built-in analyzers register through the same group as third-party ones (see
-``pyproject.toml``), the way xarray discovers its backends (``xarray/backends/plugins.py``):
+``pyproject.toml``), the way xarray discovers its backends (``xarray/backends/plugins.py``),
+through the one mechanism of :mod:`tbexp.plugins` (the sources' too):
 
 - a plugin that fails to import is skipped with one warning naming it; asking for it later
   says ``failed to import: <reason>``;
@@ -13,14 +14,15 @@ Built-in analyzers register through the same group as third-party ones (see
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
-from functools import cache, lru_cache
-from importlib.metadata import entry_points
+from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 from ..errors import ConfigError
+from ..plugins import BUILTIN_DIST, Plugin, PluginRegistry, module_of
+from ..plugins import discover as _discover
+from ..plugins import distribution_of as _plugin_distribution
 
 __all__ = [
     "GROUP",
@@ -37,7 +39,6 @@ __all__ = [
 ]
 
 GROUP = "tbexp.analyzers"
-BUILTIN_DIST = "tbexp"
 
 
 def check_analyzer(obj: Any, origin: str) -> Any:
@@ -52,66 +53,41 @@ def check_analyzer(obj: Any, origin: str) -> Any:
     return obj
 
 
-def _module_of(an: Any) -> str:
-    func = getattr(an, "func", None)
-    if func is not None:
-        return getattr(func, "__module__", "") or ""
-    return getattr(type(an), "__module__", "") or ""
-
-
 def is_builtin(an: Any) -> bool:
     """Whether an analyzer is one of tbexp's own (its metrics keep their flat names)."""
-    return _module_of(an).startswith("tbexp.analyzers.")
-
-
-@cache
-def _dist_version(dist: str) -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version(dist)
-    except PackageNotFoundError:
-        return "unknown"
+    return module_of(an).startswith("tbexp.analyzers.")
 
 
 def distribution_of(an: Any) -> tuple[str, str]:
     """``(distribution, version)`` that provides an analyzer, from its module's top-level package."""
-    if is_builtin(an):
-        return BUILTIN_DIST, _dist_version(BUILTIN_DIST)
-    from importlib.metadata import packages_distributions
-
-    top = _module_of(an).split(".")[0]
-    dists = packages_distributions().get(top) or []
-    if not dists:
-        return top or "unknown", "unknown"
-    return dists[0], _dist_version(dists[0])
+    return _plugin_distribution(an)
 
 
 @dataclass(frozen=True)
-class Entry:
-    """One discovered analyzer and where it comes from."""
-
-    name: str  # the analyzer's registered name
-    analyzer: Any
-    value: str  # the entry point's target, "module:attr"
-    dist: str  # distribution name
-    dist_version: str
+class Entry(Plugin):
+    """One discovered analyzer and where it comes from (a :class:`~tbexp.plugins.Plugin`)."""
 
     @property
-    def qualified(self) -> str:
-        return f"{self.dist}:{self.name}"
+    def analyzer(self) -> Any:
+        return self.obj
 
     @property
     def builtin(self) -> bool:
-        return self.dist == BUILTIN_DIST and is_builtin(self.analyzer)
+        return self.dist == BUILTIN_DIST and is_builtin(self.obj)
+
+
+def _entry(name: str, an: Any, value: str, dist: str, dist_version: str) -> Entry:
+    return Entry(an.name, an, value, dist, dist_version)  # an analyzer is named by its ``name``
 
 
 @dataclass
-class Registry:
+class Registry(PluginRegistry):
     """The discovered analyzers, the ones that failed to import, and name resolution."""
 
-    entries: list[Entry] = field(default_factory=list)
-    failed: dict[str, str] = field(default_factory=dict)  # entry-point name -> reason
+    @property
+    def entries(self) -> list[Entry]:
+        """Every analyzer found (several may share a bare name)."""
+        return self.plugins
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any]) -> Registry:
@@ -121,24 +97,8 @@ class Registry:
             dist, ver = distribution_of(an)
             if ":" in key:
                 dist = key.split(":", 1)[0]
-            out.append(Entry(an.name, an, _module_of(an), dist, ver))
-        return cls(entries=out)
-
-    def primaries(self, disable: Iterable[str] = ()) -> dict[str, Entry]:
-        """Bare name -> the entry it refers to (after disabling)."""
-        off = set(disable)
-        by_name: dict[str, list[Entry]] = {}
-        for e in self.entries:
-            if e.name in off or e.qualified in off:
-                continue
-            by_name.setdefault(e.name, []).append(e)
-        return {n: sorted(es, key=lambda e: (not e.builtin, e.dist, e.value))[0] for n, es in by_name.items()}
-
-    def duplicates(self) -> dict[str, list[Entry]]:
-        by_name: dict[str, list[Entry]] = {}
-        for e in self.entries:
-            by_name.setdefault(e.name, []).append(e)
-        return {n: es for n, es in by_name.items() if len(es) > 1}
+            out.append(Entry(an.name, an, module_of(an), dist, ver))
+        return cls(plugins=out)
 
     def table(self, disable: Iterable[str] = ()) -> dict[str, Any]:
         return {n: e.analyzer for n, e in self.primaries(disable).items()}
@@ -149,7 +109,7 @@ class Registry:
         via = f" (required by {required_by!r})" if required_by else ""
         prim = self.primaries(off)
         if ":" in key:
-            e = next((e for e in self.entries if e.qualified == key), None)
+            e = self.find(key)
             if e is not None:
                 if key in off or e.name in off:
                     raise ConfigError(f"analyzer {key!r}{via} is disabled (analyzers.disable)")
@@ -165,43 +125,16 @@ class Registry:
         raise ConfigError(f"unknown analyzer {key!r}{via}; installed: {sorted(set(known))}")
 
 
+def _check(obj: Any, name: str, origin: str) -> Any:
+    return check_analyzer(obj, origin)
+
+
 def discover(eps=None, *, warn: bool = True) -> Registry:
-    """Load every analyzer of the entry-point group (or of ``eps``) into a :class:`Registry`."""
-    if eps is None:
-        eps = entry_points(group=GROUP)
-    reg = Registry()
-    seen: set[tuple[str, str, str]] = set()
-    for ep in eps:
-        dist_obj = getattr(ep, "dist", None)
-        dist = getattr(dist_obj, "name", None) or ""
-        if (dist, ep.name, ep.value) in seen:  # the same distribution seen twice on sys.path
-            continue
-        seen.add((dist, ep.name, ep.value))
-        origin = f"analyzer plugin {ep.name!r} ({ep.value}, from {dist or 'an unknown distribution'})"
-        try:
-            an = check_analyzer(ep.load(), origin)
-        except Exception as exc:  # a broken plugin must not stop the others
-            reason = f"{type(exc).__name__}: {exc}"
-            reg.failed[ep.name] = reason
-            if warn:
-                warnings.warn(f"tbexp: skipping {origin}: {reason}", RuntimeWarning, stacklevel=2)
-            continue
-        if dist:
-            ver = getattr(dist_obj, "version", None) or _dist_version(dist)
-        else:
-            dist, ver = distribution_of(an)
-        reg.entries.append(Entry(an.name, an, ep.value, dist, str(ver)))
-    if warn:
-        prim = reg.primaries()
-        for name, es in reg.duplicates().items():
-            used = prim[name]
-            others = [e.qualified for e in es if e is not used]
-            warnings.warn(
-                f"tbexp: {len(es)} analyzers are named {name!r}: "
-                f"{', '.join(f'{e.qualified} ({e.value})' for e in es)}; {name!r} is {used.qualified}, "
-                f"use {' / '.join(repr(o) for o in others)} for the other(s), or analyzers.disable=[...]",
-                RuntimeWarning, stacklevel=2,
-            )
+    """Load every analyzer of the entry-point group (or of ``eps``) into a :class:`Registry`
+    (:func:`tbexp.plugins.discover`: the mechanism the sources use too)."""
+    reg = _discover(GROUP, "analyzer", _check, eps, make=_entry, warn=warn,
+                    clash_hint=", or analyzers.disable=[...]", registry=Registry())
+    assert isinstance(reg, Registry)
     return reg
 
 

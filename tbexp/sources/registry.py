@@ -10,8 +10,10 @@ A source class names its parameter dataclass in ``params`` (as an analyzer does)
   :func:`~tbexp.experiment.runner.prepare`) into an instance, with one-line errors naming
   ``source.<key>`` and the nearest valid key; :func:`make_source` builds the source with it.
 
-A plugin that fails to import is skipped with one warning naming it; asking for it then
-says why.
+Discovery is :mod:`tbexp.plugins`' (the analyzers' too): a plugin that fails to import is
+skipped with one warning naming it, and asking for it then says why; two sources with one name
+warn, the bare name selects the built-in one (else the first distribution in alphabetical
+order) and ``source.name=<distribution>:<name>`` the other.
 
 Examples
 --------
@@ -28,13 +30,14 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import typing
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cache, lru_cache
+from functools import cache
 from typing import Any
 
 from ..errors import ConfigError
+from ..plugins import Plugin, PluginRegistry
+from ..plugins import discover as _discover
 
 __all__ = ["GROUP", "SourceEntry", "SourceRegistry", "registry", "discover", "get_source", "params_class",
            "config_node", "schema_of", "build_params", "make_source", "register_source_schemas"]
@@ -48,33 +51,37 @@ class NoSourceParams:
 
 
 @dataclass(frozen=True)
-class SourceEntry:
-    """One discovered source class and where it comes from."""
+class SourceEntry(Plugin):
+    """One discovered source class and where it comes from (a :class:`~tbexp.plugins.Plugin`)."""
 
-    name: str
-    cls: Any
-    value: str  # the entry point's target, "module:attr"
-    dist: str
+    @property
+    def cls(self) -> Any:
+        return self.obj
 
     @property
     def params(self) -> type:
-        return params_class(self.cls)
+        return params_class(self.obj)
 
 
 @dataclass
-class SourceRegistry:
+class SourceRegistry(PluginRegistry):
     """The discovered sources and the ones that failed to import."""
 
-    entries: dict[str, SourceEntry] = field(default_factory=dict)
-    failed: dict[str, str] = field(default_factory=dict)  # entry-point name -> reason
+    @property
+    def entries(self) -> dict[str, SourceEntry]:
+        """Bare name -> the source it selects (of several with one name: the built-in, else the first
+        distribution in alphabetical order; the others are reached by ``<distribution>:<name>``)."""
+        return self.primaries()
 
     def get(self, name: Any) -> SourceEntry:
-        """The entry of ``name``, or a :class:`ConfigError` naming ``source.name``."""
+        """The entry of a bare or qualified (``dist:name``) ``name``, or a :class:`ConfigError` naming ``source.name``."""
         name = str(name)
-        if name in self.entries:
-            return self.entries[name]
-        if name in self.failed:
-            raise ConfigError(f"source.name = {name!r}: the source plugin failed to import: {self.failed[name]}")
+        found = self.find(name)
+        if found is not None:
+            return found
+        if name.split(":")[-1] in self.failed:
+            reason = self.failed[name.split(":")[-1]]
+            raise ConfigError(f"source.name = {name!r}: the source plugin failed to import: {reason}")
         close = difflib.get_close_matches(name, sorted(self.entries), n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ConfigError(f"source.name = {name!r}: unknown source{hint}; installed: {', '.join(sorted(self.entries))}")
@@ -90,30 +97,18 @@ def params_class(cls: Any) -> type:
     return p
 
 
-def discover(eps=None, *, warn: bool = True) -> SourceRegistry:
-    """Load every source class of the entry-point group (or of ``eps``) into a registry."""
-    from importlib.metadata import entry_points
-
+def _check(cls: Any, name: str, origin: str) -> Any:
     from omegaconf import OmegaConf
 
-    reg = SourceRegistry()
-    for ep in entry_points(group=GROUP) if eps is None else eps:
-        if ep.name in reg.entries:  # the same distribution seen twice on sys.path, or a clash: first wins
-            if warn and reg.entries[ep.name].value != ep.value:
-                warnings.warn(f"tbexp: two sources are named {ep.name!r}: {reg.entries[ep.name].value} (used) "
-                              f"and {ep.value} (ignored)", RuntimeWarning, stacklevel=2)
-            continue
-        dist = getattr(getattr(ep, "dist", None), "name", None) or ""
-        try:
-            cls = ep.load()
-            OmegaConf.structured(_twin(params_class(cls), ep.name))  # a config node can be made of its params
-        except Exception as exc:  # a broken plugin must not stop the others
-            reg.failed[ep.name] = f"{type(exc).__name__}: {exc}"
-            if warn:
-                warnings.warn(f"tbexp: skipping source plugin {ep.name!r} ({ep.value}): {reg.failed[ep.name]}",
-                              RuntimeWarning, stacklevel=2)
-            continue
-        reg.entries[ep.name] = SourceEntry(ep.name, cls, ep.value, dist)
+    OmegaConf.structured(_twin(params_class(cls), name))  # a config node can be made of its params
+    return cls
+
+
+def discover(eps=None, *, warn: bool = True) -> SourceRegistry:
+    """Load every source class of the entry-point group (or of ``eps``) into a registry
+    (:func:`tbexp.plugins.discover`: the mechanism the analyzers use too)."""
+    reg = _discover(GROUP, "source", _check, eps, make=SourceEntry, warn=warn, registry=SourceRegistry())
+    assert isinstance(reg, SourceRegistry)
     return reg
 
 
@@ -183,8 +178,8 @@ def schema_of(source_cfg: Any) -> type | None:
     """The node dataclass of the source a config mapping names (``None``: no such source)."""
     if not isinstance(source_cfg, Mapping):
         return None
-    entry = registry().entries.get(str(source_cfg.get("name", "simulated")))
-    return None if entry is None else config_node(entry.name)
+    key = str(source_cfg.get("name", "simulated"))
+    return None if registry().find(key) is None else config_node(key)
 
 
 # --- a mapping -> a params instance --------------------------------------------------------
@@ -269,8 +264,9 @@ def make_source(source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], *, r
     The source receives ``source_cfg`` validated and completed: its name plus every field of
     its params dataclass (the defaults filled in).
     """
-    entry = registry().get(source_cfg.get("name", "simulated"))
-    params = build_params(entry.name, source_cfg)
+    key = str(source_cfg.get("name", "simulated"))
+    entry = registry().get(key)
+    params = build_params(key, source_cfg)
     full = {"name": entry.name, **dataclasses.asdict(params)}
     return entry.cls(source_cfg=full, case_cfg=dict(case_cfg), repeats=int(repeats), seed=int(seed))
 

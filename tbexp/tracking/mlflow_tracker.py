@@ -16,21 +16,21 @@ description in ``mlflow.note.content``); see ``docs/mlflow.md``:
 
 A job's runs are written at its end in one transaction on SQLite (:mod:`.bulk`); its case
 run is opened when the work starts (true duration) and closed FINISHED / FAILED / KILLED.
-Logging is idempotent per job (the case run carries the job's key).
+Logging is idempotent per job (the case run carries the job's key); the runs are prepared
+for the store by :mod:`._job_runs`.
 """
 
 from __future__ import annotations
 
-import getpass
 import os
 import sys
 import tempfile
-import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from ._job_runs import PARAM_MAX, TAG_MAX, ms, prepare_runs, source_tags
 from ._mlflow import (
     EXPERIMENT_KIND,
     TAG_COMPLETE,
@@ -57,7 +57,6 @@ from .bulk import (
     batches,
     insert_runs_api,
     insert_runs_sqlalchemy,
-    new_run_id,
     supports_bulk,
     tracking_store,
 )
@@ -79,34 +78,6 @@ __all__ = [
     "TrackingUnavailable",
     "TAG_KIND", "TAG_JOB_KEY", "TAG_COMPLETE", "TAG_SWEEP_KEY", "TAG_SUMMARY", "TAG_OUTCOME", "TAG_SUPERSEDED",
 ]
-
-PARAM_MAX, TAG_MAX = 6000, 8000
-
-
-def _ms(t: float | None) -> int:
-    return int(1000 * (time.time() if t is None else t))
-
-
-def source_tags() -> dict[str, str]:
-    """MLflow's standard source tags: what ran, from which commit, by whom."""
-    commit = git_commit()
-    tags = {
-        "mlflow.source.name": "tbexp",
-        "tbexp.command": " ".join(["tbexp", *sys.argv[1:]])[:4000],
-        "mlflow.source.type": "LOCAL",
-        "mlflow.user": _user(),
-    }
-    if commit != "unknown":
-        tags["mlflow.source.git.commit"] = commit.removesuffix("-dirty")
-        tags["tbexp.git_dirty"] = str(commit.endswith("-dirty")).lower()
-    return tags
-
-
-def _user() -> str:
-    try:
-        return getpass.getuser()
-    except Exception:  # pragma: no cover - no passwd entry in a container
-        return os.environ.get("USER", "unknown")
 
 
 class _Handle:
@@ -222,14 +193,14 @@ class MlflowTracker:
         t = {**source_tags(), **{k: str(v)[:TAG_MAX] for k, v in tags.items()}}
         if parent:
             t["mlflow.parentRunId"] = parent
-        run = retry(self.client.create_run, self.experiment_id, start_time=_ms(start_time), tags=t, run_name=name)
+        run = retry(self.client.create_run, self.experiment_id, start_time=ms(start_time), tags=t, run_name=name)
         return run.info.run_id
 
     def log(self, run_id: str, metrics: Mapping[str, float] | None = None, params: Mapping[str, Any] | None = None,
             tags: Mapping[str, Any] | None = None) -> None:
         pr = PreparedRun(run_id, "", {k: str(v)[:TAG_MAX] for k, v in (tags or {}).items()},
                          {k: str(v)[:PARAM_MAX] for k, v in (params or {}).items()},
-                         [(k, float(v), _ms(None), 0) for k, v in (metrics or {}).items()], "", 0, 0)
+                         [(k, float(v), ms(None), 0) for k, v in (metrics or {}).items()], "", 0, 0)
         for bm, bp, bt in batches(pr):
             retry(self.client.log_batch, run_id, metrics=bm, params=bp, tags=bt)
 
@@ -360,26 +331,7 @@ class MlflowTracker:
             found = self.find_job(job.job_key, parent, force=force)
             if found:
                 return found
-        now = time.time()
-        ids = {r.key: new_run_id() for r in job.runs}
-        if root_run_id is not None:
-            ids[job.root.key] = root_run_id
-        src = source_tags()
-        prepared = []
-        for r in job.runs:
-            # the root goes under the job's parent; other runs without a parent are top level (flat)
-            parent_id = ids[r.parent] if r.parent is not None else (parent if r is job.root else None)
-            tags = {**src, **{k: str(v)[:TAG_MAX] for k, v in r.tags.items()}}
-            tags = {k: v.replace("{case_run}", ids[job.root.key]) for k, v in tags.items()}
-            if parent_id:
-                tags["mlflow.parentRunId"] = parent_id
-            end = _ms(r.end_time if r.end_time is not None else now)
-            metrics = [(k, float(v), end, 0) for k, v in r.metrics.items()]
-            metrics += [(k, float(v), end, int(s)) for k, pts in r.series.items() for s, v in pts]
-            pr = PreparedRun(ids[r.key], r.name, tags, {k: str(v)[:PARAM_MAX] for k, v in r.params.items()},
-                             metrics, r.status, _ms(r.start_time if r.start_time is not None else now), end,
-                             user=src["mlflow.user"])
-            prepared.append(pr)
+        ids, prepared = prepare_runs(job, parent, root_run_id)
         root = prepared[0]
         root.tags[TAG_JOB_KEY] = job.job_key
         if root_run_id is not None:

@@ -21,6 +21,7 @@ import math
 import cv2
 import numpy as np
 
+from ._trajectory import AutoTrack, predict
 from .look import normalise_brightness
 from .match import reduce_block
 
@@ -146,9 +147,8 @@ def wants_motion(det) -> bool:
 
 
 def track_by_motion(fp, det, n_stills: int = 4):
-    """Follow the bob by its difference from the look's median background (see the module); returns an :class:`~.track.AutoTrack`."""
+    """Follow the bob by its difference from the look's median background (see the module); returns an :class:`~._trajectory.AutoTrack`."""
     from ._track_start import as_luma
-    from .track import AutoTrack, _predict
 
     info = fp.info
     f = det.factor
@@ -181,7 +181,7 @@ def track_by_motion(fp, det, n_stills: int = 4):
             if thr is None:
                 noise = np.abs(red[::2, ::2] - bg[::2, ::2])
                 thr = max(6.0 * 1.4826 * float(np.median(noise)), 6.0)
-            px, py, speed = _predict(hist, k) if hist else (det.x, det.y, v_fast)
+            px, py, speed = predict(hist, k) if hist else (det.x, det.y, v_fast)
             if len(hist) < 3:  # no velocity yet: the mover's fastest motion bounds the search
                 speed = max(speed, v_fast)
             rx, ry = (px - 0.5 * (f - 1)) / f, (py - 0.5 * (f - 1)) / f

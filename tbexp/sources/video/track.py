@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -44,8 +43,9 @@ from ..errors import TrackLostError
 from ._rod import PivotEstimate, TurningTemplate, bob_on_rod, static_lookalikes
 from ._track_motion import CameraPath, track_by_motion, wants_motion
 from ._track_start import as_luma, look, start
-from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
-from .io import FramePass, StreamReport, VideoInfo, with_opencv_threads
+from ._trajectory import AutoTrack, predict
+from .detect import DETECT_SECONDS, DETECT_SIZE
+from .io import FramePass, with_opencv_threads
 from .locate import jitter, silhouette_near
 from .match import Matcher, match_near
 
@@ -74,91 +74,6 @@ BRIGHTNESS_ROWS = 16
 #: A silhouette found near the prediction is taken without a template search if the template
 #: placed on it correlates at least this well (and at least ``min_score``).
 FAST_SCORE = 0.5
-
-
-@dataclass(frozen=True)
-class AutoTrack:
-    """The bob's pixel trajectory, frame by frame, from :func:`track_auto`.
-
-    Attributes
-    ----------
-    info:
-        The video header.
-    frames:
-        Frame numbers of the track (from the detection's first frame to the last).
-    x_px, y_px:
-        Template centre per frame (px, displayed image coordinates); ``nan`` in gaps.
-    score:
-        Match confidence per frame (normalised cross-correlation peak, 0…1).
-    times_ms:
-        The container's timestamp of each frame of the track (ms).
-    brightness:
-        Mean luma of each frame (for the flicker report).
-    detection:
-        What the background model found.
-    factor:
-        Working-scale reduction (px per working px).
-    template:
-        The bob's template (working scale).
-    research:
-        Frames where the search had to be widened (re-detection).
-    stills:
-        A few full frames (luma) kept for the contact sheet: frame → image.
-    localisation:
-        ``"silhouette"`` (each match moved to the bob's silhouette centre) or
-        ``"template"`` (the template match itself): the silhouette if its frame-to-frame
-        jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's;
-        ``"motion"``: a small, fast bob among other movers, by its motion (:mod:`._track_motion`).
-    camera:
-        When the camera moves (:class:`~._track_motion.CameraPath`): each frame's transform
-        (2x3, px) from the scene (the static background) to the frame; ``x_px, y_px`` are
-        then in the scene's px (the bob about a fixed pivot), ``x_image, y_image`` in the
-        frame's. ``None``: a fixed camera.
-    stream:
-        The decoded frames against the header (:class:`~.io.StreamReport`: frame count,
-        rate, repeated frames, one line per finding).
-    """
-
-    info: VideoInfo
-    frames: np.ndarray
-    x_px: np.ndarray
-    y_px: np.ndarray
-    score: np.ndarray
-    times_ms: np.ndarray
-    brightness: np.ndarray
-    detection: Detection
-    factor: int
-    template: np.ndarray
-    research: np.ndarray
-    stills: dict = field(default_factory=dict)
-    localisation: str = "template"
-    camera: np.ndarray | None = None
-    x_image: np.ndarray | None = None
-    y_image: np.ndarray | None = None
-
-    @property
-    def camera_shift_px(self) -> float:
-        """The camera's largest displacement from the scene over the clip (px; 0 if it was not followed)."""
-        if self.camera is None or not len(self.camera):
-            return 0.0
-        return float(np.max(np.hypot(self.camera[:, 0, 2], self.camera[:, 1, 2])))
-    stream: StreamReport | None = None
-
-    @property
-    def gaps(self) -> list[tuple[int, int]]:
-        """``(first, last)`` frame numbers of each run of frames where the bob was not found."""
-        bad = ~np.isfinite(self.x_px)
-        out, k = [], 0
-        while k < bad.size:
-            if bad[k]:
-                j = k
-                while j + 1 < bad.size and bad[j + 1]:
-                    j += 1
-                out.append((int(self.frames[k]), int(self.frames[j])))
-                k = j + 1
-            else:
-                k += 1
-        return out
 
 
 def _mean_brightness(luma: np.ndarray, rows: slice) -> float:
@@ -282,18 +197,6 @@ def _early_localisation(xs: np.ndarray, ys: np.ndarray, xt: np.ndarray, yt: np.n
     if j_sil < EARLY_RATIO * j_tpl:
         return "silhouette"
     return "template" if j_sil >= SILHOUETTE_JITTER_RATIO * j_tpl else "both"
-
-
-def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
-    """Constant-acceleration extrapolation to frame ``k``; also the speed (px/frame)."""
-    if len(hist) >= 3 and hist[-1][0] - hist[-3][0] == 2 and k - hist[-1][0] == 1:
-        (_, x1, y1), (_, x2, y2), (_, x3, y3) = hist[-1], hist[-2], hist[-3]
-        return 3 * x1 - 3 * x2 + x3, 3 * y1 - 3 * y2 + y3, math.hypot(x1 - x2, y1 - y2)
-    if len(hist) >= 2:
-        (k1, x1, y1), (k2, x2, y2) = hist[-1], hist[-2]
-        vx, vy = (x1 - x2) / (k1 - k2), (y1 - y2) / (k1 - k2)
-        return x1 + vx * (k - k1), y1 + vy * (k - k1), math.hypot(vx, vy)
-    return hist[-1][1], hist[-1][2], 0.0
 
 
 def _check_lost(x: np.ndarray, frames, min_score: float, path: str) -> None:
@@ -425,7 +328,7 @@ def track_auto(
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
-                pred = pivot.predict(hist, k) or _predict(hist, k)
+                pred = pivot.predict(hist, k) or predict(hist, k)
                 if pivot.centre is not None and turning is not None:
                     if turning.angle0 is None:
                         turning.angle0 = pivot.angle(det.x, det.y)
