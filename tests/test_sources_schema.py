@@ -188,3 +188,27 @@ def test_a_source_whose_params_the_config_cannot_hold_is_skipped_with_a_warning(
     with pytest.warns(RuntimeWarning, match=r"skipping source plugin 'odd'"):
         reg = discover([EP()])
     assert "odd" not in reg.entries and "odd" in reg.failed
+
+
+def test_two_sources_with_one_name_warn_the_builtin_keeps_it_and_the_other_is_reached_by_its_distribution():
+    from importlib.metadata import entry_points
+
+    from tbexp.sources.params import SimulatedParams
+
+    class OtherSimulated:  # a plugin's source that took a built-in's name
+        name, params = "simulated", None
+
+    class EP:
+        name, value = "simulated", "tbexp_other:OtherSimulated"
+        dist = type("Dist", (), {"name": "tbexp-other", "version": "1.0"})()
+
+        def load(self):
+            return OtherSimulated
+
+    with pytest.warns(RuntimeWarning, match=r"2 sources are named 'simulated': .*'simulated' is tbexp:simulated, "
+                                            r"use 'tbexp-other:simulated' for the other"):
+        reg = discover([EP(), *entry_points(group="tbexp.sources")])  # the plugin first: the order does not matter
+    assert reg.get("simulated").params is SimulatedParams and reg.entries["simulated"].builtin
+    assert reg.get("tbexp-other:simulated").cls is OtherSimulated
+    with pytest.raises(ConfigError, match=r"source\.name = 'tbexp-other:simulatd': unknown source"):
+        reg.get("tbexp-other:simulatd")
