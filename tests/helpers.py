@@ -1,8 +1,11 @@
-"""Helpers shared by the framework tests: composing the real Hydra config."""
+"""Helpers shared by the framework tests: composing the real Hydra config, running `tbexp` in a subprocess."""
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
@@ -36,6 +39,27 @@ def subprocess_env(**extra) -> dict:
     env.pop("MLFLOW_TRACKING_URI", None)
     env.update(extra)
     return env
+
+
+#: the `tbexp` command as a subprocess runs it (this interpreter, the package on its path)
+TBEXP = [sys.executable, "-m", "tbexp.cli"]
+
+
+def run_tbexp(*args: str, cwd: Path, env: Mapping[str, str] | None = None, timeout: float = 600,
+              check: bool = False) -> subprocess.CompletedProcess:
+    """Run ``tbexp ARGS`` (``python -m tbexp.cli``) in ``cwd``, its output captured as text.
+
+    The environment is :func:`subprocess_env` (no ``MLFLOW_TRACKING_URI``, and no
+    ``HYDRA_FULL_ERROR``, from outside: the messages are the user's) plus ``env``; with
+    ``check`` the exit status must be 0 (else the tails of stdout and stderr are the message).
+    """
+    e = subprocess_env()
+    e.pop("HYDRA_FULL_ERROR", None)
+    e.update(env or {})
+    out = subprocess.run([*TBEXP, *args], cwd=cwd, env=e, capture_output=True, text=True, timeout=timeout)
+    if check:
+        assert out.returncode == 0, (out.stdout[-2000:], out.stderr[-4000:])
+    return out
 
 
 def cached_count(runs: Path) -> int:

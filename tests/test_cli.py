@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 from helpers import compose_cfg
+from helpers import run_tbexp as tbexp
 from omegaconf import OmegaConf
 
 from tbexp import errors
@@ -18,15 +17,6 @@ from tbexp.cli._keys import check_keys
 from tbexp.cli._report import exit_code, one_line
 from tbexp.cli.app import combine_codes, job_count
 from tbexp.progress import stage
-
-
-def tbexp(*args: str, cwd: Path, env: dict | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
-    e = dict(os.environ)
-    e.pop("MLFLOW_TRACKING_URI", None)
-    e.pop("HYDRA_FULL_ERROR", None)
-    e.update(env or {})
-    return subprocess.run([sys.executable, "-m", "tbexp.cli", *args], cwd=cwd, env=e, capture_output=True,
-                          text=True, timeout=timeout)
 
 
 def error_lines(stderr: str) -> list[str]:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 from conftest import READY_BUDGET
-from helpers import USER_CASE, subprocess_env
+from helpers import TBEXP, USER_CASE, subprocess_env
 from mlflow.tracking import MlflowClient
 
 from tbexp.cli import memo_candidate
@@ -28,7 +28,7 @@ HIT = "nothing changed since"
 
 def tbexp(tmp_path: Path, *extra: str, env: dict | None = None, prog: list[str] | None = None):
     """``tbexp --debug -m ...`` in ``tmp_path`` with the runs folder ``tmp_path/runs``."""
-    cmd = [*(prog or [sys.executable, "-m", "tbexp.cli"]), "--debug", *SWEEP, f"runs_dir={tmp_path / 'runs'}", *extra]
+    cmd = [*(prog or TBEXP), "--debug", *SWEEP, f"runs_dir={tmp_path / 'runs'}", *extra]
     return subprocess.run(cmd, cwd=tmp_path, env=subprocess_env(**(env or {})), capture_output=True, text=True,
                           timeout=READY_BUDGET)
 
@@ -166,7 +166,7 @@ def test_the_joblib_launcher_writes_a_memo_and_a_rerun_hits(tmp_path):
 
 
 def test_the_optuna_sweeper_writes_no_memo(tmp_path):
-    cmd = [sys.executable, "-m", "tbexp.cli", "--debug", "-m", "+experiment=optimize_case3",
+    cmd = [*TBEXP, "--debug", "-m", "+experiment=optimize_case3",
            "hydra.sweeper.n_trials=1", "hydra/launcher=basic", "hydra.sweeper.n_jobs=1",
            f"runs_dir={tmp_path / 'runs'}", "source.duration=40", "case.angles_deg=[3.0,6.0]", "progress=false"]
     out = subprocess.run(cmd, cwd=tmp_path, env=subprocess_env(), capture_output=True, text=True,

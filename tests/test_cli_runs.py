@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
-from helpers import cached_count, interrupt_after_first_result
+from helpers import TBEXP, cached_count, interrupt_after_first_result
 from test_cli import error_lines, tbexp
 
 BASE = ["case=case2", "repeats=1", "tracking=none", "figures.enabled=false"]
@@ -118,7 +117,7 @@ def test_a_parallel_multirun_exit_code_counts_the_jobs_of_every_worker(launcher,
 def test_ctrl_c_exits_130_and_keeps_the_completed_tests(tmp_path):
     # 400 tests of 600 s records: several seconds of work after the first result, so the signal
     # lands mid-run even on an idle machine (40 tests of 120 s all finished within 0.4 s of it)
-    cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=400", "case.angles_deg=[3.3]", "tracking=none",
+    cmd = [*TBEXP, "case=case2", "repeats=400", "case.angles_deg=[3.3]", "tracking=none",
            "source.duration=600", "figures.enabled=false", f"runs_dir={tmp_path / 'runs'}"]
     proc, err = interrupt_after_first_result(cmd, tmp_path, tmp_path / "runs")
     assert proc.returncode == 130, err

@@ -13,7 +13,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -29,6 +28,7 @@ from cluster_services import (
     wait_for,
 )
 from conftest import READY_BUDGET, alive
+from helpers import TBEXP, run_tbexp
 from mlflow.tracking import MlflowClient
 
 pytestmark = [pytest.mark.integration, pytest.mark.cluster]
@@ -70,8 +70,7 @@ def _env(extra: dict | None = None) -> dict:
 
 
 def _tbexp(args, cwd: Path, env_extra: dict | None = None, timeout: float = 1800) -> subprocess.CompletedProcess:
-    out = subprocess.run([sys.executable, "-m", "tbexp.cli", *args], env=_env(env_extra), cwd=cwd,
-                         capture_output=True, text=True, timeout=timeout)
+    out = run_tbexp(*args, cwd=cwd, env=env_extra, timeout=timeout)
     (cwd / f"tbexp-{time.monotonic_ns()}.log").write_text(out.stdout + "\n--- stderr ---\n" + out.stderr)
     return out
 
@@ -183,7 +182,7 @@ def test_a_cancelled_slurm_job_then_the_same_command_logs_every_test_once_and_no
             *SLURM, f"runs_dir={tmp_path / 'runs'}", "tracking.experiment=cancel", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
     client = MlflowClient(tracking_uri=services["url"])
     with open(tmp_path / "first.log", "w") as log:
-        sweep = subprocess.Popen([sys.executable, "-m", "tbexp.cli", *args], env=_env(env), cwd=tmp_path,
+        sweep = subprocess.Popen([*TBEXP, *args], env=_env(env), cwd=tmp_path,
                                  stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         def running_case():

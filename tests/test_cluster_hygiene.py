@@ -9,11 +9,11 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from conftest import READY_BUDGET, default_sigint, wait_until
+from helpers import TBEXP
 
 pytestmark = pytest.mark.integration
 
@@ -44,7 +44,7 @@ def _interrupt_sweep(launcher: list[str], tmp_path: Path, sig: int, env: dict | 
     e = dict(os.environ)
     e.pop("MLFLOW_TRACKING_URI", None)
     e.update(env or {})
-    cmd = [sys.executable, "-m", "tbexp.cli", *HEAVY, *launcher, f"runs_dir={tmp_path / 'runs'}",
+    cmd = [*TBEXP, *HEAVY, *launcher, f"runs_dir={tmp_path / 'runs'}",
            "tracking.experiment=hygiene", f"hydra.sweep.dir={sweep_dir}"]
     with open(tmp_path / "sweep.log", "w") as log:
         proc = subprocess.Popen(cmd, cwd=tmp_path, env=e, stdout=log, stderr=subprocess.STDOUT,

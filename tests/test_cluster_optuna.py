@@ -12,7 +12,6 @@ from __future__ import annotations
 import os
 import shlex
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from cluster_services import (
     wait_for,
 )
 from conftest import READY_BUDGET, alive
+from helpers import TBEXP
 
 pytestmark = [pytest.mark.integration, pytest.mark.cluster]
 
@@ -55,7 +55,7 @@ def services(tmp_path_factory):
 
 def worker_command(study: str, n_trials: int, runs: Path, storage: str, tracking: str) -> str:
     """The shell command of one worker (``%a``-free: the sweep folder uses SLURM_ARRAY_TASK_ID)."""
-    args = [sys.executable, "-m", "tbexp.cli", *DESIGN, f"hydra.sweeper.n_trials={n_trials}",
+    args = [*TBEXP, *DESIGN, f"hydra.sweeper.n_trials={n_trials}",
             f"hydra.sweeper.study_name={study}", f"hydra.sweeper.storage={storage}", f"tracking.uri={tracking}",
             f"tracking.experiment={study}", f"runs_dir={runs}",
             f"hydra.sweep.dir={runs.parent / 'sweeps' / study}/${{oc.env:SLURM_ARRAY_TASK_ID}}"]

@@ -1,13 +1,10 @@
 """The video and csv sources: a study on disk, run by the framework, failures recorded."""
 
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from helpers import compose_cfg
+from helpers import compose_cfg, run_tbexp
 from mlflow.tracking import MlflowClient
 
 import tbexp
@@ -81,12 +78,8 @@ def test_video_study_from_the_command_line_reaches_mlflow(tmp_path):
     render_video(rec, d / "rep01.mp4", resolution=(1280, 320), subframes=2, seed=3)
     (d / "rep02.mp4").write_bytes(b"this is not a video")
     runs = tmp_path / "runs"
-    env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)
-    cmd = [sys.executable, "-m", "tbexp.cli", "source=video", f"source.root={root}", "case=case2",
-           "figures.curve_points=2", "progress=false", f"runs_dir={runs}", "tracking.experiment=video",
-           f"hydra.run.dir={tmp_path / 'h'}"]
-    out = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    out = run_tbexp("source=video", f"source.root={root}", "case=case2", "figures.curve_points=2", "progress=false",
+                    f"runs_dir={runs}", "tracking.experiment=video", f"hydra.run.dir={tmp_path / 'h'}", cwd=tmp_path)
     assert out.returncode == 3, out.stderr[-3000:]  # finished, one test failed (exit-code contract)
     assert "rep02.mp4" in out.stdout  # the bad file is reported, the study went on
     client = MlflowClient(tracking_uri=f"sqlite:///{runs / 'mlflow.db'}")

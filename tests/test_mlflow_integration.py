@@ -2,11 +2,11 @@
 
 import os
 import subprocess
-import sys
 
 import pytest
 from conftest import free_port as _free_port
 from conftest import start_mlflow_server
+from helpers import TBEXP, run_tbexp
 from mlflow.tracking import MlflowClient
 
 pytestmark = pytest.mark.integration
@@ -15,13 +15,7 @@ SMALL = ["repeats=2", "source.duration=40", "figures.curve_points=3", "progress=
 
 
 def _tbexp(args, tmp_path, env_extra=None, timeout=600):
-    env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)
-    env.update(env_extra or {})
-    cmd = [sys.executable, "-m", "tbexp.cli", *args]
-    out = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=timeout)
-    assert out.returncode == 0, (out.stdout[-2000:], out.stderr[-4000:])
-    return out
+    return run_tbexp(*args, cwd=tmp_path, env=env_extra, timeout=timeout, check=True)
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +54,7 @@ def test_a_sweep_logs_over_http_to_a_real_tracking_server(mlflow_server, tmp_pat
 def test_a_multirun_against_an_unreachable_server_fails_before_any_work(tmp_path):
     port = _free_port()
     env = dict(os.environ, MLFLOW_TRACKING_URI=f"http://127.0.0.1:{port}")
-    cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", *SMALL, f"runs_dir={tmp_path / 'runs'}",
+    cmd = [*TBEXP, "case=case2", *SMALL, f"runs_dir={tmp_path / 'runs'}",
            f"hydra.run.dir={tmp_path / 'h'}"]
     out = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert out.returncode != 0

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from fixtures.plugin_packages import pip_install, write_package
+from helpers import TBEXP, run_tbexp
 from mlflow.tracking import MlflowClient
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,8 +29,7 @@ def _env(site=None):
 
 
 def _tbexp(args, cwd, site=None, timeout=600):
-    cmd = [sys.executable, "-m", "tbexp.cli", *args]
-    return subprocess.run(cmd, env=_env(site), cwd=cwd, capture_output=True, text=True, timeout=timeout)
+    return run_tbexp(*args, cwd=cwd, env=None if site is None else {"PYTHONPATH": str(site)}, timeout=timeout)
 
 
 def _case_runs(runs: Path, experiment="plugins"):
@@ -178,7 +178,7 @@ def test_a_plugin_runs_alone_with_its_parameter_and_a_change_anywhere_in_its_pac
 
 
 def test_the_new_analyzer_template_installs_lists_and_passes_its_own_test(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "tbexp.cli", "new-analyzer", "peak_ratio", "--dir", str(tmp_path)],
+    out = subprocess.run([*TBEXP, "new-analyzer", "peak_ratio", "--dir", str(tmp_path)],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     pkg = tmp_path / "tbexp-peak-ratio"

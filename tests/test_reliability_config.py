@@ -1,11 +1,8 @@
 """Validation up front: every bad value is one line naming its key, before any test or MLflow call."""
 
-import os
-import subprocess
-import sys
 
 import pytest
-from helpers import SMALL, compose_cfg
+from helpers import SMALL, compose_cfg, run_tbexp
 
 from tbexp.errors import ConfigError
 from tbexp.experiment.job import run_job, summary_text
@@ -95,11 +92,8 @@ def test_a_measured_source_without_its_folder_is_rejected_naming_the_key(tmp_pat
 
 def test_the_command_line_rejects_a_bad_source_before_running_any_test(tmp_path):
     """The issue's repro: `tbexp case=case2 source.duration=-1` ran all 80 tests, then logged 80 failed runs."""
-    env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)
-    out = subprocess.run([sys.executable, "-m", "tbexp.cli", "case=case2", "source.duration=-1", "progress=false",
-                          f"runs_dir={tmp_path / 'runs'}", f"hydra.run.dir={tmp_path / 'h'}"],
-                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    out = run_tbexp("case=case2", "source.duration=-1", "progress=false", f"runs_dir={tmp_path / 'runs'}",
+                    f"hydra.run.dir={tmp_path / 'h'}", cwd=tmp_path)
     assert out.returncode != 0
     assert "source.duration = -1.0 s: must be a finite number > 0 s" in out.stderr
     assert not list((tmp_path / "runs").glob("cache/tests/*/*/result.json"))
@@ -107,11 +101,8 @@ def test_the_command_line_rejects_a_bad_source_before_running_any_test(tmp_path)
 
 
 def test_a_multirun_with_one_bad_job_runs_none_of_its_jobs(tmp_path):
-    env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)
-    out = subprocess.run([sys.executable, "-m", "tbexp.cli", "-m", "case=case2", "source.duration=40,-1", "repeats=1",
-                          "progress=false", f"runs_dir={tmp_path / 'runs'}", f"hydra.sweep.dir={tmp_path / 'sw'}"],
-                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    out = run_tbexp("-m", "case=case2", "source.duration=40,-1", "repeats=1", "progress=false",
+                    f"runs_dir={tmp_path / 'runs'}", f"hydra.sweep.dir={tmp_path / 'sw'}", cwd=tmp_path)
     assert out.returncode != 0
     assert "job 1 (case=case2 source.duration=-1" in out.stderr and "source.duration = -1.0 s" in out.stderr
     assert not list((tmp_path / "runs").glob("cache/tests/*/*/result.json"))  # job 0, valid, did not run either

@@ -19,7 +19,7 @@ from conftest import (
     start_mlflow_server,
     wait_until,
 )
-from helpers import cached_count, subprocess_env
+from helpers import TBEXP, cached_count, subprocess_env
 from mlflow.tracking import MlflowClient
 
 pytestmark = pytest.mark.integration
@@ -46,7 +46,7 @@ def test_a_signal_mid_sweep_then_a_rerun_logs_every_test_once_and_leaves_no_run_
     # 2 cases x 2 angles x 30 repeats of 600 s records: seconds of work after the third result,
     # so the signal lands mid-sweep (12 tests of 60 s were all done within milliseconds of it)
     repeats = 30
-    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case2,case3", "case.angles_deg=[3.3,6.9]",
+    cmd = [*TBEXP, "-m", "case=case2,case3", "case.angles_deg=[3.3,6.9]",
            f"repeats={repeats}", "source.duration=600", "figures.curve_points=2", "progress=false", "workers=2",
            f"runs_dir={runs}",
            "tracking.experiment=signalled", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
@@ -91,7 +91,7 @@ def test_the_disk_filling_up_during_mlflow_logging_keeps_every_result_and_a_reru
     try:
         runs = tmp_path / "runs"  # the cache has room; only the MLflow store fills up
         uri = f"sqlite:///{small / 'mlflow.db'}"
-        cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "case.angles_deg=[3.3,8.6]", "repeats=8",
+        cmd = [*TBEXP, "case=case2", "case.angles_deg=[3.3,8.6]", "repeats=8",
                "source.duration=40", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
                f"tracking.uri={uri}", "tracking.experiment=full", f"hydra.run.dir={tmp_path / 'h'}"]
         out = _run(cmd, tmp_path, _env())
@@ -115,7 +115,7 @@ def test_the_server_dying_mid_job_under_joblib_with_4_workers_loses_nothing_and_
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case2,case3", "seed=1,2", "case.angles_deg=[3.3,6.9]",
+    cmd = [*TBEXP, "-m", "case=case2,case3", "seed=1,2", "case.angles_deg=[3.3,6.9]",
            "repeats=2", "source.duration=60", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=died", "hydra/launcher=joblib", "hydra.launcher.n_jobs=4",
            f"hydra.sweep.dir={tmp_path / 'sweep'}"]
@@ -154,7 +154,7 @@ def test_two_sweeps_sharing_a_hydra_sweep_dir_keep_their_stores_apart(tmp_path):
     procs = {}
     for name in ("A", "B"):
         runs = tmp_path / name
-        cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2",
+        cmd = [*TBEXP, "-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2",
                "source.duration=40", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
                "tracking.experiment=shared", f"hydra.sweep.dir={shared}"]
         procs[name] = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -2,11 +2,10 @@
 
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-from helpers import compose_cfg
+from helpers import TBEXP, compose_cfg
 
 from tbexp.errors import ConfigError
 from tbexp.experiment.results import ResultStore, TestResult
@@ -34,7 +33,7 @@ def test_a_hostile_multirun_writes_nothing_outside_runs_dir(tmp_path):
     env = dict(os.environ)
     env.pop("MLFLOW_TRACKING_URI", None)
     out = subprocess.run(
-        [sys.executable, "-m", "tbexp.cli", "-m", f"case.name=../../x,{absolute},a/../../../../../../../../y", "repeats=1",
+        [*TBEXP, "-m", f"case.name=../../x,{absolute},a/../../../../../../../../y", "repeats=1",
          "source.duration=10", "progress=false", f"runs_dir={runs}"],
         cwd=work, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode != 0

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from conftest import READY_BUDGET, alive, descendants, group_members, kill_group, start_mlflow_server, wait_until
+from helpers import TBEXP
 from mlflow.tracking import MlflowClient
 
 from tbexp.errors import StoreError
@@ -124,7 +125,7 @@ def _tests_logged(runs: Path, experiment: str):
 def test_kill_9_under_the_joblib_launcher_then_an_immediate_rerun_logs_every_test_once(tmp_path):
     """The issue's repro: loky workers outlived the killed launcher; 336 test runs for 256 tests."""
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case1,case2,case3", "case.angles_deg=[3.3,6.9]",
+    cmd = [*TBEXP, "-m", "case=case1,case2,case3", "case.angles_deg=[3.3,6.9]",
            "repeats=2", "source.duration=60", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=joblib-kill", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
            f"hydra.sweep.dir={tmp_path / 'sweep'}"]
@@ -155,7 +156,7 @@ def test_two_processes_running_the_same_job_never_log_it_twice(tmp_path):
     runs = tmp_path / "runs"
     args = ["case=case3", "case.angles_deg=[3.3,6.9]", "repeats=3", "source.duration=60", "figures.curve_points=2",
             "progress=false", f"runs_dir={runs}", "tracking.experiment=twice"]
-    procs = [subprocess.Popen([sys.executable, "-m", "tbexp.cli", *args, f"hydra.run.dir={tmp_path / f'h{i}'}"],
+    procs = [subprocess.Popen([*TBEXP, *args, f"hydra.run.dir={tmp_path / f'h{i}'}"],
                               cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                               start_new_session=True) for i in range(2)]
     try:

@@ -4,12 +4,11 @@ import json
 import os
 import sqlite3
 import subprocess
-import sys
 from collections import Counter
 from pathlib import Path
 
 import pytest
-from helpers import SMALL, compose_cfg
+from helpers import SMALL, compose_cfg, run_tbexp
 from mlflow.tracking import MlflowClient
 
 from tbexp.errors import StoreError
@@ -29,11 +28,7 @@ def _env():
 
 
 def _tbexp(args, cwd, check=True):
-    out = subprocess.run([sys.executable, "-m", "tbexp.cli", *args], cwd=cwd, env=_env(), capture_output=True,
-                         text=True, timeout=600)
-    if check:
-        assert out.returncode == 0, (out.stdout[-2000:], out.stderr[-3000:])
-    return out
+    return run_tbexp(*args, cwd=cwd, check=check)
 
 
 @pytest.fixture(scope="module")
@@ -97,11 +92,9 @@ def test_store_check_and_rebuild_relog_every_cached_test_into_a_fresh_store(logg
     runs = _copy_runs(logged, tmp_path / "runs")
     db = runs / "mlflow.db"
     os.truncate(db, db.stat().st_size // 3)
-    check = subprocess.run([sys.executable, "-m", "tbexp.cli", "store", "check", "--runs-dir", str(runs)],
-                           cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=600)
+    check = run_tbexp("store", "check", "--runs-dir", str(runs), cwd=tmp_path)
     assert check.returncode == 2 and "is damaged" in check.stdout and "0 damaged" in check.stdout
-    rebuild = subprocess.run([sys.executable, "-m", "tbexp.cli", "store", "rebuild", "--runs-dir", str(runs)],
-                             cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=600)
+    rebuild = run_tbexp("store", "rebuild", "--runs-dir", str(runs), cwd=tmp_path)
     assert rebuild.returncode == 0, rebuild.stderr[-3000:]
     assert "1 job(s) relogged" in rebuild.stdout and list(runs.glob("mlflow.db.*.bak"))
     client = MlflowClient(tracking_uri=f"sqlite:///{db}")
@@ -120,8 +113,7 @@ def test_store_check_and_rebuild_relog_every_cached_test_into_a_fresh_store(logg
         key = (float(t.data.tags["theta0_deg"]), int(t.data.tags["repeat"]))
         if key in cached:
             assert t.data.metrics["bandwidth"] == cached[key]
-    again = subprocess.run([sys.executable, "-m", "tbexp.cli", "store", "check", "--runs-dir", str(runs)],
-                           cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=600)
+    again = run_tbexp("store", "check", "--runs-dir", str(runs), cwd=tmp_path)
     assert again.returncode == 0 and f"MLflow store {db}: ok" in again.stdout
 
 

@@ -7,14 +7,13 @@ with real plugins (``tests/fixtures``, installed as distribution metadata on ``P
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 from conftest import default_sigint, descendants, kill_group, wait_until
 from fixtures.plugin_packages import write_dist_info
-from helpers import cached_count, subprocess_env
+from helpers import TBEXP, cached_count, run_tbexp, subprocess_env
 from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
@@ -41,8 +40,7 @@ def _env(tmp_path, env=None):
 
 def _tbexp(args, tmp_path, *, env=None, timeout=600):
     e = _env(tmp_path, env)
-    return subprocess.run([sys.executable, "-m", "tbexp.cli", *args], cwd=tmp_path, env=e, capture_output=True,
-                          text=True, timeout=timeout)
+    return run_tbexp(*args, cwd=tmp_path, env={**(env or {}), "PYTHONPATH": e["PYTHONPATH"]}, timeout=timeout)
 
 
 def _runs(runs: Path, kind: str, view=ViewType.ACTIVE_ONLY):
@@ -119,7 +117,7 @@ def test_a_plugin_that_swallows_the_timeout_is_stopped_at_the_deadline_and_the_c
 
 def test_ctrl_c_ends_the_study_even_when_a_plugin_swallows_it(tmp_path):
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "tbexp.cli", *JOB, "repeats=2", "analyzers.run=[swallows]", "tracking.enabled=false",
+    cmd = [*TBEXP, *JOB, "repeats=2", "analyzers.run=[swallows]", "tracking.enabled=false",
            f"runs_dir={runs}", f"hydra.run.dir={tmp_path / 'h'}"]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, start_new_session=True, preexec_fn=default_sigint)
@@ -139,7 +137,7 @@ def test_ctrl_c_ends_the_study_even_when_a_plugin_swallows_it(tmp_path):
 def test_two_identical_sweeps_at_once_log_every_job_once_and_a_sweep_that_skipped_one_exits_5(tmp_path):
     runs = tmp_path / "runs"
     # the same command twice, from one folder, at once: the same Hydra sweep folder when started in one second
-    cmd = [sys.executable, "-m", "tbexp.cli", "-m", *JOB, "case.angles_deg=[3.3,8.6]", "seed=0,1",
+    cmd = [*TBEXP, "-m", *JOB, "case.angles_deg=[3.3,8.6]", "seed=0,1",
            f"runs_dir={runs}"]
     procs = [subprocess.Popen(cmd, cwd=tmp_path, env=_env(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, start_new_session=True) for _ in range(2)]
@@ -252,7 +250,7 @@ def test_a_disk_full_at_job_start_is_one_line_and_exit_2(tmp_path):
 def test_no_run_is_left_running_after_kill_9_and_a_rerun_not_even_a_deleted_one(tmp_path):
     runs = tmp_path / "runs"
     args = [*JOB, "case.angles_deg=[3.3,8.6]", "repeats=4", f"runs_dir={runs}", f"hydra.run.dir={tmp_path / 'h'}"]
-    proc = subprocess.Popen([sys.executable, "-m", "tbexp.cli", *args], cwd=tmp_path, env=_env(tmp_path),
+    proc = subprocess.Popen([*TBEXP, *args], cwd=tmp_path, env=_env(tmp_path),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         wait_until(lambda: cached_count(runs) >= 1 or proc.poll() is not None)

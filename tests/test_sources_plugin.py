@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from fixtures.plugin_packages import write_dist_info
-from helpers import SMALL, compose_cfg, subprocess_env
+from helpers import SMALL, compose_cfg, run_tbexp
 
 from tbexp.errors import ConfigError
 from tbexp.experiment.runner import prepare, run_study
@@ -48,9 +48,7 @@ def damped(tmp_path):
 
 
 def _tbexp(site: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    env = subprocess_env(PYTHONPATH=f"{site}:{TESTS}")
-    return subprocess.run([sys.executable, "-m", "tbexp.cli", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=600)
+    return run_tbexp(*args, cwd=cwd, env={"PYTHONPATH": f"{site}:{TESTS}"})
 
 
 def test_a_plugin_source_is_selected_by_its_group_option_and_takes_its_params(damped, tmp_path):

@@ -6,12 +6,11 @@ from __future__ import annotations
 import ast
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import SMALL, compose_cfg, subprocess_env
+from helpers import SMALL, compose_cfg, run_tbexp
 
 import tbexp
 from tbexp.errors import ConfigError
@@ -27,8 +26,7 @@ MEASURED = [o for o in FAST if not o.startswith("source.")]
 
 
 def _tbexp(cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tbexp.cli", *args, f"runs_dir={cwd / 'runs'}"], cwd=cwd,
-                          env=subprocess_env(), capture_output=True, text=True, timeout=600)
+    return run_tbexp(*args, f"runs_dir={cwd / 'runs'}", cwd=cwd)
 
 
 def _errors(out: subprocess.CompletedProcess) -> list[str]:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from conftest import READY_BUDGET, free_port, kill_group, start_mlflow_server, wait_until
-from helpers import SMALL, cached_count, compose_cfg, subprocess_env
+from helpers import SMALL, TBEXP, cached_count, compose_cfg, subprocess_env
 from mlflow.tracking import MlflowClient
 
 from tbexp.analyzers import AnalysisPlan, available_analyzers, load_analyzers
@@ -108,7 +108,7 @@ def test_kill_9_in_the_middle_of_a_sweep_then_a_rerun_logs_every_test_exactly_on
         proc.wait(timeout=READY_BUDGET)
     finally:
         kill_group(proc)
-    cmd = [sys.executable, "-m", "tbexp.cli", *args]
+    cmd = [*TBEXP, *args]
     done_before = _cached(runs)
     assert done_before == 8 + 4 + 3 < 8 + 4 + 8 + 4  # it really was interrupted, mid-job
     out = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
@@ -118,7 +118,7 @@ def test_kill_9_in_the_middle_of_a_sweep_then_a_rerun_logs_every_test_exactly_on
     assert len(ident) == 16 and set(ident.values()) == {1}
     # the same numbers as an uninterrupted sweep
     ref = tmp_path / "uninterrupted"
-    out = subprocess.run([sys.executable, "-m", "tbexp.cli", *_sweep_args(ref, tmp_path, "resume")], cwd=tmp_path,
+    out = subprocess.run([*TBEXP, *_sweep_args(ref, tmp_path, "resume")], cwd=tmp_path,
                          env=_env(), capture_output=True, text=True, timeout=READY_BUDGET)
     assert out.returncode == 0, out.stderr[-3000:]
     _, ref_angles = _test_runs(ref, "resume")
@@ -133,7 +133,7 @@ def test_kill_9_in_the_middle_of_a_sweep_then_a_rerun_logs_every_test_exactly_on
 @pytest.mark.integration
 def test_a_rerun_of_a_finished_sweep_logs_nothing_twice(tmp_path):
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2",
+    cmd = [*TBEXP, "-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2",
            "source.duration=40", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=twice", f"hydra.sweep.dir={tmp_path / 'sw'}"]
     for _ in range(2):  # the normal path both times (not the rerun memo, tests/test_cli_memo.py)
@@ -149,7 +149,7 @@ def test_mlflow_server_lost_mid_sweep_keeps_every_result_and_a_rerun_logs_them(t
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "tbexp.cli", "case=case3", "case.angles_deg=[3.3,6.9]", "repeats=4",
+    cmd = [*TBEXP, "case=case3", "case.angles_deg=[3.3,6.9]", "repeats=4",
            "source.duration=60", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=lost", f"hydra.run.dir={tmp_path / 'h'}"]
     with start_mlflow_server(tmp_path, port) as (_, srv):
@@ -214,7 +214,7 @@ def test_a_full_disk_is_a_clear_error_and_leaves_no_corrupted_result(tmp_path):
 @pytest.mark.integration
 def test_a_sweep_through_the_submitit_launcher_local_executor(tmp_path):
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2",
+    cmd = [*TBEXP, "-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2",
            "source.duration=40", "figures.curve_points=2", "progress=false", f"runs_dir={runs}",
            "tracking.experiment=submitit", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
            f"hydra.sweep.dir={tmp_path / 'sw'}"]

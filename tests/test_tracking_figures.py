@@ -6,7 +6,7 @@ import logging
 import sqlite3
 
 import pytest
-from helpers import SMALL, cached_count, compose_cfg, interrupt_after_first_result
+from helpers import SMALL, TBEXP, cached_count, compose_cfg, interrupt_after_first_result
 
 from tbexp.experiment import figure_process as fp_mod
 from tbexp.experiment.figure_process import FigureProcess, close_figure_process, draw_png, figure_process
@@ -99,11 +99,10 @@ def test_a_failing_fig4_is_reported_and_the_jobs_runs_are_kept(tmp_path, monkeyp
 def test_ctrl_c_with_the_figure_process_running_exits_130_keeps_the_tests_and_leaves_no_process(tmp_path):
     import os
     import signal
-    import sys
     import time
 
     # tracking and figures on (the helper is started before the tests); long records: the signal lands mid-run
-    cmd = [sys.executable, "-m", "tbexp.cli", "case=case2", "repeats=400", "case.angles_deg=[3.3]",
+    cmd = [*TBEXP, "case=case2", "repeats=400", "case.angles_deg=[3.3]",
            "source.duration=600", "figures.curve_points=3", "progress=false", f"runs_dir={tmp_path / 'runs'}"]
     proc, err = interrupt_after_first_result(cmd, tmp_path, tmp_path / "runs")
     try:
@@ -134,11 +133,10 @@ def test_a_joblib_multirun_with_figures_ends_and_logs_every_fig4(tmp_path):
     # the loky workers draw their figures themselves (no idle core for a helper there)
     import os
     import subprocess
-    import sys
 
     env = dict(os.environ)
     env.pop("MLFLOW_TRACKING_URI", None)
-    cmd = [sys.executable, "-m", "tbexp.cli", "-m", "case=case1,case2", *SMALL, "case.angles_deg=[3.3,8.6]",
+    cmd = [*TBEXP, "-m", "case=case1,case2", *SMALL, "case.angles_deg=[3.3,8.6]",
            "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"runs_dir={tmp_path / 'runs'}"]
     out = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 
-from helpers import subprocess_env
+from helpers import TBEXP, subprocess_env
 
 import tbexp
 from tbexp.sources import render_video
@@ -17,7 +16,7 @@ def test_track_prints_no_opencv_warning_about_the_luma_plane(tmp_path):
     render_video(sim, clip, fps=30.0, resolution=(480, 270), scale_px_per_m=400.0, background="wall", seed=5)
     env = subprocess_env()
     env.pop("OPENCV_LOG_LEVEL", None)
-    out = subprocess.run([sys.executable, "-m", "tbexp.cli", "track", str(clip)], capture_output=True, text=True,
+    out = subprocess.run([*TBEXP, "track", str(clip)], capture_output=True, text=True,
                          env=env, timeout=600)
     assert out.returncode == 0, out.stderr
     assert "120 frames at 30 Hz" in out.stdout

@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 import pytest
-from helpers import subprocess_env
+from helpers import TBEXP, subprocess_env
 
 import tbexp
 from tbexp.sources import render_video
@@ -59,7 +59,7 @@ def test_track_video_gives_the_same_track_with_plain_and_compiled_kernels(clip, 
 
 
 def test_a_bad_kernels_setting_is_refused_in_one_line(clip):
-    run = subprocess.run([sys.executable, "-m", "tbexp.cli", "track", str(clip)], capture_output=True, text=True,
+    run = subprocess.run([*TBEXP, "track", str(clip)], capture_output=True, text=True,
                          env=subprocess_env(TBEXP_VIDEO_KERNELS="fast"), timeout=300)
     assert run.returncode != 0
     # one line, in the command's own error format ("error: ..." from tbexp track)
