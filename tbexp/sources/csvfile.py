@@ -56,7 +56,7 @@ def _numeric(df, column: str, path: str) -> np.ndarray:
     return values
 
 
-def read_csv_record(
+def read_csv_record(  # noqa: C901
     path: str | os.PathLike,
     *,
     time_column: str = "t",

@@ -204,7 +204,7 @@ def _angle_hint(name: str) -> str:
     return f"; did you mean {m.group(1).replace(',', '.')}deg/?" if m else ""
 
 
-def scan(root: str | os.PathLike, case: str) -> tuple[list[DatasetEntry], list[tuple[str, str]]]:
+def scan(root: str | os.PathLike, case: str) -> tuple[list[DatasetEntry], list[tuple[str, str]]]:  # noqa: C901
     """The recordings of ``case`` under ``root``, and what was skipped there, with the reason.
 
     Returns

@@ -79,7 +79,7 @@ class SimulatedSource:
 
     def fingerprint(self, spec: TestSpec) -> Mapping[str, Any]:
         return {
-            "source": {k: v for k, v in self.cfg.items()},
+            "source": dict(self.cfg.items()),
             "case": self.case_cfg,
             "seed": self.seed,
             "test": [spec.case, spec.theta0_deg, spec.repeat],

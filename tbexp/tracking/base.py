@@ -23,7 +23,7 @@ import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Protocol, Union
+from typing import Any, Protocol
 
 __all__ = [
     "Artifact",
@@ -39,7 +39,7 @@ __all__ = [
 ]
 
 #: An artifact's content: text, PNG bytes, a matplotlib Figure, or a zero-argument factory of one of those.
-Artifact = Union[str, bytes, Any, Callable[[], Any]]
+Artifact = str | bytes | Any | Callable[[], Any]
 
 
 @dataclass

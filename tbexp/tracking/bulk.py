@@ -128,14 +128,14 @@ def insert_runs_sqlalchemy(store: Any, experiment_id: str, artifact_root: str, r
             _validate_tag(k, v)
         for k, v in r.params.items():
             _validate_param(k, v)
-        rows[SqlRun].append(dict(
-            name=r.name, artifact_uri=f"{artifact_root.rstrip('/')}/{r.run_id}/artifacts", run_uuid=r.run_id,
-            experiment_id=int(experiment_id), source_type=local, source_name=tags.get("mlflow.source.name", ""),
-            entry_point_name="", user_id=r.user, status=r.status, start_time=r.start_time, end_time=r.end_time,
-            deleted_time=None, source_version=tags.get("mlflow.source.git.commit", "")[:50],
-            lifecycle_stage=LifecycleStage.ACTIVE))
-        rows[SqlTag] += [dict(key=k, value=v, run_uuid=r.run_id) for k, v in tags.items()]
-        rows[SqlParam] += [dict(key=k, value=v, run_uuid=r.run_id) for k, v in r.params.items()]
+        rows[SqlRun].append({
+            "name": r.name, "artifact_uri": f"{artifact_root.rstrip('/')}/{r.run_id}/artifacts", "run_uuid": r.run_id,
+            "experiment_id": int(experiment_id), "source_type": local, "source_name": tags.get("mlflow.source.name", ""),
+            "entry_point_name": "", "user_id": r.user, "status": r.status, "start_time": r.start_time, "end_time": r.end_time,
+            "deleted_time": None, "source_version": tags.get("mlflow.source.git.commit", "")[:50],
+            "lifecycle_stage": LifecycleStage.ACTIVE})
+        rows[SqlTag] += [{"key": k, "value": v, "run_uuid": r.run_id} for k, v in tags.items()]
+        rows[SqlParam] += [{"key": k, "value": v, "run_uuid": r.run_id} for k, v in r.params.items()]
         seen = set()
         latest: dict[str, dict] = {}
         for key, value, ts, step in r.metrics:
@@ -144,7 +144,7 @@ def insert_runs_sqlalchemy(store: Any, experiment_id: str, artifact_root: str, r
                 continue
             seen.add((key, ts, step, value))
             is_nan, val = store.sanitize_metric_value(float(value))
-            m = dict(key=key, value=val, timestamp=ts, step=step, is_nan=is_nan, run_uuid=r.run_id)
+            m = {"key": key, "value": val, "timestamp": ts, "step": step, "is_nan": is_nan, "run_uuid": r.run_id}
             rows[SqlMetric].append(m)
             old = latest.get(key)
             if old is None or (step, ts, val) > (old["step"], old["timestamp"], old["value"]):

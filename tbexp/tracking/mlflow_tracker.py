@@ -22,6 +22,7 @@ for the store by :mod:`._job_runs`.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import tempfile
@@ -156,10 +157,8 @@ class MlflowTracker:
             raise
         finally:
             if monitor is not None:
-                try:
+                with contextlib.suppress(Exception):  # pragma: no cover - the monitor never hides the run's end
                     monitor.finish()
-                except Exception:  # pragma: no cover
-                    pass
             self._close(run_id, exc)
 
     def _close(self, run_id: str, exc: BaseException | None) -> None:

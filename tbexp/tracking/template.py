@@ -20,6 +20,7 @@ True
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import sqlite3
@@ -143,10 +144,8 @@ def seed_store(db: str | Path, *, template_dir: Path | None = None) -> bool:
     except (OSError, sqlite3.Error):
         return False
     finally:
-        try:
+        with contextlib.suppress(OSError):
             tmp.unlink()
-        except OSError:
-            pass
 
 
 def create_store(db: str | Path) -> None:

@@ -106,7 +106,7 @@ def _find(parent, i):
     return i
 
 
-def _fill_holes_flat(a, h, w, r, first, last, count):
+def _fill_holes_flat(a, h, w, r, first, last, count):  # noqa: C901
     """Fill the holes of the flat binary image ``a`` (``h × w``, margin ``r``; in place): set each 0 not 4-connected to the image's border.
 
     ``first``, ``last``, ``count``: the first and the last 1 of each row (``w``, ``-1``: none)
@@ -187,7 +187,7 @@ def _row_extents(a, h, w, r, first, last, count):
         first[y], last[y], count[y] = f, l, m
 
 
-def _component8(a, h, w, r, cy, cx, out):
+def _component8(a, h, w, r, cy, cx, out):  # noqa: C901
     """``out`` (flat, as ``a``): 1 on the 8-connected component of the flat binary image ``a`` (``h × w``, margin ``r``) that holds pixel ``(cy, cx)``, else 0; returns its bounding box ``(y0, y1, x0, x1)`` (inclusive).
 
     The pixels of ``cv2.floodFill`` (8-connected) from that pixel, by a union-find over the

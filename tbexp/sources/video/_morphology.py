@@ -25,7 +25,7 @@ def _row_closure(r, z):  # pragma: no cover - compiled
 
 
 @jit
-def closed_filled(mask, element):  # pragma: no cover - compiled
+def closed_filled(mask, element):  # pragma: no cover - compiled  # noqa: C901
     """``fill_holes(cv2.morphologyEx(mask, cv2.MORPH_CLOSE, element)) > 0`` (:func:`~.locate.fill_holes`) for a 0/1 uint8 ``mask`` at most 64 px wide.
 
     The closing is OpenCV's with its default border (beyond the image the dilation sees

@@ -137,7 +137,7 @@ def reduce_sums_into(img, f, out):  # pragma: no cover - compiled
 
 
 @jit
-def median_background(stack, inv, scales, step, pairs, out, thr=-1.0, counts=None, boxes=None):  # pragma: no cover - compiled
+def median_background(stack, inv, scales, step, pairs, out, thr=-1.0, counts=None, boxes=None):  # pragma: no cover - compiled  # noqa: C901
     """``out[:] = np.median(frames[::step], axis=0)`` (float32; the mean of the middle two for an even count).
 
     Frame ``i`` is ``(float32(stack[i]) * inv) * scales[i]`` (float32; block sums and their
@@ -198,7 +198,7 @@ def median_background(stack, inv, scales, step, pairs, out, thr=-1.0, counts=Non
                     cnt[i] += rc
                     y0s[i] = min(y0s[i], y)
                     y1s[i] = y + 1
-    if counts is not None and boxes is not None:  # (numba prunes this when they are not given)
+    if counts is not None and boxes is not None:  # noqa: SIM102 - numba prunes this (not the `motion` test) when they are not given
         if motion:
             for i in range(k):
                 _store_box(cols[i], cnt[i], y0s[i], y1s[i], i, counts, boxes)

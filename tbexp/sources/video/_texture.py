@@ -24,7 +24,7 @@ def _surely_below(a11, a22, a12, thr):  # pragma: no cover - compiled
 
 
 @jit
-def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover - compiled
+def lk_texture(gray, mask, win, min_eig, stop_cells, out):  # pragma: no cover - compiled  # noqa: C901
     """Where Lucas–Kanade's eigenvalue test could pass: ``out[y, x] = 1`` unless a corner at ``(x, y)`` surely fails it.
 
     ``cv2.calcOpticalFlowPyrLK`` (winSize ``win`` x ``win``, ``minEigThreshold=min_eig``)

@@ -126,7 +126,7 @@ def _period(t: np.ndarray, theta: np.ndarray, tops: np.ndarray, noise: float) ->
     return float("nan"), 0, "swing"
 
 
-def record_from_track(
+def record_from_track(  # noqa: C901
     trk: AutoTrack,
     *,
     length: float | None = None,

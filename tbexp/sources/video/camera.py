@@ -50,8 +50,8 @@ class CameraMotion:
     n_features: int
 
 
-_LK = dict(winSize=(15, 15), maxLevel=2, minEigThreshold=1e-3,
-           criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01))
+_LK = {"winSize": (15, 15), "maxLevel": 2, "minEigThreshold": 1e-3,
+           "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)}
 #: Lucas–Kanade's level-0 test alone: the points it keeps (status 1) are those ``_LK`` does not
 #: drop at level 0 for their window or eigenvalue (no pyramid, no iteration).
 _LK_LEVEL0 = dict(_LK, maxLevel=0, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 0, 0.01))
@@ -87,7 +87,7 @@ def _dominant_flow(flow: np.ndarray, tol: float = 0.5) -> tuple[float, float]:
     return float(dx), float(dy)
 
 
-def camera_motion(
+def camera_motion(  # noqa: C901
     frames: Sequence[np.ndarray] | np.ndarray,
     bob: Sequence[tuple[float, float] | None] | None = None,
     radius: float = 0.0,

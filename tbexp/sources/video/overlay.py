@@ -38,7 +38,7 @@ def _pivot_marks(ax, pivot, w, h, arm):
         d = math.hypot(px - ex, py - ey) or 1.0
         ax.annotate(f"pivot ({px:.0f}, {py:.0f})", xy=(ex, ey), xytext=(ex - 0.12 * w * (px - ex) / d,
                     ey - 0.12 * h * (py - ey) / d), color="deepskyblue", fontsize=7,
-                    arrowprops=dict(arrowstyle="->", color="deepskyblue"))
+                    arrowprops={"arrowstyle": "->", "color": "deepskyblue"})
 
 
 def _candidate_marks(ax, q) -> None:

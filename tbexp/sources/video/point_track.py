@@ -92,7 +92,7 @@ class PointTrack:
     ball_fit_frames: tuple[int, ...]
 
 
-def track_point(
+def track_point(  # noqa: C901
     path: str | os.PathLike,
     *,
     window: int = 60,

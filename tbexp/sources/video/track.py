@@ -210,7 +210,7 @@ def _check_lost(x: np.ndarray, frames, min_score: float, path: str) -> None:
 
 
 @with_opencv_threads
-def track_auto(
+def track_auto(  # noqa: C901
     path: str | os.PathLike,
     *,
     start_px: tuple[float, float] | None = None,
@@ -292,7 +292,7 @@ def track_auto(
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
     if fp.pattern is not None:  # repeated frames are not delivered
         n_total //= fp.pattern.repeat
-    keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
+    keep = {int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills))}
     frames, xs, ys, sc, tms, bright, research = [], [], [], [], [], [], []
     xr, yr = [], []  # the template match before the silhouette refinement
     stills: dict[int, np.ndarray] = {}
