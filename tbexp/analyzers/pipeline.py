@@ -75,7 +75,7 @@ class Analysis:
 
     def figures(self) -> dict[str, Any]:
         """Figure name -> :class:`FigureRequest` or factory, over all analyzers."""
-        out = {}
+        out: dict[str, Any] = {}
         for res in self.results.values():
             out.update(res.figures)
         return out

@@ -109,11 +109,12 @@ class Registry(PluginRegistry):
         via = f" (required by {required_by!r})" if required_by else ""
         prim = self.primaries(off)
         if ":" in key:
-            e = self.find(key)
+            e: Entry | None = self.find(key)
             if e is not None:
                 if key in off or e.name in off:
                     raise ConfigError(f"analyzer {key!r}{via} is disabled (analyzers.disable)")
-                return (e.name if prim.get(e.name) is e else key), e
+                name = e.name
+                return (name if prim.get(name) is e else key), e
         elif key in prim:
             return key, prim[key]
         elif any(e.name == key for e in self.entries):

@@ -139,7 +139,8 @@ def measure_ball(
     lev_in = np.median(prof[:, :n_in], axis=1)
     lev_out = np.median(prof[:, -n_in:], axis=1)
     grad = np.gradient(cv2.GaussianBlur(np.nan_to_num(prof, nan=0.0), (0, 0), sigmaX=samples_per_px * 0.5, sigmaY=1e-3), axis=1)
-    ex, ey = [], []
+    edge_x: list[float] = []
+    edge_y: list[float] = []
     for k in range(n_rays):
         p = prof[k]
         if not np.all(np.isfinite(p)):
@@ -158,9 +159,9 @@ def measure_ball(
         if abs(f) > 1.0:
             continue
         r_edge = rr[j] + f * (rr[1] - rr[0])
-        ex.append(cx0 + ca[k, 0] * r_edge)
-        ey.append(cy0 + sa[k, 0] * r_edge)
-    ex, ey = np.asarray(ex), np.asarray(ey)
+        edge_x.append(cx0 + ca[k, 0] * r_edge)
+        edge_y.append(cy0 + sa[k, 0] * r_edge)
+    ex, ey = np.asarray(edge_x), np.asarray(edge_y)
     if ex.size < max(12, n_rays // 4):
         raise ValueError(f"only {ex.size} of {n_rays} rays found the ball's edge")
     cx, cy, r = fit_circle(ex, ey)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -149,8 +150,9 @@ def read_csv_record(  # noqa: C901
         theta = _numeric(df, angle_column, path)
         if unit == "deg":
             theta = np.radians(theta)
-        used = {"time_column": time_column, "angle_column": angle_column, "angle_unit": unit}
+        used: dict[str, Any] = {"time_column": time_column, "angle_column": angle_column, "angle_unit": unit}
     else:
+        assert x_column is not None  # neither given: refused above
         if x_column not in df.columns:
             raise CsvError(f"no position column {x_column!r} (columns: {cols})", path=path)
         if scale is None:

@@ -77,7 +77,8 @@ class _DatasetSource:
         return ov
 
     def tests(self) -> list[TestSpec]:
-        out, count = [], {}
+        out: list[TestSpec] = []
+        count: dict[float, int] = {}
         for e in self.entries:
             k = count.get(e.theta0_deg, 0)
             count[e.theta0_deg] = k + 1
@@ -93,7 +94,7 @@ class _DatasetSource:
 
     def fingerprint(self, spec: TestSpec) -> Mapping[str, Any]:
         e = self._entry(spec)
-        return {"file": _content_key(spec.path), "calibration": dict(e.calibration), "overrides": self._overrides(),
+        return {"file": _content_key(e.path), "calibration": dict(e.calibration), "overrides": self._overrides(),
                 "case": self.case_cfg, "test": [spec.case, spec.theta0_deg, spec.extra.get("repeat_name")]}
 
     def load(self, spec: TestSpec) -> Record:

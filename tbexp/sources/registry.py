@@ -255,7 +255,9 @@ def build_params(source: Any, cfg: Mapping[str, Any] | None, *, where: str = "so
     missing = sorted(OmegaConf.missing_keys(merged))
     if missing:
         raise ConfigError(f"{where}.{missing[0]}: missing value" + (f" (required for source={name})" if name else ""))
-    return _instantiate(cls, OmegaConf.to_container(merged, resolve=True), where)
+    data = OmegaConf.to_container(merged, resolve=True)
+    assert isinstance(data, dict)  # a structured node's container is a dict
+    return _instantiate(cls, {str(k): v for k, v in data.items()}, where)
 
 
 def make_source(source_cfg: Mapping[str, Any], case_cfg: Mapping[str, Any], *, repeats: int, seed: int) -> Any:

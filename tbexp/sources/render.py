@@ -252,7 +252,7 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
     if noise > 0:
         for _ in range(16):
             buf = np.empty((h + pad, w + pad), np.float32)
-            cv2.randn(buf, 0.0, float(noise))
+            cv2.randn(buf, 0.0, float(noise))  # type: ignore[call-overload]  # OpenCV takes Scalars (its stubs do not say)
             bank.append(buf)
     frame = np.empty((h, w), np.float32)
     img = np.empty((h, w), np.uint8)
@@ -292,12 +292,12 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
     def _compose(tk: float, cxs: np.ndarray, cys: np.ndarray) -> np.ndarray:
         """Any knob on: colour, highlight, flicker, occluders (the gray default path is below)."""
         base = bg3 if colour else bg
-        out = frame3 if colour else frame
+        out = frame if frame3 is None else frame3  # frame3: the colour frame, made when colour is on
         np.copyto(out, base)
         x0, x1, y0, y1, xx, yy = _box(cxs, cys)
         if x1 > x0 and y1 > y0:
             pb = base[y0:y1, x0:x1]
-            acc = np.zeros(pb.shape, np.float32)
+            acc: np.ndarray = np.zeros(pb.shape, np.float32)
             for cx, cy in zip(cxs, cys, strict=False):
                 d2, cov_b, cov_p = _cover(xx, yy, cx, cy)
                 shade = 1.0 - np.float32(shading * inv_r2) * d2

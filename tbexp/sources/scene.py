@@ -60,11 +60,10 @@ def make_background(resolution: tuple[int, int], kind: str | float = "texture", 
     if kind != "texture":
         raise ValueError(f"background must be 'texture', 'clutter', 'wall', 'gradient' or a gray level, got {kind!r}")
     rng = np.random.default_rng(seed)
-    tex = rng.standard_normal((h, w)).astype(np.float32)
-    tex = cv2.GaussianBlur(tex, (0, 0), 6.0)
+    tex: np.ndarray = cv2.GaussianBlur(rng.standard_normal((h, w)).astype(np.float32), (0, 0), 6.0)
     tex *= 12.0 / max(float(tex.std()), 1e-6)
     bg = bg + tex
     for _ in range(3):  # a few darker vertical stripes (a stand, a wall edge)
-        x0 = rng.uniform(0, w)
-        bg = bg - 20.0 * np.exp(-0.5 * ((np.arange(w)[None, :] - x0) / rng.uniform(3, 15)) ** 2)
+        stripe = rng.uniform(0, w)
+        bg = bg - 20.0 * np.exp(-0.5 * ((np.arange(w)[None, :] - stripe) / rng.uniform(3, 15)) ** 2)
     return np.clip(bg, 0, 255).astype(np.float32)

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..model.cases import case_model
+from ..model.pendulum import PendulumModel
 from ..model.simulate import simulate
 from ..record import Record
 from ..signal.differentiate import velocity_acceleration
@@ -101,7 +102,9 @@ class SimulatedSource:
             self.model, d["theta0_deg"], duration=self.duration, rate=self.rate, solver=self.solver,
             settle=self.settle, **d["overrides"]
         )
-        barrier = rec.model.barrier
+        model = rec.model  # the case's model with this test's drawn overrides
+        assert isinstance(model, PendulumModel)
+        barrier = model.barrier
         meta = {
             "case": spec.case,
             "theta0_nominal_deg": spec.theta0_deg,

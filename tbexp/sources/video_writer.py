@@ -104,7 +104,9 @@ class FrameWriter:
                 raise ValueError(f"codec {codec!r} / variable frame timing needs PyAV (pip install av): {exc}") from None
             enc = PYAV_CODECS.get(codec.lower(), {"mp4v": "mpeg4", "mjpg": "mjpeg"}.get(codec.lower(), codec))
             self._c = av.open(self.path, "w")
-            self._s = self._c.add_stream(enc, rate=Fraction(fps).limit_denominator(100000))
+            stream = self._c.add_stream(enc, rate=Fraction(fps).limit_denominator(100000))
+            assert isinstance(stream, av.VideoStream), f"{enc!r} is not a video codec"
+            self._s = stream
             self._s.width, self._s.height = sw, sh
             self._s.pix_fmt = "yuvj420p" if enc == "mjpeg" else "yuv420p"
             self._s.time_base = Fraction(1, 90000)
@@ -116,7 +118,7 @@ class FrameWriter:
             self._k = 0
             self._fps = fps
         else:
-            self._w = cv2.VideoWriter(self.path, cv2.VideoWriter_fourcc(*codec), fps, (sw, sh), isColor=True)
+            self._w = cv2.VideoWriter(self.path, cv2.VideoWriter.fourcc(*codec), fps, (sw, sh), isColor=True)
             if not self._w.isOpened():
                 raise ValueError(f"cannot open a {codec!r} video writer for {self.path!r} (OpenCV's FFmpeg has no "
                                  "such encoder; h264/hevc are written with PyAV)")

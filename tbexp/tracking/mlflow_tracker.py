@@ -137,6 +137,7 @@ class MlflowTracker:
     def experiment_id(self) -> str:
         if self._experiment_id is None:
             self._connect()
+        assert self._experiment_id is not None  # _connect sets it (or raises)
         return self._experiment_id
 
     # --- runs opened and closed around work ----------------------------------------------------

@@ -92,7 +92,7 @@ def _quiet_raw_plane_warning() -> None:
         get_level, set_level = cv_logging.getLogLevel, cv_logging.setLogLevel
         warning, error = cv_logging.LOG_LEVEL_WARNING, cv_logging.LOG_LEVEL_ERROR
     except ImportError:  # OpenCV before 4.9: the same calls on cv2 itself, levels 3 (warning) and 2 (error)
-        get_level, set_level, warning, error = cv2.getLogLevel, cv2.setLogLevel, 3, 2
+        get_level, set_level, warning, error = cv2.getLogLevel, cv2.setLogLevel, 3, 2  # type: ignore[attr-defined]
     if get_level() == warning:
         set_level(error)
 

@@ -95,7 +95,7 @@ class FramePass:
         self._primed = False
         self._restart()
         assert self._cap is not None
-        self.info = header(path, self._cap) if info is None else info
+        self.info: VideoInfo = header(path, self._cap) if info is None else info
 
     def _restart(self) -> None:
         """Decode from the clip's start."""
@@ -229,6 +229,7 @@ class FramePass:
         self._kept[:start] = [None] * min(start, len(self._kept))  # before the start: not needed again
         for k in range(start, len(self._kept)):
             frame, self._kept[k] = self._kept[k], None  # replayed once: its memory is returned
+            assert frame is not None  # the kept frames from the start on are all there (an overflow keeps none)
             yield k, frame
         self._last = None
         while self._n < start and self._decode(reuse=True) is not None:

@@ -189,7 +189,7 @@ def median_background(stack, inv, scales, step, pairs, out, thr=-1.0, counts=Non
             b = out[y]
             for i in range(k):
                 ri, ci = raw[i], cols[i]
-                rc = 0
+                rc = np.int64(0)
                 for x in range(w):
                     v = np.uint8(abs(ri[x] - b[x]) > thr)
                     rc += np.int64(v)
@@ -323,13 +323,13 @@ def motion_boxes(stack, inv, scales, bg, thr, counts, boxes):  # pragma: no cove
         cols[:] = 0
         for y in range(h):
             r, b, sc = stack[i, y], bg[y], scales[i]
-            rc = 0
+            rc = np.int64(0)
             for x in range(w):
                 v = np.uint8(abs((np.float32(r[x]) * inv) * sc - b[x]) > thr)
                 rc += np.int64(v)
                 cols[x] |= v
             if rc:
-                c += rc
+                c += int(rc)
                 y0 = min(y0, y)
                 y1 = y + 1
         _store_box(cols, c, y0, y1, i, counts, boxes)

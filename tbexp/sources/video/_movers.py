@@ -222,7 +222,7 @@ def find_movers(frames, indices: list[int], factor: int, bg: np.ndarray, thr: fl
     for g in groups:
         track = []
         for i in range(n):
-            parts = [regions[k][i] for k in g if regions[k][i] is not None]
+            parts = [p for k in g if (p := regions[k][i]) is not None]
             if not parts:
                 continue
             m00 = sum(p[2] for p in parts)

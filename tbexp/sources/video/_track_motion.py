@@ -61,6 +61,8 @@ class CameraPath:
     def step(self, luma: np.ndarray | None = None, red: np.ndarray | None = None) -> np.ndarray:
         """This frame's transform (scene to frame, reduced px), from its luma or its reduced, normalised frame."""
         if red is None:
+            if luma is None:
+                raise ValueError("CameraPath.step needs the frame's luma or its reduced, normalised frame")
             red = normalise_brightness(reduce_block(luma, self.f))
         a = self.follower.transform_reduced(_u8(red))
         if a is None:

@@ -70,7 +70,7 @@ def look(fp: FramePass, info: VideoInfo, n_detect: int, fb: int, start_px, bob: 
     :mod:`._movers`), with twice the frames, registered on the static background.
     """
     fps = info.fps if math.isfinite(info.fps) else 30.0
-    movers = start_px is not None or bob is not None
+    movers: bool | str = start_px is not None or bob is not None  # "camera": a look registered on the background
     n_long = int(min(max(n_detect + 1, round(DETECT_SECONDS_LONG * fps)), 4000))
     if movers:
         n_detect = n_long

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -50,11 +51,11 @@ class CameraMotion:
     n_features: int
 
 
-_LK = {"winSize": (15, 15), "maxLevel": 2, "minEigThreshold": 1e-3,
+_LK: dict[str, Any] = {"winSize": (15, 15), "maxLevel": 2, "minEigThreshold": 1e-3,
            "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)}
 #: Lucas–Kanade's level-0 test alone: the points it keeps (status 1) are those ``_LK`` does not
 #: drop at level 0 for their window or eigenvalue (no pyramid, no iteration).
-_LK_LEVEL0 = dict(_LK, maxLevel=0, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 0, 0.01))
+_LK_LEVEL0: dict[str, Any] = dict(_LK, maxLevel=0, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 0, 0.01))
 
 
 # A step is skipped (below) when fewer than min_features of its corners pass Lucas–Kanade's
@@ -158,9 +159,10 @@ def camera_motion(  # noqa: C901
     med = None if bob is not None else np.median(np.stack([gray[i] for i in range(0, n, max(1, n // 32))]), axis=0)
 
     def near_bob(i: int, pts: np.ndarray) -> np.ndarray:
-        if bob is None or bob[i] is None:
+        at = None if bob is None else bob[i]
+        if at is None:
             return np.zeros(len(pts), bool)
-        return np.hypot(pts[:, 0] - bob[i][0], pts[:, 1] - bob[i][1]) < radius
+        return np.hypot(pts[:, 0] - at[0], pts[:, 1] - at[1]) < radius
 
     def background_corners(i: int) -> np.ndarray | None:
         mask = np.full(gray[i].shape, 255, np.uint8)
@@ -168,8 +170,8 @@ def camera_motion(  # noqa: C901
             diff = np.abs(gray[i].astype(np.float32) - med)
             moving = (diff > max(6.0, 6.0 * 1.4826 * float(np.median(diff)))).astype(np.uint8)
             mask[cv2.dilate(moving, np.ones((15, 15), np.uint8)) > 0] = 0
-        elif bob[i] is not None:
-            cv2.circle(mask, (int(round(bob[i][0])), int(round(bob[i][1]))), int(np.ceil(radius)), 0, -1)
+        elif bob is not None and (at := bob[i]) is not None:
+            cv2.circle(mask, (int(round(at[0])), int(round(at[1]))), int(np.ceil(radius)), 0, -1)
         if _too_plain(gray[i], mask, min_features):
             return None
         pts = cv2.goodFeaturesToTrack(gray[i], max_features, 0.01, 8, mask=mask)

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..calibration import fit_arc_pivot, fit_circle
 
@@ -210,7 +211,7 @@ def _radius_sigma(x: np.ndarray, y: np.ndarray, cx: float, cy: float, r: float) 
     return float(math.sqrt(max(cov[2, 2], 0.0)))
 
 
-def angles_about(x: np.ndarray, y: np.ndarray, pivot: tuple[float, float]) -> np.ndarray:
+def angles_about(x: ArrayLike, y: ArrayLike, pivot: tuple[float, float]) -> np.ndarray:
     """θ = atan2(x − x_p, y − y_p) (rad): zero straight below the pivot, positive to the image right."""
     return np.arctan2(np.asarray(x, float) - pivot[0], np.asarray(y, float) - pivot[1])
 

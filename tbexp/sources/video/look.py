@@ -46,7 +46,7 @@ class LookFrames:
 
     def __init__(self, factor: int, capacity: int):
         self.factor, self.capacity = int(factor), int(capacity)
-        self.stack: np.ndarray | None = None
+        self._stack: np.ndarray | None = None
         self.scales = np.ones(self.capacity, np.float32)
         self.inv = np.float32(1.0)
         self._n = 0
@@ -56,9 +56,9 @@ class LookFrames:
         """Reduce and normalise one luma frame (2-D) into the stack."""
         f = self.factor
         sums = luma.dtype == np.uint8 and luma.ndim == 2 and f <= 16
-        if self.stack is None:
+        if self._stack is None:
             h, w = luma.shape[:2]
-            self.stack = np.empty((self.capacity, h // f, w // f), np.uint16 if sums else np.float32)
+            self._stack = np.empty((self.capacity, h // f, w // f), np.uint16 if sums else np.float32)
             self.inv = np.float32(1.0 / (f * f)) if sums else np.float32(1.0)
             self._first = luma.shape[:2]
         out = self.stack[self._n]
@@ -76,6 +76,17 @@ class LookFrames:
         self._lo, self._hi = min(self._lo, float(lo)), max(self._hi, float(hi))
         self._n += 1
 
+    @property
+    def stack(self) -> np.ndarray:
+        """The reduced frames (``capacity`` of them, uint16 block sums or float32): the first ``len(self)`` are the look's."""
+        if self._stack is None:
+            raise ValueError("the look has no frame yet")
+        return self._stack
+
+    @stack.setter
+    def stack(self, frames: np.ndarray) -> None:
+        self._stack = frames
+
     def __len__(self) -> int:
         return self._n
 
@@ -92,7 +103,7 @@ class LookFrames:
     @property
     def frames(self) -> np.ndarray:
         """The frames added so far, ``(n, h, w)`` float32."""
-        if self.stack is None:
+        if self._stack is None:
             return np.empty((0, 0, 0), np.float32)
         return (self.stack[: self._n].astype(np.float32) * self.inv) * self.scales[: self._n, None, None]
 

@@ -142,7 +142,7 @@ def write_overlay(rec: Record, out: str | os.PathLike, *, codec: str = "mp4v") -
     out = os.fspath(out)
     info = probe_video(m["path"])
     fps = info.fps if math.isfinite(info.fps) else m["rate"]
-    writer = cv2.VideoWriter(out, cv2.VideoWriter_fourcc(*codec), fps, (info.width, info.height))
+    writer = cv2.VideoWriter(out, cv2.VideoWriter.fourcc(*codec), fps, (info.width, info.height))
     if not writer.isOpened():
         raise VideoError(f"cannot open a {codec!r} video writer", path=out)
     px, py = m["pivot_px"]

@@ -314,6 +314,7 @@ def track_auto(  # noqa: C901
     pivot = PivotEstimate()  # the pivot from the track so far: the predictor along the circle, the template turned with the rod
     turning: TurningTemplate | None = None
     lookalikes: list[tuple[float, float, float]] = []  # static places that look like the bob (a pivot mark)
+    pred: tuple[float, float, float]  # the predicted place (px) and speed (px/frame), from the second frame on
     try:
         for k, frame in fp.frames(det.frame):
             luma = as_luma(frame)
@@ -357,6 +358,7 @@ def track_auto(  # noqa: C901
             if not fast and mode != "template":
                 hit, offset = _on_silhouette(raw, *_refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, min_score), offset)
             if hit is not None and hit[2] >= min_score:
+                assert raw is not None  # a hit comes from the template's match (raw) or its silhouette
                 if hist:
                     e = math.hypot(hit[0] - pred[0], hit[1] - pred[1])
                     err = 0.7 * err + 0.3 * e if e < 10 * err + 5 * f else err
@@ -394,6 +396,6 @@ def track_auto(  # noqa: C901
     return AutoTrack(
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
-        template=template, research=np.asarray(research, int), stills=stills, localisation=localisation,
+        template=template if template is not None else np.zeros((1, 1), np.float32), research=np.asarray(research, int), stills=stills, localisation=localisation,
         camera=camera, x_image=xi, y_image=yi, stream=fp.stream,
     )
