@@ -88,3 +88,16 @@ def test_motion_blur_smears_the_point(tmp_path):
 
     # a 9.5 px smear adds 9.5²/12 to the variance of the point's profile
     assert spread(blur) ** 2 - spread(sharp) ** 2 == pytest.approx(9.5**2 / 12, rel=0.35)
+
+
+def test_the_knobs_are_one_settings_dataclass_and_a_misspelt_one_is_named(tmp_path):
+    from tbexp.sources import RenderSettings
+
+    sim = tbexp.simulate("case2", 1.2, duration=0.2, rate=240.0)
+    by_name = render_video(sim, tmp_path / "a.avi", codec="MJPG", resolution=(160, 120), seed=4, noise=1.0)
+    settings = RenderSettings(codec="MJPG", resolution=(160, 120), seed=4)
+    both = render_video(sim, tmp_path / "b.avi", settings, noise=1.0)  # a knob given by name goes over the settings
+    assert (tmp_path / "a.avi").read_bytes() == (tmp_path / "b.avi").read_bytes()
+    assert both.rest_px == by_name.rest_px and both.n_frames == by_name.n_frames
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'nosie' \(did you mean 'noise'\?\)"):
+        render_video(sim, tmp_path / "c.avi", nosie=1.0)

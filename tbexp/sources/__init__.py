@@ -27,7 +27,7 @@ from .errors import VideoError as VideoError
 
 _LAZY = {  # OpenCV and the readers load on first use: `import tbexp.sources.base` stays light
     "probe_video": ".video", "track_point": ".video", "track_video": ".video",
-    "RenderedVideo": ".render", "render_video": ".render",
+    "RenderedVideo": ".render", "RenderSettings": ".render", "render_video": ".render",
     "read_csv_record": ".csvfile", "write_csv_record": ".csvfile",
     "DatasetEntry": ".dataset", "discover": ".dataset", "load_calibration": ".dataset", "load_entry": ".dataset",
     "check_measured": ".sanity",
@@ -53,6 +53,7 @@ __all__ = [
     "probe_video",
     "render_video",
     "RenderedVideo",
+    "RenderSettings",
     "read_csv_record",
     "write_csv_record",
     "DatasetEntry",

@@ -21,6 +21,7 @@ ValueError: solver must be one of auto | exact | fast | dop853 | general, got 'r
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -59,12 +60,6 @@ def check_keys_of(name: str, mapping: dict[str, Any], allowed: Iterable[str]) ->
             raise ValueError(f"{name}.{key}: unknown key{hint}")
 
 
-def _keywords(func: Any, skip: int) -> set[str]:
-    import inspect
-
-    return set(list(inspect.signature(func).parameters)[skip:])
-
-
 @dataclass(frozen=True)
 class NoiseParams:
     """Repeat-to-repeat variation of simulated tests (all rms)."""
@@ -83,17 +78,17 @@ class NoiseParams:
 
 @dataclass(frozen=True)
 class VirtualExperimentOptions:
-    """With ``render: true``: the keywords of :func:`~tbexp.sources.render_video` and of
+    """With ``render: true``: the knobs of :func:`~tbexp.sources.render_video` (:class:`~tbexp.sources.render.RenderSettings`) and of
     :func:`~tbexp.sources.track_video` (``+source.options.render.resolution=[1280,320]``)."""
 
     render: dict[str, Any] = field(default_factory=dict)
     track: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.render:  # the renderer's keywords (the record and the path are the source's)
-            from .render import render_video
+        if self.render:  # the renderer's knobs (the record and the path are the source's)
+            from .render import RenderSettings
 
-            check_keys_of("render", self.render, _keywords(render_video, 2))
+            check_keys_of("render", self.render, {f.name for f in dataclasses.fields(RenderSettings)})
         if self.track:
             from .dataset import VIDEO_KEYS
 

@@ -20,12 +20,15 @@ the pixel scale ``s`` (px/m) and ``y_pivot = y_rest − s·L`` (image y grows do
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 import math
 import os
 import queue
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -35,7 +38,7 @@ from ..record import Record
 from .scene import BALLS, make_background
 from .video_writer import FrameWriter, jittered_times
 
-__all__ = ["RenderedVideo", "render_video", "make_background", "jittered_times", "BALLS", "DEFAULT_SCALE_PX_PER_M"]
+__all__ = ["RenderedVideo", "RenderSettings", "render_video", "make_background", "jittered_times", "BALLS", "DEFAULT_SCALE_PX_PER_M"]
 
 #: A phone camera (≈70° horizontal field of view) 14 in from the pendulum, full HD:
 #: 1920 px over ≈0.49 m.
@@ -93,47 +96,12 @@ def _record_length(record: Record, default: float = LENGTH) -> float:
     return default
 
 
-def render_video(  # noqa: C901 - one loop over frames with every realism knob
-    record: Record,
-    path: str | os.PathLike,
-    *,
-    scale_px_per_m: float = DEFAULT_SCALE_PX_PER_M,
-    resolution: tuple[int, int] = (1920, 1080),
-    fps: float | None = None,
-    duration: float | None = None,
-    length: float | None = None,
-    rest_px: tuple[float, float] | None = None,
-    ball_diameter: float = BALL_DIAMETER,
-    point_diameter: float = 0.006,
-    ball_level: float = 235.0,
-    point_level: float = 25.0,
-    shading: float = 0.12,
-    background: str | float = "texture",
-    noise: float = 2.0,
-    optical_blur: float = 0.8,
-    exposure: float = 0.5,
-    subframes: int = 5,
-    codec: str = "mp4v",
-    mirror: bool = False,
-    seed: int = 0,
-    ball_color: tuple[float, float, float] | None = None,
-    highlight: float = 0.0,
-    frame_times: np.ndarray | None = None,
-    flicker: tuple[float, ...] | None = None,
-    occluders: tuple[tuple[float, float, float, float, float], ...] = (),
-    rotation: int = 0,
-    crf: int = 23,
-    progress: Callable[[int, int], None] | None = None,
-) -> RenderedVideo:
-    """Write a synthetic video of ``record`` and return the ground truth.
+@dataclass(frozen=True)
+class RenderSettings:
+    """Every knob of :func:`render_video`: the camera, the scene, the ball and the realism.
 
-    Parameters
+    Attributes
     ----------
-    record:
-        Any record (its ``t``, ``theta``); the angle is interpolated (linearly) at the
-        video's frame and sub-frame times when the video's rate differs from the record's.
-    path:
-        Output file (``.mp4`` for ``mp4v``, ``.avi`` for ``MJPG``…).
     scale_px_per_m:
         Pixel scale (px/m). The default, 3900 px/m, is a phone camera 14 in away in full HD;
         keep it with a smaller ``resolution`` for fast tests (the frame then crops the scene).
@@ -192,6 +160,70 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
         turned and the container says how to display them upright.
     crf:
         Quality of the H.264/HEVC encoder (23: FFmpeg's default; higher is worse).
+    """
+
+    scale_px_per_m: float = DEFAULT_SCALE_PX_PER_M
+    resolution: tuple[int, int] = (1920, 1080)
+    fps: float | None = None
+    duration: float | None = None
+    length: float | None = None
+    rest_px: tuple[float, float] | None = None
+    ball_diameter: float = BALL_DIAMETER
+    point_diameter: float = 0.006
+    ball_level: float = 235.0
+    point_level: float = 25.0
+    shading: float = 0.12
+    background: str | float = "texture"
+    noise: float = 2.0
+    optical_blur: float = 0.8
+    exposure: float = 0.5
+    subframes: int = 5
+    codec: str = "mp4v"
+    mirror: bool = False
+    seed: int = 0
+    ball_color: tuple[float, float, float] | None = None
+    highlight: float = 0.0
+    frame_times: np.ndarray | None = None
+    flicker: tuple[float, ...] | None = None
+    occluders: tuple[tuple[float, float, float, float, float], ...] = ()
+    rotation: int = 0
+    crf: int = 23
+
+
+def _settings(settings: RenderSettings | None, knobs: dict[str, Any]) -> RenderSettings:
+    """``settings`` (default: the defaults) with the ``knobs`` given by name over it; a misspelt knob is a TypeError naming it."""
+    base = RenderSettings() if settings is None else settings
+    known = [f.name for f in dataclasses.fields(RenderSettings)]
+    for key in knobs:
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise TypeError(f"render_video() got an unexpected keyword argument {key!r}{hint}")
+    return dataclasses.replace(base, **knobs) if knobs else base
+
+
+def render_video(  # noqa: C901 - one loop over frames with every realism knob
+    record: Record,
+    path: str | os.PathLike,
+    settings: RenderSettings | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    **knobs: Any,
+) -> RenderedVideo:
+    """Write a synthetic video of ``record`` and return the ground truth.
+
+    Parameters
+    ----------
+    record:
+        Any record (its ``t``, ``theta``); the angle is interpolated (linearly) at the
+        video's frame and sub-frame times when the video's rate differs from the record's.
+    path:
+        Output file (``.mp4`` for ``mp4v``, ``.avi`` for ``MJPG``…).
+    settings:
+        The knobs (:class:`RenderSettings`); default its defaults.
+    **knobs:
+        Any field of :class:`RenderSettings` by name (``resolution=(1280, 320)``,
+        ``noise=3.0``…), over ``settings``.
     progress:
         Called as ``progress(frames drawn, n_frames)`` after each frame (a progress bar).
 
@@ -199,28 +231,30 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
     -------
     RenderedVideo
     """
-    w, h = int(resolution[0]), int(resolution[1])
-    fps = float(record.rate if fps is None else fps)
+    o = _settings(settings, knobs)
+    w, h = int(o.resolution[0]), int(o.resolution[1])
+    fps = float(record.rate if o.fps is None else o.fps)
     if not (fps > 0 and math.isfinite(fps)):
         raise ValueError(f"fps must be positive, got {fps!r}")
-    s = float(scale_px_per_m)
-    L = _record_length(record) if length is None else float(length)
+    s = float(o.scale_px_per_m)
+    L = _record_length(record) if o.length is None else float(o.length)
     t_rec = np.asarray(record.t, float) - float(record.t[0])
     th_rec = np.asarray(record.theta, float)
-    t_end = t_rec[-1] if duration is None else min(float(duration), t_rec[-1])
-    if frame_times is None:
+    t_end = t_rec[-1] if o.duration is None else min(float(o.duration), t_rec[-1])
+    if o.frame_times is None:
         n_frames = int(math.floor(t_end * fps + 1e-9)) + 1
         t_frames = np.arange(n_frames) / fps
     else:
-        t_frames = np.asarray(frame_times, float)
+        t_frames = np.asarray(o.frame_times, float)
         t_frames = t_frames[t_frames <= t_end + 1e-12]
         n_frames = t_frames.size
-    sign = -1.0 if mirror else 1.0
+    sign = -1.0 if o.mirror else 1.0
 
     def position(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         th = np.interp(t, t_rec, th_rec)
         return sign * s * L * np.sin(th), s * L * (1.0 - np.cos(th))  # relative to rest, y up
 
+    rest_px = o.rest_px
     if rest_px is None:
         dx, up = position(t_frames)
         rest_x = 0.5 * w - 0.5 * (dx.min() + dx.max())
@@ -229,30 +263,30 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
     rest_x, rest_y = float(rest_px[0]), float(rest_px[1])
     pivot = (rest_x, rest_y - s * L)
 
-    R_ball = 0.5 * ball_diameter * s
-    r_point = 0.5 * point_diameter * s
-    bg = make_background((w, h), background, seed=seed)
-    if optical_blur > 0:
-        bg = cv2.GaussianBlur(bg, (0, 0), optical_blur)
-    cv2.setRNGSeed(int(seed) + 1)  # cv2.randn draws from OpenCV's generator
-    rng = np.random.default_rng(seed + 1)
+    R_ball = 0.5 * o.ball_diameter * s
+    r_point = 0.5 * o.point_diameter * s
+    bg = make_background((w, h), o.background, seed=o.seed)
+    if o.optical_blur > 0:
+        bg = cv2.GaussianBlur(bg, (0, 0), o.optical_blur)
+    cv2.setRNGSeed(int(o.seed) + 1)  # cv2.randn draws from OpenCV's generator
+    rng = np.random.default_rng(o.seed + 1)
 
-    writer = FrameWriter(path, codec, fps, (w, h), variable=frame_times is not None, rotation=rotation, crf=crf)
-    levels = [float(ball_level)] if ball_color is None else [float(c) for c in ball_color]
-    colour = ball_color is not None
-    n_sub = max(1, int(subframes)) if exposure > 0 else 1
+    writer = FrameWriter(path, o.codec, fps, (w, h), variable=o.frame_times is not None, rotation=o.rotation, crf=o.crf)
+    levels = [float(o.ball_level)] if o.ball_color is None else [float(c) for c in o.ball_color]
+    colour = o.ball_color is not None
+    n_sub = max(1, int(o.subframes)) if o.exposure > 0 else 1
     offsets = (np.arange(n_sub) + 0.5) / n_sub - 0.5 if n_sub > 1 else np.zeros(1)
-    offsets = offsets * (float(exposure) / fps)
-    margin = int(math.ceil(R_ball + 3 * optical_blur + 3))
+    offsets = offsets * (float(o.exposure) / fps)
+    margin = int(math.ceil(R_ball + 3 * o.optical_blur + 3))
     # Sensor noise: a bank of independent Gaussian fields, each larger than the frame; a
     # frame takes one of them at a random offset (a view, no copy): white noise shifted by
     # whole pixels is a fresh draw for every pixel, at a fraction of the cost of drawing it.
     pad = 64
     bank = []
-    if noise > 0:
+    if o.noise > 0:
         for _ in range(16):
             buf = np.empty((h + pad, w + pad), np.float32)
-            cv2.randn(buf, 0.0, float(noise))  # type: ignore[call-overload]  # OpenCV takes Scalars (its stubs do not say)
+            cv2.randn(buf, 0.0, float(o.noise))  # type: ignore[call-overload]  # OpenCV takes Scalars (its stubs do not say)
             bank.append(buf)
     frame = np.empty((h, w), np.float32)
     img = np.empty((h, w), np.uint8)
@@ -300,29 +334,29 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
             acc: np.ndarray = np.zeros(pb.shape, np.float32)
             for cx, cy in zip(cxs, cys, strict=False):
                 d2, cov_b, cov_p = _cover(xx, yy, cx, cy)
-                shade = 1.0 - np.float32(shading * inv_r2) * d2
+                shade = 1.0 - np.float32(o.shading * inv_r2) * d2
                 spot = None
-                if highlight > 0:
+                if o.highlight > 0:
                     s2 = (xx - np.float32(cx + hl_off[0])) ** 2 + (yy - np.float32(cy + hl_off[1])) ** 2
-                    spot = np.float32(highlight) * np.exp(s2 * np.float32(-0.5 / hl_sigma**2))
+                    spot = np.float32(o.highlight) * np.exp(s2 * np.float32(-0.5 / hl_sigma**2))
                 for c, level in enumerate(levels):
                     inner = np.float32(level) * shade
                     if spot is not None:
                         inner = inner + spot
                     if cov_p is not None:
-                        inner += cov_p * (np.float32(point_level) - inner)
+                        inner += cov_p * (np.float32(o.point_level) - inner)
                     if colour:
                         acc[:, :, c] += cov_b * (inner - pb[:, :, c])
                     else:
                         acc += cov_b * (inner - pb)
             acc *= np.float32(1.0 / len(cxs))
-            if optical_blur > 0:
-                acc = cv2.GaussianBlur(acc, (0, 0), optical_blur)
+            if o.optical_blur > 0:
+                acc = cv2.GaussianBlur(acc, (0, 0), o.optical_blur)
             out[y0:y1, x0:x1] += acc
-        for ox0, oy0, ox1, oy1, level in occluders:
+        for ox0, oy0, ox1, oy1, level in o.occluders:
             out[max(0, int(oy0)) : max(0, int(oy1)), max(0, int(ox0)) : max(0, int(ox1))] = float(level)
-        if flicker is not None:
-            amp, freq, *rest = flicker
+        if o.flicker is not None:
+            amp, freq, *rest = o.flicker
             phase = float(rest[0]) if rest else 0.7
             gain = 1.0 + float(amp) * float(np.mean(np.sin(2 * np.pi * float(freq) * (tk + offsets) + phase)))
             out *= np.float32(gain)
@@ -349,7 +383,7 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
             dx, up = position(tk + offsets)
             cxs = rest_x + dx
             cys = rest_y - up
-            if colour or highlight > 0 or flicker is not None or occluders:
+            if colour or o.highlight > 0 or o.flicker is not None or o.occluders:
                 frames_q.put((_compose(tk, cxs, cys), tk))
                 if write_error:
                     break
@@ -366,14 +400,14 @@ def render_video(  # noqa: C901 - one loop over frames with every realism knob
                 acc = np.zeros_like(patch_bg)
                 for cx, cy in zip(cxs, cys, strict=False):
                     d2, cov_b, cov_p = _cover(xx, yy, cx, cy)
-                    inner = np.float32(ball_level) * (1.0 - np.float32(shading * inv_r2) * d2)
+                    inner = np.float32(o.ball_level) * (1.0 - np.float32(o.shading * inv_r2) * d2)
                     if cov_p is not None:
-                        inner += cov_p * (np.float32(point_level) - inner)
+                        inner += cov_p * (np.float32(o.point_level) - inner)
                     acc += cov_b * (inner - patch_bg)
                 acc *= np.float32(1.0 / len(cxs))
                 acc += patch_bg
-                if optical_blur > 0:
-                    acc = cv2.GaussianBlur(acc, (0, 0), optical_blur)
+                if o.optical_blur > 0:
+                    acc = cv2.GaussianBlur(acc, (0, 0), o.optical_blur)
                 frame[y0:y1, x0:x1] += acc - patch_bg
             np.add(frame, 0.5, out=frame)
             np.clip(frame, 0.0, 255.0, out=frame)
