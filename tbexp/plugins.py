@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
-__all__ = ["BUILTIN_DIST", "Plugin", "PluginRegistry", "discover", "distribution_of", "module_of"]
+__all__ = ["BUILTIN_DIST", "Plugin", "PluginRegistry", "Installed", "discover", "distribution_of", "module_of"]
 
 #: the distribution of tbexp's own plugins
 BUILTIN_DIST = "tbexp"
@@ -182,3 +182,26 @@ def discover(group: str, kind: str, check: Callable[[Any, str, str], Any], eps: 
         for msg in reg.clash_messages(kind, clash_hint):
             warnings.warn(msg, RuntimeWarning, stacklevel=3)
     return reg
+
+
+class Installed:
+    """The installed plugins of one kind in this process: discovered on first use, rescanned on ``refresh``.
+
+    Parameters
+    ----------
+    discover : callable
+        ``discover() -> registry`` (the kind's :func:`discover` of its group).
+    on_refresh : callable, optional
+        Called before a rescan (to drop what was cached from the old registry).
+    """
+
+    def __init__(self, discover: Callable[[], Any], on_refresh: Callable[[], None] | None = None):
+        self._discover, self._on_refresh = discover, on_refresh
+        self._registry: Any = None
+
+    def __call__(self, refresh: bool = False) -> Any:
+        if refresh or self._registry is None:
+            if self._on_refresh is not None:
+                self._on_refresh()
+            self._registry = self._discover()
+        return self._registry

@@ -16,11 +16,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 from ..errors import ConfigError
-from ..plugins import BUILTIN_DIST, Plugin, PluginRegistry, module_of
+from ..plugins import BUILTIN_DIST, Installed, Plugin, PluginRegistry, module_of
 from ..plugins import discover as _discover
 from ..plugins import distribution_of as _plugin_distribution
 
@@ -144,16 +143,12 @@ def load_analyzers(eps=None) -> dict[str, Any]:
     return discover(eps).table()
 
 
-@lru_cache(maxsize=1)
-def _cached() -> Registry:
-    return discover()
+_INSTALLED = Installed(discover)  # the registry of this process
 
 
 def registry(refresh: bool = False) -> Registry:
     """The installed analyzers (discovered once per process; ``refresh=True`` rescans)."""
-    if refresh:
-        _cached.cache_clear()
-    return _cached()
+    return _INSTALLED(refresh)
 
 
 def available_analyzers(refresh: bool = False) -> dict[str, Any]:

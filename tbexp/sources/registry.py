@@ -36,7 +36,7 @@ from functools import cache
 from typing import Any
 
 from ..errors import ConfigError
-from ..plugins import Plugin, PluginRegistry
+from ..plugins import Installed, Plugin, PluginRegistry
 from ..plugins import discover as _discover
 
 __all__ = ["GROUP", "SourceEntry", "SourceRegistry", "registry", "discover", "get_source", "params_class",
@@ -112,15 +112,17 @@ def discover(eps=None, *, warn: bool = True) -> SourceRegistry:
     return reg
 
 
-_INSTALLED: list[SourceRegistry] = []  # the registry of this process, once discovered
+def _forget_nodes() -> None:
+    """Drop the config nodes made of the old registry's params (a rescan may bring other classes)."""
+    _twin.cache_clear()
+
+
+_INSTALLED = Installed(discover, on_refresh=_forget_nodes)  # the registry of this process
 
 
 def registry(refresh: bool = False) -> SourceRegistry:
     """The installed sources (discovered once per process; ``refresh=True`` rescans)."""
-    if refresh or not _INSTALLED:
-        _twin.cache_clear()
-        _INSTALLED[:] = [discover()]
-    return _INSTALLED[0]
+    return _INSTALLED(refresh)
 
 
 def get_source(name: str) -> Any:
