@@ -165,7 +165,7 @@ def discover(group: str, kind: str, check: Callable[[Any, str, str], Any], eps: 
         if (dist, ep.name, ep.value) in seen:  # the same distribution seen twice on sys.path
             continue
         seen.add((dist, ep.name, ep.value))
-        origin = f"{kind} plugin {ep.name!r} ({ep.value})" + (f" from {dist}" if dist else "")
+        origin = f"{kind} plugin {ep.name!r} ({ep.value}{f', from {dist}' if dist else ''})"
         try:
             obj = check(ep.load(), ep.name, origin)
         except Exception as exc:  # a broken plugin must not stop the others

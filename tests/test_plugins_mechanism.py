@@ -44,8 +44,8 @@ def test_a_plugin_that_fails_or_is_refused_is_skipped_with_one_warning_and_remem
     with pytest.warns(RuntimeWarning) as w:
         reg = discover("g", "thing", _check, eps)
     assert [str(x.message) for x in w] == [
-        "tbexp: skipping thing plugin 'gone' (nowhere:x) from d: ImportError: No module named 'nowhere'",
-        "tbexp: skipping thing plugin 'odd' (m:odd) from d: TypeError: thing plugin 'odd' (m:odd) from d: not a thing"]
+        "tbexp: skipping thing plugin 'gone' (nowhere:x, from d): ImportError: No module named 'nowhere'",
+        "tbexp: skipping thing plugin 'odd' (m:odd, from d): TypeError: thing plugin 'odd' (m:odd, from d): not a thing"]
     assert set(reg.failed) == {"gone", "odd"} and [p.name for p in reg.plugins] == ["ok"]
 
 
