@@ -12,14 +12,14 @@ Two methods (see docs/video.md):
 Modules: :mod:`.io` (opening, probing, timestamps, rotation, luma; what the decoded frames
 are against the header: :func:`~.io.inspect_stream`), :mod:`.locate`
 (sub-pixel localisation), :mod:`.detect` (the moving bob), :mod:`.match` (the template match), :mod:`.track`
-(the tracking loop and predictor), :mod:`.geometry` (circle fit, pivot, θ, rest, scale, period),
-:mod:`.paper` (appendix A3), :mod:`.api` (:func:`track_video`), :mod:`.overlay` (contact
+(the tracking loop; the track and its predictor: :mod:`._trajectory`), :mod:`.geometry` (circle fit, pivot, θ, rest, scale, period),
+:mod:`.point_track` (the point tracker of appendix A3), :mod:`.api` (:func:`track_video`), :mod:`.overlay` (contact
 sheet, overlay video). The commands ``tbexp track`` and ``tbexp render`` are
 :mod:`tbexp.cli.commands.video`. The per-pixel kernels are numba-compiled or their
 NumPy/OpenCV references (:mod:`._kernels`, chosen by ``TBEXP_VIDEO_KERNELS=compiled|plain``,
 docs/video.md §8).
 
-Every bad input raises a :class:`~tbexp.sources.errors.SourceError` (a ``ValueError``)
+Every bad input raises a :class:`~tbexp.errors.SourceError` (a ``ValueError``)
 naming the file and, where it applies, the frame.
 """
 
