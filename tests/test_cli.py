@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 from helpers import compose_cfg
+from helpers import run_tbexp as tbexp
 from omegaconf import OmegaConf
 
 from tbexp import errors
@@ -18,15 +17,6 @@ from tbexp.cli._keys import check_keys
 from tbexp.cli._report import exit_code, one_line
 from tbexp.cli.app import combine_codes, job_count
 from tbexp.progress import stage
-
-
-def tbexp(*args: str, cwd: Path, env: dict | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
-    e = dict(os.environ)
-    e.pop("MLFLOW_TRACKING_URI", None)
-    e.pop("HYDRA_FULL_ERROR", None)
-    e.update(env or {})
-    return subprocess.run([sys.executable, "-m", "tbexp.cli", *args], cwd=cwd, env=e, capture_output=True,
-                          text=True, timeout=timeout)
 
 
 def error_lines(stderr: str) -> list[str]:
@@ -171,7 +161,7 @@ def test_every_shipped_config_passes_the_key_check(overrides):
     (errors.SourceError("bad.mp4: truncated"), 2),
     (errors.StoreError("runs/cache: read-only"), 2),
     (errors.AnalyzerError("unknown analyzer"), 2),
-    (errors.TrackingError("MLflow logging failed"), 4),
+    (errors.MLflowError("MLflow logging failed"), 4),
     (KeyboardInterrupt(), 130),
     (RuntimeError("a bug"), 1),
     (ValueError("a bug outside validation"), 1),
@@ -198,12 +188,28 @@ def test_the_multirun_exit_code_is_the_most_severe_of_its_jobs():
 
 
 def test_the_error_classes_share_the_tbexp_root_and_keep_value_error_where_specified():
-    for cls in (errors.ConfigError, errors.SourceError, errors.AnalyzerError, errors.TrackingError,
+    for cls in (errors.ConfigError, errors.SourceError, errors.AnalyzerError, errors.MLflowError,
                 errors.StoreError):
         assert issubclass(cls, errors.TbexpError)
     assert issubclass(errors.ConfigError, ValueError) and issubclass(errors.SourceError, ValueError)
     assert sorted(errors.__all__) == sorted(["TbexpError", "ConfigError", "SourceError", "AnalyzerError",
-                                             "TrackingError", "StoreError"])
+                                             "MLflowError", "StoreError"])
+
+
+def test_each_error_name_is_one_class_and_the_old_names_warn():
+    import tbexp.analyzers
+    import tbexp.sources
+    import tbexp.sources.errors
+
+    assert tbexp.sources.SourceError is errors.SourceError is tbexp.sources.errors.SourceError
+    assert tbexp.analyzers.AnalyzerError is errors.AnalyzerError
+    assert issubclass(tbexp.sources.TrackLostError, errors.SourceError)
+    assert not issubclass(tbexp.sources.TrackLostError, errors.MLflowError)
+    with pytest.warns(DeprecationWarning, match=r"tbexp\.errors\.TrackingError is deprecated: use tbexp\.errors\.MLflowError"):
+        assert errors.TrackingError is errors.MLflowError
+    for module in (tbexp.sources, tbexp.sources.errors):
+        with pytest.warns(DeprecationWarning, match=r"TrackingError is deprecated: use .*TrackLostError"):
+            assert module.TrackingError is tbexp.sources.TrackLostError
 
 
 # --- completion, progress, job count -----------------------------------------------------------

@@ -23,13 +23,14 @@ PKG = Path(__file__).resolve().parents[1] / "tbexp"
 MAY_IMPORT: dict[str, tuple[str, ...]] = {
     "tbexp.errors": (),
     "tbexp.progress": (),
+    "tbexp.plugins": (),  # the entry-point registry mechanism of sources and analyzers
     "tbexp.signal": ("tbexp.errors",),
     "tbexp.record": ("tbexp.errors",),
     "tbexp.model": ("tbexp.signal", "tbexp.record", "tbexp.errors"),
     "tbexp.figures": ("tbexp.signal", "tbexp.errors"),
     "tbexp.tracking": ("tbexp.errors",),
-    "tbexp.sources": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
-    "tbexp.analyzers": ("tbexp.signal", "tbexp.record", "tbexp.errors"),
+    "tbexp.sources": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.plugins", "tbexp.errors"),
+    "tbexp.analyzers": ("tbexp.signal", "tbexp.record", "tbexp.plugins", "tbexp.errors"),
     "tbexp.identify": ("tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
     "tbexp.testing": ("tbexp.analyzers", "tbexp.model", "tbexp.signal", "tbexp.record", "tbexp.errors"),
     "tbexp.experiment": ("tbexp.sources", "tbexp.analyzers", "tbexp.tracking", "tbexp.figures", "tbexp.model",
@@ -50,11 +51,6 @@ ALLOWED = {layer: (layer, *MAY_IMPORT[layer]) for layer in ("tbexp.signal", "tbe
 #: research scripts run as ``python -m tbexp.design.X`` (argparse, ``__main__``): not ``tbexp`` subcommands yet
 KNOWN_SCRIPTS = {"tbexp/design/case3_table.py", "tbexp/design/measurement_bias.py", "tbexp/design/sensitivity.py"}
 
-#: import circles not yet taken apart (the video tracker's motion-followed track); a new circle,
-#: or a larger one, fails
-KNOWN_CIRCLES = [
-    {"tbexp.sources.video._track_motion", "tbexp.sources.video.track"},
-]
 
 
 def _module_name(path: Path) -> str:
@@ -307,12 +303,9 @@ def _circles(graph: dict[str, set[str]]) -> list[set[str]]:
     return out
 
 
-def test_no_import_circle_but_the_known_ones():
+def test_no_import_circle_anywhere_in_tbexp():
     circles = _circles(_import_graph(PKG))
-    new = [sorted(c) for c in circles if not any(c <= known for known in KNOWN_CIRCLES)]
-    assert not new, f"import circles: {new}"
-    gone = [sorted(k) for k in KNOWN_CIRCLES if not any(c <= k for c in circles)]
-    assert not gone, f"no longer circles: delete from KNOWN_CIRCLES: {gone}"
+    assert not circles, f"import circles: {[sorted(c) for c in circles]}"
 
 
 def test_an_import_circle_is_found(tmp_path, monkeypatch):
@@ -340,3 +333,25 @@ def test_the_architecture_page_draws_these_layers():
         drawn[package.strip("`")] = tuple(re.findall(r"`([\w.]+)`", allowed))
     assert drawn.pop(EDGE) == ()  # "everything (the edge; nothing imports it)"
     assert drawn == MAY_IMPORT
+
+
+#: the longest a module of tbexp/ may be (issue 29: a longer one is split along its seams)
+MAX_LINES = 450
+
+
+def _long_modules(root: Path) -> list[str]:
+    return [f"{p.relative_to(root.parent)}: {n} lines" for p in sorted(root.rglob("*.py"))
+            if (n := len(p.read_text().splitlines())) > MAX_LINES]
+
+
+def test_no_module_is_over_450_lines():
+    long = _long_modules(PKG)
+    assert not long, f"modules over {MAX_LINES} lines (split them along their seams): {long}"
+
+
+def test_a_long_module_is_found(tmp_path):
+    fake = tmp_path / "tbexp" / "signal"
+    fake.mkdir(parents=True)
+    (fake / "short.py").write_text("x = 1\n" * MAX_LINES)
+    (fake / "long.py").write_text("x = 1\n" * (MAX_LINES + 1))
+    assert _long_modules(tmp_path / "tbexp") == [f"tbexp/signal/long.py: {MAX_LINES + 1} lines"]

@@ -21,6 +21,7 @@ import math
 import cv2
 import numpy as np
 
+from ._trajectory import AutoTrack, predict
 from .look import normalise_brightness
 from .match import reduce_block
 
@@ -60,6 +61,8 @@ class CameraPath:
     def step(self, luma: np.ndarray | None = None, red: np.ndarray | None = None) -> np.ndarray:
         """This frame's transform (scene to frame, reduced px), from its luma or its reduced, normalised frame."""
         if red is None:
+            if luma is None:
+                raise ValueError("CameraPath.step needs the frame's luma or its reduced, normalised frame")
             red = normalise_brightness(reduce_block(luma, self.f))
         a = self.follower.transform_reduced(_u8(red))
         if a is None:
@@ -146,9 +149,8 @@ def wants_motion(det) -> bool:
 
 
 def track_by_motion(fp, det, n_stills: int = 4):
-    """Follow the bob by its difference from the look's median background (see the module); returns an :class:`~.track.AutoTrack`."""
+    """Follow the bob by its difference from the look's median background (see the module); returns an :class:`~._trajectory.AutoTrack`."""
     from ._track_start import as_luma
-    from .track import AutoTrack, _predict
 
     info = fp.info
     f = det.factor
@@ -159,7 +161,7 @@ def track_by_motion(fp, det, n_stills: int = 4):
     arm = mover.arm if mover.is_pendulum and math.isfinite(mover.arm) else math.nan
     size_r = det.size / f
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
-    keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
+    keep = {int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills))}
     frames, xs, ys, sc, tms, bright = [], [], [], [], [], []
     stills: dict[int, np.ndarray] = {}
     hist: list[tuple[int, float, float]] = []  # the last places (full-resolution px)
@@ -181,7 +183,7 @@ def track_by_motion(fp, det, n_stills: int = 4):
             if thr is None:
                 noise = np.abs(red[::2, ::2] - bg[::2, ::2])
                 thr = max(6.0 * 1.4826 * float(np.median(noise)), 6.0)
-            px, py, speed = _predict(hist, k) if hist else (det.x, det.y, v_fast)
+            px, py, speed = predict(hist, k) if hist else (det.x, det.y, v_fast)
             if len(hist) < 3:  # no velocity yet: the mover's fastest motion bounds the search
                 speed = max(speed, v_fast)
             rx, ry = (px - 0.5 * (f - 1)) / f, (py - 0.5 * (f - 1)) / f

@@ -38,7 +38,7 @@ def _pivot_marks(ax, pivot, w, h, arm):
         d = math.hypot(px - ex, py - ey) or 1.0
         ax.annotate(f"pivot ({px:.0f}, {py:.0f})", xy=(ex, ey), xytext=(ex - 0.12 * w * (px - ex) / d,
                     ey - 0.12 * h * (py - ey) / d), color="deepskyblue", fontsize=7,
-                    arrowprops=dict(arrowstyle="->", color="deepskyblue"))
+                    arrowprops={"arrowstyle": "->", "color": "deepskyblue"})
 
 
 def _candidate_marks(ax, q) -> None:
@@ -142,7 +142,7 @@ def write_overlay(rec: Record, out: str | os.PathLike, *, codec: str = "mp4v") -
     out = os.fspath(out)
     info = probe_video(m["path"])
     fps = info.fps if math.isfinite(info.fps) else m["rate"]
-    writer = cv2.VideoWriter(out, cv2.VideoWriter_fourcc(*codec), fps, (info.width, info.height))
+    writer = cv2.VideoWriter(out, cv2.VideoWriter.fourcc(*codec), fps, (info.width, info.height))
     if not writer.isOpened():
         raise VideoError(f"cannot open a {codec!r} video writer", path=out)
     px, py = m["pivot_px"]

@@ -35,17 +35,17 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
-from ..errors import TrackingError
+from ..errors import TrackLostError
 from ._rod import PivotEstimate, TurningTemplate, bob_on_rod, static_lookalikes
 from ._track_motion import CameraPath, track_by_motion, wants_motion
 from ._track_start import as_luma, look, start
-from .detect import DETECT_SECONDS, DETECT_SIZE, Detection
-from .io import FramePass, StreamReport, VideoInfo, with_opencv_threads
+from ._trajectory import AutoTrack, predict
+from .detect import DETECT_SECONDS, DETECT_SIZE
+from .io import FramePass, with_opencv_threads
 from .locate import jitter, silhouette_near
 from .match import Matcher, match_near
 
@@ -74,91 +74,6 @@ BRIGHTNESS_ROWS = 16
 #: A silhouette found near the prediction is taken without a template search if the template
 #: placed on it correlates at least this well (and at least ``min_score``).
 FAST_SCORE = 0.5
-
-
-@dataclass(frozen=True)
-class AutoTrack:
-    """The bob's pixel trajectory, frame by frame, from :func:`track_auto`.
-
-    Attributes
-    ----------
-    info:
-        The video header.
-    frames:
-        Frame numbers of the track (from the detection's first frame to the last).
-    x_px, y_px:
-        Template centre per frame (px, displayed image coordinates); ``nan`` in gaps.
-    score:
-        Match confidence per frame (normalised cross-correlation peak, 0…1).
-    times_ms:
-        The container's timestamp of each frame of the track (ms).
-    brightness:
-        Mean luma of each frame (for the flicker report).
-    detection:
-        What the background model found.
-    factor:
-        Working-scale reduction (px per working px).
-    template:
-        The bob's template (working scale).
-    research:
-        Frames where the search had to be widened (re-detection).
-    stills:
-        A few full frames (luma) kept for the contact sheet: frame → image.
-    localisation:
-        ``"silhouette"`` (each match moved to the bob's silhouette centre) or
-        ``"template"`` (the template match itself): the silhouette if its frame-to-frame
-        jitter (:func:`~.locate.jitter`) is below :data:`SILHOUETTE_JITTER_RATIO` of the template's;
-        ``"motion"``: a small, fast bob among other movers, by its motion (:mod:`._track_motion`).
-    camera:
-        When the camera moves (:class:`~._track_motion.CameraPath`): each frame's transform
-        (2x3, px) from the scene (the static background) to the frame; ``x_px, y_px`` are
-        then in the scene's px (the bob about a fixed pivot), ``x_image, y_image`` in the
-        frame's. ``None``: a fixed camera.
-    stream:
-        The decoded frames against the header (:class:`~.io.StreamReport`: frame count,
-        rate, repeated frames, one line per finding).
-    """
-
-    info: VideoInfo
-    frames: np.ndarray
-    x_px: np.ndarray
-    y_px: np.ndarray
-    score: np.ndarray
-    times_ms: np.ndarray
-    brightness: np.ndarray
-    detection: Detection
-    factor: int
-    template: np.ndarray
-    research: np.ndarray
-    stills: dict = field(default_factory=dict)
-    localisation: str = "template"
-    camera: np.ndarray | None = None
-    x_image: np.ndarray | None = None
-    y_image: np.ndarray | None = None
-
-    @property
-    def camera_shift_px(self) -> float:
-        """The camera's largest displacement from the scene over the clip (px; 0 if it was not followed)."""
-        if self.camera is None or not len(self.camera):
-            return 0.0
-        return float(np.max(np.hypot(self.camera[:, 0, 2], self.camera[:, 1, 2])))
-    stream: StreamReport | None = None
-
-    @property
-    def gaps(self) -> list[tuple[int, int]]:
-        """``(first, last)`` frame numbers of each run of frames where the bob was not found."""
-        bad = ~np.isfinite(self.x_px)
-        out, k = [], 0
-        while k < bad.size:
-            if bad[k]:
-                j = k
-                while j + 1 < bad.size and bad[j + 1]:
-                    j += 1
-                out.append((int(self.frames[k]), int(self.frames[j])))
-                k = j + 1
-            else:
-                k += 1
-        return out
 
 
 def _mean_brightness(luma: np.ndarray, rows: slice) -> float:
@@ -284,30 +199,18 @@ def _early_localisation(xs: np.ndarray, ys: np.ndarray, xt: np.ndarray, yt: np.n
     return "template" if j_sil >= SILHOUETTE_JITTER_RATIO * j_tpl else "both"
 
 
-def _predict(hist: list[tuple[int, float, float]], k: int) -> tuple[float, float, float]:
-    """Constant-acceleration extrapolation to frame ``k``; also the speed (px/frame)."""
-    if len(hist) >= 3 and hist[-1][0] - hist[-3][0] == 2 and k - hist[-1][0] == 1:
-        (_, x1, y1), (_, x2, y2), (_, x3, y3) = hist[-1], hist[-2], hist[-3]
-        return 3 * x1 - 3 * x2 + x3, 3 * y1 - 3 * y2 + y3, math.hypot(x1 - x2, y1 - y2)
-    if len(hist) >= 2:
-        (k1, x1, y1), (k2, x2, y2) = hist[-1], hist[-2]
-        vx, vy = (x1 - x2) / (k1 - k2), (y1 - y2) / (k1 - k2)
-        return x1 + vx * (k - k1), y1 + vy * (k - k1), math.hypot(vx, vy)
-    return hist[-1][1], hist[-1][2], 0.0
-
-
 def _check_lost(x: np.ndarray, frames, min_score: float, path: str) -> None:
     """Raise if the bob was not found in more than a fifth of the frames."""
     n_ok = int(np.isfinite(x).sum())
     if n_ok < 0.8 * x.size:
         first_bad = int(np.asarray(frames)[~np.isfinite(x)][0])
-        raise TrackingError(
+        raise TrackLostError(
             f"the bob was lost in {x.size - n_ok} of {x.size} frames (first at this frame; confidence below "
             f"{min_score:g}): occluded, out of the frame, or changing its appearance", path=path, frame=first_bad)
 
 
 @with_opencv_threads
-def track_auto(
+def track_auto(  # noqa: C901
     path: str | os.PathLike,
     *,
     start_px: tuple[float, float] | None = None,
@@ -366,7 +269,7 @@ def track_auto(
 
     Raises
     ------
-    VideoError, TrackingError
+    VideoError, TrackLostError
         Not a video or truncated; nothing or two objects moving; a moving camera; the bob
         lost for good (names the frame).
     """
@@ -389,7 +292,7 @@ def track_auto(
     n_total = info.n_frames if info.n_frames > 0 else det.frame + 1
     if fp.pattern is not None:  # repeated frames are not delivered
         n_total //= fp.pattern.repeat
-    keep = set(int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills)))
+    keep = {int(round(v)) for v in np.linspace(det.frame, max(det.frame, n_total - 1), max(1, n_stills))}
     frames, xs, ys, sc, tms, bright, research = [], [], [], [], [], [], []
     xr, yr = [], []  # the template match before the silhouette refinement
     stills: dict[int, np.ndarray] = {}
@@ -411,6 +314,7 @@ def track_auto(
     pivot = PivotEstimate()  # the pivot from the track so far: the predictor along the circle, the template turned with the rod
     turning: TurningTemplate | None = None
     lookalikes: list[tuple[float, float, float]] = []  # static places that look like the bob (a pivot mark)
+    pred: tuple[float, float, float]  # the predicted place (px) and speed (px/frame), from the second frame on
     try:
         for k, frame in fp.frames(det.frame):
             luma = as_luma(frame)
@@ -425,7 +329,7 @@ def track_auto(
                 got = matcher.at(luma, det.x, det.y, 2.0)
                 hit = got if got is not None and got[2] >= min_score else (det.x, det.y, 1.0, False)
             else:
-                pred = pivot.predict(hist, k) or _predict(hist, k)
+                pred = pivot.predict(hist, k) or predict(hist, k)
                 if pivot.centre is not None and turning is not None:
                     if turning.angle0 is None:
                         turning.angle0 = pivot.angle(det.x, det.y)
@@ -454,6 +358,7 @@ def track_auto(
             if not fast and mode != "template":
                 hit, offset = _on_silhouette(raw, *_refined(luma, hit, det.size, speed if hist else 0.0, dark, extents, min_score), offset)
             if hit is not None and hit[2] >= min_score:
+                assert raw is not None  # a hit comes from the template's match (raw) or its silhouette
                 if hist:
                     e = math.hypot(hit[0] - pred[0], hit[1] - pred[1])
                     err = 0.7 * err + 0.3 * e if e < 10 * err + 5 * f else err
@@ -491,6 +396,6 @@ def track_auto(
     return AutoTrack(
         info=info, frames=np.asarray(frames), x_px=x, y_px=y, score=np.asarray(sc),
         times_ms=np.asarray(tms), brightness=np.asarray(bright), detection=det, factor=f,
-        template=template, research=np.asarray(research, int), stills=stills, localisation=localisation,
+        template=template if template is not None else np.zeros((1, 1), np.float32), research=np.asarray(research, int), stills=stills, localisation=localisation,
         camera=camera, x_image=xi, y_image=yi, stream=fp.stream,
     )
