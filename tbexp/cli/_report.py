@@ -28,17 +28,6 @@ EXIT_CODES = {
     130: "interrupted (results so far kept)",
 }
 
-#: Exceptions that stop a job before its first test: (module, class) of classes that
-#: predate :mod:`tbexp.errors` (looked up only if their module is loaded: no import here).
-_START_ERRORS = (
-    ("tbexp.tracking.mlflow_tracker", "TrackingUnavailable"),
-    ("tbexp.experiment.cache.results", "StoreError"),
-    ("tbexp.analyzers.base", "AnalyzerError"),
-    ("tbexp.analyzers.registry", "DuplicateAnalyzerError"),
-    ("tbexp.sources.errors", "SourceError"),
-)
-
-
 def did_you_mean(word: str, candidates: Iterable[str], prefix: str = "") -> str:
     """``" (did you mean PREFIX+x?)"`` for the closest candidate, or ``""``."""
     close = difflib.get_close_matches(str(word), sorted({str(c) for c in candidates}), n=1, cutoff=0.6)
@@ -94,10 +83,6 @@ def exit_code(exc: BaseException) -> int:
         return 4
     if isinstance(exc, (ConfigError, SourceError, StoreError, AnalyzerError)) or _is_config_exception(exc):
         return 2
-    for mod, name in _START_ERRORS:
-        cls = getattr(sys.modules.get(mod), name, None)
-        if isinstance(cls, type) and isinstance(exc, cls):
-            return 2
     if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:
         return 2  # a folder or file that cannot be written (read-only, full): before the work, or it names it
     if isinstance(exc, ValueError) and getattr(exc, "tbexp_stage", None) == "prepare":

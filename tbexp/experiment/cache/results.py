@@ -17,17 +17,17 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import StoreError as _StoreError
+from ...errors import StoreError
 
-__all__ = ["TestResult", "ResultStore", "StoreError", "aggregate", "failure_groups", "failure_summary", "STAT_SUFFIXES"]
+__all__ = ["TestResult", "ResultStore", "ResultStoreError", "aggregate", "failure_groups", "failure_summary", "STAT_SUFFIXES"]
 
 log = logging.getLogger("tbexp")
 
 FORMAT = 2  # result.json layout: {"format", "sha256", "result", "figures": {name: {"file", "sha256"}}}
 
 
-class StoreError(_StoreError, OSError):
-    """The result store cannot be written (read-only folder, disk full…)."""
+class ResultStoreError(StoreError, OSError):
+    """The result store cannot be written (read-only folder, disk full…): a :class:`~tbexp.errors.StoreError`."""
 
 STAT_SUFFIXES = ("mean", "std", "n")
 
@@ -156,7 +156,7 @@ class ResultStore:
             doc = {"format": FORMAT, "sha256": _sha(_canonical(payload)), "result": payload, "figures": figs}
             _atomic_write(d / "result.json", json.dumps(doc).encode())
         except OSError as exc:
-            raise StoreError(
+            raise ResultStoreError(
                 exc.errno, f"cannot persist test {result.test_id} in {d}: {exc.strerror or exc}"
             ) from None
 
@@ -176,7 +176,7 @@ class ResultStore:
             doc = {"format": FORMAT, "sha256": _sha(_canonical(body)), "job": body}
             _atomic_write(self.jobs_dir / f"{job_key}.json", json.dumps(doc).encode())
         except OSError as exc:
-            raise StoreError(exc.errno, f"cannot record job {job_key} in {self.jobs_dir}: {exc.strerror or exc}") from None
+            raise ResultStoreError(exc.errno, f"cannot record job {job_key} in {self.jobs_dir}: {exc.strerror or exc}") from None
 
     def jobs(self) -> dict[str, dict]:
         """The verified job manifests by job key (damaged ones are left out and reported)."""
@@ -192,14 +192,14 @@ class ResultStore:
         return out
 
     def check_writable(self) -> None:
-        """Raise :class:`StoreError` now, before any test, if results could not be written."""
+        """Raise :class:`ResultStoreError` now, before any test, if results could not be written."""
         try:
             self.root.mkdir(parents=True, exist_ok=True)
             probe = self.root / f".write-probe-{os.getpid()}"
             _atomic_write(probe, b"ok")
             probe.unlink()
         except OSError as exc:
-            raise StoreError(exc.errno, f"the result store {self.root} is not writable: {exc.strerror or exc}") from None
+            raise ResultStoreError(exc.errno, f"the result store {self.root} is not writable: {exc.strerror or exc}") from None
 
 
 def _canonical(payload: Any) -> bytes:
