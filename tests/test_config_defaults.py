@@ -22,7 +22,19 @@ from helpers import compose_cfg
 from omegaconf import OmegaConf
 
 from tbexp.experiment.config import schema
-from tbexp.model.apparatus import BALL_DIAMETER, BARRIER_SIDE, CLEARANCE, FRAME_RATE, LENGTH, MAGNET_ARM, RESTITUTION
+from tbexp.model.apparatus import (
+    BALL_DIAMETER,
+    BARRIER_SIDE,
+    CLEARANCE,
+    FRAME_RATE,
+    FRICTION,
+    LENGTH,
+    MAGNET_ARM,
+    OMEGA0,
+    RESTITUTION,
+    VISCOUS,
+    model_defaults,
+)
 from tbexp.model.cases import base_case, case_names, conf_dir, load_case
 from tbexp.model.pendulum import Barrier, PendulumModel, barrier_defaults
 from tbexp.signal import PAPER_NORMALIZATION
@@ -66,6 +78,21 @@ def test_each_case_states_only_its_deltas_over_the_base(case):
 
 def test_the_base_states_no_barrier_default():
     assert "barrier" not in _yaml("case", "_base.yaml")
+
+
+def test_the_base_states_no_identified_model_default():
+    assert not set(_yaml("case", "_base.yaml")) & set(model_defaults())
+
+
+def test_the_identified_model_is_the_apparatus_in_the_model_the_schema_and_every_case(tmp_path):
+    want = {"stiffness": "linear", "omega0": OMEGA0, "viscous": VISCOUS, "friction": FRICTION, "length": LENGTH}
+    assert model_defaults() == want
+    sig = inspect.signature(PendulumModel.from_params).parameters
+    assert {k: sig[k].default for k in want} == want
+    assert {k: _field_default(schema.CaseConfig, k) for k in want} == want
+    assert {k: base_case()[k] for k in want} == want
+    composed = compose_cfg(["case=case2"], runs_dir=tmp_path).case
+    assert {k: composed[k] for k in want} == want
 
 
 def test_a_case_without_barrier_values_gets_the_models():

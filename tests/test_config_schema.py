@@ -74,13 +74,30 @@ def test_misspelt_key_in_a_user_case_yaml_names_full_path(tmp_path):
     assert "restitutoin" in msg and "case.barrier" in msg
 
 
+def _case_text_without(name: str, key: str) -> str:
+    import yaml
+
+    case = load_case(name)
+    del case[key]
+    return yaml.safe_dump(case, sort_keys=False)
+
+
 def test_missing_value_in_a_user_case_yaml_is_reported_before_any_test(tmp_path):
-    text = "\n".join(l for l in _full_case_text("case2").splitlines() if not l.startswith("omega0"))
-    conf = _user_conf(tmp_path, text)
+    # angles_deg has no default (omega0, the model's, has one since it is stated once)
+    conf = _user_conf(tmp_path, _case_text_without("case2", "angles_deg"))
     cfg = compose_cfg(["case=mine"], config_dir=conf)
     with pytest.raises(ConfigError) as err:  # one line naming the key (was omegaconf's MissingMandatoryValue)
         prepare(cfg)
-    assert "case.omega0" in str(err.value) and "\n" not in str(err.value)
+    assert "case.angles_deg" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_user_case_without_the_identified_model_takes_the_apparatus_s(tmp_path):
+    from tbexp.model import apparatus
+
+    text = _case_text_without("case2", "omega0")
+    conf = _user_conf(tmp_path, text)
+    cfg = compose_cfg(["case=mine"], config_dir=conf)
+    assert cfg.case.omega0 == apparatus.OMEGA0 == 2.8247 and cfg.case.viscous == apparatus.VISCOUS
 
 
 def test_bad_physical_value_is_reported_by_name_before_any_test(tmp_path):

@@ -5,11 +5,10 @@
 # `tbexp case=case2` read the same values.
 name: ???
 description: ""
-stiffness: linear        # 'linear' (paper eq. 5) or 'sin' (full pendulum)
-omega0: 2.8247           # rad/s, linear natural frequency
-viscous: 0.0056          # lambda, 1/s
-friction: 0.0056         # mu, rad/s^2 (Coulomb)
-length: 1.168            # m, pivot to ball centre (tbexp.model.apparatus.LENGTH)
+# The identified model: stiffness ('linear', paper eq. 5, or 'sin', the full pendulum), omega0
+# (rad/s, linear natural frequency), viscous (lambda, 1/s), friction (mu, rad/s^2, Coulomb) and
+# length (m, pivot to ball centre) default to the apparatus's (tbexp.model.apparatus.model_defaults);
+# a case states them only where it differs.
 # barrier: off by default; its clearance delta, restitution r (eq. 6), side and chatter velocity
 # default to the model's (tbexp.model.pendulum.barrier_defaults, from tbexp.model.apparatus)
 magnets:

@@ -101,12 +101,14 @@ def _compose(name: str, chain: tuple[str, ...] = ()) -> DictConfig:
     return cast("DictConfig", OmegaConf.merge(*parts))  # mappings merged: a DictConfig
 
 
-def _with_barrier_defaults(cfg: Any) -> Any:
-    """The composed case with the model's barrier defaults under its barrier block (the base states none)."""
+def _with_model_defaults(cfg: Any) -> Any:
+    """The composed case over the model's defaults: its identified model and its barrier block (the base states none)."""
     from omegaconf import OmegaConf
 
+    from .apparatus import model_defaults
     from .pendulum import barrier_defaults
 
+    cfg = OmegaConf.merge(model_defaults(), cfg)
     cfg.barrier = OmegaConf.merge(barrier_defaults(), cfg.get("barrier") or {})
     return cfg
 
@@ -119,7 +121,7 @@ def _read_case(name: str) -> dict:
     from ..errors import ConfigError
 
     try:
-        return OmegaConf.to_container(_with_barrier_defaults(_compose(name)), resolve=True, throw_on_missing=True)  # type: ignore[return-value]
+        return OmegaConf.to_container(_with_model_defaults(_compose(name)), resolve=True, throw_on_missing=True)  # type: ignore[return-value]
     except MissingMandatoryValue as err:
         raise ConfigError(f"case {name!r}: missing value for case.{err.full_key}") from err
 
@@ -168,7 +170,7 @@ def base_case() -> dict[str, Any]:
 
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.to_container(_with_barrier_defaults(_compose("_base")), resolve=True, throw_on_missing=False)
+    cfg = OmegaConf.to_container(_with_model_defaults(_compose("_base")), resolve=True, throw_on_missing=False)
     assert isinstance(cfg, dict)
     return copy.deepcopy({str(k): v for k, v in cfg.items() if v != "???"})
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .apparatus import BARRIER_SIDE, CLEARANCE, LENGTH, RESTITUTION
+from .apparatus import BARRIER_SIDE, CLEARANCE, FRICTION, LENGTH, OMEGA0, RESTITUTION, VISCOUS
 from .finite_magnets import FiniteMagnets
 from .forces import (
     MAGNET_TERMS,
@@ -182,9 +182,9 @@ class PendulumModel:
     def from_params(
         cls,
         *,
-        omega0: float = 2.8247,
-        viscous: float = 0.0056,
-        friction: float = 0.0056,
+        omega0: float = OMEGA0,
+        viscous: float = VISCOUS,
+        friction: float = FRICTION,
         length: float = LENGTH,
         stiffness: str = "linear",
         clearance: float | None = None,
@@ -241,9 +241,9 @@ class PendulumModel:
                 magnets = ()
         enabled = barrier.get("enabled", bool(barrier))
         return cls.from_params(
-            omega0=cfg.get("omega0", 2.8247),
-            viscous=cfg.get("viscous", 0.0056),
-            friction=cfg.get("friction", 0.0056),
+            omega0=cfg.get("omega0", OMEGA0),
+            viscous=cfg.get("viscous", VISCOUS),
+            friction=cfg.get("friction", FRICTION),
             length=cfg.get("length", LENGTH),
             stiffness=cfg.get("stiffness", "linear"),
             clearance=barrier.get("clearance") if enabled else None,

@@ -24,6 +24,7 @@ from typing import Any
 
 from omegaconf import MISSING
 
+from ...model.apparatus import model_defaults
 from ...model.pendulum import barrier_defaults
 
 __all__ = [
@@ -51,6 +52,7 @@ def checked(default: Any = MISSING, **rule: Any) -> Any:
     return field(default=default, metadata={"check": rule})
 
 
+_MODEL = model_defaults()  # the identified model, stated by the model (tbexp.model.apparatus)
 _BARRIER = barrier_defaults()  # the model states them (tbexp.model.pendulum.Barrier, tbexp.model.apparatus)
 
 
@@ -102,11 +104,11 @@ class MagnetsConfig:
 class CaseConfig:
     name: str = checked(name=True)
     description: str = ""
-    stiffness: str = checked("linear", choice=("linear", "sin"))
-    omega0: float = checked(number={"lo": 0, "lo_open": True, "hi": 1e4, "unit": "rad/s"})
-    viscous: float = checked(number={"lo": 0, "unit": "1/s"})  # lambda
-    friction: float = checked(number={"lo": 0, "unit": "rad/s^2"})  # mu
-    length: float = checked(number={"lo": 0, "lo_open": True, "hi": 100, "unit": "m"})
+    stiffness: str = checked(_MODEL["stiffness"], choice=("linear", "sin"))
+    omega0: float = checked(_MODEL["omega0"], number={"lo": 0, "lo_open": True, "hi": 1e4, "unit": "rad/s"})
+    viscous: float = checked(_MODEL["viscous"], number={"lo": 0, "unit": "1/s"})  # lambda
+    friction: float = checked(_MODEL["friction"], number={"lo": 0, "unit": "rad/s^2"})  # mu
+    length: float = checked(_MODEL["length"], number={"lo": 0, "lo_open": True, "hi": 100, "unit": "m"})
     barrier: BarrierConfig = field(default_factory=BarrierConfig)
     magnets: MagnetsConfig = field(default_factory=MagnetsConfig)
     angles_deg: list[float] = MISSING
