@@ -13,6 +13,8 @@ import logging
 from pathlib import Path
 from typing import Any
 
+from ..tracking.artifacts import FIGURE_DPI
+
 log = logging.getLogger("tbexp")
 
 __all__ = ["best_trials", "study_summary", "study_figures", "log_study"]
@@ -124,7 +126,7 @@ def log_study(study, config, *, sweep_dir: Path, top_k: int = 5) -> None:
         rows.append(row)
     if tracker is None or run_id is None:
         for name, fig in figs.items():
-            fig.savefig(sweep_dir / name, dpi=110)
+            fig.savefig(sweep_dir / name, dpi=FIGURE_DPI)
             plt.close(fig)
         return
     by_trial = {}

@@ -9,10 +9,14 @@ from typing import Any
 
 from .base import Artifact
 
-__all__ = ["to_png", "write_artifacts", "read_csv_text"]
+__all__ = ["FIGURE_DPI", "to_png", "write_artifacts", "read_csv_text"]
+
+#: The resolution of every figure tbexp writes as PNG (dots per inch; the config key
+#: ``figures.dpi`` takes its default from here).
+FIGURE_DPI = 110
 
 
-def to_png(content: Any, dpi: int = 110) -> bytes:
+def to_png(content: Any, dpi: int = FIGURE_DPI) -> bytes:
     """PNG bytes of a Figure (or of what a factory returns); bytes pass through.
 
     Parameters
@@ -31,7 +35,7 @@ def to_png(content: Any, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
-def write_artifacts(directory: Path, artifacts: Mapping[str, Artifact], dpi: int = 110) -> None:
+def write_artifacts(directory: Path, artifacts: Mapping[str, Artifact], dpi: int = FIGURE_DPI) -> None:
     """Write artifacts into ``directory`` (text as UTF-8, figures as PNG).
 
     Parameters

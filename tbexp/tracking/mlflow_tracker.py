@@ -51,7 +51,7 @@ from ._mlflow import (
     resolve_tracking_uri,
     retry,
 )
-from .artifacts import read_csv_text, to_png, write_artifacts
+from .artifacts import FIGURE_DPI, read_csv_text, to_png, write_artifacts
 from .base import Artifact, DatasetLog, JobLog, NullTracker, run_status
 from .bulk import (
     PreparedRun,
@@ -98,7 +98,7 @@ class MlflowTracker:
     enabled = True
 
     def __init__(self, uri: str, experiment: str, runs_dir: str | Path | None = None, *, batch_size: int = 900,
-                 description: str | None = None, system_metrics: bool = False, dpi: int = 110):
+                 description: str | None = None, system_metrics: bool = False, dpi: int = FIGURE_DPI):
         os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
         if uri.startswith(("http://", "https://")):
             # fail in seconds, not minutes, when a server goes away mid-sweep (results stay cached)

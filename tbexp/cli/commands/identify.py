@@ -22,6 +22,7 @@ from pathlib import Path
 
 from ...errors import ConfigError, TbexpError
 from ...model.apparatus import FRAME_RATE, LENGTH
+from ...tracking.artifacts import FIGURE_DPI
 
 VIDEO_EXT = {".mp4", ".avi", ".mov", ".mkv", ".m4v", ".mpg", ".mpeg", ".wmv"}
 
@@ -156,7 +157,7 @@ def cmd_identify(args) -> int:
     if args.figures:
         os.makedirs(args.figures, exist_ok=True)
         for k, fig in figures.items():
-            fig.savefig(os.path.join(args.figures, f"{k}.png"), dpi=110)
+            fig.savefig(os.path.join(args.figures, f"{k}.png"), dpi=FIGURE_DPI)
     if not args.no_mlflow:
         from ...tracking.identification import log_identification
         from ...tracking.mlflow_tracker import resolve_tracking_uri

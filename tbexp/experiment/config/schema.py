@@ -26,6 +26,7 @@ from omegaconf import MISSING
 
 from ...model.apparatus import model_defaults
 from ...model.pendulum import barrier_defaults
+from ...tracking.artifacts import FIGURE_DPI
 
 __all__ = [
     "BarrierConfig",
@@ -139,7 +140,7 @@ class FiguresConfig:
     enabled: bool = True
     per_angle: bool = False  # Fig. 3 style figures of the first repeat of each angle (figures.per_angle=true)
     curve_points: int = checked(24, number={"lo": 0, "hi": 10000, "integer": True})  # noise-free curve in Fig. 4
-    dpi: int = checked(110, number={"lo": 10, "hi": 1200, "integer": True})
+    dpi: int = checked(FIGURE_DPI, number={"lo": 10, "hi": 1200, "integer": True})
 
 
 @dataclass
