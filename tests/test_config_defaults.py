@@ -153,8 +153,8 @@ def _node_defaults(name: str) -> dict:
 
 
 @pytest.mark.parametrize("name", SOURCES)
-def test_source_yaml_states_exactly_the_schema_defaults(name):
-    assert _source_yaml(name) == _node_defaults(name)
+def test_source_yaml_states_no_default(name):
+    assert _source_yaml(name) == {}  # the params dataclass states each one (the schema node is made from it)
 
 
 @pytest.mark.parametrize("name", SOURCES)
@@ -174,10 +174,10 @@ def test_source_schema_node_is_the_params_dataclass(name):
 
 
 @pytest.mark.parametrize("name", SOURCES)
-def test_composed_source_is_the_yaml(name, tmp_path):
+def test_composed_source_is_the_params_dataclass(name, tmp_path):
     ov = [f"source={name}"] + ([f"source.root={tmp_path}"] if name != "simulated" else [])
     composed = OmegaConf.to_container(compose_cfg(ov, runs_dir=tmp_path).source)
-    want = _source_yaml(name)
+    want = _node_defaults(name)
     if name != "simulated":
         want["root"] = str(tmp_path)
     assert composed == want
@@ -191,7 +191,7 @@ def test_simulated_defaults_in_code_are_the_params():
 
 
 def test_simulated_rate_is_the_camera_rate():
-    assert _source_yaml("simulated")["rate"] == FRAME_RATE
+    assert _node_defaults("simulated")["rate"] == FRAME_RATE
 
 
 def test_the_schema_has_no_catch_all_source_node():

@@ -1,13 +1,10 @@
 # Time series exported by other trackers: ROOT/<case>/<angle>deg/<repeat>.csv
+#
+# Every key, its default and what it means is stated once, in tbexp.sources.params.CsvParams
+# (the schema node below is generated from it, and every key is checked against it); this
+# file states none of them. `tbexp source=csv --cfg job` prints them all. Keys:
+#   root (required), sanity, frequency_tolerance, unsettled, cutoff, order, calibration.*
+# Override on the command line, e.g. `tbexp source=csv source.root=DIR source.calibration.time_column=time`.
 defaults:
-  - /schema/source@_here_: csv   # the schema: tbexp.sources.params.CsvParams (every key checked)
+  - /schema/source@_here_: csv   # the schema: tbexp.sources.params.CsvParams
   - _self_
-
-name: csv
-root: ???
-sanity: true             # check the swing frequency against the case model, and that the record settled
-frequency_tolerance: 0.25  # relative mismatch that fails a test ("frame rate wrong?")
-unsettled: warn          # warn | fail | ignore: a record that ends before the motion settled
-cutoff: 10.0
-order: 3
-calibration: {}          # override keys of ROOT/tbexp.yaml (+source.calibration.time_column=time)

@@ -29,7 +29,7 @@ def compose_case(case: str, overrides: Sequence[str] = (), *, runs_dir: Path | N
 
 @lru_cache(maxsize=1)
 def simulated_defaults() -> Mapping[str, Any]:
-    """The shipped simulated source's ``duration`` and ``settle`` (``conf/source/simulated.yaml``)."""
+    """The simulated source's ``duration`` and ``settle`` as composed (their defaults: ``SimulatedParams``)."""
     cfg = compose_case("case1")
     return {"duration": float(cfg.source.duration), "settle": float(cfg.source.settle)}
 
