@@ -40,7 +40,8 @@ test-slow: $(STAMP)
 # submitit_local), on the default tier.
 test-lowest:
 	@tools/setup.sh .venv-lowest requirements/lowest.txt test,cluster $(PY)
-	.venv-lowest/bin/python -m pytest -q $(XDIST) -m "not slow and not integration and not cluster" -p no:cacheprovider
+	.venv-lowest/bin/python -m pytest -q $(XDIST) -m "not slow and not integration and not cluster" -p no:cacheprovider \
+	  --ignore=tests/test_lint.py  # types and lint are checked against the lock's stubs and tools (make test)
 
 test-all: test test-integration test-slow test-cluster
 

@@ -105,7 +105,9 @@ class FrameWriter:
             enc = PYAV_CODECS.get(codec.lower(), {"mp4v": "mpeg4", "mjpg": "mjpeg"}.get(codec.lower(), codec))
             self._c = av.open(self.path, "w")
             stream = self._c.add_stream(enc, rate=Fraction(fps).limit_denominator(100000))
-            assert isinstance(stream, av.VideoStream), f"{enc!r} is not a video codec"
+            from av.video.stream import VideoStream  # where every PyAV tbexp allows has it (av.VideoStream: 13+)
+
+            assert isinstance(stream, VideoStream), f"{enc!r} is not a video codec"
             self._s = stream
             self._s.width, self._s.height = sw, sh
             self._s.pix_fmt = "yuvj420p" if enc == "mjpeg" else "yuv420p"
