@@ -191,3 +191,31 @@ def test_study_resumes_after_kill_9_without_losing_or_duplicating_trials(tmp_pat
         assert len(retries) == 1 and retries[0].params == trials[k].params
     keys = [tuple(sorted(t.params.items())) for t in done]
     assert len(set(keys)) == len(keys)
+
+
+def test_the_ask_lock_lets_one_worker_count_and_ask_at_a_time(tmp_path):
+    import threading
+
+    from tbexp.design.sweeper import ask_lock
+
+    url = f"sqlite:///{tmp_path / 'optuna.db'}"
+    order, held = [], threading.Event()
+
+    def first():
+        with ask_lock(url, "s"):
+            held.set()
+            time.sleep(2.0)  # the second worker asks meanwhile: it must wait
+            order.append("first out")
+
+    def second():
+        held.wait(60)
+        with ask_lock(url, "s"):
+            order.append("second in")
+
+    ts = [threading.Thread(target=first), threading.Thread(target=second)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join(120)
+    assert order == ["first out", "second in"]
+    assert (tmp_path / "optuna.db.ask.lock").exists()

@@ -28,6 +28,8 @@ earlier sessions (not the sibling tasks'), so task 0 of a new array draws a lone
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import logging
 import math
 import os
@@ -43,7 +45,7 @@ from omegaconf import DictConfig
 
 log = logging.getLogger("tbexp")
 
-__all__ = ["OptunaSweeperImpl", "distribution_from_override", "stale_trials", "remaining_trials"]
+__all__ = ["OptunaSweeperImpl", "distribution_from_override", "stale_trials", "remaining_trials", "ask_lock"]
 
 OWNER = "tbexp.owner"
 SLURM_JOB = "tbexp.slurm_job"  # the SLURM job of the trial's sweeper (its owner on a cluster)
@@ -168,6 +170,62 @@ def remaining_trials(study, n_trials: int) -> int:
         if counted or (t.state == TrialState.FAIL and not t.user_attrs.get(STALE)):
             used += 1
     return n_trials - used
+
+
+@contextlib.contextmanager
+def ask_lock(url: str, study_name: str):
+    """Hold the study's lock while a worker counts what is left and asks for its trials.
+
+    Without it two workers of one study can both see one trial left and both ask for it: the
+    study ends with more than ``n_trials``. The lock lives where the storage lives, so it spans
+    every worker that shares the storage, and it goes with a worker that dies:
+
+    - PostgreSQL: a session advisory lock (``pg_advisory_lock``) on a connection of its own;
+    - MySQL: ``GET_LOCK``, likewise;
+    - SQLite (one machine): an ``flock`` on ``<database>.ask.lock`` next to the file.
+
+    Other storages: no lock (a worker may then overshoot by its batch).
+    """
+    from sqlalchemy import create_engine, text
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.pool import NullPool
+
+    u = make_url(url)
+    backend = u.get_backend_name()
+    if backend == "sqlite":
+        if not u.database or u.database == ":memory:":
+            yield
+            return
+        import fcntl
+
+        with open(f"{u.database}.ask.lock", "a+") as f:
+            fcntl.flock(f, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(f, fcntl.LOCK_UN)
+        return
+    if backend not in ("postgresql", "mysql"):
+        yield
+        return
+    key = int.from_bytes(hashlib.sha256(f"tbexp.ask:{study_name}".encode()).digest()[:8], "big", signed=True)
+    engine = create_engine(u, poolclass=NullPool)  # closing the connection ends the session (and any lock)
+    try:
+        with engine.connect() as conn:
+            args: dict[str, int | str]
+            if backend == "postgresql":
+                take, release, args = "SELECT pg_advisory_lock(:k)", "SELECT pg_advisory_unlock(:k)", {"k": key}
+            else:
+                take, release, args = "SELECT GET_LOCK(:k, -1)", "SELECT RELEASE_LOCK(:k)", {"k": f"tbexp.ask.{key}"}
+            conn.execute(text(take), args)
+            conn.commit()
+            try:
+                yield
+            finally:
+                conn.execute(text(release), args)
+                conn.commit()
+    finally:
+        engine.dispose()
 
 
 class OptunaSweeperImpl(Sweeper):
@@ -309,10 +367,12 @@ class OptunaSweeperImpl(Sweeper):
             if time.monotonic() - checked > STALE_CHECK_S:  # a worker that died meanwhile: its trial goes on here
                 requeue_stale(study, stale_after=self.stale_after)
                 checked = time.monotonic()
-            left = remaining_trials(study, self.n_trials)
+            with ask_lock(url, name):  # no two workers take the same last trial
+                left = remaining_trials(study, self.n_trials)
+                if left > 0:
+                    batch = [study.ask(fixed_distributions=dists) for _ in range(min(left, self.n_jobs))]
             if left <= 0:
                 break
-            batch = [study.ask(fixed_distributions=dists) for _ in range(min(left, self.n_jobs))]
             overrides = []
             from tbexp.experiment.jobs.scheduler import slurm_job_id
 
