@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ._blobs import DISC3
+
 __all__ = ["Mover", "find_movers", "MIN_SWING_SIZES", "MAX_ARC_RMS"]
 
 #: A pendulum's swing is at least this many times its blob's size...
@@ -42,7 +44,6 @@ MAX_TOGETHER = 0.15
 #: Pixels that move by at least this fraction of the frame's strongest motion (its 99.9th percentile).
 STRONG_FRACTION = 0.4
 
-_DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 _DISC5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 
 
@@ -105,7 +106,7 @@ def _strong_motion(diff: np.ndarray, thr: float) -> np.ndarray:
     :data:`STRONG_FRACTION` of the frame's 99.9th percentile.
     """
     strong = max(thr, STRONG_FRACTION * float(np.percentile(diff, 99.9)))
-    return cv2.morphologyEx((diff > strong).astype(np.uint8), cv2.MORPH_OPEN, _DISC3)
+    return cv2.morphologyEx((diff > strong).astype(np.uint8), cv2.MORPH_OPEN, DISC3)
 
 
 def _describe(track, indices, factor: float) -> Mover:
@@ -173,7 +174,7 @@ def find_movers(frames, indices: list[int], factor: int, bg: np.ndarray, thr: fl
     masks = [_strong_motion(d, thr) for d in diffs]
     # a small fast bob covers each pixel of its band in few frames: each frame's motion is
     # widened by a pixel, and the band's dots joined (a closing of 5 px)
-    count = np.sum([cv2.dilate(m, _DISC3) for m in masks], axis=0)
+    count = np.sum([cv2.dilate(m, DISC3) for m in masks], axis=0)
     often = (count >= max(2.0, MIN_REGION_FRACTION * n)).astype(np.uint8)
     often = cv2.morphologyEx(often, cv2.MORPH_CLOSE, _DISC5)
     n_reg, lab, stats, _ = cv2.connectedComponentsWithStats(often, connectivity=8)

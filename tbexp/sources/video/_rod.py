@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 
 from ..calibration import fit_circle
+from ._blobs import DISC3
 from .detect import Detection
 from .locate import fill_holes
 from .look import normalise_brightness
@@ -49,7 +50,6 @@ ROD_THICKNESS = 0.45
 SMALL_BLOB = 16.0
 #: ... and at least this many of the bob's radii long.
 ROD_LENGTH = 2.0
-_DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 #: The template is turned in steps of this many degrees.
 TURN_STEP_DEG = 3.0
 #: The pivot is taken from the track once the arc spans this many degrees about the fitted centre.
@@ -147,7 +147,7 @@ def bob_on_rod(luma: np.ndarray, det: Detection) -> Detection:
         return det
     ys, xs = np.nonzero(near)
     j = int(near[ys, xs][np.argmin(np.hypot(xs + xa - cx, ys + ya - cy))])
-    blob = fill_holes(cv2.morphologyEx((lab == j).astype(np.uint8), cv2.MORPH_CLOSE, _DISC3))  # a highlight, reflections: the bob
+    blob = fill_holes(cv2.morphologyEx((lab == j).astype(np.uint8), cv2.MORPH_CLOSE, DISC3))  # a highlight, reflections: the bob
     dist = _distance(blob)
     dmax = float(dist.max())
     diameter = 2.0 * dmax * f

@@ -95,7 +95,6 @@ SMALL_BOB_PX = 30.0
 #: look's fastest quarter) is tracked by its motion.
 FAST_FRACTION = 1.0
 
-_DISC3 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 
 
 def _fastest(positions) -> float:
