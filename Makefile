@@ -38,6 +38,9 @@ test-slow: $(STAMP)
 # The lowest versions of the core dependencies that pyproject allows (requirements/lowest.txt),
 # in their own venv with the test and cluster extras (the default tier runs hydra-submitit-launcher's
 # submitit_local), on the default tier.
+# Its numba (an older one) keeps its compiled kernels apart, in .venv-lowest: numba drops a cache
+# that another numba version wrote, so the two venvs would otherwise recompile each other's.
+test-lowest: export NUMBA_CACHE_DIR = $(CURDIR)/.venv-lowest/numba-cache
 test-lowest:
 	@tools/setup.sh .venv-lowest requirements/lowest.txt test,cluster $(PY)
 	.venv-lowest/bin/python -m pytest -q $(XDIST) -m "not slow and not integration and not cluster" -p no:cacheprovider \

@@ -14,7 +14,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 echo "lock: resolving tbexp[$EXTRAS] in a fresh venv (about 2 minutes)..."
 "$PY" -m venv "$tmp/venv"
-"$tmp/venv/bin/python" -m pip install --quiet --upgrade pip
+"$tmp/venv/bin/python" -m pip install --quiet --upgrade pip uv  # uv: what tools/setup.sh installs with
 "$tmp/venv/bin/python" -m pip install --quiet ".[$EXTRAS]"
 {
   echo "# The resolved environment that CI tested: tools/lock.sh (make lock) writes it; do not edit."

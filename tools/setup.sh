@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
-# Create (or refresh) a venv with exactly the locked environment, then tbexp itself (editable).
+# Create (or refresh) a venv with exactly the locked environment, then tbexp itself (editable),
+# then compile tbexp's numba kernels into their cache (`tbexp compile`).
 #   tools/setup.sh VENV LOCK EXTRAS [PY]
 # `make setup` runs it with .venv, requirements/lock.txt and test,cluster,ui. It prints one line
-# per step and a running count while pip works, and pip's own output only when pip fails.
+# per step, and the installer's own output only when it fails.
+# The packages are installed by uv (the version the lock pins, installed first by pip), which
+# reads the same constraints file as pip and installs the 135 packages in about 10-30 s where
+# pip takes 1-3 min; if uv cannot be had, pip installs them (TBEXP_INSTALLER=pip asks for pip).
 set -euo pipefail
 venv=$1 lock=$2 extras=$3 py=${4:-python3}
 log=$(mktemp)
@@ -30,11 +34,41 @@ pip_step() {  # pip_step WHAT ARGS...: run pip, showing a count of the packages 
 }
 echo "setup: creating $venv with $($py --version 2>&1)"
 "$py" -m venv "$venv"
-pip_step "pinning pip" install -c "$lock" pip
 if [ "$pins" = "$n" ]; then
-  echo "setup: installing the locked environment ($lock, $n packages; 1-3 minutes on a fresh machine)"
+  what="the locked environment ($lock, $n packages)"
 else
-  echo "setup: installing $pins pinned packages ($lock) and the rest resolved (~$n packages; 1-3 minutes on a fresh machine)"
+  what="$pins pinned packages ($lock) and the rest resolved (~$n packages)"
 fi
-pip_step "installing" install -c "$lock" -e ".[$extras]"
+uv=
+if [ "${TBEXP_INSTALLER:-uv}" = uv ] && grep -q '^uv==' "$full"; then
+  # uv's version is the full lock's, whichever file the packages come from
+  if "$venv/bin/python" -m pip --disable-pip-version-check --no-input install --quiet \
+       -c "$full" pip uv >"$log" 2>&1; then
+    uv=$venv/bin/uv
+  else
+    echo "setup: uv could not be installed (pip's last lines below); installing with pip instead"
+    tail -n 3 "$log"
+  fi
+fi
+if [ -n "$uv" ]; then
+  echo "setup: installing $what with uv $("$uv" --version | awk '{print $2}')"
+  if ! "$uv" pip install --python "$venv/bin/python" -c "$lock" -e ".[$extras]" >"$log" 2>&1; then
+    echo "setup: uv failed while installing; its output:" >&2
+    cat "$log" >&2
+    exit 1
+  fi
+  grep -E '^(Resolved|Installed) ' "$log" | sed 's/^/setup: /'
+else
+  pip_step "pinning pip" install -c "$lock" pip
+  echo "setup: installing $what with pip (1-3 minutes on a fresh machine)"
+  pip_step "installing" install -c "$lock" -e ".[$extras]"
+fi
+echo "setup: compiling tbexp's numba kernels into their cache (tbexp compile; a minute, once)"
+if ! "$venv/bin/tbexp" compile >"$log" 2>&1; then
+  # not fatal: each kernel then compiles on its first use
+  echo "setup: tbexp compile failed (the kernels compile on first use instead); its last lines:"
+  tail -n 5 "$log"
+else
+  sed 's/^tbexp compile: /setup: /' "$log"
+fi
 echo "setup: done. Put tbexp on your PATH with:  . $venv/bin/activate   (or call $venv/bin/tbexp)"

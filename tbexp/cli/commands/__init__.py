@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "render": ("tbexp.cli.commands.video", "render a synthetic video of a simulated release (fps in Hz, θ0 in deg)"),
     "identify": ("tbexp.cli.commands.identify", "identify ω0 (rad/s), λ (1/s), μ (rad/s²), r from a record"),
     "store": ("tbexp.cli.commands.store", "check the MLflow store, or rebuild it from the result cache (check|rebuild)"),
+    "compile": ("tbexp.cli.commands.compile", "compile the numba kernels once into their cache (make setup runs it)"),
     "paper": ("tbexp.cli.commands.paper", "reproduce the paper's figures and numbers (Fig. 3, Fig. 4, Table 1)"),
 }
 #: subcommands whose module parses several commands: its ``main`` gets the name first (``track ARGS``)
