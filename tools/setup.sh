@@ -5,8 +5,8 @@
 # `make setup` runs it with .venv, requirements/lock.txt and test,cluster,ui. It prints one line
 # per step, and the installer's own output only when it fails.
 # The packages are installed by uv (the version the lock pins, installed first by pip), which
-# reads the same constraints file as pip and installs the 135 packages in about 10-30 s where
-# pip takes 1-3 min; if uv cannot be had, pip installs them (TBEXP_INSTALLER=pip asks for pip).
+# reads the same constraints file as pip and installs the 135 packages in about 30 s where pip
+# takes 1-3 min; if uv cannot be had, pip installs them (TBEXP_INSTALLER=pip asks for pip).
 set -euo pipefail
 venv=$1 lock=$2 extras=$3 py=${4:-python3}
 log=$(mktemp)
@@ -52,12 +52,14 @@ if [ "${TBEXP_INSTALLER:-uv}" = uv ] && grep -q '^uv==' "$full"; then
 fi
 if [ -n "$uv" ]; then
   echo "setup: installing $what with uv $("$uv" --version | awk '{print $2}')"
-  if ! "$uv" pip install --python "$venv/bin/python" -c "$lock" -e ".[$extras]" >"$log" 2>&1; then
+  # --compile-bytecode: as pip does; where PYTHONDONTWRITEBYTECODE is set (CI), nothing else ever
+  # writes the .pyc files, and every process would compile mlflow's modules again (5 s instead of 2)
+  if ! "$uv" pip install --compile-bytecode --python "$venv/bin/python" -c "$lock" -e ".[$extras]" >"$log" 2>&1; then
     echo "setup: uv failed while installing; its output:" >&2
     cat "$log" >&2
     exit 1
   fi
-  grep -E '^(Resolved|Installed) ' "$log" | sed 's/^/setup: /'
+  grep -E '^(Resolved|Installed|Bytecode compiled) ' "$log" | sed 's/^/setup: /'
 else
   pip_step "pinning pip" install -c "$lock" pip
   echo "setup: installing $what with pip (1-3 minutes on a fresh machine)"
