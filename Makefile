@@ -9,8 +9,9 @@ LOCK := requirements/lock.txt
 EXTRAS := test,cluster,ui
 STAMP := $(VENV)/.installed
 PYTEST := $(BIN)/python -m pytest
-# both cores (pytest-xdist); tests that share a service get it once per worker
-XDIST ?= -n 2
+# both cores (pytest-xdist); tests that share a service get it once per worker; worksteal: an idle
+# worker takes tests queued for the other, so neither waits at the end while the other has a queue
+XDIST ?= -n 2 --dist worksteal
 
 .PHONY: setup run paper test test-integration test-slow test-lowest test-cluster test-all lock bench clean
 

@@ -52,11 +52,27 @@ def run_count(tmp_path: Path) -> int:
     return len(client.search_runs([exp.experiment_id], max_results=5000))
 
 
-def test_an_unchanged_rerun_prints_the_summary_and_runs_nothing(tmp_path):
-    first = first_run(tmp_path)
+#: ``tbexp`` (its ``main``, as the console script calls it) that also prints which heavy packages it imported
+HEAVY_PROG = [sys.executable, "-c", "import sys; from tbexp.cli import main; code = main(sys.argv[1:]); "
+              "print('HEAVY', sorted({m.split('.')[0] for m in sys.modules} & "
+              "{'numpy', 'hydra', 'omegaconf', 'mlflow', 'matplotlib', 'scipy', 'pandas'})); sys.exit(code)"]
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """(folder, output) of one first sweep that wrote a memo: the tests that only rerun it share it.
+
+    A hit changes nothing (it runs no job and writes nothing), so each test can rerun the same sweep.
+    """
+    d = tmp_path_factory.mktemp("memo")
+    return d, first_run(d, prog=HEAVY_PROG)
+
+
+def test_an_unchanged_rerun_prints_the_summary_and_runs_nothing(swept):
+    tmp_path, first = swept
     runs = run_count(tmp_path)
     sweeps = sorted((tmp_path / "runs" / "hydra" / "multirun").rglob("multirun.yaml"))
-    again = tbexp(tmp_path)
+    again = tbexp(tmp_path, prog=HEAVY_PROG)  # the first run's program: the memo's key holds sys.path
     assert again.returncode == 0, again.stderr[-3000:]
     assert HIT in again.stdout
     assert any(line.startswith("  Fig. 4: ") and "workflowType=machine_learning" in line
@@ -80,12 +96,10 @@ def test_tbexp_rerun_full_takes_the_normal_path_and_logs_nothing_twice(tmp_path)
     assert HIT in tbexp(tmp_path).stdout  # the full rerun wrote a new memo
 
 
-def test_a_hit_imports_neither_numpy_nor_hydra_nor_mlflow(tmp_path):
-    prog = [sys.executable, "-c", "import sys; from tbexp.cli import main; code = main(sys.argv[1:]); "
-            "print('HEAVY', sorted({m.split('.')[0] for m in sys.modules} & "
-            "{'numpy', 'hydra', 'omegaconf', 'mlflow', 'matplotlib', 'scipy', 'pandas'})); sys.exit(code)"]
-    first_run(tmp_path, prog=prog)
-    out = tbexp(tmp_path, prog=prog)
+def test_a_hit_imports_neither_numpy_nor_hydra_nor_mlflow(swept):
+    tmp_path, first = swept
+    assert "HEAVY [" in first.stdout and "HEAVY []" not in first.stdout  # the first run did import them
+    out = tbexp(tmp_path, prog=HEAVY_PROG)
     assert HIT in out.stdout and "HEAVY []" in out.stdout
 
 

@@ -31,6 +31,7 @@ def test_a_run_that_succeeds_exits_0_and_its_job_log_holds_the_table(tmp_path):
     assert "Δω (rad/s)" in text and "   3.30 " in text and "timings (s):" in text
 
 
+@pytest.mark.integration  # a process test: whole `tbexp` runs as processes (docs/testing.md)
 def test_runs_dir_moves_the_hydra_output_too(tmp_path):
     cwd = tmp_path / "cwd"
     cwd.mkdir()
@@ -41,6 +42,7 @@ def test_runs_dir_moves_the_hydra_output_too(tmp_path):
     assert "restitution: 0.6" in cfg.read_text()
 
 
+@pytest.mark.integration  # a process test: whole `tbexp` runs as processes (docs/testing.md)
 def test_without_runs_dir_the_hydra_output_is_under_the_launch_directorys_runs(tmp_path):
     out = tbexp(*TINY, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
@@ -56,6 +58,7 @@ def test_a_run_with_failed_tests_exits_3_and_keeps_them(tmp_path):
     assert len(list((tmp_path / "runs" / "cache" / "tests").glob("*/*/result.json"))) == 1
 
 
+@pytest.mark.integration  # a process test: whole `tbexp` runs as processes (docs/testing.md)
 def test_mlflow_failing_after_the_tests_exits_4_and_keeps_the_tests(tmp_path):
     runs = tmp_path / "runs"
     runs.mkdir()
@@ -80,6 +83,7 @@ def test_a_config_error_found_in_the_job_is_one_line_and_exits_2(tmp_path):
     assert "case.angles_deg" in log.read_text()  # the job log has the reason too
 
 
+@pytest.mark.integration  # a process test: whole `tbexp` runs as processes (docs/testing.md)
 def test_a_serial_multirun_exits_with_the_most_severe_code_of_its_jobs(tmp_path):
     out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[0.01]", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
     assert out.returncode == 3, out.stderr
@@ -87,6 +91,7 @@ def test_a_serial_multirun_exits_with_the_most_severe_code_of_its_jobs(tmp_path)
     assert "tbexp: 2 jobs, 1 ok; exit 3:" in out.stderr
 
 
+@pytest.mark.integration  # a process test: whole `tbexp` runs as processes (docs/testing.md)
 def test_a_multirun_shows_an_overall_bar_over_its_jobs(tmp_path):
     out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[4.4]", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
@@ -107,6 +112,7 @@ def test_a_multirun_with_a_job_that_cannot_start_exits_2_and_runs_none_of_its_jo
 
 @pytest.mark.parametrize("launcher", [["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
                                       ["hydra/launcher=submitit_local"]], ids=["joblib", "submitit_local"])
+@pytest.mark.integration  # a process test: whole `tbexp` runs as processes (docs/testing.md)
 def test_a_parallel_multirun_exit_code_counts_the_jobs_of_every_worker(launcher, tmp_path):
     out = tbexp("-m", *BASE, "case.angles_deg=[3.3],[0.01]", "progress=false", f"runs_dir={tmp_path / 'runs'}",
                 *launcher, cwd=tmp_path)
@@ -114,6 +120,7 @@ def test_a_parallel_multirun_exit_code_counts_the_jobs_of_every_worker(launcher,
     assert sorted(o["code"] for o in outcomes(tmp_path / "runs" / "hydra" / "multirun")) == [0, 3]
 
 
+@pytest.mark.integration  # a process test: whole `tbexp` runs as processes (signals; docs/testing.md)
 def test_ctrl_c_exits_130_and_keeps_the_completed_tests(tmp_path):
     # 400 tests of 600 s records: several seconds of work after the first result, so the signal
     # lands mid-run even on an idle machine (40 tests of 120 s all finished within 0.4 s of it)

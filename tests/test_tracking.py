@@ -152,6 +152,7 @@ class _nothing:
         return False
 
 
+@pytest.mark.integration  # a signal test: a child process with MLflow, killed (docs/testing.md)
 def test_sigterm_inside_a_run_closes_it_killed(tmp_path):
     uri = _store(tmp_path)
     code = textwrap.dedent(f"""

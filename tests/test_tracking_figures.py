@@ -97,6 +97,7 @@ def test_a_failing_fig4_is_reported_and_the_jobs_runs_are_kept(tmp_path, monkeyp
     assert "angles.csv" in os.listdir(art) and "fig4_case2.png" not in os.listdir(art)
 
 
+@pytest.mark.integration  # a process test: whole `tbexp` runs as processes (signals; docs/testing.md)
 def test_ctrl_c_with_the_figure_process_running_exits_130_keeps_the_tests_and_leaves_no_process(tmp_path):
     import os
     import signal
