@@ -30,8 +30,11 @@ paper: $(STAMP)
 test: $(STAMP)
 	$(PYTEST) -q $(XDIST) -m "not slow and not integration and not cluster"
 
+# three workers on the two cores: these tests spend much of their time waiting (for an mlflow
+# server to answer, a child process to start or die, the browser), and a third worker uses that
+INTEGRATION_XDIST ?= -n 3 --dist worksteal
 test-integration: $(STAMP)
-	$(PYTEST) -q $(XDIST) -m "integration and not cluster"
+	$(PYTEST) -q $(INTEGRATION_XDIST) -m "integration and not cluster"
 
 test-slow: $(STAMP)
 	$(PYTEST) -q $(XDIST) -m "slow and not integration and not cluster"

@@ -20,6 +20,10 @@ import tbexp
 from tbexp.signal import time_bandwidth, velocity_acceleration
 from tbexp.sources import render_video, track_video
 
+# the slow tier (make test-slow, which CI runs): 6720 frames rendered at 1280x320 cost 30 s of CPU;
+# the default tier's tracker accuracy checks are test_video_auto.py's shorter clips
+pytestmark = pytest.mark.slow
+
 SCALE = 3900.0
 DURATION = 28.0
 
