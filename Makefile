@@ -34,10 +34,10 @@ test: $(STAMP)
 # server to answer, a child process to start or die, the browser), and a third worker uses that
 INTEGRATION_XDIST ?= -n 3 --dist worksteal
 test-integration: $(STAMP)
-	$(PYTEST) -q $(INTEGRATION_XDIST) -m "integration and not cluster"
+	$(PYTEST) -q $(INTEGRATION_XDIST) --durations=15 -m "integration and not cluster"
 
 test-slow: $(STAMP)
-	$(PYTEST) -q $(XDIST) -m "slow and not integration and not cluster"
+	$(PYTEST) -q $(XDIST) --durations=10 -m "slow and not integration and not cluster"
 
 # The lowest versions of the core dependencies that pyproject allows (requirements/lowest.txt),
 # in their own venv with the test and cluster extras (the default tier runs hydra-submitit-launcher's

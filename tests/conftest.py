@@ -282,3 +282,14 @@ def pytest_sessionfinish(session, exitstatus):
     if lines:
         sys.stderr.write("\nthe test suite left child processes behind (killed now):\n  " + "\n  ".join(lines) + "\n")
         session.exitstatus = 1
+
+
+def pytest_collection_modifyitems(config, items):
+    """The longest tests of a tier first: those also marked ``slow`` (stable order otherwise).
+
+    In the integration tier they are the UI's browser check and the server dying under four
+    joblib workers (minutes each on a loaded machine); started last, one of them would be the
+    tier's tail with the other workers idle. The default and slow tiers have none or only
+    those, so their order is unchanged.
+    """
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

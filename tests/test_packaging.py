@@ -10,6 +10,7 @@ Measured on the 2-core machine: build 4 s, venv + install ~65 s, the four comman
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -35,17 +36,24 @@ def installed(tmp_path_factory):
     """(the venv's bin folder, an empty working folder, the environment)."""
     base = tmp_path_factory.mktemp("wheel")
     dist = base / "dist"
-    built = subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(dist), str(ROOT)],
+    # uv, where the venv running the tests has it (make setup installs it from the lock), builds the
+    # isolated build environment and installs the wheel, as it does for make setup: the same
+    # packages as pip, in seconds rather than a minute
+    uv = shutil.which("uv", path=str(Path(sys.executable).parent))
+    installer = ["--installer", "uv"] if uv else []
+    built = subprocess.run([sys.executable, "-m", "build", "--wheel", *installer, "--outdir", str(dist), str(ROOT)],
                            check=True, capture_output=True, text=True, timeout=BUDGET)
     (wheel,) = dist.glob("tbexp-*.whl")
     env_dir = base / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
     bin_dir = env_dir / "bin"
     env = _env(base)
-    # the lock as constraints: the versions CI tested, and no resolution to wait for
-    proc = subprocess.run([str(bin_dir / "python"), "-m", "pip", "install", "--quiet", "-c",
-                           str(ROOT / "requirements" / "lock.txt"), str(wheel)],
-                          capture_output=True, text=True, timeout=BUDGET, env=env)
+    # the lock as constraints: the versions CI tested, and no resolution to wait for (the bytecode is
+    # written by the commands' first imports: _env leaves out PYTHONDONTWRITEBYTECODE)
+    lock = str(ROOT / "requirements" / "lock.txt")
+    install = ([uv, "pip", "install", "--quiet", "--python", str(bin_dir / "python")] if uv
+               else [str(bin_dir / "python"), "-m", "pip", "install", "--quiet"])
+    proc = subprocess.run([*install, "-c", lock, str(wheel)], capture_output=True, text=True, timeout=BUDGET, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
     work = base / "empty"
     work.mkdir()
