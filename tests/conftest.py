@@ -293,3 +293,24 @@ def pytest_collection_modifyitems(config, items):
     those, so their order is unchanged.
     """
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
+@contextmanager
+def code_tree_lock(tmp_path_factory, exclusive: bool):
+    """Hold the lock on the shared code tree (the checkout's tbexp and .venv) across xdist workers.
+
+    The rerun memo's key covers tbexp's code, the installed distributions and their entry
+    points, and a sweep writes no memo when they changed while it ran. Tests that change them
+    (a touched module, a plugin installed into .venv) take it exclusively; the tests whose
+    sweeps must write a memo take it shared. The lock file sits in the session's temporary
+    root, which every worker of one session shares.
+    """
+    import fcntl
+
+    path = tmp_path_factory.getbasetemp().parent / "tbexp-code-tree.lock"
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import READY_BUDGET
+from conftest import READY_BUDGET, code_tree_lock
 from helpers import TBEXP, USER_CASE, subprocess_env
 from mlflow.tracking import MlflowClient
 
@@ -24,6 +24,14 @@ from tbexp.experiment.cache.memo import guess_runs_dir
 SWEEP = ["-m", "case=case1,case2", "case.angles_deg=[3.3]", "repeats=2", "source.duration=40",
          "figures.curve_points=2", "progress=false", "tracking.experiment=memo"]
 HIT = "nothing changed since"
+
+
+@pytest.fixture(autouse=True)
+def _code_tree_still(request, tmp_path_factory):
+    """No other worker touches tbexp's code or installs into .venv while a test of this module runs
+    (its sweeps must write a memo); the test that touches a module holds it exclusively."""
+    with code_tree_lock(tmp_path_factory, exclusive=request.node.get_closest_marker("touches_code") is not None):
+        yield
 
 
 def tbexp(tmp_path: Path, *extra: str, env: dict | None = None, prog: list[str] | None = None):
@@ -158,6 +166,7 @@ def test_one_removed_cache_entry_reruns(tmp_path):
 
 
 @pytest.mark.integration  # two or more whole sweeps as processes (docs/testing.md)
+@pytest.mark.touches_code
 def test_a_touched_figure_module_reruns(tmp_path):
     import tbexp.figures.tb as module
 

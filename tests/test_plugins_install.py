@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import code_tree_lock
 from fixtures.plugin_packages import pip_install, write_package
 from helpers import TBEXP, run_tbexp
 from mlflow.tracking import MlflowClient
@@ -43,7 +44,12 @@ def _case_runs(runs: Path, experiment="plugins"):
     return cases, angles
 
 
-def test_the_example_plugin_readme_commands_work_verbatim(tmp_path):
+def test_the_example_plugin_readme_commands_work_verbatim(tmp_path, tmp_path_factory):
+    with code_tree_lock(tmp_path_factory, exclusive=True):  # it installs into .venv: no memo test meanwhile
+        _readme_commands_work_verbatim(tmp_path)
+
+
+def _readme_commands_work_verbatim(tmp_path):
     readme = (ROOT / "plugins" / "tbexp-logdec" / "README.md").read_text()
     block = re.search(r"```bash\n(.*?)```", readme, re.S).group(1)
     commands = [line.split("  #")[0].strip() for line in block.splitlines() if line.strip()]
