@@ -30,9 +30,10 @@ paper: $(STAMP)
 test: $(STAMP)
 	$(PYTEST) -q $(XDIST) -m "not slow and not integration and not cluster"
 
-# three workers on the two cores: these tests spend much of their time waiting (for an mlflow
-# server to answer, a child process to start or die, the browser), and a third worker uses that
-INTEGRATION_XDIST ?= -n 3 --dist worksteal
+# two workers, as the other tiers: three (these tests spend much of their time waiting) were not
+# faster (771 and 723 s against 680-896 s), and under their load a kill -9 test once found a
+# sweep's tests logged twice after its rerun (docs/testing.md)
+INTEGRATION_XDIST ?= -n 2 --dist worksteal
 test-integration: $(STAMP)
 	$(PYTEST) -q $(INTEGRATION_XDIST) --durations=15 -m "integration and not cluster"
 
