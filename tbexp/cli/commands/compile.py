@@ -45,8 +45,8 @@ def _video() -> None:
     rec = tbexp.simulate("case2", 11.2, duration=4.0, rate=60.0)
     with tempfile.TemporaryDirectory(prefix="tbexp-compile-") as tmp:
         path = os.path.join(tmp, "warm.mp4")
-        # the swing's crop of a full-HD frame at 14 in (as tests/test_video_accuracy.py renders it)
-        render_video(rec, path, scale_px_per_m=3900.0, resolution=(1280, 320), noise=2.0, seed=1)
+        # the renderer's default pixel scale (full HD at 14 in), cropped to the band the swing spans
+        render_video(rec, path, resolution=(1280, 320), noise=2.0, seed=1)
         track_video(path)
         track_video(path, method="paper")
 

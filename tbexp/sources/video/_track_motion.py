@@ -96,7 +96,6 @@ SMALL_BOB_PX = 30.0
 FAST_FRACTION = 1.0
 
 
-
 def _fastest(positions) -> float:
     """The mover's speed at its fastest (px a frame): the median of the quickest quarter of its steps."""
     p = np.asarray(positions, float)
