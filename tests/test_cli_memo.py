@@ -73,7 +73,8 @@ def swept(tmp_path_factory):
     A hit changes nothing (it runs no job and writes nothing), so each test can rerun the same sweep.
     """
     d = tmp_path_factory.mktemp("memo")
-    return d, first_run(d, prog=HEAVY_PROG)
+    with code_tree_lock(tmp_path_factory, exclusive=False):  # set up before the tests' own (autouse) hold
+        return d, first_run(d, prog=HEAVY_PROG)
 
 
 def test_an_unchanged_rerun_prints_the_summary_and_runs_nothing(swept):
